@@ -1,0 +1,33 @@
+"""jaxdipole: JAX-differentiable forecasts of the Doppler magnification dipole."""
+
+import jax
+
+# float64 everywhere: the covariance spans ~8 decades and FD gradient checks need it.
+jax.config.update("jax_enable_x64", True)
+
+from .cosmology import (  # noqa: E402
+    PLANCK18_PAPER,
+    Cosmology,
+    comoving_distance_mpc_h,
+    conformal_hubble_h_mpc,
+    growth,
+    growth_factor,
+    growth_rate,
+    shell_volume_mpc3_h3,
+)
+from .power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
+
+__all__ = [
+    "PLANCK18_PAPER",
+    "Cosmology",
+    "PowerTable",
+    "camb_power_table",
+    "comoving_distance_mpc_h",
+    "conformal_hubble_h_mpc",
+    "growth",
+    "growth_factor",
+    "growth_rate",
+    "linear_power",
+    "make_power_table",
+    "shell_volume_mpc3_h3",
+]

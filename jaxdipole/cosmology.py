@@ -1,0 +1,221 @@
+"""Flat LambdaCDM background, linear growth and linear matter power spectrum.
+
+Pure functions ``f(cosmo, z, ...)`` of a :class:`Cosmology` pytree. Units (see
+docs/conventions.md): lengths in Mpc/h, wavenumbers in h/Mpc, the conformal Hubble
+rate calH = a H / c in h/Mpc, P(k) in (Mpc/h)^3.
+
+Nothing here caches: jax-cosmo keeps distance and growth tables in a mutable
+``_workspace`` that leaks tracers under jit (its issues #140, #145), so the background
+and growth are integrated here with fixed quadratures on every call, and jax-cosmo is
+used only for its (pure) Eisenstein-Hu transfer function.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._pytree import pytree_dataclass, static_field
+
+with warnings.catch_warnings():
+    # jax_cosmo/__init__.py imports the deprecated pkg_resources.
+    warnings.simplefilter("ignore")
+    import jax_cosmo
+    from jax_cosmo.transfer import Eisenstein_Hu
+
+C_KM_S = 299792.458
+HUBBLE_DISTANCE_MPC_H = C_KM_S / 100.0  # c / H0 in Mpc/h
+# Photon density today for T_cmb = 2.7255 K: Omega_gamma h^2 (Fixsen 2009 temperature).
+_OMEGA_GAMMA_H2_PER_T4 = 2.4728e-5 / 2.7255**4
+_NU_PER_NEFF = 7.0 / 8.0 * (4.0 / 11.0) ** (4.0 / 3.0)
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+@pytree_dataclass
+class Cosmology:
+    """Flat LambdaCDM with massless neutrinos.
+
+    Leaves (differentiable): Omega_c, Omega_b, h, sigma8, n_s.
+    Static: N_eff and T_cmb_K, which set the radiation density, and the growth-ODE
+    step count.
+    """
+
+    Omega_c: float | jax.Array = 0.261
+    Omega_b: float | jax.Array = 0.049
+    h: float | jax.Array = 0.677
+    sigma8: float | jax.Array = 0.811
+    n_s: float | jax.Array = 0.965
+    N_eff: float = static_field(default=3.046)
+    T_cmb_K: float = static_field(default=2.7255)
+    growth_steps: int = static_field(default=400)
+
+    def __post_init__(self):
+        for name in ("Omega_c", "Omega_b", "h", "sigma8", "n_s"):
+            value = getattr(self, name)
+            if isinstance(value, (int, float, np.floating, np.integer)):
+                if not np.isfinite(value) or value <= 0:
+                    raise ValueError(f"cosmology field '{name}' = {value!r}: must be finite and > 0")
+
+    @property
+    def Omega_m(self):
+        return self.Omega_c + self.Omega_b
+
+    @property
+    def Omega_r(self):
+        """Photons plus massless neutrinos today."""
+        omega_r_h2 = _OMEGA_GAMMA_H2_PER_T4 * self.T_cmb_K**4 * (1.0 + _NU_PER_NEFF * self.N_eff)
+        return omega_r_h2 / self.h**2
+
+
+PLANCK18_PAPER = Cosmology()
+"""The paper's cosmology: Omega_c 0.261, Omega_b 0.049, h 0.677, sigma_8 0.811, n_s 0.965."""
+
+
+def efunc(cosmo: Cosmology, z):
+    """E(z) = H(z)/H0 for flat LambdaCDM with radiation (Omega_Lambda closes the budget)."""
+    zp1 = 1.0 + jnp.asarray(z)
+    om, orad = cosmo.Omega_m, cosmo.Omega_r
+    return jnp.sqrt(om * zp1**3 + orad * zp1**4 + (1.0 - om - orad))
+
+
+def conformal_hubble_h_mpc(cosmo: Cosmology, z):
+    """calH(z) = a H(z) / c in h/Mpc."""
+    return efunc(cosmo, z) / ((1.0 + jnp.asarray(z)) * HUBBLE_DISTANCE_MPC_H)
+
+
+def comoving_distance_mpc_h(cosmo: Cosmology, z):
+    """r(z) = (c/H0) int_0^z dz'/E(z') in Mpc/h, by 64-node Gauss-Legendre.
+
+    1/E(z) is analytic on [0, z] for the z < 3 this code is used at, so 64 nodes
+    reach machine precision (tested against CAMB at 1e-4, limited by CAMB).
+    """
+    z = jnp.asarray(z, dtype=float)
+    x = 0.5 * (_GL_X + 1.0)  # nodes on [0, 1]
+    zz = z[..., None] * x
+    integral = 0.5 * z * jnp.sum(_GL_W / efunc(cosmo, zz), axis=-1)
+    return HUBBLE_DISTANCE_MPC_H * integral
+
+
+def shell_volume_mpc3_h3(cosmo: Cosmology, z_lo, z_hi, area_deg2):
+    """Comoving volume of a redshift shell over ``area_deg2`` in (Mpc/h)^3."""
+    full_sky_deg2 = 4.0 * np.pi * (180.0 / np.pi) ** 2
+    r_lo = comoving_distance_mpc_h(cosmo, z_lo)
+    r_hi = comoving_distance_mpc_h(cosmo, z_hi)
+    return (area_deg2 / full_sky_deg2) * (4.0 * np.pi / 3.0) * (r_hi**3 - r_lo**3)
+
+
+def _growth_rhs(cosmo, lna, y):
+    """Linear growth ODE in ln a for y = (D, dD/dln a).
+
+    D'' + (2 + dlnH/dlna) D' - (3/2) Omega_m(a) D = 0.
+    """
+    a = jnp.exp(lna)
+    z = 1.0 / a - 1.0
+    e2 = efunc(cosmo, z) ** 2
+    om_a = cosmo.Omega_m * a**-3 / e2
+    or_a = cosmo.Omega_r * a**-4 / e2
+    dlnh = -1.5 * om_a - 2.0 * or_a  # dlnH/dlna for matter + radiation + Lambda
+    d, dp = y
+    return jnp.stack([dp, -(2.0 + dlnh) * dp + 1.5 * om_a * d])
+
+
+def _integrate_growth(cosmo, lna_end, lna_start, steps):
+    """Fixed-step RK4 from matter-era initial conditions D = a, D' = a.
+
+    Starting at a = 1e-3 puts a decaying-mode admixture into the solution; it falls as
+    a^(-5/2) relative to the growing mode, i.e. below 1e-7 by z = 5, so D(z)/D(0) and
+    f(z) at late times do not depend on the start.
+    """
+    h = (lna_end - lna_start) / steps
+    y0 = jnp.stack([jnp.exp(lna_start), jnp.exp(lna_start)])
+
+    def step(y, i):
+        t = lna_start + i * h
+        k1 = _growth_rhs(cosmo, t, y)
+        k2 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k2)
+        k4 = _growth_rhs(cosmo, t + h, y + h * k3)
+        return y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4), None
+
+    y, _ = jax.lax.scan(step, y0, jnp.arange(steps, dtype=float))
+    return y
+
+
+def growth(cosmo: Cosmology, z):
+    """Linear growth D(z) normalised to D(0) = 1, and f(z) = dlnD/dlna.
+
+    Returns a pair of arrays shaped like ``z``.
+    """
+    z = jnp.asarray(z, dtype=float)
+    lna_start = jnp.log(1e-3)
+    flat = jnp.concatenate([jnp.ravel(z), jnp.zeros(1)])
+    ys = jax.vmap(lambda zz: _integrate_growth(cosmo, -jnp.log1p(zz), lna_start, cosmo.growth_steps))(flat)
+    d = ys[:, 0] / ys[-1, 0]
+    f = ys[:, 1] / ys[:, 0]
+    return d[:-1].reshape(z.shape), f[:-1].reshape(z.shape)
+
+
+def growth_factor(cosmo: Cosmology, z):
+    """D(z), D(0) = 1."""
+    return growth(cosmo, z)[0]
+
+
+def growth_rate(cosmo: Cosmology, z):
+    """f(z) = dlnD/dlna."""
+    return growth(cosmo, z)[1]
+
+
+def _jax_cosmo(cosmo: Cosmology):
+    return jax_cosmo.Cosmology(
+        Omega_c=cosmo.Omega_c,
+        Omega_b=cosmo.Omega_b,
+        h=cosmo.h,
+        n_s=cosmo.n_s,
+        sigma8=cosmo.sigma8,
+        Omega_k=0.0,
+        w0=-1.0,
+        wa=0.0,
+    )
+
+
+def eisenstein_hu_transfer(cosmo: Cosmology, k_h_mpc):
+    """Eisenstein & Hu (1998) transfer function with BAO wiggles, from jax-cosmo."""
+    return Eisenstein_Hu(_jax_cosmo(cosmo), jnp.asarray(k_h_mpc, dtype=float))
+
+
+# sigma_8 integral: 1024 Gauss-Legendre nodes in ln k over [1e-5, 1e2] h/Mpc. The
+# top-hat integrand falls as k^(n_s - 4) W^2 k^3 ~ k^-5 beyond k ~ 1, so the tail past
+# 100 h/Mpc is below 1e-9; jax-cosmo's own normalisation integrates between log10 bounds
+# used as ln bounds (its issue #109), which is why it is not used here.
+_S8_X, _S8_W = np.polynomial.legendre.leggauss(1024)
+_S8_LNK_LO, _S8_LNK_HI = np.log(1e-5), np.log(1e2)
+
+
+def _tophat(x):
+    small = x < 1e-3
+    xs = jnp.where(small, 1.0, x)
+    exact = 3.0 * (jnp.sin(xs) - xs * jnp.cos(xs)) / xs**3
+    return jnp.where(small, 1.0 - x**2 / 10.0, exact)
+
+
+def sigma_r_unnormalised(cosmo: Cosmology, r_mpc_h, transfer=eisenstein_hu_transfer):
+    """sigma(R) of the un-normalised spectrum k^n_s T(k)^2 (the normalisation constant)."""
+    lnk = 0.5 * (_S8_LNK_HI - _S8_LNK_LO) * (_S8_X + 1.0) + _S8_LNK_LO
+    k = jnp.exp(lnk)
+    integrand = k**3 * k**cosmo.n_s * transfer(cosmo, k) ** 2 * _tophat(k * r_mpc_h) ** 2 / (2 * np.pi**2)
+    return jnp.sqrt(0.5 * (_S8_LNK_HI - _S8_LNK_LO) * jnp.sum(_S8_W * integrand))
+
+
+def linear_power_eh(cosmo: Cosmology, k_h_mpc, z):
+    """Linear P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu, normalised to ``cosmo.sigma8`` at z=0.
+
+    Broadcasts k against z: pass z[:, None] and k[None, :] for a table.
+    """
+    k = jnp.asarray(k_h_mpc, dtype=float)
+    amp = (cosmo.sigma8 / sigma_r_unnormalised(cosmo, 8.0)) ** 2
+    p0 = amp * k**cosmo.n_s * eisenstein_hu_transfer(cosmo, k) ** 2
+    return p0 * growth_factor(cosmo, z) ** 2

@@ -1,0 +1,91 @@
+"""Linear matter power: the Eisenstein-Hu default, or a user's tabulated P(k).
+
+A :class:`PowerTable` holds ln k and ln P(k) at z = 0 (for example from CAMB, see
+:func:`camb_power_table`); it is interpolated in ln-ln with interpax cubic splines and
+carried to redshift z with this package's growth factor D(z)^2, which is exact for
+scale-independent growth (massless neutrinos, as in :class:`Cosmology`).
+"""
+
+from __future__ import annotations
+
+import interpax
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._pytree import pytree_dataclass
+from .cosmology import Cosmology, growth_factor, linear_power_eh
+
+
+@pytree_dataclass
+class PowerTable:
+    """Tabulated linear P(k, z=0): ``ln_k`` (k in h/Mpc) and ``ln_p`` (P in (Mpc/h)^3)."""
+
+    ln_k: jax.Array
+    ln_p: jax.Array
+
+
+def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
+    """Validate and wrap a z = 0 table. k must be positive and increasing, P positive."""
+    k = np.asarray(k_h_mpc, dtype=float)
+    p = np.asarray(p_mpc3_h3, dtype=float)
+    if k.ndim != 1 or k.shape != p.shape or k.size < 8:
+        raise ValueError(
+            f"power table: k has shape {k.shape} and P has shape {p.shape}; need equal 1-D shapes with >= 8 points"
+        )
+    if not (np.all(np.isfinite(k)) and np.all(k > 0) and np.all(np.diff(k) > 0)):
+        raise ValueError("power table field 'k_h_mpc': must be finite, > 0 and strictly increasing")
+    if not (np.all(np.isfinite(p)) and np.all(p > 0)):
+        bad = p[~(np.isfinite(p) & (p > 0))][0]
+        raise ValueError(f"power table field 'p_mpc3_h3' has value {bad!r}: must be finite and > 0")
+    return PowerTable(ln_k=jnp.log(k), ln_p=jnp.log(p))
+
+
+def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None):
+    """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, else the table.
+
+    The table is used as given (its amplitude is not renormalised to cosmo.sigma8) and
+    must cover the requested k: outside its range the result is NaN, never extrapolated.
+    """
+    if table is None:
+        return linear_power_eh(cosmo, k_h_mpc, z)
+    k = jnp.asarray(k_h_mpc, dtype=float)
+    ln_p = interpax.interp1d(jnp.log(k), table.ln_k, table.ln_p, method="cubic2", extrap=False)
+    return jnp.exp(ln_p) * growth_factor(cosmo, z) ** 2
+
+
+def camb_power_table(cosmo: Cosmology, k_min_h_mpc=1e-5, k_max_h_mpc=20.0, n_k=800) -> PowerTable:
+    """Run CAMB (optional extra ``jaxdipole[camb]``) for the linear z = 0 matter power.
+
+    Massless neutrinos with N_eff from ``cosmo``, A_s chosen so sigma_8 matches.
+    """
+    try:
+        import camb
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError("camb_power_table needs CAMB: pip install 'jaxdipole[camb]'") from exc
+    pars = camb_params(cosmo, k_max_h_mpc)
+    results = camb.get_results(pars)
+    s8 = results.get_sigma8_0()
+    kh, _, pk = results.get_matter_power_spectrum(minkh=k_min_h_mpc, maxkh=k_max_h_mpc, npoints=n_k)
+    return make_power_table(kh, pk[0] * (float(cosmo.sigma8) / s8) ** 2)
+
+
+def camb_params(cosmo: Cosmology, k_max_h_mpc=20.0, redshifts=(0.0,)):
+    """CAMB parameters matching ``cosmo`` (flat, massless neutrinos, no reionisation effect on P)."""
+    import camb
+
+    h = float(cosmo.h)
+    pars = camb.set_params(
+        H0=100 * h,
+        ombh2=float(cosmo.Omega_b) * h**2,
+        omch2=float(cosmo.Omega_c) * h**2,
+        mnu=0.0,
+        num_massive_neutrinos=0,
+        nnu=cosmo.N_eff,
+        TCMB=cosmo.T_cmb_K,
+        ns=float(cosmo.n_s),
+        As=2.1e-9,
+        omk=0.0,
+    )
+    pars.set_matter_power(redshifts=list(redshifts), kmax=k_max_h_mpc * h * 1.2, nonlinear=False)
+    return pars

@@ -1,0 +1,99 @@
+"""The k-quadrature and the spherical-Bessel kernel tables, as explicit inputs.
+
+Every k-integral of the forecast has the form int dk g(k) j1(k d) [j1(k d')], with g
+smooth and j1 oscillating with period 2 pi / d in k. The rule here is composite
+Gauss-Legendre: panels uniform in ln k below ``k_lin`` (where k d_max < ~3 and nothing
+oscillates) and panels of fixed width ``dk_panel`` in k above it, so that every panel
+holds at most about one period of j1(k d_max) and ``nodes_per_panel`` Gauss points
+integrate it to ~1e-10. The range [k_min, k_max] = [1e-5, 10] h/Mpc loses < 1e-6 of
+every integral here (checked against scipy quad to k = 60 h/Mpc in the tests).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._pytree import pytree_dataclass
+
+
+@pytree_dataclass
+class KGrid:
+    """Quadrature nodes ``k_h_mpc`` and weights ``w`` for int dk (weights in h/Mpc)."""
+
+    k_h_mpc: jax.Array
+    w: jax.Array
+
+
+def make_kgrid(
+    k_min_h_mpc: float = 1e-5,
+    k_max_h_mpc: float = 10.0,
+    k_lin_h_mpc: float = 0.01,
+    n_log_panels: int = 24,
+    dk_panel_h_mpc: float = 0.02,
+    nodes_per_panel: int = 8,
+) -> KGrid:
+    """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk (see module docstring)."""
+    if not 0 < k_min_h_mpc < k_lin_h_mpc < k_max_h_mpc:
+        raise ValueError(
+            f"k-grid: need 0 < k_min ({k_min_h_mpc}) < k_lin ({k_lin_h_mpc}) < k_max ({k_max_h_mpc})"
+        )
+    x, wx = np.polynomial.legendre.leggauss(nodes_per_panel)
+    ks, ws = [], []
+    # Log panels: int dk g = int dlnk k g.
+    edges = np.linspace(np.log(k_min_h_mpc), np.log(k_lin_h_mpc), n_log_panels + 1)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        lnk = 0.5 * (hi - lo) * (x + 1) + lo
+        ks.append(np.exp(lnk))
+        ws.append(0.5 * (hi - lo) * wx * np.exp(lnk))
+    n_lin = int(np.ceil((k_max_h_mpc - k_lin_h_mpc) / dk_panel_h_mpc))
+    edges = np.linspace(k_lin_h_mpc, k_max_h_mpc, n_lin + 1)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        ks.append(0.5 * (hi - lo) * (x + 1) + lo)
+        ws.append(0.5 * (hi - lo) * wx)
+    return KGrid(k_h_mpc=jnp.asarray(np.concatenate(ks)), w=jnp.asarray(np.concatenate(ws)))
+
+
+def spherical_j1(x):
+    """j1(x) = sin x / x^2 - cos x / x, with its Taylor series below x = 1e-2."""
+    small = jnp.abs(x) < 1e-2
+    xs = jnp.where(small, 1.0, x)
+    exact = jnp.sin(xs) / xs**2 - jnp.cos(xs) / xs
+    x2 = x * x
+    series = x / 3.0 * (1.0 - x2 / 10.0 * (1.0 - x2 / 28.0))
+    return jnp.where(small, series, exact)
+
+
+def _shell_mean_j1(k, d_lo, d_hi):
+    """<j1(k s)> over the shell d_lo < s < d_hi with weight s^2.
+
+    Uses int x^2 j1(x) dx = -x sin x - 2 cos x, and its series where the two ends are
+    too close to 0 for the difference to be accurate in float64.
+    """
+    x_lo, x_hi = k * d_lo, k * d_hi
+    small = x_hi < 0.1
+    xl = jnp.where(small, 1.0, x_lo)
+    xh = jnp.where(small, 2.0, x_hi)
+    prim = lambda x: -x * jnp.sin(x) - 2.0 * jnp.cos(x)  # noqa: E731
+    vol = (d_hi**3 - d_lo**3) / 3.0
+    exact = (prim(xh) - prim(xl)) / (k**3 * vol)
+    # Series of x^2 j1: x^3/3 - x^5/30 + x^7/840, integrated in s and divided by vol.
+    p = lambda n: (d_hi**n - d_lo**n) / n  # noqa: E731
+    series = (k * p(4) / 3.0 - k**3 * p(6) / 30.0 + k**5 * p(8) / 840.0) / vol
+    return jnp.where(small, series, exact)
+
+
+def j1_table(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):
+    """Table j1(k d) shaped [n_d, n_k].
+
+    With ``shell_width_mpc_h`` the kernel is averaged over each separation shell
+    [d - w/2, d + w/2] with the pair-count weight s^2, which is what a binned estimator
+    measures; without it j1 is taken at the bin centre (the paper's choice).
+    """
+    k = jnp.asarray(k_h_mpc, dtype=float)[None, :]
+    d = jnp.asarray(d_mpc_h, dtype=float)[:, None]
+    if shell_width_mpc_h is None:
+        return spherical_j1(k * d)
+    half = 0.5 * shell_width_mpc_h
+    return _shell_mean_j1(k, d - half, d + half)

@@ -1,0 +1,322 @@
+"""Survey descriptions: an immutable, validated container, presets and TOML files.
+
+A :class:`Survey` holds concrete numbers (it is never traced). The forecast functions
+take the traced part as a :class:`SurveyNumbers` pytree built by :func:`survey_numbers`,
+so that b, f, sigma_kappa, nbar, area and l_p can be differentiated and vmapped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._pytree import pytree_dataclass
+from .cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
+
+FULL_SKY_DEG2 = 4.0 * math.pi * (180.0 / math.pi) ** 2  # 41252.96 deg^2
+PRESETS = ("desi-bgs-lsst-y1",)
+
+
+class ConfigError(ValueError):
+    """A survey or cosmology input that cannot be used; the message names the field."""
+
+
+def _bad(field, value, why):
+    return ConfigError(f"survey field '{field}' = {value!r}: {why}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Survey:
+    """One survey: redshift bins and the per-bin tracer and noise numbers.
+
+    Units: nbar in (h/Mpc)^3, lengths in Mpc/h, area in deg^2. ``nbar_kappa`` is the
+    number density of the galaxies whose sizes give kappa (None: the same galaxies as
+    the Delta tracer).
+    """
+
+    name: str
+    z_edges: tuple[float, ...]
+    b: tuple[float, ...]
+    nbar_h3_mpc3: tuple[float, ...]
+    sigma_kappa: tuple[float, ...]
+    area_deg2: float
+    l_p_mpc_h: float
+    separations_mpc_h: tuple[float, ...]
+    nbar_kappa_h3_mpc3: tuple[float, ...] | None = None
+    description: str = ""
+
+    def __post_init__(self):
+        for name in ("z_edges", "b", "nbar_h3_mpc3", "sigma_kappa", "separations_mpc_h", "nbar_kappa_h3_mpc3"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            try:
+                arr = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise _bad(name, value, "must be a list of numbers") from None
+            if arr.ndim != 1 or arr.size == 0:
+                raise _bad(name, value, "must be a non-empty list of numbers")
+            if not np.all(np.isfinite(arr)):
+                raise _bad(name, value, "contains NaN or inf")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
+        for name in ("area_deg2", "l_p_mpc_h"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise _bad(name, value, "must be a finite number")
+            object.__setattr__(self, name, float(value))
+
+        z = np.asarray(self.z_edges)
+        if z.size < 2:
+            raise _bad("z_edges", self.z_edges, "need at least two edges")
+        if np.any(z < 0):
+            raise _bad("z_edges", self.z_edges, "edges must be >= 0")
+        if np.any(np.diff(z) <= 0):
+            raise _bad("z_edges", self.z_edges, "edges must be strictly increasing")
+        n_bins = z.size - 1
+        for name in ("b", "nbar_h3_mpc3", "sigma_kappa", "nbar_kappa_h3_mpc3"):
+            value = getattr(self, name)
+            if value is not None and len(value) != n_bins:
+                raise _bad(name, value, f"has {len(value)} entries but z_edges defines {n_bins} bins")
+        if any(v <= 0 for v in self.b):
+            raise _bad("b", self.b, "bias must be > 0")
+        if any(v <= 0 for v in self.nbar_h3_mpc3):
+            raise _bad("nbar_h3_mpc3", self.nbar_h3_mpc3, "number density must be > 0")
+        if self.nbar_kappa_h3_mpc3 is not None and any(v <= 0 for v in self.nbar_kappa_h3_mpc3):
+            raise _bad("nbar_kappa_h3_mpc3", self.nbar_kappa_h3_mpc3, "number density must be > 0")
+        if any(v < 0 for v in self.sigma_kappa):
+            raise _bad("sigma_kappa", self.sigma_kappa, "must be >= 0")
+        if not 0 < self.area_deg2 <= FULL_SKY_DEG2 * (1 + 1e-9):
+            raise _bad("area_deg2", self.area_deg2, f"must be > 0 and <= the full sky ({FULL_SKY_DEG2:.2f})")
+        if self.l_p_mpc_h <= 0:
+            raise _bad("l_p_mpc_h", self.l_p_mpc_h, "cell size must be > 0")
+        d = np.asarray(self.separations_mpc_h)
+        if np.any(d <= 0):
+            raise _bad("separations_mpc_h", self.separations_mpc_h, "separations must be > 0")
+        if np.any(np.diff(d) <= 0):
+            raise _bad("separations_mpc_h", self.separations_mpc_h, "separations must be strictly increasing")
+
+    @property
+    def n_bins(self) -> int:
+        return len(self.z_edges) - 1
+
+    @property
+    def z_mid(self) -> np.ndarray:
+        z = np.asarray(self.z_edges)
+        return 0.5 * (z[1:] + z[:-1])
+
+    def replace(self, **changes) -> "Survey":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@pytree_dataclass
+class SurveyNumbers:
+    """The traced survey inputs of the forecast, per redshift bin (area and l_p shared).
+
+    b, f, sigma_kappa, nbar_h3_mpc3, nbar_kappa_h3_mpc3: shape [n_bins].
+    area_deg2, l_p_mpc_h: scalars.
+    """
+
+    b: jax.Array
+    f: jax.Array
+    sigma_kappa: jax.Array
+    nbar_h3_mpc3: jax.Array
+    nbar_kappa_h3_mpc3: jax.Array
+    area_deg2: jax.Array
+    l_p_mpc_h: jax.Array
+
+
+def survey_numbers(survey: Survey, cosmo: Cosmology) -> SurveyNumbers:
+    """The survey's numbers as arrays, with f(z) at each bin centre from ``cosmo``."""
+    _, f = growth(cosmo, jnp.asarray(survey.z_mid))
+    nbar = jnp.asarray(survey.nbar_h3_mpc3)
+    nbar_k = nbar if survey.nbar_kappa_h3_mpc3 is None else jnp.asarray(survey.nbar_kappa_h3_mpc3)
+    return SurveyNumbers(
+        b=jnp.asarray(survey.b),
+        f=f,
+        sigma_kappa=jnp.asarray(survey.sigma_kappa),
+        nbar_h3_mpc3=nbar,
+        nbar_kappa_h3_mpc3=nbar_k,
+        area_deg2=jnp.asarray(survey.area_deg2),
+        l_p_mpc_h=jnp.asarray(survey.l_p_mpc_h),
+    )
+
+
+# ---------------------------------------------------------------- config files
+
+_SURVEY_KEYS = {
+    "name",
+    "description",
+    "preset",
+    "z_edges",
+    "area_deg2",
+    "l_p_mpc_h",
+    "sigma_kappa",
+    "separations_mpc_h",
+    "bias",
+    "bias_b0",
+    "nbar_h3_mpc3",
+    "nbar_kappa_h3_mpc3",
+    "dndz",
+    "cosmology",
+}
+_COSMO_KEYS = {"Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"}
+
+
+def _separations(value):
+    if isinstance(value, dict):
+        extra = set(value) - {"start", "stop", "step"}
+        if extra or len(value) != 3:
+            raise _bad("separations_mpc_h", value, "a table needs exactly the keys start, stop, step")
+        start, stop, step = (value[k] for k in ("start", "stop", "step"))
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)):
+            raise _bad("separations_mpc_h", value, "start, stop and step must be numbers")
+        if step <= 0 or stop < start:
+            raise _bad("separations_mpc_h", value, "need step > 0 and stop >= start")
+        n = int(round((stop - start) / step)) + 1
+        return tuple(float(start + i * step) for i in range(n))
+    return value
+
+
+def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np.ndarray:
+    """nbar per bin in (h/Mpc)^3 from dN/dz per deg^2 given as constant in slices.
+
+    Counts per deg^2 in each bin (the integral of the piecewise-constant dN/dz over the
+    bin) divided by the bin's comoving volume per deg^2 in ``cosmo``.
+    """
+    ze = np.asarray(dndz_z_edges, dtype=float)
+    dn = np.asarray(dndz_per_deg2, dtype=float)
+    if ze.ndim != 1 or dn.shape != (ze.size - 1,) or np.any(np.diff(ze) <= 0):
+        raise _bad("dndz", {"z_edges": list(ze), "per_deg2": list(dn)}, "need increasing z_edges and one value per slice")
+    if np.any(dn < 0) or not np.all(np.isfinite(dn)):
+        raise _bad("dndz.per_deg2", list(dn), "counts must be finite and >= 0")
+    zb = np.asarray(z_edges, dtype=float)
+    if zb[0] < ze[0] - 1e-12 or zb[-1] > ze[-1] + 1e-12:
+        raise _bad("dndz.z_edges", list(ze), f"must cover the survey bins {list(zb)}")
+    counts = []
+    for lo, hi in zip(zb[:-1], zb[1:]):
+        overlap = np.clip(np.minimum(hi, ze[1:]) - np.maximum(lo, ze[:-1]), 0.0, None)
+        counts.append(np.sum(overlap * dn))
+    vol = np.asarray(shell_volume_mpc3_h3(cosmo, jnp.asarray(zb[:-1]), jnp.asarray(zb[1:]), 1.0))
+    nbar = np.asarray(counts) / vol
+    if np.any(nbar <= 0):
+        raise _bad("dndz.per_deg2", list(dn), "gives zero galaxies in a survey bin")
+    return nbar
+
+
+def survey_from_dict(config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: str = "config") -> Survey:
+    """Build a :class:`Survey` from a parsed config; ``preset`` names a base to override."""
+    if not isinstance(config, dict):
+        raise ConfigError(f"{source}: expected a table of survey fields, got {type(config).__name__}")
+    unknown = sorted(set(config) - _SURVEY_KEYS)
+    if unknown:
+        raise ConfigError(f"{source}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(_SURVEY_KEYS))})")
+    config = dict(config)
+    if "preset" in config:
+        base = _preset_dict(config.pop("preset"))
+        base.update(config)
+        config = base
+    config.pop("cosmology", None)
+    for key in ("z_edges", "area_deg2", "l_p_mpc_h", "sigma_kappa", "separations_mpc_h"):
+        if key not in config:
+            raise ConfigError(f"{source}: missing required key {key!r}")
+    if ("bias" in config) == ("bias_b0" in config):
+        raise ConfigError(f"{source}: give exactly one of 'bias' (per bin) or 'bias_b0' (b = b0/D(z))")
+    if ("nbar_h3_mpc3" in config) == ("dndz" in config):
+        raise ConfigError(f"{source}: give exactly one of 'nbar_h3_mpc3' (per bin) or a [dndz] table")
+
+    z_edges = config["z_edges"]
+
+    if "bias_b0" in config:
+        b0 = config["bias_b0"]
+        if isinstance(b0, bool) or not isinstance(b0, (int, float)) or not b0 > 0:
+            raise _bad("bias_b0", b0, "must be a number > 0")
+        zb = _edges_or_raise(z_edges)
+        d, _ = growth(cosmo, jnp.asarray(0.5 * (zb[1:] + zb[:-1])))
+        bias = list(np.asarray(b0 / d))
+    else:
+        bias = config["bias"]
+    if "dndz" in config:
+        table = config["dndz"]
+        if not isinstance(table, dict) or set(table) != {"z_edges", "per_deg2"}:
+            raise _bad("dndz", table, "must be a table with exactly the keys z_edges and per_deg2")
+        nbar = list(nbar_from_dndz(cosmo, _edges_or_raise(z_edges), table["z_edges"], table["per_deg2"]))
+    else:
+        nbar = config["nbar_h3_mpc3"]
+    return Survey(
+        name=str(config.get("name", source)),
+        description=str(config.get("description", "")),
+        z_edges=z_edges,
+        b=bias,
+        nbar_h3_mpc3=nbar,
+        nbar_kappa_h3_mpc3=config.get("nbar_kappa_h3_mpc3"),
+        sigma_kappa=config["sigma_kappa"],
+        area_deg2=config["area_deg2"],
+        l_p_mpc_h=config["l_p_mpc_h"],
+        separations_mpc_h=_separations(config["separations_mpc_h"]),
+    )
+
+
+def _edges_or_raise(z_edges) -> np.ndarray:
+    try:
+        z = np.asarray(z_edges, dtype=float)
+    except (TypeError, ValueError):
+        raise _bad("z_edges", z_edges, "must be a list of numbers") from None
+    if z.ndim != 1 or z.size < 2 or not np.all(np.isfinite(z)) or np.any(z < 0) or np.any(np.diff(z) <= 0):
+        raise _bad("z_edges", z_edges, "need >= 2 finite, non-negative, strictly increasing edges")
+    return z
+
+
+def _preset_dict(name: str) -> dict:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r} (available: {', '.join(PRESETS)})")
+    text = resources.files("jaxdipole").joinpath(f"data/{name}.toml").read_text()
+    return tomllib.loads(text)
+
+
+def load_preset(name: str, cosmo: Cosmology = PLANCK18_PAPER) -> Survey:
+    """A built-in survey; b(z) and nbar(z) are derived with ``cosmo``."""
+    return survey_from_dict(_preset_dict(name), cosmo, source=f"preset {name!r}")
+
+
+def read_toml(path) -> dict:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {str(path)!r}: {exc.strerror}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"malformed TOML in {str(path)!r}: {exc}") from None
+
+
+def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
+    """The ``[cosmology]`` table of a config (absent: the paper's cosmology)."""
+    table = config.get("cosmology", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: 'cosmology' must be a table")
+    unknown = sorted(set(table) - _COSMO_KEYS)
+    if unknown:
+        raise ConfigError(f"{source}: unknown cosmology key {unknown[0]!r} (known: {', '.join(sorted(_COSMO_KEYS))})")
+    for key, value in table.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"cosmology field '{key}' = {value!r}: must be a number")
+    try:
+        return Cosmology(**{k: float(v) for k, v in table.items()})
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def load_config(path) -> tuple[Survey, Cosmology]:
+    """Survey and cosmology from a TOML file (see docs/conventions.md for the keys)."""
+    config = read_toml(path)
+    cosmo = cosmology_from_dict(config, source=str(path))
+    return survey_from_dict(config, cosmo, source=str(path)), cosmo
