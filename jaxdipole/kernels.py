@@ -23,7 +23,8 @@ class ForecastKernels:
     """Tables for one cosmology and binning. Shapes: n_bins, n_d separations, n_k nodes.
 
     d_mpc_h [n_d]; kgrid (nodes, weights) [n_k]; j1 [n_d, n_k]; p_mpc3_h3 [n_bins, n_k]
-    (linear P_m at each bin centre); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3 [n_bins].
+    (linear P_m at each bin centre); p_tail_mpc3_h3 [n_bins, n_tail] (the same at the
+    grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3 [n_bins].
     ``shell_width_mpc_h`` (static): None for the paper's convention (j1 at the bin
     centre, separation shells of width l_p in Xi_3), else the width of the separation
     shells, used for both the j1 average and Xi_3.
@@ -33,6 +34,7 @@ class ForecastKernels:
     kgrid: KGrid
     j1: jax.Array
     p_mpc3_h3: jax.Array
+    p_tail_mpc3_h3: jax.Array
     calH_h_mpc: jax.Array
     r_mpc_h: jax.Array
     vol_per_deg2_mpc3_h3: jax.Array
@@ -59,6 +61,7 @@ def make_kernels(
         kgrid=kgrid,
         j1=j1_table(k, d_mpc_h, shell_width_mpc_h),
         p_mpc3_h3=linear_power(cosmo, k[None, :], z_mid[:, None], power_table),
+        p_tail_mpc3_h3=linear_power(cosmo, kgrid.k_tail_h_mpc[None, :], z_mid[:, None], power_table, extrapolate=True),
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),

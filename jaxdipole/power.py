@@ -41,17 +41,32 @@ def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
     return PowerTable(ln_k=jnp.log(k), ln_p=jnp.log(p))
 
 
-def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None):
+def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, extrapolate: bool = False):
     """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, else the table.
 
-    The table is used as given (its amplitude is not renormalised to cosmo.sigma8) and
-    must cover the requested k: outside its range the result is NaN, never extrapolated.
+    The table is used as given (its amplitude is not renormalised to cosmo.sigma8).
+    Outside its k range the result is NaN unless ``extrapolate``, which continues
+    ln P linearly in ln k from the table's last decade at high k (first at low k); the
+    forecast asks for that only at the ultraviolet tail nodes of Xi_2 (quadrature.py).
     """
     if table is None:
         return linear_power_eh(cosmo, k_h_mpc, z)
-    k = jnp.asarray(k_h_mpc, dtype=float)
-    ln_p = interpax.interp1d(jnp.log(k), table.ln_k, table.ln_p, method="cubic2", extrap=False)
+    lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
+    ln_p = interpax.interp1d(lnk, table.ln_k, table.ln_p, method="cubic2", extrap=False)
+    if extrapolate:
+        ln_p = jnp.where(lnk > table.ln_k[-1], _edge_power_law(table, lnk, -1), ln_p)
+        ln_p = jnp.where(lnk < table.ln_k[0], _edge_power_law(table, lnk, 0), ln_p)
     return jnp.exp(ln_p) * growth_factor(cosmo, z) ** 2
+
+
+def _edge_power_law(table: PowerTable, lnk, end):
+    """ln P continued as a power law fitted across the last ln 10 of the table at ``end``."""
+    ln_k, ln_p = table.ln_k, table.ln_p
+    k_end = ln_k[end]
+    k_in = k_end - jnp.log(10.0) if end == -1 else k_end + jnp.log(10.0)
+    p_in = jnp.interp(k_in, ln_k, ln_p)
+    slope = (ln_p[end] - p_in) / (k_end - k_in)
+    return ln_p[end] + slope * (lnk - k_end)
 
 
 def camb_power_table(cosmo: Cosmology, k_min_h_mpc=1e-5, k_max_h_mpc=20.0, n_k=800) -> PowerTable:

@@ -5,8 +5,16 @@ smooth and j1 oscillating with period 2 pi / d in k. The rule here is composite
 Gauss-Legendre: panels uniform in ln k below ``k_lin`` (where k d_max < ~3 and nothing
 oscillates) and panels of fixed width ``dk_panel`` in k above it, so that every panel
 holds at most about one period of j1(k d_max) and ``nodes_per_panel`` Gauss points
-integrate it to ~1e-10. The range [k_min, k_max] = [1e-5, 10] h/Mpc loses < 1e-6 of
-every integral here (checked against scipy quad to k = 60 h/Mpc in the tests).
+integrate it to ~1e-10. The range [k_min, k_max] = [1e-5, 10] h/Mpc loses < 3e-5 of
+the signal integral and < 1e-6 of the Xi_1 and Xi_4 integrals.
+
+One integral is ultraviolet-sensitive: the diagonal of Xi_2, int dk k^2 P j1(kd)^2,
+whose integrand tends to P(k)/(2 d^2) (j1^2 -> cos^2(kd)/(kd)^2 averages to
+1/(2 k^2 d^2)), so a cut at 10 h/Mpc loses 2e-3 of it. The grid therefore carries
+``tail`` nodes, Gauss-Legendre in ln k on [k_max, k_tail_max], where the j1 j1 product
+is replaced by that oscillation average delta_dd' / (2 k^2 d^2); the off-diagonal
+remainder oscillates as cos(k (d - d')) and is below 1e-5. Tested against scipy
+quad to k = 60 h/Mpc.
 """
 
 from __future__ import annotations
@@ -24,6 +32,8 @@ class KGrid:
 
     k_h_mpc: jax.Array
     w: jax.Array
+    k_tail_h_mpc: jax.Array
+    w_tail: jax.Array
 
 
 def make_kgrid(
@@ -33,6 +43,8 @@ def make_kgrid(
     n_log_panels: int = 24,
     dk_panel_h_mpc: float = 0.02,
     nodes_per_panel: int = 8,
+    k_tail_max_h_mpc: float = 1e3,
+    n_tail: int = 48,
 ) -> KGrid:
     """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk (see module docstring)."""
     if not 0 < k_min_h_mpc < k_lin_h_mpc < k_max_h_mpc:
@@ -52,7 +64,17 @@ def make_kgrid(
     for lo, hi in zip(edges[:-1], edges[1:]):
         ks.append(0.5 * (hi - lo) * (x + 1) + lo)
         ws.append(0.5 * (hi - lo) * wx)
-    return KGrid(k_h_mpc=jnp.asarray(np.concatenate(ks)), w=jnp.asarray(np.concatenate(ws)))
+    if not k_tail_max_h_mpc > k_max_h_mpc:
+        raise ValueError(f"k-grid: need k_tail_max ({k_tail_max_h_mpc}) > k_max ({k_max_h_mpc})")
+    xt, wt = np.polynomial.legendre.leggauss(n_tail)
+    lo, hi = np.log(k_max_h_mpc), np.log(k_tail_max_h_mpc)
+    k_tail = np.exp(0.5 * (hi - lo) * (xt + 1) + lo)
+    return KGrid(
+        k_h_mpc=jnp.asarray(np.concatenate(ks)),
+        w=jnp.asarray(np.concatenate(ws)),
+        k_tail_h_mpc=jnp.asarray(k_tail),
+        w_tail=jnp.asarray(0.5 * (hi - lo) * wt * k_tail),
+    )
 
 
 def spherical_j1(x):
@@ -65,23 +87,25 @@ def spherical_j1(x):
     return jnp.where(small, series, exact)
 
 
+_SHELL_X, _SHELL_W = np.polynomial.legendre.leggauss(8)
+
+
 def _shell_mean_j1(k, d_lo, d_hi):
     """<j1(k s)> over the shell d_lo < s < d_hi with weight s^2.
 
-    Uses int x^2 j1(x) dx = -x sin x - 2 cos x, and its series where the two ends are
-    too close to 0 for the difference to be accurate in float64.
+    Where the shell spans more than one radian (k (d_hi - d_lo) > 1) this uses
+    int x^2 j1(x) dx = -x sin x - 2 cos x; narrower, that difference cancels
+    catastrophically, and 8-point Gauss-Legendre over the shell is exact to ~1e-15.
     """
-    x_lo, x_hi = k * d_lo, k * d_hi
-    small = x_hi < 0.1
-    xl = jnp.where(small, 1.0, x_lo)
-    xh = jnp.where(small, 2.0, x_hi)
     prim = lambda x: -x * jnp.sin(x) - 2.0 * jnp.cos(x)  # noqa: E731
     vol = (d_hi**3 - d_lo**3) / 3.0
-    exact = (prim(xh) - prim(xl)) / (k**3 * vol)
-    # Series of x^2 j1: x^3/3 - x^5/30 + x^7/840, integrated in s and divided by vol.
-    p = lambda n: (d_hi**n - d_lo**n) / n  # noqa: E731
-    series = (k * p(4) / 3.0 - k**3 * p(6) / 30.0 + k**5 * p(8) / 840.0) / vol
-    return jnp.where(small, series, exact)
+    wide = k * (d_hi - d_lo) > 1.0
+    ks = jnp.where(wide, k, 1.0)
+    exact = (prim(ks * d_hi) - prim(ks * d_lo)) / (ks**3 * vol)
+    s_nodes = d_lo[..., None] + 0.5 * (d_hi - d_lo)[..., None] * (_SHELL_X + 1.0)  # [n_d, 1, 8]
+    w_nodes = 0.5 * (d_hi - d_lo)[..., None] * _SHELL_W
+    narrow = jnp.sum(w_nodes * s_nodes**2 * spherical_j1(k[..., None] * s_nodes), axis=-1) / vol
+    return jnp.where(wide, exact, narrow)
 
 
 def j1_table(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):

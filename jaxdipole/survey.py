@@ -29,6 +29,8 @@ class ConfigError(ValueError):
 
 
 def _bad(field, value, why):
+    if isinstance(value, tuple):
+        value = list(value)
     return ConfigError(f"survey field '{field}' = {value!r}: {why}")
 
 

@@ -1,0 +1,26 @@
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import jaxdipole as jd  # noqa: E402
+from jaxdipole.forecast import forecast  # noqa: E402
+from jaxdipole.survey import load_preset  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def cosmo():
+    return jd.PLANCK18_PAPER
+
+
+@pytest.fixture(scope="session")
+def preset(cosmo):
+    return load_preset("desi-bgs-lsst-y1", cosmo)
+
+
+@pytest.fixture(scope="session")
+def preset_forecast(preset, cosmo):
+    """(result, numbers, kernels) for the preset with the cell model."""
+    return forecast(preset, cosmo, noise="cell")

@@ -1,0 +1,127 @@
+import math
+
+import numpy as np
+import pytest
+
+import jaxdipole as jd
+from jaxdipole.survey import ConfigError, Survey, load_config, load_preset, nbar_from_dndz
+
+GOOD = dict(
+    name="t",
+    z_edges=[0.1, 0.2, 0.3],
+    b=[1.5, 1.6],
+    nbar_h3_mpc3=[1e-2, 1e-3],
+    sigma_kappa=[0.4, 0.4],
+    area_deg2=1000.0,
+    l_p_mpc_h=4.0,
+    separations_mpc_h=[10.0, 20.0],
+)
+
+
+def test_preset_numbers(preset, cosmo):
+    assert preset.z_edges == (0.1, 0.2, 0.3, 0.4, 0.5)
+    assert preset.area_deg2 == 5900.0 and preset.l_p_mpc_h == 4.0
+    assert len(preset.separations_mpc_h) == 31 and preset.separations_mpc_h[-1] == 310.0
+    # nbar independently: counts per deg^2 over the shell volume per deg^2, with distances
+    # from CAMB if present, else from this package's background.
+    counts = np.array([3074, 1909, 732, 120]) * 0.1
+    z = np.array(preset.z_edges)
+    camb = pytest.importorskip("camb")
+    from jaxdipole.power import camb_params
+
+    r = camb.get_background(camb_params(cosmo)).comoving_radial_distance(z) * cosmo.h
+    vol = (4 * np.pi / 3) * (r[1:] ** 3 - r[:-1] ** 3) / (4 * np.pi * (180 / np.pi) ** 2)
+    np.testing.assert_allclose(preset.nbar_h3_mpc3, counts / vol, rtol=1e-6)
+    # physics.md's rough values 1.9e-2, 4.8e-3, 1.0e-3, 1.2e-4
+    np.testing.assert_allclose(preset.nbar_h3_mpc3, [1.9e-2, 4.8e-3, 1.0e-3, 1.2e-4], rtol=0.06)
+    d = np.asarray(jd.growth_factor(cosmo, np.array([0.15, 0.25, 0.35, 0.45])))
+    np.testing.assert_allclose(preset.b, 1.34 / d, rtol=1e-12)
+
+
+def test_nbar_from_dndz_partial_overlap(cosmo):
+    # A bin straddling two slices gets the integral of the step function.
+    got = nbar_from_dndz(cosmo, [0.15, 0.25], [0.1, 0.2, 0.3], [1000.0, 2000.0])
+    vol = float(jd.shell_volume_mpc3_h3(cosmo, 0.15, 0.25, 1.0))
+    assert math.isclose(got[0], (0.05 * 1000 + 0.05 * 2000) / vol, rel_tol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "field,value,match",
+    [
+        ("z_edges", [0.3, 0.2, 0.1], "z_edges"),
+        ("z_edges", [-0.1, 0.2, 0.3], "z_edges"),
+        ("area_deg2", 0.0, "area_deg2"),
+        ("area_deg2", 50000.0, "area_deg2"),
+        ("area_deg2", float("nan"), "area_deg2"),
+        ("nbar_h3_mpc3", [1e-2, -1.0], "nbar_h3_mpc3"),
+        ("nbar_h3_mpc3", [1e-2, float("nan")], "nbar_h3_mpc3"),
+        ("sigma_kappa", [0.4, -0.1], "sigma_kappa"),
+        ("sigma_kappa", [0.4], "sigma_kappa"),
+        ("l_p_mpc_h", -4.0, "l_p_mpc_h"),
+        ("separations_mpc_h", [0.0, 10.0], "separations_mpc_h"),
+        ("separations_mpc_h", [20.0, 10.0], "separations_mpc_h"),
+        ("b", [1.0, 1.0, 1.0], "'b'"),
+        ("nbar_kappa_h3_mpc3", [0.0, 1.0], "nbar_kappa"),
+    ],
+)
+def test_bad_fields_are_named(field, value, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        Survey(**{**GOOD, field: value})
+    assert repr(value)[:4] in str(err.value) or "nan" in str(err.value)
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return p
+
+
+def test_toml_overrides_preset(tmp_path):
+    s, c = load_config(_write(tmp_path, 'preset = "desi-bgs-lsst-y1"\narea_deg2 = 1000.0\n[cosmology]\nh = 0.7\n'))
+    assert s.area_deg2 == 1000.0 and c.h == 0.7 and s.n_bins == 4
+
+
+def test_toml_full_file(tmp_path):
+    s, _ = load_config(
+        _write(
+            tmp_path,
+            """
+z_edges = [0.1, 0.3]
+bias = [1.5]
+nbar_h3_mpc3 = [1e-3]
+sigma_kappa = [0.3]
+area_deg2 = 100
+l_p_mpc_h = 5
+separations_mpc_h = [10, 20, 40]
+""",
+        )
+    )
+    assert s.b == (1.5,) and s.l_p_mpc_h == 5.0
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ('preset = "nope"', "unknown preset 'nope'"),
+        ('preset = "desi-bgs-lsst-y1"\nareaa = 3', "unknown key 'areaa'"),
+        ("z_edges = [0.1, ", "malformed TOML"),
+        ('preset = "desi-bgs-lsst-y1"\narea_deg2 = "big"', "area_deg2"),
+        ('preset = "desi-bgs-lsst-y1"\n[cosmology]\nh = -1.0', "'h'"),
+        ('preset = "desi-bgs-lsst-y1"\n[cosmology]\nomega = 1.0', "unknown cosmology key 'omega'"),
+        ('preset = "desi-bgs-lsst-y1"\nbias = [1, 2, 3, 4]', "exactly one of 'bias'"),
+        ('preset = "desi-bgs-lsst-y1"\nseparations_mpc_h = {start = 10, stop = 5, step = 1}', "separations_mpc_h"),
+    ],
+)
+def test_bad_toml(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config(_write(tmp_path, text))
+
+
+def test_missing_file():
+    with pytest.raises(ConfigError, match="cannot read config file"):
+        load_config("/nonexistent/x.toml")
+
+
+def test_unknown_preset():
+    with pytest.raises(ConfigError, match="unknown preset"):
+        load_preset("desi")

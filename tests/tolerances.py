@@ -1,0 +1,24 @@
+"""Named tolerances, one per checked quantity, with the reason for each."""
+
+# Background vs CAMB 2.0.5 (same radiation content, massless neutrinos): the quadrature is
+# exact to 1e-9; the issue asks for 1e-4.
+DISTANCE_VS_CAMB = 1e-6
+# Growth: RK4 with 400 steps vs CAMB's sigma8(z) ratios and f sigma8 (scale-averaged
+# over the 8 Mpc/h top hat, where baryons lag CDM slightly): measured 1e-6 (D), 2.4e-5 (f).
+GROWTH_D_VS_CAMB = 1e-5
+GROWTH_F_VS_CAMB = 1e-4
+# sigma_8 of the returned EH spectrum, by scipy quad: normalisation integral converged.
+SIGMA8 = 1e-6
+# k-integrals vs the adaptive quad reference (tests/reference.py), relative per element.
+# Elements whose correlation |C_ij|/sqrt(C_ii C_jj) is below FLOOR_CORR are compared on the
+# scale FLOOR_CORR sqrt(C_ii C_jj) instead, i.e. to 1e-5 in correlation units: far
+# off-diagonal Xi_2 elements are ~1e-4 of the diagonal and lose ~0.4% of themselves to
+# the k_max = 10 h/Mpc cut (their tail oscillates as cos(k (d - d')) and is not in the
+# grid's tail nodes), which moves no S/N by more than 1e-7.
+SIGNAL_VS_QUAD = 1e-4
+COV_VS_QUAD = 1e-4
+FLOOR_CORR = 0.1
+# Scaling laws hold to rounding.
+EXACT = 1e-10
+# Autodiff vs central finite differences (step 1e-4 relative, error ~ h^2 ~ 1e-8 plus rounding).
+GRAD_VS_FD = 1e-5
