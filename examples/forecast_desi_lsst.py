@@ -1,0 +1,40 @@
+"""The DESI BGS x LSST Y1 forecast through the Python API, as in a notebook.
+
+    python examples/forecast_desi_lsst.py [OUTDIR]
+
+Builds the preset survey, runs both kappa noise models, prints the per-bin S/N beside
+the paper's, changes one survey number at fixed cosmology (the fast path), and writes
+the same figures as ``jaxdipole forecast``.
+"""
+
+import dataclasses
+import sys
+
+import jaxdipole as jd
+from jaxdipole.forecast import forecast, forecast_from_kernels
+from jaxdipole.plots import write_forecast_figures
+from jaxdipole.report import PAPER_SNR
+from jaxdipole.survey import load_preset
+
+
+def main(outdir="example_out"):
+    cosmo = jd.PLANCK18_PAPER
+    survey = load_preset("desi-bgs-lsst-y1", cosmo)
+    paper = PAPER_SNR[survey.name]
+    for noise in ("cell", "galaxy"):
+        result, numbers, kern = forecast(survey, cosmo, noise=noise)
+        print(f"{noise:>6}: S/N per bin", [round(float(s), 2) for s in result.snr_bins], "paper", list(paper))
+    # Same cosmology, a survey twice the overlap area: only the numbers change, no retrace.
+    bigger = forecast_from_kernels(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), kern, noise="galaxy")
+    print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
+    result, numbers, kern = forecast(survey, cosmo, noise="cell")
+    import pathlib
+
+    pathlib.Path(outdir).mkdir(parents=True, exist_ok=True)
+    paths = write_forecast_figures(outdir, kern.d_mpc_h.__array__(), result, survey.z_edges)
+    print("figures:", ", ".join(map(str, paths)))
+    return result
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:2])

@@ -1,0 +1,97 @@
+"""Per-bin summary of a forecast: the printed table and the files written by the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+# Ye et al. (2025) Sec. 4: total S/N per bin for the desi-bgs-lsst-y1 set-up (cell model).
+PAPER_SNR = {"desi-bgs-lsst-y1": (12.98, 12.97, 12.66, 10.41)}
+
+
+def summary_rows(survey, numbers, kern, result) -> list[dict]:
+    d = np.asarray(kern.d_mpc_h)
+    snr_d = np.asarray(result.snr_d)
+    vol = np.asarray(kern.vol_per_deg2_mpc3_h3) * survey.area_deg2
+    paper = PAPER_SNR.get(survey.name)
+    rows = []
+    for i in range(survey.n_bins):
+        nbar = float(numbers.nbar_h3_mpc3[i])
+        rows.append(
+            {
+                "z_lo": survey.z_edges[i],
+                "z_hi": survey.z_edges[i + 1],
+                "b": float(numbers.b[i]),
+                "f": float(numbers.f[i]),
+                "nbar_h3_mpc3": nbar,
+                "nbar_lp3": nbar * survey.l_p_mpc_h**3,
+                "sigma_kappa": float(numbers.sigma_kappa[i]),
+                "volume_gpc3_h3": float(vol[i]) / 1e9,
+                "peak_snr": float(snr_d[i].max()),
+                "peak_d_mpc_h": float(d[snr_d[i].argmax()]),
+                "total_snr": float(result.snr_bins[i]),
+                "paper_total_snr": None if paper is None else paper[i],
+            }
+        )
+    return rows
+
+
+def format_table(rows, combined, noise) -> str:
+    head = (
+        f"{'z range':>11} {'b':>5} {'f':>5} {'nbar[h3/Mpc3]':>13} {'nbar*lp^3':>9} {'sig_k':>5} "
+        f"{'V[Gpc3/h3]':>10} {'peak S/N':>8} {'at d':>5} {'total S/N':>9} {'paper':>6}"
+    )
+    lines = [f"Doppler magnification dipole forecast, kappa noise model '{noise}'", head, "-" * len(head)]
+    for r in rows:
+        paper = "" if r["paper_total_snr"] is None else f"{r['paper_total_snr']:6.2f}"
+        lines.append(
+            f"{r['z_lo']:5.2f}-{r['z_hi']:<5.2f} {r['b']:5.2f} {r['f']:5.3f} {r['nbar_h3_mpc3']:13.3e} "
+            f"{r['nbar_lp3']:9.3f} {r['sigma_kappa']:5.2f} {r['volume_gpc3_h3']:10.3f} {r['peak_snr']:8.2f} "
+            f"{r['peak_d_mpc_h']:5.0f} {r['total_snr']:9.2f} {paper:>6}"
+        )
+    lines.append(f"all bins combined: S/N = {combined:.2f}")
+    if any(r["paper_total_snr"] is not None for r in rows):
+        lines.append("paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see README)")
+    return "\n".join(lines)
+
+
+def write_outputs(outdir, survey, cosmo, noise, rows, result, kern) -> list[Path]:
+    """forecast.json (inputs, table, S/N), forecast.csv (table), forecast.npz (arrays)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "survey": survey.name,
+        "noise_model": noise,
+        "cosmology": {k: float(getattr(cosmo, k)) for k in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff")},
+        "area_deg2": survey.area_deg2,
+        "l_p_mpc_h": survey.l_p_mpc_h,
+        "separations_mpc_h": list(survey.separations_mpc_h),
+        "bins": rows,
+        "total_snr_combined": float(result.snr_all),
+        "snr_d": np.asarray(result.snr_d).tolist(),
+        "xi_dipole": np.asarray(result.xi).tolist(),
+    }
+    paths = [outdir / "forecast.json", outdir / "forecast.csv", outdir / "forecast.npz"]
+    paths[0].write_text(json.dumps(meta, indent=1))
+    keys = list(rows[0])
+    with open(paths[1], "w") as fh:
+        fh.write(",".join(keys) + "\n")
+        for r in rows:
+            fh.write(",".join("" if r[k] is None else repr(r[k]) for k in keys) + "\n")
+    t = result.terms
+    np.savez(
+        paths[2],
+        d_mpc_h=np.asarray(kern.d_mpc_h),
+        z_edges=np.asarray(survey.z_edges),
+        xi=np.asarray(result.xi),
+        cov=np.asarray(result.cov),
+        xi1=np.asarray(t.xi1),
+        xi2=np.asarray(t.xi2),
+        xi3=np.asarray(t.xi3),
+        xi4=np.asarray(t.xi4),
+        snr_d=np.asarray(result.snr_d),
+        snr_bins=np.asarray(result.snr_bins),
+    )
+    return paths

@@ -1,0 +1,68 @@
+import json
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxdipole.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_forecast_writes_everything(tmp_path, capsys):
+    assert main(["forecast", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "12.98" in out and "all bins combined" in out
+    meta = json.loads((tmp_path / "forecast.json").read_text())
+    assert meta["noise_model"] == "cell" and len(meta["bins"]) == 4
+    arrays = np.load(tmp_path / "forecast.npz")
+    assert arrays["cov"].shape == (4, 31, 31) and arrays["xi1"].shape == (4, 31, 31)
+    for name in ("signal.png", "snr.png", "covariance_bin0.png", "covariance_diagonals.png", "forecast.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+    snr = [b["total_snr"] for b in meta["bins"]]
+    np.testing.assert_allclose(snr, arrays["snr_bins"], rtol=1e-12)
+
+
+def test_galaxy_model_and_config(tmp_path, capsys):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('preset = "desi-bgs-lsst-y1"\narea_deg2 = 1475.0\n')
+    assert main(["forecast", "--config", str(cfg), "--noise", "galaxy", "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    quarter = json.loads((tmp_path / "o" / "forecast.json").read_text())["total_snr_combined"]
+    assert main(["forecast", "--noise", "galaxy", "--out", str(tmp_path / "p"), "--no-figures"]) == 0
+    full = json.loads((tmp_path / "p" / "forecast.json").read_text())["total_snr_combined"]
+    assert abs(full / quarter - 2.0) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["forecast", "--preset", "nope"], "unknown preset 'nope'"),
+        (["forecast", "--config", "/no/such.toml"], "cannot read config file"),
+        (["forecast", "--shell-width", "-3"], "--shell-width"),
+    ],
+)
+def test_user_errors_have_no_traceback(args, needle, tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "jaxdipole.cli", *args, "--out", str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bad_toml_value_no_traceback(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('preset = "desi-bgs-lsst-y1"\nsigma_kappa = [0.4, 0.4, -1, 0.4]\n')
+    proc = subprocess.run(
+        [sys.executable, "-m", "jaxdipole.cli", "forecast", "--config", str(cfg)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and "sigma_kappa" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_example_runs(tmp_path):
+    mod = runpy.run_path(str(ROOT / "examples" / "forecast_desi_lsst.py"))
+    result = mod["main"](str(tmp_path))
+    assert np.all(np.asarray(result.snr_bins) > 5)
+    assert (tmp_path / "signal.png").exists()
