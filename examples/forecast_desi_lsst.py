@@ -11,7 +11,7 @@ import dataclasses
 import sys
 
 import jaxdipole as jd
-from jaxdipole.forecast import forecast, forecast_from_kernels
+from jaxdipole.forecast import forecast, forecast_from_integrals
 from jaxdipole.plots import write_forecast_figures
 from jaxdipole.report import PAPER_SNR
 from jaxdipole.survey import load_preset
@@ -25,7 +25,7 @@ def main(outdir="example_out"):
         result, numbers, kern = forecast(survey, cosmo, noise=noise)
         print(f"{noise:>6}: S/N per bin", [round(float(s), 2) for s in result.snr_bins], "paper", list(paper))
     # Same cosmology, a survey twice the overlap area: only the numbers change, no retrace.
-    bigger = forecast_from_kernels(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), kern, noise="galaxy")
+    bigger = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), kern, noise="galaxy")
     print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
     result, numbers, kern = forecast(survey, cosmo, noise="cell")
     import pathlib

@@ -26,11 +26,10 @@ They agree when nbar_kappa l_p^3 = 1.
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ._pytree import pytree_dataclass
-from .kernels import ForecastKernels
+from .kernels import ForecastIntegrals
 from .signal import doppler_prefactor
 from .survey import SurveyNumbers
 
@@ -61,40 +60,19 @@ def kappa_noise_power(numbers: SurveyNumbers, noise: str):
     raise ValueError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
 
 
-def _kk_integral(kern: ForecastKernels, g, g_tail):
-    """int dk g(k) j1(k d) j1(k d') -> [n_bins, n_d, n_d], for g on the grid [n_bins, n_k]
-    and on its tail nodes [n_bins, n_tail].
-
-    Past k_max the product j1 j1 is replaced by its oscillation average
-    delta_dd' / (2 k^2 d^2) (quadrature.py); with shell-averaged kernels it falls as
-    k^-4 instead and the tail is dropped.
-    """
-    jw = kern.j1[None, :, :] * (kern.kgrid.w * g)[:, None, :]
-    body = jw @ kern.j1.T
-    if kern.shell_width_mpc_h is not None:
-        return body
-    tail = jnp.sum(kern.kgrid.w_tail * g_tail / kern.kgrid.k_tail_h_mpc**2, axis=-1)  # [n_bins]
-    d = kern.d_mpc_h
-    return body + tail[:, None, None] * jnp.diag(0.5 / d**2)[None]
-
-
-def covariance_terms(numbers: SurveyNumbers, kern: ForecastKernels, noise: str = "cell") -> CovarianceTerms:
+def covariance_terms(numbers: SurveyNumbers, kern: ForecastIntegrals, noise: str = "cell") -> CovarianceTerms:
     """Xi_1..Xi_4 per bin (module docstring; paper Eqs. cov1-cov3)."""
     b, f = numbers.b, numbers.f
     vol = kern.vol_per_deg2_mpc3_h3 * numbers.area_deg2
     amp2 = (doppler_prefactor(kern) * f * kern.calH_h_mpc) ** 2
     n_kappa = kappa_noise_power(numbers, noise)
-    k, p = kern.kgrid.k_h_mpc, kern.p_mpc3_h3
-    kt, pt = kern.kgrid.k_tail_h_mpc, kern.p_tail_mpc3_h3
     bcol = lambda x: x[:, None, None]  # noqa: E731
 
-    xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * _kk_integral(kern, p**2, pt**2)
-    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7)) * _kk_integral(
-        kern, k**2 * p, kt**2 * pt
-    )
+    xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * kern.i_pp
+    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7)) * kern.i_k2p
     width = numbers.l_p_mpc_h if kern.shell_width_mpc_h is None else kern.shell_width_mpc_h
     d = kern.d_mpc_h
     diag = 3.0 / (4.0 * np.pi * width * d**2)  # [n_d]
     xi3 = bcol(n_kappa / (vol * numbers.nbar_h3_mpc3)) * (diag[:, None] * np.eye(d.shape[0]))[None]
-    xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * _kk_integral(kern, p, pt)
+    xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * kern.i_p
     return CovarianceTerms(xi1=xi1, xi2=xi2, xi3=xi3, xi4=xi4)

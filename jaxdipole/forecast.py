@@ -1,7 +1,7 @@
 """The forecast pipeline: kernels, signal, covariance and S/N as one jit-compiled function.
 
 Two entry points, both pure:
-- :func:`forecast_from_kernels` (numbers, kernels): the fast path at fixed cosmology;
+- :func:`forecast_from_integrals` (numbers, integrals): the fast path at fixed cosmology;
 - :func:`forecast_from_cosmology` (cosmo, numbers, geometry, kgrid): rebuilds the
   kernels and f(z) from the cosmology, so it is differentiable in cosmology too.
 Static options (noise model, Xi_4, shell width, whether a power table is used) are
@@ -19,7 +19,7 @@ import jax.numpy as jnp
 from ._pytree import pytree_dataclass
 from .cosmology import Cosmology, growth_rate
 from .covariance import NOISE_MODELS, CovarianceTerms, covariance_terms
-from .kernels import ForecastKernels, make_kernels
+from .kernels import ForecastIntegrals, integrate_kernels, make_kernels
 from .power import PowerTable
 from .quadrature import KGrid, make_kgrid
 from .signal import xi_dipole
@@ -45,8 +45,8 @@ def _check_noise(noise):
 
 
 @partial(jax.jit, static_argnames=("noise", "kappa_shot"))
-def forecast_from_kernels(numbers: SurveyNumbers, kern: ForecastKernels, noise="cell", kappa_shot=False):
-    """Signal, covariance and S/N for fixed kernels (fixed cosmology)."""
+def forecast_from_integrals(numbers: SurveyNumbers, kern: ForecastIntegrals, noise="cell", kappa_shot=False):
+    """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
     xi = xi_dipole(numbers, kern)
     terms = covariance_terms(numbers, kern, noise)
     cov = terms.total(kappa_shot)
@@ -70,11 +70,16 @@ def forecast_from_cosmology(
     f_from_cosmology=True,
 ):
     """The full forecast from the cosmology; f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
-    kern = make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h)
+    kern = integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
     if f_from_cosmology:
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
         numbers = dataclasses.replace(numbers, f=growth_rate(cosmo, z_mid))
-    return forecast_from_kernels(numbers, kern, noise=noise, kappa_shot=kappa_shot)
+    return forecast_from_integrals(numbers, kern, noise=noise, kappa_shot=kappa_shot)
+
+
+@partial(jax.jit, static_argnames=("shell_width_mpc_h",))
+def _integrals(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h=None):
+    return integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
 
 
 def forecast(
@@ -85,13 +90,13 @@ def forecast(
     kgrid: KGrid | None = None,
     power_table: PowerTable | None = None,
     shell_width_mpc_h: float | None = None,
-) -> tuple[ForecastResult, SurveyNumbers, ForecastKernels]:
-    """Convenience wrapper: the forecast for a :class:`Survey`, with its numbers and kernels."""
+) -> tuple[ForecastResult, SurveyNumbers, ForecastIntegrals]:
+    """Convenience wrapper: the forecast for a :class:`Survey`, with its numbers and k-integrals."""
     _check_noise(noise)
     kgrid = make_kgrid() if kgrid is None else kgrid
     numbers = survey_numbers(survey, cosmo)
-    kern = jax.jit(make_kernels, static_argnames=("shell_width_mpc_h",))(
+    kern = _integrals(
         cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), kgrid, power_table,
         shell_width_mpc_h=shell_width_mpc_h,
     )
-    return forecast_from_kernels(numbers, kern, noise=noise, kappa_shot=kappa_shot), numbers, kern
+    return forecast_from_integrals(numbers, kern, noise=noise, kappa_shot=kappa_shot), numbers, kern

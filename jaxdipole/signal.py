@@ -17,22 +17,16 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from .kernels import ForecastKernels
+from .kernels import ForecastIntegrals
 from .survey import SurveyNumbers
 
 
-def doppler_prefactor(kern: ForecastKernels):
+def doppler_prefactor(kern: ForecastIntegrals):
     """1 - 1/(calH r) per bin (dimensionless; negative at low z)."""
     return 1.0 - 1.0 / (kern.calH_h_mpc * kern.r_mpc_h)
 
 
-def velocity_integral(kern: ForecastKernels):
-    """I_nu(d) = int dk k P_m(k) j1(k d), shape [n_bins, n_d], in (Mpc/h)^2."""
-    g = kern.kgrid.w * kern.kgrid.k_h_mpc * kern.p_mpc3_h3  # [n_bins, n_k]
-    return g @ kern.j1.T
-
-
-def xi_dipole(numbers: SurveyNumbers, kern: ForecastKernels):
+def xi_dipole(numbers: SurveyNumbers, kern: ForecastIntegrals):
     """xi_dip(d) per bin, shape [n_bins, n_d] (dimensionless). Linear in b."""
     amp = doppler_prefactor(kern) * numbers.f * kern.calH_h_mpc * (numbers.b + 0.6 * numbers.f)
-    return amp[:, None] * velocity_integral(kern) / (2.0 * np.pi**2)
+    return amp[:, None] * kern.i_nu / (2.0 * np.pi**2)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxdipole as jd
-from jaxdipole.forecast import forecast_from_cosmology, forecast_from_kernels
+from jaxdipole.forecast import forecast_from_cosmology, forecast_from_integrals
 from jaxdipole.quadrature import make_kgrid
 from tolerances import GRAD_VS_FD
 
@@ -36,7 +36,7 @@ def _with(numbers, field, value):
 @pytest.mark.parametrize("field", FIELDS)
 def test_grad_total_snr_matches_fd(preset_forecast, field, noise):
     _, numbers, kern = preset_forecast
-    fun = lambda v: forecast_from_kernels(_with(numbers, field, v), kern, noise=noise).snr_all  # noqa: E731
+    fun = lambda v: forecast_from_integrals(_with(numbers, field, v), kern, noise=noise).snr_all  # noqa: E731
     x = getattr(numbers, field)
     g = np.asarray(jax.grad(fun)(x))
     assert np.all(np.isfinite(g))
@@ -48,7 +48,7 @@ def test_grad_total_snr_matches_fd(preset_forecast, field, noise):
 def test_jacfwd_covariance_matches_fd(preset_forecast, field, noise):
     _, numbers, kern = preset_forecast
     # One bin's covariance keeps the Jacobian small; per-bin fields enter bin 1 only.
-    fun = lambda v: forecast_from_kernels(_with(numbers, field, v), kern, noise=noise).cov[1]  # noqa: E731
+    fun = lambda v: forecast_from_integrals(_with(numbers, field, v), kern, noise=noise).cov[1]  # noqa: E731
     x = getattr(numbers, field)
     jac = np.asarray(jax.jacfwd(fun)(x))
     assert np.all(np.isfinite(jac))
@@ -79,7 +79,7 @@ def test_traced_once_when_numbers_change(preset_forecast):
     @jax.jit
     def total(n, k):
         traces.append(1)
-        return forecast_from_kernels(n, k).snr_all
+        return forecast_from_integrals(n, k).snr_all
 
     for scale in (1.0, 1.1, 0.7):
         total(dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * scale, b=numbers.b * scale), kern)
@@ -105,9 +105,9 @@ def test_full_forecast_traced_once_when_cosmology_changes(preset, preset_forecas
 def test_vmap_over_survey_numbers(preset_forecast):
     _, numbers, kern = preset_forecast
     areas = jnp.array([1000.0, 5900.0, 14000.0])
-    out = jax.vmap(lambda a: forecast_from_kernels(_with(numbers, "area_deg2", a), kern).snr_all)(areas)
-    single = [float(forecast_from_kernels(_with(numbers, "area_deg2", a), kern).snr_all) for a in areas]
+    out = jax.vmap(lambda a: forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all)(areas)
+    single = [float(forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all) for a in areas]
     np.testing.assert_allclose(np.asarray(out), single, rtol=1e-12)
     sig = jnp.linspace(0.2, 0.6, 4)[:, None] * jnp.ones(4)
-    out2 = jax.vmap(lambda s: forecast_from_kernels(_with(numbers, "sigma_kappa", s), kern).snr_bins)(sig)
+    out2 = jax.vmap(lambda s: forecast_from_integrals(_with(numbers, "sigma_kappa", s), kern).snr_bins)(sig)
     assert out2.shape == (4, 4) and np.all(np.diff(np.asarray(out2), axis=0) < 0)

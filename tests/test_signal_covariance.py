@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import jaxdipole as jd
-from jaxdipole.forecast import forecast, forecast_from_kernels
-from jaxdipole.kernels import make_kernels
+from jaxdipole.forecast import forecast, forecast_from_integrals
+from jaxdipole.kernels import integrate_kernels, make_kernels
 from jaxdipole.quadrature import j1_table, make_kgrid
 from jaxdipole.survey import survey_numbers
 from reference import reference_integrals
@@ -55,14 +55,14 @@ def _reference_forecast(cosmo, survey, ib, noise):
 
 @pytest.fixture(scope="module")
 def check_kernels(cosmo, preset):
-    return make_kernels(cosmo, jnp.asarray(preset.z_edges), D_CHECK, make_kgrid())
+    return integrate_kernels(make_kernels(cosmo, jnp.asarray(preset.z_edges), D_CHECK, make_kgrid()))
 
 
 @pytest.mark.parametrize("ib", [0])
 def test_against_quad_reference(cosmo, preset, check_kernels, ib):
     numbers = survey_numbers(preset, cosmo)
     for noise in ("cell", "galaxy"):
-        res = forecast_from_kernels(numbers, check_kernels, noise=noise)
+        res = forecast_from_integrals(numbers, check_kernels, noise=noise)
         ref = _reference_forecast(cosmo, preset, ib, noise)
         np.testing.assert_allclose(np.asarray(res.xi[ib]), ref[0], rtol=SIGNAL_VS_QUAD)
         for got, want in zip((res.terms.xi1, res.terms.xi2, res.terms.xi3, res.terms.xi4), ref[1:]):
@@ -93,22 +93,22 @@ def _numbers(preset_forecast):
 
 def test_snr_scales_as_sqrt_area(preset_forecast):
     numbers, kern = _numbers(preset_forecast)
-    a = forecast_from_kernels(numbers, kern)
-    b = forecast_from_kernels(dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * 4), kern)
+    a = forecast_from_integrals(numbers, kern)
+    b = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * 4), kern)
     np.testing.assert_allclose(np.asarray(b.snr_bins), 2 * np.asarray(a.snr_bins), rtol=EXACT)
 
 
 def test_noise_terms_scale(preset_forecast):
     numbers, kern = _numbers(preset_forecast)
     for noise in ("cell", "galaxy"):
-        a = forecast_from_kernels(numbers, kern, noise=noise).terms
-        s2 = forecast_from_kernels(dataclasses.replace(numbers, sigma_kappa=numbers.sigma_kappa * 3), kern, noise=noise).terms
+        a = forecast_from_integrals(numbers, kern, noise=noise).terms
+        s2 = forecast_from_integrals(dataclasses.replace(numbers, sigma_kappa=numbers.sigma_kappa * 3), kern, noise=noise).terms
         for x, y in ((a.xi2, s2.xi2), (a.xi3, s2.xi3)):
             np.testing.assert_allclose(np.asarray(y), 9 * np.asarray(x), rtol=EXACT)
         np.testing.assert_allclose(np.asarray(s2.xi1), np.asarray(a.xi1), rtol=EXACT)
     # Xi_3 proportional to 1/nbar of the Delta tracer at fixed kappa noise.
-    a = forecast_from_kernels(numbers, kern, noise="cell").terms
-    n2 = forecast_from_kernels(dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern).terms
+    a = forecast_from_integrals(numbers, kern, noise="cell").terms
+    n2 = forecast_from_integrals(dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern).terms
     np.testing.assert_allclose(np.asarray(n2.xi3), np.asarray(a.xi3) / 5, rtol=EXACT)
     np.testing.assert_allclose(np.asarray(n2.xi2), np.asarray(a.xi2), rtol=EXACT)
 
@@ -116,14 +116,14 @@ def test_noise_terms_scale(preset_forecast):
 def test_cell_equals_galaxy_at_unit_occupation(preset_forecast):
     numbers, kern = _numbers(preset_forecast)
     unit = dataclasses.replace(numbers, nbar_kappa_h3_mpc3=jnp.full(4, 1.0 / 4.0**3))
-    cell = forecast_from_kernels(unit, kern, noise="cell")
-    gal = forecast_from_kernels(unit, kern, noise="galaxy")
+    cell = forecast_from_integrals(unit, kern, noise="cell")
+    gal = forecast_from_integrals(unit, kern, noise="galaxy")
     np.testing.assert_allclose(np.asarray(gal.cov), np.asarray(cell.cov), rtol=EXACT)
 
 
 def test_signal_linear_in_b(preset_forecast):
     numbers, kern = _numbers(preset_forecast)
-    xi = lambda b: np.asarray(forecast_from_kernels(dataclasses.replace(numbers, b=b), kern).xi)  # noqa: E731
+    xi = lambda b: np.asarray(forecast_from_integrals(dataclasses.replace(numbers, b=b), kern).xi)  # noqa: E731
     b = numbers.b
     np.testing.assert_allclose(xi(2 * b) - xi(b), xi(b) - xi(0 * b), rtol=1e-9, atol=0)
     # and the b-intercept is the 3f/5 of the Kaiser term
