@@ -52,7 +52,8 @@ def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, 
     if table is None:
         return linear_power_eh(cosmo, k_h_mpc, z)
     lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
-    ln_p = interpax.interp1d(lnk, table.ln_k, table.ln_p, method="cubic2", extrap=False)
+    # interpax takes 1-D query points; k may be a broadcast table such as k[None, :].
+    ln_p = interpax.interp1d(lnk.ravel(), table.ln_k, table.ln_p, method="cubic2", extrap=False).reshape(lnk.shape)
     if extrapolate:
         ln_p = jnp.where(lnk > table.ln_k[-1], _edge_power_law(table, lnk, -1), ln_p)
         ln_p = jnp.where(lnk < table.ln_k[0], _edge_power_law(table, lnk, 0), ln_p)

@@ -59,7 +59,7 @@ def test_power_table_roundtrip(cosmo):
     k = np.geomspace(1e-5, 20, 2000)
     table = jd.make_power_table(k, np.asarray(jd.linear_power(cosmo, k, 0.0)))
     kq = np.geomspace(2e-5, 10, 333)
-    got = np.asarray(jd.linear_power(cosmo, kq, 0.3, table))
+    got = np.asarray(jd.linear_power(cosmo, kq[None, :], 0.3, table))[0]  # 2-D query, as the kernels ask
     np.testing.assert_allclose(got, np.asarray(jd.linear_power(cosmo, kq, 0.3)), rtol=2e-5)
     assert np.isnan(np.asarray(jd.linear_power(cosmo, 50.0, 0.0, table)))
     ext = float(jd.linear_power(cosmo, 50.0, 0.0, table, extrapolate=True))
