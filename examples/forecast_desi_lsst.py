@@ -8,7 +8,10 @@ the same figures as ``jaxdipole forecast``.
 """
 
 import dataclasses
+import pathlib
 import sys
+
+import numpy as np
 
 import jaxdipole as jd
 from jaxdipole.forecast import forecast, forecast_from_integrals
@@ -28,10 +31,8 @@ def main(outdir="example_out"):
     bigger = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), kern, noise="galaxy")
     print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
     result, numbers, kern = forecast(survey, cosmo, noise="cell")
-    import pathlib
-
     pathlib.Path(outdir).mkdir(parents=True, exist_ok=True)
-    paths = write_forecast_figures(outdir, kern.d_mpc_h.__array__(), result, survey.z_edges)
+    paths = write_forecast_figures(outdir, np.asarray(kern.d_mpc_h), result, survey.z_edges)
     print("figures:", ", ".join(map(str, paths)))
     return result
 

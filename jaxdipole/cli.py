@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from .covariance import NOISE_MODELS
 from .survey import PRESETS, ConfigError
 
@@ -57,7 +59,7 @@ def _forecast(args):
     if not args.no_figures:
         from .plots import write_forecast_figures
 
-        paths += write_forecast_figures(args.out, kern.d_mpc_h.__array__(), result, survey.z_edges)
+        paths += write_forecast_figures(args.out, np.asarray(kern.d_mpc_h), result, survey.z_edges)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
