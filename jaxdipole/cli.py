@@ -28,8 +28,6 @@ def _parser():
 
 
 def _forecast(args):
-    import jax.numpy as jnp  # noqa: F401  (imports jax with x64 through the package)
-
     from .cosmology import PLANCK18_PAPER
     from .forecast import forecast
     from .report import format_table, summary_rows, write_outputs
@@ -50,16 +48,16 @@ def _forecast(args):
             table = camb_power_table(cosmo)
         except ImportError as exc:
             raise ConfigError(f"option '--power camb': {exc}") from None
-    result, numbers, kern = forecast(
+    result, numbers, integ = forecast(
         survey, cosmo, noise=args.noise, kappa_shot=args.kappa_shot, power_table=table, shell_width_mpc_h=args.shell_width
     )
-    rows = summary_rows(survey, numbers, kern, result)
+    rows = summary_rows(survey, numbers, integ, result)
     print(format_table(rows, float(result.snr_all), args.noise))
-    paths = write_outputs(args.out, survey, cosmo, args.noise, rows, result, kern)
+    paths = write_outputs(args.out, survey, cosmo, args.noise, rows, result, integ)
     if not args.no_figures:
         from .plots import write_forecast_figures
 
-        paths += write_forecast_figures(args.out, np.asarray(kern.d_mpc_h), result, survey.z_edges)
+        paths += write_forecast_figures(args.out, np.asarray(integ.d_mpc_h), result, survey.z_edges)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -69,10 +67,7 @@ def main(argv=None) -> int:
     try:
         if args.command == "forecast":
             return _forecast(args)
-    except (ConfigError, ValueError) as exc:
-        print(f"jaxdipole: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
+    except (ConfigError, ValueError, OSError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2
     return 1

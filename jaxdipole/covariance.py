@@ -51,28 +51,32 @@ class CovarianceTerms:
         return total + self.xi4 if kappa_shot else total
 
 
+def check_noise_model(noise: str) -> None:
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
+
+
 def kappa_noise_power(numbers: SurveyNumbers, noise: str):
     """N_kappa per bin in (Mpc/h)^3 for the noise model ``noise``."""
+    check_noise_model(noise)
     if noise == "cell":
         return numbers.sigma_kappa**2 * numbers.l_p_mpc_h**3
-    if noise == "galaxy":
-        return numbers.sigma_kappa**2 / numbers.nbar_kappa_h3_mpc3
-    raise ValueError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
+    return numbers.sigma_kappa**2 / numbers.nbar_kappa_h3_mpc3
 
 
-def covariance_terms(numbers: SurveyNumbers, kern: ForecastIntegrals, noise: str = "cell") -> CovarianceTerms:
+def covariance_terms(numbers: SurveyNumbers, integ: ForecastIntegrals, noise: str = "cell") -> CovarianceTerms:
     """Xi_1..Xi_4 per bin (module docstring; paper Eqs. cov1-cov3)."""
     b, f = numbers.b, numbers.f
-    vol = kern.vol_per_deg2_mpc3_h3 * numbers.area_deg2
-    amp2 = (doppler_prefactor(kern) * f * kern.calH_h_mpc) ** 2
+    vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
+    amp2 = (doppler_prefactor(integ) * f * integ.calH_h_mpc) ** 2
     n_kappa = kappa_noise_power(numbers, noise)
     bcol = lambda x: x[:, None, None]  # noqa: E731
 
-    xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * kern.i_pp
-    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7)) * kern.i_k2p
-    width = numbers.l_p_mpc_h if kern.shell_width_mpc_h is None else kern.shell_width_mpc_h
-    d = kern.d_mpc_h
+    xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * integ.i_pp
+    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7)) * integ.i_k2p
+    width = numbers.l_p_mpc_h if integ.shell_width_mpc_h is None else integ.shell_width_mpc_h
+    d = integ.d_mpc_h
     diag = 3.0 / (4.0 * np.pi * width * d**2)  # [n_d]
     xi3 = bcol(n_kappa / (vol * numbers.nbar_h3_mpc3)) * (diag[:, None] * np.eye(d.shape[0]))[None]
-    xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * kern.i_p
+    xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * integ.i_p
     return CovarianceTerms(xi1=xi1, xi2=xi2, xi3=xi3, xi4=xi4)

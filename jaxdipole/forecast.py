@@ -18,7 +18,7 @@ import jax.numpy as jnp
 
 from ._pytree import pytree_dataclass
 from .cosmology import Cosmology, growth_rate
-from .covariance import NOISE_MODELS, CovarianceTerms, covariance_terms
+from .covariance import CovarianceTerms, check_noise_model, covariance_terms
 from .kernels import ForecastIntegrals, integrate_kernels, make_kernels
 from .power import PowerTable
 from .quadrature import KGrid, make_kgrid
@@ -39,21 +39,22 @@ class ForecastResult:
     snr_all: jax.Array
 
 
-def _check_noise(noise):
-    if noise not in NOISE_MODELS:
-        raise ValueError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
-
-
 @partial(jax.jit, static_argnames=("noise", "kappa_shot"))
-def forecast_from_integrals(numbers: SurveyNumbers, kern: ForecastIntegrals, noise="cell", kappa_shot=False):
+def forecast_from_integrals(numbers: SurveyNumbers, integ: ForecastIntegrals, noise="cell", kappa_shot=False):
     """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
-    xi = xi_dipole(numbers, kern)
-    terms = covariance_terms(numbers, kern, noise)
+    xi = xi_dipole(numbers, integ)
+    terms = covariance_terms(numbers, integ, noise)
     cov = terms.total(kappa_shot)
     snr_bins = snr_total(xi, cov)
     return ForecastResult(
         xi=xi, terms=terms, cov=cov, snr_d=snr_per_separation(xi, cov), snr_bins=snr_bins, snr_all=snr_combined(snr_bins)
     )
+
+
+@partial(jax.jit, static_argnames=("shell_width_mpc_h",))
+def integrals_from_cosmology(cosmo, z_edges, d_mpc_h, kgrid, power_table=None, shell_width_mpc_h=None):
+    """The k-integrals (:class:`ForecastIntegrals`) for a cosmology: kernels, then integrals."""
+    return integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
 
 
 @partial(jax.jit, static_argnames=("noise", "kappa_shot", "shell_width_mpc_h", "f_from_cosmology"))
@@ -70,16 +71,11 @@ def forecast_from_cosmology(
     f_from_cosmology=True,
 ):
     """The full forecast from the cosmology; f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
-    kern = integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
+    integ = integrals_from_cosmology(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h)
     if f_from_cosmology:
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
         numbers = dataclasses.replace(numbers, f=growth_rate(cosmo, z_mid))
-    return forecast_from_integrals(numbers, kern, noise=noise, kappa_shot=kappa_shot)
-
-
-@partial(jax.jit, static_argnames=("shell_width_mpc_h",))
-def _integrals(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h=None):
-    return integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
+    return forecast_from_integrals(numbers, integ, noise=noise, kappa_shot=kappa_shot)
 
 
 def forecast(
@@ -92,11 +88,11 @@ def forecast(
     shell_width_mpc_h: float | None = None,
 ) -> tuple[ForecastResult, SurveyNumbers, ForecastIntegrals]:
     """Convenience wrapper: the forecast for a :class:`Survey`, with its numbers and k-integrals."""
-    _check_noise(noise)
+    check_noise_model(noise)
     kgrid = make_kgrid() if kgrid is None else kgrid
     numbers = survey_numbers(survey, cosmo)
-    kern = _integrals(
+    integ = integrals_from_cosmology(
         cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), kgrid, power_table,
         shell_width_mpc_h=shell_width_mpc_h,
     )
-    return forecast_from_integrals(numbers, kern, noise=noise, kappa_shot=kappa_shot), numbers, kern
+    return forecast_from_integrals(numbers, integ, noise=noise, kappa_shot=kappa_shot), numbers, integ

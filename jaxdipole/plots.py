@@ -15,6 +15,15 @@ def _labels(z_edges):
     return [f"{lo:.2f} <= z < {hi:.2f}" for lo, hi in zip(z_edges[:-1], z_edges[1:])]
 
 
+def _finish_line_plot(fig, ax, ylabel, path):
+    ax.set_xlabel(r"$d$ [Mpc/$h$]")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def plot_signal(d, xi, cov, z_edges, path):
     """d^2 xi_dip with 1-sigma bands (the paper's Fig. xi shape is that of d^2 xi)."""
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -23,24 +32,14 @@ def plot_signal(d, xi, cov, z_edges, path):
         line = ax.plot(d, d**2 * x, label=lab)[0]
         ax.fill_between(d, d**2 * (x - sig), d**2 * (x + sig), color=line.get_color(), alpha=0.2)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel(r"$d$ [Mpc/$h$]")
-    ax.set_ylabel(r"$d^2\,\xi^{\Delta\kappa}_{\rm dip}(d)$ [(Mpc/$h$)$^2$]")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _finish_line_plot(fig, ax, r"$d^2\,\xi^{\Delta\kappa}_{\rm dip}(d)$ [(Mpc/$h$)$^2$]", path)
 
 
 def plot_snr(d, snr_d, z_edges, path):
     fig, ax = plt.subplots(figsize=(6, 4))
     for s, lab in zip(snr_d, _labels(z_edges)):
         ax.plot(d, s, marker=".", label=lab)
-    ax.set_xlabel(r"$d$ [Mpc/$h$]")
-    ax.set_ylabel(r"$S/N(d)$")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _finish_line_plot(fig, ax, r"$S/N(d)$", path)
 
 
 def plot_cov_matrices(d, terms, z_label, path):

@@ -11,10 +11,10 @@ import numpy as np
 PAPER_SNR = {"desi-bgs-lsst-y1": (12.98, 12.97, 12.66, 10.41)}
 
 
-def summary_rows(survey, numbers, kern, result) -> list[dict]:
-    d = np.asarray(kern.d_mpc_h)
+def summary_rows(survey, numbers, integ, result) -> list[dict]:
+    d = np.asarray(integ.d_mpc_h)
     snr_d = np.asarray(result.snr_d)
-    vol = np.asarray(kern.vol_per_deg2_mpc3_h3) * survey.area_deg2
+    vol = np.asarray(integ.vol_per_deg2_mpc3_h3) * survey.area_deg2
     paper = PAPER_SNR.get(survey.name)
     rows = []
     for i in range(survey.n_bins):
@@ -57,7 +57,7 @@ def format_table(rows, combined, noise) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(outdir, survey, cosmo, noise, rows, result, kern) -> list[Path]:
+def write_outputs(outdir, survey, cosmo, noise, rows, result, integ) -> list[Path]:
     """forecast.json (inputs, table, S/N), forecast.csv (table), forecast.npz (arrays)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -83,7 +83,7 @@ def write_outputs(outdir, survey, cosmo, noise, rows, result, kern) -> list[Path
     t = result.terms
     np.savez(
         paths[2],
-        d_mpc_h=np.asarray(kern.d_mpc_h),
+        d_mpc_h=np.asarray(integ.d_mpc_h),
         z_edges=np.asarray(survey.z_edges),
         xi=np.asarray(result.xi),
         cov=np.asarray(result.cov),

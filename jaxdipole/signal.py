@@ -21,12 +21,12 @@ from .kernels import ForecastIntegrals
 from .survey import SurveyNumbers
 
 
-def doppler_prefactor(kern: ForecastIntegrals):
+def doppler_prefactor(integ: ForecastIntegrals):
     """1 - 1/(calH r) per bin (dimensionless; negative at low z)."""
-    return 1.0 - 1.0 / (kern.calH_h_mpc * kern.r_mpc_h)
+    return 1.0 - 1.0 / (integ.calH_h_mpc * integ.r_mpc_h)
 
 
-def xi_dipole(numbers: SurveyNumbers, kern: ForecastIntegrals):
+def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
     """xi_dip(d) per bin, shape [n_bins, n_d] (dimensionless). Linear in b."""
-    amp = doppler_prefactor(kern) * numbers.f * kern.calH_h_mpc * (numbers.b + 0.6 * numbers.f)
-    return amp[:, None] * kern.i_nu / (2.0 * np.pi**2)
+    amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc * (numbers.b + 0.6 * numbers.f)
+    return amp[:, None] * integ.i_nu / (2.0 * np.pi**2)
