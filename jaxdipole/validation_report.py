@@ -1,0 +1,208 @@
+"""Theory for each validation case, the comparison with the simulations, and the verdict.
+
+Theory comes two ways (docs/validation.md):
+- continuum: the forecast itself (signal.py, covariance.py), with the box volume as V and
+  Xi_4 included (the simulated Delta carries shot noise and kappa carries signal);
+- lattice: lattice.py, the same Gaussian expressions on the box's own modes and lags.
+Continuum vs lattice is the grid (cell-window) effect; simulation vs lattice tests the
+estimator and the noise models free of it.
+
+Kappa noise per cell for each treatment (lam = nbar l_p^3, the mean count per cell):
+    'cell'         sigma^2                      (the paper's N_kappa = sigma^2 l_p^3)
+    'galaxy'       sigma^2 / lam                (N_kappa = sigma^2 / nbar)
+    'galaxy_mean'  sigma^2 E[1/N; N >= 1] / (1 - e^-lam)^2   (cell means, empty cells 0,
+                   divided by the occupied fraction; N ~ Poisson(lam))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import numpy as np
+
+from .covariance import covariance_terms
+from .forecast import forecast
+from .lattice import lattice_covariance, lattice_mean, lattice_spectra
+from .signal import xi_dipole
+
+NOISE_PREDICTIONS = ("cell", "galaxy", "galaxy_mean")
+# Which measurement each prediction is meant for (the cell model is also tested on galaxies).
+TREATMENTS = {"cell": "cell", "galaxy_sum": "galaxy", "galaxy_mean": "galaxy_mean"}
+
+
+def mean_count_noise(lam: float) -> float:
+    """E[1/N; N >= 1] / P(N >= 1)^2 for N ~ Poisson(lam): per-cell variance / sigma^2 of
+    the occupied-fraction-corrected cell mean."""
+    n = np.arange(1, 200)
+    log_pmf = n * math.log(lam) - lam - np.array([math.lgamma(k + 1.0) for k in n])
+    return float(np.sum(np.exp(log_pmf) / n)) / (1.0 - math.exp(-lam)) ** 2
+
+
+def kappa_noise_per_cell(model: str, sigma: float, lam: float) -> float:
+    if model == "cell":
+        return sigma**2
+    if model == "galaxy":
+        return sigma**2 / lam
+    if model == "galaxy_mean":
+        return sigma**2 * mean_count_noise(lam)
+    raise ValueError(f"noise prediction {model!r}: must be one of {', '.join(NOISE_PREDICTIONS)}")
+
+
+def case_theory(survey, cosmo, bin_index, box, lp, params, bins) -> dict:
+    """Continuum and lattice mean and covariances of one case, as NumPy arrays."""
+    d = np.asarray(bins.d_mpc_h)
+    sv = survey.replace(separations_mpc_h=tuple(float(x) for x in d))
+    _, numbers, integ = forecast(sv, cosmo, noise="cell")
+    area = box.volume_mpc3_h3 / float(integ.vol_per_deg2_mpc3_h3[bin_index])
+    lam = float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3
+    sigma = float(params.sigma_kappa)
+    out = {"xi_cont": np.asarray(xi_dipole(numbers, integ))[bin_index]}
+    for model in ("cell", "galaxy"):
+        nums = dataclasses.replace(numbers, area_deg2=jax.numpy.asarray(area))
+        t = covariance_terms(nums, integ, model)
+        out[f"cov_cont_{model}"] = np.asarray(t.total(kappa_shot=True))[bin_index]
+        out[f"noise_cont_{model}"] = np.asarray(t.xi2 + t.xi3)[bin_index]
+    shot = 1.0 / lam
+    s_dd, s_kk0, g = lattice_spectra(box, lp, params, 0.0, shot)
+    out["xi_lat"] = lattice_mean(box, bins, g)
+    nonzero = np.asarray(lp.p_mpc3_h3) > 0
+    for model in NOISE_PREDICTIONS:
+        noise = kappa_noise_per_cell(model, sigma, lam)
+        out[f"cov_lat_{model}"] = lattice_covariance(box, bins, s_dd, s_kk0 + noise * nonzero, g)
+        out[f"noise_lat_{model}"] = lattice_covariance(box, bins, s_dd, noise * nonzero, 0.0 * g)
+    out["cov_lat_signal"] = lattice_covariance(box, bins, s_dd - shot * nonzero, s_kk0, g)
+    out["norm_paper_over_counted"] = np.asarray(bins.norm_paper) / np.asarray(bins.norm_counted)
+    return out
+
+
+def chi2_mean(samples, theory):
+    """chi^2 of the sample mean against ``theory`` with the Hartlap-corrected sample
+    covariance of the mean; returns (chi2, dof, p-value)."""
+    n, k = samples.shape
+    cov = np.cov(samples, rowvar=False) / n
+    hartlap = (n - k - 2) / (n - 1)
+    r = samples.mean(axis=0) - theory
+    chi2 = float(hartlap * r @ np.linalg.solve(cov, r))
+    p = float(jax.scipy.special.gammaincc(k / 2.0, chi2 / 2.0))
+    return chi2, k, p
+
+
+def variance_ratio(samples, model_cov, n_boot=400, seed=0):
+    """Per-d ratio var_sim / diag(model), and its mean over d with a bootstrap error."""
+    diag = np.diag(model_cov)
+    per_d = samples.var(axis=0, ddof=1) / diag
+    rng = np.random.default_rng(seed)
+    n = samples.shape[0]
+    boots = [np.mean(samples[rng.integers(0, n, n)].var(axis=0, ddof=1) / diag) for _ in range(n_boot)]
+    return per_d, float(per_d.mean()), float(np.std(boots))
+
+
+def compare_case(sims: dict, theory: dict) -> dict:
+    """The numbers of the verdict for one case (dict of floats and per-d lists)."""
+    n = sims["signal"].shape[0]
+    res = {"n_realisations": n, "mean": {}, "noise_variance": {}, "total_variance": {}}
+    for name in ("signal", "cell", "galaxy_sum", "galaxy_mean"):
+        chi2, dof, p = chi2_mean(sims[name], theory["xi_lat"])
+        chi2_c, _, p_c = chi2_mean(sims[name], theory["xi_cont"])
+        res["mean"][name] = {"chi2_lattice": chi2, "dof": dof, "p_lattice": p, "chi2_continuum": chi2_c, "p_continuum": p_c}
+    per_d, m, e = variance_ratio(sims["signal"], theory["cov_lat_signal"])
+    res["total_variance"]["signal"] = {"lattice_signal": {"per_d": per_d.tolist(), "mean": m, "err": e}}
+    for name in TREATMENTS:
+        res["noise_variance"][name] = {}
+        res["total_variance"][name] = {}
+        for model in NOISE_PREDICTIONS:
+            per_d, m, e = variance_ratio(sims[f"{name}_noise"], theory[f"noise_lat_{model}"])
+            res["noise_variance"][name][model] = {"per_d": per_d.tolist(), "mean": m, "err": e}
+            per_d, m, e = variance_ratio(sims[name], theory[f"cov_lat_{model}"])
+            res["total_variance"][name][model] = {"per_d": per_d.tolist(), "mean": m, "err": e}
+        for model in ("cell", "galaxy"):
+            per_d, m, e = variance_ratio(sims[name], theory[f"cov_cont_{model}"])
+            res["total_variance"][name][f"continuum_{model}"] = {"per_d": per_d.tolist(), "mean": m, "err": e}
+    res["grid"] = {
+        "xi_lattice_over_continuum": (theory["xi_lat"] / theory["xi_cont"]).tolist(),
+        "norm_paper_over_counted": theory["norm_paper_over_counted"].tolist(),
+        **{
+            f"diag_lattice_over_continuum_{m}": (np.diag(theory[f"cov_lat_{m}"]) / np.diag(theory[f"cov_cont_{m}"])).tolist()
+            for m in ("cell", "galaxy")
+        },
+    }
+    return res
+
+
+def verdict_lines(case_rows: list[dict], tol: float = 0.10) -> list[str]:
+    """Plain statements: which kappa noise model the galaxy simulations support, per case."""
+    lines = []
+    for row in case_rows:
+        nv = row["result"]["noise_variance"]["galaxy_sum"]
+        g, c = nv["galaxy"], nv["cell"]
+        ok = [m for m, v in (("galaxy", g), ("cell", c)) if abs(v["mean"] - 1) <= max(tol, 2 * v["err"])]
+        which = " and ".join(ok) if ok else "neither"
+        lines.append(
+            f"z = {row['z_mid']:.2f}, nbar l_p^3 = {row['nbar_lp3']:.3f}: Poisson galaxies (kappa summed per cell) have a "
+            f"kappa-noise variance {g['mean']:.3f} +- {g['err']:.3f} x the galaxy model's and {c['mean']:.2f} +- {c['err']:.2f} "
+            f"x the cell model's -> supported: {which} (tolerance {tol:.0%})."
+        )
+    return lines
+
+
+def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
+    """Run (or resume) every case of ``config`` into folder ``out``, then compare with theory.
+
+    Returns {"config", "cases": [row per case], "verdict": [lines]} and writes it to
+    out/validation.json. ``progress_factory(total, done, label)`` returns a callable that
+    advances a progress display by n realisations (or None for no display).
+    """
+    from pathlib import Path
+
+    from .cosmology import PLANCK18_PAPER
+    from .estimator import make_separation_bins
+    from .simulate import make_lattice_power
+    from .survey import load_preset
+    from .validate import case_params, done_indices, load_case, run_case, write_manifest
+
+    import json
+
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    out = Path(out)
+    write_manifest(out, config)
+    survey = load_preset(config.preset, cosmo)
+    for b in config.bins:
+        if b >= survey.n_bins:
+            raise ValueError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
+    sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
+    _, numbers, integ = forecast(sv, cosmo, noise="cell")
+    box = config.box
+    bins = make_separation_bins(box, config.separations_mpc_h)
+    rows = []
+    for case, b in enumerate(config.bins):
+        z_mid = float(survey.z_mid[b])
+        params = case_params(config, survey, numbers, integ, b)
+        lp = make_lattice_power(cosmo, box, z_mid)
+        folder = out / f"case_{case}_bin{b}"
+        folder.mkdir(parents=True, exist_ok=True)
+        n_done = len([i for i in done_indices(folder) if i < config.n_realisations])
+        step = None if progress_factory is None else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
+        run_case(config, case, folder, lp, params, bins, progress=step)
+        sims = load_case(folder, config.n_realisations)
+        theory = case_theory(survey, cosmo, b, box, lp, params, bins)
+        rows.append(
+            {
+                "bin": b,
+                "z_mid": z_mid,
+                "b": float(params.b),
+                "f": float(params.f),
+                "sigma_kappa": float(params.sigma_kappa),
+                "nbar_h3_mpc3": float(params.nbar_h3_mpc3),
+                "nbar_lp3": float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3,
+                "result": compare_case(sims, theory),
+                "theory": {k: np.asarray(v).tolist() for k, v in theory.items()},
+                "sim_mean": {k: v.mean(axis=0).tolist() for k, v in sims.items()},
+                "sim_cov": {k: np.cov(v, rowvar=False).tolist() for k, v in sims.items()},
+            }
+        )
+    summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
+               "verdict": verdict_lines(rows)}
+    (out / "validation.json").write_text(json.dumps(summary))
+    return summary
