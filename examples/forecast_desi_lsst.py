@@ -4,7 +4,8 @@
 
 Builds the preset survey, runs both kappa noise models, prints the per-bin S/N beside
 the paper's, changes one survey number at fixed cosmology (the fast path), and writes
-the same figures as ``jaxdipole forecast``.
+the same figures as ``jaxdipole forecast`` (galaxy model, the default since the
+simulation check of ``jaxdipole validate``).
 """
 
 import dataclasses
@@ -30,7 +31,7 @@ def main(outdir="example_out"):
     # Same cosmology, a survey twice the overlap area: only the numbers change, no retrace.
     bigger = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), integ, noise="galaxy")
     print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
-    result, numbers, integ = forecast(survey, cosmo, noise="cell")
+    result, numbers, integ = forecast(survey, cosmo)  # the galaxy model, as jaxdipole forecast
     pathlib.Path(outdir).mkdir(parents=True, exist_ok=True)
     paths = write_forecast_figures(outdir, np.asarray(integ.d_mpc_h), result, survey.z_edges)
     print("figures:", ", ".join(map(str, paths)))

@@ -1,4 +1,4 @@
-"""Command line: ``jaxdipole forecast``."""
+"""Command line: ``jaxdipole forecast`` and ``jaxdipole validate``."""
 
 from __future__ import annotations
 
@@ -18,13 +18,87 @@ def _parser():
     src = f.add_mutually_exclusive_group()
     src.add_argument("--preset", default=None, help=f"built-in survey (default {PRESETS[0]}; one of {', '.join(PRESETS)})")
     src.add_argument("--config", default=None, help="TOML survey file (keys in docs/conventions.md)")
-    f.add_argument("--noise", default="cell", choices=NOISE_MODELS, help="kappa noise power model (default: cell, the paper's)")
+    f.add_argument(
+        "--noise", default="galaxy", choices=NOISE_MODELS,
+        help="kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
+        "jaxdipole validate) or cell (the paper's, sigma^2 l_p^3)",
+    )
     f.add_argument("--kappa-shot", action="store_true", help="add the kappa-signal x shot-noise term the paper drops")
     f.add_argument("--power", default="eh", choices=("eh", "camb"), help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)")
     f.add_argument("--shell-width", type=float, default=None, help="average j1 over separation shells of this width [Mpc/h]; default: paper convention")
     f.add_argument("--out", default="forecast_out", help="output folder (default: forecast_out)")
     f.add_argument("--no-figures", action="store_true", help="skip the figures")
+
+    v = sub.add_parser("validate", help="Gaussian-box simulations against the analytic signal and covariance")
+    v.add_argument("--preset", default=PRESETS[0], help=f"survey whose bins are simulated (default {PRESETS[0]})")
+    v.add_argument("--bins", default=None, help="comma-separated redshift-bin indices (default 0,2: nbar l_p^3 ~ 1 and ~ 0.07)")
+    v.add_argument("--n-side", type=int, default=None, help="cells per box side (default 128: a 512 Mpc/h box)")
+    v.add_argument("--realisations", type=int, default=None, help="boxes per bin (default 200)")
+    v.add_argument("--d-max", type=float, default=None, help="largest separation [Mpc/h] (default 250; < half the box)")
+    v.add_argument("--chunk", type=int, default=None, help="boxes per file written (default 10)")
+    v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    v.add_argument("--counts", default="unclustered", choices=("unclustered", "clustered"),
+                   help="galaxy counts: Poisson about nbar (default) or about nbar (1 + Delta), clipped at 0")
+    v.add_argument("--quick", action="store_true", help="small try: 32^3 cells, d <= 60 Mpc/h, 50 boxes")
+    v.add_argument("--out", default="validate_out", help="output folder; rerunning resumes (default validate_out)")
+    v.add_argument("--no-figures", action="store_true", help="skip the figures")
+    v.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _parse_bins(text):
+    try:
+        bins = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise ConfigError(f"option '--bins' = {text!r}: must be comma-separated integers, e.g. 0,2") from None
+    return bins
+
+
+def _validate(args):
+    from .validate import ValidationConfig
+    from .validation_report import format_validation_table, run_validation
+
+    base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
+    given = {
+        "bins": None if args.bins is None else _parse_bins(args.bins),
+        "n_side": args.n_side,
+        "n_realisations": args.realisations,
+        "d_max_mpc_h": args.d_max,
+        "chunk": args.chunk,
+    }
+    base.update({k: v for k, v in given.items() if v is not None})
+    if args.preset not in PRESETS:
+        raise ConfigError(f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}")
+    config = ValidationConfig(preset=args.preset, seed=args.seed, counts=args.counts, **base)
+    bars = []
+
+    def progress_factory(total, done, label):
+        if args.no_progress:
+            return None
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=done, unit="box", desc=label, dynamic_ncols=True)
+        bars.append(bar)
+        return bar.update
+
+    try:
+        summary = run_validation(config, args.out, progress_factory=progress_factory)
+    finally:
+        for bar in bars:
+            bar.close()
+    table = format_validation_table(summary)
+    print(table)
+    from pathlib import Path
+
+    out = Path(args.out)
+    (out / "validation_table.txt").write_text(table + "\n")
+    paths = [out / "validation.json", out / "validation_table.txt"]
+    if not args.no_figures:
+        from .validation_plots import write_validation_figures
+
+        paths += write_validation_figures(out, summary)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
 
 
 def _forecast(args):
@@ -67,6 +141,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "forecast":
             return _forecast(args)
+        if args.command == "validate":
+            return _validate(args)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2

@@ -40,7 +40,7 @@ class ForecastResult:
 
 
 @partial(jax.jit, static_argnames=("noise", "kappa_shot"))
-def forecast_from_integrals(numbers: SurveyNumbers, integ: ForecastIntegrals, noise="cell", kappa_shot=False):
+def forecast_from_integrals(numbers: SurveyNumbers, integ: ForecastIntegrals, noise="galaxy", kappa_shot=False):
     """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
     xi = xi_dipole(numbers, integ)
     terms = covariance_terms(numbers, integ, noise)
@@ -65,7 +65,7 @@ def forecast_from_cosmology(
     d_mpc_h,
     kgrid: KGrid,
     power_table: PowerTable | None = None,
-    noise="cell",
+    noise="galaxy",
     kappa_shot=False,
     shell_width_mpc_h=None,
     f_from_cosmology=True,
@@ -81,7 +81,7 @@ def forecast_from_cosmology(
 def forecast(
     survey: Survey,
     cosmo: Cosmology,
-    noise: str = "cell",
+    noise: str = "galaxy",
     kappa_shot: bool = False,
     kgrid: KGrid | None = None,
     power_table: PowerTable | None = None,

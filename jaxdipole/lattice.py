@@ -51,7 +51,7 @@ def _bin_weights(box: Box, bins: SeparationBins, normalisation: str):
 
 def lattice_mean(box: Box, bins: SeparationBins, g, normalisation: str = "counted"):
     """E[xi_hat(d)] [n_d] for the cross spectrum S_Dk = i g."""
-    xi_lat = np.fft.irfftn(1j * g, s=box.shape)
+    xi_lat = np.fft.irfftn(1j * g, s=box.shape, axes=(0, 1, 2))
     return np.array([np.sum(w * xi_lat) for w in _bin_weights(box, bins, normalisation)])
 
 

@@ -169,8 +169,9 @@ def run_case(config: ValidationConfig, case: int, folder: Path, lp, params, bins
         res = _measure_chunk(keys, config.box, lp, params, bins, config.counts)
         arrays = {name: np.asarray(res[name]) for name in MEASUREMENTS}
         final = _chunk_path(folder, int(idx[0]), int(idx[-1]))
-        tmp = final.with_suffix(".tmp.npz")
-        np.savez(tmp, index=idx, **arrays)
+        tmp = folder / f".partial_{final.name}"  # not matched by real_*.npz if a kill leaves it
+        with open(tmp, "wb") as fh:
+            np.savez(fh, index=idx, **arrays)
         os.replace(tmp, final)
         if progress is not None:
             progress(len(idx))

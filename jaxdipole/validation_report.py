@@ -35,7 +35,7 @@ TREATMENTS = {"cell": "cell", "galaxy_sum": "galaxy", "galaxy_mean": "galaxy_mea
 def mean_count_noise(lam: float) -> float:
     """E[1/N; N >= 1] / P(N >= 1)^2 for N ~ Poisson(lam): per-cell variance / sigma^2 of
     the occupied-fraction-corrected cell mean."""
-    n = np.arange(1, 200)
+    n = np.arange(1, int(lam + 20 * math.sqrt(lam) + 60))  # the pmf beyond is < 1e-80
     log_pmf = n * math.log(lam) - lam - np.array([math.lgamma(k + 1.0) for k in n])
     return float(np.sum(np.exp(log_pmf) / n)) / (1.0 - math.exp(-lam)) ** 2
 
@@ -77,15 +77,26 @@ def case_theory(survey, cosmo, bin_index, box, lp, params, bins) -> dict:
     return out
 
 
+def _corr(c):
+    s = np.sqrt(np.diag(c))
+    return c / np.outer(s, s)
+
+
 def chi2_mean(samples, theory):
     """chi^2 of the sample mean against ``theory`` with the Hartlap-corrected sample
-    covariance of the mean; returns (chi2, dof, p-value)."""
+    covariance of the mean; returns (chi2, dof, p-value).
+
+    The p-value is Hotelling's: with the covariance estimated from the same n samples,
+    T^2 = chi2 / hartlap has (n - k) T^2 / (k (n - 1)) ~ F(k, n - k), wider than chi^2_k.
+    """
     n, k = samples.shape
     cov = np.cov(samples, rowvar=False) / n
     hartlap = (n - k - 2) / (n - 1)
     r = samples.mean(axis=0) - theory
     chi2 = float(hartlap * r @ np.linalg.solve(cov, r))
-    p = float(jax.scipy.special.gammaincc(k / 2.0, chi2 / 2.0))
+    f_stat = chi2 / hartlap * (n - k) / (k * (n - 1))
+    d1, d2 = k, n - k
+    p = float(jax.scipy.special.betainc(d2 / 2.0, d1 / 2.0, d2 / (d2 + d1 * f_stat)))
     return chi2, k, p
 
 
@@ -120,6 +131,12 @@ def compare_case(sims: dict, theory: dict) -> dict:
         for model in ("cell", "galaxy"):
             per_d, m, e = variance_ratio(sims[name], theory[f"cov_cont_{model}"])
             res["total_variance"][name][f"continuum_{model}"] = {"per_d": per_d.tolist(), "mean": m, "err": e}
+    n_d = sims["signal"].shape[1]
+    off = ~np.eye(n_d, dtype=bool)
+    for name, model in (("galaxy_sum", "galaxy"), ("cell", "cell")):
+        diff = _corr(np.cov(sims[name], rowvar=False)) - _corr(theory[f"cov_lat_{model}"])
+        # a sample correlation's error is ~ (1 - rho^2) / sqrt(n): 1/sqrt(n) bounds it
+        res[f"correlation_rms_offdiag_{name}"] = {"rms": float(np.sqrt(np.mean(diff[off] ** 2))), "expected_max": 1 / np.sqrt(n)}
     res["grid"] = {
         "xi_lattice_over_continuum": (theory["xi_lat"] / theory["xi_cont"]).tolist(),
         "norm_paper_over_counted": theory["norm_paper_over_counted"].tolist(),
@@ -206,3 +223,37 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
                "verdict": verdict_lines(rows)}
     (out / "validation.json").write_text(json.dumps(summary))
     return summary
+
+
+def format_validation_table(summary: dict) -> str:
+    """The printed table: mean chi^2 and variance ratios per case and treatment."""
+    cfg = summary["config"]
+    head = (
+        f"{'z':>5} {'nbar*lp^3':>9} {'data':>12} {'chi2/dof (p) vs lattice':>24} "
+        f"{'noise var / galaxy':>18} {'/ cell':>12} {'total var / lattice':>19} {'/ continuum':>11}"
+    )
+    lines = [
+        f"Simulation check: {cfg['n_realisations']} boxes per case, {cfg['n_side']}^3 cells of {cfg['l_p_mpc_h']} Mpc/h, "
+        f"counts {cfg['counts']}",
+        head,
+        "-" * len(head),
+    ]
+    own = {"cell": "cell", "galaxy_sum": "galaxy", "galaxy_mean": "galaxy_mean"}
+    for row in summary["cases"]:
+        r = row["result"]
+        for name in ("cell", "galaxy_sum", "galaxy_mean"):
+            m = r["mean"][name]
+            nv = r["noise_variance"][name]
+            tv = r["total_variance"][name]
+            cont = tv["continuum_cell" if name == "cell" else "continuum_galaxy"]
+            lines.append(
+                f"{row['z_mid']:5.2f} {row['nbar_lp3']:9.3f} {name:>12} "
+                f"{m['chi2_lattice']:8.1f}/{m['dof']:<3d} ({m['p_lattice']:.2f}){'':>6} "
+                f"{nv['galaxy']['mean']:8.3f}+-{nv['galaxy']['err']:.3f} "
+                f"{nv['cell']['mean']:6.2f}+-{nv['cell']['err']:.2f} "
+                f"{tv[own[name]]['mean']:11.3f}+-{tv[own[name]]['err']:.3f} {cont['mean']:11.3f}"
+            )
+    lines.append("noise var: Var(xi_hat(Delta_obs, kappa_noise)) over the model's Xi_2 + Xi_3 on the lattice, mean over d")
+    lines.append("total var: Var(xi_hat) over the lattice covariance of the data's own model; continuum: over the forecast's")
+    lines += summary["verdict"]
+    return "\n".join(lines)

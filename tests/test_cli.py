@@ -17,7 +17,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "12.98" in out and "all bins combined" in out
     meta = json.loads((tmp_path / "forecast.json").read_text())
-    assert meta["noise_model"] == "cell" and len(meta["bins"]) == 4
+    assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default, issue 5
     arrays = np.load(tmp_path / "forecast.npz")
     assert arrays["cov"].shape == (4, 31, 31) and arrays["xi1"].shape == (4, 31, 31)
     for name in ("signal.png", "snr.png", "covariance_bin0.png", "covariance_diagonals.png", "forecast.csv"):

@@ -22,3 +22,5 @@ FLOOR_CORR = 0.1
 EXACT = 1e-10
 # Autodiff vs central finite differences (step 1e-4 relative, error ~ h^2 ~ 1e-8 plus rounding).
 GRAD_VS_FD = 1e-5
+# FFT dipole estimator vs the direct pair loop on a 10^3 box: same sums, FFT rounding only.
+FFT_VS_PAIRS = 1e-10
