@@ -107,23 +107,23 @@ def main(argv=None):
     cosmo = jd.PLANCK18_PAPER
     survey = load_preset("desi-bgs-lsst-y1", cosmo)
     kg = make_kgrid()
-    _, numbers, integ = forecast(survey, cosmo)
+    _, numbers, integ = forecast(survey, cosmo, noise="cell")  # timings do not depend on the model
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
     kern = jax.jit(make_kernels)(cosmo, z, d, kg)
 
-    full = jax.jit(lambda c, n: forecast_from_cosmology(c, n, z, d, kg))
+    full = jax.jit(lambda c, n: forecast_from_cosmology(c, n, z, d, kg, noise="cell"))
     t0 = time.perf_counter()
     jax.block_until_ready(full(cosmo, numbers))
     compile_full = time.perf_counter() - t0
     t_full = median_time(lambda: jax.block_until_ready(full(cosmo, numbers)), args.repeats)
 
-    tables = jax.jit(lambda n, k: forecast_from_integrals(n, integrate_kernels(k)))
+    tables = jax.jit(lambda n, k: forecast_from_integrals(n, integrate_kernels(k), noise="cell"))
     t0 = time.perf_counter()
     jax.block_until_ready(tables(numbers, kern))
     compile_tables = time.perf_counter() - t0
     t_tables = median_time(lambda: jax.block_until_ready(tables(numbers, kern)), args.repeats)
 
-    reeval = jax.jit(lambda n, i: forecast_from_integrals(n, i))
+    reeval = jax.jit(lambda n, i: forecast_from_integrals(n, i, noise="cell"))
     t0 = time.perf_counter()
     jax.block_until_ready(reeval(numbers, integ))
     compile_reeval = time.perf_counter() - t0

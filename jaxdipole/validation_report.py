@@ -73,6 +73,8 @@ def case_theory(survey, cosmo, bin_index, box, lp, params, bins) -> dict:
         out[f"cov_lat_{model}"] = lattice_covariance(box, bins, s_dd, s_kk0 + noise * nonzero, g)
         out[f"noise_lat_{model}"] = lattice_covariance(box, bins, s_dd, noise * nonzero, 0.0 * g)
     out["cov_lat_signal"] = lattice_covariance(box, bins, s_dd - shot * nonzero, s_kk0, g)
+    mult = np.r_[1.0, np.full(box.n_side // 2 - 1, 2.0), 1.0]
+    out["sigma_delta_cell"] = float(np.sqrt(np.sum((s_dd - shot * nonzero) * mult) / box.n_cells))
     out["norm_paper_over_counted"] = np.asarray(bins.norm_paper) / np.asarray(bins.norm_counted)
     return out
 
@@ -100,6 +102,29 @@ def chi2_mean(samples, theory):
     return chi2, k, p
 
 
+def amplitude_fit(samples, template):
+    """Best-fit A in mean = A template (sample covariance of the mean), and its error."""
+    n = samples.shape[0]
+    cinv_t = np.linalg.solve(np.cov(samples, rowvar=False) / n, template)
+    fisher = float(template @ cinv_t)
+    return float(samples.mean(axis=0) @ cinv_t) / fisher, 1.0 / np.sqrt(fisher)
+
+
+def clipping_factor(sigma_delta: float) -> float:
+    """Mean-dipole scaling of 'clustered' counts, N ~ Poisson(Nbar max(1 + Delta, 0)).
+
+    For Gaussian (Delta, kappa), E[g(Delta) kappa] = E[g'(Delta)] E[Delta kappa] (Price's
+    theorem), so clipping scales the cross-correlation by P(Delta > -1) = Phi(1/sigma), and
+    normalising by the realised mean count divides by E[(1 + Delta)_+]
+    = Phi(1/sigma) + sigma phi(1/sigma). Exact for the Delta_obs kappa pair when the two
+    cells' densities are uncorrelated; cells 10 Mpc/h apart are weakly correlated.
+    """
+    x = 1.0 / sigma_delta
+    cdf = 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+    pdf = math.exp(-0.5 * x * x) / math.sqrt(2.0 * math.pi)
+    return cdf / (cdf + sigma_delta * pdf)
+
+
 def variance_ratio(samples, model_cov, n_boot=400, seed=0):
     """Per-d ratio var_sim / diag(model), and its mean over d with a bootstrap error."""
     diag = np.diag(model_cov)
@@ -117,7 +142,9 @@ def compare_case(sims: dict, theory: dict) -> dict:
     for name in ("signal", "cell", "galaxy_sum", "galaxy_mean"):
         chi2, dof, p = chi2_mean(sims[name], theory["xi_lat"])
         chi2_c, _, p_c = chi2_mean(sims[name], theory["xi_cont"])
-        res["mean"][name] = {"chi2_lattice": chi2, "dof": dof, "p_lattice": p, "chi2_continuum": chi2_c, "p_continuum": p_c}
+        amp, amp_err = amplitude_fit(sims[name], theory["xi_lat"])
+        res["mean"][name] = {"chi2_lattice": chi2, "dof": dof, "p_lattice": p, "chi2_continuum": chi2_c, "p_continuum": p_c,
+                             "amplitude": amp, "amplitude_err": amp_err}
     per_d, m, e = variance_ratio(sims["signal"], theory["cov_lat_signal"])
     res["total_variance"]["signal"] = {"lattice_signal": {"per_d": per_d.tolist(), "mean": m, "err": e}}
     for name in TREATMENTS:
@@ -137,6 +164,8 @@ def compare_case(sims: dict, theory: dict) -> dict:
         diff = _corr(np.cov(sims[name], rowvar=False)) - _corr(theory[f"cov_lat_{model}"])
         # a sample correlation's error is ~ (1 - rho^2) / sqrt(n): 1/sqrt(n) bounds it
         res[f"correlation_rms_offdiag_{name}"] = {"rms": float(np.sqrt(np.mean(diff[off] ** 2))), "expected_max": 1 / np.sqrt(n)}
+    res["sigma_delta_cell"] = theory["sigma_delta_cell"]
+    res["clipping_factor"] = clipping_factor(theory["sigma_delta_cell"])
     res["grid"] = {
         "xi_lattice_over_continuum": (theory["xi_lat"] / theory["xi_cont"]).tolist(),
         "norm_paper_over_counted": theory["norm_paper_over_counted"].tolist(),
@@ -148,8 +177,13 @@ def compare_case(sims: dict, theory: dict) -> dict:
     return res
 
 
-def verdict_lines(case_rows: list[dict], tol: float = 0.10) -> list[str]:
+def verdict_lines(case_rows: list[dict], counts: str = "unclustered", tol: float = 0.10) -> list[str]:
     """Plain statements: which kappa noise model the galaxy simulations support, per case."""
+    if counts != "unclustered":
+        return [
+            "no noise-model verdict from 'clustered' counts: clipping 1 + Delta at 0 changes the Delta spectrum and "
+            "the mean dipole, so no Gaussian covariance applies; the verdict uses 'unclustered' counts"
+        ]
     lines = []
     for row in case_rows:
         nv = row["result"]["noise_variance"]["galaxy_sum"]
@@ -220,7 +254,7 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
             }
         )
     summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
-               "verdict": verdict_lines(rows)}
+               "verdict": verdict_lines(rows, config.counts)}
     (out / "validation.json").write_text(json.dumps(summary))
     return summary
 
@@ -229,7 +263,7 @@ def format_validation_table(summary: dict) -> str:
     """The printed table: mean chi^2 and variance ratios per case and treatment."""
     cfg = summary["config"]
     head = (
-        f"{'z':>5} {'nbar*lp^3':>9} {'data':>12} {'chi2/dof (p) vs lattice':>24} "
+        f"{'z':>5} {'nbar*lp^3':>9} {'data':>12} {'chi2/dof (p) vs lattice':>24} {'amplitude':>13} "
         f"{'noise var / galaxy':>18} {'/ cell':>12} {'total var / lattice':>19} {'/ continuum':>11}"
     )
     lines = [
@@ -249,9 +283,18 @@ def format_validation_table(summary: dict) -> str:
             lines.append(
                 f"{row['z_mid']:5.2f} {row['nbar_lp3']:9.3f} {name:>12} "
                 f"{m['chi2_lattice']:8.1f}/{m['dof']:<3d} ({m['p_lattice']:.2f}){'':>6} "
+                f"{m['amplitude']:6.3f}+-{m['amplitude_err']:.3f} "
                 f"{nv['galaxy']['mean']:8.3f}+-{nv['galaxy']['err']:.3f} "
                 f"{nv['cell']['mean']:6.2f}+-{nv['cell']['err']:.2f} "
                 f"{tv[own[name]]['mean']:11.3f}+-{tv[own[name]]['err']:.3f} {cont['mean']:11.3f}"
+            )
+    lines.append("amplitude: A fitted in <xi_hat> = A xi_lattice")
+    if cfg["counts"] == "clustered":
+        for row in summary["cases"]:
+            r = row["result"]
+            lines.append(
+                f"clustered counts, z = {row['z_mid']:.2f}: rms Delta per cell {r['sigma_delta_cell']:.2f}; clipping at -1 "
+                f"predicts galaxy amplitudes ~{r['clipping_factor']:.3f} (Price's theorem), and the Gaussian covariances do not apply"
             )
     lines.append("noise var: Var(xi_hat(Delta_obs, kappa_noise)) over the model's Xi_2 + Xi_3 on the lattice, mean over d")
     lines.append("total var: Var(xi_hat) over the lattice covariance of the data's own model; continuum: over the forecast's")

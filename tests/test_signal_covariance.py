@@ -108,7 +108,7 @@ def test_noise_terms_scale(preset_forecast):
         np.testing.assert_allclose(np.asarray(s2.xi1), np.asarray(a.xi1), rtol=EXACT)
     # Xi_3 proportional to 1/nbar of the Delta tracer at fixed kappa noise.
     a = forecast_from_integrals(numbers, kern, noise="cell").terms
-    n2 = forecast_from_integrals(dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern).terms
+    n2 = forecast_from_integrals(dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern, noise="cell").terms
     np.testing.assert_allclose(np.asarray(n2.xi3), np.asarray(a.xi3) / 5, rtol=EXACT)
     np.testing.assert_allclose(np.asarray(n2.xi2), np.asarray(a.xi2), rtol=EXACT)
 
