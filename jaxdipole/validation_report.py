@@ -217,11 +217,11 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
 
     cosmo = PLANCK18_PAPER if cosmo is None else cosmo
     out = Path(out)
-    write_manifest(out, config)
     survey = load_preset(config.preset, cosmo)
     for b in config.bins:
         if b >= survey.n_bins:
             raise ValueError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
+    write_manifest(out, config)
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
     _, numbers, integ = forecast(sv, cosmo, noise="cell")
     box = config.box

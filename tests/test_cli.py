@@ -67,3 +67,45 @@ def test_example_runs(tmp_path):
     # the galaxy model (the default): S/N 12.2, 7.2, 3.6, 0.84 per bin
     np.testing.assert_allclose(np.asarray(result.snr_bins), [12.23, 7.22, 3.56, 0.84], rtol=0.01)
     assert (tmp_path / "signal.png").exists()
+
+
+def test_validate_runs_resumes_and_reports(tmp_path, capsys):
+    args = ["validate", "--n-side", "16", "--d-max", "30", "--realisations", "6", "--chunk", "4",
+            "--out", str(tmp_path), "--no-progress"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "Simulation check: 6 boxes" in out and "supported:" in out
+    summary = json.loads((tmp_path / "validation.json").read_text())
+    assert [c["bin"] for c in summary["cases"]] == [0, 2] and summary["d_mpc_h"] == [10.0, 20.0, 30.0]
+    for name in ("validation_mean.png", "validation_variance.png", "validation_correlation.png", "validation_grid.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    files = sorted(p.name for p in (tmp_path / "case_0_bin0").iterdir())
+    assert files == ["real_000000_000003.npz", "real_000004_000005.npz"]
+    assert main(args + ["--no-figures"]) == 0  # nothing left to run: same table
+    assert capsys.readouterr().out.splitlines()[:9] == out.splitlines()[:9]
+    assert sorted(p.name for p in (tmp_path / "case_0_bin0").iterdir()) == files
+
+
+@pytest.mark.parametrize(
+    "extra,needle",
+    [
+        (["--bins", "0,x"], "option '--bins' = '0,x'"),
+        (["--bins", "7"], "bin 7 does not exist"),
+        (["--n-side", "15"], "n_side = 15"),
+        (["--d-max", "40"], "exceeds half the box"),
+        (["--realisations", "2"], "validation n_realisations = 2"),
+        (["--preset", "nope"], "option '--preset' = 'nope'"),
+    ],
+)
+def test_validate_bad_input(tmp_path, capsys, extra, needle):
+    assert main(["validate", "--n-side", "16", "--d-max", "30", "--out", str(tmp_path), "--no-progress"] + extra) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_validate_refuses_to_mix_configs(tmp_path, capsys):
+    base = ["validate", "--n-side", "16", "--d-max", "30", "--realisations", "4", "--out", str(tmp_path), "--no-progress",
+            "--no-figures", "--bins", "0"]
+    assert main(base) == 0
+    assert main(base + ["--seed", "1"]) == 2
+    assert "different config (seed=0)" in capsys.readouterr().err
