@@ -55,7 +55,7 @@ def main(argv=None):
 
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in cfg.separations_mpc_h))
     _, numbers, integ = forecast(sv, cosmo)
-    params = case_params(cfg, survey, numbers, integ, 0)
+    params = case_params(survey, numbers, integ, 0)
     box = cfg.box
     lp = make_lattice_power(cosmo, box, float(survey.z_mid[0]))
     bins = make_separation_bins(box, cfg.separations_mpc_h)

@@ -55,8 +55,8 @@ def _parse_bins(text):
 
 
 def _validate(args):
-    from .validate import ValidationConfig
-    from .validation_report import format_validation_table, run_validation
+    from .validate import ValidationConfig, run_validation
+    from .validation_report import format_validation_table
 
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
     given = {

@@ -15,6 +15,7 @@ disagree on, measured without Xi_1's sample variance.
 Runs write one file per chunk of realisations (atomically: temporary file, then rename),
 so a killed run resumes from its last finished chunk; realisation i's draws depend only
 on (seed, case, i), never on the chunking, so no realisation is lost or repeated.
+:func:`run_validation` runs every case, then compares with theory (validation_report.py).
 """
 
 from __future__ import annotations
@@ -29,8 +30,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .estimator import make_separation_bins
+from .cosmology import PLANCK18_PAPER
+from .estimator import bin_pair_sums, make_separation_bins
+from .forecast import forecast
 from .simulate import COUNTS, Box, FieldParams, cell_noise, galaxy_noise, gaussian_fields, make_lattice_power
+from .survey import load_preset
+from .validation_report import case_theory, compare_case, verdict_lines
 
 MEASUREMENTS = (
     "signal",
@@ -95,7 +100,7 @@ class ValidationConfig:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
 
 
-def case_params(config: ValidationConfig, survey, numbers, integ, bin_index: int) -> FieldParams:
+def case_params(survey, numbers, integ, bin_index: int) -> FieldParams:
     """The FieldParams of one survey bin (integ from the continuum forecast)."""
     if bin_index >= survey.n_bins:
         raise ValueError(f"validation bins: bin {bin_index} does not exist (the survey has {survey.n_bins})")
@@ -111,8 +116,6 @@ def case_params(config: ValidationConfig, survey, numbers, integ, bin_index: int
 
 def _cross(delta, kappas, bins):
     """xi_hat(Delta, kappa) for several kappa fields sharing one FFT of Delta."""
-    from .estimator import bin_pair_sums
-
     dk = jnp.conj(jnp.fft.rfftn(delta))
     return [bin_pair_sums(jnp.fft.irfftn(dk * jnp.fft.rfftn(k), s=delta.shape), bins) for k in kappas]
 
@@ -207,3 +210,54 @@ def write_manifest(out: Path, config: ValidationConfig) -> None:
                 "use another --out or the same settings"
             )
     path.write_text(json.dumps(mine, indent=1))
+
+
+def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
+    """Run (or resume) every case of ``config`` into folder ``out``, then compare with theory.
+
+    Returns {"config", "cases": [row per case], "verdict": [lines]} and writes it to
+    out/validation.json. ``progress_factory(total, done, label)`` returns a callable that
+    advances a progress display by n realisations (or None for no display).
+    """
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    out = Path(out)
+    survey = load_preset(config.preset, cosmo)
+    for b in config.bins:
+        if b >= survey.n_bins:
+            raise ValueError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
+    write_manifest(out, config)
+    sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
+    _, numbers, integ = forecast(sv, cosmo, noise="cell")
+    box = config.box
+    bins = make_separation_bins(box, config.separations_mpc_h)
+    rows = []
+    for case, b in enumerate(config.bins):
+        z_mid = float(survey.z_mid[b])
+        params = case_params(survey, numbers, integ, b)
+        lp = make_lattice_power(cosmo, box, z_mid)
+        folder = out / f"case_{case}_bin{b}"
+        folder.mkdir(parents=True, exist_ok=True)
+        n_done = len([i for i in done_indices(folder) if i < config.n_realisations])
+        step = None if progress_factory is None else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
+        run_case(config, case, folder, lp, params, bins, progress=step)
+        sims = load_case(folder, config.n_realisations)
+        theory = case_theory(survey, cosmo, b, box, lp, params, bins)
+        rows.append(
+            {
+                "bin": b,
+                "z_mid": z_mid,
+                "b": float(params.b),
+                "f": float(params.f),
+                "sigma_kappa": float(params.sigma_kappa),
+                "nbar_h3_mpc3": float(params.nbar_h3_mpc3),
+                "nbar_lp3": float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3,
+                "result": compare_case(sims, theory),
+                "theory": {k: np.asarray(v).tolist() for k, v in theory.items()},
+                "sim_mean": {k: v.mean(axis=0).tolist() for k, v in sims.items()},
+                "sim_cov": {k: np.cov(v, rowvar=False).tolist() for k, v in sims.items()},
+            }
+        )
+    summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
+               "verdict": verdict_lines(rows, config.counts)}
+    (out / "validation.json").write_text(json.dumps(summary))
+    return summary

@@ -198,67 +198,6 @@ def verdict_lines(case_rows: list[dict], counts: str = "unclustered", tol: float
     return lines
 
 
-def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
-    """Run (or resume) every case of ``config`` into folder ``out``, then compare with theory.
-
-    Returns {"config", "cases": [row per case], "verdict": [lines]} and writes it to
-    out/validation.json. ``progress_factory(total, done, label)`` returns a callable that
-    advances a progress display by n realisations (or None for no display).
-    """
-    from pathlib import Path
-
-    from .cosmology import PLANCK18_PAPER
-    from .estimator import make_separation_bins
-    from .simulate import make_lattice_power
-    from .survey import load_preset
-    from .validate import case_params, done_indices, load_case, run_case, write_manifest
-
-    import json
-
-    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
-    out = Path(out)
-    survey = load_preset(config.preset, cosmo)
-    for b in config.bins:
-        if b >= survey.n_bins:
-            raise ValueError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
-    write_manifest(out, config)
-    sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
-    _, numbers, integ = forecast(sv, cosmo, noise="cell")
-    box = config.box
-    bins = make_separation_bins(box, config.separations_mpc_h)
-    rows = []
-    for case, b in enumerate(config.bins):
-        z_mid = float(survey.z_mid[b])
-        params = case_params(config, survey, numbers, integ, b)
-        lp = make_lattice_power(cosmo, box, z_mid)
-        folder = out / f"case_{case}_bin{b}"
-        folder.mkdir(parents=True, exist_ok=True)
-        n_done = len([i for i in done_indices(folder) if i < config.n_realisations])
-        step = None if progress_factory is None else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
-        run_case(config, case, folder, lp, params, bins, progress=step)
-        sims = load_case(folder, config.n_realisations)
-        theory = case_theory(survey, cosmo, b, box, lp, params, bins)
-        rows.append(
-            {
-                "bin": b,
-                "z_mid": z_mid,
-                "b": float(params.b),
-                "f": float(params.f),
-                "sigma_kappa": float(params.sigma_kappa),
-                "nbar_h3_mpc3": float(params.nbar_h3_mpc3),
-                "nbar_lp3": float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3,
-                "result": compare_case(sims, theory),
-                "theory": {k: np.asarray(v).tolist() for k, v in theory.items()},
-                "sim_mean": {k: v.mean(axis=0).tolist() for k, v in sims.items()},
-                "sim_cov": {k: np.cov(v, rowvar=False).tolist() for k, v in sims.items()},
-            }
-        )
-    summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
-               "verdict": verdict_lines(rows, config.counts)}
-    (out / "validation.json").write_text(json.dumps(summary))
-    return summary
-
-
 def format_validation_table(summary: dict) -> str:
     """The printed table: mean chi^2 and variance ratios per case and treatment."""
     cfg = summary["config"]
