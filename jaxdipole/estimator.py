@@ -193,3 +193,20 @@ def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
     else:
         raise ValueError(f"kappa gridding {gridding!r}: must be one of sum, mean")
     return delta.reshape(box.shape), kappa.reshape(box.shape)
+
+
+def multipole_estimator(delta, bins: SeparationBins, ell: int = 0):
+    """Clustering multipole xi_hat_l(d) of a gridded Delta [n, n, n], l in {0, 2, 4}.
+
+    (2l + 1) times the mean over cell pairs in each separation bin of
+    Delta_i Delta_j L_l(cos beta_ij), by the same FFT lag sums as the dipole.
+    """
+    if ell not in (0, 2, 4):
+        raise ValueError(f"multipole {ell}: must be 0, 2 or 4")
+    mu = bins.lag_cos_beta
+    leg = {0: jnp.ones_like(mu), 2: 0.5 * (3 * mu**2 - 1), 4: (35 * mu**4 - 30 * mu**2 + 3) / 8}[ell]
+    c = lag_sums(delta, delta).ravel()[bins.lag_index]
+    csum = jnp.concatenate([jnp.zeros(1), jnp.cumsum(leg * c)])
+    count = (bins.bin_start[1:] - bins.bin_start[:-1]).astype(float)
+    n_cells = delta.size
+    return (2 * ell + 1) * (csum[bins.bin_start[1:]] - csum[bins.bin_start[:-1]]) / (n_cells * count)

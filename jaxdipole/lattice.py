@@ -67,3 +67,24 @@ def lattice_covariance(box: Box, bins: SeparationBins, s_dd, s_kk, g, normalisat
     w = np.stack([-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, normalisation)])
     t = ((s_dd * s_kk + g**2) * _multiplicity(box)).ravel()
     return (w * t) @ w.T / box.n_cells**2
+
+
+def lattice_monopole_cross(box: Box, bins: SeparationBins, s_dd, g):
+    """(Cov[xi_0, xi_0], Cov[xi_0(d), xi_dip(d')]) [n_d, n_d] on the lattice, Gaussian fields.
+
+    xi_hat_0 = (1/n_cells) sum_r W_0(r) C_DD(r) with W_0 = [r in bin] / count (the mean
+    over pairs); its transform U_0 is real and even. Wick's theorem gives
+    Var = 2 n_cells^-2 sum_k U_0 U_0' S_DD^2 and Cov = -2 n_cells^-2 sum_k U_0 w g S_DD.
+    """
+    idx, start = np.asarray(bins.lag_index), np.asarray(bins.bin_start)
+    u = []
+    for i in range(len(start) - 1):
+        w0 = np.zeros(box.n_cells)
+        w0[idx[start[i] : start[i + 1]]] = 1.0 / (start[i + 1] - start[i])
+        u.append(np.real(np.fft.rfftn(w0.reshape(box.shape))).ravel())
+    u = np.stack(u)
+    w = np.stack([-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, "counted")])
+    m = _multiplicity(box)
+    var = (u * (2 * s_dd**2 * m).ravel()) @ u.T / box.n_cells**2
+    cross = -(u * (2 * g * s_dd * m).ravel()) @ w.T / box.n_cells**2
+    return var, cross

@@ -121,3 +121,40 @@ def j1_table(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):
         return spherical_j1(k * d)
     half = 0.5 * shell_width_mpc_h
     return _shell_mean_j1(k, d - half, d + half)
+
+
+def _jl_series(ell: int, x, n_terms: int = 12):
+    """j_ell(x) = x^ell / (2 ell + 1)!! sum_n (-x^2/2)^n / (n! prod_{m=1}^n (2 ell + 2m + 1))."""
+    dfact = float(np.prod(np.arange(1, 2 * ell + 2, 2)))
+    term = jnp.ones_like(x)
+    total = term
+    for n in range(1, n_terms):
+        term = term * (-0.5 * x * x) / (n * (2 * ell + 2 * n + 1))
+        total = total + term
+    return x**ell / dfact * total
+
+
+def _jl_closed(ell: int, x):
+    s, c = jnp.sin(x), jnp.cos(x)
+    if ell == 0:
+        return s / x
+    if ell == 1:
+        return s / x**2 - c / x
+    if ell == 2:
+        return (3.0 / x**3 - 1.0 / x) * s - 3.0 * c / x**2
+    if ell == 4:
+        return (105.0 / x**5 - 45.0 / x**3 + 1.0 / x) * s + (-105.0 / x**4 + 10.0 / x**2) * c
+    raise ValueError(f"spherical Bessel order {ell}: only 0, 1, 2 and 4 are implemented")
+
+
+def spherical_jl(ell: int, x):
+    """Spherical Bessel j_ell(x) for ell in {0, 1, 2, 4}.
+
+    Closed form above x = 2 (ell = 4; 1 for lower orders), where its cancellation costs
+    < 1e-12; the 12-term Taylor series below, exact there to < 1e-15.
+    """
+    x = jnp.asarray(x, dtype=float)
+    cut = 2.0 if ell == 4 else 1.0
+    small = jnp.abs(x) < cut
+    xs = jnp.where(small, cut, x)
+    return jnp.where(small, _jl_series(ell, jnp.where(small, x, 0.0)), _jl_closed(ell, xs))
