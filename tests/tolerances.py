@@ -24,3 +24,6 @@ EXACT = 1e-10
 GRAD_VS_FD = 1e-5
 # FFT dipole estimator vs the direct pair loop on a 10^3 box: same sums, FFT rounding only.
 FFT_VS_PAIRS = 1e-10
+# Autodiff Fisher vs central finite differences of the same model (step 1e-4 relative):
+# the 1e-4, in units of sqrt(F_ii F_jj).
+FISHER_VS_FD = 1e-4
