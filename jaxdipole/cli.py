@@ -1,4 +1,4 @@
-"""Command line: ``jaxdipole forecast`` and ``jaxdipole validate``."""
+"""Command line: ``jaxdipole forecast``, ``jaxdipole fisher`` and ``jaxdipole validate``."""
 
 from __future__ import annotations
 
@@ -29,6 +29,18 @@ def _parser():
     f.add_argument("--out", default="forecast_out", help="output folder (default: forecast_out)")
     f.add_argument("--no-figures", action="store_true", help="skip the figures")
 
+    fi = sub.add_parser("fisher", help="Fisher errors on f per bin and on gamma: dipole, clustering, both")
+    src = fi.add_mutually_exclusive_group()
+    src.add_argument("--preset", default=None, help=f"built-in survey (default {PRESETS[0]})")
+    src.add_argument("--config", default=None, help="TOML survey file")
+    fi.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help="kappa noise model (default galaxy)")
+    fi.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on b for the dipole alone (default 0.1)")
+    fi.add_argument("--no-cross", action="store_true", help="drop the clustering-dipole cross-covariance")
+    fi.add_argument("--cov-term", action="store_true", help="add (1/2) Tr(C^-1 dC C^-1 dC) (see docs/fisher.md)")
+    fi.add_argument("--kappa-shot", action="store_true", help="add Xi_4 to the dipole covariance")
+    fi.add_argument("--out", default="fisher_out", help="output folder (default fisher_out)")
+    fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
+
     v = sub.add_parser("validate", help="Gaussian-box simulations against the analytic signal and covariance")
     v.add_argument("--preset", default=PRESETS[0], help=f"survey whose bins are simulated (default {PRESETS[0]})")
     v.add_argument("--bins", default=None, help="comma-separated redshift-bin indices (default 0,2: nbar l_p^3 ~ 1 and ~ 0.07)")
@@ -44,6 +56,32 @@ def _parser():
     v.add_argument("--no-figures", action="store_true", help="skip the figures")
     v.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _load_survey(args):
+    from .cosmology import PLANCK18_PAPER
+    from .survey import load_config, load_preset
+
+    if args.config:
+        return load_config(args.config)
+    return load_preset(args.preset or PRESETS[0], PLANCK18_PAPER), PLANCK18_PAPER
+
+
+def _fisher(args):
+    from .fisher_report import format_fisher_table, plot_ellipses, run_fisher, write_fisher_outputs
+
+    survey, cosmo = _load_survey(args)
+    res = run_fisher(survey, cosmo, noise=args.noise, b_prior_frac=args.b_prior, cross=not args.no_cross,
+                     cov_term=args.cov_term, kappa_shot=args.kappa_shot)
+    print(format_fisher_table(res, survey))
+    paths = write_fisher_outputs(args.out, res)
+    if not args.no_figures:
+        from pathlib import Path
+
+        plot_ellipses(res, Path(args.out) / "fisher_ellipses.png")
+        paths.append(Path(args.out) / "fisher_ellipses.png")
+    print("wrote " + ", ".join(str(p) for p in paths[:2]) + f" and {len(paths) - 2} more in {args.out}")
+    return 0
 
 
 def _parse_bins(text):
@@ -141,6 +179,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "forecast":
             return _forecast(args)
+        if args.command == "fisher":
+            return _fisher(args)
         if args.command == "validate":
             return _validate(args)
     except (ConfigError, ValueError, OSError) as exc:

@@ -109,3 +109,27 @@ def test_validate_refuses_to_mix_configs(tmp_path, capsys):
     assert main(base) == 0
     assert main(base + ["--seed", "1"]) == 2
     assert "different config (seed=0)" in capsys.readouterr().err
+
+
+def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
+    assert main(["fisher", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "sigma(gamma)" in out and "dipole + clustering" in out
+    arrays = np.load(tmp_path / "fisher.npz")
+    names = list(arrays["f_both_names"])
+    assert names == [f"f_{i}" for i in range(4)] + [f"b_{i}" for i in range(4)]
+    f = arrays["f_both_fisher"]
+    np.testing.assert_allclose(f, f.T, rtol=1e-12)
+    assert (tmp_path / "fisher_gamma_both.paramnames").read_text().splitlines()[0] == "gamma\t\\gamma"
+    text = np.loadtxt(tmp_path / "fisher_f_dipole.txt")
+    np.testing.assert_allclose(text, arrays["f_dipole_fisher"], rtol=1e-12)
+    assert (tmp_path / "fisher_ellipses.png").stat().st_size > 0
+    res = json.loads((tmp_path / "fisher.json").read_text())
+    sig = res["sets"]["f_both"]["marginal"]
+    assert all(s < 0.05 for s in sig[:4])
+
+
+def test_fisher_bad_prior(tmp_path, capsys):
+    assert main(["fisher", "--b-prior", "-1", "--out", str(tmp_path), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert "option '--b-prior' = -1.0" in err and "Traceback" not in err
