@@ -1,0 +1,162 @@
+"""LSST Y1-like galaxy stamps with GalSim, the paper's Section 3.3 set-up (runs outside JAX).
+
+Each galaxy is a round Sersic profile (n = 1.5; n = 4 as an option) of half-light radius
+R (arcsec) and r-band magnitude m, with flux in ADU from the paper's Eq. (galaxy_flux),
+
+    F_gal = (t_exp / gain) 10^(-0.4 (m - Z)),   Z = 28.36, t_exp = 30 s, gain = 1.6 e-/ADU,
+
+convolved with the PSF (Kolmogorov, FWHM 0.7 arcsec, times the GalSim LSST optical PSF:
+lam/D = 0.017 arcsec, obscuration 0.4, 4 struts 0.03 thick at 10 degrees, aberrations
+in waves defocus 0.06, astig1 0.02, astig2 -0.03, coma1 0.02, coma2 -0.04) and drawn on
+0.2 arcsec pixels.
+
+Noise: one 30 s visit has sky 18000 ADU/arcsec^2, Poisson noise on galaxy + sky and read
+noise 3.4 e- rms (GalSim's CCDNoise: variance (S + B)/g + (RN/g)^2 in ADU^2). The Y1 coadd
+of 82.5 visits is emulated, as the paper does, by scaling that single-visit noise by
+1/sqrt(82.5): every term, read noise included, averages down like independent visits.
+The returned image is sky-subtracted; the rms map is sqrt([(S + B)/g + (RN/g)^2]/82.5)
+from the noiseless galaxy S.
+
+Stamp side: 25 R / pixel scale pixels (the paper), made odd so the galaxy sits on a pixel
+centre, and clamped to [``min_stamp_px``, ``max_stamp_px``] = [41, 401]: below 41 px
+(R < 0.33 arcsec) the PSF's Kolmogorov and strut wings would spill (a 31 px stamp keeps
+only 99.3% of a point source's flux, 41 px keeps 99.6%); above 401 px
+(R > 3.2 arcsec) the stamp still spans 12 R or more, which holds > 99.5% of an n = 1.5
+profile's flux, and the cost of larger stamps buys nothing.
+
+The PSF object and its image are built once (:func:`make_imaging`) and shared by every
+galaxy; each galaxy's noise comes from its own seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class LsstY1:
+    """The observing set-up, paper Section 3.3 and GalSim's examples/lsst.yaml."""
+
+    pixel_scale_arcsec: float = 0.2
+    zero_point_mag: float = 28.36
+    t_exp_s: float = 30.0
+    gain_e_per_adu: float = 1.6
+    sky_adu_per_arcsec2: float = 18000.0
+    read_noise_e: float = 3.4
+    n_visits: float = 82.5
+    seeing_fwhm_arcsec: float = 0.7
+    lam_over_diam_arcsec: float = 0.017
+    obscuration: float = 0.4
+    nstruts: int = 4
+    strut_thick: float = 0.03
+    strut_angle_deg: float = 10.0
+    defocus: float = 0.06
+    astig1: float = 0.02
+    astig2: float = -0.03
+    coma1: float = 0.02
+    coma2: float = -0.04
+    sersic_n: float = 1.5
+    stamp_factor: float = 25.0
+    min_stamp_px: int = 41
+    max_stamp_px: int = 401
+    psf_stamp_px: int = 41
+
+    def __post_init__(self):
+        for name in ("pixel_scale_arcsec", "t_exp_s", "gain_e_per_adu", "n_visits", "seeing_fwhm_arcsec", "sersic_n"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"imaging {name} = {v!r}: must be a finite number > 0")
+        if not 0.3 <= self.sersic_n <= 6.2:
+            raise ValueError(f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2")
+
+
+@dataclasses.dataclass(frozen=True)
+class Imaging:
+    """The set-up with its PSF built: ``psf`` (GalSim object) and ``psf_image`` (array,
+    drawn with method='no_pixel' and unit sum, what galight wants: a PSF image that
+    already holds the pixel response would apply it twice)."""
+
+    config: LsstY1
+    psf: object
+    psf_image: np.ndarray
+
+    @property
+    def sky_adu_per_pixel(self) -> float:
+        return self.config.sky_adu_per_arcsec2 * self.config.pixel_scale_arcsec**2
+
+
+def make_imaging(config: LsstY1 | None = None) -> Imaging:
+    import galsim
+
+    cfg = LsstY1() if config is None else config
+    optics = galsim.OpticalPSF(
+        lam_over_diam=cfg.lam_over_diam_arcsec,
+        obscuration=cfg.obscuration,
+        nstruts=cfg.nstruts,
+        strut_thick=cfg.strut_thick,
+        strut_angle=cfg.strut_angle_deg * galsim.degrees,
+        defocus=cfg.defocus,
+        astig1=cfg.astig1,
+        astig2=cfg.astig2,
+        coma1=cfg.coma1,
+        coma2=cfg.coma2,
+    )
+    psf = galsim.Convolve(galsim.Kolmogorov(fwhm=cfg.seeing_fwhm_arcsec), optics)
+    img = psf.drawImage(nx=cfg.psf_stamp_px, ny=cfg.psf_stamp_px, scale=cfg.pixel_scale_arcsec, method="no_pixel",
+                        dtype=np.float64).array
+    return Imaging(config=cfg, psf=psf, psf_image=img / img.sum())
+
+
+def galaxy_flux_adu(mag, config: LsstY1):
+    """Paper Eq. (galaxy_flux): (t_exp / gain) 10^(-0.4 (m - Z)), ADU per visit."""
+    return config.t_exp_s / config.gain_e_per_adu * 10.0 ** (-0.4 * (np.asarray(mag, dtype=float) - config.zero_point_mag))
+
+
+def stamp_size_px(r_half_arcsec: float, config: LsstY1) -> int:
+    """25 R / pixel scale, odd, within [min_stamp_px, max_stamp_px] (module docstring)."""
+    n = int(math.ceil(config.stamp_factor * r_half_arcsec / config.pixel_scale_arcsec))
+    n += 1 - n % 2
+    return int(min(max(n, config.min_stamp_px), config.max_stamp_px))
+
+
+def noiseless_stamp(r_half_arcsec: float, mag: float, imaging: Imaging, n_px: int | None = None) -> np.ndarray:
+    """The PSF-convolved, pixel-integrated galaxy in ADU per visit (no sky, no noise)."""
+    import galsim
+
+    cfg = imaging.config
+    if not (math.isfinite(r_half_arcsec) and r_half_arcsec > 0):
+        raise ValueError(f"galaxy half-light radius {r_half_arcsec!r} arcsec: must be > 0")
+    gal = galsim.Sersic(n=cfg.sersic_n, half_light_radius=r_half_arcsec, flux=float(galaxy_flux_adu(mag, cfg)))
+    n = stamp_size_px(r_half_arcsec, cfg) if n_px is None else n_px
+    return galsim.Convolve(gal, imaging.psf).drawImage(nx=n, ny=n, scale=cfg.pixel_scale_arcsec, dtype=np.float64).array
+
+
+@dataclasses.dataclass(frozen=True)
+class Stamp:
+    """One simulated galaxy: image (sky-subtracted, ADU), its noise rms map, the noiseless
+    model, and the inputs."""
+
+    image: np.ndarray
+    rms: np.ndarray
+    model: np.ndarray
+    r_half_arcsec: float
+    mag: float
+    seed: int
+
+
+def simulate_stamp(r_half_arcsec: float, mag: float, seed: int, imaging: Imaging) -> Stamp:
+    """A noisy Y1-coadd stamp of one galaxy; the noise depends only on ``seed``."""
+    import galsim
+
+    cfg = imaging.config
+    model = noiseless_stamp(r_half_arcsec, mag, imaging)
+    sky = imaging.sky_adu_per_pixel
+    visit = galsim.Image(model + sky, scale=cfg.pixel_scale_arcsec)
+    visit.addNoise(galsim.CCDNoise(galsim.BaseDeviate(int(seed)), gain=cfg.gain_e_per_adu, read_noise=cfg.read_noise_e))
+    noise = (visit.array - model - sky) / math.sqrt(cfg.n_visits)
+    var = ((model + sky) / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2) / cfg.n_visits
+    return Stamp(image=model + noise, rms=np.sqrt(var), model=model, r_half_arcsec=float(r_half_arcsec), mag=float(mag),
+                 seed=int(seed))

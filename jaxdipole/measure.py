@@ -1,0 +1,117 @@
+"""Galaxy size measurement: a fast calibrated-moments measurer, and galight.
+
+Fast measurer ('hsm'): GalSim's adaptive moments (``hsm.FindAdaptiveMom``) give the
+Gaussian-weighted size sigma of the PSF-convolved galaxy. Subtracting the PSF in
+quadrature is biased for a Sersic profile (+31% for n = 1.5, dependencies notes), so
+instead sigma is mapped to a half-light radius through a table built from noiseless
+renders of the same Sersic profile with the same PSF, pixels and stamp rule
+(:func:`hsm_calibration`): R_meas = interp(sigma_meas). The table is monotonic in R;
+sizes outside it are reported as failures, not extrapolated.
+
+galight ('galight'): a single-Sersic fit with n fixed, fitting_level 'shallow' (PSO), as
+the paper; run outside JAX, about 4 s a galaxy. Its failures on faint sources (detection
+finds nothing: TypeError or ValueError from photutils) are caught and reported.
+
+Both return a :class:`Measurement` with ``ok`` False and a ``reason`` when they fail; a
+failed galaxy is counted, never dropped silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import math
+
+import numpy as np
+
+from .imaging import Imaging, noiseless_stamp, stamp_size_px
+
+MEASURERS = ("hsm", "galight")
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    r_half_arcsec: float
+    ok: bool
+    reason: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class HsmCalibration:
+    """sigma_hsm (arcsec) of noiseless renders against their true R (arcsec), increasing."""
+
+    r_half_arcsec: np.ndarray
+    sigma_arcsec: np.ndarray
+
+
+def _hsm_sigma_arcsec(image: np.ndarray, pixel_scale: float) -> float:
+    import galsim
+
+    res = galsim.hsm.FindAdaptiveMom(galsim.Image(np.ascontiguousarray(image), scale=pixel_scale), strict=False)
+    if res.moments_status != 0 or not res.moments_sigma > 0:
+        raise RuntimeError(res.error_message or f"moments status {res.moments_status}")
+    return float(res.moments_sigma) * pixel_scale
+
+
+def hsm_calibration(imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=8.0, n_nodes=120, mag=18.0) -> HsmCalibration:
+    """The sigma(R) table from noiseless renders on a log grid of R (module docstring)."""
+    r = np.geomspace(r_min_arcsec, r_max_arcsec, n_nodes)
+    sig = np.array([_hsm_sigma_arcsec(noiseless_stamp(x, mag, imaging), imaging.config.pixel_scale_arcsec) for x in r])
+    if not np.all(np.diff(sig) > 0):
+        raise RuntimeError("HSM calibration: sigma(R) is not increasing; check the PSF and stamp settings")
+    return HsmCalibration(r_half_arcsec=r, sigma_arcsec=sig)
+
+
+def measure_hsm(image: np.ndarray, imaging: Imaging, calib: HsmCalibration) -> Measurement:
+    """Half-light radius from calibrated adaptive moments."""
+    try:
+        sig = _hsm_sigma_arcsec(image, imaging.config.pixel_scale_arcsec)
+    except (RuntimeError, ValueError) as exc:
+        return Measurement(math.nan, False, f"hsm: {exc}"[:200])
+    if not calib.sigma_arcsec[0] <= sig <= calib.sigma_arcsec[-1]:
+        return Measurement(math.nan, False, f"hsm: sigma {sig:.4g} arcsec outside the calibration table")
+    r = np.exp(np.interp(np.log(sig), np.log(calib.sigma_arcsec), np.log(calib.r_half_arcsec)))
+    return Measurement(float(r), True)
+
+
+def _import_galight():
+    np.int0 = np.intp  # galight uses the alias removed in NumPy 2 (dependencies notes)
+    from galight.data_process import DataProcess
+    from galight.fitting_specify import FittingSpecify
+    from galight.fitting_process import FittingProcess
+
+    return DataProcess, FittingSpecify, FittingProcess
+
+
+def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging) -> Measurement:
+    """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up)."""
+    try:
+        DataProcess, FittingSpecify, FittingProcess = _import_galight()
+    except ImportError as exc:
+        raise ImportError(f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')") from None
+    cfg = imaging.config
+    n = image.shape[0]
+    try:
+        # galight and photutils print progress for every fit: keep it off the terminal
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            dp = DataProcess(fov_image=image, target_pos=[n // 2, n // 2], pos_type="pixel", header=None,
+                             rm_bkglight=False, if_plot=False, zp=cfg.zero_point_mag, fov_noise_map=rms)
+            dp.deltaPix = cfg.pixel_scale_arcsec  # read from a FITS header otherwise
+            dp.generate_target_materials(radius=n // 2, create_mask=False, if_select_obj=False, if_plot=False)
+            dp.PSF_list = [imaging.psf_image]
+            # sersic_major_axis=False: R is the circularised half-light radius, GalSim's convention
+            fs = FittingSpecify(dp, sersic_major_axis=False)
+            fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]])
+            fp = FittingProcess(fs, savename=None, fitting_level="shallow")
+            fp.run(algorithm_list=["PSO"], fitting_level="shallow")
+        r = float(fp.final_result_galaxy[0]["R_sersic"])
+    except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
+        return Measurement(math.nan, False, f"galight: {type(exc).__name__}: {exc}"[:200])
+    if not (math.isfinite(r) and r > 0):
+        return Measurement(math.nan, False, f"galight: R_sersic = {r!r}")
+    return Measurement(r, True)
+
+
+def stamp_size_for(r_half_arcsec: float, imaging: Imaging) -> int:
+    return stamp_size_px(r_half_arcsec, imaging.config)
