@@ -1,4 +1,4 @@
-"""Command line: ``jaxdipole forecast``, ``jaxdipole fisher`` and ``jaxdipole validate``."""
+"""Command line: ``jaxdipole forecast``, ``fisher``, ``validate`` and ``sizes``."""
 
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ def _parser():
     f.add_argument("--kappa-shot", action="store_true", help="add the kappa-signal x shot-noise term the paper drops")
     f.add_argument("--power", default="eh", choices=("eh", "camb"), help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)")
     f.add_argument("--shell-width", type=float, default=None, help="average j1 over separation shells of this width [Mpc/h]; default: paper convention")
+    f.add_argument("--sigma-kappa", default=None, help="sigma_kappa.json from jaxdipole sizes: its sigma_kappa,total per bin")
     f.add_argument("--out", default="forecast_out", help="output folder (default: forecast_out)")
     f.add_argument("--no-figures", action="store_true", help="skip the figures")
 
@@ -40,6 +41,21 @@ def _parser():
     fi.add_argument("--kappa-shot", action="store_true", help="add Xi_4 to the dipole covariance")
     fi.add_argument("--out", default="fisher_out", help="output folder (default fisher_out)")
     fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
+
+    sz = sub.add_parser("sizes", help="size-noise stage: sigma_kappa per bin from a catalogue and LSST Y1 stamps")
+    sz.add_argument("--catalogue", required=True, help="galaxy catalogue (.csv, .fits, .h5, .parquet)")
+    sz.add_argument("--columns", default="identity", help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2")
+    sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
+    sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
+    sz.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    sz.add_argument("--chunk", type=int, default=50, help="galaxies per file written (default 50)")
+    sz.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sz.add_argument("--sersic-n", type=float, default=1.5, help="Sersic index of the stamps (default 1.5; the paper also tries 4)")
+    sz.add_argument("--no-stamps", action="store_true", help="do not keep the images and rms maps")
+    sz.add_argument("--mag-cell", type=float, default=0.1, help="m_r width of the intrinsic-scatter cells (default 0.1)")
+    sz.add_argument("--z-cell", type=float, default=0.01, help="z width of the intrinsic-scatter cells (default 0.01)")
+    sz.add_argument("--out", default="sizes_out", help="output folder; rerunning resumes (default sizes_out)")
+    sz.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     v = sub.add_parser("validate", help="Gaussian-box simulations against the analytic signal and covariance")
     v.add_argument("--preset", default=PRESETS[0], help=f"survey whose bins are simulated (default {PRESETS[0]})")
@@ -81,6 +97,41 @@ def _fisher(args):
         plot_ellipses(res, Path(args.out) / "fisher_ellipses.png")
         paths.append(Path(args.out) / "fisher_ellipses.png")
     print("wrote " + ", ".join(str(p) for p in paths[:2]) + f" and {len(paths) - 2} more in {args.out}")
+    return 0
+
+
+def _sizes(args):
+    from .sizes_run import SizesConfig, run_sizes
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
+    config = SizesConfig(catalogue=args.catalogue, columns=args.columns, n_galaxies=args.n_galaxies, measurer=args.measurer,
+                         seed=args.seed, chunk=args.chunk, sersic_n=args.sersic_n, keep_stamps=not args.no_stamps,
+                         mag_cell=args.mag_cell, z_cell=args.z_cell)
+    bars = []
+
+    def progress_factory(total, done):
+        if args.no_progress:
+            return None
+        from tqdm import tqdm
+
+        bars.append(tqdm(total=total, initial=done, unit="galaxy", desc="sizes", dynamic_ncols=True))
+        return bars[-1].update
+
+    try:
+        summary = run_sizes(config, args.out, workers=args.workers, progress_factory=progress_factory)
+    finally:
+        for bar in bars:
+            bar.close()
+    head = f"{'z bin':>11} {'N_obj':>6} {'failed':>6} {'sig_meas':>8} {'sig_int':>8} {'(lnR)':>6} {'sig_tot':>8} {'b_kappa':>8}"
+    print(f"size noise, measurer {args.measurer}: {summary['n_measured']} galaxies imaged of {summary['n_selected']} selected")
+    print(head)
+    for b in summary["bins"]:
+        print(f"{b['z_lo']:5.2f}-{b['z_hi']:<5.2f} {b['n_obj']:6d} {b['n_failed']:6d} {b['sigma_kappa_measured']:8.4f} "
+              f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
+              f"{b['b_kappa_arcsec']:8.4f}")
+    print(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}")
+    print(f"wrote {args.out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {args.out}/sigma_kappa.json)")
     return 0
 
 
@@ -152,6 +203,10 @@ def _forecast(args):
     else:
         cosmo = PLANCK18_PAPER
         survey = load_preset(args.preset or PRESETS[0], cosmo)
+    if args.sigma_kappa:
+        from .sizes_run import read_sigma_kappa
+
+        survey = survey.replace(sigma_kappa=tuple(float(x) for x in read_sigma_kappa(args.sigma_kappa, survey.z_edges)))
     table = None
     if args.power == "camb":
         try:
@@ -179,6 +234,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "forecast":
             return _forecast(args)
+        if args.command == "sizes":
+            return _sizes(args)
         if args.command == "fisher":
             return _fisher(args)
         if args.command == "validate":
