@@ -48,6 +48,7 @@ def _parser():
     sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
     sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
     sz.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    sz.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786): run the chunks on that cluster")
     sz.add_argument("--chunk", type=int, default=50, help="galaxies per file written (default 50)")
     sz.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sz.add_argument("--sersic-n", type=float, default=1.5, help="Sersic index of the stamps (default 1.5; the paper also tries 4)")
@@ -119,7 +120,7 @@ def _sizes(args):
         return bars[-1].update
 
     try:
-        summary = run_sizes(config, args.out, workers=args.workers, progress_factory=progress_factory)
+        summary = run_sizes(config, args.out, workers=args.workers, progress_factory=progress_factory, scheduler=args.scheduler)
     finally:
         for bar in bars:
             bar.close()
@@ -240,7 +241,7 @@ def main(argv=None) -> int:
             return _fisher(args)
         if args.command == "validate":
             return _validate(args)
-    except (ConfigError, ValueError, OSError) as exc:
+    except (ConfigError, ValueError, OSError, ImportError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2
     return 1

@@ -5,8 +5,8 @@
 2. Draw n galaxies at random (seeded) from the selection; galaxy i of the draw gets the
    noise seed seed_i = SeedSequence([seed, catalogue row]).generate_state(1)[0], so its
    stamp and its measurement depend on nothing else.
-3. Simulate and measure them in chunks over worker processes (each builds the PSF and the
-   HSM table once); the parent writes each finished chunk atomically (temporary file, then
+3. Simulate and measure them in chunks over worker processes, or a Dask cluster (each
+   worker builds the PSF and the HSM table once); the parent writes each finished chunk atomically (temporary file, then
    rename) with the stamps if asked. On restart, rows already on disk are skipped, so a
    killed run loses at most the chunks in flight and never repeats a galaxy. Results do
    not depend on the number of workers or the chunk size (tested).
@@ -95,7 +95,15 @@ _WORKER = {}
 def _init_worker(sersic_n: float, measurer: str):
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
-    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer == "hsm" else None, measurer=measurer)
+    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer == "hsm" else None, measurer=measurer,
+                   key=(sersic_n, measurer))
+
+
+def _measure_chunk_dask(task, sersic_n: float, measurer: str):
+    """:func:`_measure_chunk` on a Dask worker, which has no initializer: set up once."""
+    if _WORKER.get("key") != (sersic_n, measurer):
+        _init_worker(sersic_n, measurer)
+    return _measure_chunk(task)
 
 
 def _measure_chunk(task):
@@ -151,8 +159,26 @@ def load_results(folder: Path) -> dict[str, np.ndarray]:
     return {k: v[order] for k, v in out.items()}
 
 
-def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None) -> dict:
-    """Run (or resume) the stage into folder ``out``; returns and writes the summary."""
+def _dask_results(scheduler: str, tasks, config: SizesConfig):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ImportError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
+    client = Client(scheduler)
+    try:
+        futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer, pure=False)
+        for fut in as_completed(futures):  # written as they finish, in any order
+            yield fut.result()
+    finally:
+        client.close()
+
+
+def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None, scheduler: str | None = None) -> dict:
+    """Run (or resume) the stage into folder ``out``; returns and writes the summary.
+
+    Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
+    (an address such as tcp://host:8786) for catalogues too big for one machine.
+    """
     sel, dropped, n_cut, rows = select(config)  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -176,7 +202,10 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     step = None if progress_factory is None else progress_factory(len(rows), len(rows) - len(todo))
     workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(tasks))))
     if tasks:
-        if workers == 1:
+        if scheduler:
+            results = _dask_results(scheduler, tasks, config)
+            workers = 1  # nothing local to shut down
+        elif workers == 1:
             _init_worker(config.sersic_n, config.measurer)
             results = map(_measure_chunk, tasks)
         else:

@@ -88,3 +88,15 @@ def test_cli_sizes_and_forecast_with_its_sigma_kappa(catalogue, tmp_path, capsys
     assert "no such file" in capsys.readouterr().err and not (tmp_path / "n").exists()
     assert main(["sizes", "--catalogue", str(catalogue), "--n-galaxies", "9", "--out", str(out), "--no-progress"]) == 2
     assert "different settings (n_galaxies" in capsys.readouterr().err
+
+
+def test_dask_cluster_gives_the_same_results(catalogue, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    cfg = _config(catalogue, n_galaxies=8)
+    local = run_sizes(cfg, tmp_path / "local", workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        remote = run_sizes(cfg, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    a, b = load_results(tmp_path / "local"), load_results(tmp_path / "dask")
+    for key in ("row", "seed", "r_meas_arcsec", "ok"):
+        np.testing.assert_array_equal(a[key], b[key])
+    assert json.dumps(local["bins"]) == json.dumps(remote["bins"])
