@@ -53,6 +53,7 @@ def _parser():
     sz.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sz.add_argument("--sersic-n", type=float, default=1.5, help="Sersic index of the stamps (default 1.5; the paper also tries 4)")
     sz.add_argument("--no-stamps", action="store_true", help="do not keep the images and rms maps")
+    sz.add_argument("--no-figures", action="store_true", help="skip the figures")
     sz.add_argument("--mag-cell", type=float, default=0.1, help="m_r width of the intrinsic-scatter cells (default 0.1)")
     sz.add_argument("--z-cell", type=float, default=0.01, help="z width of the intrinsic-scatter cells (default 0.01)")
     sz.add_argument("--out", default="sizes_out", help="output folder; rerunning resumes (default sizes_out)")
@@ -120,7 +121,8 @@ def _sizes(args):
         return bars[-1].update
 
     try:
-        summary = run_sizes(config, args.out, workers=args.workers, progress_factory=progress_factory, scheduler=args.scheduler)
+        summary = run_sizes(config, args.out, workers=args.workers, progress_factory=progress_factory, scheduler=args.scheduler,
+                            figures=not args.no_figures)
     finally:
         for bar in bars:
             bar.close()
@@ -132,7 +134,8 @@ def _sizes(args):
               f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
               f"{b['b_kappa_arcsec']:8.4f}")
     print(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}")
-    print(f"wrote {args.out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {args.out}/sigma_kappa.json)")
+    print(f"wrote {args.out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {args.out}/sigma_kappa.json)"
+          + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else ""))
     return 0
 
 

@@ -173,7 +173,8 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
         client.close()
 
 
-def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None, scheduler: str | None = None) -> dict:
+def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None, scheduler: str | None = None,
+              figures: bool = False) -> dict:
     """Run (or resume) the stage into folder ``out``; returns and writes the summary.
 
     Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
@@ -229,6 +230,10 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     (out / "sigma_kappa.json").write_text(json.dumps(summary, indent=1))
+    if figures:
+        from .sizes_plots import write_sizes_figures
+
+        summary["figures"] = [str(p) for p in write_sizes_figures(out, sel, intrinsic, res, config.z_edges)]
     return summary
 
 

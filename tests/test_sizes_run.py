@@ -71,10 +71,13 @@ def test_kill_and_resume_gives_every_galaxy_once_and_identical_results(catalogue
 
 def test_cli_sizes_and_forecast_with_its_sigma_kappa(catalogue, tmp_path, capsys):
     out = tmp_path / "s"
-    assert main(["sizes", "--catalogue", str(catalogue), "--n-galaxies", "8", "--workers", "1", "--no-stamps",
+    assert main(["sizes", "--catalogue", str(catalogue), "--n-galaxies", "8", "--workers", "1",
                  "--mag-cell", "5", "--z-cell", "0.1", "--out", str(out), "--no-progress"]) == 0
     text = capsys.readouterr().out
-    assert "sig_meas" in text and "sigma_kappa.json" in text
+    assert "sig_meas" in text and "sigma_kappa.json" in text and "5 figures" in text
+    for name in ("sizes_distributions.png", "sizes_intrinsic_map.png", "sizes_intrinsic_z.png", "sizes_measured.png",
+                 "sizes_stamps.png"):
+        assert (out / name).stat().st_size > 0
     data = json.loads((out / "sigma_kappa.json").read_text())
     sig = [b["sigma_kappa_total"] for b in data["bins"]]
     assert main(["forecast", "--sigma-kappa", str(out / "sigma_kappa.json"), "--no-figures", "--out", str(tmp_path / "f")]) == 0
