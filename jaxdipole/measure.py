@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .imaging import Imaging, noiseless_stamp, stamp_size_px
+from .imaging import Imaging, noiseless_stamp
 
 MEASURERS = ("hsm", "galight")
 
@@ -111,7 +111,3 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging) -> Mea
     if not (math.isfinite(r) and r > 0):
         return Measurement(math.nan, False, f"galight: R_sersic = {r!r}")
     return Measurement(r, True)
-
-
-def stamp_size_for(r_half_arcsec: float, imaging: Imaging) -> int:
-    return stamp_size_px(r_half_arcsec, imaging.config)

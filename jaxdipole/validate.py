@@ -190,9 +190,10 @@ def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
     if not parts:
         raise RuntimeError(f"{folder}: no realisations on disk")
     index = np.concatenate([p["index"] for p in parts])
-    order = np.argsort(index)
+    keep = np.flatnonzero(index < n_realisations)  # a longer run on disk serves a shorter request
+    order = keep[np.argsort(index[keep])]
     if not np.array_equal(index[order], np.arange(n_realisations)):
-        raise RuntimeError(f"{folder}: realisations on disk are not exactly 0..{n_realisations - 1}")
+        raise RuntimeError(f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}")
     return {name: np.concatenate([p[name] for p in parts])[order] for name in MEASUREMENTS}
 
 

@@ -203,6 +203,9 @@ def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
     # asking for more realisations extends the run; asking again does nothing
     assert _case(small, tmp_path / "straight", n=13, chunk=3) == 2
     assert _case(small, tmp_path / "straight", n=13, chunk=3) == 0
+    shorter = load_case(tmp_path / "straight", 11)  # the first 11 of the longer run
+    for name, arr in straight.items():
+        np.testing.assert_array_equal(shorter[name], arr)
 
 
 def test_measure_chunk_traces_once(small):
