@@ -117,3 +117,15 @@ def test_measured_scatter_definitions():
     assert sig == pytest.approx(math.sqrt((0.1**2 + 0.1**2) / 2))
     assert bias == pytest.approx((0.1 - 0.2) / 2)
     assert rows[1][2] == 0.0 and rows[1][1] == 0
+
+
+def test_lf_counts_example_is_consistent():
+    """The example's cited K-correction is -2.5 log10(1 + z0) at its reference z0 = 0.1 (the
+    0.1r convention), and its count integral is positive and finite in every bin."""
+    import runpy
+    from pathlib import Path
+
+    mod = runpy.run_path(str(Path(__file__).resolve().parents[1] / "examples" / "bgs_counts_from_lf.py"))
+    assert mod["k_correction"](0.1) == pytest.approx(-2.5 * math.log10(1.1), abs=1e-6)
+    c = mod["counts_per_deg2_per_dz"](mod["LFS"]["Blanton+03"], n_z=400)
+    assert c.shape == (5,) and np.all(np.isfinite(c) & (c > 0))
