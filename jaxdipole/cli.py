@@ -195,18 +195,12 @@ def _validate(args):
 
 
 def _forecast(args):
-    from .cosmology import PLANCK18_PAPER
     from .forecast import forecast
     from .report import format_table, summary_rows, write_outputs
-    from .survey import load_config, load_preset
 
     if args.shell_width is not None and not args.shell_width > 0:
         raise ConfigError(f"option '--shell-width' = {args.shell_width!r}: must be > 0")
-    if args.config:
-        survey, cosmo = load_config(args.config)
-    else:
-        cosmo = PLANCK18_PAPER
-        survey = load_preset(args.preset or PRESETS[0], cosmo)
+    survey, cosmo = _load_survey(args)
     if args.sigma_kappa:
         from .sizes_run import read_sigma_kappa
 
