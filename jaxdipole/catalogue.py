@@ -57,6 +57,10 @@ class Catalogue:
     def __len__(self) -> int:
         return int(self.z.shape[0])
 
+    def has(self, column: str) -> bool:
+        """False for a band the catalogue does not carry (every value NaN, as the mock's z)."""
+        return not np.all(np.isnan(getattr(self, column)))
+
     def take(self, mask) -> "Catalogue":
         return Catalogue(**{c: getattr(self, c)[mask] for c in COLUMNS}, source=self.source)
 
@@ -123,14 +127,19 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
 def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
     """Drop rows with non-finite values, z <= 0, R <= 0 or magnitudes outside (0, 40).
 
+    A g or z band that is NaN in every row is taken as not provided (the built-in mock has
+    no z band) and is not checked; z, mag_r and r_half_arcsec are always required.
+
     Returns the kept rows and the number dropped for each reason (a row is counted under
     the first reason it meets, in the order listed).
     """
+    present = [c for c in COLUMNS if c in ("z", "mag_r", "r_half_arcsec") or cat.has(c)]
+    mags = [c for c in ("mag_g", "mag_r", "mag_z") if c in present]
     reasons = {
-        "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in COLUMNS], axis=0),
+        "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
         "z <= 0": ~(cat.z > 0),
         "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
-        "magnitude outside (0, 40)": ~np.all([(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in ("mag_g", "mag_r", "mag_z")], axis=0),
+        "magnitude outside (0, 40)": ~np.all([(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0),
     }
     dropped, bad = {}, np.zeros(len(cat), dtype=bool)
     for why, mask in reasons.items():
@@ -141,7 +150,18 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
 
 
 def bgs_bright(cat: Catalogue, r_max=BGS_BRIGHT["r_max"], gr_range=BGS_BRIGHT["gr_range"], rz_range=BGS_BRIGHT["rz_range"]):
-    """Boolean mask of the paper's BGS Bright selection."""
-    gr = cat.mag_g - cat.mag_r
-    rz = cat.mag_r - cat.mag_z
-    return (cat.mag_r < r_max) & (gr > gr_range[0]) & (gr < gr_range[1]) & (rz > rz_range[0]) & (rz < rz_range[1])
+    """Boolean mask of the paper's BGS Bright selection; a colour cut whose band the
+    catalogue does not carry (:meth:`Catalogue.has`) is not applied (see :func:`cuts_applied`)."""
+    mask = cat.mag_r < r_max
+    if cat.has("mag_g"):
+        gr = cat.mag_g - cat.mag_r
+        mask &= (gr > gr_range[0]) & (gr < gr_range[1])
+    if cat.has("mag_z"):
+        rz = cat.mag_r - cat.mag_z
+        mask &= (rz > rz_range[0]) & (rz < rz_range[1])
+    return mask
+
+
+def cuts_applied(cat: Catalogue) -> list[str]:
+    """Which BGS Bright cuts :func:`bgs_bright` applies to ``cat``."""
+    return ["r < 19.5"] + [c for c, band in (("-1 < g-r < 4", "mag_g"), ("-1 < r-z < 4", "mag_z")) if cat.has(band)]

@@ -43,7 +43,8 @@ def _parser():
     fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
 
     sz = sub.add_parser("sizes", help="size-noise stage: sigma_kappa per bin from a catalogue and LSST Y1 stamps")
-    sz.add_argument("--catalogue", required=True, help="galaxy catalogue (.csv, .fits, .h5, .parquet)")
+    sz.add_argument("--catalogue", default="mock",
+                    help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock (default)")
     sz.add_argument("--columns", default="identity", help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2")
     sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
     sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
@@ -133,7 +134,8 @@ def _sizes(args):
         print(f"{b['z_lo']:5.2f}-{b['z_hi']:<5.2f} {b['n_obj']:6d} {b['n_failed']:6d} {b['sigma_kappa_measured']:8.4f} "
               f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
               f"{b['b_kappa_arcsec']:8.4f}")
-    print(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}")
+    print(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}; "
+          f"cuts applied: {', '.join(summary['cuts_applied'])}")
     print(f"wrote {args.out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {args.out}/sigma_kappa.json)"
           + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else ""))
     return 0

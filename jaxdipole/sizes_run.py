@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import bgs_bright, clean, read_catalogue
+from .catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from .imaging import LsstY1, make_imaging, simulate_stamp
 from .measure import MEASURERS, hsm_calibration, measure_galight, measure_hsm
 from .sizes import intrinsic_scatter, measured_scatter
@@ -36,7 +36,7 @@ RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "s
 
 @dataclasses.dataclass(frozen=True)
 class SizesConfig:
-    catalogue: str
+    catalogue: str = "mock"  # a file, or "mock" for the built-in BGS-like mock (mock.py)
     columns: str = "identity"
     n_galaxies: int = 10_000
     measurer: str = "hsm"
@@ -72,8 +72,15 @@ class SizesConfig:
 
 
 def select(config: SizesConfig):
-    """(selected catalogue, dropped counts, number failing the cut, rows drawn for imaging)."""
-    cat, dropped = clean(read_catalogue(config.catalogue, config.columns))
+    """(selected catalogue, dropped counts, number failing the cut, rows drawn for imaging,
+    the cuts applied)."""
+    if config.catalogue == "mock":
+        from .mock import bgs_mock
+
+        raw = bgs_mock(seed=config.seed)
+    else:
+        raw = read_catalogue(config.catalogue, config.columns)
+    cat, dropped = clean(raw)
     z = np.asarray(config.z_edges)
     mask = bgs_bright(cat) & (cat.z >= z[0]) & (cat.z < z[-1])
     sel = cat.take(mask)
@@ -82,7 +89,7 @@ def select(config: SizesConfig):
     rng = np.random.default_rng(config.seed)
     n = min(config.n_galaxies, len(sel))
     rows = np.sort(rng.choice(len(sel), size=n, replace=False))
-    return sel, dropped, int((~mask).sum()), rows
+    return sel, dropped, int((~mask).sum()), rows, cuts_applied(cat)
 
 
 def galaxy_seed(seed: int, row: int) -> int:
@@ -180,7 +187,7 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
     (an address such as tcp://host:8786) for catalogues too big for one machine.
     """
-    sel, dropped, n_cut, rows = select(config)  # input errors before anything is written
+    sel, dropped, n_cut, rows, cuts = select(config)  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     manifest = out / "sizes_config.json"
@@ -229,6 +236,7 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
         np.save(out / "psf.npy", make_imaging(LsstY1(sersic_n=config.sersic_n)).psf_image)
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
+    summary["cuts_applied"] = cuts
     (out / "sigma_kappa.json").write_text(json.dumps(summary, indent=1))
     if figures:
         from .sizes_plots import write_sizes_figures
