@@ -109,9 +109,12 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
     n = rng.poisson(area * cum_z[-1])
     z = np.interp(rng.uniform(0, cum_z[-1], n), cum_z, z_grid)
     iz = np.clip(np.rint((z - z_grid[0]) / (z_grid[1] - z_grid[0])).astype(int), 0, len(z_grid) - 1)
-    u = rng.uniform(0, 1, n) * cum_m[iz, -1]
-    absmag = np.array([np.interp(ui, cum_m[i], mags) for ui, i in zip(u, iz)])
     chi, dist_mod, _ = _geometry(cosmo, z)
+    # the LF of the nearest z-grid row, cut at this galaxy's own limit: exactly r < r_max
+    m_lim = s["r_max"] - dist_mod - k_poly(kc["r"], z)
+    f_lim = np.array([np.interp(m, mags, cum_m[i]) for m, i in zip(m_lim, iz)])
+    u = rng.uniform(0, 1, n) * f_lim
+    absmag = np.array([np.interp(ui, cum_m[i], mags) for ui, i in zip(u, iz)])
     mag_r = absmag + dist_mod + k_poly(kc["r"], z)
     mag_g = mag_r + kc["rest_gmr"] + k_poly(kc["g"], z) - k_poly(kc["r"], z)
     m_rest = absmag + 5 * math.log10(cosmo.h) + k_poly(kc["r"], 0.0)

@@ -129,3 +129,50 @@ def test_lf_counts_example_is_consistent():
     assert mod["k_correction"](0.1) == pytest.approx(-2.5 * math.log10(1.1), abs=1e-6)
     c = mod["counts_per_deg2_per_dz"](mod["LFS"]["Blanton+03"], n_z=400)
     assert c.shape == (5,) and np.all(np.isfinite(c) & (c > 0))
+
+
+@pytest.fixture(scope="module")
+def mock():
+    from jaxdipole.mock import bgs_mock
+
+    return bgs_mock(seed=1, area_deg2=60.0)
+
+
+def test_mock_counts_follow_its_luminosity_function(mock):
+    """Galaxies drawn per z bin against the LF integral: within 4 Poisson sigma."""
+    from jaxdipole.mock import counts_per_deg2
+
+    edges = (0.1, 0.2, 0.3, 0.4, 0.5)
+    expect = counts_per_deg2(z_edges=edges) * 0.1 * 60.0
+    got = np.histogram(mock.z, bins=edges)[0]
+    assert np.all(np.abs(got - expect) < 4 * np.sqrt(expect))
+    assert np.all(mock.mag_r < 19.5) and not mock.has("mag_z") and mock.has("mag_g")
+
+
+def test_mock_lf_matches_the_example_and_reports_the_fdr_gap():
+    """mock.py and examples/bgs_counts_from_lf.py integrate the same Loveday+12 LF."""
+    import runpy
+    from pathlib import Path
+
+    from jaxdipole.mock import counts_vs_fdr
+
+    mod = runpy.run_path(str(Path(__file__).resolve().parents[1] / "examples" / "bgs_counts_from_lf.py"))
+    example = mod["counts_per_deg2_per_dz"](mod["LFS"]["Loveday+12"])
+    mock_counts, fdr, ratio = counts_vs_fdr()
+    np.testing.assert_allclose(mock_counts[1:], example[1:], rtol=0.01)  # bin 0 starts at z_min = 0.01 in the mock
+    np.testing.assert_allclose(ratio, mock_counts / fdr)
+
+
+def test_mock_intrinsic_scatter_and_cuts(mock):
+    """Sizes scatter 0.2 dex about a median that varies little within a 0.1 mag cell, so
+    std(R)/mean(R) is close to the lognormal's sqrt(exp((0.2 ln 10)^2) - 1) = 0.49 (the
+    issue asks for 0.3-0.6 per bin)."""
+    from jaxdipole.catalogue import bgs_bright, cuts_applied
+
+    sel = mock.take(bgs_bright(mock) & (mock.z >= 0.1) & (mock.z < 0.5))
+    res = intrinsic_scatter(sel, [0.1, 0.2, 0.3, 0.4, 0.5])
+    lognormal = math.sqrt(math.exp((0.2 * math.log(10)) ** 2) - 1)
+    assert np.all((res.sigma_ratio > 0.3) & (res.sigma_ratio < 0.6))
+    np.testing.assert_allclose(res.sigma_ratio, lognormal, atol=0.03)
+    np.testing.assert_allclose(res.sigma_lnr, 0.2 * math.log(10), atol=0.03)
+    assert cuts_applied(sel) == ["r < 19.5", "-1 < g-r < 4"]
