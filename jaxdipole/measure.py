@@ -51,11 +51,18 @@ def _hsm_sigma_arcsec(image: np.ndarray, pixel_scale: float) -> float:
     res = galsim.hsm.FindAdaptiveMom(galsim.Image(np.ascontiguousarray(image), scale=pixel_scale), strict=False)
     if res.moments_status != 0 or not res.moments_sigma > 0:
         raise RuntimeError(res.error_message or f"moments status {res.moments_status}")
+    if not res.moments_amp > 0:  # HSM converges on negative images too; that is no galaxy
+        raise RuntimeError(f"moments amplitude {res.moments_amp:.3g} is not positive")
     return float(res.moments_sigma) * pixel_scale
 
 
-def hsm_calibration(imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=8.0, n_nodes=120, mag=18.0) -> HsmCalibration:
-    """The sigma(R) table from noiseless renders on a log grid of R (module docstring)."""
+def hsm_calibration(imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=20.0, n_nodes=140, mag=18.0) -> HsmCalibration:
+    """The sigma(R) table from noiseless renders on a log grid of R (module docstring).
+
+    Up to 20 arcsec: the mock's largest galaxies reach ~10 arcsec (an 8 arcsec table
+    failed 10 of 10,000). Beyond 3.2 arcsec the stamp is capped at 401 px and truncates
+    the profile; the table is built with the same stamps, so the mapping stays consistent.
+    """
     r = np.geomspace(r_min_arcsec, r_max_arcsec, n_nodes)
     sig = np.array([_hsm_sigma_arcsec(noiseless_stamp(x, mag, imaging), imaging.config.pixel_scale_arcsec) for x in r])
     if not np.all(np.diff(sig) > 0):

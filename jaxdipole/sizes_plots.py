@@ -86,6 +86,7 @@ def plot_measured(res, path):
         ax.set_xlabel(lab)
         ax.set_yscale("log")
     axes[2].set_xscale("log")
+    axes[2].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     axes[0].set_ylabel(r"$|R_{\rm meas} - R_{\rm true}| / R_{\rm true}$")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

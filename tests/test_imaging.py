@@ -57,8 +57,8 @@ def test_noise_is_seeded_and_matches_the_rms_map(imaging, monkeypatch):
 
 def test_hsm_calibration_recovers_noiseless_sizes(imaging, calib):
     """Between the table's nodes, noiseless sizes come back to 1e-3 (log interpolation of a
-    smooth monotonic sigma(R) on 120 nodes)."""
-    for r in (0.07, 0.23, 0.61, 1.37, 2.9):
+    smooth monotonic sigma(R) on 140 nodes), truncated large stamps included."""
+    for r in (0.07, 0.23, 0.61, 1.37, 2.9, 9.3):
         m = measure_hsm(noiseless_stamp(r, 19.0, imaging), imaging, calib)
         assert m.ok and m.r_half_arcsec == pytest.approx(r, rel=1e-3)
 
@@ -68,9 +68,12 @@ def test_hsm_on_noisy_stamps_and_failures(imaging, calib):
     rs = np.array([measure_hsm(simulate_stamp(r_true, 19.4, s, imaging).image, imaging, calib).r_half_arcsec for s in range(60)])
     assert np.all(np.isfinite(rs))
     assert abs(rs.mean() - r_true) < 4 * rs.std(ddof=1) / np.sqrt(len(rs)) + 1e-3 * r_true
-    blank = simulate_stamp(0.5, 40.0, 1, imaging)  # no galaxy: moments fail or land off the table
-    res = measure_hsm(blank.image - blank.image.mean() - 10 * blank.rms, imaging, calib)
+    res = measure_hsm(-np.ones((41, 41)), imaging, calib)  # no positive flux: the moments fail
     assert not res.ok and res.reason.startswith("hsm:") and math.isnan(res.r_half_arcsec)
+    y, x = np.mgrid[:41, :41] - 20.0
+    narrow = np.exp(-(x**2 + y**2) / (2 * 0.8**2))  # narrower than the PSF: below the table
+    res = measure_hsm(narrow, imaging, calib)
+    assert not res.ok and "outside the calibration table" in res.reason
 
 
 @pytest.mark.slow
