@@ -5,7 +5,8 @@
     jaxdipole sizes --n-galaxies 200 --measurer galight --out sizes_galight200
     python benchmarks/compare_measurers.py sizes_hsm200 sizes_galight200 [--out benchmarks/results_measurers.json]
 
-Prints, per bin: galaxies, failures of each, sigma_kappa,measured of each and their ratio
+Compares the galaxies both runs hold (a run still in progress covers a subset). Prints,
+per bin: galaxies, failures of each, sigma_kappa,measured of each and their ratio
 (the issue's check: within 20%); and over all galaxies measured by both, the rms and the
 largest |R_a - R_b| / R_true.
 """
@@ -30,8 +31,12 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     a, b = load_results(Path(args.run_a)), load_results(Path(args.run_b))
-    if not np.array_equal(a["row"], b["row"]) or not np.array_equal(a["seed"], b["seed"]):
-        sys.exit("the two runs did not image the same galaxies (same catalogue, seed and --n-galaxies needed)")
+    # a run still in progress covers a subset: compare the galaxies both have
+    common = np.intersect1d(a["row"], b["row"])
+    a = {k: v[np.isin(a["row"], common)] for k, v in a.items()}
+    b = {k: v[np.isin(b["row"], common)] for k, v in b.items()}
+    if len(common) == 0 or not np.array_equal(a["seed"], b["seed"]):
+        sys.exit("the two runs share no galaxy with the same seed (same catalogue, seed and --n-galaxies needed)")
     cfg = json.loads((Path(args.run_a) / "sizes_config.json").read_text())
     edges = cfg["z_edges"]
     ra = measured_scatter(a["z"], a["r_true_arcsec"], a["r_meas_arcsec"], a["ok"].astype(bool), edges)
