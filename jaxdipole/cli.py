@@ -243,6 +243,10 @@ def main(argv=None) -> int:
     except (ConfigError, ValueError, OSError, ImportError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # finished chunks are on disk; validate and sizes pick up from them
+        print("jaxdipole: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
     return 1
 
 

@@ -133,3 +133,15 @@ def test_fisher_bad_prior(tmp_path, capsys):
     assert main(["fisher", "--b-prior", "-1", "--out", str(tmp_path), "--no-figures"]) == 2
     err = capsys.readouterr().err
     assert "option '--b-prior' = -1.0" in err and "Traceback" not in err
+
+
+def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
+    import jaxdipole.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_validate", interrupted)
+    assert cli.main(["validate", "--quick"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
