@@ -19,7 +19,6 @@ import dataclasses
 import json
 import os
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -37,16 +36,8 @@ from jaxdipole.survey import load_preset
 from jaxdipole.sweep import snr_sweep, stack_numbers
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_forecast import numpy_forecast  # noqa: E402
+from bench_forecast import median_time, numpy_forecast  # noqa: E402
 
-
-def median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def numpy_fd_fisher(numbers, kern, h=1e-4):

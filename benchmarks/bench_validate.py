@@ -18,7 +18,7 @@ import argparse
 import json
 import os
 import platform
-import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -32,14 +32,9 @@ from jaxdipole.simulate import Box, cell_noise, gaussian_fields, make_lattice_po
 from jaxdipole.survey import load_preset
 from jaxdipole.validate import ValidationConfig, _measure_chunk, case_key, case_params
 
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_forecast import median_time  # noqa: E402
 
-def median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def main(argv=None):

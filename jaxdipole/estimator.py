@@ -113,9 +113,13 @@ def bin_pair_sums(c_lags, bins: SeparationBins, normalisation: str = "counted"):
     A gather and a cumulative sum over the lags sorted by bin: a scatter-add
     (segment_sum) over the whole grid is ~10x slower on CPU.
     """
-    vals = bins.lag_cos_beta * c_lags.ravel()[bins.lag_index]
-    csum = jnp.concatenate([jnp.zeros(1), jnp.cumsum(vals)])
-    return (csum[bins.bin_start[1:]] - csum[bins.bin_start[:-1]]) * _norm(bins, normalisation)
+    return _sum_per_bin(bins.lag_cos_beta * c_lags.ravel()[bins.lag_index], bins) * _norm(bins, normalisation)
+
+
+def _sum_per_bin(values, bins: SeparationBins):
+    """Sum of ``values`` (one per in-bin lag, ordered as bins.lag_index) over each bin."""
+    csum = jnp.concatenate([jnp.zeros(1), jnp.cumsum(values)])
+    return csum[bins.bin_start[1:]] - csum[bins.bin_start[:-1]]
 
 
 def lag_sums(delta, kappa):
@@ -206,7 +210,5 @@ def multipole_estimator(delta, bins: SeparationBins, ell: int = 0):
     mu = bins.lag_cos_beta
     leg = {0: jnp.ones_like(mu), 2: 0.5 * (3 * mu**2 - 1), 4: (35 * mu**4 - 30 * mu**2 + 3) / 8}[ell]
     c = lag_sums(delta, delta).ravel()[bins.lag_index]
-    csum = jnp.concatenate([jnp.zeros(1), jnp.cumsum(leg * c)])
     count = (bins.bin_start[1:] - bins.bin_start[:-1]).astype(float)
-    n_cells = delta.size
-    return (2 * ell + 1) * (csum[bins.bin_start[1:]] - csum[bins.bin_start[:-1]]) / (n_cells * count)
+    return (2 * ell + 1) * _sum_per_bin(leg * c, bins) / (delta.size * count)

@@ -55,7 +55,7 @@ def lattice_mean(box: Box, bins: SeparationBins, g, normalisation: str = "counte
     return np.array([np.sum(w * xi_lat) for w in _bin_weights(box, bins, normalisation)])
 
 
-def _multiplicity(box: Box):
+def mode_multiplicity(box: Box):
     """How many full-grid modes each rfft mode stands for (k_z = 0 and Nyquist once)."""
     m = np.full(box.n_side // 2 + 1, 2.0)
     m[0] = m[-1] = 1.0
@@ -65,7 +65,7 @@ def _multiplicity(box: Box):
 def lattice_covariance(box: Box, bins: SeparationBins, s_dd, s_kk, g, normalisation: str = "counted"):
     """Cov[xi_hat(d), xi_hat(d')] [n_d, n_d] for Gaussian fields with these spectra."""
     w = np.stack([-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, normalisation)])
-    t = ((s_dd * s_kk + g**2) * _multiplicity(box)).ravel()
+    t = ((s_dd * s_kk + g**2) * mode_multiplicity(box)).ravel()
     return (w * t) @ w.T / box.n_cells**2
 
 
@@ -84,7 +84,7 @@ def lattice_monopole_cross(box: Box, bins: SeparationBins, s_dd, g):
         u.append(np.real(np.fft.rfftn(w0.reshape(box.shape))).ravel())
     u = np.stack(u)
     w = np.stack([-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, "counted")])
-    m = _multiplicity(box)
+    m = mode_multiplicity(box)
     var = (u * (2 * s_dd**2 * m).ravel()) @ u.T / box.n_cells**2
     cross = -(u * (2 * g * s_dd * m).ravel()) @ w.T / box.n_cells**2
     return var, cross

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._chunks import indices_on_disk, write_atomic
 from .catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from .imaging import LsstY1, make_imaging, simulate_stamp
 from .measure import MEASURERS, hsm_calibration, measure_galight, measure_hsm
@@ -136,22 +137,8 @@ def _measure_chunk(task):
             "reason": np.asarray(reasons, dtype=str)}, stamps
 
 
-def _write_atomic(path: Path, arrays: dict) -> None:
-    tmp = path.with_name(f".partial_{path.name}")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-    os.replace(tmp, path)
-
-
 def done_rows(folder: Path) -> set[int]:
-    done: set[int] = set()
-    for p in sorted(folder.glob("galaxies_*.npz")):
-        with np.load(p) as f:
-            rows = set(int(r) for r in f["row"])
-        if rows & done:
-            raise RuntimeError(f"{p}: galaxies {sorted(rows & done)[:5]} also in another chunk file")
-        done |= rows
-    return done
+    return indices_on_disk(folder, "galaxies_*.npz", "row", "galaxies")
 
 
 def load_results(folder: Path) -> dict[str, np.ndarray]:
@@ -225,8 +212,8 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
             for arrays, stamps in results:
                 first, last = int(arrays["row"][0]), int(arrays["row"][-1])
                 if stamps:
-                    _write_atomic(out / f"stamps_{first:08d}_{last:08d}.npz", stamps)
-                _write_atomic(out / f"galaxies_{first:08d}_{last:08d}.npz", arrays)
+                    write_atomic(out / f"stamps_{first:08d}_{last:08d}.npz", stamps)
+                write_atomic(out / f"galaxies_{first:08d}_{last:08d}.npz", arrays)
                 if step is not None:
                     step(len(arrays["row"]))
         finally:

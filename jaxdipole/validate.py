@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from functools import partial
 from pathlib import Path
 
@@ -30,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._chunks import indices_on_disk, write_atomic
 from .cosmology import PLANCK18_PAPER
 from .estimator import bin_pair_sums, make_separation_bins
 from .forecast import forecast
@@ -151,14 +151,7 @@ def _chunk_path(folder: Path, start: int, stop: int) -> Path:
 
 def done_indices(folder: Path) -> set[int]:
     """Realisation indices already on disk in ``folder`` (read from the files' contents)."""
-    done: set[int] = set()
-    for p in sorted(folder.glob("real_*.npz")):
-        with np.load(p) as z:
-            idx = set(int(i) for i in z["index"])
-        if done & idx:
-            raise RuntimeError(f"{p}: realisations {sorted(done & idx)[:5]} also in another chunk file")
-        done |= idx
-    return done
+    return indices_on_disk(folder, "real_*.npz", "index", "realisations")
 
 
 def run_case(config: ValidationConfig, case: int, folder: Path, lp, params, bins, progress=None):
@@ -171,11 +164,7 @@ def run_case(config: ValidationConfig, case: int, folder: Path, lp, params, bins
         keys = jax.vmap(lambda i: case_key(config.seed, case, i))(jnp.asarray(idx))
         res = _measure_chunk(keys, config.box, lp, params, bins, config.counts)
         arrays = {name: np.asarray(res[name]) for name in MEASUREMENTS}
-        final = _chunk_path(folder, int(idx[0]), int(idx[-1]))
-        tmp = folder / f".partial_{final.name}"  # not matched by real_*.npz if a kill leaves it
-        with open(tmp, "wb") as fh:
-            np.savez(fh, index=idx, **arrays)
-        os.replace(tmp, final)
+        write_atomic(_chunk_path(folder, int(idx[0]), int(idx[-1])), {"index": idx, **arrays})
         if progress is not None:
             progress(len(idx))
     return len(todo)

@@ -10,10 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-
-def _corr(c):
-    s = np.sqrt(np.diag(c))
-    return c / np.outer(s, s)
+from .validation_report import correlation  # noqa: E402
 
 
 def _title(row):
@@ -89,7 +86,7 @@ def plot_correlation(summary, path):
             (np.asarray(row["theory"]["cov_cont_galaxy"]), "continuum, galaxy model"),
         )
         for ax, (m, name) in zip(axrow, mats):
-            im = ax.imshow(_corr(m), extent=ext, cmap="RdBu_r", vmin=-1, vmax=1)
+            im = ax.imshow(correlation(m), extent=ext, cmap="RdBu_r", vmin=-1, vmax=1)
             ax.set_title(f"{_title(row)}\n{name}", fontsize=9)
         fig.colorbar(im, ax=axrow, shrink=0.8)
     fig.savefig(path, dpi=130)

@@ -24,7 +24,7 @@ import numpy as np
 
 from .covariance import covariance_terms
 from .forecast import forecast
-from .lattice import lattice_covariance, lattice_mean, lattice_spectra
+from .lattice import lattice_covariance, lattice_mean, lattice_spectra, mode_multiplicity
 from .signal import xi_dipole
 
 NOISE_PREDICTIONS = ("cell", "galaxy", "galaxy_mean")
@@ -73,13 +73,13 @@ def case_theory(survey, cosmo, bin_index, box, lp, params, bins) -> dict:
         out[f"cov_lat_{model}"] = lattice_covariance(box, bins, s_dd, s_kk0 + noise * nonzero, g)
         out[f"noise_lat_{model}"] = lattice_covariance(box, bins, s_dd, noise * nonzero, 0.0 * g)
     out["cov_lat_signal"] = lattice_covariance(box, bins, s_dd - shot * nonzero, s_kk0, g)
-    mult = np.r_[1.0, np.full(box.n_side // 2 - 1, 2.0), 1.0]
-    out["sigma_delta_cell"] = float(np.sqrt(np.sum((s_dd - shot * nonzero) * mult) / box.n_cells))
+    out["sigma_delta_cell"] = float(np.sqrt(np.sum((s_dd - shot * nonzero) * mode_multiplicity(box)) / box.n_cells))
     out["norm_paper_over_counted"] = np.asarray(bins.norm_paper) / np.asarray(bins.norm_counted)
     return out
 
 
-def _corr(c):
+def correlation(c):
+    """The correlation matrix of a covariance matrix."""
     s = np.sqrt(np.diag(c))
     return c / np.outer(s, s)
 
@@ -161,7 +161,7 @@ def compare_case(sims: dict, theory: dict) -> dict:
     n_d = sims["signal"].shape[1]
     off = ~np.eye(n_d, dtype=bool)
     for name, model in (("galaxy_sum", "galaxy"), ("cell", "cell")):
-        diff = _corr(np.cov(sims[name], rowvar=False)) - _corr(theory[f"cov_lat_{model}"])
+        diff = correlation(np.cov(sims[name], rowvar=False)) - correlation(theory[f"cov_lat_{model}"])
         # a sample correlation's error is ~ (1 - rho^2) / sqrt(n): 1/sqrt(n) bounds it
         res[f"correlation_rms_offdiag_{name}"] = {"rms": float(np.sqrt(np.mean(diff[off] ** 2))), "expected_max": 1 / np.sqrt(n)}
     res["sigma_delta_cell"] = theory["sigma_delta_cell"]
