@@ -36,6 +36,15 @@ import math
 import numpy as np
 
 
+def require_galsim():
+    """GalSim, or an ImportError that says how to install it (it is an optional extra)."""
+    try:
+        import galsim
+    except ImportError:
+        raise ImportError("the size-noise stage needs GalSim: pip install -e '.[sizes]'") from None
+    return galsim
+
+
 @dataclasses.dataclass(frozen=True)
 class LsstY1:
     """The observing set-up, paper Section 3.3 and GalSim's examples/lsst.yaml."""
@@ -89,7 +98,7 @@ class Imaging:
 
 
 def make_imaging(config: LsstY1 | None = None) -> Imaging:
-    import galsim
+    galsim = require_galsim()
 
     cfg = LsstY1() if config is None else config
     optics = galsim.OpticalPSF(
@@ -124,7 +133,7 @@ def stamp_size_px(r_half_arcsec: float, config: LsstY1) -> int:
 
 def noiseless_stamp(r_half_arcsec: float, mag: float, imaging: Imaging, n_px: int | None = None) -> np.ndarray:
     """The PSF-convolved, pixel-integrated galaxy in ADU per visit (no sky, no noise)."""
-    import galsim
+    galsim = require_galsim()
 
     cfg = imaging.config
     if not (math.isfinite(r_half_arcsec) and r_half_arcsec > 0):
@@ -149,7 +158,7 @@ class Stamp:
 
 def simulate_stamp(r_half_arcsec: float, mag: float, seed: int, imaging: Imaging) -> Stamp:
     """A noisy Y1-coadd stamp of one galaxy; the noise depends only on ``seed``."""
-    import galsim
+    galsim = require_galsim()
 
     cfg = imaging.config
     model = noiseless_stamp(r_half_arcsec, mag, imaging)

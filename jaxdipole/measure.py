@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .imaging import Imaging, noiseless_stamp
+from .imaging import Imaging, noiseless_stamp, require_galsim
 
 MEASURERS = ("hsm", "galight")
 
@@ -46,7 +46,7 @@ class HsmCalibration:
 
 
 def _hsm_sigma_arcsec(image: np.ndarray, pixel_scale: float) -> float:
-    import galsim
+    galsim = require_galsim()
 
     res = galsim.hsm.FindAdaptiveMom(galsim.Image(np.ascontiguousarray(image), scale=pixel_scale), strict=False)
     if res.moments_status != 0 or not res.moments_sigma > 0:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ._chunks import indices_on_disk, write_atomic
 from .catalogue import bgs_bright, clean, cuts_applied, read_catalogue
-from .imaging import LsstY1, make_imaging, simulate_stamp
+from .imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
 from .measure import MEASURERS, hsm_calibration, measure_galight, measure_hsm
 from .sizes import intrinsic_scatter, measured_scatter
 
@@ -174,6 +174,7 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
     (an address such as tcp://host:8786) for catalogues too big for one machine.
     """
+    require_galsim()  # before any work, and before workers are spawned
     sel, dropped, n_cut, rows, cuts = select(config)  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
