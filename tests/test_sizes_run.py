@@ -103,3 +103,13 @@ def test_dask_cluster_gives_the_same_results(catalogue, tmp_path):
     for key in ("row", "seed", "r_meas_arcsec", "ok"):
         np.testing.assert_array_equal(a[key], b[key])
     assert json.dumps(local["bins"]) == json.dumps(remote["bins"])
+
+
+def test_missing_galsim_is_a_clear_error(monkeypatch, tmp_path, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "galsim", None)  # what an install without '.[sizes]' sees
+    assert main(["sizes", "--n-galaxies", "2", "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install -e '.[sizes]'" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
