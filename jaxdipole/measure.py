@@ -91,13 +91,24 @@ def _import_galight():
     return DataProcess, FittingSpecify, FittingProcess
 
 
-def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging) -> Measurement:
-    """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up)."""
+def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5) -> Measurement:
+    """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up).
+
+    galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
+    The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an
+    n = 1.5 profile's flux, and a model fit to the pixels it sees is not biased by the wings
+    it does not. PSO's cost grows with the pixels fitted: the half-side cutout is ~3x
+    faster than the whole stamp; docs/sizes.md compares the two galaxy by galaxy.
+    """
     try:
         DataProcess, FittingSpecify, FittingProcess = _import_galight()
     except ImportError as exc:
         raise ImportError(f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')") from None
     cfg = imaging.config
+    n = image.shape[0]
+    half = min(n // 2, max(15, int(round(cutout_frac * n / 2))))
+    c = n // 2
+    image, rms = image[c - half:c + half + 1, c - half:c + half + 1], rms[c - half:c + half + 1, c - half:c + half + 1]
     n = image.shape[0]
     try:
         # galight and photutils print progress for every fit: keep it off the terminal

@@ -48,6 +48,7 @@ class SizesConfig:
     keep_stamps: bool = True
     mag_cell: float = 0.1
     z_cell: float = 0.01
+    galight_cutout: float = 0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
@@ -56,6 +57,8 @@ class SizesConfig:
             raise ValueError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
         if not (isinstance(self.chunk, (int, np.integer)) and self.chunk >= 1):
             raise ValueError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
+        if not 0 < self.galight_cutout <= 1:
+            raise ValueError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
         for name in ("mag_cell", "z_cell"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
@@ -68,6 +71,8 @@ class SizesConfig:
         d = dataclasses.asdict(self)
         d.pop("chunk")
         d.pop("keep_stamps")
+        if self.measurer != "galight":
+            d.pop("galight_cutout")  # no effect on other measurers: older runs resume
         d["z_edges"] = list(self.z_edges)
         return d
 
@@ -100,17 +105,17 @@ def galaxy_seed(seed: int, row: int) -> int:
 _WORKER = {}
 
 
-def _init_worker(sersic_n: float, measurer: str):
+def _init_worker(sersic_n: float, measurer: str, galight_cutout: float = 0.5):
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
     _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer == "hsm" else None, measurer=measurer,
-                   key=(sersic_n, measurer))
+                   cutout=galight_cutout, key=(sersic_n, measurer, galight_cutout))
 
 
-def _measure_chunk_dask(task, sersic_n: float, measurer: str):
+def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight_cutout: float = 0.5):
     """:func:`_measure_chunk` on a Dask worker, which has no initializer: set up once."""
-    if _WORKER.get("key") != (sersic_n, measurer):
-        _init_worker(sersic_n, measurer)
+    if _WORKER.get("key") != (sersic_n, measurer, galight_cutout):
+        _init_worker(sersic_n, measurer, galight_cutout)
     return _measure_chunk(task)
 
 
@@ -125,7 +130,7 @@ def _measure_chunk(task):
             res = measure_hsm(st.image, imaging, calib)
         else:
             np.random.seed(int(s) % 2**32)  # galight's PSO draws from NumPy's global generator
-            res = measure_galight(st.image, st.rms, imaging)
+            res = measure_galight(st.image, st.rms, imaging, cutout_frac=_WORKER["cutout"])
         r_meas.append(res.r_half_arcsec)
         ok.append(res.ok)
         reasons.append(res.reason)
@@ -160,7 +165,8 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
         raise ImportError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
     client = Client(scheduler)
     try:
-        futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer, pure=False)
+        futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer,
+                              galight_cutout=config.galight_cutout, pure=False)
         for fut in as_completed(futures):  # written as they finish, in any order
             yield fut.result()
     finally:
@@ -202,12 +208,12 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
             results = _dask_results(scheduler, tasks, config)
             workers = 1  # nothing local to shut down
         elif workers == 1:
-            _init_worker(config.sersic_n, config.measurer)
+            _init_worker(config.sersic_n, config.measurer, config.galight_cutout)
             results = map(_measure_chunk, tasks)
         else:
             # spawn, not fork: the parent has started JAX's threads, which a forked child must not inherit
             pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
-                                       initargs=(config.sersic_n, config.measurer))
+                                       initargs=(config.sersic_n, config.measurer, config.galight_cutout))
             results = pool.map(_measure_chunk, tasks)
         try:
             for arrays, stamps in results:

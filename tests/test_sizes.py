@@ -149,30 +149,38 @@ def test_mock_counts_follow_its_luminosity_function(mock):
     assert np.all(mock.mag_r < 19.5) and not mock.has("mag_z") and mock.has("mag_g")
 
 
-def test_mock_lf_matches_the_example_and_reports_the_fdr_gap():
-    """mock.py and examples/bgs_counts_from_lf.py integrate the same Loveday+12 LF."""
-    import runpy
-    from pathlib import Path
+def test_mock_counts_within_20pct_of_fdr_and_the_stored_calibration_is_the_fit():
+    """The issue's check: r < 19.5 counts within 20% of the DESI FDR dN/dz in each paper
+    bin. With Loveday et al.'s own phi* and Q the model misses it above z = 0.3; the data
+    file's (phi*, Q) must be what fit_to_fdr() returns (to the 4 decimals stored)."""
+    from jaxdipole.mock import counts_vs_fdr, fit_to_fdr, load_mock_params, with_published_lf
 
-    from jaxdipole.mock import counts_vs_fdr
-
-    mod = runpy.run_path(str(Path(__file__).resolve().parents[1] / "examples" / "bgs_counts_from_lf.py"))
-    example = mod["counts_per_deg2_per_dz"](mod["LFS"]["Loveday+12"])
-    mock_counts, fdr, ratio = counts_vs_fdr()
-    np.testing.assert_allclose(mock_counts[1:], example[1:], rtol=0.01)  # bin 0 starts at z_min = 0.01 in the mock
-    np.testing.assert_allclose(ratio, mock_counts / fdr)
+    params = load_mock_params()
+    _, _, ratio = counts_vs_fdr(params)
+    assert np.all(np.abs(ratio - 1) < 0.2), ratio
+    _, _, published = counts_vs_fdr(with_published_lf(params))
+    assert published[3] > 1.5  # the reason for the calibration (docs/sizes.md)
+    log_phi, q = fit_to_fdr(params)
+    lf = params["luminosity_function"]
+    assert abs(log_phi - lf["log10_phi_star_h3_mpc3"]) < 1e-4 and abs(q - lf["Q"]) < 1e-4
 
 
 def test_mock_intrinsic_scatter_and_cuts(mock):
-    """Sizes scatter 0.2 dex about a median that varies little within a 0.1 mag cell, so
-    std(R)/mean(R) is close to the lognormal's sqrt(exp((0.2 ln 10)^2) - 1) = 0.49 (the
-    issue asks for 0.3-0.6 per bin)."""
+    """std(R)/mean(R) in the mock's (m_r, z) cells against the model's analytic red/blue
+    log-normal mixture (selection.py): within 0.04, since the cells hold red and blue
+    galaxies at one apparent m_r (absolute M differing by their K-corrections) while the
+    model mixes them at one M; within 0.3-0.6 as the issue asks; std(ln R) below it, as
+    for any log-normal mixture of this width."""
     from jaxdipole.catalogue import bgs_bright, cuts_applied
+    from jaxdipole.mock import load_mock_params
+    from jaxdipole import selection
+    from jaxdipole.cosmology import PLANCK18_PAPER
 
+    edges = [0.1, 0.2, 0.3, 0.4, 0.5]
     sel = mock.take(bgs_bright(mock) & (mock.z >= 0.1) & (mock.z < 0.5))
-    res = intrinsic_scatter(sel, [0.1, 0.2, 0.3, 0.4, 0.5])
-    lognormal = math.sqrt(math.exp((0.2 * math.log(10)) ** 2) - 1)
+    res = intrinsic_scatter(sel, edges)
+    model = selection.bin_statistics(selection.model_arrays(load_mock_params()), PLANCK18_PAPER, np.asarray(edges), 19.5)
     assert np.all((res.sigma_ratio > 0.3) & (res.sigma_ratio < 0.6))
-    np.testing.assert_allclose(res.sigma_ratio, lognormal, atol=0.03)
-    np.testing.assert_allclose(res.sigma_lnr, 0.2 * math.log(10), atol=0.03)
+    np.testing.assert_allclose(res.sigma_ratio, np.asarray(model["sigma_kappa_intrinsic"]), atol=0.04)
+    assert np.all(res.sigma_lnr < res.sigma_ratio)
     assert cuts_applied(sel) == ["r < 19.5", "-1 < g-r < 4"]
