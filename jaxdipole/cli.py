@@ -1,4 +1,4 @@
-"""Command line: ``jaxdipole forecast``, ``fisher``, ``validate`` and ``sizes``."""
+"""Command line: ``jaxdipole forecast``, ``fisher``, ``optimise``, ``validate`` and ``sizes``."""
 
 from __future__ import annotations
 
@@ -41,6 +41,23 @@ def _parser():
     fi.add_argument("--kappa-shot", action="store_true", help="add Xi_4 to the dipole covariance")
     fi.add_argument("--out", default="fisher_out", help="output folder (default fisher_out)")
     fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
+
+    op = sub.add_parser("optimise", help="survey design by gradients (optax): magnitude limit vs area at fixed spectra")
+    src = op.add_mutually_exclusive_group()
+    src.add_argument("--preset", default=None, help=f"built-in survey (default {PRESETS[0]})")
+    src.add_argument("--config", default=None, help="TOML survey file (its z bins must start at z >= 0.1)")
+    op.add_argument("--objective", default="snr", choices=("snr", "sigma_gamma"), help="maximise S/N (default) or minimise sigma(gamma)")
+    op.add_argument("--probe", default="dipole", choices=("dipole", "both"), help="for sigma_gamma: dipole (with --b-prior) or dipole+clustering")
+    op.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on each b (default 0.1)")
+    op.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help="kappa noise model (default galaxy)")
+    op.add_argument("--free-lp", action="store_true", help="also optimise the cell size l_p (refused under --noise cell)")
+    op.add_argument("--area-max", type=float, default=18000.0, help="largest area allowed, deg^2 (default 18000, LSST's footprint)")
+    op.add_argument("--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)")
+    op.add_argument("--steps", type=int, default=150, help="optax Adam steps (default 150)")
+    op.add_argument("--lr", type=float, default=0.1, help="Adam learning rate (default 0.1)")
+    op.add_argument("--grid", type=int, default=25, help="points of the vmap grid-scan check (default 25)")
+    op.add_argument("--out", default="optimise_out", help="output folder (default optimise_out)")
+    op.add_argument("--no-figures", action="store_true", help="skip the convergence figure")
 
     sz = sub.add_parser("sizes", help="size-noise stage: sigma_kappa per bin from a catalogue and LSST Y1 stamps")
     sz.add_argument("--catalogue", default="mock",
@@ -198,6 +215,22 @@ def _validate(args):
     return 0
 
 
+def _optimise(args):
+    from .optimise import OptimiseConfig
+    from .optimise_report import format_summary, run_optimise
+
+    if args.grid < 3:
+        raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
+    survey, cosmo = _load_survey(args)
+    config = OptimiseConfig(objective=args.objective, probe=args.probe, b_prior_frac=args.b_prior, noise=args.noise,
+                            free_lp=args.free_lp, area_max_deg2=args.area_max, m_max=args.m_max, steps=args.steps,
+                            learning_rate=args.lr)
+    summary = run_optimise(survey, cosmo, config, args.out, n_grid=args.grid, figures=not args.no_figures)
+    print(format_summary(summary))
+    print("wrote " + ", ".join(summary["paths"]))
+    return 0
+
+
 def _forecast(args):
     from .forecast import forecast
     from .report import format_table, summary_rows, write_outputs
@@ -242,6 +275,8 @@ def main(argv=None) -> int:
             return _fisher(args)
         if args.command == "validate":
             return _validate(args)
+        if args.command == "optimise":
+            return _optimise(args)
     except (ConfigError, ValueError, OSError, ImportError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2

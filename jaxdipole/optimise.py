@@ -1,0 +1,234 @@
+"""Survey optimisation: optax over an unconstrained reparameterisation of the design.
+
+Cost model (docs/fisher.md, "Survey optimisation"): the number of spectra is fixed,
+
+    N_spec = area_deg2 x n(r < m_lim; bins' z range) per deg^2 = the preset's,
+
+so a fainter limit buys a smaller area. Design variables: the magnitude limit m_lim
+(the area follows from the cost), optionally the cell size l_p. Constraints become
+bounds, and bounds become a sigmoid of a free variable theta:
+
+    m_lim = m_lo + (m_hi - m_lo) sigmoid(theta_m),   l_p = l_lo + (l_hi - l_lo) sigmoid(theta_l)
+
+with m_lo the limit at which the area reaches ``area_max_deg2`` and m_hi the faintest
+limit the galaxy model's grid covers. nbar(z), b(z) and sigma_kappa(z) follow m_lim
+through the galaxy model of selection.py as ratios to its values at the preset's
+r < 19.5, so that the fiducial design reproduces the preset forecast exactly:
+nbar = nbar_preset n(m)/n(19.5), b = b_preset <b/b*>(m)/<b/b*>(19.5),
+sigma_kappa = sigma_kappa,preset sigma_int(m)/sigma_int(19.5).
+
+The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
+so S/N grows without bound as l_p shrinks (physics notes section 2). Freeing l_p under
+``cell`` is refused with that reason; under ``galaxy`` (N_kappa = sigma^2/nbar, the
+model the simulations support) l_p is a real design choice within its bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from . import selection
+from .cosmology import Cosmology
+from .fisher import FisherSetup, fisher_per_bin, parameter_names
+from .forecast import forecast_from_integrals
+from .survey import ConfigError, Survey, SurveyNumbers
+
+OBJECTIVES = ("snr", "sigma_gamma")
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimiseConfig:
+    """What to optimise and within which bounds (all checked here)."""
+
+    objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(gamma)
+    probe: str = "dipole"  # for sigma_gamma: 'dipole' (with the b prior) or 'both'
+    b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
+    noise: str = "galaxy"
+    free_lp: bool = False
+    area_max_deg2: float = 18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
+    m_max: float = 21.0
+    lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)  # up to the separation spacing: Xi_3's shells must not overlap
+    m_fiducial: float = 19.5
+    steps: int = 150
+    learning_rate: float = 0.1
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}")
+        if self.probe not in ("dipole", "both"):
+            raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
+        if self.noise not in ("galaxy", "cell"):
+            raise ConfigError(f"optimise noise {self.noise!r}: must be 'galaxy' or 'cell'")
+        if self.free_lp and self.noise == "cell":
+            raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
+                              "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
+        if not self.b_prior_frac > 0:
+            raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
+        lo, hi = self.lp_bounds_mpc_h
+        if not 0 < lo < hi:
+            raise ConfigError(f"optimise lp_bounds_mpc_h = {list(self.lp_bounds_mpc_h)}: need 0 < low < high")
+        if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
+            raise ConfigError(f"optimise m_max = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)")
+        if not (isinstance(self.steps, int) and self.steps >= 1):
+            raise ConfigError(f"optimise steps = {self.steps!r}: must be an integer >= 1")
+        if not self.learning_rate > 0:
+            raise ConfigError(f"optimise learning_rate = {self.learning_rate!r}: must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """Everything the objective needs, concrete: fiducial numbers, integrals, model, bounds."""
+
+    config: OptimiseConfig
+    survey: Survey
+    cosmo: Cosmology
+    numbers: SurveyNumbers
+    integ: object
+    ci: object
+    model: dict
+    fid: dict  # galaxy-model statistics at m_fiducial
+    n_spec: float
+    m_lo: float
+    m_hi: float
+
+
+def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: OptimiseConfig, params=None) -> Problem:
+    from .mock import load_mock_params
+
+    model = selection.model_arrays(load_mock_params() if params is None else params)
+    z_edges = np.asarray(survey.z_edges)
+    if z_edges[0] < 0.1 - 1e-12:
+        raise ConfigError(f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1")
+    fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
+    n_spec = survey.area_deg2 * float(jnp.sum(fid["counts_per_deg2"]))
+    if config.area_max_deg2 < survey.area_deg2:
+        raise ConfigError(f"optimise area_max_deg2 = {config.area_max_deg2!r}: smaller than the preset's "
+                          f"{survey.area_deg2} deg^2, so no design at r <= {config.m_fiducial} is allowed")
+    spacing = float(np.min(np.diff(survey.separations_mpc_h))) if len(survey.separations_mpc_h) > 1 else math.inf
+    if config.free_lp and config.lp_bounds_mpc_h[1] > spacing + 1e-9:
+        raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
+                          f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
+    m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
+    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, config.m_max)
+
+
+def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
+    """The m_lim at which counts per deg^2 equal ``target`` (bisection; counts rise with m)."""
+    lo, hi = 12.0, m_start
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if float(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, mid)["counts_per_deg2"])) < target_per_deg2:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def design_from_theta(theta, prob: Problem):
+    """(m_lim, l_p) from the unconstrained variables."""
+    cfg = prob.config
+    m = prob.m_lo + (prob.m_hi - prob.m_lo) * jax.nn.sigmoid(theta[0])
+    if cfg.free_lp:
+        lo, hi = cfg.lp_bounds_mpc_h
+        lp = lo + (hi - lo) * jax.nn.sigmoid(theta[1])
+    else:
+        lp = jnp.asarray(prob.survey.l_p_mpc_h)
+    return m, lp
+
+
+def theta_from_design(m_lim, l_p, prob: Problem) -> np.ndarray:
+    def logit(x):
+        return math.log(x / (1 - x))
+
+    t = [logit((m_lim - prob.m_lo) / (prob.m_hi - prob.m_lo))]
+    if prob.config.free_lp:
+        lo, hi = prob.config.lp_bounds_mpc_h
+        t.append(logit((l_p - lo) / (hi - lo)))
+    return np.asarray(t)
+
+
+def numbers_for_design(m_lim, l_p, prob: Problem) -> SurveyNumbers:
+    """The forecast's survey numbers for a magnitude limit and cell size (module docstring)."""
+    st = selection.bin_statistics(prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim)
+    n, fid = prob.numbers, prob.fid
+    area = prob.n_spec / jnp.sum(st["counts_per_deg2"])
+    nbar = n.nbar_h3_mpc3 * st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"]
+    return dataclasses.replace(
+        n,
+        nbar_h3_mpc3=nbar,
+        nbar_kappa_h3_mpc3=n.nbar_kappa_h3_mpc3 * st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"],
+        b=n.b * st["bias_factor"] / fid["bias_factor"],
+        sigma_kappa=n.sigma_kappa * st["sigma_kappa_intrinsic"] / fid["sigma_kappa_intrinsic"],
+        area_deg2=area,
+        l_p_mpc_h=l_p,
+    )
+
+
+def objective_at_design(m_lim, l_p, prob: Problem):
+    """The quantity to minimise: -S/N (combined over bins) or sigma(gamma)."""
+    cfg = prob.config
+    nums = numbers_for_design(m_lim, l_p, prob)
+    if cfg.objective == "snr":
+        return -forecast_from_integrals(nums, prob.integ, noise=cfg.noise).snr_all
+    names = parameter_names(len(prob.survey.b), growth="gamma", bias=True)
+    setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
+    theta = jnp.concatenate([jnp.array([0.55]), nums.b])
+    fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, jnp.asarray(prob.survey.z_edges), prob.integ, prob.ci), axis=0)
+    prior = jnp.concatenate([jnp.zeros(1), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
+    cov = jnp.linalg.inv(fisher + jnp.diag(prior))
+    return jnp.sqrt(cov[0, 0])
+
+
+def optimise(prob: Problem, theta0=None, on_step=None):
+    """Adam on theta from the preset's design (or ``theta0``). Returns (theta, history):
+    history rows are (step, objective, m_lim, area_deg2, l_p) before each update."""
+    cfg = prob.config
+    if theta0 is None:
+        theta0 = theta_from_design(cfg.m_fiducial, prob.survey.l_p_mpc_h, prob)
+
+    def loss(theta):
+        m, lp = design_from_theta(theta, prob)
+        return objective_at_design(m, lp, prob)
+
+    value_and_grad = jax.jit(jax.value_and_grad(loss))
+    area_of = jax.jit(lambda th: numbers_for_design(*design_from_theta(th, prob), prob).area_deg2)
+    opt = optax.adam(cfg.learning_rate)
+    theta = jnp.asarray(theta0, dtype=jnp.float64)
+    state = opt.init(theta)
+    history = []
+    for step in range(cfg.steps + 1):
+        val, grad = value_and_grad(theta)
+        m, lp = design_from_theta(theta, prob)
+        history.append((step, float(val), float(m), float(area_of(theta)), float(lp)))
+        if on_step is not None:
+            on_step(history[-1])
+        if step == cfg.steps:
+            break
+        updates, state = opt.update(grad, state, theta)
+        theta = optax.apply_updates(theta, updates)
+    return np.asarray(theta), np.asarray(history)
+
+
+def grid_scan(prob: Problem, m_grid, lp_grid=None, batch_size: int = 8):
+    """The same objective on a grid of designs, by vmap (in batches: each point's galaxy
+    model holds ~50 MB of intermediates). Returns [n_m] or [n_m, n_lp]."""
+    m_grid = jnp.asarray(m_grid, dtype=jnp.float64)
+    if lp_grid is None:
+        lp = jnp.full_like(m_grid, prob.survey.l_p_mpc_h)
+        pts = (m_grid, lp)
+        shape = m_grid.shape
+    else:
+        mm, ll = jnp.meshgrid(m_grid, jnp.asarray(lp_grid, dtype=jnp.float64), indexing="ij")
+        pts, shape = (mm.ravel(), ll.ravel()), mm.shape
+    fun = jax.jit(jax.vmap(lambda m, lp: objective_at_design(m, lp, prob)))
+    n = pts[0].shape[0]
+    pad = -n % batch_size  # equal batches: one trace
+    pts = tuple(jnp.concatenate([p, jnp.full(pad, p[-1])]) for p in pts)
+    out = [fun(pts[0][i:i + batch_size], pts[1][i:i + batch_size]) for i in range(0, n + pad, batch_size)]
+    return np.concatenate([np.asarray(o) for o in out])[:n].reshape(shape)
