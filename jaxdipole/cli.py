@@ -46,8 +46,10 @@ def _parser():
     src = op.add_mutually_exclusive_group()
     src.add_argument("--preset", default=None, help=f"built-in survey (default {PRESETS[0]})")
     src.add_argument("--config", default=None, help="TOML survey file (its z bins must start at z >= 0.1)")
-    op.add_argument("--objective", default="snr", choices=("snr", "sigma_gamma"), help="maximise S/N (default) or minimise sigma(gamma)")
-    op.add_argument("--probe", default="dipole", choices=("dipole", "both"), help="for sigma_gamma: dipole (with --b-prior) or dipole+clustering")
+    op.add_argument("--objective", default="snr", choices=("snr", "sigma_f", "sigma_gamma"),
+                    help="maximise the combined S/N (default), or minimise sigma(f)/f in --f-bin, or sigma(gamma)")
+    op.add_argument("--f-bin", type=int, default=0, help="redshift bin of --objective sigma_f (default 0)")
+    op.add_argument("--probe", default="dipole", choices=("dipole", "both"), help="for sigma_f/sigma_gamma: dipole (with --b-prior) or dipole+clustering")
     op.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on each b (default 0.1)")
     op.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help="kappa noise model (default galaxy)")
     op.add_argument("--free-lp", action="store_true", help="also optimise the cell size l_p (refused under --noise cell)")
@@ -222,7 +224,7 @@ def _optimise(args):
     if args.grid < 3:
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
     survey, cosmo = _load_survey(args)
-    config = OptimiseConfig(objective=args.objective, probe=args.probe, b_prior_frac=args.b_prior, noise=args.noise,
+    config = OptimiseConfig(objective=args.objective, f_bin=args.f_bin, probe=args.probe, b_prior_frac=args.b_prior, noise=args.noise,
                             free_lp=args.free_lp, area_max_deg2=args.area_max, m_max=args.m_max, steps=args.steps,
                             learning_rate=args.lr)
     summary = run_optimise(survey, cosmo, config, args.out, n_grid=args.grid, figures=not args.no_figures)

@@ -39,18 +39,19 @@ from .fisher import FisherSetup, fisher_per_bin, parameter_names
 from .forecast import forecast_from_integrals
 from .survey import ConfigError, Survey, SurveyNumbers
 
-OBJECTIVES = ("snr", "sigma_gamma")
+OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 
 
 @dataclasses.dataclass(frozen=True)
 class OptimiseConfig:
     """What to optimise and within which bounds (all checked here)."""
 
-    objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(gamma)
-    probe: str = "dipole"  # for sigma_gamma: 'dipole' (with the b prior) or 'both'
+    objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
+    probe: str = "dipole"  # for sigma_f / sigma_gamma: 'dipole' (with the b prior) or 'both'
     b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
     noise: str = "galaxy"
     free_lp: bool = False
+    f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
     area_max_deg2: float = 18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
     m_max: float = 21.0
     lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)  # up to the separation spacing: Xi_3's shells must not overlap
@@ -68,6 +69,8 @@ class OptimiseConfig:
         if self.free_lp and self.noise == "cell":
             raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
                               "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
+        if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
+            raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
         if not self.b_prior_frac > 0:
             raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
         lo, hi = self.lp_bounds_mpc_h
@@ -107,6 +110,8 @@ def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: O
         raise ConfigError(f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1")
     fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
     n_spec = survey.area_deg2 * float(jnp.sum(fid["counts_per_deg2"]))
+    if config.f_bin >= survey.n_bins:
+        raise ConfigError(f"optimise f_bin = {config.f_bin}: the survey has {survey.n_bins} bins (0-{survey.n_bins - 1})")
     if config.area_max_deg2 < survey.area_deg2:
         raise ConfigError(f"optimise area_max_deg2 = {config.area_max_deg2!r}: smaller than the preset's "
                           f"{survey.area_deg2} deg^2, so no design at r <= {config.m_fiducial} is allowed")
@@ -171,18 +176,25 @@ def numbers_for_design(m_lim, l_p, prob: Problem) -> SurveyNumbers:
 
 
 def objective_at_design(m_lim, l_p, prob: Problem):
-    """The quantity to minimise: -S/N (combined over bins) or sigma(gamma)."""
+    """The quantity to minimise: -S/N (combined over bins), sigma(f)/f in bin ``f_bin``
+    (f_i and b_i free, Gaussian priors of b_prior_frac b_i), or sigma(gamma) (gamma and b_i free)."""
     cfg = prob.config
     nums = numbers_for_design(m_lim, l_p, prob)
     if cfg.objective == "snr":
         return -forecast_from_integrals(nums, prob.integ, noise=cfg.noise).snr_all
-    names = parameter_names(len(prob.survey.b), growth="gamma", bias=True)
+    n_bins = len(prob.survey.b)
+    if cfg.objective == "sigma_gamma":
+        names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([0.55]), nums.b])
+    else:
+        names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
     setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
-    theta = jnp.concatenate([jnp.array([0.55]), nums.b])
     fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, jnp.asarray(prob.survey.z_edges), prob.integ, prob.ci), axis=0)
-    prior = jnp.concatenate([jnp.zeros(1), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
+    n_growth = len(names) - n_bins
+    prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
     cov = jnp.linalg.inv(fisher + jnp.diag(prior))
-    return jnp.sqrt(cov[0, 0])
+    if cfg.objective == "sigma_gamma":
+        return jnp.sqrt(cov[0, 0])
+    return jnp.sqrt(cov[cfg.f_bin, cfg.f_bin]) / nums.f[cfg.f_bin]
 
 
 def optimise(prob: Problem, theta0=None, on_step=None):

@@ -35,7 +35,7 @@ def run_optimise(survey, cosmo, config: OptimiseConfig, out, n_grid: int = 25, f
 
     _, numbers, integ = forecast(survey, cosmo, noise=config.noise)
     ci = None
-    if config.objective == "sigma_gamma" and config.probe == "both":
+    if config.objective != "snr" and config.probe == "both":
         ci, _ = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, make_kgrid())
     prob = make_problem(survey, cosmo, numbers, integ, ci, config)
     theta, hist = optimise(prob, on_step=on_step)
@@ -89,7 +89,7 @@ def _figure(out, summary, hist, sign):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    label = "combined S/N" if summary["config"]["objective"] == "snr" else "sigma(gamma)"
+    label = {"snr": "combined S/N", "sigma_gamma": "sigma(gamma)", "sigma_f": "sigma(f)/f"}[summary["config"]["objective"]]
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
     ax[0].plot(hist[:, 0], sign * hist[:, 1])
     ax[0].axhline(summary["grid"]["best"]["objective"], ls=":", c="k", label="grid-scan best")
@@ -99,7 +99,11 @@ def _figure(out, summary, hist, sign):
     ax[1].axhline(summary["grid"]["best"]["m_lim"], ls=":", c="k", label="grid-scan best")
     ax[1].axhline(summary["bounds"]["m_lim"][0], ls="--", c="r", lw=0.8, label="area bound")
     ax[1].set(xlabel="optax step", ylabel="r-band limit", title="design")
-    ax[1].legend()
+    ax[1].legend(loc="upper center")
+    if summary["config"]["free_lp"]:
+        tw = ax[1].twinx()
+        tw.plot(hist[:, 0], hist[:, 4], c="g", label="l_p")
+        tw.set_ylabel("l_p [Mpc/h]", color="g")
     g = np.asarray(summary["grid"]["objective"])
     m = np.asarray(summary["grid"]["m_lim"])
     if g.ndim == 2:
@@ -117,7 +121,9 @@ def _figure(out, summary, hist, sign):
 
 def format_summary(summary) -> str:
     cfg = summary["config"]
-    name = "S/N (combined)" if cfg["objective"] == "snr" else f"sigma(gamma) ({cfg['probe']}, b prior {cfg['b_prior_frac']:g})"
+    name = {"snr": "S/N (combined)", "sigma_gamma": "sigma(gamma)", "sigma_f": f"sigma(f)/f in bin {cfg['f_bin']}"}[cfg["objective"]]
+    if cfg["objective"] != "snr":
+        name += f" ({cfg['probe']}, b prior {cfg['b_prior_frac']:g})"
     f, o, g = summary["fiducial"], summary["optimum"], summary["grid"]
     lines = [f"objective: {name}, noise {cfg['noise']}; N_spectra fixed at {summary['cost']['n_spectra']:.4g}",
              f"{'':10} {'r_lim':>6} {'area':>8} {'l_p':>5} {'value':>8}",

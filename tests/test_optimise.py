@@ -22,12 +22,21 @@ def small():
 
 
 def test_fiducial_design_is_the_preset_forecast(small):
+    """S/N and sigma(f)/f at r < 19.5 are the preset forecast's and jaxdipole fisher's."""
+    from jaxdipole.fisher import add_priors, fisher_per_bin, invert_fisher, FisherSetup, parameter_names
+
     survey, cosmo, nums, integ, snr = small
     prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig())
     np.testing.assert_allclose(-float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), snr, rtol=1e-10)
+    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(objective="sigma_f", f_bin=1))
+    names = parameter_names(4, growth="f", bias=True)
+    theta = np.concatenate([np.asarray(nums.f), np.asarray(nums.b)])
+    f = np.asarray(fisher_per_bin(theta, FisherSetup(names=names, probe="dipole"), cosmo, nums, np.asarray(survey.z_edges), integ, None)).sum(0)
+    errs = invert_fisher(add_priors(f, names, {f"b_{i}": 0.1 * float(nums.b[i]) for i in range(4)}), names)
+    np.testing.assert_allclose(float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), errs.marginal[1] / float(nums.f[1]), rtol=1e-8)
 
 
-@pytest.mark.parametrize("objective", ["snr", "sigma_gamma"])
+@pytest.mark.parametrize("objective", ["snr", "sigma_f", "sigma_gamma"])
 def test_objective_gradient_matches_finite_differences(small, objective):
     survey, cosmo, nums, integ, _ = small
     prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0)))
@@ -73,6 +82,8 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields():
         OptimiseConfig(objective="chi2")
     with pytest.raises(ConfigError, match="m_max = 22"):
         OptimiseConfig(m_max=22.0)
+    with pytest.raises(ConfigError, match="f_bin = -1"):
+        OptimiseConfig(f_bin=-1)
 
 
 def test_cli_optimise_runs_and_reports_errors(tmp_path, capsys):
