@@ -210,7 +210,9 @@ def optimise(prob: Problem, theta0=None, on_step=None):
 
     value_and_grad = jax.jit(jax.value_and_grad(loss))
     area_of = jax.jit(lambda th: numbers_for_design(*design_from_theta(th, prob), prob).area_deg2)
-    opt = optax.adam(cfg.learning_rate)
+    # b2 = 0.9: a short memory of squared gradients, so Adam keeps its step size when the
+    # gradient in theta fades as a design approaches a bound through the sigmoid
+    opt = optax.adam(cfg.learning_rate, b2=0.9)
     theta = jnp.asarray(theta0, dtype=jnp.float64)
     state = opt.init(theta)
     history = []
