@@ -1,5 +1,8 @@
 """r < 19.5 galaxy counts per redshift bin from published evolving r-band luminosity
-functions, against the DESI FDR BGS dN/dz: the check a built-in BGS-like mock must pass.
+functions, against the DESI FDR BGS dN/dz: the check a built-in BGS-like mock must pass,
+done here in the simplest way (one K-correction, for the median colour), independently of
+jaxdipole's galaxy model. None of these LFs passes it above z = 0.3; the built-in mock adds
+colour-dependent K-corrections and fits phi* and Q to the FDR counts (docs/sizes.md).
 
     python examples/bgs_counts_from_lf.py
 

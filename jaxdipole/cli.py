@@ -53,6 +53,8 @@ def _parser():
     op.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on each b (default 0.1)")
     op.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help="kappa noise model (default galaxy)")
     op.add_argument("--free-lp", action="store_true", help="also optimise the cell size l_p (refused under --noise cell)")
+    op.add_argument("--free-edges", action="store_true", help="also move the inner redshift bin edges (outer edges fixed)")
+    op.add_argument("--min-width", type=float, default=0.02, help="narrowest redshift bin with --free-edges (default 0.02)")
     op.add_argument("--area-max", type=float, default=18000.0, help="largest area allowed, deg^2 (default 18000, LSST's footprint)")
     op.add_argument("--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)")
     op.add_argument("--steps", type=int, default=150, help="optax Adam steps (default 150)")
@@ -225,7 +227,8 @@ def _optimise(args):
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
     survey, cosmo = _load_survey(args)
     config = OptimiseConfig(objective=args.objective, f_bin=args.f_bin, probe=args.probe, b_prior_frac=args.b_prior, noise=args.noise,
-                            free_lp=args.free_lp, area_max_deg2=args.area_max, m_max=args.m_max, steps=args.steps,
+                            free_lp=args.free_lp, free_edges=args.free_edges, min_width=args.min_width,
+                            area_max_deg2=args.area_max, m_max=args.m_max, steps=args.steps,
                             learning_rate=args.lr)
     summary = run_optimise(survey, cosmo, config, args.out, n_grid=args.grid, figures=not args.no_figures)
     print(format_summary(summary))

@@ -34,9 +34,11 @@ import numpy as np
 import optax
 
 from . import selection
-from .cosmology import Cosmology
+from .cosmology import Cosmology, growth, shell_volume_mpc3_h3
 from .fisher import FisherSetup, fisher_per_bin, parameter_names
-from .forecast import forecast_from_integrals
+from .forecast import forecast_from_integrals, integrals_from_cosmology
+from .kernels import make_kernels
+from .multipoles import integrate_clustering, jl_tables
 from .survey import ConfigError, Survey, SurveyNumbers
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
@@ -52,6 +54,8 @@ class OptimiseConfig:
     noise: str = "galaxy"
     free_lp: bool = False
     f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
+    free_edges: bool = False  # move the inner redshift bin edges (outer edges fixed)
+    min_width: float = 0.02  # narrowest redshift bin allowed with free_edges
     area_max_deg2: float = 18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
     m_max: float = 21.0
     lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)  # up to the separation spacing: Xi_3's shells must not overlap
@@ -71,6 +75,8 @@ class OptimiseConfig:
                               "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
         if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
             raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
+        if not self.min_width > 0:
+            raise ConfigError(f"optimise min_width = {self.min_width!r}: must be > 0")
         if not self.b_prior_frac > 0:
             raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
         lo, hi = self.lp_bounds_mpc_h
@@ -99,6 +105,8 @@ class Problem:
     n_spec: float
     m_lo: float
     m_hi: float
+    kgrid: object = None  # free_edges: the k-grid the integrals are rebuilt on
+    b0: float = 0.0  # free_edges: b = b0 / D(z)
 
 
 def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: OptimiseConfig, params=None) -> Problem:
@@ -120,7 +128,41 @@ def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: O
         raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
                           f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
     m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
-    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, config.m_max)
+    kgrid, b0 = None, 0.0
+    if config.free_edges:
+        kgrid, b0 = _check_free_edges(survey, cosmo, numbers, config)
+    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, config.m_max, kgrid, b0)
+
+
+def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
+    """Moving the bin edges needs nbar(z) and b(z) as functions of z: the DESI FDR dN/dz
+    table (nbar) and b = b0/D(z), which the preset uses; any other survey is refused."""
+    from .cosmology import growth
+    from .quadrature import make_kgrid
+
+    z = np.asarray(survey.z_edges)
+    if survey.n_bins < 2:
+        raise ConfigError("optimise free_edges: the survey needs at least two redshift bins")
+    if (z[-1] - z[0]) < survey.n_bins * config.min_width:
+        raise ConfigError(f"optimise min_width = {config.min_width}: {survey.n_bins} bins do not fit in z {z[0]}-{z[-1]}")
+    nbar_fdr = np.asarray(_fdr_counts(jnp.asarray(z))) / np.asarray(shell_volume_mpc3_h3(cosmo, z[:-1], z[1:], 1.0))
+    d, _ = growth(cosmo, jnp.asarray(0.5 * (z[1:] + z[:-1])))
+    b0 = np.asarray(survey.b) * np.asarray(d)
+    if not (np.allclose(nbar_fdr, survey.nbar_h3_mpc3, rtol=1e-8) and np.allclose(b0, b0[0], rtol=1e-8)):
+        raise ConfigError("optimise free_edges: needs a survey whose nbar comes from the DESI FDR dN/dz and whose "
+                          "b = b0 / D(z) (the desi-bgs-lsst-y1 preset), so that both follow moved bin edges")
+    return make_kgrid(), float(b0[0])
+
+
+def _fdr_counts(z_edges):
+    """Counts per deg^2 in each bin of the DESI FDR piecewise-constant dN/dz (survey.py's
+    rule, in JAX so that it is differentiable in the edges)."""
+    from .mock import FDR_DNDZ_PER_DEG2, FDR_Z_EDGES
+
+    ze, dn = jnp.asarray(FDR_Z_EDGES), jnp.asarray(FDR_DNDZ_PER_DEG2)
+    lo, hi = z_edges[:-1, None], z_edges[1:, None]
+    overlap = jnp.clip(jnp.minimum(hi, ze[None, 1:]) - jnp.maximum(lo, ze[None, :-1]), 0.0, None)
+    return jnp.sum(overlap * dn[None, :], axis=1)
 
 
 def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
@@ -136,59 +178,100 @@ def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
 
 
 def design_from_theta(theta, prob: Problem):
-    """(m_lim, l_p) from the unconstrained variables."""
+    """(m_lim, l_p, z_edges) from the unconstrained variables: theta = [theta_m, (theta_l),
+    (phi_0..phi_{n-1})], the bin widths min_width + (span - n min_width) softmax(phi)."""
     cfg = prob.config
     m = prob.m_lo + (prob.m_hi - prob.m_lo) * jax.nn.sigmoid(theta[0])
+    i = 1
     if cfg.free_lp:
         lo, hi = cfg.lp_bounds_mpc_h
-        lp = lo + (hi - lo) * jax.nn.sigmoid(theta[1])
+        lp = lo + (hi - lo) * jax.nn.sigmoid(theta[i])
+        i += 1
     else:
         lp = jnp.asarray(prob.survey.l_p_mpc_h)
-    return m, lp
+    z = jnp.asarray(prob.survey.z_edges)
+    if cfg.free_edges:
+        n = prob.survey.n_bins
+        span = z[-1] - z[0]
+        widths = cfg.min_width + (span - n * cfg.min_width) * jax.nn.softmax(theta[i:i + n])
+        z = jnp.concatenate([z[:1], z[0] + jnp.cumsum(widths)[:-1], z[-1:]])
+    return m, lp, z
 
 
-def theta_from_design(m_lim, l_p, prob: Problem) -> np.ndarray:
+def theta_from_design(m_lim, l_p, prob: Problem, z_edges=None) -> np.ndarray:
     def logit(x):
         return math.log(x / (1 - x))
 
+    cfg = prob.config
     t = [logit((m_lim - prob.m_lo) / (prob.m_hi - prob.m_lo))]
-    if prob.config.free_lp:
-        lo, hi = prob.config.lp_bounds_mpc_h
+    if cfg.free_lp:
+        lo, hi = cfg.lp_bounds_mpc_h
         t.append(logit((l_p - lo) / (hi - lo)))
+    if cfg.free_edges:
+        z = np.asarray(prob.survey.z_edges if z_edges is None else z_edges)
+        n = len(z) - 1
+        frac = (np.diff(z) - cfg.min_width) / ((z[-1] - z[0]) - n * cfg.min_width)
+        t.extend(np.log(frac) - np.log(frac).mean())
     return np.asarray(t)
 
 
-def numbers_for_design(m_lim, l_p, prob: Problem) -> SurveyNumbers:
-    """The forecast's survey numbers for a magnitude limit and cell size (module docstring)."""
-    st = selection.bin_statistics(prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim)
-    n, fid = prob.numbers, prob.fid
+def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers:
+    """The forecast's survey numbers for a magnitude limit, cell size and (with free_edges)
+    bin edges (module docstring). With moved edges: nbar = FDR counts / volume, b = b0/D,
+    sigma_kappa interpolated in z between the preset's bin centres, each times the galaxy
+    model's ratio at m_lim to r < 19.5 in the same bins, and f(z) from the cosmology."""
+    n = prob.numbers
+    if z_edges is None or not prob.config.free_edges:
+        st = selection.bin_statistics(prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim)
+        fid = prob.fid
+        nbar0, nbar_k0, b0, sk0, f = n.nbar_h3_mpc3, n.nbar_kappa_h3_mpc3, n.b, n.sigma_kappa, n.f
+    else:
+        st = selection.bin_statistics(prob.model, prob.cosmo, z_edges, m_lim)
+        fid = selection.bin_statistics(prob.model, prob.cosmo, z_edges, prob.config.m_fiducial)
+        z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
+        nbar0 = _fdr_counts(z_edges) / shell_volume_mpc3_h3(prob.cosmo, z_edges[:-1], z_edges[1:], 1.0)
+        nbar_k0 = nbar0
+        d, f = growth(prob.cosmo, z_mid)
+        b0 = prob.b0 / d
+        zp = jnp.asarray(prob.survey.z_mid)
+        sk0 = jnp.interp(z_mid, zp, jnp.asarray(prob.survey.sigma_kappa))
     area = prob.n_spec / jnp.sum(st["counts_per_deg2"])
-    nbar = n.nbar_h3_mpc3 * st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"]
+    ratio = st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"]
     return dataclasses.replace(
         n,
-        nbar_h3_mpc3=nbar,
-        nbar_kappa_h3_mpc3=n.nbar_kappa_h3_mpc3 * st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"],
-        b=n.b * st["bias_factor"] / fid["bias_factor"],
-        sigma_kappa=n.sigma_kappa * st["sigma_kappa_intrinsic"] / fid["sigma_kappa_intrinsic"],
+        nbar_h3_mpc3=nbar0 * ratio,
+        nbar_kappa_h3_mpc3=nbar_k0 * ratio,
+        b=b0 * st["bias_factor"] / fid["bias_factor"],
+        f=f,
+        sigma_kappa=sk0 * st["sigma_kappa_intrinsic"] / fid["sigma_kappa_intrinsic"],
         area_deg2=area,
         l_p_mpc_h=l_p,
     )
 
 
-def objective_at_design(m_lim, l_p, prob: Problem):
+def objective_at_design(m_lim, l_p, prob: Problem, z_edges=None):
     """The quantity to minimise: -S/N (combined over bins), sigma(f)/f in bin ``f_bin``
-    (f_i and b_i free, Gaussian priors of b_prior_frac b_i), or sigma(gamma) (gamma and b_i free)."""
+    (f_i and b_i free, Gaussian priors of b_prior_frac b_i), or sigma(gamma) (gamma and b_i
+    free). With free_edges and ``z_edges`` given, the k-integrals are rebuilt for those bins."""
     cfg = prob.config
-    nums = numbers_for_design(m_lim, l_p, prob)
+    nums = numbers_for_design(m_lim, l_p, prob, z_edges)
+    integ, ci = prob.integ, prob.ci
+    if z_edges is None or not cfg.free_edges:
+        z_edges = jnp.asarray(prob.survey.z_edges)
+    else:
+        d = jnp.asarray(prob.survey.separations_mpc_h)
+        integ = integrals_from_cosmology(prob.cosmo, z_edges, d, prob.kgrid)
+        if ci is not None:
+            ci = integrate_clustering(make_kernels(prob.cosmo, z_edges, d, prob.kgrid), jl_tables(prob.kgrid.k_h_mpc, d))
     if cfg.objective == "snr":
-        return -forecast_from_integrals(nums, prob.integ, noise=cfg.noise).snr_all
+        return -forecast_from_integrals(nums, integ, noise=cfg.noise).snr_all
     n_bins = len(prob.survey.b)
     if cfg.objective == "sigma_gamma":
         names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([0.55]), nums.b])
     else:
         names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
     setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
-    fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, jnp.asarray(prob.survey.z_edges), prob.integ, prob.ci), axis=0)
+    fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
     n_growth = len(names) - n_bins
     prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
     cov = jnp.linalg.inv(fisher + jnp.diag(prior))
@@ -199,17 +282,21 @@ def objective_at_design(m_lim, l_p, prob: Problem):
 
 def optimise(prob: Problem, theta0=None, on_step=None):
     """Adam on theta from the preset's design (or ``theta0``). Returns (theta, history):
-    history rows are (step, objective, m_lim, area_deg2, l_p) before each update."""
+    history rows are (step, objective, m_lim, area_deg2, l_p, z_edges...) before each update."""
     cfg = prob.config
     if theta0 is None:
         theta0 = theta_from_design(cfg.m_fiducial, prob.survey.l_p_mpc_h, prob)
 
     def loss(theta):
-        m, lp = design_from_theta(theta, prob)
-        return objective_at_design(m, lp, prob)
+        m, lp, z = design_from_theta(theta, prob)
+        return objective_at_design(m, lp, prob, z)
 
     value_and_grad = jax.jit(jax.value_and_grad(loss))
-    area_of = jax.jit(lambda th: numbers_for_design(*design_from_theta(th, prob), prob).area_deg2)
+    def area_of_theta(th):
+        m, lp, z = design_from_theta(th, prob)
+        return numbers_for_design(m, lp, prob, z).area_deg2
+
+    area_of = jax.jit(area_of_theta)
     # b2 = 0.9: a short memory of squared gradients, so Adam keeps its step size when the
     # gradient in theta fades as a design approaches a bound through the sigmoid
     opt = optax.adam(cfg.learning_rate, b2=0.9)
@@ -218,8 +305,8 @@ def optimise(prob: Problem, theta0=None, on_step=None):
     history = []
     for step in range(cfg.steps + 1):
         val, grad = value_and_grad(theta)
-        m, lp = design_from_theta(theta, prob)
-        history.append((step, float(val), float(m), float(area_of(theta)), float(lp)))
+        m, lp, z = design_from_theta(theta, prob)
+        history.append((step, float(val), float(m), float(area_of(theta)), float(lp), *(float(x) for x in z)))
         if on_step is not None:
             on_step(history[-1])
         if step == cfg.steps:
@@ -229,20 +316,36 @@ def optimise(prob: Problem, theta0=None, on_step=None):
     return np.asarray(theta), np.asarray(history)
 
 
-def grid_scan(prob: Problem, m_grid, lp_grid=None, batch_size: int = 8):
-    """The same objective on a grid of designs, by vmap (in batches: each point's galaxy
-    model holds ~50 MB of intermediates). Returns [n_m] or [n_m, n_lp]."""
-    m_grid = jnp.asarray(m_grid, dtype=jnp.float64)
-    if lp_grid is None:
-        lp = jnp.full_like(m_grid, prob.survey.l_p_mpc_h)
-        pts = (m_grid, lp)
-        shape = m_grid.shape
+def grid_scan(prob: Problem, m_grid, lp_grid=None, edge_grid=None, batch_size: int = 8):
+    """The same objective on the product grid of m_grid x lp_grid x (edge_grid for every
+    inner edge), by vmap in equal batches (each point's galaxy model holds ~50 MB of
+    intermediates). Grid axes that are None stay at the survey's value. Points whose edges
+    are out of order or closer than min_width are NaN. Returns an array shaped
+    [n_m, (n_lp), (n_e, ... one axis per inner edge)]."""
+    survey = prob.survey
+    axes = [np.asarray(m_grid, dtype=float)]
+    axes.append(np.asarray([survey.l_p_mpc_h] if lp_grid is None else lp_grid, dtype=float))
+    n_inner = survey.n_bins - 1
+    edge_axes = [np.asarray(edge_grid, dtype=float)] * n_inner if edge_grid is not None else []
+    mesh = np.meshgrid(*axes, *edge_axes, indexing="ij")
+    flat = [g.ravel() for g in mesh]
+    z0 = np.asarray(survey.z_edges)
+    if edge_grid is not None:
+        inner = np.stack(flat[2:], axis=1)
+        edges = np.concatenate([np.full((len(inner), 1), z0[0]), inner, np.full((len(inner), 1), z0[-1])], axis=1)
+        ok = np.all(np.diff(edges, axis=1) >= prob.config.min_width - 1e-12, axis=1)
     else:
-        mm, ll = jnp.meshgrid(m_grid, jnp.asarray(lp_grid, dtype=jnp.float64), indexing="ij")
-        pts, shape = (mm.ravel(), ll.ravel()), mm.shape
-    fun = jax.jit(jax.vmap(lambda m, lp: objective_at_design(m, lp, prob)))
-    n = pts[0].shape[0]
+        edges = np.tile(z0, (len(flat[0]), 1))
+        ok = np.ones(len(flat[0]), dtype=bool)
+    m, lp, edges = flat[0][ok], flat[1][ok], edges[ok]
+    use_edges = edge_grid is not None
+    fun = jax.jit(jax.vmap(lambda a, b, z: objective_at_design(a, b, prob, z if use_edges else None)))
+    n = len(m)
     pad = -n % batch_size  # equal batches: one trace
-    pts = tuple(jnp.concatenate([p, jnp.full(pad, p[-1])]) for p in pts)
-    out = [fun(pts[0][i:i + batch_size], pts[1][i:i + batch_size]) for i in range(0, n + pad, batch_size)]
-    return np.concatenate([np.asarray(o) for o in out])[:n].reshape(shape)
+    m, lp, edges = (np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]) for x in (m, lp, edges))
+    out = [np.asarray(fun(m[i:i + batch_size], lp[i:i + batch_size], edges[i:i + batch_size]))
+           for i in range(0, n + pad, batch_size)]
+    vals = np.full(len(ok), np.nan)
+    vals[ok] = np.concatenate(out)[:n]
+    shape = [len(axes[0])] + ([len(axes[1])] if lp_grid is not None else []) + [len(edge_grid)] * len(edge_axes)
+    return vals.reshape(shape)

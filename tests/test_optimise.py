@@ -96,3 +96,34 @@ def test_cli_optimise_runs_and_reports_errors(tmp_path, capsys):
     assert (out / "optimise.json").exists() and (out / "history.csv").read_text().count("\n") == 5
     assert main(["optimise", "--config", str(cfg), "--noise", "cell", "--free-lp", "--out", str(out)]) == 2
     assert "without bound" in capsys.readouterr().err
+
+
+def test_free_edges_fiducial_gradient_and_grid(small):
+    """With moved bin edges nbar, b, f and the k-integrals are rebuilt from z: at the
+    preset's edges that is the preset forecast again; the gradient in an inner edge matches
+    central differences; the grid scan marks out-of-order edges NaN and equals pointwise
+    evaluation elsewhere."""
+    import jax.numpy as jnp
+
+    survey, cosmo, nums, integ, snr = small
+    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(free_edges=True))
+    z = np.asarray(survey.z_edges)
+    np.testing.assert_allclose(-float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z))), snr, rtol=1e-9)
+    z1 = np.array([0.1, 0.22, 0.31, 0.4, 0.5])
+    g = np.asarray(jax.grad(lambda e: objective_at_design(19.5, 4.0, prob, e))(jnp.asarray(z1)))
+    e, h = np.eye(5)[2], 1e-4
+    fd = (float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 + h * e)))
+          - float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 - h * e)))) / (2 * h)
+    np.testing.assert_allclose(g[2], fd, rtol=1e-5)
+    edge_grid = np.array([0.15, 0.25, 0.35, 0.45])
+    scan = grid_scan(prob, [19.0, 19.5], edge_grid=edge_grid)
+    assert scan.shape == (2, 4, 4, 4) and np.isnan(scan[0, 1, 0, 2]) and np.isfinite(scan[1, 0, 1, 2])
+    np.testing.assert_allclose(scan[1, 0, 1, 2], float(objective_at_design(19.5, 4.0, prob, jnp.asarray([0.1, 0.15, 0.25, 0.35, 0.5]))),
+                               rtol=1e-10)
+
+
+def test_free_edges_refuses_a_survey_without_a_redshift_law(small):
+    survey, cosmo, nums, integ, _ = small
+    other = survey.replace(nbar_h3_mpc3=tuple(2 * x for x in survey.nbar_h3_mpc3))
+    with pytest.raises(ConfigError, match="free_edges: needs a survey whose nbar comes from the DESI FDR"):
+        make_problem(other, cosmo, nums, integ, None, OptimiseConfig(free_edges=True))
