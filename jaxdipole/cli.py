@@ -70,7 +70,7 @@ def _parser():
     sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
     sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
     sz.add_argument("--galight-cutout", type=float, default=0.5,
-                    help="fraction of the stamp side galight fits (default 0.5, +-6 R; 1 = whole stamp, ~3x slower)")
+                    help="fraction of the stamp side galight fits (default 0.5, +-6 R; 1 = whole stamp, 2-4x slower)")
     sz.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     sz.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786): run the chunks on that cluster")
     sz.add_argument("--chunk", type=int, default=50, help="galaxies per file written (default 50)")

@@ -97,8 +97,9 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
     galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
     The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an
     n = 1.5 profile's flux, and a model fit to the pixels it sees is not biased by the wings
-    it does not. PSO's cost grows with the pixels fitted: the half-side cutout is ~3x
-    faster than the whole stamp; docs/sizes.md compares the two galaxy by galaxy.
+    it does not. PSO's cost grows with the pixels fitted: the half-side cutout is 2-4x
+    faster than the whole stamp (benchmarks/bench_galight_cutout.py); docs/sizes.md
+    compares the two galaxy by galaxy.
     """
     try:
         DataProcess, FittingSpecify, FittingProcess = _import_galight()

@@ -347,5 +347,5 @@ def grid_scan(prob: Problem, m_grid, lp_grid=None, edge_grid=None, batch_size: i
            for i in range(0, n + pad, batch_size)]
     vals = np.full(len(ok), np.nan)
     vals[ok] = np.concatenate(out)[:n]
-    shape = [len(axes[0])] + ([len(axes[1])] if lp_grid is not None else []) + [len(edge_grid)] * len(edge_axes)
+    shape = [len(axes[0])] + ([len(axes[1])] if lp_grid is not None else []) + [len(a) for a in edge_axes]
     return vals.reshape(shape)

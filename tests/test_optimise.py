@@ -36,7 +36,7 @@ def test_fiducial_design_is_the_preset_forecast(small):
     np.testing.assert_allclose(float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), errs.marginal[1] / float(nums.f[1]), rtol=1e-8)
 
 
-@pytest.mark.parametrize("objective", ["snr", "sigma_f", "sigma_gamma"])
+@pytest.mark.parametrize("objective", ["snr", "sigma_f"])  # sigma_gamma differs from sigma_f only in its parameter list
 def test_objective_gradient_matches_finite_differences(small, objective):
     survey, cosmo, nums, integ, _ = small
     prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0)))

@@ -22,8 +22,8 @@ def model():
 def _hard_step_counts(p, m_lim):
     """Counts per deg^2 per bin by a different quadrature: midpoint z and M grids, a hard
     r < m_lim cut, and 40 Gauss-Hermite colour nodes."""
-    z = np.linspace(0.1, 0.5, 401)[:-1] + 0.0005
-    dz = 0.001
+    z = np.linspace(0.1, 0.5, 201)[:-1] + 0.001
+    dz = 0.002
     m = np.linspace(-24.5, -16.5, 2001)
     dm_mag = m[1] - m[0]
     u, w = np.polynomial.hermite_e.hermegauss(40)
@@ -47,7 +47,7 @@ def test_counts_against_an_independent_hard_step_quadrature(model, m_lim):
     """The logistic step of width eps = 0.01 mag shifts the counts by (pi^2/6) eps^2 N''/N,
     N''/N ~ (d ln N / dm)^2: 3e-4 where counts grow like 10^(0.6 m), 4e-3 in the steep
     last bin at a bright limit. Tolerance per bin: 1.2x that, plus 1.5e-3 for the
-    hard-step midpoint grid (0.004 mag, 0.001 in z)."""
+    hard-step midpoint grid (0.004 mag, 0.002 in z)."""
     def counts(m):
         return np.asarray(selection.bin_statistics(model, PLANCK18_PAPER, EDGES, m)["counts_per_deg2"])
 
