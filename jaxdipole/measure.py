@@ -91,8 +91,10 @@ def _import_galight():
     return DataProcess, FittingSpecify, FittingProcess
 
 
-def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5) -> Measurement:
-    """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up).
+def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5,
+                    level: str = "shallow") -> Measurement:
+    """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up; ``level``
+    'deep' runs 100 particles x 150 iterations instead of 50 x 50, 6x the cost).
 
     galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
     The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an
@@ -122,8 +124,8 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
             # sersic_major_axis=False: R is the circularised half-light radius, GalSim's convention
             fs = FittingSpecify(dp, sersic_major_axis=False)
             fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]])
-            fp = FittingProcess(fs, savename=None, fitting_level="shallow")
-            fp.run(algorithm_list=["PSO"], fitting_level="shallow")
+            fp = FittingProcess(fs, savename=None, fitting_level=level)
+            fp.run(algorithm_list=["PSO"], fitting_level=level)
         r = float(fp.final_result_galaxy[0]["R_sersic"])
     except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
         return Measurement(math.nan, False, f"galight: {type(exc).__name__}: {exc}"[:200])

@@ -127,10 +127,10 @@ def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: O
     if config.free_lp and config.lp_bounds_mpc_h[1] > spacing + 1e-9:
         raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
                           f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
-    m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
     kgrid, b0 = None, 0.0
     if config.free_edges:
         kgrid, b0 = _check_free_edges(survey, cosmo, numbers, config)
+    m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
     return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, config.m_max, kgrid, b0)
 
 
@@ -166,15 +166,22 @@ def _fdr_counts(z_edges):
 
 
 def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
-    """The m_lim at which counts per deg^2 equal ``target`` (bisection; counts rise with m)."""
-    lo, hi = 12.0, m_start
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if float(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, mid)["counts_per_deg2"])) < target_per_deg2:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    """The m_lim at which counts per deg^2 equal ``target``: Newton on log counts, which
+    are close to linear in m_lim (converges to 1e-10 mag in a few steps)."""
+    z_edges = jnp.asarray(z_edges)
+
+    def log_counts(m):
+        return jnp.log(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, m)["counts_per_deg2"]))
+
+    step = jax.jit(jax.value_and_grad(log_counts))
+    m, target = float(m_start), math.log(target_per_deg2)
+    for _ in range(20):
+        val, slope = step(m)
+        dm = (float(val) - target) / float(slope)
+        m -= max(min(dm, 1.0), -1.0)  # at most a magnitude a step
+        if abs(dm) < 1e-10:
+            return m
+    raise ConfigError(f"optimise: no r-band limit gives {target_per_deg2:.4g} galaxies per deg^2 (last try {m:.3f})")
 
 
 def design_from_theta(theta, prob: Problem):

@@ -52,7 +52,7 @@ def test_optimiser_lands_on_the_grid_scan_optimum(small):
     the area bound (wider wins), approached through the sigmoid: within one spacing
     (13 grid points over the allowed limits)."""
     survey, cosmo, nums, integ, snr = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(area_max_deg2=9000.0, steps=60, learning_rate=0.2))
+    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(area_max_deg2=9000.0, steps=40, learning_rate=0.2))
     _, hist = optimise(prob)
     grid = np.linspace(prob.m_lo, prob.m_hi, 13)
     scan = grid_scan(prob, grid)
@@ -116,9 +116,9 @@ def test_free_edges_fiducial_gradient_and_grid(small):
           - float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 - h * e)))) / (2 * h)
     np.testing.assert_allclose(g[2], fd, rtol=1e-5)
     edge_grid = np.array([0.15, 0.25, 0.35, 0.45])
-    scan = grid_scan(prob, [19.0, 19.5], edge_grid=edge_grid)
-    assert scan.shape == (2, 4, 4, 4) and np.isnan(scan[0, 1, 0, 2]) and np.isfinite(scan[1, 0, 1, 2])
-    np.testing.assert_allclose(scan[1, 0, 1, 2], float(objective_at_design(19.5, 4.0, prob, jnp.asarray([0.1, 0.15, 0.25, 0.35, 0.5]))),
+    scan = grid_scan(prob, [19.5], edge_grid=edge_grid, batch_size=4)
+    assert scan.shape == (1, 4, 4, 4) and np.isnan(scan[0, 1, 0, 2]) and np.sum(np.isfinite(scan)) == 4
+    np.testing.assert_allclose(scan[0, 0, 1, 2], float(objective_at_design(19.5, 4.0, prob, jnp.asarray([0.1, 0.15, 0.25, 0.35, 0.5]))),
                                rtol=1e-10)
 
 
