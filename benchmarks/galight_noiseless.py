@@ -1,7 +1,7 @@
 """How much of galight's size error is its optimiser's: fit noiseless versions of the
 stamps of a finished `jaxdipole sizes --measurer galight` run and compare with HSM.
 
-    python benchmarks/galight_noiseless.py galight200 [--n 12]
+    python benchmarks/galight_noiseless.py galight200 [--n 12] [--supersampling 2]
 
 For the first N galaxies of the run (by row): (R_fit - R_true)/R_true of galight and of
 calibrated HSM on the noiseless stamp (same size, same PSF, galight given the run's rms
@@ -25,6 +25,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("run")
     ap.add_argument("--n", type=int, default=12)
+    ap.add_argument("--supersampling", type=int, default=2, help="galight's model supersampling (its default 2)")
     args = ap.parse_args(argv)
     res = load_results(Path(args.run))
     imaging = make_imaging()
@@ -35,7 +36,7 @@ def main(argv=None):
         stamp = simulate_stamp(r, m, seed, imaging)
         clean = noiseless_stamp(r, m, imaging, n_px=stamp.image.shape[0])
         np.random.seed(seed % 2**32)  # as the run seeds galight's PSO
-        g = measure_galight(clean, stamp.rms, imaging).r_half_arcsec
+        g = measure_galight(clean, stamp.rms, imaging, supersampling=args.supersampling).r_half_arcsec
         h = measure_hsm(clean, imaging, calib).r_half_arcsec
         rows.append(((g - r) / r, (h - r) / r, (float(res["r_meas_arcsec"][i]) - r) / r))
     err = np.array(rows)

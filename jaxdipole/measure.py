@@ -92,9 +92,10 @@ def _import_galight():
 
 
 def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5,
-                    level: str = "shallow") -> Measurement:
+                    level: str = "shallow", supersampling: int = 2) -> Measurement:
     """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up; ``level``
-    'deep' runs 100 particles x 150 iterations instead of 50 x 50, 6x the cost).
+    'deep' runs 100 particles x 150 iterations instead of 50 x 50, 6x the cost;
+    ``supersampling`` is galight's model supersampling factor, its default 2).
 
     galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
     The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an
@@ -123,7 +124,7 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
             dp.PSF_list = [imaging.psf_image]
             # sersic_major_axis=False: R is the circularised half-light radius, GalSim's convention
             fs = FittingSpecify(dp, sersic_major_axis=False)
-            fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]])
+            fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]], supersampling_factor=supersampling)
             fp = FittingProcess(fs, savename=None, fitting_level=level)
             fp.run(algorithm_list=["PSO"], fitting_level=level)
         r = float(fp.final_result_galaxy[0]["R_sersic"])
