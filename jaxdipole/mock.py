@@ -23,15 +23,15 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-import jax
 import numpy as np
 
+from . import selection as sel
 from .catalogue import Catalogue
 from .cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
-from . import selection as sel
+from .survey import preset_dndz
 
-FDR_DNDZ_PER_DEG2 = (1165.0, 3074.0, 1909.0, 732.0, 120.0)  # DESI FDR Table 2.5, z = 0-0.5 in 0.1 bins
-FDR_Z_EDGES = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+# DESI FDR Table 2.5 (z = 0-0.5 in 0.1 slices), from the preset's [dndz] table
+FDR_Z_EDGES, FDR_DNDZ_PER_DEG2 = preset_dndz("desi-bgs-lsst-y1")
 PAPER_Z_EDGES = (0.1, 0.2, 0.3, 0.4, 0.5)
 
 
@@ -52,17 +52,11 @@ def with_published_lf(params: dict) -> dict:
     return out
 
 
-def _model(params):
-    """The JAX model's parameters (numbers only: the 'published_*' notes and the draw
-    limits stay out of the pytree)."""
-    return sel.model_arrays(params)
-
-
 def counts_per_deg2(params=None, cosmo: Cosmology = PLANCK18_PAPER, z_edges=PAPER_Z_EDGES):
     """Expected r < r_max counts per deg^2 per unit z in each bin (the model integral)."""
     params = load_mock_params() if params is None else params
     z_edges = np.asarray(z_edges, dtype=float)
-    st = sel.bin_statistics(_model(params), cosmo, z_edges, params["sample"]["r_max"])
+    st = sel.bin_statistics(sel.model_arrays(params), cosmo, z_edges, params["sample"]["r_max"])
     return np.asarray(st["counts_per_deg2"]) / np.diff(z_edges)
 
 
@@ -93,7 +87,7 @@ def fit_to_fdr(params=None, cosmo: Cosmology = PLANCK18_PAPER) -> tuple[float, f
 def _bounding_tables(params, cosmo, n_z=3000, n_m=3000):
     """LF integrated to the loosest limit any colour allows, on a (z, M) grid."""
     s = params["sample"]
-    p = _model(params)
+    p = sel.model_arrays(params)
     z = np.linspace(s["z_min"], s["z_max"], n_z)
     k_rows = np.stack([np.asarray(sel.k_correction(p["k_correction"]["r"], z, c))
                        for c in np.asarray(p["k_correction"]["r"])[:, 5]])
@@ -114,7 +108,7 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
     area = float(s["area_deg2"] if area_deg2 is None else area_deg2)
     if not area > 0:
         raise ValueError(f"mock area_deg2 = {area!r}: must be > 0")
-    p = _model(params)
+    p = sel.model_arrays(params)
     col = p["colours"]
     rng = np.random.default_rng(seed)
     z_grid, mags, cum_m, dndz, m_lim_grid = _bounding_tables(params, cosmo)

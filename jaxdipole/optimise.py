@@ -5,10 +5,12 @@ Cost model (docs/fisher.md, "Survey optimisation"): the number of spectra is fix
     N_spec = area_deg2 x n(r < m_lim; bins' z range) per deg^2 = the preset's,
 
 so a fainter limit buys a smaller area. Design variables: the magnitude limit m_lim
-(the area follows from the cost), optionally the cell size l_p. Constraints become
-bounds, and bounds become a sigmoid of a free variable theta:
+(the area follows from the cost), optionally the cell size l_p and the inner redshift
+bin edges. Constraints become bounds, and bounds become a sigmoid (or softmax) of free
+variables theta:
 
-    m_lim = m_lo + (m_hi - m_lo) sigmoid(theta_m),   l_p = l_lo + (l_hi - l_lo) sigmoid(theta_l)
+    m_lim = m_lo + (m_hi - m_lo) sigmoid(theta_m),   l_p = l_lo + (l_hi - l_lo) sigmoid(theta_l),
+    bin widths = min_width + (span - n min_width) softmax(phi)
 
 with m_lo the limit at which the area reaches ``area_max_deg2`` and m_hi the faintest
 limit the galaxy model's grid covers. nbar(z), b(z) and sigma_kappa(z) follow m_lim
@@ -35,11 +37,12 @@ import optax
 
 from . import selection
 from .cosmology import Cosmology, growth, shell_volume_mpc3_h3
-from .fisher import FisherSetup, fisher_per_bin, parameter_names
+from .fisher import GAMMA_FIDUCIAL, FisherSetup, fisher_per_bin, parameter_names
 from .forecast import forecast_from_integrals, integrals_from_cosmology
 from .kernels import make_kernels
 from .multipoles import integrate_clustering, jl_tables
-from .survey import ConfigError, Survey, SurveyNumbers
+from .covariance import NOISE_MODELS
+from .survey import ConfigError, Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 
@@ -68,8 +71,8 @@ class OptimiseConfig:
             raise ConfigError(f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}")
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
-        if self.noise not in ("galaxy", "cell"):
-            raise ConfigError(f"optimise noise {self.noise!r}: must be 'galaxy' or 'cell'")
+        if self.noise not in NOISE_MODELS:
+            raise ConfigError(f"optimise noise {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}")
         if self.free_lp and self.noise == "cell":
             raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
                               "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
@@ -104,9 +107,12 @@ class Problem:
     fid: dict  # galaxy-model statistics at m_fiducial
     n_spec: float
     m_lo: float
-    m_hi: float
     kgrid: object = None  # free_edges: the k-grid the integrals are rebuilt on
     b0: float = 0.0  # free_edges: b = b0 / D(z)
+
+    @property
+    def m_hi(self) -> float:
+        return self.config.m_max
 
 
 def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: OptimiseConfig, params=None) -> Problem:
@@ -131,13 +137,12 @@ def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: O
     if config.free_edges:
         kgrid, b0 = _check_free_edges(survey, cosmo, numbers, config)
     m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
-    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, config.m_max, kgrid, b0)
+    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, kgrid, b0)
 
 
 def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
     """Moving the bin edges needs nbar(z) and b(z) as functions of z: the DESI FDR dN/dz
     table (nbar) and b = b0/D(z), which the preset uses; any other survey is refused."""
-    from .cosmology import growth
     from .quadrature import make_kgrid
 
     z = np.asarray(survey.z_edges)
@@ -155,14 +160,10 @@ def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
 
 
 def _fdr_counts(z_edges):
-    """Counts per deg^2 in each bin of the DESI FDR piecewise-constant dN/dz (survey.py's
-    rule, in JAX so that it is differentiable in the edges)."""
+    """Counts per deg^2 in each bin of the DESI FDR dN/dz (the preset's table)."""
     from .mock import FDR_DNDZ_PER_DEG2, FDR_Z_EDGES
 
-    ze, dn = jnp.asarray(FDR_Z_EDGES), jnp.asarray(FDR_DNDZ_PER_DEG2)
-    lo, hi = z_edges[:-1, None], z_edges[1:, None]
-    overlap = jnp.clip(jnp.minimum(hi, ze[None, 1:]) - jnp.maximum(lo, ze[None, :-1]), 0.0, None)
-    return jnp.sum(overlap * dn[None, :], axis=1)
+    return dndz_counts_per_deg2(z_edges, FDR_Z_EDGES, FDR_DNDZ_PER_DEG2)
 
 
 def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
@@ -256,12 +257,18 @@ def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers
     )
 
 
-def objective_at_design(m_lim, l_p, prob: Problem, z_edges=None):
+def objective_at_design(m_lim, l_p, prob: Problem, z_edges=None, with_area: bool = False):
     """The quantity to minimise: -S/N (combined over bins), sigma(f)/f in bin ``f_bin``
     (f_i and b_i free, Gaussian priors of b_prior_frac b_i), or sigma(gamma) (gamma and b_i
-    free). With free_edges and ``z_edges`` given, the k-integrals are rebuilt for those bins."""
-    cfg = prob.config
+    free). With free_edges and ``z_edges`` given, the k-integrals are rebuilt for those bins.
+    ``with_area``: return (objective, area_deg2), the area from the same survey numbers."""
     nums = numbers_for_design(m_lim, l_p, prob, z_edges)
+    value = _objective(nums, prob, z_edges)
+    return (value, nums.area_deg2) if with_area else value
+
+
+def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
+    cfg = prob.config
     integ, ci = prob.integ, prob.ci
     if z_edges is None or not cfg.free_edges:
         z_edges = jnp.asarray(prob.survey.z_edges)
@@ -274,7 +281,7 @@ def objective_at_design(m_lim, l_p, prob: Problem, z_edges=None):
         return -forecast_from_integrals(nums, integ, noise=cfg.noise).snr_all
     n_bins = len(prob.survey.b)
     if cfg.objective == "sigma_gamma":
-        names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([0.55]), nums.b])
+        names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b])
     else:
         names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
     setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
@@ -296,14 +303,9 @@ def optimise(prob: Problem, theta0=None, on_step=None):
 
     def loss(theta):
         m, lp, z = design_from_theta(theta, prob)
-        return objective_at_design(m, lp, prob, z)
+        return objective_at_design(m, lp, prob, z, with_area=True)
 
-    value_and_grad = jax.jit(jax.value_and_grad(loss))
-    def area_of_theta(th):
-        m, lp, z = design_from_theta(th, prob)
-        return numbers_for_design(m, lp, prob, z).area_deg2
-
-    area_of = jax.jit(area_of_theta)
+    value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
     # b2 = 0.9: a short memory of squared gradients, so Adam keeps its step size when the
     # gradient in theta fades as a design approaches a bound through the sigmoid
     opt = optax.adam(cfg.learning_rate, b2=0.9)
@@ -311,9 +313,9 @@ def optimise(prob: Problem, theta0=None, on_step=None):
     state = opt.init(theta)
     history = []
     for step in range(cfg.steps + 1):
-        val, grad = value_and_grad(theta)
+        (val, area), grad = value_and_grad(theta)
         m, lp, z = design_from_theta(theta, prob)
-        history.append((step, float(val), float(m), float(area_of(theta)), float(lp), *(float(x) for x in z)))
+        history.append((step, float(val), float(m), float(area), float(lp), *(float(x) for x in z)))
         if on_step is not None:
             on_step(history[-1])
         if step == cfg.steps:

@@ -15,7 +15,9 @@ limit changes. Every number is in ``data/bgs_mock.toml`` with its source:
 
 Magnitudes: absolute M are 0.1r, M - 5 log10 h; apparent r = M + DM(z) + K_r(z, colour).
 The selection r < m_lim is a logistic step of width ``STEP_MAG`` so that counts are smooth
-in m_lim (the bias this adds is second order in the width: < 1e-4 of the counts, tested).
+in m_lim. The bias this adds is second order in the width, (pi^2/6) STEP_MAG^2 N''/N:
+3e-4 of the counts where they grow like 10^(0.6 m), 4e-3 in the steep last bin at a bright
+limit (tests/test_selection.py checks it against a hard-step quadrature).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .cosmology import Cosmology, comoving_distance_mpc_h, efunc
+from .cosmology import Cosmology, comoving_distance_mpc_h, efunc, shell_volume_mpc3_h3
 
 C_KM_S = 299792.458
 STEP_MAG = 0.01  # width of the smoothed r < m_lim step, mag
@@ -188,7 +190,7 @@ def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m:
     w = (wz.reshape(-1)[:, None] * dv * wm[None, :]).reshape(zn.shape + (n_m,))
     dens_b = dens.reshape(zn.shape + (n_m,))
     counts = jnp.sum(w * dens_b, axis=(1, 2))
-    vol = jnp.sum(wz * dv_dz_deg2(cosmo, zn), axis=1)
+    vol = shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0)
     lf = p["luminosity_function"]
     bias_pt = p["bias"]["a"] + p["bias"]["b"] * l_over_lstar(lf, m_abs[None, :], flat[:, None])
     # densities far out in the LF's tails underflow; 1e-100 keeps 1/dens^2 finite for autodiff

@@ -187,6 +187,21 @@ def _separations(value):
     return value
 
 
+def dndz_counts_per_deg2(z_edges, dndz_z_edges, dndz_per_deg2):
+    """Counts per deg^2 in each bin of a dN/dz given as constant in slices: the integral of
+    the piecewise-constant dN/dz over each bin. Pure JAX, so differentiable in z_edges."""
+    ze, dn = jnp.asarray(dndz_z_edges), jnp.asarray(dndz_per_deg2)
+    lo, hi = z_edges[:-1, None], z_edges[1:, None]
+    overlap = jnp.clip(jnp.minimum(hi, ze[None, 1:]) - jnp.maximum(lo, ze[None, :-1]), 0.0, None)
+    return jnp.sum(overlap * dn[None, :], axis=1)
+
+
+def preset_dndz(name: str = PRESETS[0]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(z_edges, per_deg2) of a preset's [dndz] table."""
+    table = _preset_dict(name)["dndz"]
+    return tuple(table["z_edges"]), tuple(table["per_deg2"])
+
+
 def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np.ndarray:
     """nbar per bin in (h/Mpc)^3 from dN/dz per deg^2 given as constant in slices.
 
@@ -202,12 +217,9 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
     zb = np.asarray(z_edges, dtype=float)
     if zb[0] < ze[0] - 1e-12 or zb[-1] > ze[-1] + 1e-12:
         raise _bad("dndz.z_edges", list(ze), f"must cover the survey bins {list(zb)}")
-    counts = []
-    for lo, hi in zip(zb[:-1], zb[1:]):
-        overlap = np.clip(np.minimum(hi, ze[1:]) - np.maximum(lo, ze[:-1]), 0.0, None)
-        counts.append(np.sum(overlap * dn))
+    counts = np.asarray(dndz_counts_per_deg2(jnp.asarray(zb), ze, dn))
     vol = np.asarray(shell_volume_mpc3_h3(cosmo, jnp.asarray(zb[:-1]), jnp.asarray(zb[1:]), 1.0))
-    nbar = np.asarray(counts) / vol
+    nbar = counts / vol
     if np.any(nbar <= 0):
         raise _bad("dndz.per_deg2", list(dn), "gives zero galaxies in a survey bin")
     return nbar
