@@ -6,9 +6,9 @@ Draws (exact, by thinning a Poisson process): galaxies are first drawn from the 
 to the loosest limit any colour allows, M < r_max - DM(z) - min_colour K_r(z); each is
 given a population (blue with probability f_blue(M, z)) and a colour from that
 population's Gaussian; those with r = M + DM + K_r(z, colour) >= r_max are discarded.
-Observed g - r = 0.1(g - r) + K_g - K_r. The mock has no z band (no K-correction for it
-was found), so ``mag_z`` is NaN and the BGS r - z cut is not applied to it (catalogue.py
-says so when it happens). Sizes: rest-frame 0.0r magnitude in true-h units,
+Observed g - r = 0.1(g - r) + K_g - K_r. Observed r - z follows from g - r through the
+linear relation of the data file's [r_z] table (kcorrect templates, see there), with its
+scatter; it is drawn last, so the other draws are those of a mock without it. Sizes: rest-frame 0.0r magnitude in true-h units,
 M_0.0r = M + 5 log10 h + K_r(0, colour); red galaxies take the bulge size relation, blue
 the disk one; R in physical kpc becomes arcsec through the angular-diameter distance.
 
@@ -142,5 +142,9 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
     chi = np.asarray(comoving_distance_mpc_h(cosmo, z))
     d_a_kpc = chi / (1 + z) / cosmo.h * 1e3
     r_arcsec = r_kpc / d_a_kpc * (180 / math.pi * 3600)
-    return Catalogue(z=z, mag_g=mag_r + colour + k_g - k_r, mag_r=mag_r, mag_z=np.full(len(z), np.nan),
+    g_r = colour + k_g - k_r
+    t = params["r_z"]
+    r_z = (np.interp(z, t["z"], t["intercept"]) + np.interp(z, t["z"], t["slope"]) * g_r
+           + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z)))
+    return Catalogue(z=z, mag_g=mag_r + g_r, mag_r=mag_r, mag_z=mag_r - r_z,
                      r_half_arcsec=r_arcsec, source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)")

@@ -146,7 +146,7 @@ def test_mock_counts_follow_its_luminosity_function(mock):
     expect = counts_per_deg2(z_edges=edges) * 0.1 * 60.0
     got = np.histogram(mock.z, bins=edges)[0]
     assert np.all(np.abs(got - expect) < 4 * np.sqrt(expect))
-    assert np.all(mock.mag_r < 19.5) and not mock.has("mag_z") and mock.has("mag_g")
+    assert np.all(mock.mag_r < 19.5) and mock.has("mag_z") and mock.has("mag_g")
 
 
 def test_mock_counts_within_20pct_of_fdr_and_the_stored_calibration_is_the_fit():
@@ -183,4 +183,45 @@ def test_mock_intrinsic_scatter_and_cuts(mock):
     assert np.all((res.sigma_ratio > 0.3) & (res.sigma_ratio < 0.6))
     np.testing.assert_allclose(res.sigma_ratio, np.asarray(model["sigma_kappa_intrinsic"]), atol=0.04)
     assert np.all(res.sigma_lnr < res.sigma_ratio)
-    assert cuts_applied(sel) == ["r < 19.5", "-1 < g-r < 4"]
+    assert cuts_applied(sel) == ["r < 19.5", "-1 < g-r < 4", "-1 < r-z < 4"]
+
+
+def test_mock_r_z_follows_its_table_and_the_colour_cuts_remove_nothing(mock):
+    """The mock's r - z about the [r_z] relation: mean residual within 4 sigma of 0 and rms
+    within 10% of the table's scatter per 0.1 in z. The BGS colour cuts exist to remove
+    artefacts: they keep every mock galaxy (the [r_z] library spans r - z = -0.01 to 2.05)."""
+    from jaxdipole.catalogue import bgs_bright
+    from jaxdipole.mock import load_mock_params
+
+    t = load_mock_params()["r_z"]
+    g_r, r_z = mock.mag_g - mock.mag_r, mock.mag_r - mock.mag_z
+    resid = r_z - np.interp(mock.z, t["z"], t["intercept"]) - np.interp(mock.z, t["z"], t["slope"]) * g_r
+    for lo in (0.1, 0.2, 0.3, 0.4):
+        m = (mock.z >= lo) & (mock.z < lo + 0.1)
+        want = np.sqrt(np.mean(np.interp(mock.z[m], t["z"], t["scatter"]) ** 2))
+        assert abs(resid[m].mean()) < 4 * want / np.sqrt(m.sum())
+        assert abs(resid[m].std() / want - 1) < 0.1
+    assert np.all(bgs_bright(mock) == (mock.mag_r < 19.5))
+    assert -1 < r_z.min() and r_z.max() < 4
+
+
+@pytest.mark.slow
+def test_r_z_table_is_what_its_script_makes(capsys):
+    """Rerun jaxdipole/data/make_rz_colour.py (needs kcorrect and astropy, not dependencies)
+    and compare with the stored [r_z] table to its 4 printed decimals."""
+    pytest.importorskip("kcorrect")
+    import importlib.util
+    import tomllib
+    from pathlib import Path
+
+    from jaxdipole.mock import load_mock_params
+
+    path = Path(__file__).parents[1] / "jaxdipole" / "data" / "make_rz_colour.py"
+    spec = importlib.util.spec_from_file_location("make_rz_colour", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main()
+    made = tomllib.loads("\n".join(ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith("#")))["r_z"]
+    stored = load_mock_params()["r_z"]
+    for key in ("z", "intercept", "slope", "scatter"):
+        np.testing.assert_allclose(made[key], stored[key], atol=1e-4)
