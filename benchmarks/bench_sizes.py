@@ -1,6 +1,6 @@
 """Cost per galaxy of the size measurers, and their agreement galaxy by galaxy.
 
-    python benchmarks/bench_sizes.py [--n 24] [--out benchmarks/results_sizes_cpu.json]
+    python benchmarks/bench_sizes.py [--n 24] [--galight-mode polished|paper] [--out benchmarks/results_sizes_cpu.json]
 
 Galaxies with R log-uniform in 0.3-2 arcsec and m_r uniform in 16.5-19.5 (BGS-bright,
 the range of the paper's stamps; a stand-in until the built-in mock catalogue exists),
@@ -30,6 +30,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=24)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--galight-mode", default="polished", choices=("polished", "paper"))
     ap.add_argument("--out", default=str(Path(__file__).with_name("results_sizes_cpu.json")))
     args = ap.parse_args(argv)
 
@@ -50,7 +51,7 @@ def main(argv=None):
         t_hsm.append(time.perf_counter() - t0)
         np.random.seed(1000 + i)
         t0 = time.perf_counter()
-        g = measure_galight(st.image, st.rms, imaging)
+        g = measure_galight(st.image, st.rms, imaging, mode=args.galight_mode)
         t_gal.append(time.perf_counter() - t0)
         rows.append((r_true[i], h.r_half_arcsec, h.ok, g.r_half_arcsec, g.ok))
     a = np.array(rows, dtype=float)
@@ -62,6 +63,7 @@ def main(argv=None):
         "machine": platform.machine(),
         "cpu_count": os.cpu_count(),
         "n_galaxies": args.n,
+        "galight_mode": args.galight_mode,
         "hsm_calibration_s": t_calib,
         "simulate_s_per_galaxy": statistics.median(t_sim),
         "hsm_s_per_galaxy": statistics.median(t_hsm),

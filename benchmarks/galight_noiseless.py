@@ -1,7 +1,7 @@
 """How much of galight's size error is its optimiser's: fit noiseless versions of the
 stamps of a finished `jaxdipole sizes --measurer galight` run and compare with HSM.
 
-    python benchmarks/galight_noiseless.py galight200 [--n 12] [--supersampling 2]
+    python benchmarks/galight_noiseless.py galight200 [--n 12] [--mode polished|paper] [--supersampling 2]
 
 For the first N galaxies of the run (by row): (R_fit - R_true)/R_true of galight and of
 calibrated HSM on the noiseless stamp (same size, same PSF, galight given the run's rms
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.imaging import make_imaging, noiseless_stamp, simulate_stamp
-from jaxdipole.measure import hsm_calibration, measure_galight, measure_hsm
-from jaxdipole.sizes_run import load_results
+from jaxdipole.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm
+from jaxdipole.sizes_run import galight_mode_of, load_results
 
 
 def main(argv=None):
@@ -26,8 +26,10 @@ def main(argv=None):
     ap.add_argument("run")
     ap.add_argument("--n", type=int, default=12)
     ap.add_argument("--supersampling", type=int, default=2, help="galight's model supersampling (its default 2)")
+    ap.add_argument("--mode", default=None, choices=GALIGHT_MODES, help="measure_galight's mode (default: the run's)")
     args = ap.parse_args(argv)
     res = load_results(Path(args.run))
+    mode = args.mode or galight_mode_of(args.run)
     imaging = make_imaging()
     calib = hsm_calibration(imaging)
     rows = []
@@ -36,11 +38,12 @@ def main(argv=None):
         stamp = simulate_stamp(r, m, seed, imaging)
         clean = noiseless_stamp(r, m, imaging, n_px=stamp.image.shape[0])
         np.random.seed(seed % 2**32)  # as the run seeds galight's PSO
-        g = measure_galight(clean, stamp.rms, imaging, supersampling=args.supersampling).r_half_arcsec
+        g = measure_galight(clean, stamp.rms, imaging, mode=mode, supersampling=args.supersampling).r_half_arcsec
         h = measure_hsm(clean, imaging, calib).r_half_arcsec
         rows.append(((g - r) / r, (h - r) / r, (float(res["r_meas_arcsec"][i]) - r) / r))
     err = np.array(rows)
-    print("(R - R_true)/R_true x 1e3: galight noiseless, HSM noiseless, galight noisy (the run)")
+    print(f"(R - R_true)/R_true x 1e3: galight noiseless (mode {mode!r}), HSM noiseless, galight noisy (the run, "
+          f"mode {galight_mode_of(args.run)!r})")
     for e in err:
         print("  " + "  ".join(f"{x * 1e3:7.2f}" for x in e))
     print("rms x 1e3:  " + "  ".join(f"{x:7.3f}" for x in np.sqrt((err**2).mean(axis=0)) * 1e3))

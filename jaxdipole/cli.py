@@ -71,6 +71,8 @@ def _parser():
     sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
     sz.add_argument("--galight-cutout", type=float, default=0.5,
                     help="fraction of the stamp side galight fits (default 0.5, +-6 R; 1 = whole stamp, 2-4x slower)")
+    sz.add_argument("--galight-mode", default="polished", choices=("polished", "paper"),
+                    help="polished (default): every pixel supersampled, PSO refined by a simplex; paper: galight as it comes")
     sz.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     sz.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786): run the chunks on that cluster")
     sz.add_argument("--chunk", type=int, default=50, help="galaxies per file written (default 50)")
@@ -133,7 +135,8 @@ def _sizes(args):
         raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
     config = SizesConfig(catalogue=args.catalogue, columns=args.columns, n_galaxies=args.n_galaxies, measurer=args.measurer,
                          seed=args.seed, chunk=args.chunk, sersic_n=args.sersic_n, keep_stamps=not args.no_stamps,
-                         mag_cell=args.mag_cell, z_cell=args.z_cell, galight_cutout=args.galight_cutout)
+                         mag_cell=args.mag_cell, z_cell=args.z_cell, galight_cutout=args.galight_cutout,
+                         galight_mode=args.galight_mode)
     bars = []
 
     def progress_factory(total, done):

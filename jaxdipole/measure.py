@@ -9,7 +9,9 @@ renders of the same Sersic profile with the same PSF, pixels and stamp rule
 sizes outside it are reported as failures, not extrapolated.
 
 galight ('galight'): a single-Sersic fit with n fixed, fitting_level 'shallow' (PSO), as
-the paper; run outside JAX, about 4 s a galaxy. Its failures on faint sources (detection
+the paper, by default with every pixel supersampled and PSO's result refined by a simplex
+(:func:`measure_galight`, mode 'polished'; 'paper' is galight's own numerics); run
+outside JAX, 5-10 s a galaxy. Its failures on faint sources (detection
 finds nothing: TypeError or ValueError from photutils) are caught and reported.
 
 Both return a :class:`Measurement` with ``ok`` False and a ``reason`` when they fail; a
@@ -28,6 +30,7 @@ import numpy as np
 from .imaging import Imaging, noiseless_stamp, require_galsim
 
 MEASURERS = ("hsm", "galight")
+GALIGHT_MODES = ("polished", "paper")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,10 +95,18 @@ def _import_galight():
 
 
 def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5,
-                    level: str = "shallow", supersampling: int = 2) -> Measurement:
+                    mode: str = "polished", level: str = "shallow", supersampling: int = 2) -> Measurement:
     """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up; ``level``
     'deep' runs 100 particles x 150 iterations instead of 50 x 50, 6x the cost;
     ``supersampling`` is galight's model supersampling factor, its default 2).
+
+    ``mode`` 'paper' is galight as it comes: its 'adaptive' numerics supersample only the
+    central fifth of the cutout (outside it the model is sampled at pixel centres, not
+    pixel-integrated), and PSO's best particle is the answer. On noiseless stamps that
+    leaves R high by +0.07% on average, with 0.06% rms scatter from where PSO stops.
+    ``mode`` 'polished' (default) supersamples every pixel and refines PSO's best with
+    lenstronomy's Nelder-Mead ('SIMPLEX'); noiseless errors drop to 0.02% rms
+    (docs/sizes.md, benchmarks/galight_noiseless.py).
 
     galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
     The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an
@@ -104,6 +115,8 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
     faster than the whole stamp (benchmarks/bench_galight_cutout.py); docs/sizes.md
     compares the two galaxy by galaxy.
     """
+    if mode not in GALIGHT_MODES:
+        raise ValueError(f"galight mode {mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
     try:
         DataProcess, FittingSpecify, FittingProcess = _import_galight()
     except ImportError as exc:
@@ -125,8 +138,15 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
             # sersic_major_axis=False: R is the circularised half-light radius, GalSim's convention
             fs = FittingSpecify(dp, sersic_major_axis=False)
             fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]], supersampling_factor=supersampling)
+            if mode == "polished":
+                # the fitting sequence is built from this dict at run time
+                fs.kwargs_numerics.pop("supersampled_indexes", None)
+                fs.kwargs_numerics["compute_mode"] = "regular"
             fp = FittingProcess(fs, savename=None, fitting_level=level)
-            fp.run(algorithm_list=["PSO"], fitting_level=level)
+            if mode == "polished":
+                fp.run(algorithm_list=["PSO", "SIMPLEX"], setting_list=[None, {"n_iterations": 2000}], fitting_level=level)
+            else:
+                fp.run(algorithm_list=["PSO"], fitting_level=level)
         r = float(fp.final_result_galaxy[0]["R_sersic"])
     except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
         return Measurement(math.nan, False, f"galight: {type(exc).__name__}: {exc}"[:200])

@@ -29,7 +29,7 @@ import numpy as np
 from ._chunks import indices_on_disk, write_atomic
 from .catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from .imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
-from .measure import MEASURERS, hsm_calibration, measure_galight, measure_hsm
+from .measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm
 from .sizes import intrinsic_scatter, measured_scatter
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
@@ -49,6 +49,7 @@ class SizesConfig:
     mag_cell: float = 0.1
     z_cell: float = 0.01
     galight_cutout: float = 0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
+    galight_mode: str = "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
@@ -59,6 +60,8 @@ class SizesConfig:
             raise ValueError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
         if not 0 < self.galight_cutout <= 1:
             raise ValueError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
+        if self.galight_mode not in GALIGHT_MODES:
+            raise ValueError(f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
         for name in ("mag_cell", "z_cell"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
@@ -73,6 +76,7 @@ class SizesConfig:
         d.pop("keep_stamps")
         if self.measurer != "galight":
             d.pop("galight_cutout")  # no effect on other measurers: older runs resume
+            d.pop("galight_mode")
         d["z_edges"] = list(self.z_edges)
         return d
 
@@ -105,17 +109,17 @@ def galaxy_seed(seed: int, row: int) -> int:
 _WORKER = {}
 
 
-def _init_worker(sersic_n: float, measurer: str, galight_cutout: float = 0.5):
+def _init_worker(sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
     _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer == "hsm" else None, measurer=measurer,
-                   cutout=galight_cutout, key=(sersic_n, measurer, galight_cutout))
+                   galight=galight, key=(sersic_n, measurer, galight))
 
 
-def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight_cutout: float = 0.5):
+def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
     """:func:`_measure_chunk` on a Dask worker, which has no initializer: set up once."""
-    if _WORKER.get("key") != (sersic_n, measurer, galight_cutout):
-        _init_worker(sersic_n, measurer, galight_cutout)
+    if _WORKER.get("key") != (sersic_n, measurer, galight):
+        _init_worker(sersic_n, measurer, galight)
     return _measure_chunk(task)
 
 
@@ -130,7 +134,8 @@ def _measure_chunk(task):
             res = measure_hsm(st.image, imaging, calib)
         else:
             np.random.seed(int(s) % 2**32)  # galight's PSO draws from NumPy's global generator
-            res = measure_galight(st.image, st.rms, imaging, cutout_frac=_WORKER["cutout"])
+            cutout, mode = _WORKER["galight"]
+            res = measure_galight(st.image, st.rms, imaging, cutout_frac=cutout, mode=mode)
         r_meas.append(res.r_half_arcsec)
         ok.append(res.ok)
         reasons.append(res.reason)
@@ -158,6 +163,15 @@ def load_results(folder: Path) -> dict[str, np.ndarray]:
     return {k: v[order] for k, v in out.items()}
 
 
+def _galight_options(config: SizesConfig) -> tuple:
+    return (config.galight_cutout, config.galight_mode)
+
+
+def galight_mode_of(out) -> str:
+    """The galight mode of the run in folder ``out`` (runs made before modes existed: 'paper')."""
+    return json.loads((Path(out) / "sizes_config.json").read_text()).get("galight_mode", "paper")
+
+
 def _dask_results(scheduler: str, tasks, config: SizesConfig):
     try:
         from distributed import Client, as_completed
@@ -166,7 +180,7 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
     client = Client(scheduler)
     try:
         futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer,
-                              galight_cutout=config.galight_cutout, pure=False)
+                              galight=_galight_options(config), pure=False)
         for fut in as_completed(futures):  # written as they finish, in any order
             yield fut.result()
     finally:
@@ -208,12 +222,12 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
             results = _dask_results(scheduler, tasks, config)
             workers = 1  # nothing local to shut down
         elif workers == 1:
-            _init_worker(config.sersic_n, config.measurer, config.galight_cutout)
+            _init_worker(config.sersic_n, config.measurer, _galight_options(config))
             results = map(_measure_chunk, tasks)
         else:
             # spawn, not fork: the parent has started JAX's threads, which a forked child must not inherit
             pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
-                                       initargs=(config.sersic_n, config.measurer, config.galight_cutout))
+                                       initargs=(config.sersic_n, config.measurer, _galight_options(config)))
             results = pool.map(_measure_chunk, tasks)
         try:
             for arrays, stamps in results:

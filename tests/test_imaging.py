@@ -85,3 +85,24 @@ def test_galight_measures_a_galaxy_and_reports_failure(imaging):
     blank = simulate_stamp(0.8, 40.0, 2, imaging)
     bad = measure_galight(blank.image, blank.rms, imaging)
     assert not bad.ok and bad.reason.startswith("galight:")
+
+
+@pytest.mark.slow
+def test_galight_polished_recovers_noiseless_sizes_where_paper_mode_is_biased(imaging):
+    """On a noiseless R = 0.5 arcsec stamp (given the noisy stamp's rms map) mode 'polished'
+    recovers R within 5e-4 (measured 1e-5; its noiseless errors are 0.02% rms over 12
+    mock galaxies, docs/sizes.md). galight as it comes ('paper') samples the model at pixel
+    centres outside the central fifth of the cutout: R comes out +0.3% high here, a
+    bias that grows as R approaches the PSF (0.7 arcsec FWHM)."""
+    pytest.importorskip("galight")
+    r = 0.5
+    rms = simulate_stamp(r, 18.5, 1, imaging).rms
+    clean = noiseless_stamp(r, 18.5, imaging)
+    np.random.seed(3)
+    polished = measure_galight(clean, rms, imaging, mode="polished")
+    np.random.seed(3)
+    paper = measure_galight(clean, rms, imaging, mode="paper")
+    assert abs(polished.r_half_arcsec / r - 1) < 5e-4
+    assert paper.r_half_arcsec / r - 1 > 1.5e-3
+    with pytest.raises(ValueError, match="galight mode 'fast'"):
+        measure_galight(clean, rms, imaging, mode="fast")

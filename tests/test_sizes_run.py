@@ -113,3 +113,15 @@ def test_missing_galsim_is_a_clear_error(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "pip install -e '.[sizes]'" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_galight_settings_are_checked_and_belong_to_the_run_identity(catalogue):
+    """A bad galight mode or cutout names itself; both are part of what a resumed galight
+    run must share (a 'paper' run cannot be resumed as 'polished'), and neither is for HSM."""
+    with pytest.raises(ValueError, match="galight_mode 'fast'"):
+        _config(catalogue, galight_mode="fast")
+    with pytest.raises(ValueError, match="galight_cutout = 1.5"):
+        _config(catalogue, galight_cutout=1.5)
+    polished, paper = _config(catalogue, measurer="galight"), _config(catalogue, measurer="galight", galight_mode="paper")
+    assert polished.identity() != paper.identity() and polished.identity()["galight_mode"] == "polished"
+    assert _config(catalogue).identity() == _config(catalogue, galight_mode="paper").identity()
