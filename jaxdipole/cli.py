@@ -68,7 +68,8 @@ def _parser():
                     help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock (default)")
     sz.add_argument("--columns", default="identity", help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2")
     sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
-    sz.add_argument("--measurer", default="hsm", choices=("hsm", "galight"), help="size measurer (default hsm, the fast one)")
+    sz.add_argument("--measurer", default="jaxfit", choices=("jaxfit", "hsm", "galight"),
+                    help="size measurer: jaxfit (default, Sersic fit in JAX), hsm (calibrated moments, fastest), galight")
     sz.add_argument("--galight-cutout", type=float, default=0.5,
                     help="fraction of the stamp side galight fits (default 0.5, +-6 R; 1 = whole stamp, 2-4x slower)")
     sz.add_argument("--galight-mode", default="polished", choices=("polished", "paper"),

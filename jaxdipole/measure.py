@@ -14,7 +14,11 @@ the paper, by default with every pixel supersampled and PSO's result refined by 
 outside JAX, 5-10 s a galaxy. Its failures on faint sources (detection
 finds nothing: TypeError or ValueError from photutils) are caught and reported.
 
-Both return a :class:`Measurement` with ``ok`` False and a ``reason`` when they fail; a
+Round Sersic fit in JAX ('jaxfit', sersicfit.py): maximum likelihood on the stamp's
+pixels with the stamps' own Sersic, PSF and pixel model, started from the HSM size; as
+efficient as a galight fit and ~100x faster.
+
+All return a :class:`Measurement` with ``ok`` False and a ``reason`` when they fail; a
 failed galaxy is counted, never dropped silently.
 """
 
@@ -29,7 +33,7 @@ import numpy as np
 
 from .imaging import Imaging, noiseless_stamp, require_galsim
 
-MEASURERS = ("hsm", "galight")
+MEASURERS = ("hsm", "jaxfit", "galight")
 GALIGHT_MODES = ("polished", "paper")
 
 
@@ -83,6 +87,28 @@ def measure_hsm(image: np.ndarray, imaging: Imaging, calib: HsmCalibration) -> M
         return Measurement(math.nan, False, f"hsm: sigma {sig:.4g} arcsec outside the calibration table")
     r = np.exp(np.interp(np.log(sig), np.log(calib.sigma_arcsec), np.log(calib.r_half_arcsec)))
     return Measurement(float(r), True)
+
+
+def measure_jaxfit(image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: HsmCalibration,
+                   tables: dict) -> Measurement:
+    """Round Sersic fit (sersicfit.py) started from calibrated HSM; where HSM finds no
+    galaxy (no positive flux, moments that fail) the fit fails too, as galight's does when
+    its detection finds nothing. ``tables`` maps a fitted side to its
+    :class:`sersicfit.FitTables`; missing ones are built and added (one per side, shared
+    by every galaxy of that side)."""
+    from .sersicfit import fit_side_px, fit_stamp, fit_tables
+
+    start = measure_hsm(image, imaging, calib)
+    if not start.ok:
+        return Measurement(math.nan, False, f"jaxfit: no starting size ({start.reason})"[:200])
+    r0 = start.r_half_arcsec
+    side = fit_side_px(image.shape[0])
+    if side not in tables:
+        tables[side] = fit_tables(side, imaging)
+    r, chi2, iters, converged = fit_stamp(image, rms, r0, tables[side], imaging.config.pixel_scale_arcsec)
+    if not (converged and math.isfinite(r) and r > 0 and math.isfinite(chi2)):
+        return Measurement(math.nan, False, f"jaxfit: not converged after {iters} iterations (R {r:.4g}, chi2 {chi2:.4g})")
+    return Measurement(r, True)
 
 
 def _import_galight():

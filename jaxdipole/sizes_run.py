@@ -29,7 +29,7 @@ import numpy as np
 from ._chunks import indices_on_disk, write_atomic
 from .catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from .imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
-from .measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm
+from .measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
 from .sizes import intrinsic_scatter, measured_scatter
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
@@ -40,7 +40,7 @@ class SizesConfig:
     catalogue: str = "mock"  # a file, or "mock" for the built-in BGS-like mock (mock.py)
     columns: str = "identity"
     n_galaxies: int = 10_000
-    measurer: str = "hsm"
+    measurer: str = "jaxfit"
     z_edges: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
     seed: int = 0
     chunk: int = 50
@@ -112,8 +112,8 @@ _WORKER = {}
 def _init_worker(sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
-    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer == "hsm" else None, measurer=measurer,
-                   galight=galight, key=(sersic_n, measurer, galight))
+    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer in ("hsm", "jaxfit") else None,
+                   measurer=measurer, galight=galight, fit_tables={}, key=(sersic_n, measurer, galight))
 
 
 def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
@@ -132,6 +132,8 @@ def _measure_chunk(task):
         st = simulate_stamp(float(r), float(m), int(s), imaging)
         if measurer == "hsm":
             res = measure_hsm(st.image, imaging, calib)
+        elif measurer == "jaxfit":
+            res = measure_jaxfit(st.image, st.rms, imaging, calib, _WORKER["fit_tables"])
         else:
             np.random.seed(int(s) % 2**32)  # galight's PSO draws from NumPy's global generator
             cutout, mode = _WORKER["galight"]

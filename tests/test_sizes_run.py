@@ -30,7 +30,8 @@ def catalogue(tmp_path_factory):
 
 def _config(catalogue, **kw):
     # cells of 5 mag x 0.1 in z: a 60-galaxy catalogue has too few per 0.1 mag x 0.01 cell
-    base = dict(catalogue=str(catalogue), n_galaxies=14, chunk=4, seed=2, mag_cell=5.0, z_cell=0.1)
+    # HSM: the runner's logic is the same for every measurer, and HSM compiles nothing
+    base = dict(catalogue=str(catalogue), n_galaxies=14, chunk=4, seed=2, mag_cell=5.0, z_cell=0.1, measurer="hsm")
     base.update(kw)
     return SizesConfig(**base)
 
