@@ -2,12 +2,12 @@
 
     python benchmarks/bench_sizes.py [--n 24] [--galight-mode polished|paper] [--out benchmarks/results_sizes_cpu.json]
 
-Galaxies with R log-uniform in 0.3-2 arcsec and m_r uniform in 16.5-19.5 (BGS-bright,
-the range of the paper's stamps; a stand-in until the built-in mock catalogue exists),
-LSST Y1 stamps as `jaxdipole sizes` makes them. Each is measured with the calibrated HSM
-moments and with galight (both in this process, one galaxy at a time); reported: the
-median wall time per galaxy of the stamp simulation and of each measurer, their ratio,
-sigma_kappa,measured and the mean fractional bias of each, and the failures.
+The first N galaxies `jaxdipole sizes --n-galaxies N` would image from the built-in mock
+(same selection, seeds and stamps). Each is measured with calibrated HSM, the JAX Sersic
+fit and galight, all in this process, one galaxy at a time; reported: the median wall time
+per galaxy of the stamp simulation and of each measurer (jaxfit's compilation, once per
+fitted side, timed apart), their ratios, sigma_kappa,measured and the mean fractional
+bias of each, and the failures.
 """
 
 from __future__ import annotations
@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.imaging import make_imaging, simulate_stamp
-from jaxdipole.measure import hsm_calibration, measure_galight, measure_hsm
+from jaxdipole.imaging import make_imaging, simulate_stamp, stamp_size_px
+from jaxdipole.measure import hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.sersicfit import fit_side_px
+from jaxdipole.sizes_run import SizesConfig, galaxy_seed, select
 
 
 def main(argv=None):
@@ -38,27 +40,30 @@ def main(argv=None):
     t0 = time.perf_counter()
     calib = hsm_calibration(imaging)
     t_calib = time.perf_counter() - t0
-    rng = np.random.default_rng(args.seed)
-    r_true = np.exp(rng.uniform(np.log(0.3), np.log(2.0), args.n))
-    mag = rng.uniform(16.5, 19.5, args.n)
-    t_sim, t_hsm, t_gal, rows = [], [], [], []
-    for i in range(args.n):
+    sel, _, _, rows_sel, _ = select(SizesConfig(n_galaxies=args.n, seed=args.seed))
+    t_sim, t_hsm, t_fit, t_first, t_gal, rows, tables = [], [], [], [], [], [], {}
+    for row in rows_sel:
+        r, m, seed = float(sel.r_half_arcsec[row]), float(sel.mag_r[row]), galaxy_seed(args.seed, int(row))
         t0 = time.perf_counter()
-        st = simulate_stamp(r_true[i], mag[i], 1000 + i, imaging)
+        st = simulate_stamp(r, m, seed, imaging)
         t_sim.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         h = measure_hsm(st.image, imaging, calib)
         t_hsm.append(time.perf_counter() - t0)
-        np.random.seed(1000 + i)
+        new_side = fit_side_px(stamp_size_px(r, imaging.config)) not in tables
+        t0 = time.perf_counter()
+        j = measure_jaxfit(st.image, st.rms, imaging, calib, tables)
+        (t_first if new_side else t_fit).append(time.perf_counter() - t0)
+        np.random.seed(seed % 2**32)  # as `jaxdipole sizes` seeds galight's PSO
         t0 = time.perf_counter()
         g = measure_galight(st.image, st.rms, imaging, mode=args.galight_mode)
         t_gal.append(time.perf_counter() - t0)
-        rows.append((r_true[i], h.r_half_arcsec, h.ok, g.r_half_arcsec, g.ok))
+        rows.append((r, h.r_half_arcsec, h.ok, j.r_half_arcsec, j.ok, g.r_half_arcsec, g.ok))
     a = np.array(rows, dtype=float)
-    ok_h, ok_g = a[:, 2] > 0, a[:, 4] > 0
-    fh = (a[ok_h, 1] - a[ok_h, 0]) / a[ok_h, 0]
-    fg = (a[ok_g, 3] - a[ok_g, 0]) / a[ok_g, 0]
-    both = ok_h & ok_g
+    ok = {name: a[:, col] > 0 for name, col in (("hsm", 2), ("jaxfit", 4), ("galight", 6))}
+    frac = {name: (a[ok[name], col - 1] - a[ok[name], 0]) / a[ok[name], 0]
+            for name, col in (("hsm", 2), ("jaxfit", 4), ("galight", 6))}
+    med = {"hsm": statistics.median(t_hsm), "jaxfit": statistics.median(t_fit), "galight": statistics.median(t_gal)}
     res = {
         "machine": platform.machine(),
         "cpu_count": os.cpu_count(),
@@ -66,17 +71,17 @@ def main(argv=None):
         "galight_mode": args.galight_mode,
         "hsm_calibration_s": t_calib,
         "simulate_s_per_galaxy": statistics.median(t_sim),
-        "hsm_s_per_galaxy": statistics.median(t_hsm),
-        "galight_s_per_galaxy": statistics.median(t_gal),
-        "galight_over_hsm": statistics.median(t_gal) / statistics.median(t_hsm),
-        "galight_over_simulate_plus_hsm": statistics.median(t_gal) / (statistics.median(t_sim) + statistics.median(t_hsm)),
-        "hsm_failures": int((~ok_h).sum()),
-        "galight_failures": int((~ok_g).sum()),
-        "sigma_kappa_measured_hsm": float(np.sqrt(np.mean(fh**2))),
-        "sigma_kappa_measured_galight": float(np.sqrt(np.mean(fg**2))),
-        "mean_fractional_bias_hsm": float(fh.mean()),
-        "mean_fractional_bias_galight": float(fg.mean()),
-        "max_abs_hsm_minus_galight_over_true": float(np.max(np.abs(a[both, 1] - a[both, 3]) / a[both, 0])),
+        **{f"{k}_s_per_galaxy": v for k, v in med.items()},
+        "jaxfit_first_call_per_side_s": statistics.median(t_first),
+        "jaxfit_sides_compiled": len(tables),
+        "galight_over_jaxfit": med["galight"] / med["jaxfit"],
+        "galight_over_hsm": med["galight"] / med["hsm"],
+        "jaxfit_over_hsm": med["jaxfit"] / med["hsm"],
+        **{f"{k}_failures": int((~v).sum()) for k, v in ok.items()},
+        **{f"sigma_kappa_measured_{k}": float(np.sqrt(np.mean(v**2))) for k, v in frac.items()},
+        **{f"mean_fractional_bias_{k}": float(v.mean()) for k, v in frac.items()},
+        "rms_jaxfit_minus_galight_over_true": float(np.sqrt(np.nanmean(((a[:, 3] - a[:, 5]) / a[:, 0]) ** 2))),
+        "rms_hsm_minus_galight_over_true": float(np.sqrt(np.nanmean(((a[:, 1] - a[:, 5]) / a[:, 0]) ** 2))),
     }
     print(json.dumps(res, indent=1))
     Path(args.out).write_text(json.dumps(res, indent=1) + "\n")

@@ -1,17 +1,17 @@
 """A fast maximum-likelihood size measurer: a round Sersic fit in JAX ('jaxfit').
 
 The model of a stamp is the PSF-convolved, pixel-integrated Sersic profile of fixed n,
-computed in Fourier space on the stamp's own pixel grid:
+computed in Fourier space on an N x N grid of the stamp's pixels (N twice the fitted side,
+so the profile's wings do not wrap): the flux in pixel j is
 
-    F(k) = flux T(|k| R) P(k) p^2 sinc(k_x p / 2pi) sinc(k_y p / 2pi) exp(-i k.x_0),
+    m_j = (1/N^2) sum_k flux T(|k| R) P(k) sinc(k_x p / 2pi) sinc(k_y p / 2pi) exp(i k.(x_j - x_0)),
 
-with T the Fourier transform of the unit-flux Sersic of half-light radius 1 (a table
-from GalSim's ``kValue``), P the PSF's transform (GalSim's ``drawKImage`` of the same PSF
-object the stamps are drawn with) and p the pixel scale. Pixel values at pixel centres are
-the inverse DFT of F folded onto the grid's Nyquist cell (Poisson summation): F is
-evaluated out to ``K_FOLD`` times the Nyquist frequency, beyond which the pixel sinc times
-the PSF leaves < 1e-4 of the flux, and the grid is padded to twice the fitted side so that
-the profile's wings do not wrap.
+with T the Fourier transform of the unit-flux Sersic of half-light radius 1 (a table from
+GalSim's ``kValue``), P the PSF's transform (GalSim's ``drawKImage`` of the same PSF object
+the stamps are drawn with), p the pixel scale and the sum over the grid's DFT frequencies.
+Power beyond the Nyquist frequency, which sampling would alias, is left out: the model
+matches GalSim's renders, which include it, to ~6e-6 of the peak pixel
+(tests/test_sersicfit.py).
 
 Parameters (log flux, log R, x_0, y_0) are fitted by Levenberg-Marquardt on
 chi^2 = sum((d - m)/rms)^2 with the Jacobian from ``jax.jacfwd``, started from the
@@ -37,7 +37,6 @@ import numpy as np
 from .imaging import Imaging, require_galsim
 
 FIT_SIDES_PX = (41, 51, 61, 81, 101, 121, 151, 201)
-K_FOLD = 1  # the model's k range in units of the Nyquist frequency pi / p (2 changes R by < 1e-6)
 MAX_ITER = 40
 DECREMENT_TOL = 1e-6  # in chi^2
 # T(q) on a uniform grid in log q (|k| R): the lookup is an index, not a search
@@ -59,6 +58,7 @@ class FitTables:
 
 
 def fit_side_px(stamp_px: int) -> int:
+    """The fitted side for a stamp: the smallest of FIT_SIDES_PX covering half of it."""
     target = max(41, 0.5 * stamp_px)
     for s in FIT_SIDES_PX:
         if s >= target:
