@@ -6,7 +6,7 @@ The first N galaxies `jaxdipole sizes --n-galaxies N` would image from the built
 (same selection, seeds and stamps). Each is measured with calibrated HSM, the JAX Sersic
 fit and galight, all in this process, one galaxy at a time; reported: the median wall time
 per galaxy of the stamp simulation and of each measurer (jaxfit's compilation, once per
-fitted side, timed apart), their ratios, sigma_kappa,measured and the mean fractional
+fitted grid, timed apart), their ratios, sigma_kappa,measured and the mean fractional
 bias of each, and the failures.
 """
 
@@ -22,9 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.imaging import make_imaging, simulate_stamp, stamp_size_px
+from jaxdipole.imaging import make_imaging, simulate_stamp
 from jaxdipole.measure import hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
-from jaxdipole.sersicfit import fit_side_px
 from jaxdipole.sizes_run import SizesConfig, galaxy_seed, select
 
 
@@ -50,10 +49,10 @@ def main(argv=None):
         t0 = time.perf_counter()
         h = measure_hsm(st.image, imaging, calib)
         t_hsm.append(time.perf_counter() - t0)
-        new_side = fit_side_px(stamp_size_px(r, imaging.config)) not in tables
+        n_tables = len(tables)
         t0 = time.perf_counter()
         j = measure_jaxfit(st.image, st.rms, imaging, calib, tables)
-        (t_first if new_side else t_fit).append(time.perf_counter() - t0)
+        (t_first if len(tables) > n_tables else t_fit).append(time.perf_counter() - t0)
         np.random.seed(seed % 2**32)  # as `jaxdipole sizes` seeds galight's PSO
         t0 = time.perf_counter()
         g = measure_galight(st.image, st.rms, imaging, mode=args.galight_mode)
@@ -72,8 +71,8 @@ def main(argv=None):
         "hsm_calibration_s": t_calib,
         "simulate_s_per_galaxy": statistics.median(t_sim),
         **{f"{k}_s_per_galaxy": v for k, v in med.items()},
-        "jaxfit_first_call_per_side_s": statistics.median(t_first),
-        "jaxfit_sides_compiled": len(tables),
+        "jaxfit_first_call_per_grid_s": statistics.median(t_first),
+        "jaxfit_grids_compiled": len(tables),
         "galight_over_jaxfit": med["galight"] / med["jaxfit"],
         "galight_over_hsm": med["galight"] / med["hsm"],
         "jaxfit_over_hsm": med["jaxfit"] / med["hsm"],

@@ -93,19 +93,21 @@ def measure_jaxfit(image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: 
                    tables: dict) -> Measurement:
     """Round Sersic fit (sersicfit.py) started from calibrated HSM; where HSM finds no
     galaxy (no positive flux, moments that fail) the fit fails too, as galight's does when
-    its detection finds nothing. ``tables`` maps a fitted side to its
-    :class:`sersicfit.FitTables`; missing ones are built and added (one per side, shared
-    by every galaxy of that side)."""
-    from .sersicfit import fit_side_px, fit_stamp, fit_tables
+    its detection finds nothing. ``tables`` maps (fitted side, padded grid) to its
+    :class:`sersicfit.FitTables`; missing ones are built and added (one per pair, shared
+    by every galaxy that needs it)."""
+    from .sersicfit import fit_pad_px, fit_side_px, fit_stamp, fit_tables
 
     start = measure_hsm(image, imaging, calib)
     if not start.ok:
         return Measurement(math.nan, False, f"jaxfit: no starting size ({start.reason})"[:200])
     r0 = start.r_half_arcsec
+    p = imaging.config.pixel_scale_arcsec
     side = fit_side_px(image.shape[0])
-    if side not in tables:
-        tables[side] = fit_tables(side, imaging)
-    r, chi2, iters, converged = fit_stamp(image, rms, r0, tables[side], imaging.config.pixel_scale_arcsec)
+    key = (side, fit_pad_px(side, r0, p))
+    if key not in tables:
+        tables[key] = fit_tables(side, imaging, pad_px=key[1])
+    r, chi2, iters, converged = fit_stamp(image, rms, r0, tables[key], p)
     if not (converged and math.isfinite(r) and r > 0 and math.isfinite(chi2)):
         return Measurement(math.nan, False, f"jaxfit: not converged after {iters} iterations (R {r:.4g}, chi2 {chi2:.4g})")
     return Measurement(r, True)

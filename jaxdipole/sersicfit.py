@@ -2,7 +2,8 @@
 
 The model of a stamp is the PSF-convolved, pixel-integrated Sersic profile of fixed n,
 computed in Fourier space on an N x N grid of the stamp's pixels (N twice the fitted side,
-so the profile's wings do not wrap): the flux in pixel j is
+more for galaxies larger than the capped stamps, so that the profile's wings do not wrap:
+:func:`fit_pad_px`): the flux in pixel j is
 
     m_j = (1/N^2) sum_k flux T(|k| R) P(k) sinc(k_x p / 2pi) sinc(k_y p / 2pi) exp(i k.(x_j - x_0)),
 
@@ -66,11 +67,24 @@ def fit_side_px(stamp_px: int) -> int:
     return min(FIT_SIDES_PX[-1], stamp_px)
 
 
-def fit_tables(side_px: int, imaging: Imaging) -> FitTables:
-    """The inputs :func:`fit_sersic` needs for one fitted side (GalSim, outside JAX)."""
+def fit_pad_px(side_px: int, r_arcsec: float, pixel_arcsec: float) -> int:
+    """The padded grid for a fitted side and a (starting) R: twice the side, or more where
+    the profile would wrap onto the cutout from within 10 R (galaxies larger than the
+    capped stamps, R > ~5 arcsec), rounded up to a multiple of 128 px so that few grids
+    (and compilations) serve them."""
+    pad = 2 * side_px + 2
+    need = side_px + 10.0 * r_arcsec / pixel_arcsec
+    return pad if pad >= need else int(128 * math.ceil(need / 128))
+
+
+def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> FitTables:
+    """The inputs :func:`fit_sersic` needs for one fitted side and padded grid (default
+    twice the side; :func:`fit_pad_px`), made with GalSim outside JAX."""
     galsim = require_galsim()
     cfg = imaging.config
-    pad = 2 * side_px + 2
+    pad = 2 * side_px + 2 if pad_px is None else int(pad_px)
+    if pad < side_px or pad % 2:
+        raise ValueError(f"fit grid pad_px = {pad_px!r}: must be even and at least the fitted side {side_px}")
     p = cfg.pixel_scale_arcsec
     dk = 2 * math.pi / (pad * p)
     kimg = np.fft.ifftshift(imaging.psf.drawKImage(nx=pad, ny=pad, scale=dk).array)  # [ky, kx], FFT order

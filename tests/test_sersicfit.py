@@ -104,3 +104,24 @@ def test_fit_traces_once_per_side_and_measurer_reports_failure(imaging):
     blank = simulate_stamp(0.8, 18.0, 4, imaging)
     res = measure_jaxfit(np.zeros_like(blank.image), blank.rms, imaging, calib, tables)
     assert not res.ok and res.reason.startswith("jaxfit:") and math.isnan(res.r_half_arcsec)
+
+
+def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(imaging):
+    """R = 16 arcsec: the stamp is capped at 401 px (5 R across), the fitted side at 201.
+    On a grid of twice the side the profile's wings wrap onto the cutout and the noiseless
+    fit comes out 2% small; fit_pad_px's grid (10 R past the side) recovers R within
+    NOISELESS_R. Typical galaxies keep the twice-the-side grid."""
+    from jaxdipole.sersicfit import fit_pad_px
+
+    r, p = 16.0, imaging.config.pixel_scale_arcsec
+    clean = noiseless_stamp(r, 15.8, imaging)
+    rms = simulate_stamp(r, 15.8, 1, imaging).rms
+    side = fit_side_px(clean.shape[0])
+    pad = fit_pad_px(side, r, p)
+    assert side == 201 and pad == 1024 and fit_pad_px(81, 1.2, p) == 164
+    wrapped = fit_stamp(clean, rms, r, fit_tables(side, imaging), p)[0]
+    padded = fit_stamp(clean, rms, r, fit_tables(side, imaging, pad_px=pad), p)[0]
+    assert wrapped / r - 1 < -0.01
+    assert abs(padded / r - 1) < NOISELESS_R
+    with pytest.raises(ValueError, match="pad_px = 201"):
+        fit_tables(side, imaging, pad_px=201)
