@@ -104,7 +104,7 @@ def measure_jaxfit(image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: 
     r0 = start.r_half_arcsec
     p = imaging.config.pixel_scale_arcsec
     side = fit_side_px(image.shape[0])
-    key = (side, fit_pad_px(side, r0, p))
+    key = (side, fit_pad_px(side, r0, p, imaging.config.sersic_n))
     if key not in tables:
         tables[key] = fit_tables(side, imaging, pad_px=key[1])
     r, chi2, iters, converged = fit_stamp(image, rms, r0, tables[key], p)

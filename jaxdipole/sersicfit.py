@@ -40,6 +40,11 @@ from .imaging import Imaging, require_galsim
 FIT_SIDES_PX = (41, 51, 61, 81, 101, 121, 151, 201)
 MAX_ITER = 40
 DECREMENT_TOL = 1e-6  # in chi^2
+# wrap margins in R (n <= 2, n > 2): noiseless R within 5e-5 at n = 1.5 (R = 16 arcsec)
+# and n = 4 (R = 0.5, 1.5 arcsec), tests/test_sersicfit.py; grids beyond MAX_PAD_PX cost
+# too much for the few n = 4 galaxies above ~8 arcsec that would want them
+WRAP_MARGIN_R = (10.0, 50.0)
+MAX_PAD_PX = 2048
 # T(q) on a uniform grid in log q (|k| R): the lookup is an index, not a search
 LOG_Q_MIN, LOG_Q_MAX, N_Q = math.log(1e-3), math.log(2e3), 3000
 
@@ -67,14 +72,16 @@ def fit_side_px(stamp_px: int) -> int:
     return min(FIT_SIDES_PX[-1], stamp_px)
 
 
-def fit_pad_px(side_px: int, r_arcsec: float, pixel_arcsec: float) -> int:
+def fit_pad_px(side_px: int, r_arcsec: float, pixel_arcsec: float, sersic_n: float = 1.5) -> int:
     """The padded grid for a fitted side and a (starting) R: twice the side, or more where
-    the profile would wrap onto the cutout from within 10 R (galaxies larger than the
-    capped stamps, R > ~5 arcsec), rounded up to a multiple of 128 px so that few grids
-    (and compilations) serve them."""
+    the profile would wrap onto the cutout from within ``WRAP_MARGIN_R`` R (10 R for
+    n <= 2: galaxies larger than the capped stamps, R > ~5 arcsec; 50 R for the long
+    wings of n > 2), rounded up to a multiple of 128 px so that few grids (and
+    compilations) serve them, and at most ``MAX_PAD_PX``."""
     pad = 2 * side_px + 2
-    need = side_px + 10.0 * r_arcsec / pixel_arcsec
-    return pad if pad >= need else int(128 * math.ceil(need / 128))
+    margin = WRAP_MARGIN_R[0] if sersic_n <= 2 else WRAP_MARGIN_R[1]
+    need = side_px + margin * r_arcsec / pixel_arcsec
+    return pad if pad >= need else min(MAX_PAD_PX, int(128 * math.ceil(need / 128)))
 
 
 def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> FitTables:

@@ -125,3 +125,21 @@ def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(im
     assert abs(padded / r - 1) < NOISELESS_R
     with pytest.raises(ValueError, match="pad_px = 201"):
         fit_tables(side, imaging, pad_px=201)
+
+
+def test_de_vaucouleurs_option_gets_its_wide_grid():
+    """--sersic-n 4: the n = 4 wings wrap from far out; with fit_pad_px's 50 R margin the
+    noiseless fit recovers R within 1e-4 (on a twice-the-side grid it is 0.1-0.2% small)."""
+    from jaxdipole.imaging import LsstY1
+    from jaxdipole.sersicfit import fit_pad_px
+
+    imaging4 = make_imaging(LsstY1(sersic_n=4.0))
+    p = imaging4.config.pixel_scale_arcsec
+    for r in (0.5, 1.5):
+        st = simulate_stamp(r, 18.5, 1, imaging4)
+        clean = noiseless_stamp(r, 18.5, imaging4)
+        side = fit_side_px(clean.shape[0])
+        pad = fit_pad_px(side, r, p, sersic_n=4.0)
+        assert pad > 2 * side + 2
+        r_fit = fit_stamp(clean, st.rms, 1.02 * r, fit_tables(side, imaging4, pad_px=pad), p)[0]
+        assert abs(r_fit / r - 1) < 1e-4, (r, r_fit / r - 1)
