@@ -22,7 +22,7 @@ order, so leaving it out changes R's error only at second order.
 
 As galight, the fit sees a centred cutout, of the smallest side in :data:`FIT_SIDES_PX`
 that covers half the stamp (at least 41 px, at most the stamp): one compiled function per
-side, its tables explicit inputs built once per side (:func:`fit_tables`).
+(side, grid), its tables explicit inputs built once per pair (:func:`fit_tables`).
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ from .imaging import Imaging, require_galsim
 FIT_SIDES_PX = (41, 51, 61, 81, 101, 121, 151, 201)
 MAX_ITER = 40
 DECREMENT_TOL = 1e-6  # in chi^2
-# wrap margins in R (n <= 2, n > 2): noiseless R within 5e-5 at n = 1.5 (R = 16 arcsec)
-# and n = 4 (R = 0.5, 1.5 arcsec), tests/test_sersicfit.py; grids beyond MAX_PAD_PX cost
+# wrap margins in R (n <= 2, n > 2): noiseless R within 2e-4 at n = 1.5 (R = 16 arcsec)
+# and 1e-4 at n = 4 (R = 0.5, 1.5 arcsec), tests/test_sersicfit.py; grids beyond MAX_PAD_PX cost
 # too much for the few n = 4 galaxies above ~8 arcsec that would want them
 WRAP_MARGIN_R = (10.0, 50.0)
 MAX_PAD_PX = 2048
@@ -51,7 +51,7 @@ LOG_Q_MIN, LOG_Q_MAX, N_Q = math.log(1e-3), math.log(2e3), 3000
 
 @dataclasses.dataclass(frozen=True)
 class FitTables:
-    """Per fitted side: the padded grid's half-plane of frequencies (``rfft`` layout),
+    """Per fitted side and grid: the padded grid's half-plane of frequencies (``rfft`` layout),
     the PSF x pixel transform on it, log |k|, and T on its log-q grid."""
 
     side_px: int
