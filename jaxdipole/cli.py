@@ -8,6 +8,7 @@ import sys
 import numpy as np
 
 from .covariance import NOISE_MODELS
+from .measure import GALIGHT_MODES, MEASURERS
 from .survey import PRESETS, ConfigError
 
 
@@ -68,11 +69,11 @@ def _parser():
                     help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock (default)")
     sz.add_argument("--columns", default="identity", help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2")
     sz.add_argument("--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)")
-    sz.add_argument("--measurer", default="jaxfit", choices=("jaxfit", "hsm", "galight"),
+    sz.add_argument("--measurer", default="jaxfit", choices=MEASURERS,
                     help="size measurer: jaxfit (default, Sersic fit in JAX), hsm (calibrated moments, fastest), galight")
     sz.add_argument("--galight-cutout", type=float, default=0.5,
                     help="fraction of the stamp side galight fits (default 0.5, +-6 R; 1 = whole stamp, 2-4x slower)")
-    sz.add_argument("--galight-mode", default="polished", choices=("polished", "paper"),
+    sz.add_argument("--galight-mode", default="polished", choices=GALIGHT_MODES,
                     help="polished (default): every pixel supersampled, PSO refined by a simplex; paper: galight as it comes")
     sz.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     sz.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786): run the chunks on that cluster")

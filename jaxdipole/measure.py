@@ -16,7 +16,7 @@ finds nothing: TypeError or ValueError from photutils) are caught and reported.
 
 Round Sersic fit in JAX ('jaxfit', sersicfit.py): maximum likelihood on the stamp's
 pixels with the stamps' own Sersic, PSF and pixel model, started from the HSM size; as
-efficient as a galight fit and ~100x faster.
+efficient as a galight fit and ~300x faster (benchmarks/bench_sizes.py).
 
 All return a :class:`Measurement` with ``ok`` False and a ``reason`` when they fail; a
 failed galaxy is counted, never dropped silently.
@@ -130,11 +130,10 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
 
     ``mode`` 'paper' is galight as it comes: its 'adaptive' numerics supersample only the
     central fifth of the cutout (outside it the model is sampled at pixel centres, not
-    pixel-integrated), and PSO's best particle is the answer. On noiseless stamps that
-    leaves R high by +0.07% on average, with 0.06% rms scatter from where PSO stops.
-    ``mode`` 'polished' (default) supersamples every pixel and refines PSO's best with
-    lenstronomy's Nelder-Mead ('SIMPLEX'); noiseless errors drop to 0.02% rms
-    (docs/sizes.md, benchmarks/galight_noiseless.py).
+    pixel-integrated), and PSO's best particle is the answer. On 12 noiseless mock stamps
+    that leaves R +0.04% high on average, 0.058% rms. ``mode`` 'polished' (default)
+    supersamples every pixel and refines PSO's best with lenstronomy's Nelder-Mead
+    ('SIMPLEX'): 0.025% rms (docs/sizes.md, benchmarks/galight_noiseless.py).
 
     galight fits a centred square of ``cutout_frac`` times the stamp side (at least 31 px).
     The default 0.5 spans +-6 R of a 25 R stamp; the inscribed circle holds 99.4% of an

@@ -8,9 +8,10 @@ given a population (blue with probability f_blue(M, z)) and a colour from that
 population's Gaussian; those with r = M + DM + K_r(z, colour) >= r_max are discarded.
 Observed g - r = 0.1(g - r) + K_g - K_r. Observed r - z follows from g - r through the
 linear relation of the data file's [r_z] table (kcorrect templates, see there), with its
-scatter; it is drawn last, so the other draws are those of a mock without it. Sizes: rest-frame 0.0r magnitude in true-h units,
-M_0.0r = M + 5 log10 h + K_r(0, colour); red galaxies take the bulge size relation, blue
-the disk one; R in physical kpc becomes arcsec through the angular-diameter distance.
+scatter; it is drawn last, so the other draws are those of a mock without it. Sizes:
+rest-frame 0.0r magnitude in true-h units, M_0.0r = M + 5 log10 h + K_r(0, colour); red
+galaxies take the bulge size relation, blue the disk one; R in physical kpc becomes
+arcsec through the angular-diameter distance.
 
 The LF's phi* and Q are calibrated to the DESI FDR dN/dz (:func:`fit_to_fdr`; the data
 file records the published values and why): :func:`counts_vs_fdr` is the comparison.

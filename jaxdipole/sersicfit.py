@@ -52,15 +52,21 @@ LOG_Q_MIN, LOG_Q_MAX, N_Q = math.log(1e-3), math.log(2e3), 3000
 @dataclasses.dataclass(frozen=True)
 class FitTables:
     """Per fitted side and grid: the padded grid's half-plane of frequencies (``rfft`` layout),
-    the PSF x pixel transform on it, log |k|, and T on its log-q grid."""
+    the PSF x pixel transform on it, log |k|, and T on its log-q grid. The arrays are JAX
+    arrays, made once here rather than copied to the device for every galaxy."""
 
     side_px: int
     pad_px: int
-    kx: np.ndarray  # (pad/2 + 1,) rad/arcsec, non-negative
-    ky: np.ndarray  # (pad,) rad/arcsec, FFT order
-    log_k: np.ndarray  # (pad, pad/2 + 1) log |k| (|k| = 0 set to a tiny value)
-    psf_pix_k: np.ndarray  # (pad, pad/2 + 1) complex: P(k) x pixel sinc
-    t_q: np.ndarray  # T at exp(linspace(LOG_Q_MIN, LOG_Q_MAX, N_Q))
+    kx: jax.Array  # (pad/2 + 1,) rad/arcsec, non-negative
+    ky: jax.Array  # (pad,) rad/arcsec, FFT order
+    log_k: jax.Array  # (pad, pad/2 + 1) log |k| (|k| = 0 set to a tiny value)
+    psf_pix_k: jax.Array  # (pad, pad/2 + 1) complex: P(k) x pixel sinc
+    t_q: jax.Array  # T at exp(linspace(LOG_Q_MIN, LOG_Q_MAX, N_Q))
+
+    @property
+    def arrays(self) -> dict:
+        """The arrays :func:`model_image` and :func:`fit_sersic` take as ``tab``."""
+        return {k: getattr(self, k) for k in ("kx", "ky", "log_k", "psf_pix_k", "t_q")}
 
 
 def fit_side_px(stamp_px: int) -> int:
@@ -89,7 +95,7 @@ def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> Fit
     twice the side; :func:`fit_pad_px`), made with GalSim outside JAX."""
     galsim = require_galsim()
     cfg = imaging.config
-    pad = 2 * side_px + 2 if pad_px is None else int(pad_px)
+    pad = fit_pad_px(side_px, 0.0, cfg.pixel_scale_arcsec) if pad_px is None else int(pad_px)
     if pad < side_px or pad % 2:
         raise ValueError(f"fit grid pad_px = {pad_px!r}: must be even and at least the fitted side {side_px}")
     p = cfg.pixel_scale_arcsec
@@ -97,14 +103,16 @@ def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> Fit
     kimg = np.fft.ifftshift(imaging.psf.drawKImage(nx=pad, ny=pad, scale=dk).array)  # [ky, kx], FFT order
     ky = 2 * math.pi * np.fft.fftfreq(pad, d=p)
     kx = 2 * math.pi * np.fft.rfftfreq(pad, d=p)
+    # the rfft half-plane's last column is k_x = +pi/p, the FFT-order PSF column there -pi/p:
+    # irfft2 keeps only the Hermitian part of that Nyquist column, which is the same for both
     psf_k = kimg[:, : len(kx)]
-    kx[-1] = abs(kx[-1])  # rfftfreq's last (Nyquist) entry is +pi/p; fftfreq's is -pi/p: the PSF column matches |k|
     pix = np.sinc(kx * p / (2 * math.pi))[None, :] * np.sinc(ky * p / (2 * math.pi))[:, None]
     kk = np.hypot(kx[None, :], ky[:, None])
     unit = galsim.Sersic(n=cfg.sersic_n, half_light_radius=1.0)
     t_q = np.array([unit.kValue(q, 0.0).real for q in np.exp(np.linspace(LOG_Q_MIN, LOG_Q_MAX, N_Q))])
-    return FitTables(side_px=side_px, pad_px=pad, kx=kx, ky=ky, log_k=np.log(np.maximum(kk, 1e-300)),
-                     psf_pix_k=psf_k * pix, t_q=t_q)
+    return FitTables(side_px=side_px, pad_px=pad, kx=jnp.asarray(kx), ky=jnp.asarray(ky),
+                     log_k=jnp.asarray(np.log(np.maximum(kk, 1e-300))), psf_pix_k=jnp.asarray(psf_k * pix),
+                     t_q=jnp.asarray(t_q))
 
 
 def _sersic_t(t_q, log_q):
@@ -118,7 +126,7 @@ def _sersic_t(t_q, log_q):
 def model_image(theta, tab: dict, side_px: int, pad_px: int, pixel_arcsec: float):
     """Pixel values (flux per pixel) of the model on the fitted side; theta = (log flux,
     log R_arcsec, x_0, y_0) with the centre offset from the central pixel in arcsec;
-    ``tab`` the arrays of :class:`FitTables` (kx, ky, log_k, psf_pix_k, t_q)."""
+    ``tab`` is :attr:`FitTables.arrays`."""
     log_f, log_r, x0, y0 = theta
     # the fitted side is grid indices 0..side-1: put the profile on its central pixel plus the offset
     c = (side_px // 2) * pixel_arcsec
@@ -167,7 +175,6 @@ def fit_stamp(image: np.ndarray, rms: np.ndarray, r0_arcsec: float, tables: FitT
     lo = n // 2 - s // 2
     data, sig = image[lo:lo + s, lo:lo + s], rms[lo:lo + s, lo:lo + s]
     theta0 = jnp.array([math.log(max(float(data.sum()), 1e-30)), math.log(r0_arcsec), 0.0, 0.0])
-    tab = {k: jnp.asarray(getattr(tables, k)) for k in ("kx", "ky", "log_k", "psf_pix_k", "t_q")}
-    theta, chi2, it, ok = fit_sersic(jnp.asarray(data), jnp.asarray(sig), theta0, tab, side_px=s, pad_px=tables.pad_px,
-                                     pixel_arcsec=pixel_arcsec)
+    theta, chi2, it, ok = fit_sersic(jnp.asarray(data), jnp.asarray(sig), theta0, tables.arrays, side_px=s,
+                                     pad_px=tables.pad_px, pixel_arcsec=pixel_arcsec)
     return float(jnp.exp(theta[1])), float(chi2), int(it), bool(ok)

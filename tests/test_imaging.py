@@ -90,7 +90,7 @@ def test_galight_measures_a_galaxy_and_reports_failure(imaging):
 @pytest.mark.slow
 def test_galight_polished_recovers_noiseless_sizes_where_paper_mode_is_biased(imaging):
     """On a noiseless R = 0.5 arcsec stamp (given the noisy stamp's rms map) mode 'polished'
-    recovers R within 5e-4 (measured 1e-5; its noiseless errors are 0.02% rms over 12
+    recovers R within 5e-4 (measured 1e-5; its noiseless errors are 0.025% rms over 12
     mock galaxies, docs/sizes.md). galight as it comes ('paper') samples the model at pixel
     centres outside the central fifth of the cutout: R comes out +0.3% high here, a
     bias that grows as R approaches the PSF (0.7 arcsec FWHM)."""

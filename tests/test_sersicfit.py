@@ -15,7 +15,6 @@ from jaxdipole.imaging import galaxy_flux_adu, make_imaging, noiseless_stamp, si
 from jaxdipole.measure import hsm_calibration, measure_jaxfit  # noqa: E402
 from jaxdipole.sersicfit import fit_sersic, fit_side_px, fit_stamp, fit_tables, model_image  # noqa: E402
 
-TAB_KEYS = ("kx", "ky", "log_k", "psf_pix_k", "t_q")
 # GalSim draws these stamps with its own k-space accuracy (kvalue_accuracy 1e-5 of the flux):
 # the model must match to a few times that, relative to the peak pixel
 MODEL_VS_GALSIM = 3e-5
@@ -32,7 +31,7 @@ def _setup(r, imaging):
     n = stamp_size_px(r, imaging.config)
     side = fit_side_px(n)
     t = fit_tables(side, imaging)
-    return n, side, t, {k: jnp.asarray(getattr(t, k)) for k in TAB_KEYS}
+    return n, side, t, t.arrays
 
 
 @pytest.mark.parametrize("r", [0.3, 1.0])
