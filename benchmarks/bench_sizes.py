@@ -2,8 +2,8 @@
 
     python benchmarks/bench_sizes.py [--n 24] [--galight-mode polished|paper] [--out benchmarks/results_sizes_cpu.json]
 
-The first N galaxies `jaxdipole sizes --n-galaxies N` would image from the built-in mock
-(same selection, seeds and stamps). Each is measured with calibrated HSM, the JAX Sersic
+The first N galaxies `jaxdipole sizes --n-galaxies N --seed S` would image from the
+built-in mock (same selection, seeds and stamps; S is --seed here, default 1). Each is measured with calibrated HSM, the JAX Sersic
 fit and galight, all in this process, one galaxy at a time; reported: the median wall time
 per galaxy of the stamp simulation and of each measurer (jaxfit's compilation, once per
 fitted grid, timed apart), their ratios, sigma_kappa,measured and the mean fractional
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.imaging import make_imaging, simulate_stamp
-from jaxdipole.measure import hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
 from jaxdipole.sizes_run import SizesConfig, galaxy_seed, select
 
 
@@ -31,7 +31,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=24)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--galight-mode", default="polished", choices=("polished", "paper"))
+    ap.add_argument("--galight-mode", default="polished", choices=GALIGHT_MODES)
     ap.add_argument("--out", default=str(Path(__file__).with_name("results_sizes_cpu.json")))
     args = ap.parse_args(argv)
 
@@ -52,7 +52,11 @@ def main(argv=None):
         n_tables = len(tables)
         t0 = time.perf_counter()
         j = measure_jaxfit(st.image, st.rms, imaging, calib, tables)
-        (t_first if len(tables) > n_tables else t_fit).append(time.perf_counter() - t0)
+        if len(tables) > n_tables:  # that call built and compiled a grid: time it apart, then warm
+            t_first.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            j = measure_jaxfit(st.image, st.rms, imaging, calib, tables)
+        t_fit.append(time.perf_counter() - t0)
         np.random.seed(seed % 2**32)  # as `jaxdipole sizes` seeds galight's PSO
         t0 = time.perf_counter()
         g = measure_galight(st.image, st.rms, imaging, mode=args.galight_mode)
