@@ -28,12 +28,12 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.fisher import FisherSetup, clustering_integrals, fiducial_values, fisher_per_bin, parameter_names
-from jaxdipole.forecast import forecast, forecast_from_integrals
-from jaxdipole.kernels import integrate_kernels, make_kernels
-from jaxdipole.quadrature import make_kgrid
+from jaxdipole.fisher.matrix import FisherSetup, clustering_integrals, fiducial_values, fisher_per_bin, parameter_names
+from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
+from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
+from jaxdipole.dipole.quadrature import make_kgrid
 from jaxdipole.survey import load_preset
-from jaxdipole.sweep import snr_sweep, stack_numbers
+from jaxdipole.fisher.sweep import snr_sweep, stack_numbers
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_forecast import median_time, numpy_forecast  # noqa: E402

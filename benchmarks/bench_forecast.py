@@ -31,9 +31,9 @@ import numpy as np
 from scipy import integrate, interpolate, special
 
 import jaxdipole as jd
-from jaxdipole.forecast import forecast, forecast_from_cosmology, forecast_from_integrals
-from jaxdipole.kernels import integrate_kernels, make_kernels
-from jaxdipole.quadrature import make_kgrid
+from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
+from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
+from jaxdipole.dipole.quadrature import make_kgrid
 from jaxdipole.survey import load_preset
 
 

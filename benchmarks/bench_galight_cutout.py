@@ -11,8 +11,8 @@ fitted R. Needs `pip install -e '.[galight]'`.
 
 import time
 
-from jaxdipole.imaging import make_imaging, simulate_stamp
-from jaxdipole.measure import measure_galight
+from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
+from jaxdipole.sizes.measure import measure_galight
 
 
 def main():

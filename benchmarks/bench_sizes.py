@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.imaging import make_imaging, simulate_stamp
-from jaxdipole.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
-from jaxdipole.sizes_run import SizesConfig, galaxy_seed, select
+from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
+from jaxdipole.sizes.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.sizes.run import SizesConfig, galaxy_seed, select
 
 
 def main(argv=None):

@@ -27,10 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.estimator import dipole_estimator, dipole_pair_sum, make_separation_bins
-from jaxdipole.simulate import Box, cell_noise, gaussian_fields, make_lattice_power
+from jaxdipole.validation.estimator import dipole_estimator, dipole_pair_sum, make_separation_bins
+from jaxdipole.validation.simulate import Box, cell_noise, gaussian_fields, make_lattice_power
 from jaxdipole.survey import load_preset
-from jaxdipole.validate import ValidationConfig, _measure_chunk, case_key, case_params
+from jaxdipole.validation.run import ValidationConfig, _measure_chunk, case_key, case_params
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_forecast import median_time  # noqa: E402
@@ -46,7 +46,7 @@ def main(argv=None):
     cosmo = jd.PLANCK18_PAPER
     cfg = ValidationConfig()
     survey = load_preset(cfg.preset, cosmo)
-    from jaxdipole.forecast import forecast
+    from jaxdipole.dipole.pipeline import forecast
 
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in cfg.separations_mpc_h))
     _, numbers, integ = forecast(sv, cosmo)

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.sizes import measured_scatter
-from jaxdipole.sizes_run import load_results
+from jaxdipole.sizes.scatter import measured_scatter
+from jaxdipole.sizes.run import load_results
 
 
 def main(argv=None):

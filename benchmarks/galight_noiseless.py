@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.imaging import make_imaging, noiseless_stamp, simulate_stamp
-from jaxdipole.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm
-from jaxdipole.sizes_run import galight_mode_of, load_results
+from jaxdipole.sizes.imaging import make_imaging, noiseless_stamp, simulate_stamp
+from jaxdipole.sizes.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm
+from jaxdipole.sizes.run import galight_mode_of, load_results
 
 
 def main(argv=None):

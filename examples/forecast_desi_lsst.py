@@ -15,9 +15,9 @@ import sys
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.forecast import forecast, forecast_from_integrals
-from jaxdipole.plots import write_forecast_figures
-from jaxdipole.report import PAPER_SNR
+from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
+from jaxdipole.dipole.plots import write_forecast_figures
+from jaxdipole.dipole.report import PAPER_SNR
 from jaxdipole.survey import load_preset
 
 

@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 
-from .covariance import NOISE_MODELS
-from .measure import GALIGHT_MODES, MEASURERS
-from .survey import PRESETS, ConfigError
+from jaxdipole.dipole.covariance import NOISE_MODELS
+from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
+from jaxdipole.survey import PRESETS, ConfigError
 
 
 def _parser():
@@ -105,8 +105,8 @@ def _parser():
 
 
 def _load_survey(args):
-    from .cosmology import PLANCK18_PAPER
-    from .survey import load_config, load_preset
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.survey import load_config, load_preset
 
     if args.config:
         return load_config(args.config)
@@ -114,7 +114,7 @@ def _load_survey(args):
 
 
 def _fisher(args):
-    from .fisher_report import format_fisher_table, plot_ellipses, run_fisher, write_fisher_outputs
+    from jaxdipole.fisher.report import format_fisher_table, plot_ellipses, run_fisher, write_fisher_outputs
 
     survey, cosmo = _load_survey(args)
     res = run_fisher(survey, cosmo, noise=args.noise, b_prior_frac=args.b_prior, cross=not args.no_cross,
@@ -131,7 +131,7 @@ def _fisher(args):
 
 
 def _sizes(args):
-    from .sizes_run import SizesConfig, run_sizes
+    from jaxdipole.sizes.run import SizesConfig, run_sizes
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
@@ -178,8 +178,8 @@ def _parse_bins(text):
 
 
 def _validate(args):
-    from .validate import ValidationConfig, run_validation
-    from .validation_report import format_validation_table
+    from jaxdipole.validation.run import ValidationConfig, run_validation
+    from jaxdipole.validation.theory import format_validation_table
 
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
     given = {
@@ -217,7 +217,7 @@ def _validate(args):
     (out / "validation_table.txt").write_text(table + "\n")
     paths = [out / "validation.json", out / "validation_table.txt"]
     if not args.no_figures:
-        from .validation_plots import write_validation_figures
+        from jaxdipole.validation.plots import write_validation_figures
 
         paths += write_validation_figures(out, summary)
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -225,8 +225,8 @@ def _validate(args):
 
 
 def _optimise(args):
-    from .optimise import OptimiseConfig
-    from .optimise_report import format_summary, run_optimise
+    from jaxdipole.design.optimise import OptimiseConfig
+    from jaxdipole.design.report import format_summary, run_optimise
 
     if args.grid < 3:
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
@@ -242,20 +242,20 @@ def _optimise(args):
 
 
 def _forecast(args):
-    from .forecast import forecast
-    from .report import format_table, summary_rows, write_outputs
+    from jaxdipole.dipole.pipeline import forecast
+    from jaxdipole.dipole.report import format_table, summary_rows, write_outputs
 
     if args.shell_width is not None and not args.shell_width > 0:
         raise ConfigError(f"option '--shell-width' = {args.shell_width!r}: must be > 0")
     survey, cosmo = _load_survey(args)
     if args.sigma_kappa:
-        from .sizes_run import read_sigma_kappa
+        from jaxdipole.sizes.run import read_sigma_kappa
 
         survey = survey.replace(sigma_kappa=tuple(float(x) for x in read_sigma_kappa(args.sigma_kappa, survey.z_edges)))
     table = None
     if args.power == "camb":
         try:
-            from .power import camb_power_table
+            from jaxdipole.power import camb_power_table
 
             table = camb_power_table(cosmo)
         except ImportError as exc:
@@ -267,7 +267,7 @@ def _forecast(args):
     print(format_table(rows, float(result.snr_all), args.noise))
     paths = write_outputs(args.out, survey, cosmo, args.noise, rows, result, integ)
     if not args.no_figures:
-        from .plots import write_forecast_figures
+        from jaxdipole.dipole.plots import write_forecast_figures
 
         paths += write_forecast_figures(args.out, np.asarray(integ.d_mpc_h), result, survey.z_edges)
     print("wrote " + ", ".join(str(p) for p in paths))

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass, static_field
+from jaxdipole._pytree import pytree_dataclass, static_field
 
 with warnings.catch_warnings():
     # jax_cosmo/__init__.py imports the deprecated pkg_resources.

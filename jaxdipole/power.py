@@ -13,8 +13,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass
-from .cosmology import Cosmology, growth_factor, linear_power_eh
+from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.cosmology import Cosmology, growth_factor, linear_power_eh
 
 
 @pytree_dataclass

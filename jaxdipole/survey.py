@@ -17,8 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass
-from .cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
+from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 
 FULL_SKY_DEG2 = 4.0 * math.pi * (180.0 / math.pi) ** 2  # 41252.96 deg^2
 PRESETS = ("desi-bgs-lsst-y1",)

@@ -6,7 +6,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import jaxdipole as jd  # noqa: E402
-from jaxdipole.forecast import forecast  # noqa: E402
+from jaxdipole.dipole.pipeline import forecast  # noqa: E402
 from jaxdipole.survey import load_preset  # noqa: E402
 
 

@@ -1,0 +1,360 @@
+"""Survey optimisation: optax over an unconstrained reparameterisation of the design.
+
+Cost model (docs/fisher.md, "Survey optimisation"): the number of spectra is fixed,
+
+    N_spec = area_deg2 x n(r < m_lim; bins' z range) per deg^2 = the preset's,
+
+so a fainter limit buys a smaller area. Design variables: the magnitude limit m_lim
+(the area follows from the cost), optionally the cell size l_p and the inner redshift
+bin edges. Constraints become bounds, and bounds become a sigmoid (or softmax) of free
+variables theta:
+
+    m_lim = m_lo + (m_hi - m_lo) sigmoid(theta_m),   l_p = l_lo + (l_hi - l_lo) sigmoid(theta_l),
+    bin widths = min_width + (span - n min_width) softmax(phi)
+
+with m_lo the limit at which the area reaches ``area_max_deg2`` and m_hi the faintest
+limit the galaxy model's grid covers. nbar(z), b(z) and sigma_kappa(z) follow m_lim
+through the galaxy model of selection.py as ratios to its values at the preset's
+r < 19.5, so that the fiducial design reproduces the preset forecast exactly:
+nbar = nbar_preset n(m)/n(19.5), b = b_preset <b/b*>(m)/<b/b*>(19.5),
+sigma_kappa = sigma_kappa,preset sigma_int(m)/sigma_int(19.5).
+
+The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
+so S/N grows without bound as l_p shrinks (physics notes section 2). Freeing l_p under
+``cell`` is refused with that reason; under ``galaxy`` (N_kappa = sigma^2/nbar, the
+model the simulations support) l_p is a real design choice within its bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from jaxdipole.galaxies import selection
+from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
+from jaxdipole.fisher.matrix import GAMMA_FIDUCIAL, FisherSetup, fisher_per_bin, parameter_names
+from jaxdipole.dipole.pipeline import forecast_from_integrals, integrals_from_cosmology
+from jaxdipole.dipole.kernels import make_kernels
+from jaxdipole.fisher.multipoles import integrate_clustering, jl_tables
+from jaxdipole.dipole.covariance import NOISE_MODELS
+from jaxdipole.survey import ConfigError, Survey, SurveyNumbers, dndz_counts_per_deg2
+
+OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimiseConfig:
+    """What to optimise and within which bounds (all checked here)."""
+
+    objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
+    probe: str = "dipole"  # for sigma_f / sigma_gamma: 'dipole' (with the b prior) or 'both'
+    b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
+    noise: str = "galaxy"
+    free_lp: bool = False
+    f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
+    free_edges: bool = False  # move the inner redshift bin edges (outer edges fixed)
+    min_width: float = 0.02  # narrowest redshift bin allowed with free_edges
+    area_max_deg2: float = 18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
+    m_max: float = 21.0
+    lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)  # up to the separation spacing: Xi_3's shells must not overlap
+    m_fiducial: float = 19.5
+    steps: int = 150
+    learning_rate: float = 0.1
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ConfigError(f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}")
+        if self.probe not in ("dipole", "both"):
+            raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
+        if self.noise not in NOISE_MODELS:
+            raise ConfigError(f"optimise noise {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}")
+        if self.free_lp and self.noise == "cell":
+            raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
+                              "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
+        if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
+            raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
+        if not self.min_width > 0:
+            raise ConfigError(f"optimise min_width = {self.min_width!r}: must be > 0")
+        if not self.b_prior_frac > 0:
+            raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
+        lo, hi = self.lp_bounds_mpc_h
+        if not 0 < lo < hi:
+            raise ConfigError(f"optimise lp_bounds_mpc_h = {list(self.lp_bounds_mpc_h)}: need 0 < low < high")
+        if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
+            raise ConfigError(f"optimise m_max = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)")
+        if not (isinstance(self.steps, int) and self.steps >= 1):
+            raise ConfigError(f"optimise steps = {self.steps!r}: must be an integer >= 1")
+        if not self.learning_rate > 0:
+            raise ConfigError(f"optimise learning_rate = {self.learning_rate!r}: must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """Everything the objective needs, concrete: fiducial numbers, integrals, model, bounds."""
+
+    config: OptimiseConfig
+    survey: Survey
+    cosmo: Cosmology
+    numbers: SurveyNumbers
+    integ: object
+    ci: object
+    model: dict
+    fid: dict  # galaxy-model statistics at m_fiducial
+    n_spec: float
+    m_lo: float
+    kgrid: object = None  # free_edges: the k-grid the integrals are rebuilt on
+    b0: float = 0.0  # free_edges: b = b0 / D(z)
+
+    @property
+    def m_hi(self) -> float:
+        return self.config.m_max
+
+
+def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: OptimiseConfig, params=None) -> Problem:
+    from jaxdipole.galaxies.mock import load_mock_params
+
+    model = selection.model_arrays(load_mock_params() if params is None else params)
+    z_edges = np.asarray(survey.z_edges)
+    if z_edges[0] < 0.1 - 1e-12:
+        raise ConfigError(f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1")
+    fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
+    n_spec = survey.area_deg2 * float(jnp.sum(fid["counts_per_deg2"]))
+    if config.f_bin >= survey.n_bins:
+        raise ConfigError(f"optimise f_bin = {config.f_bin}: the survey has {survey.n_bins} bins (0-{survey.n_bins - 1})")
+    if config.area_max_deg2 < survey.area_deg2:
+        raise ConfigError(f"optimise area_max_deg2 = {config.area_max_deg2!r}: smaller than the preset's "
+                          f"{survey.area_deg2} deg^2, so no design at r <= {config.m_fiducial} is allowed")
+    spacing = float(np.min(np.diff(survey.separations_mpc_h))) if len(survey.separations_mpc_h) > 1 else math.inf
+    if config.free_lp and config.lp_bounds_mpc_h[1] > spacing + 1e-9:
+        raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
+                          f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
+    kgrid, b0 = None, 0.0
+    if config.free_edges:
+        kgrid, b0 = _check_free_edges(survey, cosmo, numbers, config)
+    m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
+    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, kgrid, b0)
+
+
+def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
+    """Moving the bin edges needs nbar(z) and b(z) as functions of z: the DESI FDR dN/dz
+    table (nbar) and b = b0/D(z), which the preset uses; any other survey is refused."""
+    from jaxdipole.dipole.quadrature import make_kgrid
+
+    z = np.asarray(survey.z_edges)
+    if survey.n_bins < 2:
+        raise ConfigError("optimise free_edges: the survey needs at least two redshift bins")
+    if (z[-1] - z[0]) < survey.n_bins * config.min_width:
+        raise ConfigError(f"optimise min_width = {config.min_width}: {survey.n_bins} bins do not fit in z {z[0]}-{z[-1]}")
+    nbar_fdr = np.asarray(_fdr_counts(jnp.asarray(z))) / np.asarray(shell_volume_mpc3_h3(cosmo, z[:-1], z[1:], 1.0))
+    d, _ = growth(cosmo, jnp.asarray(0.5 * (z[1:] + z[:-1])))
+    b0 = np.asarray(survey.b) * np.asarray(d)
+    if not (np.allclose(nbar_fdr, survey.nbar_h3_mpc3, rtol=1e-8) and np.allclose(b0, b0[0], rtol=1e-8)):
+        raise ConfigError("optimise free_edges: needs a survey whose nbar comes from the DESI FDR dN/dz and whose "
+                          "b = b0 / D(z) (the desi-bgs-lsst-y1 preset), so that both follow moved bin edges")
+    return make_kgrid(), float(b0[0])
+
+
+def _fdr_counts(z_edges):
+    """Counts per deg^2 in each bin of the DESI FDR dN/dz (the preset's table)."""
+    from jaxdipole.galaxies.mock import FDR_DNDZ_PER_DEG2, FDR_Z_EDGES
+
+    return dndz_counts_per_deg2(z_edges, FDR_Z_EDGES, FDR_DNDZ_PER_DEG2)
+
+
+def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
+    """The m_lim at which counts per deg^2 equal ``target``: Newton on log counts, which
+    are close to linear in m_lim (converges to 1e-10 mag in a few steps)."""
+    z_edges = jnp.asarray(z_edges)
+
+    def log_counts(m):
+        return jnp.log(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, m)["counts_per_deg2"]))
+
+    step = jax.jit(jax.value_and_grad(log_counts))
+    m, target = float(m_start), math.log(target_per_deg2)
+    for _ in range(20):
+        val, slope = step(m)
+        dm = (float(val) - target) / float(slope)
+        m -= max(min(dm, 1.0), -1.0)  # at most a magnitude a step
+        if abs(dm) < 1e-10:
+            return m
+    raise ConfigError(f"optimise: no r-band limit gives {target_per_deg2:.4g} galaxies per deg^2 (last try {m:.3f})")
+
+
+def design_from_theta(theta, prob: Problem):
+    """(m_lim, l_p, z_edges) from the unconstrained variables: theta = [theta_m, (theta_l),
+    (phi_0..phi_{n-1})], the bin widths min_width + (span - n min_width) softmax(phi)."""
+    cfg = prob.config
+    m = prob.m_lo + (prob.m_hi - prob.m_lo) * jax.nn.sigmoid(theta[0])
+    i = 1
+    if cfg.free_lp:
+        lo, hi = cfg.lp_bounds_mpc_h
+        lp = lo + (hi - lo) * jax.nn.sigmoid(theta[i])
+        i += 1
+    else:
+        lp = jnp.asarray(prob.survey.l_p_mpc_h)
+    z = jnp.asarray(prob.survey.z_edges)
+    if cfg.free_edges:
+        n = prob.survey.n_bins
+        span = z[-1] - z[0]
+        widths = cfg.min_width + (span - n * cfg.min_width) * jax.nn.softmax(theta[i:i + n])
+        z = jnp.concatenate([z[:1], z[0] + jnp.cumsum(widths)[:-1], z[-1:]])
+    return m, lp, z
+
+
+def theta_from_design(m_lim, l_p, prob: Problem, z_edges=None) -> np.ndarray:
+    def logit(x):
+        return math.log(x / (1 - x))
+
+    cfg = prob.config
+    t = [logit((m_lim - prob.m_lo) / (prob.m_hi - prob.m_lo))]
+    if cfg.free_lp:
+        lo, hi = cfg.lp_bounds_mpc_h
+        t.append(logit((l_p - lo) / (hi - lo)))
+    if cfg.free_edges:
+        z = np.asarray(prob.survey.z_edges if z_edges is None else z_edges)
+        n = len(z) - 1
+        frac = (np.diff(z) - cfg.min_width) / ((z[-1] - z[0]) - n * cfg.min_width)
+        t.extend(np.log(frac) - np.log(frac).mean())
+    return np.asarray(t)
+
+
+def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers:
+    """The forecast's survey numbers for a magnitude limit, cell size and (with free_edges)
+    bin edges (module docstring). With moved edges: nbar = FDR counts / volume, b = b0/D,
+    sigma_kappa interpolated in z between the preset's bin centres, each times the galaxy
+    model's ratio at m_lim to r < 19.5 in the same bins, and f(z) from the cosmology."""
+    n = prob.numbers
+    if z_edges is None or not prob.config.free_edges:
+        st = selection.bin_statistics(prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim)
+        fid = prob.fid
+        nbar0, nbar_k0, b0, sk0, f = n.nbar_h3_mpc3, n.nbar_kappa_h3_mpc3, n.b, n.sigma_kappa, n.f
+    else:
+        st = selection.bin_statistics(prob.model, prob.cosmo, z_edges, m_lim)
+        fid = selection.bin_statistics(prob.model, prob.cosmo, z_edges, prob.config.m_fiducial)
+        z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
+        nbar0 = _fdr_counts(z_edges) / shell_volume_mpc3_h3(prob.cosmo, z_edges[:-1], z_edges[1:], 1.0)
+        nbar_k0 = nbar0
+        d, f = growth(prob.cosmo, z_mid)
+        b0 = prob.b0 / d
+        zp = jnp.asarray(prob.survey.z_mid)
+        sk0 = jnp.interp(z_mid, zp, jnp.asarray(prob.survey.sigma_kappa))
+    area = prob.n_spec / jnp.sum(st["counts_per_deg2"])
+    ratio = st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"]
+    return dataclasses.replace(
+        n,
+        nbar_h3_mpc3=nbar0 * ratio,
+        nbar_kappa_h3_mpc3=nbar_k0 * ratio,
+        b=b0 * st["bias_factor"] / fid["bias_factor"],
+        f=f,
+        sigma_kappa=sk0 * st["sigma_kappa_intrinsic"] / fid["sigma_kappa_intrinsic"],
+        area_deg2=area,
+        l_p_mpc_h=l_p,
+    )
+
+
+def objective_at_design(m_lim, l_p, prob: Problem, z_edges=None, with_area: bool = False):
+    """The quantity to minimise: -S/N (combined over bins), sigma(f)/f in bin ``f_bin``
+    (f_i and b_i free, Gaussian priors of b_prior_frac b_i), or sigma(gamma) (gamma and b_i
+    free). With free_edges and ``z_edges`` given, the k-integrals are rebuilt for those bins.
+    ``with_area``: return (objective, area_deg2), the area from the same survey numbers."""
+    nums = numbers_for_design(m_lim, l_p, prob, z_edges)
+    value = _objective(nums, prob, z_edges)
+    return (value, nums.area_deg2) if with_area else value
+
+
+def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
+    cfg = prob.config
+    integ, ci = prob.integ, prob.ci
+    if z_edges is None or not cfg.free_edges:
+        z_edges = jnp.asarray(prob.survey.z_edges)
+    else:
+        d = jnp.asarray(prob.survey.separations_mpc_h)
+        integ = integrals_from_cosmology(prob.cosmo, z_edges, d, prob.kgrid)
+        if ci is not None:
+            ci = integrate_clustering(make_kernels(prob.cosmo, z_edges, d, prob.kgrid), jl_tables(prob.kgrid.k_h_mpc, d))
+    if cfg.objective == "snr":
+        return -forecast_from_integrals(nums, integ, noise=cfg.noise).snr_all
+    n_bins = len(prob.survey.b)
+    if cfg.objective == "sigma_gamma":
+        names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b])
+    else:
+        names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
+    setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
+    fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
+    n_growth = len(names) - n_bins
+    prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
+    cov = jnp.linalg.inv(fisher + jnp.diag(prior))
+    if cfg.objective == "sigma_gamma":
+        return jnp.sqrt(cov[0, 0])
+    return jnp.sqrt(cov[cfg.f_bin, cfg.f_bin]) / nums.f[cfg.f_bin]
+
+
+def optimise(prob: Problem, theta0=None, on_step=None):
+    """Adam on theta from the preset's design (or ``theta0``). Returns (theta, history):
+    history rows are (step, objective, m_lim, area_deg2, l_p, z_edges...) before each update."""
+    cfg = prob.config
+    if theta0 is None:
+        theta0 = theta_from_design(cfg.m_fiducial, prob.survey.l_p_mpc_h, prob)
+
+    def loss(theta):
+        m, lp, z = design_from_theta(theta, prob)
+        return objective_at_design(m, lp, prob, z, with_area=True)
+
+    value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
+    # b2 = 0.9: a short memory of squared gradients, so Adam keeps its step size when the
+    # gradient in theta fades as a design approaches a bound through the sigmoid
+    opt = optax.adam(cfg.learning_rate, b2=0.9)
+    theta = jnp.asarray(theta0, dtype=jnp.float64)
+    state = opt.init(theta)
+    history = []
+    for step in range(cfg.steps + 1):
+        (val, area), grad = value_and_grad(theta)
+        m, lp, z = design_from_theta(theta, prob)
+        history.append((step, float(val), float(m), float(area), float(lp), *(float(x) for x in z)))
+        if on_step is not None:
+            on_step(history[-1])
+        if step == cfg.steps:
+            break
+        updates, state = opt.update(grad, state, theta)
+        theta = optax.apply_updates(theta, updates)
+    return np.asarray(theta), np.asarray(history)
+
+
+def grid_scan(prob: Problem, m_grid, lp_grid=None, edge_grid=None, batch_size: int = 8):
+    """The same objective on the product grid of m_grid x lp_grid x (edge_grid for every
+    inner edge), by vmap in equal batches (each point's galaxy model holds ~50 MB of
+    intermediates). Grid axes that are None stay at the survey's value. Points whose edges
+    are out of order or closer than min_width are NaN. Returns an array shaped
+    [n_m, (n_lp), (n_e, ... one axis per inner edge)]."""
+    survey = prob.survey
+    axes = [np.asarray(m_grid, dtype=float)]
+    axes.append(np.asarray([survey.l_p_mpc_h] if lp_grid is None else lp_grid, dtype=float))
+    n_inner = survey.n_bins - 1
+    edge_axes = [np.asarray(edge_grid, dtype=float)] * n_inner if edge_grid is not None else []
+    mesh = np.meshgrid(*axes, *edge_axes, indexing="ij")
+    flat = [g.ravel() for g in mesh]
+    z0 = np.asarray(survey.z_edges)
+    if edge_grid is not None:
+        inner = np.stack(flat[2:], axis=1)
+        edges = np.concatenate([np.full((len(inner), 1), z0[0]), inner, np.full((len(inner), 1), z0[-1])], axis=1)
+        ok = np.all(np.diff(edges, axis=1) >= prob.config.min_width - 1e-12, axis=1)
+    else:
+        edges = np.tile(z0, (len(flat[0]), 1))
+        ok = np.ones(len(flat[0]), dtype=bool)
+    m, lp, edges = flat[0][ok], flat[1][ok], edges[ok]
+    use_edges = edge_grid is not None
+    fun = jax.jit(jax.vmap(lambda a, b, z: objective_at_design(a, b, prob, z if use_edges else None)))
+    n = len(m)
+    pad = -n % batch_size  # equal batches: one trace
+    m, lp, edges = (np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]) for x in (m, lp, edges))
+    out = [np.asarray(fun(m[i:i + batch_size], lp[i:i + batch_size], edges[i:i + batch_size]))
+           for i in range(0, n + pad, batch_size)]
+    vals = np.full(len(ok), np.nan)
+    vals[ok] = np.concatenate(out)[:n]
+    shape = [len(axes[0])] + ([len(axes[1])] if lp_grid is not None else []) + [len(a) for a in edge_axes]
+    return vals.reshape(shape)

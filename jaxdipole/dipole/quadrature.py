@@ -1,0 +1,160 @@
+"""The k-quadrature and the spherical-Bessel kernel tables, as explicit inputs.
+
+Every k-integral of the forecast has the form int dk g(k) j1(k d) [j1(k d')], with g
+smooth and j1 oscillating with period 2 pi / d in k. The rule here is composite
+Gauss-Legendre: panels uniform in ln k below ``k_lin`` (where k d_max < ~3 and nothing
+oscillates) and panels of fixed width ``dk_panel`` in k above it, so that every panel
+holds at most about one period of j1(k d_max) and ``nodes_per_panel`` Gauss points
+integrate it to ~1e-10. The range [k_min, k_max] = [1e-5, 10] h/Mpc loses < 3e-5 of
+the signal integral and < 1e-6 of the Xi_1 and Xi_4 integrals.
+
+One integral is ultraviolet-sensitive: the diagonal of Xi_2, int dk k^2 P j1(kd)^2,
+whose integrand tends to P(k)/(2 d^2) (j1^2 -> cos^2(kd)/(kd)^2 averages to
+1/(2 k^2 d^2)), so a cut at 10 h/Mpc loses 2e-3 of it. The grid therefore carries
+``tail`` nodes, Gauss-Legendre in ln k on [k_max, k_tail_max], where the j1 j1 product
+is replaced by that oscillation average delta_dd' / (2 k^2 d^2); the off-diagonal
+remainder oscillates as cos(k (d - d')) and is below 1e-5. Tested against scipy
+quad to k = 60 h/Mpc.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole._pytree import pytree_dataclass
+
+
+@pytree_dataclass
+class KGrid:
+    """Quadrature nodes ``k_h_mpc`` and weights ``w`` for int dk (weights in h/Mpc)."""
+
+    k_h_mpc: jax.Array
+    w: jax.Array
+    k_tail_h_mpc: jax.Array
+    w_tail: jax.Array
+
+
+def make_kgrid(
+    k_min_h_mpc: float = 1e-5,
+    k_max_h_mpc: float = 10.0,
+    k_lin_h_mpc: float = 0.01,
+    n_log_panels: int = 24,
+    dk_panel_h_mpc: float = 0.02,
+    nodes_per_panel: int = 8,
+    k_tail_max_h_mpc: float = 1e3,
+    n_tail: int = 48,
+) -> KGrid:
+    """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk (see module docstring)."""
+    if not 0 < k_min_h_mpc < k_lin_h_mpc < k_max_h_mpc:
+        raise ValueError(
+            f"k-grid: need 0 < k_min ({k_min_h_mpc}) < k_lin ({k_lin_h_mpc}) < k_max ({k_max_h_mpc})"
+        )
+    x, wx = np.polynomial.legendre.leggauss(nodes_per_panel)
+    ks, ws = [], []
+    # Log panels: int dk g = int dlnk k g.
+    edges = np.linspace(np.log(k_min_h_mpc), np.log(k_lin_h_mpc), n_log_panels + 1)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        lnk = 0.5 * (hi - lo) * (x + 1) + lo
+        ks.append(np.exp(lnk))
+        ws.append(0.5 * (hi - lo) * wx * np.exp(lnk))
+    n_lin = int(np.ceil((k_max_h_mpc - k_lin_h_mpc) / dk_panel_h_mpc))
+    edges = np.linspace(k_lin_h_mpc, k_max_h_mpc, n_lin + 1)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        ks.append(0.5 * (hi - lo) * (x + 1) + lo)
+        ws.append(0.5 * (hi - lo) * wx)
+    if not k_tail_max_h_mpc > k_max_h_mpc:
+        raise ValueError(f"k-grid: need k_tail_max ({k_tail_max_h_mpc}) > k_max ({k_max_h_mpc})")
+    xt, wt = np.polynomial.legendre.leggauss(n_tail)
+    lo, hi = np.log(k_max_h_mpc), np.log(k_tail_max_h_mpc)
+    k_tail = np.exp(0.5 * (hi - lo) * (xt + 1) + lo)
+    return KGrid(
+        k_h_mpc=jnp.asarray(np.concatenate(ks)),
+        w=jnp.asarray(np.concatenate(ws)),
+        k_tail_h_mpc=jnp.asarray(k_tail),
+        w_tail=jnp.asarray(0.5 * (hi - lo) * wt * k_tail),
+    )
+
+
+def spherical_j1(x):
+    """j1(x) = sin x / x^2 - cos x / x, with its Taylor series below x = 1e-2."""
+    small = jnp.abs(x) < 1e-2
+    xs = jnp.where(small, 1.0, x)
+    exact = jnp.sin(xs) / xs**2 - jnp.cos(xs) / xs
+    x2 = x * x
+    series = x / 3.0 * (1.0 - x2 / 10.0 * (1.0 - x2 / 28.0))
+    return jnp.where(small, series, exact)
+
+
+_SHELL_X, _SHELL_W = np.polynomial.legendre.leggauss(8)
+
+
+def _shell_mean_j1(k, d_lo, d_hi):
+    """<j1(k s)> over the shell d_lo < s < d_hi with weight s^2.
+
+    Where the shell spans more than one radian (k (d_hi - d_lo) > 1) this uses
+    int x^2 j1(x) dx = -x sin x - 2 cos x; narrower, that difference cancels
+    catastrophically, and 8-point Gauss-Legendre over the shell is exact to ~1e-15.
+    """
+    prim = lambda x: -x * jnp.sin(x) - 2.0 * jnp.cos(x)  # noqa: E731
+    vol = (d_hi**3 - d_lo**3) / 3.0
+    wide = k * (d_hi - d_lo) > 1.0
+    ks = jnp.where(wide, k, 1.0)
+    exact = (prim(ks * d_hi) - prim(ks * d_lo)) / (ks**3 * vol)
+    s_nodes = d_lo[..., None] + 0.5 * (d_hi - d_lo)[..., None] * (_SHELL_X + 1.0)  # [n_d, 1, 8]
+    w_nodes = 0.5 * (d_hi - d_lo)[..., None] * _SHELL_W
+    narrow = jnp.sum(w_nodes * s_nodes**2 * spherical_j1(k[..., None] * s_nodes), axis=-1) / vol
+    return jnp.where(wide, exact, narrow)
+
+
+def j1_table(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):
+    """Table j1(k d) shaped [n_d, n_k].
+
+    With ``shell_width_mpc_h`` the kernel is averaged over each separation shell
+    [d - w/2, d + w/2] with the pair-count weight s^2, which is what a binned estimator
+    measures; without it j1 is taken at the bin centre (the paper's choice).
+    """
+    k = jnp.asarray(k_h_mpc, dtype=float)[None, :]
+    d = jnp.asarray(d_mpc_h, dtype=float)[:, None]
+    if shell_width_mpc_h is None:
+        return spherical_j1(k * d)
+    half = 0.5 * shell_width_mpc_h
+    return _shell_mean_j1(k, d - half, d + half)
+
+
+def _jl_series(ell: int, x, n_terms: int = 12):
+    """j_ell(x) = x^ell / (2 ell + 1)!! sum_n (-x^2/2)^n / (n! prod_{m=1}^n (2 ell + 2m + 1))."""
+    dfact = float(np.prod(np.arange(1, 2 * ell + 2, 2)))
+    term = jnp.ones_like(x)
+    total = term
+    for n in range(1, n_terms):
+        term = term * (-0.5 * x * x) / (n * (2 * ell + 2 * n + 1))
+        total = total + term
+    return x**ell / dfact * total
+
+
+def _jl_closed(ell: int, x):
+    s, c = jnp.sin(x), jnp.cos(x)
+    if ell == 0:
+        return s / x
+    if ell == 1:
+        return s / x**2 - c / x
+    if ell == 2:
+        return (3.0 / x**3 - 1.0 / x) * s - 3.0 * c / x**2
+    if ell == 4:
+        return (105.0 / x**5 - 45.0 / x**3 + 1.0 / x) * s + (-105.0 / x**4 + 10.0 / x**2) * c
+    raise ValueError(f"spherical Bessel order {ell}: only 0, 1, 2 and 4 are implemented")
+
+
+def spherical_jl(ell: int, x):
+    """Spherical Bessel j_ell(x) for ell in {0, 1, 2, 4}.
+
+    Closed form above x = 2 (ell = 4; 1 for lower orders), where its cancellation costs
+    < 1e-12; the 12-term Taylor series below, exact there to < 1e-15.
+    """
+    x = jnp.asarray(x, dtype=float)
+    cut = 2.0 if ell == 4 else 1.0
+    small = jnp.abs(x) < cut
+    xs = jnp.where(small, cut, x)
+    return jnp.where(small, _jl_series(ell, jnp.where(small, x, 0.0)), _jl_closed(ell, xs))

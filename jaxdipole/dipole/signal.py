@@ -1,0 +1,32 @@
+"""The Doppler magnification dipole xi_dip(d, z), paper Eq. (xi_dipole).
+
+Substituting the paper's Eqs. (G) and (Pk_relation) into Eqs. (lambda) and (nu), every
+factor of D, Omega_m and H0 cancels and (docs/physics.md section 1)
+
+    xi_dip(d) = (1/(2 pi^2)) (1 - 1/(calH r)) f calH (b + 3f/5) I_nu(d),
+    I_nu(d)   = int dk k P_m(k, z) j1(k d),
+
+the standard linear-theory result (velocity v = i f calH delta k/k^2, Kaiser term for
+Delta). The printed equations carry an extra (10/9)^2 from mixing a matter-era and a
+primordial potential normalisation; it is not applied (N = 1, see docs/physics.md).
+xi_dip < 0 for z < 0.5, where 1 - 1/(calH r) < 0.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.dipole.kernels import ForecastIntegrals
+from jaxdipole.survey import SurveyNumbers
+
+
+def doppler_prefactor(integ: ForecastIntegrals):
+    """1 - 1/(calH r) per bin (dimensionless; negative at low z)."""
+    return 1.0 - 1.0 / (integ.calH_h_mpc * integ.r_mpc_h)
+
+
+def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
+    """xi_dip(d) per bin, shape [n_bins, n_d] (dimensionless). Linear in b."""
+    amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc * (numbers.b + 0.6 * numbers.f)
+    return amp[:, None] * integ.i_nu / (2.0 * np.pi**2)

@@ -1,0 +1,249 @@
+"""Fisher matrices of the dipole and the clustering multipoles, by autodiff.
+
+For each redshift bin the data vector is the dipole xi_dip(d) (signal.py), the Kaiser
+multipoles xi_0, xi_2, xi_4 (multipoles.py), or both, with the Gaussian covariance C of
+covariance.py and multipoles.py, cross block included. With theta the free parameters,
+
+    F_ij = sum_bins  d_i x^T C^-1 d_j x      [+ (1/2) Tr(C^-1 d_i C C^-1 d_j C)]
+
+through jax.jacfwd of the jit-compiled model. The bracketed covariance term is optional
+and off by default: for a measured two-point function C scales as 1/V while that term
+does not, so it adds volume-independent information that a real likelihood of the
+estimator does not have (Carron 2013, A&A 551, A88).
+
+Parameters (names as used everywhere, bins numbered from 0):
+    f_i      growth rate in bin i (the default target), fiducial f(z) of the cosmology;
+    gamma    growth index, f_i = Omega_m(z_i)^gamma for every bin, fiducial 0.55;
+    b_i      linear bias in bin i (nuisance), fiducial the survey's b;
+    sigma8, Omega_c, Omega_b, h, n_s   the cosmology of the linear P_m(k) (and of calH, r
+             and the bin volumes); when none of f_i or gamma is free, f follows the cosmology.
+f_i and gamma exclude each other. A Gaussian prior of width sigma on any parameter adds
+1/sigma^2 to its diagonal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology, efunc, growth_rate
+from jaxdipole.dipole.covariance import covariance_terms
+from jaxdipole.dipole.pipeline import integrals_from_cosmology
+from jaxdipole.dipole.kernels import make_kernels
+from jaxdipole.fisher.multipoles import ClusteringIntegrals, cross_covariance, integrate_clustering, jl_tables, multipole_covariance, multipoles
+from jaxdipole.dipole.signal import doppler_prefactor, xi_dipole
+from jaxdipole.survey import SurveyNumbers
+
+COSMO_PARAMS = ("sigma8", "Omega_c", "Omega_b", "h", "n_s")
+PROBES = ("dipole", "clustering", "both")
+GAMMA_FIDUCIAL = 0.55
+
+
+class FisherError(ValueError):
+    """A Fisher matrix that cannot be inverted, or a bad parameter set."""
+
+
+def parameter_names(n_bins: int, growth: str = "f", bias: bool = True, cosmology=()) -> tuple[str, ...]:
+    """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then ``cosmology``."""
+    if growth not in ("f", "gamma"):
+        raise FisherError(f"growth parameterisation {growth!r}: must be 'f' or 'gamma'")
+    bad = [p for p in cosmology if p not in COSMO_PARAMS]
+    if bad:
+        raise FisherError(f"cosmological parameter(s) {bad}: must be among {', '.join(COSMO_PARAMS)}")
+    names = [f"f_{i}" for i in range(n_bins)] if growth == "f" else ["gamma"]
+    if bias:
+        names += [f"b_{i}" for i in range(n_bins)]
+    return tuple(names) + tuple(cosmology)
+
+
+def omega_m_z(cosmo: Cosmology, z):
+    """Omega_m(z) = Omega_m (1 + z)^3 / E(z)^2."""
+    return cosmo.Omega_m * (1.0 + z) ** 3 / efunc(cosmo, z) ** 2
+
+
+def check_names(names, n_bins: int) -> None:
+    allowed = {f"f_{i}" for i in range(n_bins)} | {f"b_{i}" for i in range(n_bins)} | {"gamma"} | set(COSMO_PARAMS)
+    bad = [n for n in names if n not in allowed]
+    if bad:
+        raise FisherError(f"parameter(s) {bad}: not among f_i, b_i (i < {n_bins}), gamma, {', '.join(COSMO_PARAMS)}")
+    if len(set(names)) != len(names):
+        raise FisherError(f"parameters {list(names)}: a name repeats")
+    if "gamma" in names and any(n.startswith("f_") for n in names):
+        raise FisherError("parameters: gamma and f_i both free; gamma fixes every f_i, choose one")
+
+
+def fiducial_values(names, cosmo: Cosmology, numbers: SurveyNumbers, z_mid) -> np.ndarray:
+    vals = []
+    for n in names:
+        if n == "gamma":
+            vals.append(GAMMA_FIDUCIAL)
+        elif n.startswith("f_"):
+            vals.append(float(numbers.f[int(n[2:])]))
+        elif n.startswith("b_"):
+            vals.append(float(numbers.b[int(n[2:])]))
+        else:
+            vals.append(float(getattr(cosmo, n)))
+    return np.array(vals)
+
+
+
+@dataclasses.dataclass(frozen=True)
+class FisherSetup:
+    """What the Fisher matrix is of (all static under jit).
+
+    names: free parameters; probe: 'dipole', 'clustering' or 'both'; noise: kappa noise
+    model; kappa_shot: add Xi_4; cross: keep the clustering-dipole cross-covariance;
+    cov_term: add (1/2) Tr(C^-1 dC C^-1 dC) (see module docstring).
+    """
+
+    names: tuple[str, ...]
+    probe: str = "both"
+    noise: str = "galaxy"
+    kappa_shot: bool = False
+    cross: bool = True
+    cov_term: bool = False
+
+    def __post_init__(self):
+        if self.probe not in PROBES:
+            raise FisherError(f"probe {self.probe!r}: must be one of {', '.join(PROBES)}")
+
+    @property
+    def varies_cosmology(self) -> bool:
+        return any(n in COSMO_PARAMS for n in self.names)
+
+
+def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, z_mid):
+    """The cosmology and survey numbers at parameter point ``theta``."""
+    vals = dict(zip(setup.names, theta))
+    n_bins = numbers.b.shape[0]
+    cosmo = dataclasses.replace(cosmo, **{p: vals[p] for p in COSMO_PARAMS if p in vals})
+    if "gamma" in vals:
+        f = omega_m_z(cosmo, z_mid) ** vals["gamma"]
+    elif any(n.startswith("f_") for n in setup.names) or not setup.varies_cosmology:
+        f = jnp.stack([vals.get(f"f_{i}", numbers.f[i]) for i in range(n_bins)])
+    else:
+        f = growth_rate(cosmo, z_mid)
+    b = jnp.stack([vals.get(f"b_{i}", numbers.b[i]) for i in range(n_bins)])
+    return cosmo, dataclasses.replace(numbers, b=b, f=f)
+
+
+def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, kgrid, jl):
+    """Data vector [n_bins, n_data] and covariance [n_bins, n_data, n_data] at ``theta``.
+
+    ``integ`` and ``ci`` are the k-integrals at the fiducial cosmology; when a cosmological
+    parameter is free they are rebuilt from the cosmology at ``theta`` (kgrid, jl: tables).
+    """
+    z_edges = jnp.asarray(z_edges)
+    z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
+    cosmo, nums = _apply(theta, setup, cosmo, numbers, z_mid)
+    if setup.varies_cosmology:
+        integ = integrals_from_cosmology(cosmo, z_edges, integ.d_mpc_h, kgrid)
+        ci = integrate_clustering(make_kernels(cosmo, z_edges, integ.d_mpc_h, kgrid), jl)
+    n_bins, n_d = integ.i_nu.shape
+    vol = integ.vol_per_deg2_mpc3_h3 * nums.area_deg2
+    b, f, nbar = nums.b, nums.f, nums.nbar_h3_mpc3
+    parts, blocks = [], None
+    if setup.probe in ("dipole", "both"):
+        parts.append(xi_dipole(nums, integ))
+        c_dip = covariance_terms(nums, integ, setup.noise).total(setup.kappa_shot)
+    if setup.probe in ("clustering", "both"):
+        parts.append(multipoles(b, f, ci).reshape(n_bins, 3 * n_d))
+        c_mp = multipole_covariance(b, f, nbar, vol, integ.d_mpc_h, nums.l_p_mpc_h, ci)
+        c_mp = c_mp.transpose(0, 1, 3, 2, 4).reshape(n_bins, 3 * n_d, 3 * n_d)
+    if setup.probe == "dipole":
+        blocks = c_dip
+    elif setup.probe == "clustering":
+        blocks = c_mp
+    else:
+        amp = doppler_prefactor(integ) * f * integ.calH_h_mpc
+        cx = cross_covariance(b, f, nbar, vol, amp, ci).reshape(n_bins, 3 * n_d, n_d)  # rows xi_l(d), cols xi_dip(d')
+        cx = cx if setup.cross else jnp.zeros_like(cx)
+        top = jnp.concatenate([c_dip, cx.transpose(0, 2, 1)], axis=2)
+        bottom = jnp.concatenate([cx, c_mp], axis=2)
+        blocks = jnp.concatenate([top, bottom], axis=1)
+    return jnp.concatenate(parts, axis=1), blocks
+
+
+@partial(jax.jit, static_argnames=("setup",))
+def fisher_per_bin(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, kgrid=None, jl=None):
+    """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
+    fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, kgrid, jl)  # noqa: E731
+    x, cov = fun(theta)
+    jac = jax.jacfwd(lambda t: fun(t)[0])(theta)  # [n_bins, n_data, n_par]
+    chol = jnp.linalg.cholesky(cov)
+    a = jax.scipy.linalg.solve_triangular(chol, jac, lower=True)
+    fisher = jnp.einsum("bip,biq->bpq", a, a)
+    if setup.cov_term:
+        dcov = jax.jacfwd(lambda t: fun(t)[1])(theta)  # [n_bins, n_data, n_data, n_par]
+        m = jnp.linalg.solve(cov[..., None, :, :], jnp.moveaxis(dcov, -1, 1))  # C^-1 dC_p
+        fisher = fisher + 0.5 * jnp.einsum("bpij,bqji->bpq", m, m)
+    return fisher
+
+
+def add_priors(fisher, names, priors: dict[str, float] | None):
+    """F + diag(1/sigma^2) for the parameters named in ``priors`` (others untouched)."""
+    if not priors:
+        return np.asarray(fisher)
+    f = np.array(fisher, dtype=float)
+    for name, sigma in priors.items():
+        if name not in names:
+            raise FisherError(f"prior on {name!r}: not a free parameter ({', '.join(names)})")
+        if not (np.isfinite(sigma) and sigma > 0):
+            raise FisherError(f"prior on {name!r}: width {sigma!r} must be finite and > 0")
+        i = names.index(name)
+        f[i, i] += 1.0 / sigma**2
+    return f
+
+
+@dataclasses.dataclass(frozen=True)
+class FisherErrors:
+    """Marginalised and conditional 1-sigma errors, the parameter covariance and correlation."""
+
+    names: tuple[str, ...]
+    marginal: np.ndarray
+    conditional: np.ndarray
+    covariance: np.ndarray
+    correlation: np.ndarray
+
+
+def invert_fisher(fisher, names, degeneracy_tol: float = 1e-10) -> FisherErrors:
+    """Errors from F, or a :class:`FisherError` naming the unconstrained combination.
+
+    F is scaled to unit diagonal first; an eigenvalue below ``degeneracy_tol`` times the
+    largest means a direction F cannot see (to double-precision rounding, ~1e-16).
+    """
+    f = np.asarray(fisher, dtype=float)
+    f = 0.5 * (f + f.T)
+    diag = np.diag(f)
+    if np.any(~np.isfinite(f)):
+        raise FisherError("Fisher matrix has non-finite entries: check the survey numbers")
+    zero = [n for n, v in zip(names, diag) if not v > 0]
+    if zero:
+        raise FisherError(f"no information on {', '.join(zero)}: these parameters do not change the data")
+    s = np.sqrt(diag)
+    fn = f / np.outer(s, s)
+    w, v = np.linalg.eigh(fn)
+    if w[0] < degeneracy_tol * w[-1]:
+        vec = v[:, 0] / np.max(np.abs(v[:, 0]))
+        combo = " ".join(f"{c:+.2f}*{n}" for c, n in zip(vec, names) if abs(c) > 0.05)
+        raise FisherError(
+            f"Fisher matrix is degenerate: the combination [{combo}] (each parameter in units of its conditional "
+            f"error) is unconstrained (eigenvalue ratio {w[0] / w[-1]:.1e}); fix a parameter, add a prior "
+            "(e.g. on b) or add the clustering multipoles"
+        )
+    cov = np.linalg.inv(fn) / np.outer(s, s)
+    marg = np.sqrt(np.diag(cov))
+    return FisherErrors(
+        names=tuple(names), marginal=marg, conditional=1.0 / s, covariance=cov, correlation=cov / np.outer(marg, marg)
+    )
+
+
+def clustering_integrals(cosmo, z_edges, d_mpc_h, kgrid):
+    """The multipole integrals at ``cosmo`` and the j_l table they used."""
+    kern = make_kernels(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), kgrid)
+    jl = jl_tables(kgrid.k_h_mpc, d_mpc_h)
+    return integrate_clustering(kern, jl), jl

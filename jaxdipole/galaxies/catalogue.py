@@ -1,0 +1,167 @@
+"""Galaxy catalogues for the size-noise stage: reading, cleaning, and the BGS Bright cut.
+
+A catalogue needs five columns, named here
+
+    z, mag_g, mag_r, mag_z (apparent AB magnitudes), r_half_arcsec (half-light radius),
+
+and a column mapping tells which of the file's columns they are. ``COSMODC2`` is the
+mapping for cosmoDC2 through GCRCatalogs' schema (``redshift``, the unlensed
+``mag_true_<band>_lsst``, and ``size_true``, the unlensed half-light radius of the major
+axis in arcsec), so a user with cosmoDC2 runs the stage on it unchanged.
+
+Formats by suffix: .csv (NumPy), .fits/.fit (astropy), .h5/.hdf5 (h5py, datasets at the
+top level), .parquet (pyarrow). The three binary readers are optional imports with a
+clear error. Rows with a missing or unphysical value are dropped and counted by reason
+(:func:`clean`); nothing is used silently.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole.survey import ConfigError
+
+COLUMNS = ("z", "mag_g", "mag_r", "mag_z", "r_half_arcsec")
+IDENTITY = {c: c for c in COLUMNS}
+COSMODC2 = {
+    "z": "redshift",
+    "mag_g": "mag_true_g_lsst",
+    "mag_r": "mag_true_r_lsst",
+    "mag_z": "mag_true_z_lsst",
+    "r_half_arcsec": "size_true",
+}
+MAPPINGS = {"identity": IDENTITY, "cosmodc2": COSMODC2}
+# BGS Bright (the paper, Section 3.1): r < 19.5, -1 < g - r < 4, -1 < r - z < 4
+BGS_BRIGHT = {"r_max": 19.5, "gr_range": (-1.0, 4.0), "rz_range": (-1.0, 4.0)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Catalogue:
+    """Galaxies as NumPy arrays of equal length (columns of ``COLUMNS``)."""
+
+    z: np.ndarray
+    mag_g: np.ndarray
+    mag_r: np.ndarray
+    mag_z: np.ndarray
+    r_half_arcsec: np.ndarray
+    source: str = ""
+
+    def __post_init__(self):
+        n = {c: np.shape(getattr(self, c)) for c in COLUMNS}
+        if len(set(n.values())) != 1 or len(next(iter(n.values()))) != 1:
+            raise ConfigError(f"catalogue {self.source!r}: columns must be 1-d and of equal length, got {n}")
+
+    def __len__(self) -> int:
+        return int(self.z.shape[0])
+
+    def has(self, column: str) -> bool:
+        """False for a band the catalogue does not carry (every value NaN, as the mock's z)."""
+        return not np.all(np.isnan(getattr(self, column)))
+
+    def take(self, mask) -> "Catalogue":
+        return Catalogue(**{c: getattr(self, c)[mask] for c in COLUMNS}, source=self.source)
+
+
+def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+        available = list(data.dtype.names or ())
+        get = lambda n: np.atleast_1d(data[n])  # noqa: E731
+    elif suffix in (".fits", ".fit"):
+        try:
+            from astropy.io import fits
+        except ImportError:
+            raise ConfigError(f"catalogue {path}: reading FITS needs astropy (pip install astropy)") from None
+        with fits.open(path) as hdul:
+            table = next((h.data for h in hdul if getattr(h, "columns", None) is not None), None)
+            if table is None:
+                raise ConfigError(f"catalogue {path}: no table HDU")
+            available = list(table.columns.names)
+            cols = {n: np.asarray(table[n], dtype=float) for n in names if n in available}
+        get = cols.__getitem__
+    elif suffix in (".h5", ".hdf5"):
+        try:
+            import h5py
+        except ImportError:
+            raise ConfigError(f"catalogue {path}: reading HDF5 needs h5py (pip install h5py)") from None
+        with h5py.File(path, "r") as f:
+            available = list(f.keys())
+            cols = {n: np.asarray(f[n], dtype=float) for n in names if n in available}
+        get = cols.__getitem__
+    elif suffix == ".parquet":
+        try:
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ConfigError(f"catalogue {path}: reading Parquet needs pyarrow (pip install pyarrow)") from None
+        table = pq.read_table(path)
+        available = list(table.column_names)
+        get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=float)  # noqa: E731
+    else:
+        raise ConfigError(f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)")
+    missing = [n for n in names if n not in available]
+    if missing:
+        raise ConfigError(f"catalogue {path}: column(s) {missing} not found; it has {available[:20]}")
+    return {n: get(n) for n in names}
+
+
+def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogue:
+    """Read ``path`` with a column ``mapping`` (ours -> the file's, or a name in MAPPINGS)."""
+    path = Path(path)
+    if isinstance(mapping, str):
+        if mapping not in MAPPINGS:
+            raise ConfigError(f"catalogue column mapping {mapping!r}: must be one of {', '.join(MAPPINGS)} or a dict")
+        mapping = MAPPINGS[mapping]
+    bad = sorted(set(COLUMNS) - set(mapping))
+    if bad:
+        raise ConfigError(f"catalogue column mapping: no entry for {bad}")
+    if not path.exists():
+        raise ConfigError(f"catalogue {path}: no such file")
+    cols = _read_columns(path, [mapping[c] for c in COLUMNS])
+    return Catalogue(**{c: cols[mapping[c]] for c in COLUMNS}, source=str(path))
+
+
+def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
+    """Drop rows with non-finite values, z <= 0, R <= 0 or magnitudes outside (0, 40).
+
+    A g or z band that is NaN in every row is taken as not provided (the built-in mock has
+    no z band) and is not checked; z, mag_r and r_half_arcsec are always required.
+
+    Returns the kept rows and the number dropped for each reason (a row is counted under
+    the first reason it meets, in the order listed).
+    """
+    present = [c for c in COLUMNS if c in ("z", "mag_r", "r_half_arcsec") or cat.has(c)]
+    mags = [c for c in ("mag_g", "mag_r", "mag_z") if c in present]
+    reasons = {
+        "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
+        "z <= 0": ~(cat.z > 0),
+        "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
+        "magnitude outside (0, 40)": ~np.all([(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0),
+    }
+    dropped, bad = {}, np.zeros(len(cat), dtype=bool)
+    for why, mask in reasons.items():
+        new = mask & ~bad
+        dropped[why] = int(new.sum())
+        bad |= mask
+    return cat.take(~bad), dropped
+
+
+def bgs_bright(cat: Catalogue, r_max=BGS_BRIGHT["r_max"], gr_range=BGS_BRIGHT["gr_range"], rz_range=BGS_BRIGHT["rz_range"]):
+    """Boolean mask of the paper's BGS Bright selection; a colour cut whose band the
+    catalogue does not carry (:meth:`Catalogue.has`) is not applied (see :func:`cuts_applied`)."""
+    mask = cat.mag_r < r_max
+    if cat.has("mag_g"):
+        gr = cat.mag_g - cat.mag_r
+        mask &= (gr > gr_range[0]) & (gr < gr_range[1])
+    if cat.has("mag_z"):
+        rz = cat.mag_r - cat.mag_z
+        mask &= (rz > rz_range[0]) & (rz < rz_range[1])
+    return mask
+
+
+def cuts_applied(cat: Catalogue) -> list[str]:
+    """Which BGS Bright cuts :func:`bgs_bright` applies to ``cat``."""
+    return ["r < 19.5"] + [c for c, band in (("-1 < g-r < 4", "mag_g"), ("-1 < r-z < 4", "mag_z")) if cat.has(band)]

@@ -1,0 +1,231 @@
+"""The BGS-like galaxy model in JAX: counts, bias and intrinsic size scatter as
+differentiable functions of the spectroscopic magnitude limit.
+
+One model, two users: ``mock.py`` draws the built-in catalogue from it (NumPy sampling),
+and ``optimise.py`` follows nbar(z), b(z) and sigma_kappa(z) through it as the magnitude
+limit changes. Every number is in ``data/bgs_mock.toml`` with its source:
+- the 0.1r-band luminosity function (Loveday et al. 2012 form, evolution P, Q);
+- the GAMA colour-magnitude model of Smith et al. (2017): a red sequence and a blue cloud
+  in 0.1(g - r), Gaussian at each (M, z), with a blue fraction f_blue(M, z);
+- the Smith et al. (2017) colour-dependent K-corrections (r and g), interpolated linearly
+  in rest colour between the tabulated colour bins, as their own code does;
+- sizes: red galaxies follow the cosmoDC2 bulge size relation, blue ones the disk
+  relation (Zhang & Yang 2017 form), each log-normal;
+- b/b* = 0.85 + 0.15 L/L* (Norberg et al. 2001).
+
+Magnitudes: absolute M are 0.1r, M - 5 log10 h; apparent r = M + DM(z) + K_r(z, colour).
+The selection r < m_lim is a logistic step of width ``STEP_MAG`` so that counts are smooth
+in m_lim. The bias this adds is second order in the width, (pi^2/6) STEP_MAG^2 N''/N:
+3e-4 of the counts where they grow like 10^(0.6 m), 4e-3 in the steep last bin at a bright
+limit (tests/test_selection.py checks it against a hard-step quadrature).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h, efunc, shell_volume_mpc3_h3
+
+C_KM_S = 299792.458
+STEP_MAG = 0.01  # width of the smoothed r < m_lim step, mag
+LN10 = math.log(10.0)
+
+
+def model_arrays(params: dict) -> dict:
+    """The TOML parameters as a pytree of float64 arrays (every leaf differentiable)."""
+    return jax.tree_util.tree_map(lambda v: jnp.asarray(v, dtype=jnp.float64), params,
+                                  is_leaf=lambda v: isinstance(v, list))
+
+
+# ------------------------------------------------------------------ magnitudes
+
+
+def k_correction(table, z, colour):
+    """Smith et al. (2017) K-correction to the 0.1 band at rest colour 0.1(g - r).
+
+    ``table`` rows: (A, B, C, D, E, median colour) per colour bin; K = A x^4 + B x^3 +
+    C x^2 + D x + E, x = z - 0.1, coefficients linear in colour between the bins' medians
+    (clipped outside), and continued linearly above z = 0.5 from its slope over 0.48-0.5,
+    as desihub/LSS smith_kcorr.py does.
+    """
+    med = table[:, 5]
+    c = jnp.clip(colour, med[0], med[-1])
+    coef = [jnp.interp(c, med, table[:, i]) for i in range(5)]
+
+    def poly(zz):
+        x = zz - 0.1
+        return coef[0] * x**4 + coef[1] * x**3 + coef[2] * x**2 + coef[3] * x + coef[4]
+
+    slope = (poly(0.5) - poly(0.48)) / 0.02
+    return jnp.where(z <= 0.5, poly(jnp.minimum(z, 0.5)), poly(0.48) + slope * (z - 0.48))
+
+
+def distance_modulus(cosmo: Cosmology, z):
+    """5 log10(D_L / (Mpc/h)) + 25, so that m - DM = M - 5 log10 h."""
+    chi = comoving_distance_mpc_h(cosmo, z)
+    return 5.0 * jnp.log10(chi * (1.0 + z)) + 25.0
+
+
+def dv_dz_deg2(cosmo: Cosmology, z):
+    """Comoving volume per unit z per deg^2, (Mpc/h)^3."""
+    chi = comoving_distance_mpc_h(cosmo, z)
+    return chi**2 * (C_KM_S / 100.0) / efunc(cosmo, z) * (math.pi / 180.0) ** 2
+
+
+def schechter(lf, m_abs, z):
+    """phi(M, z) in h^3 Mpc^-3 mag^-1, with M*(z) = M* - Q (z - z_ref) and
+    phi*(z) = phi* 10^(0.4 P (z - z_ref)) (Loveday et al. 2012)."""
+    m_star = lf["m_star"] - lf["Q"] * (z - lf["z_ref"])
+    phi_star = 10 ** lf["log10_phi_star_h3_mpc3"] * 10 ** (0.4 * lf["P"] * (z - lf["z_ref"]))
+    x = 10 ** (0.4 * (m_star - m_abs))
+    return 0.4 * LN10 * phi_star * x ** (lf["alpha"] + 1) * jnp.exp(-x)
+
+
+def l_over_lstar(lf, m_abs, z):
+    return 10 ** (0.4 * (lf["m_star"] - lf["Q"] * (z - lf["z_ref"]) - m_abs))
+
+
+# ------------------------------------------------------------------ colours (Smith et al. 2017)
+
+
+def _dz(z):
+    return jnp.clip(z, 0.0, 0.4) - 0.1
+
+
+def red_sequence(col, m_abs, z):
+    """(mean, rms) of 0.1(g - r) on the red sequence."""
+    up = z > 0.1
+    mean = col["red_mean"][0] + col["red_mean"][1] * (m_abs + 20) + jnp.where(up, col["red_mean"][2] * _dz(z), 0.0)
+    x = z - 0.1
+    rms = col["red_rms"][0] + col["red_rms"][1] * (m_abs + 20) + jnp.where(up, (col["red_rms"][2] + col["red_rms"][3] * x) * x, 0.0)
+    return mean, rms
+
+
+def blue_cloud(col, m_abs, z):
+    """(mean, rms) of 0.1(g - r) in the blue cloud (a smooth maximum of two lines in M)."""
+    up = z > 0.1
+    bright = col["blue_mean_bright"][0] + col["blue_mean_bright"][1] * (m_abs + 20)
+    faint = col["blue_mean_faint"][0] + col["blue_mean_faint"][1] * (m_abs + 16)
+    mean = jnp.logaddexp(9 * LN10 * bright, 9 * LN10 * faint) / (9 * LN10)
+    mean = mean + jnp.where(up, col["blue_mean_z"] * _dz(z), 0.0)
+    rms = jnp.clip(col["blue_rms"][0] + col["blue_rms"][1] * (m_abs + 20), 0.0, col["blue_rms"][2])
+    rms = rms + jnp.where(up, col["blue_rms"][3] * (z - 0.1), 0.0)
+    return mean, rms
+
+
+def fraction_blue(col, m_abs, z):
+    fb = col["f_blue"][0] * m_abs + jnp.clip(col["f_blue"][1] + (col["f_blue"][2] + col["f_blue"][3] * (z - 0.1)) * (z - 0.1),
+                                             col["f_blue"][4], col["f_blue"][5])
+    skibba = col["f_blue_skibba"][0] + col["f_blue_skibba"][1] * (m_abs + 20)
+    return jnp.clip(jnp.maximum(fb, skibba), 0.0, 1.0)
+
+
+# ------------------------------------------------------------------ selected population on a grid
+
+
+def _hermite(n_u):
+    u, w = np.polynomial.hermite_e.hermegauss(n_u)
+    return jnp.asarray(u), jnp.asarray(w / w.sum())
+
+
+def selected_density(p, cosmo: Cosmology, z, m_abs, m_lim, n_u: int = 24):
+    """n(M, z, population) of galaxies with r < m_lim, h^3 Mpc^-3 mag^-1.
+
+    z: [n_z]; m_abs: [n_m]; returns (red, blue) each [n_z, n_m]: phi(M, z) times the
+    population's fraction times the probability over its colour Gaussian (Gauss-Hermite,
+    ``n_u`` nodes) that K_r(z, colour) keeps r below the limit.
+    """
+    u, w = _hermite(n_u)
+    zz, mm = z[:, None, None], m_abs[None, :, None]
+    dm = distance_modulus(cosmo, z)[:, None, None]
+    phi = schechter(p["luminosity_function"], m_abs[None, :], z[:, None])
+    fb = fraction_blue(p["colours"], m_abs[None, :], z[:, None])
+    out = []
+    for pop, frac in ((red_sequence, 1.0 - fb), (blue_cloud, fb)):
+        mean, rms = pop(p["colours"], mm, zz)
+        colour = mean + rms * u
+        r = mm + dm + k_correction(p["k_correction"]["r"], zz, colour)
+        keep = jnp.sum(w * jax.nn.sigmoid((m_lim - r) / STEP_MAG), axis=-1)
+        out.append(phi * frac * keep)
+    return tuple(out)
+
+
+def magnitude_grid(p, n_m: int = 1600):
+    s = p["sample"]
+    return jnp.linspace(s["m_bright"], s["m_faint"], n_m)
+
+
+def _gl(z_edges, n_per_bin):
+    x, w = np.polynomial.legendre.leggauss(n_per_bin)
+    lo, hi = z_edges[:-1, None], z_edges[1:, None]
+    return 0.5 * (hi - lo) * x + 0.5 * (hi + lo), 0.5 * (hi - lo) * w  # [n_bins, n_per_bin]
+
+
+@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u"))
+def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m: int = 1600, n_u: int = 24):
+    """Per redshift bin, for galaxies with r < m_lim: counts per deg^2, number density
+    (h/Mpc)^3, mean Norberg bias factor b/b*, and the intrinsic size scatter.
+
+    The bias factor and the size scatter are count-weighted over (M, z, population).
+    sigma_kappa,intrinsic follows the paper's cells: at each (M, z) the red/blue mixture
+    of two log-normals has mean sum_i f_i R_i e^(s_i^2/2) and second moment
+    sum_i f_i R_i^2 e^(2 s_i^2); its (std/mean)^2 is averaged with the counts as weights
+    and square-rooted (sizes.py does the same over a catalogue's (m_r, z) cells).
+    Returns a dict of [n_bins] arrays.
+    """
+    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
+    zn, wz = _gl(z_edges, n_per_bin)
+    m_abs = magnitude_grid(p, n_m)
+    dmag = m_abs[1] - m_abs[0]
+    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)  # trapezoid
+    flat = zn.reshape(-1)
+    red, blue = selected_density(p, cosmo, flat, m_abs, m_lim, n_u)
+    dens = red + blue
+    dv = dv_dz_deg2(cosmo, flat)[:, None]
+    w = (wz.reshape(-1)[:, None] * dv * wm[None, :]).reshape(zn.shape + (n_m,))
+    dens_b = dens.reshape(zn.shape + (n_m,))
+    counts = jnp.sum(w * dens_b, axis=(1, 2))
+    vol = shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0)
+    lf = p["luminosity_function"]
+    bias_pt = p["bias"]["a"] + p["bias"]["b"] * l_over_lstar(lf, m_abs[None, :], flat[:, None])
+    # densities far out in the LF's tails underflow; 1e-100 keeps 1/dens^2 finite for autodiff
+    ok = dens > 1e-100
+    f_red = jnp.where(ok, red / jnp.where(ok, dens, 1.0), 0.0)
+    s2 = _mixture_ratio2(p, cosmo, flat, m_abs, f_red)
+
+    def mean_of(q):
+        return jnp.sum(w * dens_b * q.reshape(dens_b.shape), axis=(1, 2)) / counts
+
+    return {"counts_per_deg2": counts, "nbar_h3_mpc3": counts / vol, "bias_factor": mean_of(bias_pt),
+            "sigma_kappa_intrinsic": jnp.sqrt(mean_of(s2)), "red_fraction": mean_of(f_red)}
+
+
+def median_size_kpc(size, m_rest_true_h, z):
+    """Zhang & Yang (2017) median half-light radius (cosmoDC2 form), physical kpc."""
+    lum = 10 ** (-0.4 * (m_rest_true_h - size["m0"]))
+    r = size["gamma_kpc"] * lum ** size["alpha"] * (1 + lum) ** (size["beta"] - size["alpha"])
+    return r / (1 + 1 / (1 + jnp.exp(-4 * (z - 1))))
+
+
+def rest_frame_m0r(p, cosmo: Cosmology, m_abs, colour):
+    """0.1r, h = 1 absolute magnitude -> rest-frame 0.0r in true-h units (the size model's)."""
+    return m_abs + 5 * jnp.log10(cosmo.h) + k_correction(p["k_correction"]["r"], 0.0, colour)
+
+
+def _mixture_ratio2(p, cosmo, z, m_abs, f_red):
+    """(std R / mean R)^2 of the red (bulge) / blue (disk) log-normal mixture at (M, z)."""
+    zz, mm = z[:, None], m_abs[None, :]
+    moments = []
+    for pop, size in ((red_sequence, p["sizes"]["bulge"]), (blue_cloud, p["sizes"]["disk"])):
+        mean_c, _ = pop(p["colours"], mm, zz)
+        r_med = median_size_kpc(size, rest_frame_m0r(p, cosmo, mm, mean_c), zz)
+        s = size["scatter_dex"] * LN10
+        moments.append((r_med * jnp.exp(0.5 * s**2), r_med**2 * jnp.exp(2 * s**2)))
+    m1 = f_red * moments[0][0] + (1 - f_red) * moments[1][0]
+    m2 = f_red * moments[0][1] + (1 - f_red) * moments[1][1]
+    return m2 / m1**2 - 1.0

@@ -1,0 +1,290 @@
+"""`jaxdipole sizes`: the size-noise stage end to end, resumable and parallel.
+
+1. Read the catalogue, drop bad rows (counted), apply the BGS Bright cut and the redshift
+   range; sigma_kappa,intrinsic per bin from all selected galaxies (sizes.py).
+2. Draw n galaxies at random (seeded) from the selection; galaxy i of the draw gets the
+   noise seed seed_i = SeedSequence([seed, catalogue row]).generate_state(1)[0], so its
+   stamp and its measurement depend on nothing else.
+3. Simulate and measure them in chunks over worker processes, or a Dask cluster (each
+   worker builds the PSF and the HSM table once); the parent writes each finished chunk atomically (temporary file, then
+   rename) with the stamps if asked. On restart, rows already on disk are skipped, so a
+   killed run loses at most the chunks in flight and never repeats a galaxy. Results do
+   not depend on the number of workers or the chunk size (tested).
+4. Per bin: sigma_kappa,measured, b_kappa, failures, sigma_kappa,total; written as
+   ``sigma_kappa.json``, which ``jaxdipole forecast --sigma-kappa`` reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole._io import indices_on_disk, write_atomic
+from jaxdipole.galaxies.catalogue import bgs_bright, clean, cuts_applied, read_catalogue
+from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
+from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
+
+RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
+
+
+@dataclasses.dataclass(frozen=True)
+class SizesConfig:
+    catalogue: str = "mock"  # a file, or "mock" for the built-in BGS-like mock (mock.py)
+    columns: str = "identity"
+    n_galaxies: int = 10_000
+    measurer: str = "jaxfit"
+    z_edges: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
+    seed: int = 0
+    chunk: int = 50
+    sersic_n: float = 1.5
+    keep_stamps: bool = True
+    mag_cell: float = 0.1
+    z_cell: float = 0.01
+    galight_cutout: float = 0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
+    galight_mode: str = "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
+
+    def __post_init__(self):
+        if self.measurer not in MEASURERS:
+            raise ValueError(f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}")
+        if not (isinstance(self.n_galaxies, (int, np.integer)) and self.n_galaxies >= 1):
+            raise ValueError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
+        if not (isinstance(self.chunk, (int, np.integer)) and self.chunk >= 1):
+            raise ValueError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
+        if not 0 < self.galight_cutout <= 1:
+            raise ValueError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
+        if self.galight_mode not in GALIGHT_MODES:
+            raise ValueError(f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
+        for name in ("mag_cell", "z_cell"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
+        z = np.asarray(self.z_edges, dtype=float)
+        if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] < 0:
+            raise ValueError(f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two")
+
+    def identity(self) -> dict:
+        """What a resumed run must share with the run on disk (not chunk, not keep_stamps)."""
+        d = dataclasses.asdict(self)
+        d.pop("chunk")
+        d.pop("keep_stamps")
+        if self.measurer != "galight":
+            d.pop("galight_cutout")  # no effect on other measurers: older runs resume
+            d.pop("galight_mode")
+        d["z_edges"] = list(self.z_edges)
+        return d
+
+
+def select(config: SizesConfig):
+    """(selected catalogue, dropped counts, number failing the cut, rows drawn for imaging,
+    the cuts applied)."""
+    if config.catalogue == "mock":
+        from jaxdipole.galaxies.mock import bgs_mock
+
+        raw = bgs_mock(seed=config.seed)
+    else:
+        raw = read_catalogue(config.catalogue, config.columns)
+    cat, dropped = clean(raw)
+    z = np.asarray(config.z_edges)
+    mask = bgs_bright(cat) & (cat.z >= z[0]) & (cat.z < z[-1])
+    sel = cat.take(mask)
+    if len(sel) == 0:
+        raise ValueError(f"catalogue {config.catalogue}: no galaxy passes the BGS Bright cut in z {z[0]}-{z[-1]}")
+    rng = np.random.default_rng(config.seed)
+    n = min(config.n_galaxies, len(sel))
+    rows = np.sort(rng.choice(len(sel), size=n, replace=False))
+    return sel, dropped, int((~mask).sum()), rows, cuts_applied(cat)
+
+
+def galaxy_seed(seed: int, row: int) -> int:
+    return int(np.random.SeedSequence([int(seed), int(row)]).generate_state(1)[0])
+
+
+_WORKER = {}
+
+
+def _init_worker(sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
+    # one PSF (and one HSM table) per process, shared by every galaxy it handles
+    imaging = make_imaging(LsstY1(sersic_n=sersic_n))
+    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer in ("hsm", "jaxfit") else None,
+                   measurer=measurer, galight=galight, fit_tables={}, key=(sersic_n, measurer, galight))
+
+
+def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
+    """:func:`_measure_chunk` on a Dask worker, which has no initializer: set up once."""
+    if _WORKER.get("key") != (sersic_n, measurer, galight):
+        _init_worker(sersic_n, measurer, galight)
+    return _measure_chunk(task)
+
+
+def _measure_chunk(task):
+    """Simulate and measure one chunk: task = (rows, z, mag_r, r_true, seeds, keep)."""
+    rows, z, mag, r_true, seeds, keep = task
+    imaging, calib, measurer = _WORKER["imaging"], _WORKER["calib"], _WORKER["measurer"]
+    r_meas, ok, reasons, stamps = [], [], [], {}
+    for row, m, r, s in zip(rows, mag, r_true, seeds):
+        st = simulate_stamp(float(r), float(m), int(s), imaging)
+        if measurer == "hsm":
+            res = measure_hsm(st.image, imaging, calib)
+        elif measurer == "jaxfit":
+            res = measure_jaxfit(st.image, st.rms, imaging, calib, _WORKER["fit_tables"])
+        else:
+            np.random.seed(int(s) % 2**32)  # galight's PSO draws from NumPy's global generator
+            cutout, mode = _WORKER["galight"]
+            res = measure_galight(st.image, st.rms, imaging, cutout_frac=cutout, mode=mode)
+        r_meas.append(res.r_half_arcsec)
+        ok.append(res.ok)
+        reasons.append(res.reason)
+        if keep:
+            stamps[f"image_{row}"] = st.image.astype(np.float32)
+            stamps[f"rms_{row}"] = st.rms.astype(np.float32)
+    return {"row": np.asarray(rows), "z": np.asarray(z), "mag_r": np.asarray(mag), "r_true_arcsec": np.asarray(r_true),
+            "r_meas_arcsec": np.asarray(r_meas, dtype=float), "ok": np.asarray(ok, dtype=bool), "seed": np.asarray(seeds),
+            "reason": np.asarray(reasons, dtype=str)}, stamps
+
+
+def done_rows(folder: Path) -> set[int]:
+    return indices_on_disk(folder, "galaxies_*.npz", "row", "galaxies")
+
+
+def load_results(folder: Path) -> dict[str, np.ndarray]:
+    parts = []
+    for p in sorted(folder.glob("galaxies_*.npz")):
+        with np.load(p) as f:
+            parts.append({k: f[k] for k in RESULT_FIELDS + ("reason",)})
+    if not parts:
+        return {k: np.array([]) for k in RESULT_FIELDS + ("reason",)}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    order = np.argsort(out["row"])
+    return {k: v[order] for k, v in out.items()}
+
+
+def _galight_options(config: SizesConfig) -> tuple:
+    return (config.galight_cutout, config.galight_mode)
+
+
+def galight_mode_of(out) -> str:
+    """The galight mode of the run in folder ``out`` (runs made before modes existed: 'paper')."""
+    return json.loads((Path(out) / "sizes_config.json").read_text()).get("galight_mode", "paper")
+
+
+def _dask_results(scheduler: str, tasks, config: SizesConfig):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ImportError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
+    client = Client(scheduler)
+    try:
+        futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer,
+                              galight=_galight_options(config), pure=False)
+        for fut in as_completed(futures):  # written as they finish, in any order
+            yield fut.result()
+    finally:
+        client.close()
+
+
+def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None, scheduler: str | None = None,
+              figures: bool = False) -> dict:
+    """Run (or resume) the stage into folder ``out``; returns and writes the summary.
+
+    Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
+    (an address such as tcp://host:8786) for catalogues too big for one machine.
+    """
+    require_galsim()  # before any work, and before workers are spawned
+    sel, dropped, n_cut, rows, cuts = select(config)  # input errors before anything is written
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = out / "sizes_config.json"
+    if manifest.exists() and json.loads(manifest.read_text()) != config.identity():
+        old = json.loads(manifest.read_text())
+        diff = [k for k in config.identity() if old.get(k) != config.identity()[k]]
+        raise ValueError(f"{out} holds a sizes run with different settings ({', '.join(diff)}); use another --out")
+    manifest.write_text(json.dumps(config.identity(), indent=1))
+
+    mag_edges = np.arange(np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell, sel.mag_r.max() + config.mag_cell,
+                          config.mag_cell)
+    z_fine = np.round(np.arange(config.z_edges[0], config.z_edges[-1] + 1e-9, config.z_cell), 10)
+    intrinsic = intrinsic_scatter(sel, config.z_edges, mag_edges=mag_edges, z_fine_edges=z_fine)
+    done = done_rows(out)
+    todo = np.array([r for r in rows if int(r) not in done], dtype=int)
+    tasks = [
+        (t, sel.z[t], sel.mag_r[t], sel.r_half_arcsec[t], [galaxy_seed(config.seed, r) for r in t], config.keep_stamps)
+        for t in (todo[i : i + config.chunk] for i in range(0, len(todo), config.chunk))
+    ]
+    step = None if progress_factory is None else progress_factory(len(rows), len(rows) - len(todo))
+    workers = max(1, min(workers or os.cpu_count() or 1, max(1, len(tasks))))
+    if tasks:
+        if scheduler:
+            results = _dask_results(scheduler, tasks, config)
+            workers = 1  # nothing local to shut down
+        elif workers == 1:
+            _init_worker(config.sersic_n, config.measurer, _galight_options(config))
+            results = map(_measure_chunk, tasks)
+        else:
+            # spawn, not fork: the parent has started JAX's threads, which a forked child must not inherit
+            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
+                                       initargs=(config.sersic_n, config.measurer, _galight_options(config)))
+            results = pool.map(_measure_chunk, tasks)
+        try:
+            for arrays, stamps in results:
+                first, last = int(arrays["row"][0]), int(arrays["row"][-1])
+                if stamps:
+                    write_atomic(out / f"stamps_{first:08d}_{last:08d}.npz", stamps)
+                write_atomic(out / f"galaxies_{first:08d}_{last:08d}.npz", arrays)
+                if step is not None:
+                    step(len(arrays["row"]))
+        finally:
+            if workers > 1:
+                pool.shutdown(cancel_futures=True)
+    if config.keep_stamps and not (out / "psf.npy").exists():
+        np.save(out / "psf.npy", make_imaging(LsstY1(sersic_n=config.sersic_n)).psf_image)
+    res = load_results(out)
+    summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
+    summary["cuts_applied"] = cuts
+    (out / "sigma_kappa.json").write_text(json.dumps(summary, indent=1))
+    if figures:
+        from jaxdipole.sizes.plots import write_sizes_figures
+
+        summary["figures"] = [str(p) for p in write_sizes_figures(out, sel, intrinsic, res, config.z_edges)]
+    return summary
+
+
+def summarise(config, res, intrinsic, dropped, n_cut, n_selected) -> dict:
+    rows = measured_scatter(res["z"], res["r_true_arcsec"], res["r_meas_arcsec"], res["ok"].astype(bool), config.z_edges)
+    bins = []
+    for i, (n, failed, sig_m, bias) in enumerate(rows):
+        sig_i = float(intrinsic.sigma_ratio[i])
+        bins.append({
+            "z_lo": config.z_edges[i], "z_hi": config.z_edges[i + 1], "n_obj": n, "n_failed": failed,
+            "sigma_kappa_measured": sig_m, "sigma_kappa_intrinsic": sig_i,
+            "sigma_kappa_intrinsic_lnR": float(intrinsic.sigma_lnr[i]),
+            "sigma_kappa_total": math.sqrt(sig_i**2 + sig_m**2) if math.isfinite(sig_m) else float("nan"),
+            "b_kappa_arcsec": bias, "n_intrinsic": int(intrinsic.n_galaxies[i]),
+        })
+    return {"config": config.identity(), "dropped_rows": dropped, "failed_bgs_cut_or_z": n_cut,
+            "n_selected": n_selected, "n_measured": int(len(res["row"])), "z_edges": list(config.z_edges), "bins": bins}
+
+
+def read_sigma_kappa(path, z_edges) -> np.ndarray:
+    """sigma_kappa,total per bin from a sigma_kappa.json, checked against ``z_edges``."""
+    from jaxdipole.survey import ConfigError
+
+    try:
+        data = json.loads(Path(path).read_text())
+        file_edges = [float(x) for x in data["z_edges"]]
+        sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
+    except FileNotFoundError:
+        raise ConfigError(f"option '--sigma-kappa': {path}: no such file") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"option '--sigma-kappa': {path}: not a sigma_kappa.json from jaxdipole sizes ({exc})") from None
+    if not np.allclose(file_edges, z_edges):
+        raise ConfigError(f"option '--sigma-kappa': {path} has z_edges {file_edges}, the survey {list(z_edges)}")
+    if not np.all(np.isfinite(sig) & (sig > 0)):
+        raise ConfigError(f"option '--sigma-kappa': {path}: sigma_kappa_total {sig.tolist()} must be finite and > 0")
+    return sig
