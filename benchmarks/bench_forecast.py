@@ -107,7 +107,8 @@ def main(argv=None):
     cosmo = jd.PLANCK18_PAPER
     survey = load_preset("desi-bgs-lsst-y1", cosmo)
     kg = make_kgrid()
-    _, numbers, integ = forecast(survey, cosmo, noise="cell")  # timings do not depend on the model
+    _fc = forecast(survey, cosmo, noise="cell")  # timings do not depend on the model
+    _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
     kern = jax.jit(make_kernels)(cosmo, z, d, kg)
 

@@ -49,7 +49,8 @@ def main(argv=None):
     from jaxdipole.dipole.pipeline import forecast
 
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in cfg.separations_mpc_h))
-    _, numbers, integ = forecast(sv, cosmo)
+    _fc = forecast(sv, cosmo)
+    _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     params = case_params(survey, numbers, integ, 0)
     box = cfg.box
     lp = make_lattice_power(cosmo, box, float(survey.z_mid[0]))

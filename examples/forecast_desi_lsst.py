@@ -26,12 +26,14 @@ def main(outdir="example_out"):
     survey = load_preset("desi-bgs-lsst-y1", cosmo)
     paper = PAPER_SNR[survey.name]
     for noise in ("cell", "galaxy"):
-        result, numbers, integ = forecast(survey, cosmo, noise=noise)
+        _fc = forecast(survey, cosmo, noise=noise)
+        result, numbers, integ = _fc.result, _fc.numbers, _fc.integ
         print(f"{noise:>6}: S/N per bin", [round(float(s), 2) for s in result.snr_bins], "paper", list(paper))
     # Same cosmology, a survey twice the overlap area: only the numbers change, no retrace.
     bigger = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), integ, noise="galaxy")
     print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
-    result, numbers, integ = forecast(survey, cosmo)  # the galaxy model, as jaxdipole forecast
+    _fc = forecast(survey, cosmo)  # the galaxy model, as jaxdipole forecast
+    result, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     pathlib.Path(outdir).mkdir(parents=True, exist_ok=True)
     paths = write_forecast_figures(outdir, np.asarray(integ.d_mpc_h), result, survey.z_edges)
     print("figures:", ", ".join(map(str, paths)))

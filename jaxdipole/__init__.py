@@ -1,10 +1,20 @@
-"""jaxdipole: JAX-differentiable forecasts of the Doppler magnification dipole."""
+"""jaxdipole: JAX-differentiable forecasts of the Doppler magnification dipole.
+
+    import jaxdipole as jd
+    res = jd.forecast(jd.load_preset("desi-bgs-lsst-y1"))   # a Forecast: S/N, signal, covariance
+
+Stages (subpackages): ``dipole`` (signal, covariance, S/N), ``fisher``, ``design``
+(survey optimisation), ``galaxies`` (the galaxy model and mock), ``sizes`` (the
+size-noise stage), ``validation`` (the simulation check). Importing the package sets
+``jax_enable_x64`` and nothing else (no matplotlib backend, no caches).
+"""
 
 import jax
 
 # float64 everywhere: the covariance spans ~8 decades and FD gradient checks need it.
 jax.config.update("jax_enable_x64", True)
 
+from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL  # noqa: E402
 from jaxdipole.cosmology import (  # noqa: E402
     PLANCK18_PAPER,
     Cosmology,
@@ -15,35 +25,82 @@ from jaxdipole.cosmology import (  # noqa: E402
     growth_rate,
     shell_volume_mpc3_h3,
 )
-from jaxdipole.validation.estimator import SeparationBins, dipole_estimator, grid_catalogue, make_separation_bins  # noqa: E402
-from jaxdipole.validation.lattice import lattice_covariance, lattice_mean, lattice_spectra  # noqa: E402
+from jaxdipole.design.optimise import OptimiseConfig  # noqa: E402
+from jaxdipole.design.run import run_optimise  # noqa: E402
+from jaxdipole.dipole.pipeline import (  # noqa: E402
+    Forecast,
+    ForecastResult,
+    forecast,
+    forecast_from_cosmology,
+    forecast_from_integrals,
+    run_prepared,
+)
+from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, prepare  # noqa: E402
+from jaxdipole.errors import (  # noqa: E402
+    ConfigError,
+    FisherError,
+    JaxdipoleError,
+    MissingDependencyError,
+    RunStateError,
+)
+from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names  # noqa: E402
+from jaxdipole.fisher.run import run_fisher  # noqa: E402
 from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
-from jaxdipole.validation.simulate import Box, FieldParams, cell_noise, galaxy_noise, gaussian_fields, make_lattice_power  # noqa: E402
+from jaxdipole.survey import PRESETS, Survey, SurveyNumbers, load_config, load_preset, survey_from_dict  # noqa: E402
+from jaxdipole.validation.estimator import (  # noqa: E402
+    SeparationBins,
+    dipole_estimator,
+    grid_catalogue,
+    make_separation_bins,
+)
+from jaxdipole.validation.simulate import Box  # noqa: E402
 
 __all__ = [
+    "FULL_SKY_DEG2",
+    "GAMMA_FIDUCIAL",
     "PLANCK18_PAPER",
+    "PRESETS",
     "Box",
+    "ConfigError",
     "Cosmology",
-    "FieldParams",
+    "FisherError",
+    "FisherSetup",
+    "Forecast",
+    "ForecastOptions",
+    "ForecastResult",
+    "JaxdipoleError",
+    "MissingDependencyError",
+    "OptimiseConfig",
     "PowerTable",
+    "Prepared",
+    "RunStateError",
     "SeparationBins",
-    "cell_noise",
-    "dipole_estimator",
-    "galaxy_noise",
-    "gaussian_fields",
-    "grid_catalogue",
-    "lattice_covariance",
-    "lattice_mean",
-    "lattice_spectra",
-    "make_lattice_power",
-    "make_separation_bins",
+    "Survey",
+    "SurveyNumbers",
+    "Tables",
     "camb_power_table",
     "comoving_distance_mpc_h",
     "conformal_hubble_h_mpc",
+    "dipole_estimator",
+    "fisher_per_bin",
+    "forecast",
+    "forecast_from_cosmology",
+    "forecast_from_integrals",
+    "grid_catalogue",
     "growth",
     "growth_factor",
     "growth_rate",
+    "invert_fisher",
     "linear_power",
+    "load_config",
+    "load_preset",
     "make_power_table",
+    "make_separation_bins",
+    "parameter_names",
+    "prepare",
+    "run_fisher",
+    "run_optimise",
+    "run_prepared",
     "shell_volume_mpc3_h3",
+    "survey_from_dict",
 ]

@@ -1,21 +1,53 @@
-"""Chunk files of the resumable runs (validate.py, sizes_run.py): atomic writes, and the
-indices already on disk."""
+"""Files of the resumable and long runs (validate, sizes, optimise): atomic writes, the
+manifest that keeps a folder to one configuration, and the indices already on disk."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import numpy as np
 
+from jaxdipole.errors import RunStateError
+
+
+def _partial(path: Path) -> Path:
+    return path.with_name(f".partial_{path.name}")
+
 
 def write_atomic(path: Path, arrays: dict) -> None:
     """np.savez to a temporary name, then rename: a kill leaves no half-written chunk
     under a name the run reads (the temporary starts with '.partial_')."""
-    tmp = path.with_name(f".partial_{path.name}")
+    tmp = _partial(Path(path))
     with open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
     os.replace(tmp, path)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Text to a temporary name, then rename (see :func:`write_atomic`)."""
+    tmp = _partial(Path(path))
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_manifest(path: Path, identity: dict, ignore: tuple[str, ...] = (), what: str = "run") -> None:
+    """Record a run's configuration at ``path``; if the folder already holds a run whose
+    configuration differs in any key outside ``ignore``, refuse with the keys that differ."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.exists():
+        try:
+            theirs = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise RunStateError(f"{path}: unreadable run manifest ({exc}); use another --out") from None
+        keys = sorted(k for k in set(identity) | set(theirs) if k not in ignore and theirs.get(k) != identity.get(k))
+        if keys:
+            diff = ", ".join(f"{k}: {theirs.get(k)!r} on disk, {identity.get(k)!r} now" for k in keys)
+            raise RunStateError(f"{path.parent} holds a {what} with different settings ({diff}); "
+                                "use another --out or the same settings")
+    write_text_atomic(path, json.dumps(identity, indent=1))
 
 
 def indices_on_disk(folder: Path, pattern: str, key: str, what: str) -> set[int]:
@@ -26,6 +58,6 @@ def indices_on_disk(folder: Path, pattern: str, key: str, what: str) -> set[int]
         with np.load(p) as f:
             idx = set(int(i) for i in f[key])
         if done & idx:
-            raise RuntimeError(f"{p}: {what} {sorted(done & idx)[:5]} also in another chunk file")
+            raise RunStateError(f"{p}: {what} {sorted(done & idx)[:5]} also in another chunk file")
         done |= idx
     return done

@@ -19,6 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
+from jaxdipole.errors import ConfigError
 
 with warnings.catch_warnings():
     # jax_cosmo/__init__.py imports the deprecated pkg_resources.
@@ -26,8 +28,7 @@ with warnings.catch_warnings():
     import jax_cosmo
     from jax_cosmo.transfer import Eisenstein_Hu
 
-C_KM_S = 299792.458
-HUBBLE_DISTANCE_MPC_H = C_KM_S / 100.0  # c / H0 in Mpc/h
+
 # Photon density today for T_cmb = 2.7255 K: Omega_gamma h^2 (Fixsen 2009 temperature).
 _OMEGA_GAMMA_H2_PER_T4 = 2.4728e-5 / 2.7255**4
 _NU_PER_NEFF = 7.0 / 8.0 * (4.0 / 11.0) ** (4.0 / 3.0)
@@ -58,7 +59,7 @@ class Cosmology:
             value = getattr(self, name)
             if isinstance(value, (int, float, np.floating, np.integer)):
                 if not np.isfinite(value) or value <= 0:
-                    raise ValueError(f"cosmology field '{name}' = {value!r}: must be finite and > 0")
+                    raise ConfigError(f"cosmology field '{name}' = {value!r}: must be finite and > 0")
 
     @property
     def Omega_m(self):

@@ -15,6 +15,7 @@ import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import Cosmology, growth_factor, linear_power_eh
+from jaxdipole.errors import ConfigError, MissingDependencyError
 
 
 @pytree_dataclass
@@ -30,14 +31,14 @@ def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
     k = np.asarray(k_h_mpc, dtype=float)
     p = np.asarray(p_mpc3_h3, dtype=float)
     if k.ndim != 1 or k.shape != p.shape or k.size < 8:
-        raise ValueError(
+        raise ConfigError(
             f"power table: k has shape {k.shape} and P has shape {p.shape}; need equal 1-D shapes with >= 8 points"
         )
     if not (np.all(np.isfinite(k)) and np.all(k > 0) and np.all(np.diff(k) > 0)):
-        raise ValueError("power table field 'k_h_mpc': must be finite, > 0 and strictly increasing")
+        raise ConfigError("power table field 'k_h_mpc': must be finite, > 0 and strictly increasing")
     if not (np.all(np.isfinite(p)) and np.all(p > 0)):
         bad = p[~(np.isfinite(p) & (p > 0))][0]
-        raise ValueError(f"power table field 'p_mpc3_h3' has value {bad!r}: must be finite and > 0")
+        raise ConfigError(f"power table field 'p_mpc3_h3' has value {bad!r}: must be finite and > 0")
     return PowerTable(ln_k=jnp.log(k), ln_p=jnp.log(p))
 
 
@@ -78,7 +79,7 @@ def camb_power_table(cosmo: Cosmology, k_min_h_mpc=1e-5, k_max_h_mpc=20.0, n_k=8
     try:
         import camb
     except ImportError as exc:  # pragma: no cover - exercised only without the extra
-        raise ImportError("camb_power_table needs CAMB: pip install 'jaxdipole[camb]'") from exc
+        raise MissingDependencyError("camb_power_table needs CAMB: pip install 'jaxdipole[camb]'") from exc
     pars = camb_params(cosmo, k_max_h_mpc)
     results = camb.get_results(pars)
     s8 = results.get_sigma8_0()

@@ -18,14 +18,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.constants import FULL_SKY_DEG2
+from jaxdipole.errors import ConfigError
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 
-FULL_SKY_DEG2 = 4.0 * math.pi * (180.0 / math.pi) ** 2  # 41252.96 deg^2
 PRESETS = ("desi-bgs-lsst-y1",)
-
-
-class ConfigError(ValueError):
-    """A survey or cosmology input that cannot be used; the message names the field."""
 
 
 def _bad(field, value, why):

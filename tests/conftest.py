@@ -23,4 +23,5 @@ def preset(cosmo):
 @pytest.fixture(scope="session")
 def preset_forecast(preset, cosmo):
     """(result, numbers, kernels) for the preset with the cell model."""
-    return forecast(preset, cosmo, noise="cell")
+    fc = forecast(preset, cosmo, noise="cell")
+    return fc.result, fc.numbers, fc.integ

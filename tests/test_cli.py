@@ -108,7 +108,7 @@ def test_validate_refuses_to_mix_configs(tmp_path, capsys):
             "--no-figures", "--bins", "0"]
     assert main(base) == 0
     assert main(base + ["--seed", "1"]) == 2
-    assert "different config (seed=0)" in capsys.readouterr().err
+    assert "different settings (seed: 0 on disk, 1 now" in capsys.readouterr().err
 
 
 def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
@@ -137,11 +137,12 @@ def test_fisher_bad_prior(tmp_path, capsys):
 
 def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
     import jaxdipole.cli as cli
+    from jaxdipole.validation import command
 
     def interrupted(args):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_validate", interrupted)
+    monkeypatch.setattr(command, "run", interrupted)
     assert cli.main(["validate", "--quick"]) == 130
     err = capsys.readouterr().err
     assert "interrupted" in err and "Traceback" not in err

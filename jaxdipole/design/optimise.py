@@ -35,14 +35,17 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxdipole.galaxies import selection
+from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
-from jaxdipole.fisher.matrix import GAMMA_FIDUCIAL, FisherSetup, fisher_per_bin, parameter_names
-from jaxdipole.dipole.pipeline import forecast_from_integrals, integrals_from_cosmology
-from jaxdipole.dipole.kernels import make_kernels
-from jaxdipole.fisher.multipoles import integrate_clustering, jl_tables
-from jaxdipole.dipole.covariance import NOISE_MODELS
-from jaxdipole.survey import ConfigError, Survey, SurveyNumbers, dndz_counts_per_deg2
+from jaxdipole.dipole.kernels import ForecastIntegrals
+from jaxdipole.dipole.pipeline import forecast_from_integrals
+from jaxdipole.dipole.prepare import Prepared, Tables, integrals, kernels
+from jaxdipole.errors import ConfigError
+from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, parameter_names
+from jaxdipole.fisher.multipoles import ClusteringIntegrals, integrate_clustering, jl_tables
+from jaxdipole.galaxies import selection
+from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
+from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 
@@ -54,7 +57,6 @@ class OptimiseConfig:
     objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
     probe: str = "dipole"  # for sigma_f / sigma_gamma: 'dipole' (with the b prior) or 'both'
     b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
-    noise: str = "galaxy"
     free_lp: bool = False
     f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
     free_edges: bool = False  # move the inner redshift bin edges (outer edges fixed)
@@ -71,11 +73,6 @@ class OptimiseConfig:
             raise ConfigError(f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}")
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
-        if self.noise not in NOISE_MODELS:
-            raise ConfigError(f"optimise noise {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}")
-        if self.free_lp and self.noise == "cell":
-            raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
-                              "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
         if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
             raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
         if not self.min_width > 0:
@@ -95,35 +92,61 @@ class OptimiseConfig:
 
 @dataclasses.dataclass(frozen=True)
 class Problem:
-    """Everything the objective needs, concrete: fiducial numbers, integrals, model, bounds."""
+    """Everything the objective needs, concrete: the prepared survey (numbers, integrals,
+    tables, forecast options), clustering integrals, galaxy model, cost and bounds."""
 
     config: OptimiseConfig
-    survey: Survey
-    cosmo: Cosmology
-    numbers: SurveyNumbers
-    integ: object
-    ci: object
-    model: dict
-    fid: dict  # galaxy-model statistics at m_fiducial
+    prep: Prepared
+    ci: ClusteringIntegrals | None
+    model: GalaxyModel
+    fid: BinStatistics  # galaxy-model statistics at m_fiducial
     n_spec: float
     m_lo: float
-    kgrid: object = None  # free_edges: the k-grid the integrals are rebuilt on
     b0: float = 0.0  # free_edges: b = b0 / D(z)
 
     @property
     def m_hi(self) -> float:
         return self.config.m_max
 
+    @property
+    def survey(self) -> Survey:
+        return self.prep.survey
 
-def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: OptimiseConfig, params=None) -> Problem:
+    @property
+    def cosmo(self) -> Cosmology:
+        return self.prep.cosmo
+
+    @property
+    def numbers(self) -> SurveyNumbers:
+        return self.prep.numbers
+
+    @property
+    def integ(self) -> ForecastIntegrals:
+        return self.prep.integ
+
+    @property
+    def tables(self) -> Tables:
+        return self.prep.tables
+
+
+def make_problem(prep: Prepared, config: OptimiseConfig, ci: ClusteringIntegrals | None = None, params=None) -> Problem:
+    """The optimisation problem of ``config`` for a prepared survey (``ci``: the clustering
+    integrals, needed by ``probe='both'``; ``params``: galaxy-model parameters, default the
+    built-in mock's)."""
     from jaxdipole.galaxies.mock import load_mock_params
 
+    survey, cosmo, numbers = prep.survey, prep.cosmo, prep.numbers
+    if config.free_lp and prep.options.noise == "cell":
+        raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
+                          "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
+    if config.objective != "snr" and config.probe == "both" and ci is None:
+        raise ConfigError("optimise probe 'both': pass the clustering integrals (fisher.matrix.clustering_integrals)")
     model = selection.model_arrays(load_mock_params() if params is None else params)
     z_edges = np.asarray(survey.z_edges)
     if z_edges[0] < 0.1 - 1e-12:
         raise ConfigError(f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1")
     fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
-    n_spec = survey.area_deg2 * float(jnp.sum(fid["counts_per_deg2"]))
+    n_spec = survey.area_deg2 * float(jnp.sum(fid.counts_per_deg2))
     if config.f_bin >= survey.n_bins:
         raise ConfigError(f"optimise f_bin = {config.f_bin}: the survey has {survey.n_bins} bins (0-{survey.n_bins - 1})")
     if config.area_max_deg2 < survey.area_deg2:
@@ -133,18 +156,15 @@ def make_problem(survey: Survey, cosmo: Cosmology, numbers, integ, ci, config: O
     if config.free_lp and config.lp_bounds_mpc_h[1] > spacing + 1e-9:
         raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
                           f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
-    kgrid, b0 = None, 0.0
-    if config.free_edges:
-        kgrid, b0 = _check_free_edges(survey, cosmo, numbers, config)
+    b0 = _check_free_edges(survey, cosmo, numbers, config) if config.free_edges else 0.0
     m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
-    return Problem(config, survey, cosmo, numbers, integ, ci, model, fid, n_spec, m_lo, kgrid, b0)
+    return Problem(config, prep, ci, model, fid, n_spec, m_lo, b0)
 
 
 def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
     """Moving the bin edges needs nbar(z) and b(z) as functions of z: the DESI FDR dN/dz
-    table (nbar) and b = b0/D(z), which the preset uses; any other survey is refused."""
-    from jaxdipole.dipole.quadrature import make_kgrid
-
+    table (nbar) and b = b0/D(z), which the preset uses; any other survey is refused.
+    Returns b0."""
     z = np.asarray(survey.z_edges)
     if survey.n_bins < 2:
         raise ConfigError("optimise free_edges: the survey needs at least two redshift bins")
@@ -156,7 +176,7 @@ def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
     if not (np.allclose(nbar_fdr, survey.nbar_h3_mpc3, rtol=1e-8) and np.allclose(b0, b0[0], rtol=1e-8)):
         raise ConfigError("optimise free_edges: needs a survey whose nbar comes from the DESI FDR dN/dz and whose "
                           "b = b0 / D(z) (the desi-bgs-lsst-y1 preset), so that both follow moved bin edges")
-    return make_kgrid(), float(b0[0])
+    return float(b0[0])
 
 
 def _fdr_counts(z_edges):
@@ -166,18 +186,21 @@ def _fdr_counts(z_edges):
     return dndz_counts_per_deg2(z_edges, FDR_Z_EDGES, FDR_DNDZ_PER_DEG2)
 
 
+def _log_counts(m, model, cosmo, z_edges):
+    return jnp.log(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, m).counts_per_deg2))
+
+
+# compiled once for every problem: model, cosmology and edges are traced arguments
+_log_counts_and_slope = jax.jit(jax.value_and_grad(_log_counts))
+
+
 def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
     """The m_lim at which counts per deg^2 equal ``target``: Newton on log counts, which
     are close to linear in m_lim (converges to 1e-10 mag in a few steps)."""
-    z_edges = jnp.asarray(z_edges)
-
-    def log_counts(m):
-        return jnp.log(jnp.sum(selection.bin_statistics(model, cosmo, z_edges, m)["counts_per_deg2"]))
-
-    step = jax.jit(jax.value_and_grad(log_counts))
+    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
     m, target = float(m_start), math.log(target_per_deg2)
     for _ in range(20):
-        val, slope = step(m)
+        val, slope = _log_counts_and_slope(jnp.asarray(m), model, cosmo, z_edges)
         dm = (float(val) - target) / float(slope)
         m -= max(min(dm, 1.0), -1.0)  # at most a magnitude a step
         if abs(dm) < 1e-10:
@@ -243,15 +266,15 @@ def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers
         b0 = prob.b0 / d
         zp = jnp.asarray(prob.survey.z_mid)
         sk0 = jnp.interp(z_mid, zp, jnp.asarray(prob.survey.sigma_kappa))
-    area = prob.n_spec / jnp.sum(st["counts_per_deg2"])
-    ratio = st["nbar_h3_mpc3"] / fid["nbar_h3_mpc3"]
+    area = prob.n_spec / jnp.sum(st.counts_per_deg2)
+    ratio = st.nbar_h3_mpc3 / fid.nbar_h3_mpc3
     return dataclasses.replace(
         n,
         nbar_h3_mpc3=nbar0 * ratio,
         nbar_kappa_h3_mpc3=nbar_k0 * ratio,
-        b=b0 * st["bias_factor"] / fid["bias_factor"],
+        b=b0 * st.bias_factor / fid.bias_factor,
         f=f,
-        sigma_kappa=sk0 * st["sigma_kappa_intrinsic"] / fid["sigma_kappa_intrinsic"],
+        sigma_kappa=sk0 * st.sigma_kappa_intrinsic / fid.sigma_kappa_intrinsic,
         area_deg2=area,
         l_p_mpc_h=l_p,
     )
@@ -274,17 +297,18 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
         z_edges = jnp.asarray(prob.survey.z_edges)
     else:
         d = jnp.asarray(prob.survey.separations_mpc_h)
-        integ = integrals_from_cosmology(prob.cosmo, z_edges, d, prob.kgrid)
+        integ = integrals(prob.cosmo, z_edges, d, prob.tables)
         if ci is not None:
-            ci = integrate_clustering(make_kernels(prob.cosmo, z_edges, d, prob.kgrid), jl_tables(prob.kgrid.k_h_mpc, d))
+            ci = integrate_clustering(kernels(prob.cosmo, z_edges, d, prob.tables), jl_tables(prob.tables.kgrid.k_h_mpc, d))
+    opts = prob.prep.options
     if cfg.objective == "snr":
-        return -forecast_from_integrals(nums, integ, noise=cfg.noise).snr_all
+        return -forecast_from_integrals(nums, integ, noise=opts.noise, kappa_shot=opts.kappa_shot).snr_all
     n_bins = len(prob.survey.b)
     if cfg.objective == "sigma_gamma":
         names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b])
     else:
         names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
-    setup = FisherSetup(names=names, probe=cfg.probe, noise=cfg.noise)
+    setup = FisherSetup(names=names, probe=cfg.probe, noise=opts.noise, kappa_shot=opts.kappa_shot)
     fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
     n_growth = len(names) - n_bins
     prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
@@ -294,9 +318,44 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
     return jnp.sqrt(cov[cfg.f_bin, cfg.f_bin]) / nums.f[cfg.f_bin]
 
 
-def optimise(prob: Problem, theta0=None, on_step=None):
-    """Adam on theta from the preset's design (or ``theta0``). Returns (theta, history):
-    history rows are (step, objective, m_lim, area_deg2, l_p, z_edges...) before each update."""
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One optimiser step, before its update: the objective minimised and the design."""
+
+    step: int
+    objective: float
+    m_lim: float
+    area_deg2: float
+    l_p_mpc_h: float
+    z_edges: tuple[float, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class History:
+    """The optimiser's path, one entry per step: step [n], objective [n] (the value
+    minimised: -S/N for 'snr'), m_lim [n], area_deg2 [n], l_p_mpc_h [n], z_edges [n, n_bins + 1]."""
+
+    step: np.ndarray
+    objective: np.ndarray
+    m_lim: np.ndarray
+    area_deg2: np.ndarray
+    l_p_mpc_h: np.ndarray
+    z_edges: np.ndarray
+
+    @classmethod
+    def from_steps(cls, steps: list[Step]) -> "History":
+        return cls(step=np.array([s.step for s in steps]), objective=np.array([s.objective for s in steps]),
+                   m_lim=np.array([s.m_lim for s in steps]), area_deg2=np.array([s.area_deg2 for s in steps]),
+                   l_p_mpc_h=np.array([s.l_p_mpc_h for s in steps]), z_edges=np.array([s.z_edges for s in steps]))
+
+    def last(self) -> Step:
+        return Step(int(self.step[-1]), float(self.objective[-1]), float(self.m_lim[-1]), float(self.area_deg2[-1]),
+                    float(self.l_p_mpc_h[-1]), tuple(float(z) for z in self.z_edges[-1]))
+
+
+def optimise(prob: Problem, theta0=None, on_step=None) -> tuple[np.ndarray, History]:
+    """Adam on theta from the preset's design (or ``theta0``). Returns (theta, :class:`History`);
+    ``on_step`` is called with each :class:`Step`."""
     cfg = prob.config
     if theta0 is None:
         theta0 = theta_from_design(cfg.m_fiducial, prob.survey.l_p_mpc_h, prob)
@@ -315,14 +374,14 @@ def optimise(prob: Problem, theta0=None, on_step=None):
     for step in range(cfg.steps + 1):
         (val, area), grad = value_and_grad(theta)
         m, lp, z = design_from_theta(theta, prob)
-        history.append((step, float(val), float(m), float(area), float(lp), *(float(x) for x in z)))
+        history.append(Step(step, float(val), float(m), float(area), float(lp), tuple(float(x) for x in z)))
         if on_step is not None:
             on_step(history[-1])
         if step == cfg.steps:
             break
         updates, state = opt.update(grad, state, theta)
         theta = optax.apply_updates(theta, updates)
-    return np.asarray(theta), np.asarray(history)
+    return np.asarray(theta), History.from_steps(history)
 
 
 def grid_scan(prob: Problem, m_grid, lp_grid=None, edge_grid=None, batch_size: int = 8):

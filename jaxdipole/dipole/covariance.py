@@ -32,6 +32,7 @@ from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.signal import doppler_prefactor
 from jaxdipole.survey import SurveyNumbers
+from jaxdipole.errors import ConfigError
 
 NOISE_MODELS = ("cell", "galaxy")
 
@@ -53,7 +54,7 @@ class CovarianceTerms:
 
 def check_noise_model(noise: str) -> None:
     if noise not in NOISE_MODELS:
-        raise ValueError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
+        raise ConfigError(f"noise model {noise!r}: must be one of {', '.join(NOISE_MODELS)}")
 
 
 def kappa_noise_power(numbers: SurveyNumbers, noise: str):

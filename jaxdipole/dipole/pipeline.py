@@ -1,11 +1,13 @@
 """The forecast pipeline: kernels, signal, covariance and S/N as one jit-compiled function.
 
-Two entry points, both pure:
+Two pure entry points:
 - :func:`forecast_from_integrals` (numbers, integrals): the fast path at fixed cosmology;
-- :func:`forecast_from_cosmology` (cosmo, numbers, geometry, kgrid): rebuilds the
-  kernels and f(z) from the cosmology, so it is differentiable in cosmology too.
-Static options (noise model, Xi_4, shell width, whether a power table is used) are
-jit-static; everything else is a traced leaf, so new numbers never retrace.
+- :func:`forecast_from_cosmology` (cosmo, numbers, geometry, tables): rebuilds the
+  kernels and f(z) from the cosmology, so it is differentiable in cosmology too;
+and the convenience :func:`forecast` (survey -> :class:`Forecast`), through the
+preparation step of prepare.py. Static options (noise model, Xi_4, shell width, whether a
+power table is used) are jit-static; everything else is a traced leaf, so new numbers
+never retrace.
 """
 
 from __future__ import annotations
@@ -16,15 +18,19 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
+import numpy as np
+
 from jaxdipole._pytree import pytree_dataclass
-from jaxdipole.cosmology import Cosmology, growth_rate
-from jaxdipole.dipole.covariance import CovarianceTerms, check_noise_model, covariance_terms
-from jaxdipole.dipole.kernels import ForecastIntegrals, integrate_kernels, make_kernels
+from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth_rate
+from jaxdipole.dipole.covariance import CovarianceTerms, covariance_terms
+from jaxdipole.dipole.kernels import ForecastIntegrals
+from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, integrals, prepare
+from jaxdipole.dipole.quadrature import KGrid
+from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable
-from jaxdipole.dipole.quadrature import KGrid, make_kgrid
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.dipole.snr import snr_combined, snr_per_separation, snr_total
-from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
+from jaxdipole.survey import Survey, SurveyNumbers
 
 
 @pytree_dataclass
@@ -51,48 +57,80 @@ def forecast_from_integrals(numbers: SurveyNumbers, integ: ForecastIntegrals, no
     )
 
 
-@partial(jax.jit, static_argnames=("shell_width_mpc_h",))
-def integrals_from_cosmology(cosmo, z_edges, d_mpc_h, kgrid, power_table=None, shell_width_mpc_h=None):
-    """The k-integrals (:class:`ForecastIntegrals`) for a cosmology: kernels, then integrals."""
-    return integrate_kernels(make_kernels(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h))
+def _as_tables(tables) -> Tables:
+    return tables if isinstance(tables, Tables) else Tables(kgrid=tables)
 
 
-@partial(jax.jit, static_argnames=("noise", "kappa_shot", "shell_width_mpc_h", "f_from_cosmology"))
+@partial(jax.jit, static_argnames=("noise", "kappa_shot", "f_from_cosmology"))
 def forecast_from_cosmology(
     cosmo: Cosmology,
     numbers: SurveyNumbers,
     z_edges,
     d_mpc_h,
-    kgrid: KGrid,
-    power_table: PowerTable | None = None,
-    noise="galaxy",
-    kappa_shot=False,
-    shell_width_mpc_h=None,
-    f_from_cosmology=True,
-):
-    """The full forecast from the cosmology; f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
-    integ = integrals_from_cosmology(cosmo, z_edges, d_mpc_h, kgrid, power_table, shell_width_mpc_h)
+    tables: Tables | KGrid,
+    noise: str = "galaxy",
+    kappa_shot: bool = False,
+    f_from_cosmology: bool = True,
+) -> ForecastResult:
+    """The full forecast from the cosmology (``tables``: a :class:`Tables`, or just a
+    k-grid); f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
+    integ = integrals(cosmo, z_edges, d_mpc_h, _as_tables(tables))
     if f_from_cosmology:
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
         numbers = dataclasses.replace(numbers, f=growth_rate(cosmo, z_mid))
     return forecast_from_integrals(numbers, integ, noise=noise, kappa_shot=kappa_shot)
 
 
-def forecast(
-    survey: Survey,
-    cosmo: Cosmology,
-    noise: str = "galaxy",
-    kappa_shot: bool = False,
-    kgrid: KGrid | None = None,
-    power_table: PowerTable | None = None,
-    shell_width_mpc_h: float | None = None,
-) -> tuple[ForecastResult, SurveyNumbers, ForecastIntegrals]:
-    """Convenience wrapper: the forecast for a :class:`Survey`, with its numbers and k-integrals."""
-    check_noise_model(noise)
-    kgrid = make_kgrid() if kgrid is None else kgrid
-    numbers = survey_numbers(survey, cosmo)
-    integ = integrals_from_cosmology(
-        cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), kgrid, power_table,
-        shell_width_mpc_h=shell_width_mpc_h,
-    )
-    return forecast_from_integrals(numbers, integ, noise=noise, kappa_shot=kappa_shot), numbers, integ
+@dataclasses.dataclass(frozen=True)
+class Forecast:
+    """A forecast and what it was made from: ``prepared`` (survey, cosmology, options,
+    tables, numbers, integrals) and ``result`` (signal, covariance, S/N)."""
+
+    prepared: Prepared
+    result: ForecastResult
+
+    @property
+    def numbers(self) -> SurveyNumbers:
+        return self.prepared.numbers
+
+    @property
+    def integ(self) -> ForecastIntegrals:
+        return self.prepared.integ
+
+    @property
+    def snr_bins(self) -> np.ndarray:
+        return np.asarray(self.result.snr_bins)
+
+    @property
+    def snr_all(self) -> float:
+        return float(self.result.snr_all)
+
+    def __repr__(self) -> str:
+        opts = self.prepared.options
+        per_bin = ", ".join(f"{s:.2f}" for s in self.snr_bins)
+        return (f"Forecast({self.prepared.survey.name!r}, noise={opts.noise!r}, power={opts.power!r}, "
+                f"shell_width_mpc_h={opts.shell_width_mpc_h}, kappa_shot={opts.kappa_shot}: "
+                f"S/N per bin [{per_bin}], combined {self.snr_all:.2f})")
+
+
+def run_prepared(prep: Prepared) -> Forecast:
+    """Signal, covariance and S/N of a :class:`Prepared` survey."""
+    o = prep.options
+    return Forecast(prep, forecast_from_integrals(prep.numbers, prep.integ, noise=o.noise, kappa_shot=o.kappa_shot))
+
+
+def forecast(survey: Survey, cosmo: Cosmology = PLANCK18_PAPER, options: ForecastOptions | None = None, *,
+             kgrid: KGrid | None = None, power_table: PowerTable | None = None, **option_values) -> Forecast:
+    """The forecast for a :class:`Survey`: ``jd.forecast(jd.load_preset("desi-bgs-lsst-y1"))``.
+
+    Options come as a :class:`ForecastOptions` or as its fields by keyword (``noise="cell"``,
+    ``kappa_shot``, ``power``, ``shell_width_mpc_h``); ``power_table`` supplies a P(k)
+    table of your own (recorded as power 'table').
+    """
+    try:
+        options = dataclasses.replace(options or ForecastOptions(), **option_values)
+    except TypeError:
+        bad = sorted(set(option_values) - {f.name for f in dataclasses.fields(ForecastOptions)})
+        raise ConfigError(f"forecast: unknown option {bad[0]!r} (options: noise, kappa_shot, power, "
+                          "shell_width_mpc_h)") from None
+    return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))

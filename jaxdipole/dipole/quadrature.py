@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.errors import ConfigError
 
 
 @pytree_dataclass
@@ -48,7 +49,7 @@ def make_kgrid(
 ) -> KGrid:
     """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk (see module docstring)."""
     if not 0 < k_min_h_mpc < k_lin_h_mpc < k_max_h_mpc:
-        raise ValueError(
+        raise ConfigError(
             f"k-grid: need 0 < k_min ({k_min_h_mpc}) < k_lin ({k_lin_h_mpc}) < k_max ({k_max_h_mpc})"
         )
     x, wx = np.polynomial.legendre.leggauss(nodes_per_panel)
@@ -65,7 +66,7 @@ def make_kgrid(
         ks.append(0.5 * (hi - lo) * (x + 1) + lo)
         ws.append(0.5 * (hi - lo) * wx)
     if not k_tail_max_h_mpc > k_max_h_mpc:
-        raise ValueError(f"k-grid: need k_tail_max ({k_tail_max_h_mpc}) > k_max ({k_max_h_mpc})")
+        raise ConfigError(f"k-grid: need k_tail_max ({k_tail_max_h_mpc}) > k_max ({k_max_h_mpc})")
     xt, wt = np.polynomial.legendre.leggauss(n_tail)
     lo, hi = np.log(k_max_h_mpc), np.log(k_tail_max_h_mpc)
     k_tail = np.exp(0.5 * (hi - lo) * (xt + 1) + lo)

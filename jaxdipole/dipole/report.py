@@ -7,11 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdipole._io import write_atomic, write_text_atomic
+from jaxdipole.dipole.pipeline import Forecast
+
 # Ye et al. (2025) Sec. 4: total S/N per bin for the desi-bgs-lsst-y1 set-up (cell model).
 PAPER_SNR = {"desi-bgs-lsst-y1": (12.98, 12.97, 12.66, 10.41)}
 
 
-def summary_rows(survey, numbers, integ, result) -> list[dict]:
+def summary_rows(fc: Forecast) -> list[dict]:
+    """One dict per redshift bin: the survey numbers and the S/N of forecast ``fc``."""
+    survey, numbers, integ, result = fc.prepared.survey, fc.numbers, fc.integ, fc.result
     d = np.asarray(integ.d_mpc_h)
     snr_d = np.asarray(result.snr_d)
     vol = np.asarray(integ.vol_per_deg2_mpc3_h3) * survey.area_deg2
@@ -38,12 +43,15 @@ def summary_rows(survey, numbers, integ, result) -> list[dict]:
     return rows
 
 
-def format_table(rows, combined, noise) -> str:
+def format_table(rows, combined, options) -> str:
+    """The printed per-bin table; ``options``: the :class:`ForecastOptions` it was made with."""
     head = (
         f"{'z range':>11} {'b':>5} {'f':>5} {'nbar[h3/Mpc3]':>13} {'nbar*lp^3':>9} {'sig_k':>5} "
         f"{'V[Gpc3/h3]':>10} {'peak S/N':>8} {'at d':>5} {'total S/N':>9} {'paper':>6}"
     )
-    lines = [f"Doppler magnification dipole forecast, kappa noise model '{noise}'", head, "-" * len(head)]
+    shells = "paper (l_p)" if options.shell_width_mpc_h is None else f"{options.shell_width_mpc_h:g} Mpc/h"
+    lines = [f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
+             f"separation shells {shells}" + (", with Xi_4" if options.kappa_shot else ""), head, "-" * len(head)]
     for r in rows:
         paper = "" if r["paper_total_snr"] is None else f"{r['paper_total_snr']:6.2f}"
         lines.append(
@@ -57,13 +65,16 @@ def format_table(rows, combined, noise) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(outdir, survey, cosmo, noise, rows, result, integ) -> list[Path]:
-    """forecast.json (inputs, table, S/N), forecast.csv (table), forecast.npz (arrays)."""
+def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
+    """forecast.json (inputs, options, table, S/N), forecast.csv (table), forecast.npz (arrays)."""
+    prep, result = fc.prepared, fc.result
+    survey, cosmo, integ = prep.survey, prep.cosmo, prep.integ
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     meta = {
         "survey": survey.name,
-        "noise_model": noise,
+        "noise_model": prep.options.noise,
+        "forecast_options": prep.options.as_dict(),
         "cosmology": {k: float(getattr(cosmo, k)) for k in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff")},
         "area_deg2": survey.area_deg2,
         "l_p_mpc_h": survey.l_p_mpc_h,
@@ -74,15 +85,17 @@ def write_outputs(outdir, survey, cosmo, noise, rows, result, integ) -> list[Pat
         "xi_dipole": np.asarray(result.xi).tolist(),
     }
     paths = [outdir / "forecast.json", outdir / "forecast.csv", outdir / "forecast.npz"]
-    paths[0].write_text(json.dumps(meta, indent=1))
+    write_text_atomic(paths[0], json.dumps(meta, indent=1))
     keys = list(rows[0])
-    with open(paths[1], "w") as fh:
-        fh.write(",".join(keys) + "\n")
-        for r in rows:
-            fh.write(",".join("" if r[k] is None else repr(r[k]) for k in keys) + "\n")
+    opts = " ".join(f"{k}={v}" for k, v in prep.options.as_dict().items())
+    csv = [f"# forecast options: {opts}", ",".join(keys)]
+    csv += [",".join("" if r[k] is None else repr(r[k]) for k in keys) for r in rows]
+    write_text_atomic(paths[1], "\n".join(csv) + "\n")
     t = result.terms
-    np.savez(
+    write_atomic(
         paths[2],
+        dict(
+        options=np.asarray(json.dumps(prep.options.as_dict())),
         d_mpc_h=np.asarray(integ.d_mpc_h),
         z_edges=np.asarray(survey.z_edges),
         xi=np.asarray(result.xi),
@@ -93,5 +106,6 @@ def write_outputs(outdir, survey, cosmo, noise, rows, result, integ) -> list[Pat
         xi4=np.asarray(t.xi4),
         snr_d=np.asarray(result.snr_d),
         snr_bins=np.asarray(result.snr_bins),
+        ),
     )
     return paths

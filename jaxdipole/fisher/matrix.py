@@ -30,21 +30,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole.constants import GAMMA_FIDUCIAL
+from jaxdipole.errors import FisherError
 from jaxdipole.cosmology import Cosmology, efunc, growth_rate
 from jaxdipole.dipole.covariance import covariance_terms
-from jaxdipole.dipole.pipeline import integrals_from_cosmology
-from jaxdipole.dipole.kernels import make_kernels
+from jaxdipole.dipole.prepare import Tables, integrals, kernels
 from jaxdipole.fisher.multipoles import ClusteringIntegrals, cross_covariance, integrate_clustering, jl_tables, multipole_covariance, multipoles
 from jaxdipole.dipole.signal import doppler_prefactor, xi_dipole
 from jaxdipole.survey import SurveyNumbers
 
 COSMO_PARAMS = ("sigma8", "Omega_c", "Omega_b", "h", "n_s")
 PROBES = ("dipole", "clustering", "both")
-GAMMA_FIDUCIAL = 0.55
-
-
-class FisherError(ValueError):
-    """A Fisher matrix that cannot be inverted, or a bad parameter set."""
 
 
 def parameter_names(n_bins: int, growth: str = "f", bias: bool = True, cosmology=()) -> tuple[str, ...]:
@@ -131,18 +127,31 @@ def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, 
     return cosmo, dataclasses.replace(numbers, b=b, f=f)
 
 
-def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, kgrid, jl):
+def _as_tables(tables) -> Tables | None:
+    return tables if tables is None or isinstance(tables, Tables) else Tables(kgrid=tables)
+
+
+def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, tables, jl):
     """Data vector [n_bins, n_data] and covariance [n_bins, n_data, n_data] at ``theta``.
 
     ``integ`` and ``ci`` are the k-integrals at the fiducial cosmology; when a cosmological
-    parameter is free they are rebuilt from the cosmology at ``theta`` (kgrid, jl: tables).
+    parameter is free they are rebuilt from the cosmology at ``theta`` with the same
+    ``tables`` (:class:`~jaxdipole.dipole.prepare.Tables`: k-grid, P(k) table, shell width)
+    and j_l table ``jl``. A tabulated P(k) does not follow the cosmology, so it is refused
+    then.
     """
     z_edges = jnp.asarray(z_edges)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
     cosmo, nums = _apply(theta, setup, cosmo, numbers, z_mid)
     if setup.varies_cosmology:
-        integ = integrals_from_cosmology(cosmo, z_edges, integ.d_mpc_h, kgrid)
-        ci = integrate_clustering(make_kernels(cosmo, z_edges, integ.d_mpc_h, kgrid), jl)
+        tables = _as_tables(tables)
+        if tables is None:
+            raise FisherError("cosmological parameters free: pass the tables the integrals were built with")
+        if tables.power_table is not None:
+            raise FisherError(f"cosmological parameters {[n for n in setup.names if n in COSMO_PARAMS]} free with a "
+                              "tabulated P(k): the table does not follow the cosmology; use power 'eh'")
+        integ = integrals(cosmo, z_edges, integ.d_mpc_h, tables)
+        ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
     n_bins, n_d = integ.i_nu.shape
     vol = integ.vol_per_deg2_mpc3_h3 * nums.area_deg2
     b, f, nbar = nums.b, nums.f, nums.nbar_h3_mpc3
@@ -169,9 +178,9 @@ def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: Cluster
 
 
 @partial(jax.jit, static_argnames=("setup",))
-def fisher_per_bin(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, kgrid=None, jl=None):
+def fisher_per_bin(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, tables=None, jl=None):
     """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
-    fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, kgrid, jl)  # noqa: E731
+    fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, tables, jl)  # noqa: E731
     x, cov = fun(theta)
     jac = jax.jacfwd(lambda t: fun(t)[0])(theta)  # [n_bins, n_data, n_par]
     chol = jnp.linalg.cholesky(cov)
@@ -242,8 +251,10 @@ def invert_fisher(fisher, names, degeneracy_tol: float = 1e-10) -> FisherErrors:
     )
 
 
-def clustering_integrals(cosmo, z_edges, d_mpc_h, kgrid):
-    """The multipole integrals at ``cosmo`` and the j_l table they used."""
-    kern = make_kernels(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), kgrid)
-    jl = jl_tables(kgrid.k_h_mpc, d_mpc_h)
+def clustering_integrals(cosmo, z_edges, d_mpc_h, tables):
+    """The multipole integrals at ``cosmo`` and the j_l table they used (``tables``: the
+    :class:`~jaxdipole.dipole.prepare.Tables` of the dipole's integrals, or a k-grid)."""
+    tables = _as_tables(tables)
+    kern = kernels(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), tables)
+    jl = jl_tables(tables.kgrid.k_h_mpc, d_mpc_h)
     return integrate_clustering(kern, jl), jl

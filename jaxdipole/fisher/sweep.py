@@ -18,6 +18,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from jaxdipole.dipole.pipeline import forecast_from_integrals
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.survey import SurveyNumbers
+from jaxdipole.errors import ConfigError
 
 
 def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNumbers:
@@ -32,7 +33,7 @@ def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNum
         if name in varied:
             v = jnp.asarray(varied[name], dtype=float)
             if v.shape[0] != n_configs:
-                raise ValueError(f"sweep field {name!r}: leading length {v.shape[0]}, expected {n_configs}")
+                raise ConfigError(f"sweep field {name!r}: leading length {v.shape[0]}, expected {n_configs}")
             if base.ndim == 1 and v.ndim == 1:
                 v = jnp.broadcast_to(v[:, None], (n_configs,) + base.shape)
             leaves[name] = v
@@ -40,7 +41,7 @@ def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNum
             leaves[name] = jnp.broadcast_to(base, (n_configs,) + base.shape)
     bad = set(varied) - set(leaves)
     if bad:
-        raise ValueError(f"sweep fields {sorted(bad)}: not SurveyNumbers fields")
+        raise ConfigError(f"sweep fields {sorted(bad)}: not SurveyNumbers fields")
     return SurveyNumbers(**leaves)
 
 

@@ -21,8 +21,8 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+from jaxdipole.errors import ConfigError
 
-from jaxdipole.survey import ConfigError
 
 COLUMNS = ("z", "mag_g", "mag_r", "mag_z", "r_half_arcsec")
 IDENTITY = {c: c for c in COLUMNS}

@@ -30,6 +30,7 @@ from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.survey import preset_dndz
+from jaxdipole.errors import ConfigError
 
 # DESI FDR Table 2.5 (z = 0-0.5 in 0.1 slices), from the preset's [dndz] table
 FDR_Z_EDGES, FDR_DNDZ_PER_DEG2 = preset_dndz("desi-bgs-lsst-y1")
@@ -58,7 +59,7 @@ def counts_per_deg2(params=None, cosmo: Cosmology = PLANCK18_PAPER, z_edges=PAPE
     params = load_mock_params() if params is None else params
     z_edges = np.asarray(z_edges, dtype=float)
     st = sel.bin_statistics(sel.model_arrays(params), cosmo, z_edges, params["sample"]["r_max"])
-    return np.asarray(st["counts_per_deg2"]) / np.diff(z_edges)
+    return np.asarray(st.counts_per_deg2) / np.diff(z_edges)
 
 
 def counts_vs_fdr(params=None, cosmo: Cosmology = PLANCK18_PAPER):
@@ -90,12 +91,12 @@ def _bounding_tables(params, cosmo, n_z=3000, n_m=3000):
     s = params["sample"]
     p = sel.model_arrays(params)
     z = np.linspace(s["z_min"], s["z_max"], n_z)
-    k_rows = np.stack([np.asarray(sel.k_correction(p["k_correction"]["r"], z, c))
-                       for c in np.asarray(p["k_correction"]["r"])[:, 5]])
+    k_rows = np.stack([np.asarray(sel.k_correction(p.k_correction["r"], z, c))
+                       for c in np.asarray(p.k_correction["r"])[:, 5]])
     dm = np.asarray(sel.distance_modulus(cosmo, z))
     m_lim = s["r_max"] - dm - k_rows.min(axis=0)
     mags = np.linspace(s["draw_m_bright"], s["draw_m_faint"], n_m)
-    phi = np.asarray(sel.schechter(p["luminosity_function"], mags[None, :], z[:, None])) * (mags[None, :] < m_lim[:, None])
+    phi = np.asarray(sel.schechter(p.luminosity_function, mags[None, :], z[:, None])) * (mags[None, :] < m_lim[:, None])
     dmag = mags[1] - mags[0]
     cum_m = np.concatenate([np.zeros((n_z, 1)), np.cumsum(0.5 * (phi[:, 1:] + phi[:, :-1]) * dmag, axis=1)], axis=1)
     dndz = cum_m[:, -1] * np.asarray(sel.dv_dz_deg2(cosmo, z))
@@ -108,9 +109,9 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
     s = params["sample"]
     area = float(s["area_deg2"] if area_deg2 is None else area_deg2)
     if not area > 0:
-        raise ValueError(f"mock area_deg2 = {area!r}: must be > 0")
+        raise ConfigError(f"mock area_deg2 = {area!r}: must be > 0")
     p = sel.model_arrays(params)
-    col = p["colours"]
+    col = p.colours
     rng = np.random.default_rng(seed)
     z_grid, mags, cum_m, dndz, m_lim_grid = _bounding_tables(params, cosmo)
     cum_z = np.concatenate([[0.0], np.cumsum(0.5 * (dndz[1:] + dndz[:-1]) * np.diff(z_grid))])
@@ -128,14 +129,14 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
     mean_r, rms_r = (np.asarray(a) for a in sel.red_sequence(col, absmag, z))
     mean_b, rms_b = (np.asarray(a) for a in sel.blue_cloud(col, absmag, z))
     colour = np.where(blue, mean_b, mean_r) + np.where(blue, rms_b, rms_r) * rng.standard_normal(n)
-    k_r = np.asarray(sel.k_correction(p["k_correction"]["r"], z, colour))
-    k_g = np.asarray(sel.k_correction(p["k_correction"]["g"], z, colour))
+    k_r = np.asarray(sel.k_correction(p.k_correction["r"], z, colour))
+    k_g = np.asarray(sel.k_correction(p.k_correction["g"], z, colour))
     mag_r = absmag + np.asarray(sel.distance_modulus(cosmo, z)) + k_r
     # sizes are drawn for every candidate so that the stream of draws does not depend on the cut
     m_rest = np.asarray(sel.rest_frame_m0r(p, cosmo, absmag, colour))
     size_noise = rng.standard_normal(n)
     r_kpc = np.empty(n)
-    for mask, size in ((~blue, p["sizes"]["bulge"]), (blue, p["sizes"]["disk"])):
+    for mask, size in ((~blue, p.sizes["bulge"]), (blue, p.sizes["disk"])):
         med = np.asarray(sel.median_size_kpc(size, m_rest[mask], z[mask]))
         r_kpc[mask] = med * 10 ** (float(size["scatter_dex"]) * size_noise[mask])
     keep = mag_r < s["r_max"]

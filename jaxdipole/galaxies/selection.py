@@ -22,6 +22,7 @@ limit (tests/test_selection.py checks it against a hard-step quadrature).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import partial
 
@@ -29,17 +30,51 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
 from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h, efunc, shell_volume_mpc3_h3
+from jaxdipole.errors import ConfigError
 
-C_KM_S = 299792.458
 STEP_MAG = 0.01  # width of the smoothed r < m_lim step, mag
 LN10 = math.log(10.0)
 
 
-def model_arrays(params: dict) -> dict:
-    """The TOML parameters as a pytree of float64 arrays (every leaf differentiable)."""
-    return jax.tree_util.tree_map(lambda v: jnp.asarray(v, dtype=jnp.float64), params,
-                                  is_leaf=lambda v: isinstance(v, list))
+@pytree_dataclass
+class GalaxyModel:
+    """The galaxy model's parameters (data/bgs_mock.toml) as float64 arrays, one field per
+    section of the file; each section maps the file's parameter names to arrays (every leaf
+    differentiable)."""
+
+    luminosity_function: dict
+    k_correction: dict
+    colours: dict
+    sizes: dict
+    bias: dict
+    r_z: dict
+    sample: dict
+
+
+@pytree_dataclass
+class BinStatistics:
+    """The galaxy model per redshift bin for r < m_lim, each [n_bins]: counts per deg^2,
+    number density (h/Mpc)^3, mean Norberg bias factor b/b*, intrinsic size scatter
+    sigma_kappa,intrinsic and the red fraction (all count-weighted)."""
+
+    counts_per_deg2: jax.Array
+    nbar_h3_mpc3: jax.Array
+    bias_factor: jax.Array
+    sigma_kappa_intrinsic: jax.Array
+    red_fraction: jax.Array
+
+
+def model_arrays(params: dict) -> GalaxyModel:
+    """The TOML parameters as a :class:`GalaxyModel` of float64 arrays."""
+    fields = {f.name for f in dataclasses.fields(GalaxyModel)}
+    if set(params) != fields:
+        raise ConfigError(f"galaxy model parameters: sections {sorted(params)}, expected {sorted(fields)}")
+    arrays = jax.tree_util.tree_map(lambda v: jnp.asarray(v, dtype=jnp.float64), dict(params),
+                                    is_leaf=lambda v: isinstance(v, list))
+    return GalaxyModel(**arrays)
 
 
 # ------------------------------------------------------------------ magnitudes
@@ -74,7 +109,7 @@ def distance_modulus(cosmo: Cosmology, z):
 def dv_dz_deg2(cosmo: Cosmology, z):
     """Comoving volume per unit z per deg^2, (Mpc/h)^3."""
     chi = comoving_distance_mpc_h(cosmo, z)
-    return chi**2 * (C_KM_S / 100.0) / efunc(cosmo, z) * (math.pi / 180.0) ** 2
+    return chi**2 * HUBBLE_DISTANCE_MPC_H / efunc(cosmo, z) * (math.pi / 180.0) ** 2
 
 
 def schechter(lf, m_abs, z):
@@ -143,20 +178,20 @@ def selected_density(p, cosmo: Cosmology, z, m_abs, m_lim, n_u: int = 24):
     u, w = _hermite(n_u)
     zz, mm = z[:, None, None], m_abs[None, :, None]
     dm = distance_modulus(cosmo, z)[:, None, None]
-    phi = schechter(p["luminosity_function"], m_abs[None, :], z[:, None])
-    fb = fraction_blue(p["colours"], m_abs[None, :], z[:, None])
+    phi = schechter(p.luminosity_function, m_abs[None, :], z[:, None])
+    fb = fraction_blue(p.colours, m_abs[None, :], z[:, None])
     out = []
     for pop, frac in ((red_sequence, 1.0 - fb), (blue_cloud, fb)):
-        mean, rms = pop(p["colours"], mm, zz)
+        mean, rms = pop(p.colours, mm, zz)
         colour = mean + rms * u
-        r = mm + dm + k_correction(p["k_correction"]["r"], zz, colour)
+        r = mm + dm + k_correction(p.k_correction["r"], zz, colour)
         keep = jnp.sum(w * jax.nn.sigmoid((m_lim - r) / STEP_MAG), axis=-1)
         out.append(phi * frac * keep)
     return tuple(out)
 
 
 def magnitude_grid(p, n_m: int = 1600):
-    s = p["sample"]
+    s = p.sample
     return jnp.linspace(s["m_bright"], s["m_faint"], n_m)
 
 
@@ -176,7 +211,7 @@ def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m:
     of two log-normals has mean sum_i f_i R_i e^(s_i^2/2) and second moment
     sum_i f_i R_i^2 e^(2 s_i^2); its (std/mean)^2 is averaged with the counts as weights
     and square-rooted (sizes.py does the same over a catalogue's (m_r, z) cells).
-    Returns a dict of [n_bins] arrays.
+    Returns a :class:`BinStatistics`.
     """
     z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
     zn, wz = _gl(z_edges, n_per_bin)
@@ -191,8 +226,8 @@ def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m:
     dens_b = dens.reshape(zn.shape + (n_m,))
     counts = jnp.sum(w * dens_b, axis=(1, 2))
     vol = shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0)
-    lf = p["luminosity_function"]
-    bias_pt = p["bias"]["a"] + p["bias"]["b"] * l_over_lstar(lf, m_abs[None, :], flat[:, None])
+    lf = p.luminosity_function
+    bias_pt = p.bias["a"] + p.bias["b"] * l_over_lstar(lf, m_abs[None, :], flat[:, None])
     # densities far out in the LF's tails underflow; 1e-100 keeps 1/dens^2 finite for autodiff
     ok = dens > 1e-100
     f_red = jnp.where(ok, red / jnp.where(ok, dens, 1.0), 0.0)
@@ -201,8 +236,8 @@ def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m:
     def mean_of(q):
         return jnp.sum(w * dens_b * q.reshape(dens_b.shape), axis=(1, 2)) / counts
 
-    return {"counts_per_deg2": counts, "nbar_h3_mpc3": counts / vol, "bias_factor": mean_of(bias_pt),
-            "sigma_kappa_intrinsic": jnp.sqrt(mean_of(s2)), "red_fraction": mean_of(f_red)}
+    return BinStatistics(counts_per_deg2=counts, nbar_h3_mpc3=counts / vol, bias_factor=mean_of(bias_pt),
+                         sigma_kappa_intrinsic=jnp.sqrt(mean_of(s2)), red_fraction=mean_of(f_red))
 
 
 def median_size_kpc(size, m_rest_true_h, z):
@@ -214,15 +249,15 @@ def median_size_kpc(size, m_rest_true_h, z):
 
 def rest_frame_m0r(p, cosmo: Cosmology, m_abs, colour):
     """0.1r, h = 1 absolute magnitude -> rest-frame 0.0r in true-h units (the size model's)."""
-    return m_abs + 5 * jnp.log10(cosmo.h) + k_correction(p["k_correction"]["r"], 0.0, colour)
+    return m_abs + 5 * jnp.log10(cosmo.h) + k_correction(p.k_correction["r"], 0.0, colour)
 
 
 def _mixture_ratio2(p, cosmo, z, m_abs, f_red):
     """(std R / mean R)^2 of the red (bulge) / blue (disk) log-normal mixture at (M, z)."""
     zz, mm = z[:, None], m_abs[None, :]
     moments = []
-    for pop, size in ((red_sequence, p["sizes"]["bulge"]), (blue_cloud, p["sizes"]["disk"])):
-        mean_c, _ = pop(p["colours"], mm, zz)
+    for pop, size in ((red_sequence, p.sizes["bulge"]), (blue_cloud, p.sizes["disk"])):
+        mean_c, _ = pop(p.colours, mm, zz)
         r_med = median_size_kpc(size, rest_frame_m0r(p, cosmo, mm, mean_c), zz)
         s = size["scatter_dex"] * LN10
         moments.append((r_med * jnp.exp(0.5 * s**2), r_med**2 * jnp.exp(2 * s**2)))

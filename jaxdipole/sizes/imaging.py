@@ -34,6 +34,7 @@ import dataclasses
 import math
 
 import numpy as np
+from jaxdipole.errors import ConfigError, MissingDependencyError
 
 
 def require_galsim():
@@ -41,7 +42,7 @@ def require_galsim():
     try:
         import galsim
     except ImportError:
-        raise ImportError("the size-noise stage needs GalSim: pip install -e '.[sizes]'") from None
+        raise MissingDependencyError("the size-noise stage needs GalSim: pip install -e '.[sizes]'") from None
     return galsim
 
 
@@ -77,9 +78,9 @@ class LsstY1:
         for name in ("pixel_scale_arcsec", "t_exp_s", "gain_e_per_adu", "n_visits", "seeing_fwhm_arcsec", "sersic_n"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"imaging {name} = {v!r}: must be a finite number > 0")
+                raise ConfigError(f"imaging {name} = {v!r}: must be a finite number > 0")
         if not 0.3 <= self.sersic_n <= 6.2:
-            raise ValueError(f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2")
+            raise ConfigError(f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,7 +138,7 @@ def noiseless_stamp(r_half_arcsec: float, mag: float, imaging: Imaging, n_px: in
 
     cfg = imaging.config
     if not (math.isfinite(r_half_arcsec) and r_half_arcsec > 0):
-        raise ValueError(f"galaxy half-light radius {r_half_arcsec!r} arcsec: must be > 0")
+        raise ConfigError(f"galaxy half-light radius {r_half_arcsec!r} arcsec: must be > 0")
     gal = galsim.Sersic(n=cfg.sersic_n, half_light_radius=r_half_arcsec, flux=float(galaxy_flux_adu(mag, cfg)))
     n = stamp_size_px(r_half_arcsec, cfg) if n_px is None else n_px
     return galsim.Convolve(gal, imaging.psf).drawImage(nx=n, ny=n, scale=cfg.pixel_scale_arcsec, dtype=np.float64).array

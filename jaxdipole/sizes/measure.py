@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from jaxdipole.sizes.imaging import Imaging, noiseless_stamp, require_galsim
+from jaxdipole.errors import ConfigError, MissingDependencyError
 
 MEASURERS = ("hsm", "jaxfit", "galight")
 GALIGHT_MODES = ("polished", "paper")
@@ -143,11 +144,11 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
     compares the two galaxy by galaxy.
     """
     if mode not in GALIGHT_MODES:
-        raise ValueError(f"galight mode {mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
+        raise ConfigError(f"galight mode {mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
     try:
         DataProcess, FittingSpecify, FittingProcess = _import_galight()
     except ImportError as exc:
-        raise ImportError(f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')") from None
+        raise MissingDependencyError(f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')") from None
     cfg = imaging.config
     n = image.shape[0]
     half = min(n // 2, max(15, int(round(cutout_frac * n / 2))))

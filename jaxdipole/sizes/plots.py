@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import matplotlib.ticker
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxdipole.sizes.scatter import fine_curve  # noqa: E402
+from jaxdipole.sizes.scatter import fine_curve
 
 
 def _bin_labels(z_edges):

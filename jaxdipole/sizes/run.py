@@ -26,11 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole._io import indices_on_disk, write_atomic
+from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
 from jaxdipole.galaxies.catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
 from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
+from jaxdipole.errors import ConfigError, MissingDependencyError
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
 
@@ -53,21 +54,21 @@ class SizesConfig:
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
-            raise ValueError(f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}")
+            raise ConfigError(f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}")
         if not (isinstance(self.n_galaxies, (int, np.integer)) and self.n_galaxies >= 1):
-            raise ValueError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
+            raise ConfigError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
         if not (isinstance(self.chunk, (int, np.integer)) and self.chunk >= 1):
-            raise ValueError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
+            raise ConfigError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
         if not 0 < self.galight_cutout <= 1:
-            raise ValueError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
+            raise ConfigError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
         if self.galight_mode not in GALIGHT_MODES:
-            raise ValueError(f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
+            raise ConfigError(f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
         for name in ("mag_cell", "z_cell"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
+                raise ConfigError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] < 0:
-            raise ValueError(f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two")
+            raise ConfigError(f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two")
 
     def identity(self) -> dict:
         """What a resumed run must share with the run on disk (not chunk, not keep_stamps)."""
@@ -95,7 +96,7 @@ def select(config: SizesConfig):
     mask = bgs_bright(cat) & (cat.z >= z[0]) & (cat.z < z[-1])
     sel = cat.take(mask)
     if len(sel) == 0:
-        raise ValueError(f"catalogue {config.catalogue}: no galaxy passes the BGS Bright cut in z {z[0]}-{z[-1]}")
+        raise ConfigError(f"catalogue {config.catalogue}: no galaxy passes the BGS Bright cut in z {z[0]}-{z[-1]}")
     rng = np.random.default_rng(config.seed)
     n = min(config.n_galaxies, len(sel))
     rows = np.sort(rng.choice(len(sel), size=n, replace=False))
@@ -178,7 +179,7 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise ImportError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
+        raise MissingDependencyError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
     client = Client(scheduler)
     try:
         futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer,
@@ -200,12 +201,7 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     sel, dropped, n_cut, rows, cuts = select(config)  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    manifest = out / "sizes_config.json"
-    if manifest.exists() and json.loads(manifest.read_text()) != config.identity():
-        old = json.loads(manifest.read_text())
-        diff = [k for k in config.identity() if old.get(k) != config.identity()[k]]
-        raise ValueError(f"{out} holds a sizes run with different settings ({', '.join(diff)}); use another --out")
-    manifest.write_text(json.dumps(config.identity(), indent=1))
+    write_manifest(out / "sizes_config.json", config.identity(), what="sizes run")
 
     mag_edges = np.arange(np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell, sel.mag_r.max() + config.mag_cell,
                           config.mag_cell)
@@ -247,7 +243,7 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["cuts_applied"] = cuts
-    (out / "sigma_kappa.json").write_text(json.dumps(summary, indent=1))
+    write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures
 
@@ -273,8 +269,7 @@ def summarise(config, res, intrinsic, dropped, n_cut, n_selected) -> dict:
 
 def read_sigma_kappa(path, z_edges) -> np.ndarray:
     """sigma_kappa,total per bin from a sigma_kappa.json, checked against ``z_edges``."""
-    from jaxdipole.survey import ConfigError
-
+    
     try:
         data = json.loads(Path(path).read_text())
         file_edges = [float(x) for x in data["z_edges"]]
@@ -288,3 +283,20 @@ def read_sigma_kappa(path, z_edges) -> np.ndarray:
     if not np.all(np.isfinite(sig) & (sig > 0)):
         raise ConfigError(f"option '--sigma-kappa': {path}: sigma_kappa_total {sig.tolist()} must be finite and > 0")
     return sig
+
+
+def format_sizes_table(summary: dict, out) -> str:
+    """The printed per-bin table of a sizes run (``out``: its folder, for the hint)."""
+    head = f"{'z bin':>11} {'N_obj':>6} {'failed':>6} {'sig_meas':>8} {'sig_int':>8} {'(lnR)':>6} {'sig_tot':>8} {'b_kappa':>8}"
+    lines = [f"size noise, measurer {summary['config']['measurer']}: {summary['n_measured']} galaxies imaged of "
+             f"{summary['n_selected']} selected", head]
+    for b in summary["bins"]:
+        lines.append(f"{b['z_lo']:5.2f}-{b['z_hi']:<5.2f} {b['n_obj']:6d} {b['n_failed']:6d} {b['sigma_kappa_measured']:8.4f} "
+                     f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
+                     f"{b['b_kappa_arcsec']:8.4f}")
+    lines.append(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}; "
+                 f"cuts applied: {', '.join(summary['cuts_applied'])}")
+    lines.append(f"wrote {out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {out}/sigma_kappa.json)"
+                 + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else ""))
+    return "\n".join(lines)
+

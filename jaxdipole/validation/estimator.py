@@ -25,6 +25,7 @@ import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.validation.simulate import Box
+from jaxdipole.errors import ConfigError
 
 NORMALISATIONS = ("counted", "paper")
 
@@ -66,7 +67,7 @@ def bin_membership(r_mpc_h, d_mpc_h, width_mpc_h):
     lo, hi = d - 0.5 * width_mpc_h - eps, d + 0.5 * width_mpc_h - eps
     inside = (r[..., None] >= lo) & (r[..., None] < hi)
     if np.any(inside.sum(axis=-1) > 1):
-        raise ValueError(f"separation bins overlap: d = {d.tolist()} with width {width_mpc_h}")
+        raise ConfigError(f"separation bins overlap: d = {d.tolist()} with width {width_mpc_h}")
     return np.where(inside.any(axis=-1), np.argmax(inside, axis=-1), len(d))
 
 
@@ -75,9 +76,9 @@ def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) ->
     width = float(box.l_p_mpc_h if width_mpc_h is None else width_mpc_h)
     d = np.asarray(d_mpc_h, dtype=float)
     if d.ndim != 1 or d.size == 0 or not np.all(np.diff(d) > 0) or d[0] - width / 2 <= 0:
-        raise ValueError(f"separations d = {d.tolist()}: must be increasing, with d - width/2 > 0")
+        raise ConfigError(f"separations d = {d.tolist()}: must be increasing, with d - width/2 > 0")
     if d[-1] + width / 2 > box.size_mpc_h / 2:
-        raise ValueError(
+        raise ConfigError(
             f"separation {d[-1]} Mpc/h: bin edge {d[-1] + width / 2} exceeds half the box ({box.size_mpc_h / 2} Mpc/h)"
         )
     rx, ry, rz = lattice_lags(box)
@@ -89,7 +90,7 @@ def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) ->
     counts = np.bincount(idx[keep], minlength=len(d))
     cos2_sum = np.bincount(idx[keep], weights=cos_b[keep] ** 2, minlength=len(d))
     if np.any(cos2_sum == 0):
-        raise ValueError(f"separations d = {d.tolist()}: a bin holds no lattice lag at l_p = {box.l_p_mpc_h}")
+        raise ConfigError(f"separations d = {d.tolist()}: a bin holds no lattice lag at l_p = {box.l_p_mpc_h}")
     return SeparationBins(
         lag_index=jnp.asarray(order),
         lag_cos_beta=jnp.asarray(cos_b[order]),
@@ -103,7 +104,7 @@ def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) ->
 
 def _norm(bins: SeparationBins, normalisation: str):
     if normalisation not in NORMALISATIONS:
-        raise ValueError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
+        raise ConfigError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
     return bins.norm_counted if normalisation == "counted" else bins.norm_paper
 
 
@@ -161,7 +162,7 @@ def dipole_pair_sum(delta, kappa, box: Box, d_mpc_h, width_mpc_h=None, normalisa
         return out / cos2
     if normalisation == "paper":
         return out * 3 * l_p**5 / (4 * np.pi * box.volume_mpc3_h3 * d**2)
-    raise ValueError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
+    raise ConfigError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
 
 
 def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
@@ -176,13 +177,13 @@ def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
     pos = np.asarray(positions_mpc_h, dtype=float)
     kap = np.asarray(kappa_hat, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 3:
-        raise ValueError(f"positions_mpc_h: shape {pos.shape}, must be [n_gal, 3]")
+        raise ConfigError(f"positions_mpc_h: shape {pos.shape}, must be [n_gal, 3]")
     if kap.shape != (pos.shape[0],):
-        raise ValueError(f"kappa_hat: shape {kap.shape}, must be [{pos.shape[0]}] to match the positions")
+        raise ConfigError(f"kappa_hat: shape {kap.shape}, must be [{pos.shape[0]}] to match the positions")
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(kap))):
-        raise ValueError("positions_mpc_h / kappa_hat: contain NaN or inf")
+        raise ConfigError("positions_mpc_h / kappa_hat: contain NaN or inf")
     if np.any(pos < 0) or np.any(pos >= box.size_mpc_h):
-        raise ValueError(f"positions_mpc_h: must lie in [0, {box.size_mpc_h}) Mpc/h")
+        raise ConfigError(f"positions_mpc_h: must lie in [0, {box.size_mpc_h}) Mpc/h")
     cell = np.floor(pos / box.l_p_mpc_h).astype(int)
     flat = np.ravel_multi_index(cell.T, box.shape)
     counts = np.bincount(flat, minlength=box.n_cells).astype(float)
@@ -195,7 +196,7 @@ def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
         occ = counts > 0
         kappa = np.where(occ, ksum / np.where(occ, counts, 1.0), 0.0) / occ.mean()
     else:
-        raise ValueError(f"kappa gridding {gridding!r}: must be one of sum, mean")
+        raise ConfigError(f"kappa gridding {gridding!r}: must be one of sum, mean")
     return delta.reshape(box.shape), kappa.reshape(box.shape)
 
 
@@ -206,7 +207,7 @@ def multipole_estimator(delta, bins: SeparationBins, ell: int = 0):
     Delta_i Delta_j L_l(cos beta_ij), by the same FFT lag sums as the dipole.
     """
     if ell not in (0, 2, 4):
-        raise ValueError(f"multipole {ell}: must be 0, 2 or 4")
+        raise ConfigError(f"multipole {ell}: must be 0, 2 or 4")
     mu = bins.lag_cos_beta
     leg = {0: jnp.ones_like(mu), 2: 0.5 * (3 * mu**2 - 1), 4: (35 * mu**4 - 30 * mu**2 + 3) / 8}[ell]
     c = lag_sums(delta, delta).ravel()[bins.lag_index]

@@ -15,7 +15,7 @@ disagree on, measured without Xi_1's sample variance.
 Runs write one file per chunk of realisations (atomically: temporary file, then rename),
 so a killed run resumes from its last finished chunk; realisation i's draws depend only
 on (seed, case, i), never on the chunking, so no realisation is lost or repeated.
-:func:`run_validation` runs every case, then compares with theory (validation_report.py).
+:func:`run_validation` runs every case, then compares with theory (theory.py).
 """
 
 from __future__ import annotations
@@ -29,13 +29,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole._io import indices_on_disk, write_atomic
+from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.validation.estimator import bin_pair_sums, make_separation_bins
-from jaxdipole.dipole.pipeline import forecast
+from jaxdipole.dipole.prepare import ForecastOptions, prepare
 from jaxdipole.validation.simulate import COUNTS, Box, FieldParams, cell_noise, galaxy_noise, gaussian_fields, make_lattice_power
 from jaxdipole.survey import load_preset
 from jaxdipole.validation.theory import case_theory, compare_case, verdict_lines
+from jaxdipole.errors import ConfigError, RunStateError
 
 MEASUREMENTS = (
     "signal",
@@ -67,7 +68,7 @@ class ValidationConfig:
 
     def __post_init__(self):
         def bad(field, why):
-            raise ValueError(f"validation {field} = {getattr(self, field)!r}: {why}")
+            raise ConfigError(f"validation {field} = {getattr(self, field)!r}: {why}")
 
         if not self.bins or any((not isinstance(b, (int, np.integer))) or b < 0 for b in self.bins):
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")
@@ -103,7 +104,7 @@ class ValidationConfig:
 def case_params(survey, numbers, integ, bin_index: int) -> FieldParams:
     """The FieldParams of one survey bin (integ from the continuum forecast)."""
     if bin_index >= survey.n_bins:
-        raise ValueError(f"validation bins: bin {bin_index} does not exist (the survey has {survey.n_bins})")
+        raise ConfigError(f"validation bins: bin {bin_index} does not exist (the survey has {survey.n_bins})")
     return FieldParams(
         b=jnp.asarray(numbers.b[bin_index]),
         f=jnp.asarray(numbers.f[bin_index]),
@@ -177,29 +178,13 @@ def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
         with np.load(p) as z:
             parts.append({k: z[k] for k in ("index",) + MEASUREMENTS})
     if not parts:
-        raise RuntimeError(f"{folder}: no realisations on disk")
+        raise RunStateError(f"{folder}: no realisations on disk")
     index = np.concatenate([p["index"] for p in parts])
     keep = np.flatnonzero(index < n_realisations)  # a longer run on disk serves a shorter request
     order = keep[np.argsort(index[keep])]
     if not np.array_equal(index[order], np.arange(n_realisations)):
-        raise RuntimeError(f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}")
+        raise RunStateError(f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}")
     return {name: np.concatenate([p[name] for p in parts])[order] for name in MEASUREMENTS}
-
-
-def write_manifest(out: Path, config: ValidationConfig) -> None:
-    """Record the config; refuse to mix realisations from a different one."""
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "config.json"
-    mine = config.as_dict()
-    if path.exists():
-        theirs = json.loads(path.read_text())
-        keys = [k for k in mine if k != "n_realisations" and theirs.get(k) != mine[k]]
-        if keys:
-            raise ValueError(
-                f"{out} holds a run with a different config ({', '.join(f'{k}={theirs.get(k)!r}' for k in keys)}); "
-                "use another --out or the same settings"
-            )
-    path.write_text(json.dumps(mine, indent=1))
 
 
 def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
@@ -214,10 +199,12 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
     survey = load_preset(config.preset, cosmo)
     for b in config.bins:
         if b >= survey.n_bins:
-            raise ValueError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
-    write_manifest(out, config)
+            raise ConfigError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
+    # chunking never changes a result (realisation i depends only on seed, case, i)
+    write_manifest(out / "config.json", config.as_dict(), ignore=("n_realisations", "chunk"), what="validation run")
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
-    _, numbers, integ = forecast(sv, cosmo, noise="cell")
+    prep = prepare(sv, cosmo, ForecastOptions(noise="cell"))  # both noise models are compared; integrals do not depend on it
+    numbers, integ = prep.numbers, prep.integ
     box = config.box
     bins = make_separation_bins(box, config.separations_mpc_h)
     rows = []
@@ -231,7 +218,7 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
         step = None if progress_factory is None else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
         run_case(config, case, folder, lp, params, bins, progress=step)
         sims = load_case(folder, config.n_realisations)
-        theory = case_theory(survey, cosmo, b, box, lp, params, bins)
+        theory = case_theory(prep, b, box, lp, params, bins)
         rows.append(
             {
                 "bin": b,
@@ -249,5 +236,5 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
         )
     summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
                "verdict": verdict_lines(rows, config.counts)}
-    (out / "validation.json").write_text(json.dumps(summary))
+    write_text_atomic(out / "validation.json", json.dumps(summary))
     return summary

@@ -32,6 +32,7 @@ import numpy as np
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.power import PowerTable, linear_power
+from jaxdipole.errors import ConfigError
 
 COUNTS = ("unclustered", "clustered")
 KAPPA_GRIDDING = ("sum", "mean")
@@ -46,9 +47,9 @@ class Box:
 
     def __post_init__(self):
         if not (isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0):
-            raise ValueError(f"box n_side = {self.n_side!r}: must be an even integer >= 4")
+            raise ConfigError(f"box n_side = {self.n_side!r}: must be an even integer >= 4")
         if not self.l_p_mpc_h > 0:
-            raise ValueError(f"box l_p_mpc_h = {self.l_p_mpc_h!r}: must be > 0")
+            raise ConfigError(f"box l_p_mpc_h = {self.l_p_mpc_h!r}: must be > 0")
 
     @property
     def size_mpc_h(self) -> float:
@@ -206,9 +207,9 @@ def galaxy_noise(key, box: Box, params: FieldParams, big_delta, kappa, counts="u
     Returns (Delta_obs, kappa_obs, kappa_noise), kappa_noise = kappa_obs - kappa.
     """
     if counts not in COUNTS:
-        raise ValueError(f"counts {counts!r}: must be one of {', '.join(COUNTS)}")
+        raise ConfigError(f"counts {counts!r}: must be one of {', '.join(COUNTS)}")
     if gridding not in KAPPA_GRIDDING:
-        raise ValueError(f"kappa gridding {gridding!r}: must be one of {', '.join(KAPPA_GRIDDING)}")
+        raise ConfigError(f"kappa gridding {gridding!r}: must be one of {', '.join(KAPPA_GRIDDING)}")
     k_count, k_kappa = jax.random.split(key)
     lam = mean_count(box, params)
     rate = lam if counts == "unclustered" else lam * jnp.maximum(1.0 + big_delta, 0.0)

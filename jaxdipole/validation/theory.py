@@ -23,9 +23,10 @@ import jax
 import numpy as np
 
 from jaxdipole.dipole.covariance import covariance_terms
-from jaxdipole.dipole.pipeline import forecast
+from jaxdipole.dipole.prepare import Prepared
 from jaxdipole.validation.lattice import lattice_covariance, lattice_mean, lattice_spectra, mode_multiplicity
 from jaxdipole.dipole.signal import xi_dipole
+from jaxdipole.errors import ConfigError
 
 NOISE_PREDICTIONS = ("cell", "galaxy", "galaxy_mean")
 # Which measurement each prediction is meant for (the cell model is also tested on galaxies).
@@ -47,14 +48,17 @@ def kappa_noise_per_cell(model: str, sigma: float, lam: float) -> float:
         return sigma**2 / lam
     if model == "galaxy_mean":
         return sigma**2 * mean_count_noise(lam)
-    raise ValueError(f"noise prediction {model!r}: must be one of {', '.join(NOISE_PREDICTIONS)}")
+    raise ConfigError(f"noise prediction {model!r}: must be one of {', '.join(NOISE_PREDICTIONS)}")
 
 
-def case_theory(survey, cosmo, bin_index, box, lp, params, bins) -> dict:
-    """Continuum and lattice mean and covariances of one case, as NumPy arrays."""
+def case_theory(prep: Prepared, bin_index, box, lp, params, bins) -> dict:
+    """Continuum and lattice mean and covariances of one case, as NumPy arrays (``prep``:
+    the survey prepared at the separations of ``bins``)."""
     d = np.asarray(bins.d_mpc_h)
-    sv = survey.replace(separations_mpc_h=tuple(float(x) for x in d))
-    _, numbers, integ = forecast(sv, cosmo, noise="cell")
+    if not np.allclose(np.asarray(prep.d_mpc_h), d, rtol=1e-12):
+        raise ConfigError(f"validation: survey separations {np.asarray(prep.d_mpc_h).tolist()} differ from the "
+                          f"estimator's bins {d.tolist()}")
+    numbers, integ = prep.numbers, prep.integ
     area = box.volume_mpc3_h3 / float(integ.vol_per_deg2_mpc3_h3[bin_index])
     lam = float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3
     sigma = float(params.sigma_kappa)
@@ -196,46 +200,3 @@ def verdict_lines(case_rows: list[dict], counts: str = "unclustered", tol: float
             f"x the cell model's -> supported: {which} (tolerance {tol:.0%})."
         )
     return lines
-
-
-def format_validation_table(summary: dict) -> str:
-    """The printed table: mean chi^2 and variance ratios per case and treatment."""
-    cfg = summary["config"]
-    head = (
-        f"{'z':>5} {'nbar*lp^3':>9} {'data':>12} {'chi2/dof (p) vs lattice':>24} {'amplitude':>13} "
-        f"{'noise var / galaxy':>18} {'/ cell':>12} {'total var / lattice':>19} {'/ continuum':>11}"
-    )
-    lines = [
-        f"Simulation check: {cfg['n_realisations']} boxes per case, {cfg['n_side']}^3 cells of {cfg['l_p_mpc_h']} Mpc/h, "
-        f"counts {cfg['counts']}",
-        head,
-        "-" * len(head),
-    ]
-    own = {"cell": "cell", "galaxy_sum": "galaxy", "galaxy_mean": "galaxy_mean"}
-    for row in summary["cases"]:
-        r = row["result"]
-        for name in ("cell", "galaxy_sum", "galaxy_mean"):
-            m = r["mean"][name]
-            nv = r["noise_variance"][name]
-            tv = r["total_variance"][name]
-            cont = tv["continuum_cell" if name == "cell" else "continuum_galaxy"]
-            lines.append(
-                f"{row['z_mid']:5.2f} {row['nbar_lp3']:9.3f} {name:>12} "
-                f"{m['chi2_lattice']:8.1f}/{m['dof']:<3d} ({m['p_lattice']:.2f}){'':>6} "
-                f"{m['amplitude']:6.3f}+-{m['amplitude_err']:.3f} "
-                f"{nv['galaxy']['mean']:8.3f}+-{nv['galaxy']['err']:.3f} "
-                f"{nv['cell']['mean']:6.2f}+-{nv['cell']['err']:.2f} "
-                f"{tv[own[name]]['mean']:11.3f}+-{tv[own[name]]['err']:.3f} {cont['mean']:11.3f}"
-            )
-    lines.append("amplitude: A fitted in <xi_hat> = A xi_lattice")
-    if cfg["counts"] == "clustered":
-        for row in summary["cases"]:
-            r = row["result"]
-            lines.append(
-                f"clustered counts, z = {row['z_mid']:.2f}: rms Delta per cell {r['sigma_delta_cell']:.2f}; clipping at -1 "
-                f"predicts galaxy amplitudes ~{r['clipping_factor']:.3f} (Price's theorem), and the Gaussian covariances do not apply"
-            )
-    lines.append("noise var: Var(xi_hat(Delta_obs, kappa_noise)) over the model's Xi_2 + Xi_3 on the lattice, mean over d")
-    lines.append("total var: Var(xi_hat) over the lattice covariance of the data's own model; continuum: over the forecast's")
-    lines += summary["verdict"]
-    return "\n".join(lines)

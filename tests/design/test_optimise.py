@@ -7,9 +7,11 @@ import pytest
 import jaxdipole as jd
 import jax
 
-from jaxdipole.dipole.pipeline import forecast
 from jaxdipole.design.optimise import OptimiseConfig, grid_scan, make_problem, objective_at_design, optimise
-from jaxdipole.survey import ConfigError, load_preset
+from jaxdipole.dipole.pipeline import run_prepared
+from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.errors import ConfigError
+from jaxdipole.survey import load_preset
 
 
 @pytest.fixture(scope="module")
@@ -17,18 +19,18 @@ def small():
     """The preset with 8 separations (20 Mpc/h apart) to keep CI fast."""
     cosmo = jd.PLANCK18_PAPER
     survey = load_preset("desi-bgs-lsst-y1", cosmo).replace(separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0)))
-    res, nums, integ = forecast(survey, cosmo)
-    return survey, cosmo, nums, integ, float(res.snr_all)
+    prep = prepare(survey, cosmo)
+    return prep, survey, cosmo, prep.numbers, prep.integ, run_prepared(prep).snr_all
 
 
 def test_fiducial_design_is_the_preset_forecast(small):
     """S/N and sigma(f)/f at r < 19.5 are the preset forecast's and jaxdipole fisher's."""
     from jaxdipole.fisher.matrix import add_priors, fisher_per_bin, invert_fisher, FisherSetup, parameter_names
 
-    survey, cosmo, nums, integ, snr = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig())
+    prep, survey, cosmo, nums, integ, snr = small
+    prob = make_problem(prep, OptimiseConfig())
     np.testing.assert_allclose(-float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), snr, rtol=1e-10)
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(objective="sigma_f", f_bin=1))
+    prob = make_problem(prep, OptimiseConfig(objective="sigma_f", f_bin=1))
     names = parameter_names(4, growth="f", bias=True)
     theta = np.concatenate([np.asarray(nums.f), np.asarray(nums.b)])
     f = np.asarray(fisher_per_bin(theta, FisherSetup(names=names, probe="dipole"), cosmo, nums, np.asarray(survey.z_edges), integ, None)).sum(0)
@@ -38,8 +40,8 @@ def test_fiducial_design_is_the_preset_forecast(small):
 
 @pytest.mark.parametrize("objective", ["snr", "sigma_f"])  # sigma_gamma differs from sigma_f only in its parameter list
 def test_objective_gradient_matches_finite_differences(small, objective):
-    survey, cosmo, nums, integ, _ = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0)))
+    prep, survey, cosmo, nums, integ, _ = small
+    prob = make_problem(prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0)))
     g = jax.grad(lambda x: objective_at_design(x[0], x[1], prob))(np.array([19.3, 5.0]))
     h = np.array([1e-3, 1e-3])
     fd = [(float(objective_at_design(19.3 + h[0] * (i == 0), 5.0 + h[1] * (i == 1), prob))
@@ -51,13 +53,13 @@ def test_optimiser_lands_on_the_grid_scan_optimum(small):
     """A bound of 9000 deg^2. The optimum sits at
     the area bound (wider wins), approached through the sigmoid: within one spacing
     (13 grid points over the allowed limits)."""
-    survey, cosmo, nums, integ, snr = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(area_max_deg2=9000.0, steps=40, learning_rate=0.2))
+    prep, survey, cosmo, nums, integ, snr = small
+    prob = make_problem(prep, OptimiseConfig(area_max_deg2=9000.0, steps=40, learning_rate=0.2))
     _, hist = optimise(prob)
     grid = np.linspace(prob.m_lo, prob.m_hi, 13)
     scan = grid_scan(prob, grid)
-    assert abs(hist[-1, 2] - grid[np.argmin(scan)]) <= grid[1] - grid[0]
-    assert -hist[-1, 1] > snr and abs(-hist[-1, 1] - (-scan.min())) < 0.01 * snr
+    assert abs(hist.m_lim[-1] - grid[np.argmin(scan)]) <= grid[1] - grid[0]
+    assert -hist.objective[-1] > snr and abs(-hist.objective[-1] - (-scan.min())) < 0.01 * snr
     # the grid scan by vmap equals point-by-point evaluation
     np.testing.assert_allclose(scan[[0, 6, 12]], [float(objective_at_design(m, survey.l_p_mpc_h, prob)) for m in grid[[0, 6, 12]]],
                                rtol=1e-10)
@@ -67,17 +69,19 @@ def test_area_follows_the_cost(small):
     from jaxdipole.galaxies import selection
     from jaxdipole.design.optimise import numbers_for_design
 
-    survey, cosmo, nums, integ, _ = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig())
+    prep, survey, cosmo, nums, integ, _ = small
+    prob = make_problem(prep, OptimiseConfig())
     for m in (19.0, 20.0):
         n = numbers_for_design(m, 4.0, prob)
-        counts = float(np.sum(selection.bin_statistics(prob.model, cosmo, np.asarray(survey.z_edges), m)["counts_per_deg2"]))
+        counts = float(np.sum(selection.bin_statistics(prob.model, cosmo, np.asarray(survey.z_edges), m).counts_per_deg2))
         np.testing.assert_allclose(float(n.area_deg2) * counts, prob.n_spec, rtol=1e-12)
 
 
-def test_refuses_the_cell_model_lp_artefact_and_bad_fields():
+def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
+    prep = small[0]
+    cell = prepare(prep.survey, prep.cosmo, ForecastOptions(noise="cell"), tables=prep.tables)
     with pytest.raises(ConfigError, match="without bound"):
-        OptimiseConfig(noise="cell", free_lp=True)
+        make_problem(cell, OptimiseConfig(free_lp=True))
     with pytest.raises(ConfigError, match="objective 'chi2'"):
         OptimiseConfig(objective="chi2")
     with pytest.raises(ConfigError, match="m_max = 22"):
@@ -105,8 +109,8 @@ def test_free_edges_fiducial_gradient_and_grid(small):
     evaluation elsewhere."""
     import jax.numpy as jnp
 
-    survey, cosmo, nums, integ, snr = small
-    prob = make_problem(survey, cosmo, nums, integ, None, OptimiseConfig(free_edges=True))
+    prep, survey, cosmo, nums, integ, snr = small
+    prob = make_problem(prep, OptimiseConfig(free_edges=True))
     z = np.asarray(survey.z_edges)
     np.testing.assert_allclose(-float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z))), snr, rtol=1e-9)
     z1 = np.array([0.1, 0.22, 0.31, 0.4, 0.5])
@@ -123,7 +127,7 @@ def test_free_edges_fiducial_gradient_and_grid(small):
 
 
 def test_free_edges_refuses_a_survey_without_a_redshift_law(small):
-    survey, cosmo, nums, integ, _ = small
+    prep, survey, cosmo, nums, integ, _ = small
     other = survey.replace(nbar_h3_mpc3=tuple(2 * x for x in survey.nbar_h3_mpc3))
     with pytest.raises(ConfigError, match="free_edges: needs a survey whose nbar comes from the DESI FDR"):
-        make_problem(other, cosmo, nums, integ, None, OptimiseConfig(free_edges=True))
+        make_problem(prep.with_survey(other), OptimiseConfig(free_edges=True))

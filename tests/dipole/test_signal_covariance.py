@@ -165,7 +165,7 @@ def test_total_matches_dense_solve(preset_forecast):
 
 
 def test_kappa_shot_option(preset, cosmo):
-    with_x4 = forecast(preset, cosmo, kappa_shot=True)[0]
-    without = forecast(preset, cosmo)[0]
+    with_x4 = forecast(preset, cosmo, kappa_shot=True).result
+    without = forecast(preset, cosmo).result
     np.testing.assert_allclose(np.asarray(with_x4.cov - without.cov), np.asarray(without.terms.xi4), rtol=1e-8)
     assert np.all(np.asarray(with_x4.snr_bins) < np.asarray(without.snr_bins))

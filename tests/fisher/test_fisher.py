@@ -35,7 +35,8 @@ def setup(preset, cosmo):
     d = tuple(np.arange(10.0, 311.0, 30.0))
     sv = preset.replace(separations_mpc_h=d)
     kg = make_kgrid()
-    _, numbers, integ = forecast(sv, cosmo)
+    _fc = forecast(sv, cosmo)
+    _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     ci, jl = clustering_integrals(cosmo, sv.z_edges, d, kg)
     return sv, numbers, integ, ci, kg, jl
 
@@ -120,7 +121,8 @@ def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
     sv, numbers, integ, _, kg, _ = setup
     d = np.arange(20.0, 121.0, 20.0)
     svd = sv.replace(separations_mpc_h=tuple(d))
-    _, nums, integ_d = forecast(svd, cosmo)
+    _fc = forecast(svd, cosmo)
+    _, nums, integ_d = _fc.result, _fc.numbers, _fc.integ
     ci, _ = clustering_integrals(cosmo, svd.z_edges, d, kg)
     box = Box(n_side=128, l_p_mpc_h=4.0)
     lp = make_lattice_power(cosmo, box, float(svd.z_mid[0]))

@@ -44,7 +44,8 @@ def test_sharded_sweep_on_two_cpu_devices():
         from jaxdipole.fisher.sweep import sharded_snr_sweep, snr_sweep, stack_numbers
         assert len(jax.devices()) == 2, jax.devices()
         cosmo = jd.PLANCK18_PAPER
-        _, numbers, integ = forecast(load_preset("desi-bgs-lsst-y1", cosmo), cosmo)
+        _fc = forecast(load_preset("desi-bgs-lsst-y1", cosmo), cosmo)
+        _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
         batch = stack_numbers(numbers, 5, area_deg2=np.linspace(1e3, 1e4, 5))
         a, b = sharded_snr_sweep(batch, integ)
         ref_a, ref_b = snr_sweep(batch, integ)

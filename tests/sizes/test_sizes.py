@@ -181,7 +181,7 @@ def test_mock_intrinsic_scatter_and_cuts(mock):
     res = intrinsic_scatter(sel, edges)
     model = selection.bin_statistics(selection.model_arrays(load_mock_params()), PLANCK18_PAPER, np.asarray(edges), 19.5)
     assert np.all((res.sigma_ratio > 0.3) & (res.sigma_ratio < 0.6))
-    np.testing.assert_allclose(res.sigma_ratio, np.asarray(model["sigma_kappa_intrinsic"]), atol=0.04)
+    np.testing.assert_allclose(res.sigma_ratio, np.asarray(model.sigma_kappa_intrinsic), atol=0.04)
     assert np.all(res.sigma_lnr < res.sigma_ratio)
     assert cuts_applied(sel) == ["r < 19.5", "-1 < g-r < 4", "-1 < r-z < 4"]
 

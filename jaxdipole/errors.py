@@ -1,0 +1,29 @@
+"""The project's error types. The CLI turns these into one-line messages (exit 2); any
+other exception is a bug and keeps its traceback.
+
+Each subclasses the builtin it refines, so ``except ValueError`` in user code still works.
+"""
+
+from __future__ import annotations
+
+
+class JaxdipoleError(Exception):
+    """Base of every error a user can cause (bad input, a damaged run folder, a missing extra)."""
+
+
+class ConfigError(JaxdipoleError, ValueError):
+    """An input that cannot be used: a survey, cosmology, option or file. The message names
+    the field and its value."""
+
+
+class FisherError(JaxdipoleError, ValueError):
+    """A Fisher matrix that cannot be inverted, or a parameter set that cannot be built."""
+
+
+class RunStateError(JaxdipoleError, RuntimeError):
+    """An output folder whose contents do not fit the run: another configuration, a file
+    missing, repeated or unreadable. The message names the folder or file."""
+
+
+class MissingDependencyError(JaxdipoleError, ImportError):
+    """An optional dependency that is not installed; the message gives the pip command."""

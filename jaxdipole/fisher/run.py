@@ -1,0 +1,58 @@
+"""`jaxdipole fisher`: errors on f per bin and on gamma for the dipole, the clustering
+multipoles and both, from one :class:`~jaxdipole.dipole.prepare.Prepared` survey."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.dipole.prepare import Prepared
+from jaxdipole.errors import ConfigError
+from jaxdipole.fisher.matrix import (
+    PROBES,
+    FisherSetup,
+    add_priors,
+    clustering_integrals,
+    fiducial_values,
+    fisher_per_bin,
+    invert_fisher,
+    parameter_names,
+)
+
+
+def run_fisher(prep: Prepared, b_prior_frac: float = 0.1, cross: bool = True, cov_term: bool = False) -> dict:
+    """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets.
+
+    The noise model, Xi_4, P(k) and separation shells are ``prep.options``. The b prior
+    (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
+    b without it; clustering and the combination are quoted without it.
+    """
+    if not (np.isfinite(b_prior_frac) and b_prior_frac > 0):
+        raise ConfigError(f"option '--b-prior' = {b_prior_frac!r}: must be a fraction > 0")
+    survey, cosmo, numbers, integ, tables = prep.survey, prep.cosmo, prep.numbers, prep.integ, prep.tables
+    noise, kappa_shot = prep.options.noise, prep.options.kappa_shot
+    ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
+    z_edges, z_mid = jnp.asarray(survey.z_edges), np.asarray(survey.z_mid)
+    n = survey.n_bins
+    out = {"survey": survey.name, "noise": noise, "forecast_options": prep.options.as_dict(), "b_prior_frac": b_prior_frac,
+           "cross": cross, "cov_term": cov_term, "sets": {}}
+    for growth in ("f", "gamma"):
+        names = parameter_names(n, growth)
+        theta = fiducial_values(names, cosmo, numbers, z_mid)
+        for probe in PROBES:
+            setup = FisherSetup(names=names, probe=probe, noise=noise, kappa_shot=kappa_shot, cross=cross, cov_term=cov_term)
+            per_bin = np.asarray(fisher_per_bin(jnp.asarray(theta), setup, cosmo, numbers, z_edges, integ, ci, tables, jl))
+            priors = {f"b_{i}": b_prior_frac * float(numbers.b[i]) for i in range(n)} if probe == "dipole" else None
+            total = add_priors(per_bin.sum(0), names, priors)
+            errs = invert_fisher(total, names)
+            out["sets"][f"{growth}_{probe}"] = {
+                "names": list(names),
+                "fiducial": theta.tolist(),
+                "priors": priors or {},
+                "fisher": total.tolist(),
+                "fisher_per_bin": per_bin.tolist(),
+                "marginal": errs.marginal.tolist(),
+                "conditional": errs.conditional.tolist(),
+                "correlation": errs.correlation.tolist(),
+            }
+    return out
