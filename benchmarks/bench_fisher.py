@@ -28,16 +28,21 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.fisher.matrix import FisherSetup, clustering_integrals, fiducial_values, fisher_per_bin, parameter_names
-from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
 from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
+from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
 from jaxdipole.dipole.quadrature import make_kgrid
-from jaxdipole.survey import load_preset
+from jaxdipole.fisher.matrix import (
+    FisherSetup,
+    clustering_integrals,
+    fiducial_values,
+    fisher_per_bin,
+    parameter_names,
+)
 from jaxdipole.fisher.sweep import snr_sweep, stack_numbers
+from jaxdipole.survey import load_preset
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_forecast import median_time, numpy_forecast  # noqa: E402
-
 
 
 def numpy_fd_fisher(numbers, kern, h=1e-4):
@@ -78,7 +83,9 @@ def main(argv=None):
     theta = jnp.asarray(fiducial_values(names, cosmo, numbers, np.asarray(survey.z_mid)))
     setup = FisherSetup(names=names, probe="dipole", noise="cell")
 
-    ad = jax.jit(lambda th, k: fisher_per_bin(th, setup, cosmo, numbers, z, integrate_kernels(k), ci))
+    ad = jax.jit(
+        lambda th, k: fisher_per_bin(th, setup, cosmo, numbers, z, integrate_kernels(k), ci)
+    )
     t0 = time.perf_counter()
     f_ad = np.asarray(jax.block_until_ready(ad(theta, kern)))
     compile_ad = time.perf_counter() - t0
@@ -92,13 +99,16 @@ def main(argv=None):
     n = args.n_configs
     rng = np.random.default_rng(0)
     batch = stack_numbers(
-        numbers, n,
+        numbers,
+        n,
         area_deg2=rng.uniform(1000, 14000, n),
         sigma_kappa=rng.uniform(0.2, 0.6, n),
         nbar_h3_mpc3=np.asarray(numbers.nbar_h3_mpc3)[None, :] * rng.uniform(0.5, 2.0, (n, 1)),
     )
     jax.block_until_ready(snr_sweep(batch, integ))
-    t_vmap = median_time(lambda: jax.block_until_ready(snr_sweep(batch, integ)), max(3, args.repeats // 4))
+    t_vmap = median_time(
+        lambda: jax.block_until_ready(snr_sweep(batch, integ)), max(3, args.repeats // 4)
+    )
     single = jax.jit(lambda nn: forecast_from_integrals(nn, integ).snr_all)
     configs = [jax.tree_util.tree_map(lambda x, i=i: x[i], batch) for i in range(n)]
     jax.block_until_ready(single(configs[0]))

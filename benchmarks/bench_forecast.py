@@ -31,8 +31,8 @@ import numpy as np
 from scipy import integrate, interpolate, special
 
 import jaxdipole as jd
-from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
 from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
+from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
 from jaxdipole.dipole.quadrature import make_kgrid
 from jaxdipole.survey import load_preset
 
@@ -54,7 +54,11 @@ def numpy_forecast(numbers, kern):
     p, pt = np.asarray(kern.p_mpc3_h3), np.asarray(kern.p_tail_mpc3_h3)
     j1, d = np.asarray(kern.j1), np.asarray(kern.d_mpc_h)
     b, f, sk = (np.asarray(x) for x in (numbers.b, numbers.f, numbers.sigma_kappa))
-    nbar, area, lp = np.asarray(numbers.nbar_h3_mpc3), float(numbers.area_deg2), float(numbers.l_p_mpc_h)
+    nbar, area, lp = (
+        np.asarray(numbers.nbar_h3_mpc3),
+        float(numbers.area_deg2),
+        float(numbers.l_p_mpc_h),
+    )
     calh, r = np.asarray(kern.calH_h_mpc), np.asarray(kern.r_mpc_h)
     vol = np.asarray(kern.vol_per_deg2_mpc3_h3) * area
     pref = 1 - 1 / (calh * r)
@@ -67,8 +71,12 @@ def numpy_forecast(numbers, kern):
 
     amp2 = (pref * f * calh) ** 2
     nk = sk**2 * lp**3
-    xi1 = (9 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2)[:, None, None] * kk(p**2, pt**2)
-    xi2 = (9 / (2 * np.pi**2 * vol) * nk * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7))[:, None, None] * kk(k**2 * p, kt**2 * pt)
+    xi1 = (9 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2)[:, None, None] * kk(
+        p**2, pt**2
+    )
+    xi2 = (9 / (2 * np.pi**2 * vol) * nk * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7))[
+        :, None, None
+    ] * kk(k**2 * p, kt**2 * pt)
     xi3 = (nk / (vol * nbar))[:, None, None] * np.diag(3 / (4 * np.pi * lp * d**2))[None]
     cov = xi1 + xi2 + xi3
     chol = np.linalg.cholesky(cov)
@@ -80,7 +88,9 @@ def numpy_forecast(numbers, kern):
 def quad_costs(cosmo, z, d, k_max, n_sample, rng):
     """Seconds per plain-quad element for the signal and for the three covariance integrals."""
     lnk = np.linspace(np.log(1e-6), np.log(2e2), 6000)
-    spline = interpolate.CubicSpline(lnk, np.log(np.asarray(jd.linear_power(cosmo, np.exp(lnk), z))))
+    spline = interpolate.CubicSpline(
+        lnk, np.log(np.asarray(jd.linear_power(cosmo, np.exp(lnk), z)))
+    )
     pk = lambda k: np.exp(spline(np.log(k)))  # noqa: E731
     j1 = lambda x: special.spherical_jn(1, x)  # noqa: E731
     opts = dict(limit=2000, epsrel=1e-6, epsabs=0.0)
@@ -138,7 +148,9 @@ def main(argv=None):
     n_d = len(survey.separations_mpc_h)
     n_signal = survey.n_bins * n_d
     n_cov = survey.n_bins * 3 * n_d * (n_d + 1) // 2
-    t_sig, t_pair, quad_signal = quad_costs(cosmo, 0.15, np.asarray(d), 10.0, args.quad_sample, np.random.default_rng(1))
+    t_sig, t_pair, quad_signal = quad_costs(
+        cosmo, 0.15, np.asarray(d), 10.0, args.quad_sample, np.random.default_rng(1)
+    )
     i_nu = np.asarray(integ.i_nu[0])
     quad_agree = float(np.max(np.abs(quad_signal / i_nu - 1)))
     t_quad = n_signal * t_sig + n_cov * t_pair

@@ -23,8 +23,10 @@ def main():
         for frac, mode in ((1.0, "paper"), (0.5, "paper"), (0.5, "polished")):
             t0 = time.perf_counter()
             res = measure_galight(st.image, st.rms, imaging, cutout_frac=frac, mode=mode)
-            print(f"{r:6.2f} {st.image.shape[0]:5d} {frac:6.2f} {mode:>8} {res.r_half_arcsec:8.4f} "
-                  f"{time.perf_counter() - t0:6.1f}s")
+            print(
+                f"{r:6.2f} {st.image.shape[0]:5d} {frac:6.2f} {mode:>8} {res.r_half_arcsec:8.4f} "
+                f"{time.perf_counter() - t0:6.1f}s"
+            )
 
 
 if __name__ == "__main__":

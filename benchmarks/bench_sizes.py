@@ -23,7 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
-from jaxdipole.sizes.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.sizes.measure import (
+    GALIGHT_MODES,
+    hsm_calibration,
+    measure_galight,
+    measure_hsm,
+    measure_jaxfit,
+)
 from jaxdipole.sizes.run import SizesConfig, galaxy_seed, select
 
 
@@ -42,7 +48,11 @@ def main(argv=None):
     sel, _, _, rows_sel, _ = select(SizesConfig(n_galaxies=args.n, seed=args.seed))
     t_sim, t_hsm, t_fit, t_first, t_gal, rows, tables = [], [], [], [], [], [], {}
     for row in rows_sel:
-        r, m, seed = float(sel.r_half_arcsec[row]), float(sel.mag_r[row]), galaxy_seed(args.seed, int(row))
+        r, m, seed = (
+            float(sel.r_half_arcsec[row]),
+            float(sel.mag_r[row]),
+            galaxy_seed(args.seed, int(row)),
+        )
         t0 = time.perf_counter()
         st = simulate_stamp(r, m, seed, imaging)
         t_sim.append(time.perf_counter() - t0)
@@ -64,9 +74,15 @@ def main(argv=None):
         rows.append((r, h.r_half_arcsec, h.ok, j.r_half_arcsec, j.ok, g.r_half_arcsec, g.ok))
     a = np.array(rows, dtype=float)
     ok = {name: a[:, col] > 0 for name, col in (("hsm", 2), ("jaxfit", 4), ("galight", 6))}
-    frac = {name: (a[ok[name], col - 1] - a[ok[name], 0]) / a[ok[name], 0]
-            for name, col in (("hsm", 2), ("jaxfit", 4), ("galight", 6))}
-    med = {"hsm": statistics.median(t_hsm), "jaxfit": statistics.median(t_fit), "galight": statistics.median(t_gal)}
+    frac = {
+        name: (a[ok[name], col - 1] - a[ok[name], 0]) / a[ok[name], 0]
+        for name, col in (("hsm", 2), ("jaxfit", 4), ("galight", 6))
+    }
+    med = {
+        "hsm": statistics.median(t_hsm),
+        "jaxfit": statistics.median(t_fit),
+        "galight": statistics.median(t_gal),
+    }
     res = {
         "machine": platform.machine(),
         "cpu_count": os.cpu_count(),
@@ -83,8 +99,12 @@ def main(argv=None):
         **{f"{k}_failures": int((~v).sum()) for k, v in ok.items()},
         **{f"sigma_kappa_measured_{k}": float(np.sqrt(np.mean(v**2))) for k, v in frac.items()},
         **{f"mean_fractional_bias_{k}": float(v.mean()) for k, v in frac.items()},
-        "rms_jaxfit_minus_galight_over_true": float(np.sqrt(np.nanmean(((a[:, 3] - a[:, 5]) / a[:, 0]) ** 2))),
-        "rms_hsm_minus_galight_over_true": float(np.sqrt(np.nanmean(((a[:, 1] - a[:, 5]) / a[:, 0]) ** 2))),
+        "rms_jaxfit_minus_galight_over_true": float(
+            np.sqrt(np.nanmean(((a[:, 3] - a[:, 5]) / a[:, 0]) ** 2))
+        ),
+        "rms_hsm_minus_galight_over_true": float(
+            np.sqrt(np.nanmean(((a[:, 1] - a[:, 5]) / a[:, 0]) ** 2))
+        ),
     }
     print(json.dumps(res, indent=1))
     Path(args.out).write_text(json.dumps(res, indent=1) + "\n")

@@ -19,7 +19,6 @@ import json
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -27,14 +26,13 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.validation.estimator import dipole_estimator, dipole_pair_sum, make_separation_bins
-from jaxdipole.validation.simulate import Box, cell_noise, gaussian_fields, make_lattice_power
 from jaxdipole.survey import load_preset
+from jaxdipole.validation.estimator import dipole_estimator, dipole_pair_sum, make_separation_bins
 from jaxdipole.validation.run import ValidationConfig, _measure_chunk, case_key, case_params
+from jaxdipole.validation.simulate import Box, cell_noise, gaussian_fields, make_lattice_power
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_forecast import median_time  # noqa: E402
-
 
 
 def main(argv=None):
@@ -59,7 +57,10 @@ def main(argv=None):
     chunk = 4
     keys = jax.vmap(lambda i: case_key(0, 0, i))(jnp.arange(chunk))
     jax.block_until_ready(_measure_chunk(keys, box, lp, params, bins, cfg.counts))
-    t_chunk = median_time(lambda: jax.block_until_ready(_measure_chunk(keys + 1, box, lp, params, bins, cfg.counts)), args.repeats)
+    t_chunk = median_time(
+        lambda: jax.block_until_ready(_measure_chunk(keys + 1, box, lp, params, bins, cfg.counts)),
+        args.repeats,
+    )
     fields = jax.jit(lambda k: gaussian_fields(k, box, lp, params))
     jax.block_until_ready(fields(keys[0]))
     t_fields = median_time(lambda: jax.block_until_ready(fields(keys[1])), args.repeats)
@@ -81,8 +82,16 @@ def main(argv=None):
         t_fft = median_time(lambda: jax.block_until_ready(e(a, b)), 20)
         t_pair = median_time(lambda: dipole_pair_sum(a, b, small, d), max(1, args.repeats // 2))
         agree = float(np.max(np.abs(np.asarray(e(a, b)) / dipole_pair_sum(a, b, small, d) - 1)))
-        pair_rows.append({"n_side": n, "n_bins": len(d), "fft_s": t_fft, "pair_s": t_pair, "speedup": t_pair / t_fft,
-                          "max_rel_diff": agree})
+        pair_rows.append(
+            {
+                "n_side": n,
+                "n_bins": len(d),
+                "fft_s": t_fft,
+                "pair_s": t_pair,
+                "speedup": t_pair / t_fft,
+                "max_rel_diff": agree,
+            }
+        )
     last = pair_rows[-1]
     pair_128_est = last["pair_s"] * (box.n_cells / last["n_side"] ** 3) ** 2
 
@@ -91,7 +100,11 @@ def main(argv=None):
         "cpu_count": os.cpu_count(),
         "jax": jax.__version__,
         "backend": jax.default_backend(),
-        "box": {"n_side": box.n_side, "l_p_mpc_h": box.l_p_mpc_h, "n_bins": len(cfg.separations_mpc_h)},
+        "box": {
+            "n_side": box.n_side,
+            "l_p_mpc_h": box.l_p_mpc_h,
+            "n_bins": len(cfg.separations_mpc_h),
+        },
         "realisation_s": t_chunk / chunk,
         "realisations_per_s": chunk / t_chunk,
         "fields_s": t_fields,

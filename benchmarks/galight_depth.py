@@ -38,14 +38,18 @@ def main(argv=None):
         r, m, seed = float(res["r_true_arcsec"][i]), float(res["mag_r"][i]), int(res["seed"][i])
         stamp = simulate_stamp(r, m, seed, imaging)
         np.random.seed(seed % 2**32)  # as the run seeds galight's PSO
-        deep = measure_galight(stamp.image, stamp.rms, imaging, mode=mode, level="deep").r_half_arcsec
+        deep = measure_galight(
+            stamp.image, stamp.rms, imaging, mode=mode, level="deep"
+        ).r_half_arcsec
         hsm = measure_hsm(stamp.image, imaging, calib).r_half_arcsec
         out.append(((hsm - r) / r, (float(res["r_meas_arcsec"][i]) - r) / r, (deep - r) / r))
         print(f"{k + 1}/{len(sel)}", flush=True)
     e = np.array(out)
     sig = np.sqrt((e**2).mean(axis=0))
     print(f"{len(e)} galaxies, z in [{args.z[0]}, {args.z[1]}), galight mode {mode!r}")
-    print(f"sigma_kappa,measured: HSM {sig[0]:.5f}  galight shallow {sig[1]:.5f}  galight deep {sig[2]:.5f}")
+    print(
+        f"sigma_kappa,measured: HSM {sig[0]:.5f}  galight shallow {sig[1]:.5f}  galight deep {sig[2]:.5f}"
+    )
     print(f"HSM / shallow {sig[0] / sig[1]:.3f}   HSM / deep {sig[0] / sig[2]:.3f}")
     for a, b, name in ((0, 1, "HSM - shallow"), (0, 2, "HSM - deep"), (1, 2, "shallow - deep")):
         print(f"rms {name}: {np.sqrt(((e[:, a] - e[:, b]) ** 2).mean()):.5f}")

@@ -25,8 +25,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("run")
     ap.add_argument("--n", type=int, default=12)
-    ap.add_argument("--supersampling", type=int, default=2, help="galight's model supersampling (its default 2)")
-    ap.add_argument("--mode", default=None, choices=GALIGHT_MODES, help="measure_galight's mode (default: the run's)")
+    ap.add_argument(
+        "--supersampling", type=int, default=2, help="galight's model supersampling (its default 2)"
+    )
+    ap.add_argument(
+        "--mode",
+        default=None,
+        choices=GALIGHT_MODES,
+        help="measure_galight's mode (default: the run's)",
+    )
     args = ap.parse_args(argv)
     res = load_results(Path(args.run))
     mode = args.mode or galight_mode_of(args.run)
@@ -38,12 +45,16 @@ def main(argv=None):
         stamp = simulate_stamp(r, m, seed, imaging)
         clean = noiseless_stamp(r, m, imaging, n_px=stamp.image.shape[0])
         np.random.seed(seed % 2**32)  # as the run seeds galight's PSO
-        g = measure_galight(clean, stamp.rms, imaging, mode=mode, supersampling=args.supersampling).r_half_arcsec
+        g = measure_galight(
+            clean, stamp.rms, imaging, mode=mode, supersampling=args.supersampling
+        ).r_half_arcsec
         h = measure_hsm(clean, imaging, calib).r_half_arcsec
         rows.append(((g - r) / r, (h - r) / r, (float(res["r_meas_arcsec"][i]) - r) / r))
     err = np.array(rows)
-    print(f"(R - R_true)/R_true x 1e3: galight noiseless (mode {mode!r}), HSM noiseless, galight noisy (the run, "
-          f"mode {galight_mode_of(args.run)!r})")
+    print(
+        f"(R - R_true)/R_true x 1e3: galight noiseless (mode {mode!r}), HSM noiseless, galight noisy (the run, "
+        f"mode {galight_mode_of(args.run)!r})"
+    )
     for e in err:
         print("  " + "  ".join(f"{x * 1e3:7.2f}" for x in e))
     print("rms x 1e3:  " + "  ".join(f"{x:7.3f}" for x in np.sqrt((err**2).mean(axis=0)) * 1e3))

@@ -27,7 +27,9 @@ LFS = {  # log10 phi* [h^3 Mpc^-3], M* - 5 log h, alpha, P, Q; z_ref = 0.1
     "MXXL mock target": (-2.000, -20.70, -1.23, 1.80, 0.70),
 }
 K_COEF = (-3.42775232, 9.47765132, -2.70330179, 0.76463324, -0.10348171)  # A (z-0.1)^4 + ... + E
-FDR = np.array([1165.0, 3074.0, 1909.0, 732.0, 120.0])  # per deg^2 per unit z, z = 0-0.5 in 0.1 bins
+FDR = np.array(
+    [1165.0, 3074.0, 1909.0, 732.0, 120.0]
+)  # per deg^2 per unit z, z = 0-0.5 in 0.1 bins
 EDGES = np.linspace(0.0, 0.5, 6)
 
 
@@ -52,8 +54,12 @@ def counts_per_deg2_per_dz(lf, r_max=19.5, n_z=2000):
     lf_m = 0.4 * np.log(10) * phi[:, None] * x ** (alpha + 1) * np.exp(-x)
     n_bright = np.trapezoid(np.where(mags[None, :] < m_lim[:, None], lf_m, 0.0), mags, axis=1)
     dndz = n_bright * dv_dz_deg2
-    return np.array([np.trapezoid(dndz[(z >= lo) & (z < hi)], z[(z >= lo) & (z < hi)]) / (hi - lo)
-                     for lo, hi in zip(EDGES[:-1], EDGES[1:])])
+    return np.array(
+        [
+            np.trapezoid(dndz[(z >= lo) & (z < hi)], z[(z >= lo) & (z < hi)]) / (hi - lo)
+            for lo, hi in zip(EDGES[:-1], EDGES[1:])
+        ]
+    )
 
 
 def main():
@@ -61,7 +67,12 @@ def main():
     print(f"{'DESI FDR':>18}: " + " ".join(f"{v:7.0f}" for v in FDR))
     for name, lf in LFS.items():
         c = counts_per_deg2_per_dz(lf)
-        print(f"{name:>18}: " + " ".join(f"{v:7.0f}" for v in c) + "   / FDR: " + " ".join(f"{v:5.2f}" for v in c / FDR))
+        print(
+            f"{name:>18}: "
+            + " ".join(f"{v:7.0f}" for v in c)
+            + "   / FDR: "
+            + " ".join(f"{v:5.2f}" for v in c / FDR)
+        )
 
 
 if __name__ == "__main__":

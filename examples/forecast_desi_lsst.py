@@ -28,9 +28,16 @@ def main(outdir="example_out"):
     for noise in ("cell", "galaxy"):
         _fc = forecast(survey, cosmo, noise=noise)
         result, numbers, integ = _fc.result, _fc.numbers, _fc.integ
-        print(f"{noise:>6}: S/N per bin", [round(float(s), 2) for s in result.snr_bins], "paper", list(paper))
+        print(
+            f"{noise:>6}: S/N per bin",
+            [round(float(s), 2) for s in result.snr_bins],
+            "paper",
+            list(paper),
+        )
     # Same cosmology, a survey twice the overlap area: only the numbers change, no retrace.
-    bigger = forecast_from_integrals(dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), integ, noise="galaxy")
+    bigger = forecast_from_integrals(
+        dataclasses.replace(numbers, area_deg2=2 * numbers.area_deg2), integ, noise="galaxy"
+    )
     print("galaxy model, 2x area:", [round(float(s), 2) for s in bigger.snr_bins])
     _fc = forecast(survey, cosmo)  # the galaxy model, as jaxdipole forecast
     result, numbers, integ = _fc.result, _fc.numbers, _fc.integ

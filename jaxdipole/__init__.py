@@ -46,7 +46,14 @@ from jaxdipole.errors import (  # noqa: E402
 from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names  # noqa: E402
 from jaxdipole.fisher.run import run_fisher  # noqa: E402
 from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
-from jaxdipole.survey import PRESETS, Survey, SurveyNumbers, load_config, load_preset, survey_from_dict  # noqa: E402
+from jaxdipole.survey import (  # noqa: E402
+    PRESETS,
+    Survey,
+    SurveyNumbers,
+    load_config,
+    load_preset,
+    survey_from_dict,
+)
 from jaxdipole.validation.estimator import (  # noqa: E402
     SeparationBins,
     dipole_estimator,

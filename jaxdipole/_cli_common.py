@@ -9,23 +9,48 @@ from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.prepare import ForecastOptions, Prepared, prepare
 from jaxdipole.survey import PRESETS
 
-NOISE_HELP = ("kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
-              "jaxdipole validate) or cell (the paper's, sigma^2 l_p^3)")
+NOISE_HELP = (
+    "kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
+    "jaxdipole validate) or cell (the paper's, sigma^2 l_p^3)"
+)
 
 
 def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--preset", default=None, help=f"built-in survey (default {PRESETS[0]}; one of {', '.join(PRESETS)})")
-    src.add_argument("--config", default=None, help="TOML survey file (keys in docs/conventions.md)")
-    p.add_argument("--sigma-kappa", default=None, help="sigma_kappa.json from jaxdipole sizes: its sigma_kappa,total per bin")
+    src.add_argument(
+        "--preset",
+        default=None,
+        help=f"built-in survey (default {PRESETS[0]}; one of {', '.join(PRESETS)})",
+    )
+    src.add_argument(
+        "--config", default=None, help="TOML survey file (keys in docs/conventions.md)"
+    )
+    p.add_argument(
+        "--sigma-kappa",
+        default=None,
+        help="sigma_kappa.json from jaxdipole sizes: its sigma_kappa,total per bin",
+    )
 
 
 def add_forecast_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help=NOISE_HELP)
-    p.add_argument("--kappa-shot", action="store_true", help="add the kappa-signal x shot-noise term the paper drops (Xi_4)")
-    p.add_argument("--power", default="eh", choices=("eh", "camb"), help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)")
-    p.add_argument("--shell-width", type=float, default=None,
-                   help="average j1 over contiguous separation shells of this width [Mpc/h]; default: paper convention")
+    p.add_argument(
+        "--kappa-shot",
+        action="store_true",
+        help="add the kappa-signal x shot-noise term the paper drops (Xi_4)",
+    )
+    p.add_argument(
+        "--power",
+        default="eh",
+        choices=("eh", "camb"),
+        help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)",
+    )
+    p.add_argument(
+        "--shell-width",
+        type=float,
+        default=None,
+        help="average j1 over contiguous separation shells of this width [Mpc/h]; default: paper convention",
+    )
 
 
 def load_survey(args):
@@ -40,15 +65,21 @@ def load_survey(args):
     if getattr(args, "sigma_kappa", None):
         from jaxdipole.sizes.run import read_sigma_kappa
 
-        survey = survey.replace(sigma_kappa=tuple(float(x) for x in read_sigma_kappa(args.sigma_kappa, survey.z_edges)))
+        survey = survey.replace(
+            sigma_kappa=tuple(float(x) for x in read_sigma_kappa(args.sigma_kappa, survey.z_edges))
+        )
     return survey, cosmo
 
 
 def prepared_from_args(args) -> Prepared:
     """The one preparation step for a command's survey and forecast options."""
     survey, cosmo = load_survey(args)
-    options = ForecastOptions(noise=args.noise, kappa_shot=args.kappa_shot, power=args.power,
-                              shell_width_mpc_h=args.shell_width)
+    options = ForecastOptions(
+        noise=args.noise,
+        kappa_shot=args.kappa_shot,
+        power=args.power,
+        shell_width_mpc_h=args.shell_width,
+    )
     return prepare(survey, cosmo, options)
 
 
@@ -61,7 +92,9 @@ def progress_bars(enabled: bool, unit: str):
             return None
         from tqdm import tqdm
 
-        bars.append(tqdm(total=total, initial=done, unit=unit, desc=label or unit, dynamic_ncols=True))
+        bars.append(
+            tqdm(total=total, initial=done, unit=unit, desc=label or unit, dynamic_ncols=True)
+        )
         return bars[-1].update
 
     return factory, bars

@@ -32,7 +32,9 @@ def write_text_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_manifest(path: Path, identity: dict, ignore: tuple[str, ...] = (), what: str = "run") -> None:
+def write_manifest(
+    path: Path, identity: dict, ignore: tuple[str, ...] = (), what: str = "run"
+) -> None:
     """Record a run's configuration at ``path``; if the folder already holds a run whose
     configuration differs in any key outside ``ignore``, refuse with the keys that differ."""
     path = Path(path)
@@ -41,12 +43,22 @@ def write_manifest(path: Path, identity: dict, ignore: tuple[str, ...] = (), wha
         try:
             theirs = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
-            raise RunStateError(f"{path}: unreadable run manifest ({exc}); use another --out") from None
-        keys = sorted(k for k in set(identity) | set(theirs) if k not in ignore and theirs.get(k) != identity.get(k))
+            raise RunStateError(
+                f"{path}: unreadable run manifest ({exc}); use another --out"
+            ) from None
+        keys = sorted(
+            k
+            for k in set(identity) | set(theirs)
+            if k not in ignore and theirs.get(k) != identity.get(k)
+        )
         if keys:
-            diff = ", ".join(f"{k}: {theirs.get(k)!r} on disk, {identity.get(k)!r} now" for k in keys)
-            raise RunStateError(f"{path.parent} holds a {what} with different settings ({diff}); "
-                                "use another --out or the same settings")
+            diff = ", ".join(
+                f"{k}: {theirs.get(k)!r} on disk, {identity.get(k)!r} now" for k in keys
+            )
+            raise RunStateError(
+                f"{path.parent} holds a {what} with different settings ({diff}); "
+                "use another --out or the same settings"
+            )
     write_text_atomic(path, json.dumps(identity, indent=1))
 
 

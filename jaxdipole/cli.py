@@ -28,7 +28,9 @@ COMMANDS = {
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="jaxdipole", description="Doppler magnification dipole forecasts")
+    p = argparse.ArgumentParser(
+        prog="jaxdipole", description="Doppler magnification dipole forecasts"
+    )
     sub = p.add_subparsers(dest="command", required=True)
     for module in COMMANDS.values():
         module.add_parser(sub)

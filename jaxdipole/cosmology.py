@@ -59,7 +59,9 @@ class Cosmology:
             value = getattr(self, name)
             if isinstance(value, (int, float, np.floating, np.integer)):
                 if not np.isfinite(value) or value <= 0:
-                    raise ConfigError(f"cosmology field '{name}' = {value!r}: must be finite and > 0")
+                    raise ConfigError(
+                        f"cosmology field '{name}' = {value!r}: must be finite and > 0"
+                    )
 
     @property
     def Omega_m(self):
@@ -154,7 +156,9 @@ def growth(cosmo: Cosmology, z):
     z = jnp.asarray(z, dtype=float)
     lna_start = jnp.log(1e-3)
     flat = jnp.concatenate([jnp.ravel(z), jnp.zeros(1)])
-    ys = jax.vmap(lambda zz: _integrate_growth(cosmo, -jnp.log1p(zz), lna_start, cosmo.growth_steps))(flat)
+    ys = jax.vmap(
+        lambda zz: _integrate_growth(cosmo, -jnp.log1p(zz), lna_start, cosmo.growth_steps)
+    )(flat)
     d = ys[:, 0] / ys[-1, 0]
     f = ys[:, 1] / ys[:, 0]
     return d[:-1].reshape(z.shape), f[:-1].reshape(z.shape)
@@ -207,7 +211,9 @@ def sigma_r_unnormalised(cosmo: Cosmology, r_mpc_h, transfer=eisenstein_hu_trans
     """sigma(R) of the un-normalised spectrum k^n_s T(k)^2 (the normalisation constant)."""
     lnk = 0.5 * (_S8_LNK_HI - _S8_LNK_LO) * (_S8_X + 1.0) + _S8_LNK_LO
     k = jnp.exp(lnk)
-    integrand = k**3 * k**cosmo.n_s * transfer(cosmo, k) ** 2 * _tophat(k * r_mpc_h) ** 2 / (2 * np.pi**2)
+    integrand = (
+        k**3 * k**cosmo.n_s * transfer(cosmo, k) ** 2 * _tophat(k * r_mpc_h) ** 2 / (2 * np.pi**2)
+    )
     return jnp.sqrt(0.5 * (_S8_LNK_HI - _S8_LNK_LO) * jnp.sum(_S8_W * integrand))
 
 

@@ -35,14 +35,20 @@ def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
             f"power table: k has shape {k.shape} and P has shape {p.shape}; need equal 1-D shapes with >= 8 points"
         )
     if not (np.all(np.isfinite(k)) and np.all(k > 0) and np.all(np.diff(k) > 0)):
-        raise ConfigError("power table field 'k_h_mpc': must be finite, > 0 and strictly increasing")
+        raise ConfigError(
+            "power table field 'k_h_mpc': must be finite, > 0 and strictly increasing"
+        )
     if not (np.all(np.isfinite(p)) and np.all(p > 0)):
         bad = p[~(np.isfinite(p) & (p > 0))][0]
-        raise ConfigError(f"power table field 'p_mpc3_h3' has value {bad!r}: must be finite and > 0")
+        raise ConfigError(
+            f"power table field 'p_mpc3_h3' has value {bad!r}: must be finite and > 0"
+        )
     return PowerTable(ln_k=jnp.log(k), ln_p=jnp.log(p))
 
 
-def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, extrapolate: bool = False):
+def linear_power(
+    cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, extrapolate: bool = False
+):
     """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, else the table.
 
     The table is used as given (its amplitude is not renormalised to cosmo.sigma8).
@@ -54,7 +60,9 @@ def linear_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, 
         return linear_power_eh(cosmo, k_h_mpc, z)
     lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
     # interpax takes 1-D query points; k may be a broadcast table such as k[None, :].
-    ln_p = interpax.interp1d(lnk.ravel(), table.ln_k, table.ln_p, method="cubic2", extrap=False).reshape(lnk.shape)
+    ln_p = interpax.interp1d(
+        lnk.ravel(), table.ln_k, table.ln_p, method="cubic2", extrap=False
+    ).reshape(lnk.shape)
     if extrapolate:
         ln_p = jnp.where(lnk > table.ln_k[-1], _edge_power_law(table, lnk, -1), ln_p)
         ln_p = jnp.where(lnk < table.ln_k[0], _edge_power_law(table, lnk, 0), ln_p)
@@ -79,7 +87,9 @@ def camb_power_table(cosmo: Cosmology, k_min_h_mpc=1e-5, k_max_h_mpc=20.0, n_k=8
     try:
         import camb
     except ImportError as exc:  # pragma: no cover - exercised only without the extra
-        raise MissingDependencyError("camb_power_table needs CAMB: pip install 'jaxdipole[camb]'") from exc
+        raise MissingDependencyError(
+            "camb_power_table needs CAMB: pip install 'jaxdipole[camb]'"
+        ) from exc
     pars = camb_params(cosmo, k_max_h_mpc)
     results = camb.get_results(pars)
     s8 = results.get_sigma8_0()

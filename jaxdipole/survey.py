@@ -19,8 +19,8 @@ import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.constants import FULL_SKY_DEG2
-from jaxdipole.errors import ConfigError
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
+from jaxdipole.errors import ConfigError
 
 PRESETS = ("desi-bgs-lsst-y1",)
 
@@ -52,7 +52,14 @@ class Survey:
     description: str = ""
 
     def __post_init__(self):
-        for name in ("z_edges", "b", "nbar_h3_mpc3", "sigma_kappa", "separations_mpc_h", "nbar_kappa_h3_mpc3"):
+        for name in (
+            "z_edges",
+            "b",
+            "nbar_h3_mpc3",
+            "sigma_kappa",
+            "separations_mpc_h",
+            "nbar_kappa_h3_mpc3",
+        ):
             value = getattr(self, name)
             if value is None:
                 continue
@@ -67,7 +74,11 @@ class Survey:
             object.__setattr__(self, name, tuple(float(v) for v in arr))
         for name in ("area_deg2", "l_p_mpc_h"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
                 raise _bad(name, value, "must be a finite number")
             object.__setattr__(self, name, float(value))
 
@@ -82,7 +93,9 @@ class Survey:
         for name in ("b", "nbar_h3_mpc3", "sigma_kappa", "nbar_kappa_h3_mpc3"):
             value = getattr(self, name)
             if value is not None and len(value) != n_bins:
-                raise _bad(name, value, f"has {len(value)} entries but z_edges defines {n_bins} bins")
+                raise _bad(
+                    name, value, f"has {len(value)} entries but z_edges defines {n_bins} bins"
+                )
         if any(v <= 0 for v in self.b):
             raise _bad("b", self.b, "bias must be > 0")
         if any(v <= 0 for v in self.nbar_h3_mpc3):
@@ -92,14 +105,22 @@ class Survey:
         if any(v < 0 for v in self.sigma_kappa):
             raise _bad("sigma_kappa", self.sigma_kappa, "must be >= 0")
         if not 0 < self.area_deg2 <= FULL_SKY_DEG2 * (1 + 1e-9):
-            raise _bad("area_deg2", self.area_deg2, f"must be > 0 and <= the full sky ({FULL_SKY_DEG2:.2f})")
+            raise _bad(
+                "area_deg2",
+                self.area_deg2,
+                f"must be > 0 and <= the full sky ({FULL_SKY_DEG2:.2f})",
+            )
         if self.l_p_mpc_h <= 0:
             raise _bad("l_p_mpc_h", self.l_p_mpc_h, "cell size must be > 0")
         d = np.asarray(self.separations_mpc_h)
         if np.any(d <= 0):
             raise _bad("separations_mpc_h", self.separations_mpc_h, "separations must be > 0")
         if np.any(np.diff(d) <= 0):
-            raise _bad("separations_mpc_h", self.separations_mpc_h, "separations must be strictly increasing")
+            raise _bad(
+                "separations_mpc_h",
+                self.separations_mpc_h,
+                "separations must be strictly increasing",
+            )
 
     @property
     def n_bins(self) -> int:
@@ -110,7 +131,7 @@ class Survey:
         z = np.asarray(self.z_edges)
         return 0.5 * (z[1:] + z[:-1])
 
-    def replace(self, **changes) -> "Survey":
+    def replace(self, **changes) -> Survey:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
@@ -173,9 +194,13 @@ def _separations(value):
     if isinstance(value, dict):
         extra = set(value) - {"start", "stop", "step"}
         if extra or len(value) != 3:
-            raise _bad("separations_mpc_h", value, "a table needs exactly the keys start, stop, step")
+            raise _bad(
+                "separations_mpc_h", value, "a table needs exactly the keys start, stop, step"
+            )
         start, stop, step = (value[k] for k in ("start", "stop", "step"))
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)):
+        if not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)
+        ):
             raise _bad("separations_mpc_h", value, "start, stop and step must be numbers")
         if step <= 0 or stop < start:
             raise _bad("separations_mpc_h", value, "need step > 0 and stop >= start")
@@ -208,7 +233,11 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
     ze = np.asarray(dndz_z_edges, dtype=float)
     dn = np.asarray(dndz_per_deg2, dtype=float)
     if ze.ndim != 1 or dn.shape != (ze.size - 1,) or np.any(np.diff(ze) <= 0):
-        raise _bad("dndz", {"z_edges": list(ze), "per_deg2": list(dn)}, "need increasing z_edges and one value per slice")
+        raise _bad(
+            "dndz",
+            {"z_edges": list(ze), "per_deg2": list(dn)},
+            "need increasing z_edges and one value per slice",
+        )
     if np.any(dn < 0) or not np.all(np.isfinite(dn)):
         raise _bad("dndz.per_deg2", list(dn), "counts must be finite and >= 0")
     zb = np.asarray(z_edges, dtype=float)
@@ -222,13 +251,19 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
     return nbar
 
 
-def survey_from_dict(config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: str = "config") -> Survey:
+def survey_from_dict(
+    config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: str = "config"
+) -> Survey:
     """Build a :class:`Survey` from a parsed config; ``preset`` names a base to override."""
     if not isinstance(config, dict):
-        raise ConfigError(f"{source}: expected a table of survey fields, got {type(config).__name__}")
+        raise ConfigError(
+            f"{source}: expected a table of survey fields, got {type(config).__name__}"
+        )
     unknown = sorted(set(config) - _SURVEY_KEYS)
     if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(_SURVEY_KEYS))})")
+        raise ConfigError(
+            f"{source}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(_SURVEY_KEYS))})"
+        )
     config = dict(config)
     if "preset" in config:
         base = _preset_dict(config.pop("preset"))
@@ -239,9 +274,13 @@ def survey_from_dict(config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: st
         if key not in config:
             raise ConfigError(f"{source}: missing required key {key!r}")
     if ("bias" in config) == ("bias_b0" in config):
-        raise ConfigError(f"{source}: give exactly one of 'bias' (per bin) or 'bias_b0' (b = b0/D(z))")
+        raise ConfigError(
+            f"{source}: give exactly one of 'bias' (per bin) or 'bias_b0' (b = b0/D(z))"
+        )
     if ("nbar_h3_mpc3" in config) == ("dndz" in config):
-        raise ConfigError(f"{source}: give exactly one of 'nbar_h3_mpc3' (per bin) or a [dndz] table")
+        raise ConfigError(
+            f"{source}: give exactly one of 'nbar_h3_mpc3' (per bin) or a [dndz] table"
+        )
 
     z_edges = config["z_edges"]
 
@@ -258,7 +297,9 @@ def survey_from_dict(config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: st
         table = config["dndz"]
         if not isinstance(table, dict) or set(table) != {"z_edges", "per_deg2"}:
             raise _bad("dndz", table, "must be a table with exactly the keys z_edges and per_deg2")
-        nbar = list(nbar_from_dndz(cosmo, _edges_or_raise(z_edges), table["z_edges"], table["per_deg2"]))
+        nbar = list(
+            nbar_from_dndz(cosmo, _edges_or_raise(z_edges), table["z_edges"], table["per_deg2"])
+        )
     else:
         nbar = config["nbar_h3_mpc3"]
     return Survey(
@@ -280,7 +321,13 @@ def _edges_or_raise(z_edges) -> np.ndarray:
         z = np.asarray(z_edges, dtype=float)
     except (TypeError, ValueError):
         raise _bad("z_edges", z_edges, "must be a list of numbers") from None
-    if z.ndim != 1 or z.size < 2 or not np.all(np.isfinite(z)) or np.any(z < 0) or np.any(np.diff(z) <= 0):
+    if (
+        z.ndim != 1
+        or z.size < 2
+        or not np.all(np.isfinite(z))
+        or np.any(z < 0)
+        or np.any(np.diff(z) <= 0)
+    ):
         raise _bad("z_edges", z_edges, "need >= 2 finite, non-negative, strictly increasing edges")
     return z
 
@@ -316,7 +363,9 @@ def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
         raise ConfigError(f"{source}: 'cosmology' must be a table")
     unknown = sorted(set(table) - _COSMO_KEYS)
     if unknown:
-        raise ConfigError(f"{source}: unknown cosmology key {unknown[0]!r} (known: {', '.join(sorted(_COSMO_KEYS))})")
+        raise ConfigError(
+            f"{source}: unknown cosmology key {unknown[0]!r} (known: {', '.join(sorted(_COSMO_KEYS))})"
+        )
     for key, value in table.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"cosmology field '{key}' = {value!r}: must be a number")

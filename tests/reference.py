@@ -47,6 +47,8 @@ def reference_integrals(cosmo, z, d, table=None, epsrel=1e-10):
     for lo, hi in zip(points[:-1], points[1:]):
         total += integrate.quad_vec(integrand, lo, hi, epsrel=epsrel, epsabs=0.0, limit=400)[0]
     rest = total[n:].reshape(3, n, n)
-    tail, _ = integrate.quad(lambda lnk: pk(np.exp(lnk)) * np.exp(lnk), np.log(K_MAX_REF), np.log(2e4))
+    tail, _ = integrate.quad(
+        lambda lnk: pk(np.exp(lnk)) * np.exp(lnk), np.log(K_MAX_REF), np.log(2e4)
+    )
     rest[1] += np.diag(tail / (2 * d**2))
     return total[:n], rest[0], rest[1], rest[2]

@@ -15,12 +15,26 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_forecast_writes_everything(tmp_path, capsys):
     assert main(["forecast", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "12.98" in out and "all bins combined" in out
     meta = json.loads((tmp_path / "forecast.json").read_text())
+    # the printed table is the computed forecast: every bin's S/N and the combination
+    assert f"all bins combined: S/N = {meta['total_snr_combined']:.2f}" in out
+    assert all(f"{b['total_snr']:9.2f}" in out for b in meta["bins"])
+    assert meta["forecast_options"] == {
+        "noise": "galaxy",
+        "kappa_shot": False,
+        "power": "eh",
+        "shell_width_mpc_h": None,
+    }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default, issue 5
     arrays = np.load(tmp_path / "forecast.npz")
     assert arrays["cov"].shape == (4, 31, 31) and arrays["xi1"].shape == (4, 31, 31)
-    for name in ("signal.png", "snr.png", "covariance_bin0.png", "covariance_diagonals.png", "forecast.csv"):
+    for name in (
+        "signal.png",
+        "snr.png",
+        "covariance_bin0.png",
+        "covariance_diagonals.png",
+        "forecast.csv",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     snr = [b["total_snr"] for b in meta["bins"]]
     np.testing.assert_allclose(snr, arrays["snr_bins"], rtol=1e-12)
@@ -29,9 +43,25 @@ def test_forecast_writes_everything(tmp_path, capsys):
 def test_galaxy_model_and_config(tmp_path, capsys):
     cfg = tmp_path / "s.toml"
     cfg.write_text('preset = "desi-bgs-lsst-y1"\narea_deg2 = 1475.0\n')
-    assert main(["forecast", "--config", str(cfg), "--noise", "galaxy", "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "forecast",
+                "--config",
+                str(cfg),
+                "--noise",
+                "galaxy",
+                "--out",
+                str(tmp_path / "o"),
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     quarter = json.loads((tmp_path / "o" / "forecast.json").read_text())["total_snr_combined"]
-    assert main(["forecast", "--noise", "galaxy", "--out", str(tmp_path / "p"), "--no-figures"]) == 0
+    assert (
+        main(["forecast", "--noise", "galaxy", "--out", str(tmp_path / "p"), "--no-figures"]) == 0
+    )
     full = json.loads((tmp_path / "p" / "forecast.json").read_text())["total_snr_combined"]
     assert abs(full / quarter - 2.0) < 1e-9
 
@@ -46,7 +76,9 @@ def test_galaxy_model_and_config(tmp_path, capsys):
 )
 def test_user_errors_have_no_traceback(args, needle, tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "jaxdipole.cli", *args, "--out", str(tmp_path)], capture_output=True, text=True
+        [sys.executable, "-m", "jaxdipole.cli", *args, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
@@ -56,7 +88,9 @@ def test_bad_toml_value_no_traceback(tmp_path):
     cfg = tmp_path / "bad.toml"
     cfg.write_text('preset = "desi-bgs-lsst-y1"\nsigma_kappa = [0.4, 0.4, -1, 0.4]\n')
     proc = subprocess.run(
-        [sys.executable, "-m", "jaxdipole.cli", "forecast", "--config", str(cfg)], capture_output=True, text=True
+        [sys.executable, "-m", "jaxdipole.cli", "forecast", "--config", str(cfg)],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2 and "sigma_kappa" in proc.stderr and "Traceback" not in proc.stderr
 
@@ -69,15 +103,37 @@ def test_example_runs(tmp_path):
     assert (tmp_path / "signal.png").exists()
 
 
+@pytest.mark.slow
 def test_validate_runs_resumes_and_reports(tmp_path, capsys):
-    args = ["validate", "--n-side", "16", "--d-max", "30", "--realisations", "6", "--chunk", "4",
-            "--out", str(tmp_path), "--no-progress"]
+    args = [
+        "validate",
+        "--n-side",
+        "16",
+        "--d-max",
+        "30",
+        "--realisations",
+        "6",
+        "--chunk",
+        "4",
+        "--out",
+        str(tmp_path),
+        "--no-progress",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "Simulation check: 6 boxes" in out and "supported:" in out
     summary = json.loads((tmp_path / "validation.json").read_text())
-    assert [c["bin"] for c in summary["cases"]] == [0, 2] and summary["d_mpc_h"] == [10.0, 20.0, 30.0]
-    for name in ("validation_mean.png", "validation_variance.png", "validation_correlation.png", "validation_grid.png"):
+    assert [c["bin"] for c in summary["cases"]] == [0, 2] and summary["d_mpc_h"] == [
+        10.0,
+        20.0,
+        30.0,
+    ]
+    for name in (
+        "validation_mean.png",
+        "validation_variance.png",
+        "validation_correlation.png",
+        "validation_grid.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     files = sorted(p.name for p in (tmp_path / "case_0_bin0").iterdir())
     assert files == ["real_000000_000003.npz", "real_000004_000005.npz"]
@@ -98,19 +154,39 @@ def test_validate_runs_resumes_and_reports(tmp_path, capsys):
     ],
 )
 def test_validate_bad_input(tmp_path, capsys, extra, needle):
-    assert main(["validate", "--n-side", "16", "--d-max", "30", "--out", str(tmp_path), "--no-progress"] + extra) == 2
+    assert (
+        main(
+            ["validate", "--n-side", "16", "--d-max", "30", "--out", str(tmp_path), "--no-progress"]
+            + extra
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
 
 
 def test_validate_refuses_to_mix_configs(tmp_path, capsys):
-    base = ["validate", "--n-side", "16", "--d-max", "30", "--realisations", "4", "--out", str(tmp_path), "--no-progress",
-            "--no-figures", "--bins", "0"]
+    base = [
+        "validate",
+        "--n-side",
+        "16",
+        "--d-max",
+        "30",
+        "--realisations",
+        "4",
+        "--out",
+        str(tmp_path),
+        "--no-progress",
+        "--no-figures",
+        "--bins",
+        "0",
+    ]
     assert main(base) == 0
     assert main(base + ["--seed", "1"]) == 2
     assert "different settings (seed: 0 on disk, 1 now" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
     assert main(["fisher", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
@@ -120,7 +196,9 @@ def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
     assert names == [f"f_{i}" for i in range(4)] + [f"b_{i}" for i in range(4)]
     f = arrays["f_both_fisher"]
     np.testing.assert_allclose(f, f.T, rtol=1e-12)
-    assert (tmp_path / "fisher_gamma_both.paramnames").read_text().splitlines()[0] == "gamma\t\\gamma"
+    assert (tmp_path / "fisher_gamma_both.paramnames").read_text().splitlines()[
+        0
+    ] == "gamma\t\\gamma"
     text = np.loadtxt(tmp_path / "fisher_f_dipole.txt")
     np.testing.assert_allclose(text, arrays["f_dipole_fisher"], rtol=1e-12)
     assert (tmp_path / "fisher_ellipses.png").stat().st_size > 0

@@ -2,9 +2,9 @@ import jax
 import numpy as np
 import pytest
 from scipy import integrate
+from tolerances import DISTANCE_VS_CAMB, GROWTH_D_VS_CAMB, GROWTH_F_VS_CAMB, SIGMA8
 
 import jaxdipole as jd
-from tolerances import DISTANCE_VS_CAMB, GROWTH_D_VS_CAMB, GROWTH_F_VS_CAMB, SIGMA8
 
 camb = pytest.importorskip("camb")
 Z = np.array([0.05, 0.1, 0.15, 0.25, 0.35, 0.45, 0.5, 1.0])
@@ -20,9 +20,16 @@ def camb_results(cosmo):
 
 def test_distances_match_camb(cosmo, camb_results):
     r = np.asarray(jd.comoving_distance_mpc_h(cosmo, Z))
-    np.testing.assert_allclose(r, camb_results.comoving_radial_distance(Z) * cosmo.h, rtol=DISTANCE_VS_CAMB)
+    np.testing.assert_allclose(
+        r, camb_results.comoving_radial_distance(Z) * cosmo.h, rtol=DISTANCE_VS_CAMB
+    )
     calh = np.asarray(jd.conformal_hubble_h_mpc(cosmo, Z))
-    h_camb = camb_results.hubble_parameter(Z) / (100 * cosmo.h) / (1 + Z) / (jd.cosmology.HUBBLE_DISTANCE_MPC_H)
+    h_camb = (
+        camb_results.hubble_parameter(Z)
+        / (100 * cosmo.h)
+        / (1 + Z)
+        / (jd.cosmology.HUBBLE_DISTANCE_MPC_H)
+    )
     np.testing.assert_allclose(calh, h_camb, rtol=DISTANCE_VS_CAMB)
 
 
@@ -59,7 +66,9 @@ def test_power_table_roundtrip(cosmo):
     k = np.geomspace(1e-5, 20, 2000)
     table = jd.make_power_table(k, np.asarray(jd.linear_power(cosmo, k, 0.0)))
     kq = np.geomspace(2e-5, 10, 333)
-    got = np.asarray(jd.linear_power(cosmo, kq[None, :], 0.3, table))[0]  # 2-D query, as the kernels ask
+    got = np.asarray(jd.linear_power(cosmo, kq[None, :], 0.3, table))[
+        0
+    ]  # 2-D query, as the kernels ask
     np.testing.assert_allclose(got, np.asarray(jd.linear_power(cosmo, kq, 0.3)), rtol=2e-5)
     assert np.isnan(np.asarray(jd.linear_power(cosmo, 50.0, 0.0, table)))
     ext = float(jd.linear_power(cosmo, 50.0, 0.0, table, extrapolate=True))
@@ -71,14 +80,14 @@ def test_power_table_roundtrip(cosmo):
 def test_camb_table(cosmo):
     table = jd.camb_power_table(cosmo)
     k = np.array([1e-3, 0.05, 0.2])
-    ratio = np.asarray(jd.linear_power(cosmo, k, 0.0, table)) / np.asarray(jd.linear_power(cosmo, k, 0.0))
+    ratio = np.asarray(jd.linear_power(cosmo, k, 0.0, table)) / np.asarray(
+        jd.linear_power(cosmo, k, 0.0)
+    )
     # Eisenstein-Hu is a fit to Boltzmann codes: within 5% (dependencies.md: up to 4.1% at BAO).
     assert np.all(np.abs(ratio - 1) < 0.05)
 
 
-@pytest.mark.parametrize(
-    "field,value", [("h", -0.7), ("Omega_c", float("nan")), ("sigma8", 0.0)]
-)
+@pytest.mark.parametrize("field,value", [("h", -0.7), ("Omega_c", float("nan")), ("sigma8", 0.0)])
 def test_bad_cosmology_names_field(field, value):
     with pytest.raises(ValueError, match=field):
         jd.Cosmology(**{field: value})

@@ -77,7 +77,9 @@ def _write(tmp_path, text):
 
 
 def test_toml_overrides_preset(tmp_path):
-    s, c = load_config(_write(tmp_path, 'preset = "desi-bgs-lsst-y1"\narea_deg2 = 1000.0\n[cosmology]\nh = 0.7\n'))
+    s, c = load_config(
+        _write(tmp_path, 'preset = "desi-bgs-lsst-y1"\narea_deg2 = 1000.0\n[cosmology]\nh = 0.7\n')
+    )
     assert s.area_deg2 == 1000.0 and c.h == 0.7 and s.n_bins == 4
 
 
@@ -109,7 +111,10 @@ separations_mpc_h = [10, 20, 40]
         ('preset = "desi-bgs-lsst-y1"\n[cosmology]\nh = -1.0', "'h'"),
         ('preset = "desi-bgs-lsst-y1"\n[cosmology]\nomega = 1.0', "unknown cosmology key 'omega'"),
         ('preset = "desi-bgs-lsst-y1"\nbias = [1, 2, 3, 4]', "exactly one of 'bias'"),
-        ('preset = "desi-bgs-lsst-y1"\nseparations_mpc_h = {start = 10, stop = 5, step = 1}', "separations_mpc_h"),
+        (
+            'preset = "desi-bgs-lsst-y1"\nseparations_mpc_h = {start = 10, stop = 5, step = 1}',
+            "separations_mpc_h",
+        ),
     ],
 )
 def test_bad_toml(tmp_path, text, match):

@@ -26,19 +26,29 @@ def main():
     import kcorrect.kcorrect as kk
     from astropy.io import fits
 
-    t = fits.open(os.path.join(os.path.dirname(kcorrect.__file__), "data", "test", "gst_tests_small.fits"))[1].data
+    t = fits.open(
+        os.path.join(os.path.dirname(kcorrect.__file__), "data", "test", "gst_tests_small.fits")
+    )[1].data
     z = t["Z"].astype(float)
     ext = t["EXTINCTION"].astype(float)
-    flux = t["MODELFLUX"].astype(float) * 1e-9 * 10 ** (0.4 * ext)  # nanomaggies -> dereddened maggies
+    flux = (
+        t["MODELFLUX"].astype(float) * 1e-9 * 10 ** (0.4 * ext)
+    )  # nanomaggies -> dereddened maggies
     ivar = t["MODELFLUX_IVAR"].astype(float) * 1e18 * 10 ** (-0.8 * ext)
     ok = (z > 0.01) & (z < 0.3) & np.all(flux > 0, axis=1) & np.all(ivar > 0, axis=1)
-    kc = kk.KcorrectSDSS(responses_out=["decam_g", "decam_r", "decam_z"], responses_map=["sdss_g0", "sdss_r0", "sdss_z0"],
-                         redshift_range=[0.0, 1.0], nredshift=1000)
+    kc = kk.KcorrectSDSS(
+        responses_out=["decam_g", "decam_r", "decam_z"],
+        responses_map=["sdss_g0", "sdss_r0", "sdss_z0"],
+        redshift_range=[0.0, 1.0],
+        nredshift=1000,
+    )
     coeffs = kc.fit_coeffs(redshift=z[ok], maggies=flux[ok], ivar=ivar[ok])
     grid = np.round(np.arange(0.0, 0.61, 0.05), 3)
     a, b, s, lo, hi, rz_min, rz_max = ([] for _ in range(7))
     for zz in grid:
-        mag = -2.5 * np.log10(kc.reconstruct_out(redshift=np.full(ok.sum(), max(zz, 1e-3)), coeffs=coeffs).T)
+        mag = -2.5 * np.log10(
+            kc.reconstruct_out(redshift=np.full(ok.sum(), max(zz, 1e-3)), coeffs=coeffs).T
+        )
         gr, rz = mag[0] - mag[1], mag[1] - mag[2]
         slope, icpt = np.polyfit(gr, rz, 1)
         a.append(icpt)
@@ -49,7 +59,9 @@ def main():
         rz_min.append(rz.min())
         rz_max.append(rz.max())
     f = lambda v, d=4: "[" + ", ".join(f"{x:.{d}f}" for x in v) + "]"  # noqa: E731
-    print(f"# {ok.sum()} kcorrect test galaxies; library r - z over the grid: {min(rz_min):.2f} to {max(rz_max):.2f}")
+    print(
+        f"# {ok.sum()} kcorrect test galaxies; library r - z over the grid: {min(rz_min):.2f} to {max(rz_max):.2f}"
+    )
     print("[r_z]")
     print(f"z = {f(grid, 2)}")
     print(f"intercept = {f(a)}")

@@ -10,23 +10,63 @@ from jaxdipole.errors import ConfigError
 
 
 def add_parser(sub) -> None:
-    op = sub.add_parser("optimise", help="survey design by gradients (optax): magnitude limit vs area at fixed spectra")
+    op = sub.add_parser(
+        "optimise",
+        help="survey design by gradients (optax): magnitude limit vs area at fixed spectra",
+    )
     add_survey_arguments(op)
     add_forecast_options(op)
-    op.add_argument("--objective", default="snr", choices=OBJECTIVES,
-                    help="maximise the combined S/N (default), or minimise sigma(f)/f in --f-bin, or sigma(gamma)")
-    op.add_argument("--f-bin", type=int, default=0, help="redshift bin of --objective sigma_f (default 0)")
-    op.add_argument("--probe", default="dipole", choices=("dipole", "both"),
-                    help="for sigma_f/sigma_gamma: dipole (with --b-prior) or dipole+clustering")
-    op.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on each b (default 0.1)")
-    op.add_argument("--free-lp", action="store_true", help="also optimise the cell size l_p (refused under --noise cell)")
-    op.add_argument("--free-edges", action="store_true", help="also move the inner redshift bin edges (outer edges fixed)")
-    op.add_argument("--min-width", type=float, default=0.02, help="narrowest redshift bin with --free-edges (default 0.02)")
-    op.add_argument("--area-max", type=float, default=18000.0, help="largest area allowed, deg^2 (default 18000, LSST's footprint)")
-    op.add_argument("--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)")
+    op.add_argument(
+        "--objective",
+        default="snr",
+        choices=OBJECTIVES,
+        help="maximise the combined S/N (default), or minimise sigma(f)/f in --f-bin, or sigma(gamma)",
+    )
+    op.add_argument(
+        "--f-bin", type=int, default=0, help="redshift bin of --objective sigma_f (default 0)"
+    )
+    op.add_argument(
+        "--probe",
+        default="dipole",
+        choices=("dipole", "both"),
+        help="for sigma_f/sigma_gamma: dipole (with --b-prior) or dipole+clustering",
+    )
+    op.add_argument(
+        "--b-prior",
+        type=float,
+        default=0.1,
+        help="fractional Gaussian prior on each b (default 0.1)",
+    )
+    op.add_argument(
+        "--free-lp",
+        action="store_true",
+        help="also optimise the cell size l_p (refused under --noise cell)",
+    )
+    op.add_argument(
+        "--free-edges",
+        action="store_true",
+        help="also move the inner redshift bin edges (outer edges fixed)",
+    )
+    op.add_argument(
+        "--min-width",
+        type=float,
+        default=0.02,
+        help="narrowest redshift bin with --free-edges (default 0.02)",
+    )
+    op.add_argument(
+        "--area-max",
+        type=float,
+        default=18000.0,
+        help="largest area allowed, deg^2 (default 18000, LSST's footprint)",
+    )
+    op.add_argument(
+        "--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)"
+    )
     op.add_argument("--steps", type=int, default=150, help="optax Adam steps (default 150)")
     op.add_argument("--lr", type=float, default=0.1, help="Adam learning rate (default 0.1)")
-    op.add_argument("--grid", type=int, default=25, help="points of the vmap grid-scan check (default 25)")
+    op.add_argument(
+        "--grid", type=int, default=25, help="points of the vmap grid-scan check (default 25)"
+    )
     op.add_argument("--out", default="optimise_out", help="output folder (default optimise_out)")
     op.add_argument("--no-figures", action="store_true", help="skip the convergence figure")
 
@@ -34,10 +74,22 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     if args.grid < 3:
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
-    config = OptimiseConfig(objective=args.objective, f_bin=args.f_bin, probe=args.probe, b_prior_frac=args.b_prior,
-                            free_lp=args.free_lp, free_edges=args.free_edges, min_width=args.min_width,
-                            area_max_deg2=args.area_max, m_max=args.m_max, steps=args.steps, learning_rate=args.lr)
-    summary = run_optimise(prepared_from_args(args), config, args.out, n_grid=args.grid, figures=not args.no_figures)
+    config = OptimiseConfig(
+        objective=args.objective,
+        f_bin=args.f_bin,
+        probe=args.probe,
+        b_prior_frac=args.b_prior,
+        free_lp=args.free_lp,
+        free_edges=args.free_edges,
+        min_width=args.min_width,
+        area_max_deg2=args.area_max,
+        m_max=args.m_max,
+        steps=args.steps,
+        learning_rate=args.lr,
+    )
+    summary = run_optimise(
+        prepared_from_args(args), config, args.out, n_grid=args.grid, figures=not args.no_figures
+    )
     print(format_summary(summary))
     print("wrote " + ", ".join(summary["paths"]))
     return 0

@@ -54,23 +54,32 @@ OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 class OptimiseConfig:
     """What to optimise and within which bounds (all checked here)."""
 
-    objective: str = "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
+    objective: str = (
+        "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
+    )
     probe: str = "dipole"  # for sigma_f / sigma_gamma: 'dipole' (with the b prior) or 'both'
     b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
     free_lp: bool = False
     f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
     free_edges: bool = False  # move the inner redshift bin edges (outer edges fixed)
     min_width: float = 0.02  # narrowest redshift bin allowed with free_edges
-    area_max_deg2: float = 18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
+    area_max_deg2: float = (
+        18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
+    )
     m_max: float = 21.0
-    lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)  # up to the separation spacing: Xi_3's shells must not overlap
+    lp_bounds_mpc_h: tuple[float, float] = (
+        2.0,
+        10.0,
+    )  # up to the separation spacing: Xi_3's shells must not overlap
     m_fiducial: float = 19.5
     steps: int = 150
     learning_rate: float = 0.1
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
-            raise ConfigError(f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}")
+            raise ConfigError(
+                f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}"
+            )
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
         if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
@@ -81,9 +90,13 @@ class OptimiseConfig:
             raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
         lo, hi = self.lp_bounds_mpc_h
         if not 0 < lo < hi:
-            raise ConfigError(f"optimise lp_bounds_mpc_h = {list(self.lp_bounds_mpc_h)}: need 0 < low < high")
+            raise ConfigError(
+                f"optimise lp_bounds_mpc_h = {list(self.lp_bounds_mpc_h)}: need 0 < low < high"
+            )
         if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
-            raise ConfigError(f"optimise m_max = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)")
+            raise ConfigError(
+                f"optimise m_max = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)"
+            )
         if not (isinstance(self.steps, int) and self.steps >= 1):
             raise ConfigError(f"optimise steps = {self.steps!r}: must be an integer >= 1")
         if not self.learning_rate > 0:
@@ -129,7 +142,9 @@ class Problem:
         return self.prep.tables
 
 
-def make_problem(prep: Prepared, config: OptimiseConfig, ci: ClusteringIntegrals | None = None, params=None) -> Problem:
+def make_problem(
+    prep: Prepared, config: OptimiseConfig, ci: ClusteringIntegrals | None = None, params=None
+) -> Problem:
     """The optimisation problem of ``config`` for a prepared survey (``ci``: the clustering
     integrals, needed by ``probe='both'``; ``params``: galaxy-model parameters, default the
     built-in mock's)."""
@@ -137,27 +152,45 @@ def make_problem(prep: Prepared, config: OptimiseConfig, ci: ClusteringIntegrals
 
     survey, cosmo, numbers = prep.survey, prep.cosmo, prep.numbers
     if config.free_lp and prep.options.noise == "cell":
-        raise ConfigError("optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
-                          "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'")
+        raise ConfigError(
+            "optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
+            "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'"
+        )
     if config.objective != "snr" and config.probe == "both" and ci is None:
-        raise ConfigError("optimise probe 'both': pass the clustering integrals (fisher.matrix.clustering_integrals)")
+        raise ConfigError(
+            "optimise probe 'both': pass the clustering integrals (fisher.matrix.clustering_integrals)"
+        )
     model = selection.model_arrays(load_mock_params() if params is None else params)
     z_edges = np.asarray(survey.z_edges)
     if z_edges[0] < 0.1 - 1e-12:
-        raise ConfigError(f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1")
+        raise ConfigError(
+            f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1"
+        )
     fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
     n_spec = survey.area_deg2 * float(jnp.sum(fid.counts_per_deg2))
     if config.f_bin >= survey.n_bins:
-        raise ConfigError(f"optimise f_bin = {config.f_bin}: the survey has {survey.n_bins} bins (0-{survey.n_bins - 1})")
+        raise ConfigError(
+            f"optimise f_bin = {config.f_bin}: the survey has {survey.n_bins} bins (0-{survey.n_bins - 1})"
+        )
     if config.area_max_deg2 < survey.area_deg2:
-        raise ConfigError(f"optimise area_max_deg2 = {config.area_max_deg2!r}: smaller than the preset's "
-                          f"{survey.area_deg2} deg^2, so no design at r <= {config.m_fiducial} is allowed")
-    spacing = float(np.min(np.diff(survey.separations_mpc_h))) if len(survey.separations_mpc_h) > 1 else math.inf
+        raise ConfigError(
+            f"optimise area_max_deg2 = {config.area_max_deg2!r}: smaller than the preset's "
+            f"{survey.area_deg2} deg^2, so no design at r <= {config.m_fiducial} is allowed"
+        )
+    spacing = (
+        float(np.min(np.diff(survey.separations_mpc_h)))
+        if len(survey.separations_mpc_h) > 1
+        else math.inf
+    )
     if config.free_lp and config.lp_bounds_mpc_h[1] > spacing + 1e-9:
-        raise ConfigError(f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
-                          f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)")
+        raise ConfigError(
+            f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
+            f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)"
+        )
     b0 = _check_free_edges(survey, cosmo, numbers, config) if config.free_edges else 0.0
-    m_lo = _limit_for_counts(model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial)
+    m_lo = _limit_for_counts(
+        model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial
+    )
     return Problem(config, prep, ci, model, fid, n_spec, m_lo, b0)
 
 
@@ -169,13 +202,21 @@ def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
     if survey.n_bins < 2:
         raise ConfigError("optimise free_edges: the survey needs at least two redshift bins")
     if (z[-1] - z[0]) < survey.n_bins * config.min_width:
-        raise ConfigError(f"optimise min_width = {config.min_width}: {survey.n_bins} bins do not fit in z {z[0]}-{z[-1]}")
-    nbar_fdr = np.asarray(_fdr_counts(jnp.asarray(z))) / np.asarray(shell_volume_mpc3_h3(cosmo, z[:-1], z[1:], 1.0))
+        raise ConfigError(
+            f"optimise min_width = {config.min_width}: {survey.n_bins} bins do not fit in z {z[0]}-{z[-1]}"
+        )
+    nbar_fdr = np.asarray(_fdr_counts(jnp.asarray(z))) / np.asarray(
+        shell_volume_mpc3_h3(cosmo, z[:-1], z[1:], 1.0)
+    )
     d, _ = growth(cosmo, jnp.asarray(0.5 * (z[1:] + z[:-1])))
     b0 = np.asarray(survey.b) * np.asarray(d)
-    if not (np.allclose(nbar_fdr, survey.nbar_h3_mpc3, rtol=1e-8) and np.allclose(b0, b0[0], rtol=1e-8)):
-        raise ConfigError("optimise free_edges: needs a survey whose nbar comes from the DESI FDR dN/dz and whose "
-                          "b = b0 / D(z) (the desi-bgs-lsst-y1 preset), so that both follow moved bin edges")
+    if not (
+        np.allclose(nbar_fdr, survey.nbar_h3_mpc3, rtol=1e-8) and np.allclose(b0, b0[0], rtol=1e-8)
+    ):
+        raise ConfigError(
+            "optimise free_edges: needs a survey whose nbar comes from the DESI FDR dN/dz and whose "
+            "b = b0 / D(z) (the desi-bgs-lsst-y1 preset), so that both follow moved bin edges"
+        )
     return float(b0[0])
 
 
@@ -205,7 +246,9 @@ def _limit_for_counts(model, cosmo, z_edges, target_per_deg2, m_start) -> float:
         m -= max(min(dm, 1.0), -1.0)  # at most a magnitude a step
         if abs(dm) < 1e-10:
             return m
-    raise ConfigError(f"optimise: no r-band limit gives {target_per_deg2:.4g} galaxies per deg^2 (last try {m:.3f})")
+    raise ConfigError(
+        f"optimise: no r-band limit gives {target_per_deg2:.4g} galaxies per deg^2 (last try {m:.3f})"
+    )
 
 
 def design_from_theta(theta, prob: Problem):
@@ -224,7 +267,7 @@ def design_from_theta(theta, prob: Problem):
     if cfg.free_edges:
         n = prob.survey.n_bins
         span = z[-1] - z[0]
-        widths = cfg.min_width + (span - n * cfg.min_width) * jax.nn.softmax(theta[i:i + n])
+        widths = cfg.min_width + (span - n * cfg.min_width) * jax.nn.softmax(theta[i : i + n])
         z = jnp.concatenate([z[:1], z[0] + jnp.cumsum(widths)[:-1], z[-1:]])
     return m, lp, z
 
@@ -253,14 +296,18 @@ def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers
     model's ratio at m_lim to r < 19.5 in the same bins, and f(z) from the cosmology."""
     n = prob.numbers
     if z_edges is None or not prob.config.free_edges:
-        st = selection.bin_statistics(prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim)
+        st = selection.bin_statistics(
+            prob.model, prob.cosmo, jnp.asarray(prob.survey.z_edges), m_lim
+        )
         fid = prob.fid
         nbar0, nbar_k0, b0, sk0, f = n.nbar_h3_mpc3, n.nbar_kappa_h3_mpc3, n.b, n.sigma_kappa, n.f
     else:
         st = selection.bin_statistics(prob.model, prob.cosmo, z_edges, m_lim)
         fid = selection.bin_statistics(prob.model, prob.cosmo, z_edges, prob.config.m_fiducial)
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
-        nbar0 = _fdr_counts(z_edges) / shell_volume_mpc3_h3(prob.cosmo, z_edges[:-1], z_edges[1:], 1.0)
+        nbar0 = _fdr_counts(z_edges) / shell_volume_mpc3_h3(
+            prob.cosmo, z_edges[:-1], z_edges[1:], 1.0
+        )
         nbar_k0 = nbar0
         d, f = growth(prob.cosmo, z_mid)
         b0 = prob.b0 / d
@@ -299,15 +346,26 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
         d = jnp.asarray(prob.survey.separations_mpc_h)
         integ = integrals(prob.cosmo, z_edges, d, prob.tables)
         if ci is not None:
-            ci = integrate_clustering(kernels(prob.cosmo, z_edges, d, prob.tables), jl_tables(prob.tables.kgrid.k_h_mpc, d))
+            ci = integrate_clustering(
+                kernels(prob.cosmo, z_edges, d, prob.tables),
+                jl_tables(prob.tables.kgrid.k_h_mpc, d),
+            )
     opts = prob.prep.options
     if cfg.objective == "snr":
-        return -forecast_from_integrals(nums, integ, noise=opts.noise, kappa_shot=opts.kappa_shot).snr_all
+        return -forecast_from_integrals(
+            nums, integ, noise=opts.noise, kappa_shot=opts.kappa_shot
+        ).snr_all
     n_bins = len(prob.survey.b)
     if cfg.objective == "sigma_gamma":
-        names, theta = parameter_names(n_bins, growth="gamma", bias=True), jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b])
+        names, theta = (
+            parameter_names(n_bins, growth="gamma", bias=True),
+            jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b]),
+        )
     else:
-        names, theta = parameter_names(n_bins, growth="f", bias=True), jnp.concatenate([nums.f, nums.b])
+        names, theta = (
+            parameter_names(n_bins, growth="f", bias=True),
+            jnp.concatenate([nums.f, nums.b]),
+        )
     setup = FisherSetup(names=names, probe=cfg.probe, noise=opts.noise, kappa_shot=opts.kappa_shot)
     fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
     n_growth = len(names) - n_bins
@@ -343,14 +401,25 @@ class History:
     z_edges: np.ndarray
 
     @classmethod
-    def from_steps(cls, steps: list[Step]) -> "History":
-        return cls(step=np.array([s.step for s in steps]), objective=np.array([s.objective for s in steps]),
-                   m_lim=np.array([s.m_lim for s in steps]), area_deg2=np.array([s.area_deg2 for s in steps]),
-                   l_p_mpc_h=np.array([s.l_p_mpc_h for s in steps]), z_edges=np.array([s.z_edges for s in steps]))
+    def from_steps(cls, steps: list[Step]) -> History:
+        return cls(
+            step=np.array([s.step for s in steps]),
+            objective=np.array([s.objective for s in steps]),
+            m_lim=np.array([s.m_lim for s in steps]),
+            area_deg2=np.array([s.area_deg2 for s in steps]),
+            l_p_mpc_h=np.array([s.l_p_mpc_h for s in steps]),
+            z_edges=np.array([s.z_edges for s in steps]),
+        )
 
     def last(self) -> Step:
-        return Step(int(self.step[-1]), float(self.objective[-1]), float(self.m_lim[-1]), float(self.area_deg2[-1]),
-                    float(self.l_p_mpc_h[-1]), tuple(float(z) for z in self.z_edges[-1]))
+        return Step(
+            int(self.step[-1]),
+            float(self.objective[-1]),
+            float(self.m_lim[-1]),
+            float(self.area_deg2[-1]),
+            float(self.l_p_mpc_h[-1]),
+            tuple(float(z) for z in self.z_edges[-1]),
+        )
 
 
 def optimise(prob: Problem, theta0=None, on_step=None) -> tuple[np.ndarray, History]:
@@ -374,7 +443,9 @@ def optimise(prob: Problem, theta0=None, on_step=None) -> tuple[np.ndarray, Hist
     for step in range(cfg.steps + 1):
         (val, area), grad = value_and_grad(theta)
         m, lp, z = design_from_theta(theta, prob)
-        history.append(Step(step, float(val), float(m), float(area), float(lp), tuple(float(x) for x in z)))
+        history.append(
+            Step(step, float(val), float(m), float(area), float(lp), tuple(float(x) for x in z))
+        )
         if on_step is not None:
             on_step(history[-1])
         if step == cfg.steps:
@@ -400,20 +471,30 @@ def grid_scan(prob: Problem, m_grid, lp_grid=None, edge_grid=None, batch_size: i
     z0 = np.asarray(survey.z_edges)
     if edge_grid is not None:
         inner = np.stack(flat[2:], axis=1)
-        edges = np.concatenate([np.full((len(inner), 1), z0[0]), inner, np.full((len(inner), 1), z0[-1])], axis=1)
+        edges = np.concatenate(
+            [np.full((len(inner), 1), z0[0]), inner, np.full((len(inner), 1), z0[-1])], axis=1
+        )
         ok = np.all(np.diff(edges, axis=1) >= prob.config.min_width - 1e-12, axis=1)
     else:
         edges = np.tile(z0, (len(flat[0]), 1))
         ok = np.ones(len(flat[0]), dtype=bool)
     m, lp, edges = flat[0][ok], flat[1][ok], edges[ok]
     use_edges = edge_grid is not None
-    fun = jax.jit(jax.vmap(lambda a, b, z: objective_at_design(a, b, prob, z if use_edges else None)))
+    fun = jax.jit(
+        jax.vmap(lambda a, b, z: objective_at_design(a, b, prob, z if use_edges else None))
+    )
     n = len(m)
     pad = -n % batch_size  # equal batches: one trace
     m, lp, edges = (np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]) for x in (m, lp, edges))
-    out = [np.asarray(fun(m[i:i + batch_size], lp[i:i + batch_size], edges[i:i + batch_size]))
-           for i in range(0, n + pad, batch_size)]
+    out = [
+        np.asarray(fun(m[i : i + batch_size], lp[i : i + batch_size], edges[i : i + batch_size]))
+        for i in range(0, n + pad, batch_size)
+    ]
     vals = np.full(len(ok), np.nan)
     vals[ok] = np.concatenate(out)[:n]
-    shape = [len(axes[0])] + ([len(axes[1])] if lp_grid is not None else []) + [len(a) for a in edge_axes]
+    shape = (
+        [len(axes[0])]
+        + ([len(axes[1])] if lp_grid is not None else [])
+        + [len(a) for a in edge_axes]
+    )
     return vals.reshape(shape)

@@ -20,11 +20,21 @@ def write_optimise_outputs(out, summary: dict, hist: History, figures: bool = Tr
     write_text_atomic(out / "optimise.json", json.dumps(summary, indent=1))
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["step", "objective_minimised", "m_lim", "area_deg2", "l_p_mpc_h"]
-               + [f"z_edge_{i}" for i in range(hist.z_edges.shape[1])])
+    w.writerow(
+        ["step", "objective_minimised", "m_lim", "area_deg2", "l_p_mpc_h"]
+        + [f"z_edge_{i}" for i in range(hist.z_edges.shape[1])]
+    )
     for i in range(len(hist.step)):
-        w.writerow([int(hist.step[i]), float(hist.objective[i]), float(hist.m_lim[i]), float(hist.area_deg2[i]),
-                    float(hist.l_p_mpc_h[i]), *(float(z) for z in hist.z_edges[i])])
+        w.writerow(
+            [
+                int(hist.step[i]),
+                float(hist.objective[i]),
+                float(hist.m_lim[i]),
+                float(hist.area_deg2[i]),
+                float(hist.l_p_mpc_h[i]),
+                *(float(z) for z in hist.z_edges[i]),
+            ]
+        )
     write_text_atomic(out / "history.csv", buf.getvalue())
     paths = [out / "optimise.json", out / "history.csv"]
     if figures:
@@ -36,7 +46,9 @@ def write_optimise_outputs(out, summary: dict, hist: History, figures: bool = Tr
 def _figure(out, summary, hist, sign):
     import matplotlib.pyplot as plt
 
-    label = {"snr": "combined S/N", "sigma_gamma": "sigma(gamma)", "sigma_f": "sigma(f)/f"}[summary["config"]["objective"]]
+    label = {"snr": "combined S/N", "sigma_gamma": "sigma(gamma)", "sigma_f": "sigma(f)/f"}[
+        summary["config"]["objective"]
+    ]
     edges = summary["config"]["free_edges"]
     fig, ax = plt.subplots(1, 4 if edges else 3, figsize=(17 if edges else 13, 3.8))
     ax[0].plot(hist.step, sign * hist.objective)
@@ -59,14 +71,18 @@ def _figure(out, summary, hist, sign):
         g = np.nanmax(g, axis=1) if sign < 0 else np.nanmin(g, axis=1)
     ax[2].plot(m, g, "o-", ms=3, label="grid scan (vmap)")
     ax[2].plot(hist.m_lim, sign * hist.objective, "r.", ms=3, label="optimiser path")
-    ax[2].set(xlabel="r-band limit (area follows the cost)", ylabel=label, title="objective vs limit")
+    ax[2].set(
+        xlabel="r-band limit (area follows the cost)", ylabel=label, title="objective vs limit"
+    )
     ax[2].legend()
     if edges:
         for k in range(1, hist.z_edges.shape[1] - 1):
             ax[3].plot(hist.step, hist.z_edges[:, k], c="C0")
         for z in summary["grid"]["best"]["z_edges"][1:-1]:
             ax[3].axhline(z, ls=":", c="k")
-        ax[3].set(xlabel="optax step", ylabel="inner bin edges z", title="bin edges (dotted: grid best)")
+        ax[3].set(
+            xlabel="optax step", ylabel="inner bin edges z", title="bin edges (dotted: grid best)"
+        )
     fig.tight_layout()
     path = out / "convergence.png"
     fig.savefig(path, dpi=120)
@@ -76,23 +92,37 @@ def _figure(out, summary, hist, sign):
 
 def format_summary(summary) -> str:
     cfg = summary["config"]
-    name = {"snr": "S/N (combined)", "sigma_gamma": "sigma(gamma)", "sigma_f": f"sigma(f)/f in bin {cfg['f_bin']}"}[cfg["objective"]]
+    name = {
+        "snr": "S/N (combined)",
+        "sigma_gamma": "sigma(gamma)",
+        "sigma_f": f"sigma(f)/f in bin {cfg['f_bin']}",
+    }[cfg["objective"]]
     if cfg["objective"] != "snr":
         name += f" ({cfg['probe']}, b prior {cfg['b_prior_frac']:g})"
     f, o, g = summary["fiducial"], summary["optimum"], summary["grid"]
     opts = summary["forecast_options"]
-    lines = [f"objective: {name}, noise {opts['noise']}, P(k) {opts['power']}; N_spectra fixed at {summary['cost']['n_spectra']:.4g}",
-             f"{'':10} {'r_lim':>6} {'area':>8} {'l_p':>5} {'value':>8}",
-             f"{'preset':10} {f['m_lim']:6.2f} {f['area_deg2']:8.0f} {f['l_p_mpc_h']:5.2f} {f['objective']:8.4g}",
-             f"{'optimum':10} {o['m_lim']:6.2f} {o['area_deg2']:8.0f} {o['l_p_mpc_h']:5.2f} {o['objective']:8.4g}",
-             f"{'grid best':10} {g['best']['m_lim']:6.2f} {'':8} {g['best']['l_p_mpc_h']:5.2f} {g['best']['objective']:8.4g}",
-             f"gain {summary['gain']:.3f}x; optimiser within one grid spacing ({g['m_spacing']:.3f} mag) of the grid best: "
-             f"{'yes' if g['optimum_within_spacing'] else 'NO'}"]
+    lines = [
+        f"objective: {name}, noise {opts['noise']}, P(k) {opts['power']}; N_spectra fixed at {summary['cost']['n_spectra']:.4g}",
+        f"{'':10} {'r_lim':>6} {'area':>8} {'l_p':>5} {'value':>8}",
+        f"{'preset':10} {f['m_lim']:6.2f} {f['area_deg2']:8.0f} {f['l_p_mpc_h']:5.2f} {f['objective']:8.4g}",
+        f"{'optimum':10} {o['m_lim']:6.2f} {o['area_deg2']:8.0f} {o['l_p_mpc_h']:5.2f} {o['objective']:8.4g}",
+        f"{'grid best':10} {g['best']['m_lim']:6.2f} {'':8} {g['best']['l_p_mpc_h']:5.2f} {g['best']['objective']:8.4g}",
+        f"gain {summary['gain']:.3f}x; optimiser within one grid spacing ({g['m_spacing']:.3f} mag) of the grid best: "
+        f"{'yes' if g['optimum_within_spacing'] else 'NO'}",
+    ]
     if cfg["free_edges"]:
-        lines.append("bin edges: preset " + ", ".join(f"{z:.3f}" for z in f["z_edges"]) + "; optimum "
-                     + ", ".join(f"{z:.3f}" for z in o["z_edges"]) + "; grid best " + ", ".join(f"{z:.3f}" for z in g["best"]["z_edges"]))
+        lines.append(
+            "bin edges: preset "
+            + ", ".join(f"{z:.3f}" for z in f["z_edges"])
+            + "; optimum "
+            + ", ".join(f"{z:.3f}" for z in o["z_edges"])
+            + "; grid best "
+            + ", ".join(f"{z:.3f}" for z in g["best"]["z_edges"])
+        )
     if summary["at_bound"]["m_lo"]:
-        lines.append(f"the optimum is at the area bound (area_max_deg2 = {cfg['area_max_deg2']:g}): spreading the spectra wider wins")
+        lines.append(
+            f"the optimum is at the area bound (area_max_deg2 = {cfg['area_max_deg2']:g}): spreading the spectra wider wins"
+        )
     if summary["at_bound"]["m_hi"]:
         lines.append(f"the optimum is at the faint bound m_max = {cfg['m_max']:g}")
     return "\n".join(lines)

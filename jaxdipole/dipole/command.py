@@ -25,6 +25,8 @@ def run(args) -> int:
     if not args.no_figures:
         from jaxdipole.dipole.plots import write_forecast_figures
 
-        paths += write_forecast_figures(args.out, np.asarray(fc.integ.d_mpc_h), fc.result, fc.prepared.survey.z_edges)
+        paths += write_forecast_figures(
+            args.out, np.asarray(fc.integ.d_mpc_h), fc.result, fc.prepared.survey.z_edges
+        )
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0

@@ -31,8 +31,8 @@ import numpy as np
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.signal import doppler_prefactor
-from jaxdipole.survey import SurveyNumbers
 from jaxdipole.errors import ConfigError
+from jaxdipole.survey import SurveyNumbers
 
 NOISE_MODELS = ("cell", "galaxy")
 
@@ -65,7 +65,9 @@ def kappa_noise_power(numbers: SurveyNumbers, noise: str):
     return numbers.sigma_kappa**2 / numbers.nbar_kappa_h3_mpc3
 
 
-def covariance_terms(numbers: SurveyNumbers, integ: ForecastIntegrals, noise: str = "cell") -> CovarianceTerms:
+def covariance_terms(
+    numbers: SurveyNumbers, integ: ForecastIntegrals, noise: str = "cell"
+) -> CovarianceTerms:
     """Xi_1..Xi_4 per bin (module docstring; paper Eqs. cov1-cov3)."""
     b, f = numbers.b, numbers.f
     vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
@@ -74,7 +76,10 @@ def covariance_terms(numbers: SurveyNumbers, integ: ForecastIntegrals, noise: st
     bcol = lambda x: x[:, None, None]  # noqa: E731
 
     xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * integ.i_pp
-    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7)) * integ.i_k2p
+    xi2 = (
+        bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7))
+        * integ.i_k2p
+    )
     width = numbers.l_p_mpc_h if integ.shell_width_mpc_h is None else integ.shell_width_mpc_h
     d = integ.d_mpc_h
     diag = 3.0 / (4.0 * np.pi * width * d**2)  # [n_d]

@@ -16,9 +16,14 @@ import jax
 import jax.numpy as jnp
 
 from jaxdipole._pytree import pytree_dataclass, static_field
-from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h, conformal_hubble_h_mpc, shell_volume_mpc3_h3
-from jaxdipole.power import PowerTable, linear_power
+from jaxdipole.cosmology import (
+    Cosmology,
+    comoving_distance_mpc_h,
+    conformal_hubble_h_mpc,
+    shell_volume_mpc3_h3,
+)
 from jaxdipole.dipole.quadrature import KGrid, j1_table
+from jaxdipole.power import PowerTable, linear_power
 
 
 @pytree_dataclass
@@ -64,7 +69,9 @@ def make_kernels(
         kgrid=kgrid,
         j1=j1_table(k, d_mpc_h, shell_width_mpc_h),
         p_mpc3_h3=linear_power(cosmo, k[None, :], z_mid[:, None], power_table),
-        p_tail_mpc3_h3=linear_power(cosmo, kgrid.k_tail_h_mpc[None, :], z_mid[:, None], power_table, extrapolate=True),
+        p_tail_mpc3_h3=linear_power(
+            cosmo, kgrid.k_tail_h_mpc[None, :], z_mid[:, None], power_table, extrapolate=True
+        ),
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),

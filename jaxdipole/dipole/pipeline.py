@@ -16,8 +16,6 @@ import dataclasses
 from functools import partial
 
 import jax
-import jax.numpy as jnp
-
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
@@ -26,10 +24,10 @@ from jaxdipole.dipole.covariance import CovarianceTerms, covariance_terms
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, integrals, prepare
 from jaxdipole.dipole.quadrature import KGrid
-from jaxdipole.errors import ConfigError
-from jaxdipole.power import PowerTable
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.dipole.snr import snr_combined, snr_per_separation, snr_total
+from jaxdipole.errors import ConfigError
+from jaxdipole.power import PowerTable
 from jaxdipole.survey import Survey, SurveyNumbers
 
 
@@ -46,14 +44,21 @@ class ForecastResult:
 
 
 @partial(jax.jit, static_argnames=("noise", "kappa_shot"))
-def forecast_from_integrals(numbers: SurveyNumbers, integ: ForecastIntegrals, noise="galaxy", kappa_shot=False):
+def forecast_from_integrals(
+    numbers: SurveyNumbers, integ: ForecastIntegrals, noise="galaxy", kappa_shot=False
+):
     """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
     xi = xi_dipole(numbers, integ)
     terms = covariance_terms(numbers, integ, noise)
     cov = terms.total(kappa_shot)
     snr_bins = snr_total(xi, cov)
     return ForecastResult(
-        xi=xi, terms=terms, cov=cov, snr_d=snr_per_separation(xi, cov), snr_bins=snr_bins, snr_all=snr_combined(snr_bins)
+        xi=xi,
+        terms=terms,
+        cov=cov,
+        snr_d=snr_per_separation(xi, cov),
+        snr_bins=snr_bins,
+        snr_all=snr_combined(snr_bins),
     )
 
 
@@ -108,19 +113,31 @@ class Forecast:
     def __repr__(self) -> str:
         opts = self.prepared.options
         per_bin = ", ".join(f"{s:.2f}" for s in self.snr_bins)
-        return (f"Forecast({self.prepared.survey.name!r}, noise={opts.noise!r}, power={opts.power!r}, "
-                f"shell_width_mpc_h={opts.shell_width_mpc_h}, kappa_shot={opts.kappa_shot}: "
-                f"S/N per bin [{per_bin}], combined {self.snr_all:.2f})")
+        return (
+            f"Forecast({self.prepared.survey.name!r}, noise={opts.noise!r}, power={opts.power!r}, "
+            f"shell_width_mpc_h={opts.shell_width_mpc_h}, kappa_shot={opts.kappa_shot}: "
+            f"S/N per bin [{per_bin}], combined {self.snr_all:.2f})"
+        )
 
 
 def run_prepared(prep: Prepared) -> Forecast:
     """Signal, covariance and S/N of a :class:`Prepared` survey."""
     o = prep.options
-    return Forecast(prep, forecast_from_integrals(prep.numbers, prep.integ, noise=o.noise, kappa_shot=o.kappa_shot))
+    return Forecast(
+        prep,
+        forecast_from_integrals(prep.numbers, prep.integ, noise=o.noise, kappa_shot=o.kappa_shot),
+    )
 
 
-def forecast(survey: Survey, cosmo: Cosmology = PLANCK18_PAPER, options: ForecastOptions | None = None, *,
-             kgrid: KGrid | None = None, power_table: PowerTable | None = None, **option_values) -> Forecast:
+def forecast(
+    survey: Survey,
+    cosmo: Cosmology = PLANCK18_PAPER,
+    options: ForecastOptions | None = None,
+    *,
+    kgrid: KGrid | None = None,
+    power_table: PowerTable | None = None,
+    **option_values,
+) -> Forecast:
     """The forecast for a :class:`Survey`: ``jd.forecast(jd.load_preset("desi-bgs-lsst-y1"))``.
 
     Options come as a :class:`ForecastOptions` or as its fields by keyword (``noise="cell"``,
@@ -131,6 +148,8 @@ def forecast(survey: Survey, cosmo: Cosmology = PLANCK18_PAPER, options: Forecas
         options = dataclasses.replace(options or ForecastOptions(), **option_values)
     except TypeError:
         bad = sorted(set(option_values) - {f.name for f in dataclasses.fields(ForecastOptions)})
-        raise ConfigError(f"forecast: unknown option {bad[0]!r} (options: noise, kappa_shot, power, "
-                          "shell_width_mpc_h)") from None
+        raise ConfigError(
+            f"forecast: unknown option {bad[0]!r} (options: noise, kappa_shot, power, "
+            "shell_width_mpc_h)"
+        ) from None
     return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))

@@ -69,7 +69,9 @@ def plot_cov_diagonals(d, terms_by_bin, z_edges, path):
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, constrained_layout=True)
     axes = np.atleast_1d(axes)
     for ax, terms, lab in zip(axes, terms_by_bin, _labels(z_edges)):
-        for m, name in zip(list(terms) + [sum(terms)], [r"$\Xi_1$", r"$\Xi_2$", r"$\Xi_3$", "Total"]):
+        for m, name in zip(
+            list(terms) + [sum(terms)], [r"$\Xi_1$", r"$\Xi_2$", r"$\Xi_3$", "Total"]
+        ):
             ax.loglog(d, np.sqrt(np.diag(m)), label=name, ls="--" if name == "Total" else "-")
         ax.set_title(lab, fontsize=9)
         ax.set_xlabel(r"$d$ [Mpc/$h$]")
@@ -84,8 +86,14 @@ def write_forecast_figures(outdir, d, result, z_edges) -> list[Path]:
     outdir = Path(outdir)
     xi, cov = np.asarray(result.xi), np.asarray(result.cov)
     t = result.terms
-    terms = [(np.asarray(t.xi1[i]), np.asarray(t.xi2[i]), np.asarray(t.xi3[i])) for i in range(xi.shape[0])]
-    paths = [outdir / n for n in ("signal.png", "snr.png", "covariance_bin0.png", "covariance_diagonals.png")]
+    terms = [
+        (np.asarray(t.xi1[i]), np.asarray(t.xi2[i]), np.asarray(t.xi3[i]))
+        for i in range(xi.shape[0])
+    ]
+    paths = [
+        outdir / n
+        for n in ("signal.png", "snr.png", "covariance_bin0.png", "covariance_diagonals.png")
+    ]
     plot_signal(d, xi, cov, z_edges, paths[0])
     plot_snr(d, np.asarray(result.snr_d), z_edges, paths[1])
     plot_cov_matrices(d, terms[0], _labels(z_edges)[0], paths[2])

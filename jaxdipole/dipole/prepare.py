@@ -19,7 +19,12 @@ import jax.numpy as jnp
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology
 from jaxdipole.dipole.covariance import NOISE_MODELS
-from jaxdipole.dipole.kernels import ForecastIntegrals, ForecastKernels, integrate_kernels, make_kernels
+from jaxdipole.dipole.kernels import (
+    ForecastIntegrals,
+    ForecastKernels,
+    integrate_kernels,
+    make_kernels,
+)
 from jaxdipole.dipole.quadrature import KGrid, make_kgrid
 from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable
@@ -47,15 +52,27 @@ class ForecastOptions:
 
     def __post_init__(self):
         if self.noise not in NOISE_MODELS:
-            raise ConfigError(f"forecast option 'noise' (--noise) = {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}")
+            raise ConfigError(
+                f"forecast option 'noise' (--noise) = {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}"
+            )
         if not isinstance(self.kappa_shot, bool):
-            raise ConfigError(f"forecast option 'kappa_shot' (--kappa-shot) = {self.kappa_shot!r}: must be true or false")
+            raise ConfigError(
+                f"forecast option 'kappa_shot' (--kappa-shot) = {self.kappa_shot!r}: must be true or false"
+            )
         if self.power not in POWER_SPECTRA:
-            raise ConfigError(f"forecast option 'power' (--power) = {self.power!r}: must be one of {', '.join(POWER_SPECTRA)}")
+            raise ConfigError(
+                f"forecast option 'power' (--power) = {self.power!r}: must be one of {', '.join(POWER_SPECTRA)}"
+            )
         w = self.shell_width_mpc_h
         if w is not None:
-            if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
-                raise ConfigError(f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be a finite number > 0 (Mpc/h)")
+            if (
+                isinstance(w, bool)
+                or not isinstance(w, (int, float))
+                or not (math.isfinite(w) and w > 0)
+            ):
+                raise ConfigError(
+                    f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be a finite number > 0 (Mpc/h)"
+                )
             object.__setattr__(self, "shell_width_mpc_h", float(w))
 
     def as_dict(self) -> dict:
@@ -73,7 +90,9 @@ class Tables:
 
 def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKernels:
     """:func:`~jaxdipole.dipole.kernels.make_kernels` with the tables of ``tables``."""
-    return make_kernels(cosmo, z_edges, d_mpc_h, tables.kgrid, tables.power_table, tables.shell_width_mpc_h)
+    return make_kernels(
+        cosmo, z_edges, d_mpc_h, tables.kgrid, tables.power_table, tables.shell_width_mpc_h
+    )
 
 
 @jax.jit
@@ -102,26 +121,39 @@ class Prepared:
     def d_mpc_h(self) -> jax.Array:
         return self.integ.d_mpc_h
 
-    def with_survey(self, survey: Survey) -> "Prepared":
+    def with_survey(self, survey: Survey) -> Prepared:
         """The same cosmology, options and tables for another survey (integrals rebuilt)."""
         return prepare(survey, self.cosmo, self.options, tables=self.tables)
 
 
-def make_tables(cosmo: Cosmology, options: ForecastOptions, kgrid: KGrid | None = None,
-                power_table: PowerTable | None = None) -> Tables:
+def make_tables(
+    cosmo: Cosmology,
+    options: ForecastOptions,
+    kgrid: KGrid | None = None,
+    power_table: PowerTable | None = None,
+) -> Tables:
     """The k-grid (default :func:`make_kgrid`) and, for ``power='camb'``, a CAMB table of
     ``cosmo`` unless one is given."""
     if power_table is None and options.power == "camb":
         from jaxdipole.power import camb_power_table
 
         power_table = camb_power_table(cosmo)
-    return Tables(kgrid=make_kgrid() if kgrid is None else kgrid, power_table=power_table,
-                  shell_width_mpc_h=options.shell_width_mpc_h)
+    return Tables(
+        kgrid=make_kgrid() if kgrid is None else kgrid,
+        power_table=power_table,
+        shell_width_mpc_h=options.shell_width_mpc_h,
+    )
 
 
-def prepare(survey: Survey, cosmo: Cosmology = PLANCK18_PAPER, options: ForecastOptions | None = None, *,
-            tables: Tables | None = None, kgrid: KGrid | None = None,
-            power_table: PowerTable | None = None) -> Prepared:
+def prepare(
+    survey: Survey,
+    cosmo: Cosmology = PLANCK18_PAPER,
+    options: ForecastOptions | None = None,
+    *,
+    tables: Tables | None = None,
+    kgrid: KGrid | None = None,
+    power_table: PowerTable | None = None,
+) -> Prepared:
     """Survey numbers, tables and k-integrals for ``survey`` in ``cosmo``, built once.
 
     ``tables`` (or ``kgrid`` / ``power_table``) override the defaults the options imply.
@@ -131,13 +163,20 @@ def prepare(survey: Survey, cosmo: Cosmology = PLANCK18_PAPER, options: Forecast
     if given is not None and options.power == "eh":
         options = dataclasses.replace(options, power="table")
     if options.power == "table" and given is None:
-        raise ConfigError("option 'power' = 'table': pass the table (power_table=make_power_table(k, P))")
+        raise ConfigError(
+            "option 'power' = 'table': pass the table (power_table=make_power_table(k, P))"
+        )
     if tables is None:
         tables = make_tables(cosmo, options, kgrid, power_table)
     elif tables.shell_width_mpc_h != options.shell_width_mpc_h:
-        raise ConfigError(f"prepare: tables have shell width {tables.shell_width_mpc_h}, options "
-                          f"{options.shell_width_mpc_h}")
+        raise ConfigError(
+            f"prepare: tables have shell width {tables.shell_width_mpc_h}, options "
+            f"{options.shell_width_mpc_h}"
+        )
     numbers = survey_numbers(survey, cosmo)
-    integ = integrals(cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), tables)
-    return Prepared(survey=survey, cosmo=cosmo, options=options, tables=tables, numbers=numbers, integ=integ)
-
+    integ = integrals(
+        cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), tables
+    )
+    return Prepared(
+        survey=survey, cosmo=cosmo, options=options, tables=tables, numbers=numbers, integ=integ
+    )

@@ -49,9 +49,17 @@ def format_table(rows, combined, options) -> str:
         f"{'z range':>11} {'b':>5} {'f':>5} {'nbar[h3/Mpc3]':>13} {'nbar*lp^3':>9} {'sig_k':>5} "
         f"{'V[Gpc3/h3]':>10} {'peak S/N':>8} {'at d':>5} {'total S/N':>9} {'paper':>6}"
     )
-    shells = "paper (l_p)" if options.shell_width_mpc_h is None else f"{options.shell_width_mpc_h:g} Mpc/h"
-    lines = [f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
-             f"separation shells {shells}" + (", with Xi_4" if options.kappa_shot else ""), head, "-" * len(head)]
+    shells = (
+        "paper (l_p)"
+        if options.shell_width_mpc_h is None
+        else f"{options.shell_width_mpc_h:g} Mpc/h"
+    )
+    lines = [
+        f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
+        f"separation shells {shells}" + (", with Xi_4" if options.kappa_shot else ""),
+        head,
+        "-" * len(head),
+    ]
     for r in rows:
         paper = "" if r["paper_total_snr"] is None else f"{r['paper_total_snr']:6.2f}"
         lines.append(
@@ -61,7 +69,9 @@ def format_table(rows, combined, options) -> str:
         )
     lines.append(f"all bins combined: S/N = {combined:.2f}")
     if any(r["paper_total_snr"] is not None for r in rows):
-        lines.append("paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see README)")
+        lines.append(
+            "paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see README)"
+        )
     return "\n".join(lines)
 
 
@@ -75,7 +85,10 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
         "survey": survey.name,
         "noise_model": prep.options.noise,
         "forecast_options": prep.options.as_dict(),
-        "cosmology": {k: float(getattr(cosmo, k)) for k in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff")},
+        "cosmology": {
+            k: float(getattr(cosmo, k))
+            for k in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff")
+        },
         "area_deg2": survey.area_deg2,
         "l_p_mpc_h": survey.l_p_mpc_h,
         "separations_mpc_h": list(survey.separations_mpc_h),
@@ -95,17 +108,17 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     write_atomic(
         paths[2],
         dict(
-        options=np.asarray(json.dumps(prep.options.as_dict())),
-        d_mpc_h=np.asarray(integ.d_mpc_h),
-        z_edges=np.asarray(survey.z_edges),
-        xi=np.asarray(result.xi),
-        cov=np.asarray(result.cov),
-        xi1=np.asarray(t.xi1),
-        xi2=np.asarray(t.xi2),
-        xi3=np.asarray(t.xi3),
-        xi4=np.asarray(t.xi4),
-        snr_d=np.asarray(result.snr_d),
-        snr_bins=np.asarray(result.snr_bins),
+            options=np.asarray(json.dumps(prep.options.as_dict())),
+            d_mpc_h=np.asarray(integ.d_mpc_h),
+            z_edges=np.asarray(survey.z_edges),
+            xi=np.asarray(result.xi),
+            cov=np.asarray(result.cov),
+            xi1=np.asarray(t.xi1),
+            xi2=np.asarray(t.xi2),
+            xi3=np.asarray(t.xi3),
+            xi4=np.asarray(t.xi4),
+            snr_d=np.asarray(result.snr_d),
+            snr_bins=np.asarray(result.snr_bins),
         ),
     )
     return paths

@@ -14,7 +14,6 @@ xi_dip < 0 for z < 0.5, where 1 - 1/(calH r) < 0.
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole.dipole.kernels import ForecastIntegrals

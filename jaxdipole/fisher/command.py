@@ -10,23 +10,40 @@ from jaxdipole.fisher.run import run_fisher
 
 
 def add_parser(sub) -> None:
-    fi = sub.add_parser("fisher", help="Fisher errors on f per bin and on gamma: dipole, clustering, both")
+    fi = sub.add_parser(
+        "fisher", help="Fisher errors on f per bin and on gamma: dipole, clustering, both"
+    )
     add_survey_arguments(fi)
     add_forecast_options(fi)
-    fi.add_argument("--b-prior", type=float, default=0.1, help="fractional Gaussian prior on b for the dipole alone (default 0.1)")
-    fi.add_argument("--no-cross", action="store_true", help="drop the clustering-dipole cross-covariance")
-    fi.add_argument("--cov-term", action="store_true", help="add (1/2) Tr(C^-1 dC C^-1 dC) (see docs/fisher.md)")
+    fi.add_argument(
+        "--b-prior",
+        type=float,
+        default=0.1,
+        help="fractional Gaussian prior on b for the dipole alone (default 0.1)",
+    )
+    fi.add_argument(
+        "--no-cross", action="store_true", help="drop the clustering-dipole cross-covariance"
+    )
+    fi.add_argument(
+        "--cov-term", action="store_true", help="add (1/2) Tr(C^-1 dC C^-1 dC) (see docs/fisher.md)"
+    )
     fi.add_argument("--out", default="fisher_out", help="output folder (default fisher_out)")
     fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
 
 
 def run(args) -> int:
     prep = prepared_from_args(args)
-    res = run_fisher(prep, b_prior_frac=args.b_prior, cross=not args.no_cross, cov_term=args.cov_term)
+    res = run_fisher(
+        prep, b_prior_frac=args.b_prior, cross=not args.no_cross, cov_term=args.cov_term
+    )
     print(format_fisher_table(res, prep.survey))
     paths = write_fisher_outputs(args.out, res)
     if not args.no_figures:
         paths.append(Path(args.out) / "fisher_ellipses.png")
         plot_ellipses(res, paths[-1])
-    print("wrote " + ", ".join(str(p) for p in paths[:2]) + f" and {len(paths) - 2} more in {args.out}")
+    print(
+        "wrote "
+        + ", ".join(str(p) for p in paths[:2])
+        + f" and {len(paths) - 2} more in {args.out}"
+    )
     return 0

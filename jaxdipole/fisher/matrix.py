@@ -31,25 +31,36 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole.constants import GAMMA_FIDUCIAL
-from jaxdipole.errors import FisherError
 from jaxdipole.cosmology import Cosmology, efunc, growth_rate
 from jaxdipole.dipole.covariance import covariance_terms
 from jaxdipole.dipole.prepare import Tables, integrals, kernels
-from jaxdipole.fisher.multipoles import ClusteringIntegrals, cross_covariance, integrate_clustering, jl_tables, multipole_covariance, multipoles
 from jaxdipole.dipole.signal import doppler_prefactor, xi_dipole
+from jaxdipole.errors import FisherError
+from jaxdipole.fisher.multipoles import (
+    ClusteringIntegrals,
+    cross_covariance,
+    integrate_clustering,
+    jl_tables,
+    multipole_covariance,
+    multipoles,
+)
 from jaxdipole.survey import SurveyNumbers
 
 COSMO_PARAMS = ("sigma8", "Omega_c", "Omega_b", "h", "n_s")
 PROBES = ("dipole", "clustering", "both")
 
 
-def parameter_names(n_bins: int, growth: str = "f", bias: bool = True, cosmology=()) -> tuple[str, ...]:
+def parameter_names(
+    n_bins: int, growth: str = "f", bias: bool = True, cosmology=()
+) -> tuple[str, ...]:
     """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then ``cosmology``."""
     if growth not in ("f", "gamma"):
         raise FisherError(f"growth parameterisation {growth!r}: must be 'f' or 'gamma'")
     bad = [p for p in cosmology if p not in COSMO_PARAMS]
     if bad:
-        raise FisherError(f"cosmological parameter(s) {bad}: must be among {', '.join(COSMO_PARAMS)}")
+        raise FisherError(
+            f"cosmological parameter(s) {bad}: must be among {', '.join(COSMO_PARAMS)}"
+        )
     names = [f"f_{i}" for i in range(n_bins)] if growth == "f" else ["gamma"]
     if bias:
         names += [f"b_{i}" for i in range(n_bins)]
@@ -62,10 +73,17 @@ def omega_m_z(cosmo: Cosmology, z):
 
 
 def check_names(names, n_bins: int) -> None:
-    allowed = {f"f_{i}" for i in range(n_bins)} | {f"b_{i}" for i in range(n_bins)} | {"gamma"} | set(COSMO_PARAMS)
+    allowed = (
+        {f"f_{i}" for i in range(n_bins)}
+        | {f"b_{i}" for i in range(n_bins)}
+        | {"gamma"}
+        | set(COSMO_PARAMS)
+    )
     bad = [n for n in names if n not in allowed]
     if bad:
-        raise FisherError(f"parameter(s) {bad}: not among f_i, b_i (i < {n_bins}), gamma, {', '.join(COSMO_PARAMS)}")
+        raise FisherError(
+            f"parameter(s) {bad}: not among f_i, b_i (i < {n_bins}), gamma, {', '.join(COSMO_PARAMS)}"
+        )
     if len(set(names)) != len(names):
         raise FisherError(f"parameters {list(names)}: a name repeats")
     if "gamma" in names and any(n.startswith("f_") for n in names):
@@ -84,7 +102,6 @@ def fiducial_values(names, cosmo: Cosmology, numbers: SurveyNumbers, z_mid) -> n
         else:
             vals.append(float(getattr(cosmo, n)))
     return np.array(vals)
-
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,7 +148,9 @@ def _as_tables(tables) -> Tables | None:
     return tables if tables is None or isinstance(tables, Tables) else Tables(kgrid=tables)
 
 
-def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, tables, jl):
+def model(
+    theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, tables, jl
+):
     """Data vector [n_bins, n_data] and covariance [n_bins, n_data, n_data] at ``theta``.
 
     ``integ`` and ``ci`` are the k-integrals at the fiducial cosmology; when a cosmological
@@ -146,12 +165,17 @@ def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: Cluster
     if setup.varies_cosmology:
         tables = _as_tables(tables)
         if tables is None:
-            raise FisherError("cosmological parameters free: pass the tables the integrals were built with")
+            raise FisherError(
+                "cosmological parameters free: pass the tables the integrals were built with"
+            )
         if tables.power_table is not None:
-            raise FisherError(f"cosmological parameters {[n for n in setup.names if n in COSMO_PARAMS]} free with a "
-                              "tabulated P(k): the table does not follow the cosmology; use power 'eh'")
+            raise FisherError(
+                f"cosmological parameters {[n for n in setup.names if n in COSMO_PARAMS]} free with a "
+                "tabulated P(k): the table does not follow the cosmology; use power 'eh'"
+            )
         integ = integrals(cosmo, z_edges, integ.d_mpc_h, tables)
-        ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
+        if setup.probe != "dipole":
+            ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
     n_bins, n_d = integ.i_nu.shape
     vol = integ.vol_per_deg2_mpc3_h3 * nums.area_deg2
     b, f, nbar = nums.b, nums.f, nums.nbar_h3_mpc3
@@ -169,7 +193,9 @@ def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: Cluster
         blocks = c_mp
     else:
         amp = doppler_prefactor(integ) * f * integ.calH_h_mpc
-        cx = cross_covariance(b, f, nbar, vol, amp, ci).reshape(n_bins, 3 * n_d, n_d)  # rows xi_l(d), cols xi_dip(d')
+        cx = cross_covariance(b, f, nbar, vol, amp, ci).reshape(
+            n_bins, 3 * n_d, n_d
+        )  # rows xi_l(d), cols xi_dip(d')
         cx = cx if setup.cross else jnp.zeros_like(cx)
         top = jnp.concatenate([c_dip, cx.transpose(0, 2, 1)], axis=2)
         bottom = jnp.concatenate([cx, c_mp], axis=2)
@@ -178,7 +204,9 @@ def model(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: Cluster
 
 
 @partial(jax.jit, static_argnames=("setup",))
-def fisher_per_bin(theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, tables=None, jl=None):
+def fisher_per_bin(
+    theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, tables=None, jl=None
+):
     """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
     fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, tables, jl)  # noqa: E731
     x, cov = fun(theta)
@@ -232,7 +260,9 @@ def invert_fisher(fisher, names, degeneracy_tol: float = 1e-10) -> FisherErrors:
         raise FisherError("Fisher matrix has non-finite entries: check the survey numbers")
     zero = [n for n, v in zip(names, diag) if not v > 0]
     if zero:
-        raise FisherError(f"no information on {', '.join(zero)}: these parameters do not change the data")
+        raise FisherError(
+            f"no information on {', '.join(zero)}: these parameters do not change the data"
+        )
     s = np.sqrt(diag)
     fn = f / np.outer(s, s)
     w, v = np.linalg.eigh(fn)
@@ -247,7 +277,11 @@ def invert_fisher(fisher, names, degeneracy_tol: float = 1e-10) -> FisherErrors:
     cov = np.linalg.inv(fn) / np.outer(s, s)
     marg = np.sqrt(np.diag(cov))
     return FisherErrors(
-        names=tuple(names), marginal=marg, conditional=1.0 / s, covariance=cov, correlation=cov / np.outer(marg, marg)
+        names=tuple(names),
+        marginal=marg,
+        conditional=1.0 / s,
+        covariance=cov,
+        correlation=cov / np.outer(marg, marg),
     )
 
 

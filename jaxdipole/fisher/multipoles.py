@@ -86,7 +86,7 @@ def integrate_clustering(kern: ForecastKernels, jl) -> ClusteringIntegrals:
     in kernels.py); that tail is added to i_p and i_pp. j_l j1 has no such diagonal part.
     """
     k, w, p = kern.kgrid.k_h_mpc, kern.kgrid.w, kern.p_mpc3_h3
-    kt, wt, pt = kern.kgrid.k_tail_h_mpc, kern.kgrid.w_tail, kern.p_tail_mpc3_h3
+    wt, pt = kern.kgrid.w_tail, kern.p_tail_mpc3_h3
     d = kern.d_mpc_h
     i_xi = jnp.einsum("k,bk,ldk->bld", w * k**2, p, jl) / (2 * np.pi**2)
     sign = jnp.asarray(np.outer(_PHASE, _PHASE))  # (-1)^((l - l')/2) = i^l i^l' for even l
@@ -94,7 +94,9 @@ def integrate_clustering(kern: ForecastKernels, jl) -> ClusteringIntegrals:
     def ll(g, g_tail):
         body = jnp.einsum("ldk,bk,mek->blmde", jl, w * k**2 * g, jl)
         tail = jnp.sum(wt * g_tail, axis=-1)  # int dk k^2 g / (2 k^2 d^2) -> sum w g / (2 d^2)
-        return body + tail[:, None, None, None, None] * sign[None, :, :, None, None] * jnp.diag(0.5 / d**2)
+        return body + tail[:, None, None, None, None] * sign[None, :, :, None, None] * jnp.diag(
+            0.5 / d**2
+        )
 
     j1 = kern.j1
     return ClusteringIntegrals(
@@ -115,7 +117,9 @@ def _mu_avg(poly):
 def multipoles(b, f, ci: ClusteringIntegrals):
     """xi_0, xi_2, xi_4 per bin: [n_bins, 3, n_d]; b and f [n_bins]."""
     kaiser2 = (b[:, None] + f[:, None] * _MU**2) ** 2  # [n_bins, n_mu]
-    coef = jnp.asarray((2 * np.array(ELLS) + 1) * _PHASE) * _mu_avg(kaiser2[:, None, :] * _L[None])  # [n_bins, 3]
+    coef = jnp.asarray((2 * np.array(ELLS) + 1) * _PHASE) * _mu_avg(
+        kaiser2[:, None, :] * _L[None]
+    )  # [n_bins, 3]
     return coef[:, :, None] * ci.i_xi
 
 
@@ -128,9 +132,12 @@ def multipole_covariance(b, f, nbar, vol, d, width, ci: ClusteringIntegrals):
     ells = np.array(ELLS)
     pref = np.outer(_PHASE, _PHASE) * np.outer(2 * ells + 1, 2 * ells + 1) / np.pi**2  # [3, 3]
     cont = (pref[None] / vol[:, None, None])[..., None, None] * (
-        m4[..., None, None] * ci.i_pp + (2.0 / nbar)[:, None, None, None, None] * m2[..., None, None] * ci.i_p
+        m4[..., None, None] * ci.i_pp
+        + (2.0 / nbar)[:, None, None, None, None] * m2[..., None, None] * ci.i_p
     )
-    shot = (2 * ells + 1)[None, :, None] / (2 * np.pi * vol[:, None, None] * nbar[:, None, None] ** 2 * d**2 * width)
+    shot = (2 * ells + 1)[None, :, None] / (
+        2 * np.pi * vol[:, None, None] * nbar[:, None, None] ** 2 * d**2 * width
+    )
     eye3 = jnp.eye(3)[None, :, :, None, None]
     return cont + eye3 * (shot[:, :, None, :, None] * jnp.eye(d.shape[0])[None, None, None])
 
@@ -143,4 +150,7 @@ def cross_covariance(b, f, nbar, vol, amp, ci: ClusteringIntegrals):
     ells = np.array(ELLS)
     pref = 3 * (2 * ells + 1) * _PHASE / np.pi**2  # [3]
     scale = pref[None] * (amp / vol)[:, None]  # [n_bins, 3]
-    return scale[..., None, None] * (c3[..., None, None] * ci.x_pp + (1.0 / nbar)[:, None, None, None] * c1[..., None, None] * ci.x_p)
+    return scale[..., None, None] * (
+        c3[..., None, None] * ci.x_pp
+        + (1.0 / nbar)[:, None, None, None] * c1[..., None, None] * ci.x_p
+    )

@@ -76,7 +76,9 @@ def plot_ellipses(res, path) -> None:
             w, v = np.linalg.eigh(cov)
             centre = np.array([s["fiducial"][i], s["fiducial"][j]])
             for k, ls in ((1.52, "-"), (2.48, "--")):  # sqrt of chi^2_2 quantiles 68%, 95%
-                xy = centre[:, None] + v @ (k * np.sqrt(w)[:, None] * np.array([np.cos(t), np.sin(t)]))
+                xy = centre[:, None] + v @ (
+                    k * np.sqrt(w)[:, None] * np.array([np.cos(t), np.sin(t)])
+                )
                 ax.plot(xy[0], xy[1], color=c, ls=ls, label=LABELS[probe] if ls == "-" else None)
         ax.set_xlabel(f"${_latex(pair[0])}$")
         ax.set_ylabel(f"${_latex(pair[1])}$")

@@ -20,7 +20,9 @@ from jaxdipole.fisher.matrix import (
 )
 
 
-def run_fisher(prep: Prepared, b_prior_frac: float = 0.1, cross: bool = True, cov_term: bool = False) -> dict:
+def run_fisher(
+    prep: Prepared, b_prior_frac: float = 0.1, cross: bool = True, cov_term: bool = False
+) -> dict:
     """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets.
 
     The noise model, Xi_4, P(k) and separation shells are ``prep.options``. The b prior
@@ -29,20 +31,48 @@ def run_fisher(prep: Prepared, b_prior_frac: float = 0.1, cross: bool = True, co
     """
     if not (np.isfinite(b_prior_frac) and b_prior_frac > 0):
         raise ConfigError(f"option '--b-prior' = {b_prior_frac!r}: must be a fraction > 0")
-    survey, cosmo, numbers, integ, tables = prep.survey, prep.cosmo, prep.numbers, prep.integ, prep.tables
+    survey, cosmo, numbers, integ, tables = (
+        prep.survey,
+        prep.cosmo,
+        prep.numbers,
+        prep.integ,
+        prep.tables,
+    )
     noise, kappa_shot = prep.options.noise, prep.options.kappa_shot
     ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
     z_edges, z_mid = jnp.asarray(survey.z_edges), np.asarray(survey.z_mid)
     n = survey.n_bins
-    out = {"survey": survey.name, "noise": noise, "forecast_options": prep.options.as_dict(), "b_prior_frac": b_prior_frac,
-           "cross": cross, "cov_term": cov_term, "sets": {}}
+    out = {
+        "survey": survey.name,
+        "noise": noise,
+        "forecast_options": prep.options.as_dict(),
+        "b_prior_frac": b_prior_frac,
+        "cross": cross,
+        "cov_term": cov_term,
+        "sets": {},
+    }
     for growth in ("f", "gamma"):
         names = parameter_names(n, growth)
         theta = fiducial_values(names, cosmo, numbers, z_mid)
         for probe in PROBES:
-            setup = FisherSetup(names=names, probe=probe, noise=noise, kappa_shot=kappa_shot, cross=cross, cov_term=cov_term)
-            per_bin = np.asarray(fisher_per_bin(jnp.asarray(theta), setup, cosmo, numbers, z_edges, integ, ci, tables, jl))
-            priors = {f"b_{i}": b_prior_frac * float(numbers.b[i]) for i in range(n)} if probe == "dipole" else None
+            setup = FisherSetup(
+                names=names,
+                probe=probe,
+                noise=noise,
+                kappa_shot=kappa_shot,
+                cross=cross,
+                cov_term=cov_term,
+            )
+            per_bin = np.asarray(
+                fisher_per_bin(
+                    jnp.asarray(theta), setup, cosmo, numbers, z_edges, integ, ci, tables, jl
+                )
+            )
+            priors = (
+                {f"b_{i}": b_prior_frac * float(numbers.b[i]) for i in range(n)}
+                if probe == "dipole"
+                else None
+            )
             total = add_priors(per_bin.sum(0), names, priors)
             errs = invert_fisher(total, names)
             out["sets"][f"{growth}_{probe}"] = {

@@ -15,10 +15,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from jaxdipole.dipole.pipeline import forecast_from_integrals
 from jaxdipole.dipole.kernels import ForecastIntegrals
-from jaxdipole.survey import SurveyNumbers
+from jaxdipole.dipole.pipeline import forecast_from_integrals
 from jaxdipole.errors import ConfigError
+from jaxdipole.survey import SurveyNumbers
 
 
 def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNumbers:
@@ -33,7 +33,9 @@ def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNum
         if name in varied:
             v = jnp.asarray(varied[name], dtype=float)
             if v.shape[0] != n_configs:
-                raise ConfigError(f"sweep field {name!r}: leading length {v.shape[0]}, expected {n_configs}")
+                raise ConfigError(
+                    f"sweep field {name!r}: leading length {v.shape[0]}, expected {n_configs}"
+                )
             if base.ndim == 1 and v.ndim == 1:
                 v = jnp.broadcast_to(v[:, None], (n_configs,) + base.shape)
             leaves[name] = v
@@ -52,7 +54,9 @@ def snr_sweep(batch: SurveyNumbers, integ: ForecastIntegrals, noise: str = "gala
     return res.snr_all, res.snr_bins
 
 
-def sharded_snr_sweep(batch: SurveyNumbers, integ: ForecastIntegrals, noise: str = "galaxy", devices=None):
+def sharded_snr_sweep(
+    batch: SurveyNumbers, integ: ForecastIntegrals, noise: str = "galaxy", devices=None
+):
     """:func:`snr_sweep` with the configurations split across ``devices`` (default: all).
 
     The batch is padded to a multiple of the device count by repeating its last entry,
@@ -62,7 +66,9 @@ def sharded_snr_sweep(batch: SurveyNumbers, integ: ForecastIntegrals, noise: str
     n = jax.tree_util.tree_leaves(batch)[0].shape[0]
     pad = (-n) % len(devices)
     if pad:
-        batch = jax.tree_util.tree_map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), batch)
+        batch = jax.tree_util.tree_map(
+            lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), batch
+        )
     mesh = Mesh(np.array(devices), ("configs",))
     sharded = jax.device_put(batch, NamedSharding(mesh, PartitionSpec("configs")))
     replicated = jax.device_put(integ, NamedSharding(mesh, PartitionSpec()))

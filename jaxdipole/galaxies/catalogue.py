@@ -21,8 +21,8 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from jaxdipole.errors import ConfigError
 
+from jaxdipole.errors import ConfigError
 
 COLUMNS = ("z", "mag_g", "mag_r", "mag_z", "r_half_arcsec")
 IDENTITY = {c: c for c in COLUMNS}
@@ -52,7 +52,9 @@ class Catalogue:
     def __post_init__(self):
         n = {c: np.shape(getattr(self, c)) for c in COLUMNS}
         if len(set(n.values())) != 1 or len(next(iter(n.values()))) != 1:
-            raise ConfigError(f"catalogue {self.source!r}: columns must be 1-d and of equal length, got {n}")
+            raise ConfigError(
+                f"catalogue {self.source!r}: columns must be 1-d and of equal length, got {n}"
+            )
 
     def __len__(self) -> int:
         return int(self.z.shape[0])
@@ -61,7 +63,7 @@ class Catalogue:
         """False for a band the catalogue does not carry (every value NaN, as the mock's z)."""
         return not np.all(np.isnan(getattr(self, column)))
 
-    def take(self, mask) -> "Catalogue":
+    def take(self, mask) -> Catalogue:
         return Catalogue(**{c: getattr(self, c)[mask] for c in COLUMNS}, source=self.source)
 
 
@@ -75,7 +77,9 @@ def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
         try:
             from astropy.io import fits
         except ImportError:
-            raise ConfigError(f"catalogue {path}: reading FITS needs astropy (pip install astropy)") from None
+            raise ConfigError(
+                f"catalogue {path}: reading FITS needs astropy (pip install astropy)"
+            ) from None
         with fits.open(path) as hdul:
             table = next((h.data for h in hdul if getattr(h, "columns", None) is not None), None)
             if table is None:
@@ -87,7 +91,9 @@ def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
         try:
             import h5py
         except ImportError:
-            raise ConfigError(f"catalogue {path}: reading HDF5 needs h5py (pip install h5py)") from None
+            raise ConfigError(
+                f"catalogue {path}: reading HDF5 needs h5py (pip install h5py)"
+            ) from None
         with h5py.File(path, "r") as f:
             available = list(f.keys())
             cols = {n: np.asarray(f[n], dtype=float) for n in names if n in available}
@@ -96,15 +102,21 @@ def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
         try:
             import pyarrow.parquet as pq
         except ImportError:
-            raise ConfigError(f"catalogue {path}: reading Parquet needs pyarrow (pip install pyarrow)") from None
+            raise ConfigError(
+                f"catalogue {path}: reading Parquet needs pyarrow (pip install pyarrow)"
+            ) from None
         table = pq.read_table(path)
         available = list(table.column_names)
         get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=float)  # noqa: E731
     else:
-        raise ConfigError(f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)")
+        raise ConfigError(
+            f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)"
+        )
     missing = [n for n in names if n not in available]
     if missing:
-        raise ConfigError(f"catalogue {path}: column(s) {missing} not found; it has {available[:20]}")
+        raise ConfigError(
+            f"catalogue {path}: column(s) {missing} not found; it has {available[:20]}"
+        )
     return {n: get(n) for n in names}
 
 
@@ -113,7 +125,9 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
     path = Path(path)
     if isinstance(mapping, str):
         if mapping not in MAPPINGS:
-            raise ConfigError(f"catalogue column mapping {mapping!r}: must be one of {', '.join(MAPPINGS)} or a dict")
+            raise ConfigError(
+                f"catalogue column mapping {mapping!r}: must be one of {', '.join(MAPPINGS)} or a dict"
+            )
         mapping = MAPPINGS[mapping]
     bad = sorted(set(COLUMNS) - set(mapping))
     if bad:
@@ -139,7 +153,9 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
         "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
         "z <= 0": ~(cat.z > 0),
         "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
-        "magnitude outside (0, 40)": ~np.all([(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0),
+        "magnitude outside (0, 40)": ~np.all(
+            [(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0
+        ),
     }
     dropped, bad = {}, np.zeros(len(cat), dtype=bool)
     for why, mask in reasons.items():
@@ -149,7 +165,12 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
     return cat.take(~bad), dropped
 
 
-def bgs_bright(cat: Catalogue, r_max=BGS_BRIGHT["r_max"], gr_range=BGS_BRIGHT["gr_range"], rz_range=BGS_BRIGHT["rz_range"]):
+def bgs_bright(
+    cat: Catalogue,
+    r_max=BGS_BRIGHT["r_max"],
+    gr_range=BGS_BRIGHT["gr_range"],
+    rz_range=BGS_BRIGHT["rz_range"],
+):
     """Boolean mask of the paper's BGS Bright selection; a colour cut whose band the
     catalogue does not carry (:meth:`Catalogue.has`) is not applied (see :func:`cuts_applied`)."""
     mask = cat.mag_r < r_max
@@ -164,4 +185,6 @@ def bgs_bright(cat: Catalogue, r_max=BGS_BRIGHT["r_max"], gr_range=BGS_BRIGHT["g
 
 def cuts_applied(cat: Catalogue) -> list[str]:
     """Which BGS Bright cuts :func:`bgs_bright` applies to ``cat``."""
-    return ["r < 19.5"] + [c for c, band in (("-1 < g-r < 4", "mag_g"), ("-1 < r-z < 4", "mag_z")) if cat.has(band)]
+    return ["r < 19.5"] + [
+        c for c, band in (("-1 < g-r < 4", "mag_g"), ("-1 < r-z < 4", "mag_z")) if cat.has(band)
+    ]

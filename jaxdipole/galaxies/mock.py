@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
+from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.survey import preset_dndz
-from jaxdipole.errors import ConfigError
 
 # DESI FDR Table 2.5 (z = 0-0.5 in 0.1 slices), from the preset's [dndz] table
 FDR_Z_EDGES, FDR_DNDZ_PER_DEG2 = preset_dndz("desi-bgs-lsst-y1")
@@ -78,11 +78,20 @@ def fit_to_fdr(params=None, cosmo: Cosmology = PLANCK18_PAPER) -> tuple[float, f
     start = with_published_lf(params)
 
     def resid(x):
-        trial = {**start, "luminosity_function": {**start["luminosity_function"], "log10_phi_star_h3_mpc3": x[0], "Q": x[1]}}
+        trial = {
+            **start,
+            "luminosity_function": {
+                **start["luminosity_function"],
+                "log10_phi_star_h3_mpc3": x[0],
+                "Q": x[1],
+            },
+        }
         return np.log(counts_vs_fdr(trial, cosmo)[2])
 
     lf = start["luminosity_function"]
-    res = least_squares(resid, [lf["log10_phi_star_h3_mpc3"], lf["Q"]], x_scale=[0.05, 0.5], xtol=1e-10, ftol=1e-12)
+    res = least_squares(
+        resid, [lf["log10_phi_star_h3_mpc3"], lf["Q"]], x_scale=[0.05, 0.5], xtol=1e-10, ftol=1e-12
+    )
     return float(res.x[0]), float(res.x[1])
 
 
@@ -91,19 +100,29 @@ def _bounding_tables(params, cosmo, n_z=3000, n_m=3000):
     s = params["sample"]
     p = sel.model_arrays(params)
     z = np.linspace(s["z_min"], s["z_max"], n_z)
-    k_rows = np.stack([np.asarray(sel.k_correction(p.k_correction["r"], z, c))
-                       for c in np.asarray(p.k_correction["r"])[:, 5]])
+    k_rows = np.stack(
+        [
+            np.asarray(sel.k_correction(p.k_correction["r"], z, c))
+            for c in np.asarray(p.k_correction["r"])[:, 5]
+        ]
+    )
     dm = np.asarray(sel.distance_modulus(cosmo, z))
     m_lim = s["r_max"] - dm - k_rows.min(axis=0)
     mags = np.linspace(s["draw_m_bright"], s["draw_m_faint"], n_m)
-    phi = np.asarray(sel.schechter(p.luminosity_function, mags[None, :], z[:, None])) * (mags[None, :] < m_lim[:, None])
+    phi = np.asarray(sel.schechter(p.luminosity_function, mags[None, :], z[:, None])) * (
+        mags[None, :] < m_lim[:, None]
+    )
     dmag = mags[1] - mags[0]
-    cum_m = np.concatenate([np.zeros((n_z, 1)), np.cumsum(0.5 * (phi[:, 1:] + phi[:, :-1]) * dmag, axis=1)], axis=1)
+    cum_m = np.concatenate(
+        [np.zeros((n_z, 1)), np.cumsum(0.5 * (phi[:, 1:] + phi[:, :-1]) * dmag, axis=1)], axis=1
+    )
     dndz = cum_m[:, -1] * np.asarray(sel.dv_dz_deg2(cosmo, z))
     return z, mags, cum_m, dndz, m_lim
 
 
-def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area_deg2: float | None = None) -> Catalogue:
+def bgs_mock(
+    seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area_deg2: float | None = None
+) -> Catalogue:
     """Draw the mock (module docstring); every draw comes from one seeded generator."""
     params = load_mock_params() if params is None else params
     s = params["sample"]
@@ -140,13 +159,24 @@ def bgs_mock(seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area
         med = np.asarray(sel.median_size_kpc(size, m_rest[mask], z[mask]))
         r_kpc[mask] = med * 10 ** (float(size["scatter_dex"]) * size_noise[mask])
     keep = mag_r < s["r_max"]
-    z, mag_r, colour, k_r, k_g, r_kpc, blue = (a[keep] for a in (z, mag_r, colour, k_r, k_g, r_kpc, blue))
+    z, mag_r, colour, k_r, k_g, r_kpc, blue = (
+        a[keep] for a in (z, mag_r, colour, k_r, k_g, r_kpc, blue)
+    )
     chi = np.asarray(comoving_distance_mpc_h(cosmo, z))
     d_a_kpc = chi / (1 + z) / cosmo.h * 1e3
     r_arcsec = r_kpc / d_a_kpc * (180 / math.pi * 3600)
     g_r = colour + k_g - k_r
     t = params["r_z"]
-    r_z = (np.interp(z, t["z"], t["intercept"]) + np.interp(z, t["z"], t["slope"]) * g_r
-           + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z)))
-    return Catalogue(z=z, mag_g=mag_r + g_r, mag_r=mag_r, mag_z=mag_r - r_z,
-                     r_half_arcsec=r_arcsec, source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)")
+    r_z = (
+        np.interp(z, t["z"], t["intercept"])
+        + np.interp(z, t["z"], t["slope"]) * g_r
+        + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z))
+    )
+    return Catalogue(
+        z=z,
+        mag_g=mag_r + g_r,
+        mag_r=mag_r,
+        mag_z=mag_r - r_z,
+        r_half_arcsec=r_arcsec,
+        source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)",
+    )

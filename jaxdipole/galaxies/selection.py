@@ -71,9 +71,14 @@ def model_arrays(params: dict) -> GalaxyModel:
     """The TOML parameters as a :class:`GalaxyModel` of float64 arrays."""
     fields = {f.name for f in dataclasses.fields(GalaxyModel)}
     if set(params) != fields:
-        raise ConfigError(f"galaxy model parameters: sections {sorted(params)}, expected {sorted(fields)}")
-    arrays = jax.tree_util.tree_map(lambda v: jnp.asarray(v, dtype=jnp.float64), dict(params),
-                                    is_leaf=lambda v: isinstance(v, list))
+        raise ConfigError(
+            f"galaxy model parameters: sections {sorted(params)}, expected {sorted(fields)}"
+        )
+    arrays = jax.tree_util.tree_map(
+        lambda v: jnp.asarray(v, dtype=jnp.float64),
+        dict(params),
+        is_leaf=lambda v: isinstance(v, list),
+    )
     return GalaxyModel(**arrays)
 
 
@@ -135,9 +140,17 @@ def _dz(z):
 def red_sequence(col, m_abs, z):
     """(mean, rms) of 0.1(g - r) on the red sequence."""
     up = z > 0.1
-    mean = col["red_mean"][0] + col["red_mean"][1] * (m_abs + 20) + jnp.where(up, col["red_mean"][2] * _dz(z), 0.0)
+    mean = (
+        col["red_mean"][0]
+        + col["red_mean"][1] * (m_abs + 20)
+        + jnp.where(up, col["red_mean"][2] * _dz(z), 0.0)
+    )
     x = z - 0.1
-    rms = col["red_rms"][0] + col["red_rms"][1] * (m_abs + 20) + jnp.where(up, (col["red_rms"][2] + col["red_rms"][3] * x) * x, 0.0)
+    rms = (
+        col["red_rms"][0]
+        + col["red_rms"][1] * (m_abs + 20)
+        + jnp.where(up, (col["red_rms"][2] + col["red_rms"][3] * x) * x, 0.0)
+    )
     return mean, rms
 
 
@@ -154,8 +167,11 @@ def blue_cloud(col, m_abs, z):
 
 
 def fraction_blue(col, m_abs, z):
-    fb = col["f_blue"][0] * m_abs + jnp.clip(col["f_blue"][1] + (col["f_blue"][2] + col["f_blue"][3] * (z - 0.1)) * (z - 0.1),
-                                             col["f_blue"][4], col["f_blue"][5])
+    fb = col["f_blue"][0] * m_abs + jnp.clip(
+        col["f_blue"][1] + (col["f_blue"][2] + col["f_blue"][3] * (z - 0.1)) * (z - 0.1),
+        col["f_blue"][4],
+        col["f_blue"][5],
+    )
     skibba = col["f_blue_skibba"][0] + col["f_blue_skibba"][1] * (m_abs + 20)
     return jnp.clip(jnp.maximum(fb, skibba), 0.0, 1.0)
 
@@ -202,7 +218,9 @@ def _gl(z_edges, n_per_bin):
 
 
 @partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u"))
-def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m: int = 1600, n_u: int = 24):
+def bin_statistics(
+    p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m: int = 1600, n_u: int = 24
+):
     """Per redshift bin, for galaxies with r < m_lim: counts per deg^2, number density
     (h/Mpc)^3, mean Norberg bias factor b/b*, and the intrinsic size scatter.
 
@@ -236,8 +254,13 @@ def bin_statistics(p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m:
     def mean_of(q):
         return jnp.sum(w * dens_b * q.reshape(dens_b.shape), axis=(1, 2)) / counts
 
-    return BinStatistics(counts_per_deg2=counts, nbar_h3_mpc3=counts / vol, bias_factor=mean_of(bias_pt),
-                         sigma_kappa_intrinsic=jnp.sqrt(mean_of(s2)), red_fraction=mean_of(f_red))
+    return BinStatistics(
+        counts_per_deg2=counts,
+        nbar_h3_mpc3=counts / vol,
+        bias_factor=mean_of(bias_pt),
+        sigma_kappa_intrinsic=jnp.sqrt(mean_of(s2)),
+        red_fraction=mean_of(f_red),
+    )
 
 
 def median_size_kpc(size, m_rest_true_h, z):

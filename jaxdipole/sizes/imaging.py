@@ -34,6 +34,7 @@ import dataclasses
 import math
 
 import numpy as np
+
 from jaxdipole.errors import ConfigError, MissingDependencyError
 
 
@@ -42,7 +43,9 @@ def require_galsim():
     try:
         import galsim
     except ImportError:
-        raise MissingDependencyError("the size-noise stage needs GalSim: pip install -e '.[sizes]'") from None
+        raise MissingDependencyError(
+            "the size-noise stage needs GalSim: pip install -e '.[sizes]'"
+        ) from None
     return galsim
 
 
@@ -75,12 +78,21 @@ class LsstY1:
     psf_stamp_px: int = 41
 
     def __post_init__(self):
-        for name in ("pixel_scale_arcsec", "t_exp_s", "gain_e_per_adu", "n_visits", "seeing_fwhm_arcsec", "sersic_n"):
+        for name in (
+            "pixel_scale_arcsec",
+            "t_exp_s",
+            "gain_e_per_adu",
+            "n_visits",
+            "seeing_fwhm_arcsec",
+            "sersic_n",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"imaging {name} = {v!r}: must be a finite number > 0")
         if not 0.3 <= self.sersic_n <= 6.2:
-            raise ConfigError(f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2")
+            raise ConfigError(
+                f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,14 +127,23 @@ def make_imaging(config: LsstY1 | None = None) -> Imaging:
         coma2=cfg.coma2,
     )
     psf = galsim.Convolve(galsim.Kolmogorov(fwhm=cfg.seeing_fwhm_arcsec), optics)
-    img = psf.drawImage(nx=cfg.psf_stamp_px, ny=cfg.psf_stamp_px, scale=cfg.pixel_scale_arcsec, method="no_pixel",
-                        dtype=np.float64).array
+    img = psf.drawImage(
+        nx=cfg.psf_stamp_px,
+        ny=cfg.psf_stamp_px,
+        scale=cfg.pixel_scale_arcsec,
+        method="no_pixel",
+        dtype=np.float64,
+    ).array
     return Imaging(config=cfg, psf=psf, psf_image=img / img.sum())
 
 
 def galaxy_flux_adu(mag, config: LsstY1):
     """Paper Eq. (galaxy_flux): (t_exp / gain) 10^(-0.4 (m - Z)), ADU per visit."""
-    return config.t_exp_s / config.gain_e_per_adu * 10.0 ** (-0.4 * (np.asarray(mag, dtype=float) - config.zero_point_mag))
+    return (
+        config.t_exp_s
+        / config.gain_e_per_adu
+        * 10.0 ** (-0.4 * (np.asarray(mag, dtype=float) - config.zero_point_mag))
+    )
 
 
 def stamp_size_px(r_half_arcsec: float, config: LsstY1) -> int:
@@ -132,16 +153,24 @@ def stamp_size_px(r_half_arcsec: float, config: LsstY1) -> int:
     return int(min(max(n, config.min_stamp_px), config.max_stamp_px))
 
 
-def noiseless_stamp(r_half_arcsec: float, mag: float, imaging: Imaging, n_px: int | None = None) -> np.ndarray:
+def noiseless_stamp(
+    r_half_arcsec: float, mag: float, imaging: Imaging, n_px: int | None = None
+) -> np.ndarray:
     """The PSF-convolved, pixel-integrated galaxy in ADU per visit (no sky, no noise)."""
     galsim = require_galsim()
 
     cfg = imaging.config
     if not (math.isfinite(r_half_arcsec) and r_half_arcsec > 0):
         raise ConfigError(f"galaxy half-light radius {r_half_arcsec!r} arcsec: must be > 0")
-    gal = galsim.Sersic(n=cfg.sersic_n, half_light_radius=r_half_arcsec, flux=float(galaxy_flux_adu(mag, cfg)))
+    gal = galsim.Sersic(
+        n=cfg.sersic_n, half_light_radius=r_half_arcsec, flux=float(galaxy_flux_adu(mag, cfg))
+    )
     n = stamp_size_px(r_half_arcsec, cfg) if n_px is None else n_px
-    return galsim.Convolve(gal, imaging.psf).drawImage(nx=n, ny=n, scale=cfg.pixel_scale_arcsec, dtype=np.float64).array
+    return (
+        galsim.Convolve(gal, imaging.psf)
+        .drawImage(nx=n, ny=n, scale=cfg.pixel_scale_arcsec, dtype=np.float64)
+        .array
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,8 +194,20 @@ def simulate_stamp(r_half_arcsec: float, mag: float, seed: int, imaging: Imaging
     model = noiseless_stamp(r_half_arcsec, mag, imaging)
     sky = imaging.sky_adu_per_pixel
     visit = galsim.Image(model + sky, scale=cfg.pixel_scale_arcsec)
-    visit.addNoise(galsim.CCDNoise(galsim.BaseDeviate(int(seed)), gain=cfg.gain_e_per_adu, read_noise=cfg.read_noise_e))
+    visit.addNoise(
+        galsim.CCDNoise(
+            galsim.BaseDeviate(int(seed)), gain=cfg.gain_e_per_adu, read_noise=cfg.read_noise_e
+        )
+    )
     noise = (visit.array - model - sky) / math.sqrt(cfg.n_visits)
-    var = ((model + sky) / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2) / cfg.n_visits
-    return Stamp(image=model + noise, rms=np.sqrt(var), model=model, r_half_arcsec=float(r_half_arcsec), mag=float(mag),
-                 seed=int(seed))
+    var = (
+        (model + sky) / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2
+    ) / cfg.n_visits
+    return Stamp(
+        image=model + noise,
+        rms=np.sqrt(var),
+        model=model,
+        r_half_arcsec=float(r_half_arcsec),
+        mag=float(mag),
+        seed=int(seed),
+    )

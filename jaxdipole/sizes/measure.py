@@ -31,8 +31,8 @@ import math
 
 import numpy as np
 
-from jaxdipole.sizes.imaging import Imaging, noiseless_stamp, require_galsim
 from jaxdipole.errors import ConfigError, MissingDependencyError
+from jaxdipole.sizes.imaging import Imaging, noiseless_stamp, require_galsim
 
 MEASURERS = ("hsm", "jaxfit", "galight")
 GALIGHT_MODES = ("polished", "paper")
@@ -56,7 +56,9 @@ class HsmCalibration:
 def _hsm_sigma_arcsec(image: np.ndarray, pixel_scale: float) -> float:
     galsim = require_galsim()
 
-    res = galsim.hsm.FindAdaptiveMom(galsim.Image(np.ascontiguousarray(image), scale=pixel_scale), strict=False)
+    res = galsim.hsm.FindAdaptiveMom(
+        galsim.Image(np.ascontiguousarray(image), scale=pixel_scale), strict=False
+    )
     if res.moments_status != 0 or not res.moments_sigma > 0:
         raise RuntimeError(res.error_message or f"moments status {res.moments_status}")
     if not res.moments_amp > 0:  # HSM converges on negative images too; that is no galaxy
@@ -64,7 +66,9 @@ def _hsm_sigma_arcsec(image: np.ndarray, pixel_scale: float) -> float:
     return float(res.moments_sigma) * pixel_scale
 
 
-def hsm_calibration(imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=20.0, n_nodes=140, mag=18.0) -> HsmCalibration:
+def hsm_calibration(
+    imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=20.0, n_nodes=140, mag=18.0
+) -> HsmCalibration:
     """The sigma(R) table from noiseless renders on a log grid of R (module docstring).
 
     Up to 20 arcsec: the mock's largest galaxies reach ~10 arcsec (an 8 arcsec table
@@ -72,9 +76,16 @@ def hsm_calibration(imaging: Imaging, r_min_arcsec=0.02, r_max_arcsec=20.0, n_no
     the profile; the table is built with the same stamps, so the mapping stays consistent.
     """
     r = np.geomspace(r_min_arcsec, r_max_arcsec, n_nodes)
-    sig = np.array([_hsm_sigma_arcsec(noiseless_stamp(x, mag, imaging), imaging.config.pixel_scale_arcsec) for x in r])
+    sig = np.array(
+        [
+            _hsm_sigma_arcsec(noiseless_stamp(x, mag, imaging), imaging.config.pixel_scale_arcsec)
+            for x in r
+        ]
+    )
     if not np.all(np.diff(sig) > 0):
-        raise RuntimeError("HSM calibration: sigma(R) is not increasing; check the PSF and stamp settings")
+        raise RuntimeError(
+            "HSM calibration: sigma(R) is not increasing; check the PSF and stamp settings"
+        )
     return HsmCalibration(r_half_arcsec=r, sigma_arcsec=sig)
 
 
@@ -85,13 +96,16 @@ def measure_hsm(image: np.ndarray, imaging: Imaging, calib: HsmCalibration) -> M
     except (RuntimeError, ValueError) as exc:
         return Measurement(math.nan, False, f"hsm: {exc}"[:200])
     if not calib.sigma_arcsec[0] <= sig <= calib.sigma_arcsec[-1]:
-        return Measurement(math.nan, False, f"hsm: sigma {sig:.4g} arcsec outside the calibration table")
+        return Measurement(
+            math.nan, False, f"hsm: sigma {sig:.4g} arcsec outside the calibration table"
+        )
     r = np.exp(np.interp(np.log(sig), np.log(calib.sigma_arcsec), np.log(calib.r_half_arcsec)))
     return Measurement(float(r), True)
 
 
-def measure_jaxfit(image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: HsmCalibration,
-                   tables: dict) -> Measurement:
+def measure_jaxfit(
+    image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: HsmCalibration, tables: dict
+) -> Measurement:
     """Round Sersic fit (sersicfit.py) started from calibrated HSM; where HSM finds no
     galaxy (no positive flux, moments that fail) the fit fails too, as galight's does when
     its detection finds nothing. ``tables`` maps (fitted side, padded grid) to its
@@ -110,21 +124,32 @@ def measure_jaxfit(image: np.ndarray, rms: np.ndarray, imaging: Imaging, calib: 
         tables[key] = fit_tables(side, imaging, pad_px=key[1])
     r, chi2, iters, converged = fit_stamp(image, rms, r0, tables[key], p)
     if not (converged and math.isfinite(r) and r > 0 and math.isfinite(chi2)):
-        return Measurement(math.nan, False, f"jaxfit: not converged after {iters} iterations (R {r:.4g}, chi2 {chi2:.4g})")
+        return Measurement(
+            math.nan,
+            False,
+            f"jaxfit: not converged after {iters} iterations (R {r:.4g}, chi2 {chi2:.4g})",
+        )
     return Measurement(r, True)
 
 
 def _import_galight():
     np.int0 = np.intp  # galight uses the alias removed in NumPy 2 (dependencies notes)
     from galight.data_process import DataProcess
-    from galight.fitting_specify import FittingSpecify
     from galight.fitting_process import FittingProcess
+    from galight.fitting_specify import FittingSpecify
 
     return DataProcess, FittingSpecify, FittingProcess
 
 
-def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout_frac: float = 0.5,
-                    mode: str = "polished", level: str = "shallow", supersampling: int = 2) -> Measurement:
+def measure_galight(
+    image: np.ndarray,
+    rms: np.ndarray,
+    imaging: Imaging,
+    cutout_frac: float = 0.5,
+    mode: str = "polished",
+    level: str = "shallow",
+    supersampling: int = 2,
+) -> Measurement:
     """galight single-Sersic fit, n fixed, 'shallow' PSO (the paper's set-up; ``level``
     'deep' runs 100 particles x 150 iterations instead of 50 x 50, 6x the cost;
     ``supersampling`` is galight's model supersampling factor, its default 2).
@@ -148,31 +173,54 @@ def measure_galight(image: np.ndarray, rms: np.ndarray, imaging: Imaging, cutout
     try:
         DataProcess, FittingSpecify, FittingProcess = _import_galight()
     except ImportError as exc:
-        raise MissingDependencyError(f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')") from None
+        raise MissingDependencyError(
+            f"galight is not installed ({exc}); pip install 'jaxdipole[galight]' (or -e '.[galight]')"
+        ) from None
     cfg = imaging.config
     n = image.shape[0]
     half = min(n // 2, max(15, int(round(cutout_frac * n / 2))))
     c = n // 2
-    image, rms = image[c - half:c + half + 1, c - half:c + half + 1], rms[c - half:c + half + 1, c - half:c + half + 1]
+    image, rms = (
+        image[c - half : c + half + 1, c - half : c + half + 1],
+        rms[c - half : c + half + 1, c - half : c + half + 1],
+    )
     n = image.shape[0]
     try:
         # galight and photutils print progress for every fit: keep it off the terminal
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-            dp = DataProcess(fov_image=image, target_pos=[n // 2, n // 2], pos_type="pixel", header=None,
-                             rm_bkglight=False, if_plot=False, zp=cfg.zero_point_mag, fov_noise_map=rms)
+            dp = DataProcess(
+                fov_image=image,
+                target_pos=[n // 2, n // 2],
+                pos_type="pixel",
+                header=None,
+                rm_bkglight=False,
+                if_plot=False,
+                zp=cfg.zero_point_mag,
+                fov_noise_map=rms,
+            )
             dp.deltaPix = cfg.pixel_scale_arcsec  # read from a FITS header otherwise
-            dp.generate_target_materials(radius=n // 2, create_mask=False, if_select_obj=False, if_plot=False)
+            dp.generate_target_materials(
+                radius=n // 2, create_mask=False, if_select_obj=False, if_plot=False
+            )
             dp.PSF_list = [imaging.psf_image]
             # sersic_major_axis=False: R is the circularised half-light radius, GalSim's convention
             fs = FittingSpecify(dp, sersic_major_axis=False)
-            fs.prepare_fitting_seq(point_source_num=0, fix_n_list=[[0, cfg.sersic_n]], supersampling_factor=supersampling)
+            fs.prepare_fitting_seq(
+                point_source_num=0,
+                fix_n_list=[[0, cfg.sersic_n]],
+                supersampling_factor=supersampling,
+            )
             if mode == "polished":
                 # the fitting sequence is built from this dict at run time
                 fs.kwargs_numerics.pop("supersampled_indexes", None)
                 fs.kwargs_numerics["compute_mode"] = "regular"
             fp = FittingProcess(fs, savename=None, fitting_level=level)
             if mode == "polished":
-                fp.run(algorithm_list=["PSO", "SIMPLEX"], setting_list=[None, {"n_iterations": 2000}], fitting_level=level)
+                fp.run(
+                    algorithm_list=["PSO", "SIMPLEX"],
+                    setting_list=[None, {"n_iterations": 2000}],
+                    fitting_level=level,
+                )
             else:
                 fp.run(algorithm_list=["PSO"], fitting_level=level)
         r = float(fp.final_result_galaxy[0]["R_sersic"])

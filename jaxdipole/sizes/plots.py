@@ -18,7 +18,9 @@ def _bin_labels(z_edges):
 def plot_distributions(sel, z_edges, path):
     """dN/dz, dN/dR and dN/dm_r of the selected galaxies, per redshift bin."""
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    axes[0].hist(sel.z, bins=np.arange(z_edges[0], z_edges[-1] + 1e-9, 0.01), histtype="step", color="k")
+    axes[0].hist(
+        sel.z, bins=np.arange(z_edges[0], z_edges[-1] + 1e-9, 0.01), histtype="step", color="k"
+    )
     for e in z_edges:
         axes[0].axvline(e, color="0.7", lw=0.5)
     axes[0].set_xlabel("z")
@@ -43,11 +45,26 @@ def plot_distributions(sel, z_edges, path):
 def plot_intrinsic_map(intrinsic, path):
     """sigma_kappa,intrinsic in (m_r, z) cells with count contours."""
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    ext = [intrinsic.z_fine_edges[0], intrinsic.z_fine_edges[-1], intrinsic.mag_edges[0], intrinsic.mag_edges[-1]]
-    im = ax.imshow(intrinsic.cell_sigma_ratio, origin="lower", aspect="auto", extent=ext, vmin=0, vmax=1, cmap="viridis")
+    ext = [
+        intrinsic.z_fine_edges[0],
+        intrinsic.z_fine_edges[-1],
+        intrinsic.mag_edges[0],
+        intrinsic.mag_edges[-1],
+    ]
+    im = ax.imshow(
+        intrinsic.cell_sigma_ratio,
+        origin="lower",
+        aspect="auto",
+        extent=ext,
+        vmin=0,
+        vmax=1,
+        cmap="viridis",
+    )
     zc = 0.5 * (intrinsic.z_fine_edges[1:] + intrinsic.z_fine_edges[:-1])
     mc = 0.5 * (intrinsic.mag_edges[1:] + intrinsic.mag_edges[:-1])
-    if intrinsic.cell_counts.max() > 0 and min(intrinsic.cell_counts.shape) >= 2:  # contour needs a 2-d grid
+    if (
+        intrinsic.cell_counts.max() > 0 and min(intrinsic.cell_counts.shape) >= 2
+    ):  # contour needs a 2-d grid
         ax.contour(zc, mc, intrinsic.cell_counts, levels=6, colors="w", linewidths=0.6)
     fig.colorbar(im, ax=ax, label=r"$\sigma_{\kappa,\rm intrinsic}$ = std(R)/mean(R)")
     ax.set_xlabel("z")
@@ -65,7 +82,9 @@ def plot_intrinsic_curve(intrinsic, path):
     ax.stairs(intrinsic.sigma_ratio, intrinsic.z_edges, color="maroon", label="redshift bins")
     mids = 0.5 * (intrinsic.z_edges[1:] + intrinsic.z_edges[:-1])
     ax.plot(mids, intrinsic.sigma_ratio, "s", color="maroon")
-    ax.plot(mids, intrinsic.sigma_lnr, "o", mfc="none", color="k", label="std(ln R) (Alsing et al.)")
+    ax.plot(
+        mids, intrinsic.sigma_lnr, "o", mfc="none", color="k", label="std(ln R) (Alsing et al.)"
+    )
     ax.set_xlabel("z")
     ax.set_ylabel(r"$\langle\sigma_{\kappa,\rm intrinsic}\rangle$")
     ax.legend(fontsize=8)
@@ -98,7 +117,9 @@ def plot_stamps(folder: Path, res, path, n=6):
         with np.load(p) as f:
             stamps.update({k: f[k] for k in f.files if k.startswith("image_")})
     index = {int(r): i for i, r in enumerate(res["row"])}
-    rows = sorted((r for r in index if f"image_{r}" in stamps), key=lambda r: res["r_true_arcsec"][index[r]])
+    rows = sorted(
+        (r for r in index if f"image_{r}" in stamps), key=lambda r: res["r_true_arcsec"][index[r]]
+    )
     if not rows:
         return False
     pick = [rows[i] for i in np.linspace(0, len(rows) - 1, min(n, len(rows))).astype(int)]
@@ -107,7 +128,10 @@ def plot_stamps(folder: Path, res, path, n=6):
         i = index[r]
         img = stamps[f"image_{r}"]
         ax.imshow(np.arcsinh(img / max(np.std(img), 1e-12)), cmap="gray", origin="lower")
-        ax.set_title(f"R={res['r_true_arcsec'][i]:.2f}\", $m_r$={res['mag_r'][i]:.1f}, z={res['z'][i]:.2f}", fontsize=7)
+        ax.set_title(
+            f'R={res["r_true_arcsec"][i]:.2f}", $m_r$={res["mag_r"][i]:.1f}, z={res["z"][i]:.2f}',
+            fontsize=7,
+        )
         ax.set_xticks([])
         ax.set_yticks([])
     fig.tight_layout()
@@ -118,8 +142,12 @@ def plot_stamps(folder: Path, res, path, n=6):
 
 def write_sizes_figures(out, sel, intrinsic, res, z_edges) -> list[Path]:
     out = Path(out)
-    paths = [out / "sizes_distributions.png", out / "sizes_intrinsic_map.png", out / "sizes_intrinsic_z.png",
-             out / "sizes_measured.png"]
+    paths = [
+        out / "sizes_distributions.png",
+        out / "sizes_intrinsic_map.png",
+        out / "sizes_intrinsic_z.png",
+        out / "sizes_measured.png",
+    ]
     plot_distributions(sel, np.asarray(z_edges), paths[0])
     plot_intrinsic_map(intrinsic, paths[1])
     plot_intrinsic_curve(intrinsic, paths[2])

@@ -27,11 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
-from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS, hsm_calibration, measure_galight, measure_hsm, measure_jaxfit
+from jaxdipole.sizes.measure import (
+    GALIGHT_MODES,
+    MEASURERS,
+    hsm_calibration,
+    measure_galight,
+    measure_hsm,
+    measure_jaxfit,
+)
 from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
-from jaxdipole.errors import ConfigError, MissingDependencyError
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
 
@@ -49,12 +56,18 @@ class SizesConfig:
     keep_stamps: bool = True
     mag_cell: float = 0.1
     z_cell: float = 0.01
-    galight_cutout: float = 0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
-    galight_mode: str = "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
+    galight_cutout: float = (
+        0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
+    )
+    galight_mode: str = (
+        "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
+    )
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
-            raise ConfigError(f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}")
+            raise ConfigError(
+                f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}"
+            )
         if not (isinstance(self.n_galaxies, (int, np.integer)) and self.n_galaxies >= 1):
             raise ConfigError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
         if not (isinstance(self.chunk, (int, np.integer)) and self.chunk >= 1):
@@ -62,13 +75,17 @@ class SizesConfig:
         if not 0 < self.galight_cutout <= 1:
             raise ConfigError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
         if self.galight_mode not in GALIGHT_MODES:
-            raise ConfigError(f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}")
+            raise ConfigError(
+                f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}"
+            )
         for name in ("mag_cell", "z_cell"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] < 0:
-            raise ConfigError(f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two")
+            raise ConfigError(
+                f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two"
+            )
 
     def identity(self) -> dict:
         """What a resumed run must share with the run on disk (not chunk, not keep_stamps)."""
@@ -96,7 +113,9 @@ def select(config: SizesConfig):
     mask = bgs_bright(cat) & (cat.z >= z[0]) & (cat.z < z[-1])
     sel = cat.take(mask)
     if len(sel) == 0:
-        raise ConfigError(f"catalogue {config.catalogue}: no galaxy passes the BGS Bright cut in z {z[0]}-{z[-1]}")
+        raise ConfigError(
+            f"catalogue {config.catalogue}: no galaxy passes the BGS Bright cut in z {z[0]}-{z[-1]}"
+        )
     rng = np.random.default_rng(config.seed)
     n = min(config.n_galaxies, len(sel))
     rows = np.sort(rng.choice(len(sel), size=n, replace=False))
@@ -113,8 +132,14 @@ _WORKER = {}
 def _init_worker(sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
-    _WORKER.update(imaging=imaging, calib=hsm_calibration(imaging) if measurer in ("hsm", "jaxfit") else None,
-                   measurer=measurer, galight=galight, fit_tables={}, key=(sersic_n, measurer, galight))
+    _WORKER.update(
+        imaging=imaging,
+        calib=hsm_calibration(imaging) if measurer in ("hsm", "jaxfit") else None,
+        measurer=measurer,
+        galight=galight,
+        fit_tables={},
+        key=(sersic_n, measurer, galight),
+    )
 
 
 def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
@@ -145,9 +170,16 @@ def _measure_chunk(task):
         if keep:
             stamps[f"image_{row}"] = st.image.astype(np.float32)
             stamps[f"rms_{row}"] = st.rms.astype(np.float32)
-    return {"row": np.asarray(rows), "z": np.asarray(z), "mag_r": np.asarray(mag), "r_true_arcsec": np.asarray(r_true),
-            "r_meas_arcsec": np.asarray(r_meas, dtype=float), "ok": np.asarray(ok, dtype=bool), "seed": np.asarray(seeds),
-            "reason": np.asarray(reasons, dtype=str)}, stamps
+    return {
+        "row": np.asarray(rows),
+        "z": np.asarray(z),
+        "mag_r": np.asarray(mag),
+        "r_true_arcsec": np.asarray(r_true),
+        "r_meas_arcsec": np.asarray(r_meas, dtype=float),
+        "ok": np.asarray(ok, dtype=bool),
+        "seed": np.asarray(seeds),
+        "reason": np.asarray(reasons, dtype=str),
+    }, stamps
 
 
 def done_rows(folder: Path) -> set[int]:
@@ -179,19 +211,33 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise MissingDependencyError("option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'") from None
+        raise MissingDependencyError(
+            "option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'"
+        ) from None
     client = Client(scheduler)
     try:
-        futures = client.map(_measure_chunk_dask, tasks, sersic_n=config.sersic_n, measurer=config.measurer,
-                              galight=_galight_options(config), pure=False)
+        futures = client.map(
+            _measure_chunk_dask,
+            tasks,
+            sersic_n=config.sersic_n,
+            measurer=config.measurer,
+            galight=_galight_options(config),
+            pure=False,
+        )
         for fut in as_completed(futures):  # written as they finish, in any order
             yield fut.result()
     finally:
         client.close()
 
 
-def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_factory=None, scheduler: str | None = None,
-              figures: bool = False) -> dict:
+def run_sizes(
+    config: SizesConfig,
+    out,
+    workers: int | None = None,
+    progress_factory=None,
+    scheduler: str | None = None,
+    figures: bool = False,
+) -> dict:
     """Run (or resume) the stage into folder ``out``; returns and writes the summary.
 
     Chunks run on ``workers`` local processes, or on the Dask cluster at ``scheduler``
@@ -203,14 +249,24 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     out.mkdir(parents=True, exist_ok=True)
     write_manifest(out / "sizes_config.json", config.identity(), what="sizes run")
 
-    mag_edges = np.arange(np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell, sel.mag_r.max() + config.mag_cell,
-                          config.mag_cell)
+    mag_edges = np.arange(
+        np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell,
+        sel.mag_r.max() + config.mag_cell,
+        config.mag_cell,
+    )
     z_fine = np.round(np.arange(config.z_edges[0], config.z_edges[-1] + 1e-9, config.z_cell), 10)
     intrinsic = intrinsic_scatter(sel, config.z_edges, mag_edges=mag_edges, z_fine_edges=z_fine)
     done = done_rows(out)
     todo = np.array([r for r in rows if int(r) not in done], dtype=int)
     tasks = [
-        (t, sel.z[t], sel.mag_r[t], sel.r_half_arcsec[t], [galaxy_seed(config.seed, r) for r in t], config.keep_stamps)
+        (
+            t,
+            sel.z[t],
+            sel.mag_r[t],
+            sel.r_half_arcsec[t],
+            [galaxy_seed(config.seed, r) for r in t],
+            config.keep_stamps,
+        )
         for t in (todo[i : i + config.chunk] for i in range(0, len(todo), config.chunk))
     ]
     step = None if progress_factory is None else progress_factory(len(rows), len(rows) - len(todo))
@@ -224,8 +280,12 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
             results = map(_measure_chunk, tasks)
         else:
             # spawn, not fork: the parent has started JAX's threads, which a forked child must not inherit
-            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
-                                       initargs=(config.sersic_n, config.measurer, _galight_options(config)))
+            pool = ProcessPoolExecutor(
+                workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_init_worker,
+                initargs=(config.sersic_n, config.measurer, _galight_options(config)),
+            )
             results = pool.map(_measure_chunk, tasks)
         try:
             for arrays, stamps in results:
@@ -247,29 +307,49 @@ def run_sizes(config: SizesConfig, out, workers: int | None = None, progress_fac
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures
 
-        summary["figures"] = [str(p) for p in write_sizes_figures(out, sel, intrinsic, res, config.z_edges)]
+        summary["figures"] = [
+            str(p) for p in write_sizes_figures(out, sel, intrinsic, res, config.z_edges)
+        ]
     return summary
 
 
 def summarise(config, res, intrinsic, dropped, n_cut, n_selected) -> dict:
-    rows = measured_scatter(res["z"], res["r_true_arcsec"], res["r_meas_arcsec"], res["ok"].astype(bool), config.z_edges)
+    rows = measured_scatter(
+        res["z"], res["r_true_arcsec"], res["r_meas_arcsec"], res["ok"].astype(bool), config.z_edges
+    )
     bins = []
     for i, (n, failed, sig_m, bias) in enumerate(rows):
         sig_i = float(intrinsic.sigma_ratio[i])
-        bins.append({
-            "z_lo": config.z_edges[i], "z_hi": config.z_edges[i + 1], "n_obj": n, "n_failed": failed,
-            "sigma_kappa_measured": sig_m, "sigma_kappa_intrinsic": sig_i,
-            "sigma_kappa_intrinsic_lnR": float(intrinsic.sigma_lnr[i]),
-            "sigma_kappa_total": math.sqrt(sig_i**2 + sig_m**2) if math.isfinite(sig_m) else float("nan"),
-            "b_kappa_arcsec": bias, "n_intrinsic": int(intrinsic.n_galaxies[i]),
-        })
-    return {"config": config.identity(), "dropped_rows": dropped, "failed_bgs_cut_or_z": n_cut,
-            "n_selected": n_selected, "n_measured": int(len(res["row"])), "z_edges": list(config.z_edges), "bins": bins}
+        bins.append(
+            {
+                "z_lo": config.z_edges[i],
+                "z_hi": config.z_edges[i + 1],
+                "n_obj": n,
+                "n_failed": failed,
+                "sigma_kappa_measured": sig_m,
+                "sigma_kappa_intrinsic": sig_i,
+                "sigma_kappa_intrinsic_lnR": float(intrinsic.sigma_lnr[i]),
+                "sigma_kappa_total": math.sqrt(sig_i**2 + sig_m**2)
+                if math.isfinite(sig_m)
+                else float("nan"),
+                "b_kappa_arcsec": bias,
+                "n_intrinsic": int(intrinsic.n_galaxies[i]),
+            }
+        )
+    return {
+        "config": config.identity(),
+        "dropped_rows": dropped,
+        "failed_bgs_cut_or_z": n_cut,
+        "n_selected": n_selected,
+        "n_measured": int(len(res["row"])),
+        "z_edges": list(config.z_edges),
+        "bins": bins,
+    }
 
 
 def read_sigma_kappa(path, z_edges) -> np.ndarray:
     """sigma_kappa,total per bin from a sigma_kappa.json, checked against ``z_edges``."""
-    
+
     try:
         data = json.loads(Path(path).read_text())
         file_edges = [float(x) for x in data["z_edges"]]
@@ -277,26 +357,40 @@ def read_sigma_kappa(path, z_edges) -> np.ndarray:
     except FileNotFoundError:
         raise ConfigError(f"option '--sigma-kappa': {path}: no such file") from None
     except (ValueError, KeyError, TypeError) as exc:
-        raise ConfigError(f"option '--sigma-kappa': {path}: not a sigma_kappa.json from jaxdipole sizes ({exc})") from None
+        raise ConfigError(
+            f"option '--sigma-kappa': {path}: not a sigma_kappa.json from jaxdipole sizes ({exc})"
+        ) from None
     if not np.allclose(file_edges, z_edges):
-        raise ConfigError(f"option '--sigma-kappa': {path} has z_edges {file_edges}, the survey {list(z_edges)}")
+        raise ConfigError(
+            f"option '--sigma-kappa': {path} has z_edges {file_edges}, the survey {list(z_edges)}"
+        )
     if not np.all(np.isfinite(sig) & (sig > 0)):
-        raise ConfigError(f"option '--sigma-kappa': {path}: sigma_kappa_total {sig.tolist()} must be finite and > 0")
+        raise ConfigError(
+            f"option '--sigma-kappa': {path}: sigma_kappa_total {sig.tolist()} must be finite and > 0"
+        )
     return sig
 
 
 def format_sizes_table(summary: dict, out) -> str:
     """The printed per-bin table of a sizes run (``out``: its folder, for the hint)."""
     head = f"{'z bin':>11} {'N_obj':>6} {'failed':>6} {'sig_meas':>8} {'sig_int':>8} {'(lnR)':>6} {'sig_tot':>8} {'b_kappa':>8}"
-    lines = [f"size noise, measurer {summary['config']['measurer']}: {summary['n_measured']} galaxies imaged of "
-             f"{summary['n_selected']} selected", head]
+    lines = [
+        f"size noise, measurer {summary['config']['measurer']}: {summary['n_measured']} galaxies imaged of "
+        f"{summary['n_selected']} selected",
+        head,
+    ]
     for b in summary["bins"]:
-        lines.append(f"{b['z_lo']:5.2f}-{b['z_hi']:<5.2f} {b['n_obj']:6d} {b['n_failed']:6d} {b['sigma_kappa_measured']:8.4f} "
-                     f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
-                     f"{b['b_kappa_arcsec']:8.4f}")
-    lines.append(f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}; "
-                 f"cuts applied: {', '.join(summary['cuts_applied'])}")
-    lines.append(f"wrote {out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {out}/sigma_kappa.json)"
-                 + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else ""))
+        lines.append(
+            f"{b['z_lo']:5.2f}-{b['z_hi']:<5.2f} {b['n_obj']:6d} {b['n_failed']:6d} {b['sigma_kappa_measured']:8.4f} "
+            f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
+            f"{b['b_kappa_arcsec']:8.4f}"
+        )
+    lines.append(
+        f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}; "
+        f"cuts applied: {', '.join(summary['cuts_applied'])}"
+    )
+    lines.append(
+        f"wrote {out}/sigma_kappa.json (use: jaxdipole forecast --sigma-kappa {out}/sigma_kappa.json)"
+        + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else "")
+    )
     return "\n".join(lines)
-

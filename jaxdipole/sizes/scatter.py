@@ -90,10 +90,23 @@ def intrinsic_scatter(cat, z_edges, mag_edges=None, z_fine_edges=None) -> Intrin
         use = np.isfinite(cr)
         out_n[i] = cn.sum()
         w = np.where(use, cn, 0.0)
-        out_r[i] = np.sqrt(np.sum(w * np.where(use, cr, 0.0) ** 2) / w.sum()) if w.sum() > 0 else np.nan
-        out_l[i] = np.sqrt(np.sum(w * np.where(use, cl, 0.0) ** 2) / w.sum()) if w.sum() > 0 else np.nan
-    return IntrinsicScatter(z_edges=z_edges, n_galaxies=out_n, sigma_ratio=out_r, sigma_lnr=out_l, mag_edges=mag_edges,
-                            z_fine_edges=z_fine_edges, cell_counts=n, cell_sigma_ratio=ratio, cell_sigma_lnr=lnr)
+        out_r[i] = (
+            np.sqrt(np.sum(w * np.where(use, cr, 0.0) ** 2) / w.sum()) if w.sum() > 0 else np.nan
+        )
+        out_l[i] = (
+            np.sqrt(np.sum(w * np.where(use, cl, 0.0) ** 2) / w.sum()) if w.sum() > 0 else np.nan
+        )
+    return IntrinsicScatter(
+        z_edges=z_edges,
+        n_galaxies=out_n,
+        sigma_ratio=out_r,
+        sigma_lnr=out_l,
+        mag_edges=mag_edges,
+        z_fine_edges=z_fine_edges,
+        cell_counts=n,
+        cell_sigma_ratio=ratio,
+        cell_sigma_lnr=lnr,
+    )
 
 
 def fine_curve(scatter: IntrinsicScatter):

@@ -97,10 +97,14 @@ def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> Fit
     cfg = imaging.config
     pad = fit_pad_px(side_px, 0.0, cfg.pixel_scale_arcsec) if pad_px is None else int(pad_px)
     if pad < side_px or pad % 2:
-        raise ValueError(f"fit grid pad_px = {pad_px!r}: must be even and at least the fitted side {side_px}")
+        raise ValueError(
+            f"fit grid pad_px = {pad_px!r}: must be even and at least the fitted side {side_px}"
+        )
     p = cfg.pixel_scale_arcsec
     dk = 2 * math.pi / (pad * p)
-    kimg = np.fft.ifftshift(imaging.psf.drawKImage(nx=pad, ny=pad, scale=dk).array)  # [ky, kx], FFT order
+    kimg = np.fft.ifftshift(
+        imaging.psf.drawKImage(nx=pad, ny=pad, scale=dk).array
+    )  # [ky, kx], FFT order
     ky = 2 * math.pi * np.fft.fftfreq(pad, d=p)
     kx = 2 * math.pi * np.fft.rfftfreq(pad, d=p)
     # the rfft half-plane's last column is k_x = +pi/p, the FFT-order PSF column there -pi/p:
@@ -109,10 +113,18 @@ def fit_tables(side_px: int, imaging: Imaging, pad_px: int | None = None) -> Fit
     pix = np.sinc(kx * p / (2 * math.pi))[None, :] * np.sinc(ky * p / (2 * math.pi))[:, None]
     kk = np.hypot(kx[None, :], ky[:, None])
     unit = galsim.Sersic(n=cfg.sersic_n, half_light_radius=1.0)
-    t_q = np.array([unit.kValue(q, 0.0).real for q in np.exp(np.linspace(LOG_Q_MIN, LOG_Q_MAX, N_Q))])
-    return FitTables(side_px=side_px, pad_px=pad, kx=jnp.asarray(kx), ky=jnp.asarray(ky),
-                     log_k=jnp.asarray(np.log(np.maximum(kk, 1e-300))), psf_pix_k=jnp.asarray(psf_k * pix),
-                     t_q=jnp.asarray(t_q))
+    t_q = np.array(
+        [unit.kValue(q, 0.0).real for q in np.exp(np.linspace(LOG_Q_MIN, LOG_Q_MAX, N_Q))]
+    )
+    return FitTables(
+        side_px=side_px,
+        pad_px=pad,
+        kx=jnp.asarray(kx),
+        ky=jnp.asarray(ky),
+        log_k=jnp.asarray(np.log(np.maximum(kk, 1e-300))),
+        psf_pix_k=jnp.asarray(psf_k * pix),
+        t_q=jnp.asarray(t_q),
+    )
 
 
 def _sersic_t(t_q, log_q):
@@ -130,7 +142,9 @@ def model_image(theta, tab: dict, side_px: int, pad_px: int, pixel_arcsec: float
     log_f, log_r, x0, y0 = theta
     # the fitted side is grid indices 0..side-1: put the profile on its central pixel plus the offset
     c = (side_px // 2) * pixel_arcsec
-    phase = jnp.exp(-1j * tab["kx"] * (c + x0))[None, :] * jnp.exp(-1j * tab["ky"] * (c + y0))[:, None]
+    phase = (
+        jnp.exp(-1j * tab["kx"] * (c + x0))[None, :] * jnp.exp(-1j * tab["ky"] * (c + y0))[:, None]
+    )
     f = jnp.exp(log_f) * _sersic_t(tab["t_q"], tab["log_k"] + log_r) * tab["psf_pix_k"] * phase
     return jnp.fft.irfft2(f, s=(pad_px, pad_px))[:side_px, :side_px]
 
@@ -160,21 +174,37 @@ def fit_sersic(data, rms, theta0, tab: dict, side_px: int, pad_px: int, pixel_ar
         delta = -jnp.linalg.solve(a + lam * jnp.diag(jnp.diag(a)), g)
         chi2_new = jnp.sum(resid(th + delta) ** 2)
         better = chi2_new < chi2
-        return (jnp.where(better, th + delta, th), jnp.where(better, lam * 0.3, lam * 10.0),
-                jnp.where(better, chi2_new, chi2), it + 1, dec)
+        return (
+            jnp.where(better, th + delta, th),
+            jnp.where(better, lam * 0.3, lam * 10.0),
+            jnp.where(better, chi2_new, chi2),
+            it + 1,
+            dec,
+        )
 
     chi0 = jnp.sum(resid(theta0) ** 2)
-    theta, _, chi2, it, dec = jax.lax.while_loop(cond, step, (theta0, jnp.asarray(1e-3), chi0, 0, jnp.asarray(jnp.inf)))
+    theta, _, chi2, it, dec = jax.lax.while_loop(
+        cond, step, (theta0, jnp.asarray(1e-3), chi0, 0, jnp.asarray(jnp.inf))
+    )
     return theta, chi2, it, dec <= DECREMENT_TOL
 
 
-def fit_stamp(image: np.ndarray, rms: np.ndarray, r0_arcsec: float, tables: FitTables, pixel_arcsec: float):
+def fit_stamp(
+    image: np.ndarray, rms: np.ndarray, r0_arcsec: float, tables: FitTables, pixel_arcsec: float
+):
     """Fit the central ``tables.side_px`` of a stamp from the start R = ``r0_arcsec``:
     (R_arcsec, chi2, iterations, converged)."""
     n, s = image.shape[0], tables.side_px
     lo = n // 2 - s // 2
-    data, sig = image[lo:lo + s, lo:lo + s], rms[lo:lo + s, lo:lo + s]
+    data, sig = image[lo : lo + s, lo : lo + s], rms[lo : lo + s, lo : lo + s]
     theta0 = jnp.array([math.log(max(float(data.sum()), 1e-30)), math.log(r0_arcsec), 0.0, 0.0])
-    theta, chi2, it, ok = fit_sersic(jnp.asarray(data), jnp.asarray(sig), theta0, tables.arrays, side_px=s,
-                                     pad_px=tables.pad_px, pixel_arcsec=pixel_arcsec)
+    theta, chi2, it, ok = fit_sersic(
+        jnp.asarray(data),
+        jnp.asarray(sig),
+        theta0,
+        tables.arrays,
+        side_px=s,
+        pad_px=tables.pad_px,
+        pixel_arcsec=pixel_arcsec,
+    )
     return float(jnp.exp(theta[1])), float(chi2), int(it), bool(ok)

@@ -10,18 +10,45 @@ from jaxdipole.validation.run import ValidationConfig, run_validation
 
 
 def add_parser(sub) -> None:
-    v = sub.add_parser("validate", help="Gaussian-box simulations against the analytic signal and covariance")
-    v.add_argument("--preset", default=PRESETS[0], help=f"survey whose bins are simulated (default {PRESETS[0]})")
-    v.add_argument("--bins", default=None, help="comma-separated redshift-bin indices (default 0,2: nbar l_p^3 ~ 1 and ~ 0.07)")
-    v.add_argument("--n-side", type=int, default=None, help="cells per box side (default 128: a 512 Mpc/h box)")
+    v = sub.add_parser(
+        "validate", help="Gaussian-box simulations against the analytic signal and covariance"
+    )
+    v.add_argument(
+        "--preset",
+        default=PRESETS[0],
+        help=f"survey whose bins are simulated (default {PRESETS[0]})",
+    )
+    v.add_argument(
+        "--bins",
+        default=None,
+        help="comma-separated redshift-bin indices (default 0,2: nbar l_p^3 ~ 1 and ~ 0.07)",
+    )
+    v.add_argument(
+        "--n-side", type=int, default=None, help="cells per box side (default 128: a 512 Mpc/h box)"
+    )
     v.add_argument("--realisations", type=int, default=None, help="boxes per bin (default 200)")
-    v.add_argument("--d-max", type=float, default=None, help="largest separation [Mpc/h] (default 250; < half the box)")
+    v.add_argument(
+        "--d-max",
+        type=float,
+        default=None,
+        help="largest separation [Mpc/h] (default 250; < half the box)",
+    )
     v.add_argument("--chunk", type=int, default=None, help="boxes per file written (default 10)")
     v.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    v.add_argument("--counts", default="unclustered", choices=("unclustered", "clustered"),
-                   help="galaxy counts: Poisson about nbar (default) or about nbar (1 + Delta), clipped at 0")
-    v.add_argument("--quick", action="store_true", help="small try: 32^3 cells, d <= 60 Mpc/h, 50 boxes")
-    v.add_argument("--out", default="validate_out", help="output folder; rerunning resumes (default validate_out)")
+    v.add_argument(
+        "--counts",
+        default="unclustered",
+        choices=("unclustered", "clustered"),
+        help="galaxy counts: Poisson about nbar (default) or about nbar (1 + Delta), clipped at 0",
+    )
+    v.add_argument(
+        "--quick", action="store_true", help="small try: 32^3 cells, d <= 60 Mpc/h, 50 boxes"
+    )
+    v.add_argument(
+        "--out",
+        default="validate_out",
+        help="output folder; rerunning resumes (default validate_out)",
+    )
     v.add_argument("--no-figures", action="store_true", help="skip the figures")
     v.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -30,16 +57,25 @@ def _parse_bins(text):
     try:
         return tuple(int(x) for x in text.split(","))
     except ValueError:
-        raise ConfigError(f"option '--bins' = {text!r}: must be comma-separated integers, e.g. 0,2") from None
+        raise ConfigError(
+            f"option '--bins' = {text!r}: must be comma-separated integers, e.g. 0,2"
+        ) from None
 
 
 def run(args) -> int:
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
-    given = {"bins": None if args.bins is None else _parse_bins(args.bins), "n_side": args.n_side,
-             "n_realisations": args.realisations, "d_max_mpc_h": args.d_max, "chunk": args.chunk}
+    given = {
+        "bins": None if args.bins is None else _parse_bins(args.bins),
+        "n_side": args.n_side,
+        "n_realisations": args.realisations,
+        "d_max_mpc_h": args.d_max,
+        "chunk": args.chunk,
+    }
     base.update({k: v for k, v in given.items() if v is not None})
     if args.preset not in PRESETS:
-        raise ConfigError(f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}")
+        raise ConfigError(
+            f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}"
+        )
     config = ValidationConfig(preset=args.preset, seed=args.seed, counts=args.counts, **base)
     factory, bars = progress_bars(not args.no_progress, "box")
     try:

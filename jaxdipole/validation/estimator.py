@@ -24,8 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass, static_field
-from jaxdipole.validation.simulate import Box
 from jaxdipole.errors import ConfigError
+from jaxdipole.validation.simulate import Box
 
 NORMALISATIONS = ("counted", "paper")
 
@@ -90,7 +90,9 @@ def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) ->
     counts = np.bincount(idx[keep], minlength=len(d))
     cos2_sum = np.bincount(idx[keep], weights=cos_b[keep] ** 2, minlength=len(d))
     if np.any(cos2_sum == 0):
-        raise ConfigError(f"separations d = {d.tolist()}: a bin holds no lattice lag at l_p = {box.l_p_mpc_h}")
+        raise ConfigError(
+            f"separations d = {d.tolist()}: a bin holds no lattice lag at l_p = {box.l_p_mpc_h}"
+        )
     return SeparationBins(
         lag_index=jnp.asarray(order),
         lag_cos_beta=jnp.asarray(cos_b[order]),
@@ -104,7 +106,9 @@ def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) ->
 
 def _norm(bins: SeparationBins, normalisation: str):
     if normalisation not in NORMALISATIONS:
-        raise ConfigError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
+        raise ConfigError(
+            f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}"
+        )
     return bins.norm_counted if normalisation == "counted" else bins.norm_paper
 
 
@@ -114,7 +118,9 @@ def bin_pair_sums(c_lags, bins: SeparationBins, normalisation: str = "counted"):
     A gather and a cumulative sum over the lags sorted by bin: a scatter-add
     (segment_sum) over the whole grid is ~10x slower on CPU.
     """
-    return _sum_per_bin(bins.lag_cos_beta * c_lags.ravel()[bins.lag_index], bins) * _norm(bins, normalisation)
+    return _sum_per_bin(bins.lag_cos_beta * c_lags.ravel()[bins.lag_index], bins) * _norm(
+        bins, normalisation
+    )
 
 
 def _sum_per_bin(values, bins: SeparationBins):
@@ -162,7 +168,9 @@ def dipole_pair_sum(delta, kappa, box: Box, d_mpc_h, width_mpc_h=None, normalisa
         return out / cos2
     if normalisation == "paper":
         return out * 3 * l_p**5 / (4 * np.pi * box.volume_mpc3_h3 * d**2)
-    raise ConfigError(f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}")
+    raise ConfigError(
+        f"normalisation {normalisation!r}: must be one of {', '.join(NORMALISATIONS)}"
+    )
 
 
 def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
@@ -179,7 +187,9 @@ def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
     if pos.ndim != 2 or pos.shape[1] != 3:
         raise ConfigError(f"positions_mpc_h: shape {pos.shape}, must be [n_gal, 3]")
     if kap.shape != (pos.shape[0],):
-        raise ConfigError(f"kappa_hat: shape {kap.shape}, must be [{pos.shape[0]}] to match the positions")
+        raise ConfigError(
+            f"kappa_hat: shape {kap.shape}, must be [{pos.shape[0]}] to match the positions"
+        )
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(kap))):
         raise ConfigError("positions_mpc_h / kappa_hat: contain NaN or inf")
     if np.any(pos < 0) or np.any(pos >= box.size_mpc_h):
@@ -209,7 +219,9 @@ def multipole_estimator(delta, bins: SeparationBins, ell: int = 0):
     if ell not in (0, 2, 4):
         raise ConfigError(f"multipole {ell}: must be 0, 2 or 4")
     mu = bins.lag_cos_beta
-    leg = {0: jnp.ones_like(mu), 2: 0.5 * (3 * mu**2 - 1), 4: (35 * mu**4 - 30 * mu**2 + 3) / 8}[ell]
+    leg = {0: jnp.ones_like(mu), 2: 0.5 * (3 * mu**2 - 1), 4: (35 * mu**4 - 30 * mu**2 + 3) / 8}[
+        ell
+    ]
     c = lag_sums(delta, delta).ravel()[bins.lag_index]
     count = (bins.bin_start[1:] - bins.bin_start[:-1]).astype(float)
     return (2 * ell + 1) * _sum_per_bin(leg * c, bins) / (delta.size * count)

@@ -62,9 +62,13 @@ def mode_multiplicity(box: Box):
     return m
 
 
-def lattice_covariance(box: Box, bins: SeparationBins, s_dd, s_kk, g, normalisation: str = "counted"):
+def lattice_covariance(
+    box: Box, bins: SeparationBins, s_dd, s_kk, g, normalisation: str = "counted"
+):
     """Cov[xi_hat(d), xi_hat(d')] [n_d, n_d] for Gaussian fields with these spectra."""
-    w = np.stack([-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, normalisation)])
+    w = np.stack(
+        [-np.imag(np.fft.rfftn(wr)).ravel() for wr in _bin_weights(box, bins, normalisation)]
+    )
     t = ((s_dd * s_kk + g**2) * mode_multiplicity(box)).ravel()
     return (w * t) @ w.T / box.n_cells**2
 

@@ -28,8 +28,14 @@ def plot_mean(summary, path):
             m = np.asarray(row["sim_mean"][name])
             e = np.sqrt(np.diag(np.asarray(row["sim_cov"][name])) / n)
             chi = row["result"]["mean"][name]
-            ax.errorbar(d + off, d**2 * m, d**2 * e, fmt=".", capsize=2,
-                        label=f"{name}: $\\chi^2$/dof = {chi['chi2_lattice']:.1f}/{chi['dof']} (p = {chi['p_lattice']:.2f})")
+            ax.errorbar(
+                d + off,
+                d**2 * m,
+                d**2 * e,
+                fmt=".",
+                capsize=2,
+                label=f"{name}: $\\chi^2$/dof = {chi['chi2_lattice']:.1f}/{chi['dof']} (p = {chi['p_lattice']:.2f})",
+            )
         ax.axhline(0, color="0.5", lw=0.5)
         ax.set_xlabel(r"$d$ [Mpc/$h$]")
         ax.set_ylabel(r"$d^2\,\hat\xi_{\rm dip}(d)$ [(Mpc/$h$)$^2$]")
@@ -55,7 +61,9 @@ def plot_variance(summary, path):
         n = row["result"]["n_realisations"]
         nv = row["result"]["noise_variance"]
         for name, model, label, color, marker in curves:
-            ax.plot(d, nv[name][model]["per_d"], marker=marker, ms=3, lw=0.8, color=color, label=label)
+            ax.plot(
+                d, nv[name][model]["per_d"], marker=marker, ms=3, lw=0.8, color=color, label=label
+            )
         tv = row["result"]["total_variance"]["galaxy_sum"]["continuum_galaxy"]["per_d"]
         ax.plot(d, tv, color="0.4", lw=0.8, ls=":", label="galaxies total / continuum galaxy model")
         ax.axhspan(0.9, 1.1, color="0.9")
@@ -75,7 +83,9 @@ def plot_correlation(summary, path):
     d = np.asarray(summary["d_mpc_h"])
     cases = summary["cases"]
     ext = [d[0], d[-1], d[-1], d[0]]
-    fig, axes = plt.subplots(len(cases), 3, figsize=(12, 3.9 * len(cases)), squeeze=False, constrained_layout=True)
+    fig, axes = plt.subplots(
+        len(cases), 3, figsize=(12, 3.9 * len(cases)), squeeze=False, constrained_layout=True
+    )
     for axrow, row in zip(axes, cases):
         mats = (
             (np.asarray(row["sim_cov"]["galaxy_sum"]), "simulated (Poisson galaxies)"),
@@ -97,9 +107,22 @@ def plot_grid_effect(summary, path):
     for i, row in enumerate(summary["cases"]):
         g = row["result"]["grid"]
         c = f"C{i}"
-        ax.plot(d, g["xi_lattice_over_continuum"], color=c, marker=".", label=f"signal, {_title(row)}")
-        ax.plot(d, g["diag_lattice_over_continuum_galaxy"], color=c, ls="--", label="cov. diagonal (galaxy model)")
-    ax.plot(d, summary["cases"][0]["result"]["grid"]["norm_paper_over_counted"], "k:", label=r"$a_N$ / counted normalisation")
+        ax.plot(
+            d, g["xi_lattice_over_continuum"], color=c, marker=".", label=f"signal, {_title(row)}"
+        )
+        ax.plot(
+            d,
+            g["diag_lattice_over_continuum_galaxy"],
+            color=c,
+            ls="--",
+            label="cov. diagonal (galaxy model)",
+        )
+    ax.plot(
+        d,
+        summary["cases"][0]["result"]["grid"]["norm_paper_over_counted"],
+        "k:",
+        label=r"$a_N$ / counted normalisation",
+    )
     ax.axhline(1.0, color="k", lw=0.5)
     ax.set_xlabel(r"$d$ [Mpc/$h$]")
     ax.set_ylabel("lattice / continuum")

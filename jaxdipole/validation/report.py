@@ -56,7 +56,11 @@ def format_validation_table(summary: dict) -> str:
                 f"clustered counts, z = {row['z_mid']:.2f}: rms Delta per cell {r['sigma_delta_cell']:.2f}; clipping at -1 "
                 f"predicts galaxy amplitudes ~{r['clipping_factor']:.3f} (Price's theorem), and the Gaussian covariances do not apply"
             )
-    lines.append("noise var: Var(xi_hat(Delta_obs, kappa_noise)) over the model's Xi_2 + Xi_3 on the lattice, mean over d")
-    lines.append("total var: Var(xi_hat) over the lattice covariance of the data's own model; continuum: over the forecast's")
+    lines.append(
+        "noise var: Var(xi_hat(Delta_obs, kappa_noise)) over the model's Xi_2 + Xi_3 on the lattice, mean over d"
+    )
+    lines.append(
+        "total var: Var(xi_hat) over the lattice covariance of the data's own model; continuum: over the forecast's"
+    )
     lines += summary["verdict"]
     return "\n".join(lines)

@@ -31,12 +31,20 @@ import numpy as np
 
 from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.validation.estimator import bin_pair_sums, make_separation_bins
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
-from jaxdipole.validation.simulate import COUNTS, Box, FieldParams, cell_noise, galaxy_noise, gaussian_fields, make_lattice_power
-from jaxdipole.survey import load_preset
-from jaxdipole.validation.theory import case_theory, compare_case, verdict_lines
 from jaxdipole.errors import ConfigError, RunStateError
+from jaxdipole.survey import load_preset
+from jaxdipole.validation.estimator import bin_pair_sums, make_separation_bins
+from jaxdipole.validation.simulate import (
+    COUNTS,
+    Box,
+    FieldParams,
+    cell_noise,
+    galaxy_noise,
+    gaussian_fields,
+    make_lattice_power,
+)
+from jaxdipole.validation.theory import case_theory, compare_case, verdict_lines
 
 MEASUREMENTS = (
     "signal",
@@ -75,7 +83,9 @@ class ValidationConfig:
         if len(set(self.bins)) != len(self.bins):
             bad("bins", "repeats a bin")
         for field in ("n_realisations", "chunk"):
-            if not (isinstance(getattr(self, field), (int, np.integer)) and getattr(self, field) >= 1):
+            if not (
+                isinstance(getattr(self, field), (int, np.integer)) and getattr(self, field) >= 1
+            ):
                 bad(field, "must be an integer >= 1")
         if self.n_realisations < 3:
             bad("n_realisations", "must be >= 3 to estimate a covariance")
@@ -98,13 +108,17 @@ class ValidationConfig:
         return self.d_min_mpc_h + self.d_step_mpc_h * np.arange(n)
 
     def as_dict(self) -> dict:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+        return {
+            k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()
+        }
 
 
 def case_params(survey, numbers, integ, bin_index: int) -> FieldParams:
     """The FieldParams of one survey bin (integ from the continuum forecast)."""
     if bin_index >= survey.n_bins:
-        raise ConfigError(f"validation bins: bin {bin_index} does not exist (the survey has {survey.n_bins})")
+        raise ConfigError(
+            f"validation bins: bin {bin_index} does not exist (the survey has {survey.n_bins})"
+        )
     return FieldParams(
         b=jnp.asarray(numbers.b[bin_index]),
         f=jnp.asarray(numbers.f[bin_index]),
@@ -118,7 +132,9 @@ def case_params(survey, numbers, integ, bin_index: int) -> FieldParams:
 def _cross(delta, kappas, bins):
     """xi_hat(Delta, kappa) for several kappa fields sharing one FFT of Delta."""
     dk = jnp.conj(jnp.fft.rfftn(delta))
-    return [bin_pair_sums(jnp.fft.irfftn(dk * jnp.fft.rfftn(k), s=delta.shape), bins) for k in kappas]
+    return [
+        bin_pair_sums(jnp.fft.irfftn(dk * jnp.fft.rfftn(k), s=delta.shape), bins) for k in kappas
+    ]
 
 
 def measure_realisation(key, box, lp, params, bins, counts="unclustered"):
@@ -129,7 +145,9 @@ def measure_realisation(key, box, lp, params, bins, counts="unclustered"):
     d_c, k_c, n_c = cell_noise(k_cell, box, params, delta, kappa)
     out["cell"], out["cell_noise"] = _cross(d_c, [k_c, n_c], bins)
     for gridding in ("sum", "mean"):
-        d_g, k_g, n_g = galaxy_noise(k_gal, box, params, delta, kappa, counts=counts, gridding=gridding)
+        d_g, k_g, n_g = galaxy_noise(
+            k_gal, box, params, delta, kappa, counts=counts, gridding=gridding
+        )
         out[f"galaxy_{gridding}"], out[f"galaxy_{gridding}_noise"] = _cross(d_g, [k_g, n_g], bins)
     return out
 
@@ -183,7 +201,9 @@ def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
     keep = np.flatnonzero(index < n_realisations)  # a longer run on disk serves a shorter request
     order = keep[np.argsort(index[keep])]
     if not np.array_equal(index[order], np.arange(n_realisations)):
-        raise RunStateError(f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}")
+        raise RunStateError(
+            f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}"
+        )
     return {name: np.concatenate([p[name] for p in parts])[order] for name in MEASUREMENTS}
 
 
@@ -199,11 +219,20 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
     survey = load_preset(config.preset, cosmo)
     for b in config.bins:
         if b >= survey.n_bins:
-            raise ConfigError(f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})")
+            raise ConfigError(
+                f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})"
+            )
     # chunking never changes a result (realisation i depends only on seed, case, i)
-    write_manifest(out / "config.json", config.as_dict(), ignore=("n_realisations", "chunk"), what="validation run")
+    write_manifest(
+        out / "config.json",
+        config.as_dict(),
+        ignore=("n_realisations", "chunk"),
+        what="validation run",
+    )
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
-    prep = prepare(sv, cosmo, ForecastOptions(noise="cell"))  # both noise models are compared; integrals do not depend on it
+    prep = prepare(
+        sv, cosmo, ForecastOptions(noise="cell")
+    )  # both noise models are compared; integrals do not depend on it
     numbers, integ = prep.numbers, prep.integ
     box = config.box
     bins = make_separation_bins(box, config.separations_mpc_h)
@@ -215,7 +244,11 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
         folder = out / f"case_{case}_bin{b}"
         folder.mkdir(parents=True, exist_ok=True)
         n_done = len([i for i in done_indices(folder) if i < config.n_realisations])
-        step = None if progress_factory is None else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
+        step = (
+            None
+            if progress_factory is None
+            else progress_factory(config.n_realisations, n_done, f"z={z_mid:.2f}")
+        )
         run_case(config, case, folder, lp, params, bins, progress=step)
         sims = load_case(folder, config.n_realisations)
         theory = case_theory(prep, b, box, lp, params, bins)
@@ -234,7 +267,11 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
                 "sim_cov": {k: np.cov(v, rowvar=False).tolist() for k, v in sims.items()},
             }
         )
-    summary = {"config": config.as_dict(), "d_mpc_h": config.separations_mpc_h.tolist(), "cases": rows,
-               "verdict": verdict_lines(rows, config.counts)}
+    summary = {
+        "config": config.as_dict(),
+        "d_mpc_h": config.separations_mpc_h.tolist(),
+        "cases": rows,
+        "verdict": verdict_lines(rows, config.counts),
+    }
     write_text_atomic(out / "validation.json", json.dumps(summary))
     return summary

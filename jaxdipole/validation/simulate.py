@@ -31,8 +31,8 @@ import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import Cosmology
-from jaxdipole.power import PowerTable, linear_power
 from jaxdipole.errors import ConfigError
+from jaxdipole.power import PowerTable, linear_power
 
 COUNTS = ("unclustered", "clustered")
 KAPPA_GRIDDING = ("sum", "mean")
@@ -46,7 +46,9 @@ class Box:
     l_p_mpc_h: float = static_field()
 
     def __post_init__(self):
-        if not (isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0):
+        if not (
+            isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0
+        ):
             raise ConfigError(f"box n_side = {self.n_side!r}: must be an even integer >= 4")
         if not self.l_p_mpc_h > 0:
             raise ConfigError(f"box l_p_mpc_h = {self.l_p_mpc_h!r}: must be > 0")
@@ -105,7 +107,9 @@ def lattice_wavenumbers(box: Box):
     return k_full[:, None, None], k_full[None, :, None], k_half[None, None, :]
 
 
-def make_lattice_power(cosmo: Cosmology, box: Box, z, power_table: PowerTable | None = None) -> LatticePower:
+def make_lattice_power(
+    cosmo: Cosmology, box: Box, z, power_table: PowerTable | None = None
+) -> LatticePower:
     """Tabulate P_m(|k|, z) on the lattice (explicit input of the field functions)."""
     kx, ky, kz = lattice_wavenumbers(box)
     k2 = kx**2 + ky**2 + kz**2
@@ -187,7 +191,9 @@ def cell_noise(key, box: Box, params: FieldParams, big_delta, kappa):
     return big_delta + shot, kappa + noise, noise
 
 
-def galaxy_noise(key, box: Box, params: FieldParams, big_delta, kappa, counts="unclustered", gridding="sum"):
+def galaxy_noise(
+    key, box: Box, params: FieldParams, big_delta, kappa, counts="unclustered", gridding="sum"
+):
     """Poisson-sampled galaxies, each with kappa + N(0, sigma_kappa^2), gridded per cell.
 
     counts:
@@ -209,7 +215,9 @@ def galaxy_noise(key, box: Box, params: FieldParams, big_delta, kappa, counts="u
     if counts not in COUNTS:
         raise ConfigError(f"counts {counts!r}: must be one of {', '.join(COUNTS)}")
     if gridding not in KAPPA_GRIDDING:
-        raise ConfigError(f"kappa gridding {gridding!r}: must be one of {', '.join(KAPPA_GRIDDING)}")
+        raise ConfigError(
+            f"kappa gridding {gridding!r}: must be one of {', '.join(KAPPA_GRIDDING)}"
+        )
     k_count, k_kappa = jax.random.split(key)
     lam = mean_count(box, params)
     rate = lam if counts == "unclustered" else lam * jnp.maximum(1.0 + big_delta, 0.0)

@@ -24,9 +24,14 @@ import numpy as np
 
 from jaxdipole.dipole.covariance import covariance_terms
 from jaxdipole.dipole.prepare import Prepared
-from jaxdipole.validation.lattice import lattice_covariance, lattice_mean, lattice_spectra, mode_multiplicity
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.errors import ConfigError
+from jaxdipole.validation.lattice import (
+    lattice_covariance,
+    lattice_mean,
+    lattice_spectra,
+    mode_multiplicity,
+)
 
 NOISE_PREDICTIONS = ("cell", "galaxy", "galaxy_mean")
 # Which measurement each prediction is meant for (the cell model is also tested on galaxies).
@@ -56,8 +61,10 @@ def case_theory(prep: Prepared, bin_index, box, lp, params, bins) -> dict:
     the survey prepared at the separations of ``bins``)."""
     d = np.asarray(bins.d_mpc_h)
     if not np.allclose(np.asarray(prep.d_mpc_h), d, rtol=1e-12):
-        raise ConfigError(f"validation: survey separations {np.asarray(prep.d_mpc_h).tolist()} differ from the "
-                          f"estimator's bins {d.tolist()}")
+        raise ConfigError(
+            f"validation: survey separations {np.asarray(prep.d_mpc_h).tolist()} differ from the "
+            f"estimator's bins {d.tolist()}"
+        )
     numbers, integ = prep.numbers, prep.integ
     area = box.volume_mpc3_h3 / float(integ.vol_per_deg2_mpc3_h3[bin_index])
     lam = float(params.nbar_h3_mpc3) * box.l_p_mpc_h**3
@@ -77,7 +84,9 @@ def case_theory(prep: Prepared, bin_index, box, lp, params, bins) -> dict:
         out[f"cov_lat_{model}"] = lattice_covariance(box, bins, s_dd, s_kk0 + noise * nonzero, g)
         out[f"noise_lat_{model}"] = lattice_covariance(box, bins, s_dd, noise * nonzero, 0.0 * g)
     out["cov_lat_signal"] = lattice_covariance(box, bins, s_dd - shot * nonzero, s_kk0, g)
-    out["sigma_delta_cell"] = float(np.sqrt(np.sum((s_dd - shot * nonzero) * mode_multiplicity(box)) / box.n_cells))
+    out["sigma_delta_cell"] = float(
+        np.sqrt(np.sum((s_dd - shot * nonzero) * mode_multiplicity(box)) / box.n_cells)
+    )
     out["norm_paper_over_counted"] = np.asarray(bins.norm_paper) / np.asarray(bins.norm_counted)
     return out
 
@@ -135,7 +144,9 @@ def variance_ratio(samples, model_cov, n_boot=400, seed=0):
     per_d = samples.var(axis=0, ddof=1) / diag
     rng = np.random.default_rng(seed)
     n = samples.shape[0]
-    boots = [np.mean(samples[rng.integers(0, n, n)].var(axis=0, ddof=1) / diag) for _ in range(n_boot)]
+    boots = [
+        np.mean(samples[rng.integers(0, n, n)].var(axis=0, ddof=1) / diag) for _ in range(n_boot)
+    ]
     return per_d, float(per_d.mean()), float(np.std(boots))
 
 
@@ -147,10 +158,19 @@ def compare_case(sims: dict, theory: dict) -> dict:
         chi2, dof, p = chi2_mean(sims[name], theory["xi_lat"])
         chi2_c, _, p_c = chi2_mean(sims[name], theory["xi_cont"])
         amp, amp_err = amplitude_fit(sims[name], theory["xi_lat"])
-        res["mean"][name] = {"chi2_lattice": chi2, "dof": dof, "p_lattice": p, "chi2_continuum": chi2_c, "p_continuum": p_c,
-                             "amplitude": amp, "amplitude_err": amp_err}
+        res["mean"][name] = {
+            "chi2_lattice": chi2,
+            "dof": dof,
+            "p_lattice": p,
+            "chi2_continuum": chi2_c,
+            "p_continuum": p_c,
+            "amplitude": amp,
+            "amplitude_err": amp_err,
+        }
     per_d, m, e = variance_ratio(sims["signal"], theory["cov_lat_signal"])
-    res["total_variance"]["signal"] = {"lattice_signal": {"per_d": per_d.tolist(), "mean": m, "err": e}}
+    res["total_variance"]["signal"] = {
+        "lattice_signal": {"per_d": per_d.tolist(), "mean": m, "err": e}
+    }
     for name in TREATMENTS:
         res["noise_variance"][name] = {}
         res["total_variance"][name] = {}
@@ -161,27 +181,40 @@ def compare_case(sims: dict, theory: dict) -> dict:
             res["total_variance"][name][model] = {"per_d": per_d.tolist(), "mean": m, "err": e}
         for model in ("cell", "galaxy"):
             per_d, m, e = variance_ratio(sims[name], theory[f"cov_cont_{model}"])
-            res["total_variance"][name][f"continuum_{model}"] = {"per_d": per_d.tolist(), "mean": m, "err": e}
+            res["total_variance"][name][f"continuum_{model}"] = {
+                "per_d": per_d.tolist(),
+                "mean": m,
+                "err": e,
+            }
     n_d = sims["signal"].shape[1]
     off = ~np.eye(n_d, dtype=bool)
     for name, model in (("galaxy_sum", "galaxy"), ("cell", "cell")):
-        diff = correlation(np.cov(sims[name], rowvar=False)) - correlation(theory[f"cov_lat_{model}"])
+        diff = correlation(np.cov(sims[name], rowvar=False)) - correlation(
+            theory[f"cov_lat_{model}"]
+        )
         # a sample correlation's error is ~ (1 - rho^2) / sqrt(n): 1/sqrt(n) bounds it
-        res[f"correlation_rms_offdiag_{name}"] = {"rms": float(np.sqrt(np.mean(diff[off] ** 2))), "expected_max": 1 / np.sqrt(n)}
+        res[f"correlation_rms_offdiag_{name}"] = {
+            "rms": float(np.sqrt(np.mean(diff[off] ** 2))),
+            "expected_max": 1 / np.sqrt(n),
+        }
     res["sigma_delta_cell"] = theory["sigma_delta_cell"]
     res["clipping_factor"] = clipping_factor(theory["sigma_delta_cell"])
     res["grid"] = {
         "xi_lattice_over_continuum": (theory["xi_lat"] / theory["xi_cont"]).tolist(),
         "norm_paper_over_counted": theory["norm_paper_over_counted"].tolist(),
         **{
-            f"diag_lattice_over_continuum_{m}": (np.diag(theory[f"cov_lat_{m}"]) / np.diag(theory[f"cov_cont_{m}"])).tolist()
+            f"diag_lattice_over_continuum_{m}": (
+                np.diag(theory[f"cov_lat_{m}"]) / np.diag(theory[f"cov_cont_{m}"])
+            ).tolist()
             for m in ("cell", "galaxy")
         },
     }
     return res
 
 
-def verdict_lines(case_rows: list[dict], counts: str = "unclustered", tol: float = 0.10) -> list[str]:
+def verdict_lines(
+    case_rows: list[dict], counts: str = "unclustered", tol: float = 0.10
+) -> list[str]:
     """Plain statements: which kappa noise model the galaxy simulations support, per case."""
     if counts != "unclustered":
         return [
@@ -192,7 +225,11 @@ def verdict_lines(case_rows: list[dict], counts: str = "unclustered", tol: float
     for row in case_rows:
         nv = row["result"]["noise_variance"]["galaxy_sum"]
         g, c = nv["galaxy"], nv["cell"]
-        ok = [m for m, v in (("galaxy", g), ("cell", c)) if abs(v["mean"] - 1) <= max(tol, 2 * v["err"])]
+        ok = [
+            m
+            for m, v in (("galaxy", g), ("cell", c))
+            if abs(v["mean"] - 1) <= max(tol, 2 * v["err"])
+        ]
         which = " and ".join(ok) if ok else "neither"
         lines.append(
             f"z = {row['z_mid']:.2f}, nbar l_p^3 = {row['nbar_lp3']:.3f}: Poisson galaxies (kappa summed per cell) have a "

@@ -1,13 +1,18 @@
 """Survey optimisation: the fiducial design is the preset, gradients against finite
 differences, the optimiser against a brute-force vmap grid scan, refused artefacts."""
 
+import jax
 import numpy as np
 import pytest
 
 import jaxdipole as jd
-import jax
-
-from jaxdipole.design.optimise import OptimiseConfig, grid_scan, make_problem, objective_at_design, optimise
+from jaxdipole.design.optimise import (
+    OptimiseConfig,
+    grid_scan,
+    make_problem,
+    objective_at_design,
+    optimise,
+)
 from jaxdipole.dipole.pipeline import run_prepared
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
 from jaxdipole.errors import ConfigError
@@ -18,37 +23,74 @@ from jaxdipole.survey import load_preset
 def small():
     """The preset with 8 separations (20 Mpc/h apart) to keep CI fast."""
     cosmo = jd.PLANCK18_PAPER
-    survey = load_preset("desi-bgs-lsst-y1", cosmo).replace(separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0)))
+    survey = load_preset("desi-bgs-lsst-y1", cosmo).replace(
+        separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0))
+    )
     prep = prepare(survey, cosmo)
     return prep, survey, cosmo, prep.numbers, prep.integ, run_prepared(prep).snr_all
 
 
 def test_fiducial_design_is_the_preset_forecast(small):
     """S/N and sigma(f)/f at r < 19.5 are the preset forecast's and jaxdipole fisher's."""
-    from jaxdipole.fisher.matrix import add_priors, fisher_per_bin, invert_fisher, FisherSetup, parameter_names
+    from jaxdipole.fisher.matrix import (
+        FisherSetup,
+        add_priors,
+        fisher_per_bin,
+        invert_fisher,
+        parameter_names,
+    )
 
     prep, survey, cosmo, nums, integ, snr = small
     prob = make_problem(prep, OptimiseConfig())
-    np.testing.assert_allclose(-float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), snr, rtol=1e-10)
+    np.testing.assert_allclose(
+        -float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), snr, rtol=1e-10
+    )
     prob = make_problem(prep, OptimiseConfig(objective="sigma_f", f_bin=1))
     names = parameter_names(4, growth="f", bias=True)
     theta = np.concatenate([np.asarray(nums.f), np.asarray(nums.b)])
-    f = np.asarray(fisher_per_bin(theta, FisherSetup(names=names, probe="dipole"), cosmo, nums, np.asarray(survey.z_edges), integ, None)).sum(0)
-    errs = invert_fisher(add_priors(f, names, {f"b_{i}": 0.1 * float(nums.b[i]) for i in range(4)}), names)
-    np.testing.assert_allclose(float(objective_at_design(19.5, survey.l_p_mpc_h, prob)), errs.marginal[1] / float(nums.f[1]), rtol=1e-8)
+    f = np.asarray(
+        fisher_per_bin(
+            theta,
+            FisherSetup(names=names, probe="dipole"),
+            cosmo,
+            nums,
+            np.asarray(survey.z_edges),
+            integ,
+            None,
+        )
+    ).sum(0)
+    errs = invert_fisher(
+        add_priors(f, names, {f"b_{i}": 0.1 * float(nums.b[i]) for i in range(4)}), names
+    )
+    np.testing.assert_allclose(
+        float(objective_at_design(19.5, survey.l_p_mpc_h, prob)),
+        errs.marginal[1] / float(nums.f[1]),
+        rtol=1e-8,
+    )
 
 
-@pytest.mark.parametrize("objective", ["snr", "sigma_f"])  # sigma_gamma differs from sigma_f only in its parameter list
+@pytest.mark.parametrize(
+    "objective", ["snr", pytest.param("sigma_f", marks=pytest.mark.slow)]
+)  # sigma_gamma differs from sigma_f only in its parameter list
 def test_objective_gradient_matches_finite_differences(small, objective):
     prep, survey, cosmo, nums, integ, _ = small
-    prob = make_problem(prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0)))
+    prob = make_problem(
+        prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0))
+    )
     g = jax.grad(lambda x: objective_at_design(x[0], x[1], prob))(np.array([19.3, 5.0]))
     h = np.array([1e-3, 1e-3])
-    fd = [(float(objective_at_design(19.3 + h[0] * (i == 0), 5.0 + h[1] * (i == 1), prob))
-           - float(objective_at_design(19.3 - h[0] * (i == 0), 5.0 - h[1] * (i == 1), prob))) / (2 * h[i]) for i in range(2)]
+    fd = [
+        (
+            float(objective_at_design(19.3 + h[0] * (i == 0), 5.0 + h[1] * (i == 1), prob))
+            - float(objective_at_design(19.3 - h[0] * (i == 0), 5.0 - h[1] * (i == 1), prob))
+        )
+        / (2 * h[i])
+        for i in range(2)
+    ]
     np.testing.assert_allclose(np.asarray(g), fd, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_optimiser_lands_on_the_grid_scan_optimum(small):
     """A bound of 9000 deg^2. The optimum sits at
     the area bound (wider wins), approached through the sigmoid: within one spacing
@@ -61,19 +103,28 @@ def test_optimiser_lands_on_the_grid_scan_optimum(small):
     assert abs(hist.m_lim[-1] - grid[np.argmin(scan)]) <= grid[1] - grid[0]
     assert -hist.objective[-1] > snr and abs(-hist.objective[-1] - (-scan.min())) < 0.01 * snr
     # the grid scan by vmap equals point-by-point evaluation
-    np.testing.assert_allclose(scan[[0, 6, 12]], [float(objective_at_design(m, survey.l_p_mpc_h, prob)) for m in grid[[0, 6, 12]]],
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        scan[[0, 6, 12]],
+        [float(objective_at_design(m, survey.l_p_mpc_h, prob)) for m in grid[[0, 6, 12]]],
+        rtol=1e-10,
+    )
 
 
 def test_area_follows_the_cost(small):
-    from jaxdipole.galaxies import selection
     from jaxdipole.design.optimise import numbers_for_design
+    from jaxdipole.galaxies import selection
 
     prep, survey, cosmo, nums, integ, _ = small
     prob = make_problem(prep, OptimiseConfig())
     for m in (19.0, 20.0):
         n = numbers_for_design(m, 4.0, prob)
-        counts = float(np.sum(selection.bin_statistics(prob.model, cosmo, np.asarray(survey.z_edges), m).counts_per_deg2))
+        counts = float(
+            np.sum(
+                selection.bin_statistics(
+                    prob.model, cosmo, np.asarray(survey.z_edges), m
+                ).counts_per_deg2
+            )
+        )
         np.testing.assert_allclose(float(n.area_deg2) * counts, prob.n_spec, rtol=1e-12)
 
 
@@ -90,18 +141,41 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
         OptimiseConfig(f_bin=-1)
 
 
+@pytest.mark.slow
 def test_cli_optimise_runs_and_reports_errors(tmp_path, capsys):
     from jaxdipole.cli import main
 
     cfg = tmp_path / "s.toml"
-    cfg.write_text('preset = "desi-bgs-lsst-y1"\nseparations_mpc_h = { start = 10.0, stop = 150.0, step = 20.0 }\n')
+    cfg.write_text(
+        'preset = "desi-bgs-lsst-y1"\nseparations_mpc_h = { start = 10.0, stop = 150.0, step = 20.0 }\n'
+    )
     out = tmp_path / "o"
-    assert main(["optimise", "--config", str(cfg), "--steps", "3", "--grid", "3", "--no-figures", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "optimise",
+                "--config",
+                str(cfg),
+                "--steps",
+                "3",
+                "--grid",
+                "3",
+                "--no-figures",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert (out / "optimise.json").exists() and (out / "history.csv").read_text().count("\n") == 5
-    assert main(["optimise", "--config", str(cfg), "--noise", "cell", "--free-lp", "--out", str(out)]) == 2
+    assert (
+        main(["optimise", "--config", str(cfg), "--noise", "cell", "--free-lp", "--out", str(out)])
+        == 2
+    )
     assert "without bound" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_free_edges_fiducial_gradient_and_grid(small):
     """With moved bin edges nbar, b, f and the k-integrals are rebuilt from z: at the
     preset's edges that is the preset forecast again; the gradient in an inner edge matches
@@ -112,22 +186,33 @@ def test_free_edges_fiducial_gradient_and_grid(small):
     prep, survey, cosmo, nums, integ, snr = small
     prob = make_problem(prep, OptimiseConfig(free_edges=True))
     z = np.asarray(survey.z_edges)
-    np.testing.assert_allclose(-float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z))), snr, rtol=1e-9)
+    np.testing.assert_allclose(
+        -float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z))), snr, rtol=1e-9
+    )
     z1 = np.array([0.1, 0.22, 0.31, 0.4, 0.5])
     g = np.asarray(jax.grad(lambda e: objective_at_design(19.5, 4.0, prob, e))(jnp.asarray(z1)))
     e, h = np.eye(5)[2], 1e-4
-    fd = (float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 + h * e)))
-          - float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 - h * e)))) / (2 * h)
+    fd = (
+        float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 + h * e)))
+        - float(objective_at_design(19.5, 4.0, prob, jnp.asarray(z1 - h * e)))
+    ) / (2 * h)
     np.testing.assert_allclose(g[2], fd, rtol=1e-5)
     edge_grid = np.array([0.15, 0.25, 0.35, 0.45])
     scan = grid_scan(prob, [19.5], edge_grid=edge_grid, batch_size=4)
-    assert scan.shape == (1, 4, 4, 4) and np.isnan(scan[0, 1, 0, 2]) and np.sum(np.isfinite(scan)) == 4
-    np.testing.assert_allclose(scan[0, 0, 1, 2], float(objective_at_design(19.5, 4.0, prob, jnp.asarray([0.1, 0.15, 0.25, 0.35, 0.5]))),
-                               rtol=1e-10)
+    assert (
+        scan.shape == (1, 4, 4, 4) and np.isnan(scan[0, 1, 0, 2]) and np.sum(np.isfinite(scan)) == 4
+    )
+    np.testing.assert_allclose(
+        scan[0, 0, 1, 2],
+        float(objective_at_design(19.5, 4.0, prob, jnp.asarray([0.1, 0.15, 0.25, 0.35, 0.5]))),
+        rtol=1e-10,
+    )
 
 
 def test_free_edges_refuses_a_survey_without_a_redshift_law(small):
     prep, survey, cosmo, nums, integ, _ = small
     other = survey.replace(nbar_h3_mpc3=tuple(2 * x for x in survey.nbar_h3_mpc3))
-    with pytest.raises(ConfigError, match="free_edges: needs a survey whose nbar comes from the DESI FDR"):
+    with pytest.raises(
+        ConfigError, match="free_edges: needs a survey whose nbar comes from the DESI FDR"
+    ):
         make_problem(prep.with_survey(other), OptimiseConfig(free_edges=True))

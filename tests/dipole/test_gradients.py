@@ -6,11 +6,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from tolerances import GRAD_VS_FD
 
 import jaxdipole as jd
 from jaxdipole.dipole.pipeline import forecast_from_cosmology, forecast_from_integrals
 from jaxdipole.dipole.quadrature import make_kgrid
-from tolerances import GRAD_VS_FD
 
 FIELDS = ("b", "f", "sigma_kappa", "nbar_h3_mpc3", "area_deg2", "l_p_mpc_h")
 NOISES = ("cell", "galaxy")
@@ -40,7 +40,9 @@ def test_grad_total_snr_matches_fd(preset_forecast, field, noise):
     x = getattr(numbers, field)
     g = np.asarray(jax.grad(fun)(x))
     assert np.all(np.isfinite(g))
-    np.testing.assert_allclose(g, _central_fd(fun, x), rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max())
+    np.testing.assert_allclose(
+        g, _central_fd(fun, x), rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max()
+    )
 
 
 @pytest.mark.parametrize("noise", NOISES)
@@ -69,7 +71,9 @@ def test_grad_through_cosmology_matches_fd(preset, cosmo, preset_forecast):
     x = jnp.array([cosmo.Omega_c, cosmo.h, cosmo.sigma8, cosmo.n_s])
     g = np.asarray(jax.grad(fun)(x))
     assert np.all(np.isfinite(g))
-    np.testing.assert_allclose(g, _central_fd(fun, x), rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max())
+    np.testing.assert_allclose(
+        g, _central_fd(fun, x), rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max()
+    )
 
 
 def test_traced_once_when_numbers_change(preset_forecast):
@@ -82,7 +86,10 @@ def test_traced_once_when_numbers_change(preset_forecast):
         return forecast_from_integrals(n, k).snr_all
 
     for scale in (1.0, 1.1, 0.7):
-        total(dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * scale, b=numbers.b * scale), kern)
+        total(
+            dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * scale, b=numbers.b * scale),
+            kern,
+        )
     assert len(traces) == 1
 
 
@@ -105,9 +112,15 @@ def test_full_forecast_traced_once_when_cosmology_changes(preset, preset_forecas
 def test_vmap_over_survey_numbers(preset_forecast):
     _, numbers, kern = preset_forecast
     areas = jnp.array([1000.0, 5900.0, 14000.0])
-    out = jax.vmap(lambda a: forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all)(areas)
-    single = [float(forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all) for a in areas]
+    out = jax.vmap(lambda a: forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all)(
+        areas
+    )
+    single = [
+        float(forecast_from_integrals(_with(numbers, "area_deg2", a), kern).snr_all) for a in areas
+    ]
     np.testing.assert_allclose(np.asarray(out), single, rtol=1e-12)
     sig = jnp.linspace(0.2, 0.6, 4)[:, None] * jnp.ones(4)
-    out2 = jax.vmap(lambda s: forecast_from_integrals(_with(numbers, "sigma_kappa", s), kern).snr_bins)(sig)
+    out2 = jax.vmap(
+        lambda s: forecast_from_integrals(_with(numbers, "sigma_kappa", s), kern).snr_bins
+    )(sig)
     assert out2.shape == (4, 4) and np.all(np.diff(np.asarray(out2), axis=0) < 0)

@@ -6,14 +6,14 @@ import functools
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import jaxdipole as jd
-from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
-from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
-from jaxdipole.dipole.quadrature import j1_table, make_kgrid
-from jaxdipole.survey import survey_numbers
 from reference import reference_integrals
 from tolerances import COV_VS_QUAD, EXACT, FLOOR_CORR, SIGNAL_VS_QUAD
+
+import jaxdipole as jd
+from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
+from jaxdipole.dipole.pipeline import forecast, forecast_from_integrals
+from jaxdipole.dipole.quadrature import j1_table, make_kgrid
+from jaxdipole.survey import survey_numbers
 
 D_CHECK = np.array([10.0, 20.0, 50.0, 150.0, 310.0])
 
@@ -23,10 +23,12 @@ def _assert_cov_close(got, ref, tol):
     scale = np.sqrt(np.outer(np.diag(ref), np.diag(ref)))
     denom = np.maximum(np.abs(ref), FLOOR_CORR * scale)
     err = np.abs(got - ref) / denom
-    assert err.max() < tol, f"max scaled error {err.max():.2e} at {np.unravel_index(err.argmax(), err.shape)}"
+    assert err.max() < tol, (
+        f"max scaled error {err.max():.2e} at {np.unravel_index(err.argmax(), err.shape)}"
+    )
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _cached_integrals(cosmo, z):
     return reference_integrals(cosmo, z, D_CHECK)
 
@@ -45,7 +47,9 @@ def _reference_forecast(cosmo, survey, ib, noise):
     pref = 1 - 1 / (calh * r)
     xi = pref * f * calh * (b + 3 * f / 5) * i_nu / (2 * np.pi**2)
     nk = sk**2 * lp**3 if noise == "cell" else sk**2 / nbar
-    xi1 = 9 / vol * pref**2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) * f**2 * calh**2 / np.pi**2 * i_pp
+    xi1 = (
+        9 / vol * pref**2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) * f**2 * calh**2 / np.pi**2 * i_pp
+    )
     xi2 = 9 / 2 * nk / vol * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7) / np.pi**2 * i_k2p
     # Paper Eq. (cov3) as printed, with sigma^2 l_p^3 -> N_kappa for the galaxy model.
     xi3 = 3 / (4 * np.pi) * (nk / lp**3) / (nbar * vol) * np.diag((lp / D_CHECK) ** 2)
@@ -55,7 +59,9 @@ def _reference_forecast(cosmo, survey, ib, noise):
 
 @pytest.fixture(scope="module")
 def check_kernels(cosmo, preset):
-    return integrate_kernels(make_kernels(cosmo, jnp.asarray(preset.z_edges), D_CHECK, make_kgrid()))
+    return integrate_kernels(
+        make_kernels(cosmo, jnp.asarray(preset.z_edges), D_CHECK, make_kgrid())
+    )
 
 
 @pytest.mark.parametrize("ib", [0])
@@ -102,13 +108,17 @@ def test_noise_terms_scale(preset_forecast):
     numbers, kern = _numbers(preset_forecast)
     for noise in ("cell", "galaxy"):
         a = forecast_from_integrals(numbers, kern, noise=noise).terms
-        s2 = forecast_from_integrals(dataclasses.replace(numbers, sigma_kappa=numbers.sigma_kappa * 3), kern, noise=noise).terms
+        s2 = forecast_from_integrals(
+            dataclasses.replace(numbers, sigma_kappa=numbers.sigma_kappa * 3), kern, noise=noise
+        ).terms
         for x, y in ((a.xi2, s2.xi2), (a.xi3, s2.xi3)):
             np.testing.assert_allclose(np.asarray(y), 9 * np.asarray(x), rtol=EXACT)
         np.testing.assert_allclose(np.asarray(s2.xi1), np.asarray(a.xi1), rtol=EXACT)
     # Xi_3 proportional to 1/nbar of the Delta tracer at fixed kappa noise.
     a = forecast_from_integrals(numbers, kern, noise="cell").terms
-    n2 = forecast_from_integrals(dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern, noise="cell").terms
+    n2 = forecast_from_integrals(
+        dataclasses.replace(numbers, nbar_h3_mpc3=numbers.nbar_h3_mpc3 * 5), kern, noise="cell"
+    ).terms
     np.testing.assert_allclose(np.asarray(n2.xi3), np.asarray(a.xi3) / 5, rtol=EXACT)
     np.testing.assert_allclose(np.asarray(n2.xi2), np.asarray(a.xi2), rtol=EXACT)
 
@@ -128,7 +138,9 @@ def test_signal_linear_in_b(preset_forecast):
     np.testing.assert_allclose(xi(2 * b) - xi(b), xi(b) - xi(0 * b), rtol=1e-9, atol=0)
     # and the b-intercept is the 3f/5 of the Kaiser term
     ratio = xi(0 * b) / xi(b)
-    np.testing.assert_allclose(ratio, (0.6 * numbers.f / (b + 0.6 * numbers.f))[:, None] * np.ones_like(ratio), rtol=1e-9)
+    np.testing.assert_allclose(
+        ratio, (0.6 * numbers.f / (b + 0.6 * numbers.f))[:, None] * np.ones_like(ratio), rtol=1e-9
+    )
 
 
 def test_signal_sign_and_shape(preset_forecast):
@@ -167,5 +179,7 @@ def test_total_matches_dense_solve(preset_forecast):
 def test_kappa_shot_option(preset, cosmo):
     with_x4 = forecast(preset, cosmo, kappa_shot=True).result
     without = forecast(preset, cosmo).result
-    np.testing.assert_allclose(np.asarray(with_x4.cov - without.cov), np.asarray(without.terms.xi4), rtol=1e-8)
+    np.testing.assert_allclose(
+        np.asarray(with_x4.cov - without.cov), np.asarray(without.terms.xi4), rtol=1e-8
+    )
     assert np.all(np.asarray(with_x4.snr_bins) < np.asarray(without.snr_bins))

@@ -6,10 +6,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import tolerances as tol
 from scipy import integrate, interpolate, special
 
-import tolerances as tol
-from jaxdipole.validation.estimator import dipole_estimator, make_separation_bins, multipole_estimator
+from jaxdipole.dipole.pipeline import forecast
+from jaxdipole.dipole.quadrature import make_kgrid, spherical_jl
+from jaxdipole.dipole.signal import doppler_prefactor
 from jaxdipole.fisher.matrix import (
     FisherError,
     FisherSetup,
@@ -21,12 +23,21 @@ from jaxdipole.fisher.matrix import (
     model,
     parameter_names,
 )
-from jaxdipole.dipole.pipeline import forecast
-from jaxdipole.validation.lattice import lattice_covariance, lattice_monopole_cross, lattice_spectra
 from jaxdipole.fisher.multipoles import cross_covariance, multipole_covariance, multipoles
-from jaxdipole.dipole.quadrature import make_kgrid, spherical_jl
-from jaxdipole.dipole.signal import doppler_prefactor
-from jaxdipole.validation.simulate import Box, FieldParams, cell_noise, gaussian_fields, make_lattice_power, realisation_key
+from jaxdipole.validation.estimator import (
+    dipole_estimator,
+    make_separation_bins,
+    multipole_estimator,
+)
+from jaxdipole.validation.lattice import lattice_covariance, lattice_monopole_cross, lattice_spectra
+from jaxdipole.validation.simulate import (
+    Box,
+    FieldParams,
+    cell_noise,
+    gaussian_fields,
+    make_lattice_power,
+    realisation_key,
+)
 
 
 @pytest.fixture(scope="module")
@@ -45,13 +56,21 @@ def _fisher(setup, cosmo, names, **kw):
     sv, numbers, integ, ci, kg, jl = setup
     th = jnp.asarray(fiducial_values(names, cosmo, numbers, np.asarray(sv.z_mid)))
     st = FisherSetup(names=names, **kw)
-    return th, st, np.asarray(fisher_per_bin(th, st, cosmo, numbers, jnp.asarray(sv.z_edges), integ, ci, kg, jl))
+    return (
+        th,
+        st,
+        np.asarray(
+            fisher_per_bin(th, st, cosmo, numbers, jnp.asarray(sv.z_edges), integ, ci, kg, jl)
+        ),
+    )
 
 
 @pytest.mark.parametrize("ell", [0, 1, 2, 4])
 def test_spherical_bessel(ell):
     x = np.concatenate([np.geomspace(1e-6, 5, 500), np.linspace(5, 3000, 3000)])
-    np.testing.assert_allclose(np.asarray(spherical_jl(ell, x)), special.spherical_jn(ell, x), rtol=1e-11, atol=1e-15)
+    np.testing.assert_allclose(
+        np.asarray(spherical_jl(ell, x)), special.spherical_jn(ell, x), rtol=1e-11, atol=1e-15
+    )
 
 
 # quad flags round-off on the j_4 integrals whose value is small; they still agree at 1e-4
@@ -62,8 +81,12 @@ def test_kaiser_multipoles(setup, cosmo):
     b, f = np.asarray(numbers.b), np.asarray(numbers.f)
     xi = np.asarray(multipoles(numbers.b, numbers.f, ci))
     i_xi = np.asarray(ci.i_xi)
-    np.testing.assert_allclose(xi[:, 0], (b**2 + 2 * b * f / 3 + f**2 / 5)[:, None] * i_xi[:, 0], rtol=tol.EXACT)
-    np.testing.assert_allclose(xi[:, 1], -(4 * b * f / 3 + 4 * f**2 / 7)[:, None] * i_xi[:, 1], rtol=tol.EXACT)
+    np.testing.assert_allclose(
+        xi[:, 0], (b**2 + 2 * b * f / 3 + f**2 / 5)[:, None] * i_xi[:, 0], rtol=tol.EXACT
+    )
+    np.testing.assert_allclose(
+        xi[:, 1], -(4 * b * f / 3 + 4 * f**2 / 7)[:, None] * i_xi[:, 1], rtol=tol.EXACT
+    )
     np.testing.assert_allclose(xi[:, 2], (8 * f**2 / 35)[:, None] * i_xi[:, 2], rtol=tol.EXACT)
     # I_l(d) for bin 0 by adaptive quad on a spline of the same P(k), to k = 10 h/Mpc
     from jaxdipole.dipole.kernels import make_kernels
@@ -74,11 +97,16 @@ def test_kaiser_multipoles(setup, cosmo):
     for j, d in enumerate(sv.separations_mpc_h[:4]):
         for li, ell in enumerate((0, 2, 4)):
             val, _ = integrate.quad(
-                lambda k: k**2 * np.exp(spl(np.log(k))) * special.spherical_jn(ell, k * d), 1e-5, 10.0, limit=2000, epsrel=1e-9
+                lambda k: k**2 * np.exp(spl(np.log(k))) * special.spherical_jn(ell, k * d),
+                1e-5,
+                10.0,
+                limit=2000,
+                epsrel=1e-9,
             )
             assert i_xi[0, li, j] == pytest.approx(val / (2 * np.pi**2), rel=tol.SIGNAL_VS_QUAD)
 
 
+@pytest.mark.slow
 def test_monopole_dipole_cross_covariance_on_boxes(cosmo):
     """The cross-covariance does not vanish: simulate it.
 
@@ -89,15 +117,23 @@ def test_monopole_dipole_cross_covariance_on_boxes(cosmo):
     """
     box = Box(n_side=32, l_p_mpc_h=4.0)
     lp = make_lattice_power(cosmo, box, 0.15)
-    pr = FieldParams(b=jnp.asarray(1.45), f=jnp.asarray(0.61), calH_h_mpc=jnp.asarray(3.4e-4), r_mpc_h=jnp.asarray(430.0),
-                     sigma_kappa=jnp.asarray(0.002), nbar_h3_mpc3=jnp.asarray(1.9e-2))
+    pr = FieldParams(
+        b=jnp.asarray(1.45),
+        f=jnp.asarray(0.61),
+        calH_h_mpc=jnp.asarray(3.4e-4),
+        r_mpc_h=jnp.asarray(430.0),
+        sigma_kappa=jnp.asarray(0.002),
+        nbar_h3_mpc3=jnp.asarray(1.9e-2),
+    )
     bins = make_separation_bins(box, [10.0, 20.0, 30.0, 40.0])
 
     def one(key):
         k1, k2 = jax.random.split(key)
         delta, kappa = gaussian_fields(k1, box, lp, pr)
         delta, kappa, _ = cell_noise(k2, box, pr, delta, kappa)
-        return jnp.concatenate([multipole_estimator(delta, bins, 0), dipole_estimator(delta, kappa, bins)])
+        return jnp.concatenate(
+            [multipole_estimator(delta, bins, 0), dipole_estimator(delta, kappa, bins)]
+        )
 
     n = 3000
     keys = jax.vmap(lambda i: realisation_key(21, i))(jnp.arange(n))
@@ -109,10 +145,13 @@ def test_monopole_dipole_cross_covariance_on_boxes(cosmo):
     err = np.sqrt((np.outer(np.diag(c)[:4], np.diag(c)[4:]) + c[:4, 4:] ** 2) / n)
     assert np.all(np.abs(c[:4, 4:] - cross) < 5 * err)
     np.testing.assert_allclose(np.diag(c)[:4], np.diag(var0), rtol=5 * np.sqrt(2 / n))
-    rho = cross / np.sqrt(np.outer(np.diag(var0), np.diag(lattice_covariance(box, bins, s_dd, s_kk, g))))
+    rho = cross / np.sqrt(
+        np.outer(np.diag(var0), np.diag(lattice_covariance(box, bins, s_dd, s_kk, g)))
+    )
     assert np.max(np.abs(rho)) > 0.7
 
 
+@pytest.mark.slow
 def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
     """The continuum formulas (multipoles.py) against the lattice sums in a 512 Mpc/h box,
     bin 0, d = 20-120 Mpc/h (the lattice formula is the one the box simulations check):
@@ -126,15 +165,23 @@ def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
     ci, _ = clustering_integrals(cosmo, svd.z_edges, d, kg)
     box = Box(n_side=128, l_p_mpc_h=4.0)
     lp = make_lattice_power(cosmo, box, float(svd.z_mid[0]))
-    pr = FieldParams(b=nums.b[0], f=nums.f[0], calH_h_mpc=integ_d.calH_h_mpc[0], r_mpc_h=integ_d.r_mpc_h[0],
-                     sigma_kappa=nums.sigma_kappa[0], nbar_h3_mpc3=nums.nbar_h3_mpc3[0])
+    pr = FieldParams(
+        b=nums.b[0],
+        f=nums.f[0],
+        calH_h_mpc=integ_d.calH_h_mpc[0],
+        r_mpc_h=integ_d.r_mpc_h[0],
+        sigma_kappa=nums.sigma_kappa[0],
+        nbar_h3_mpc3=nums.nbar_h3_mpc3[0],
+    )
     bins = make_separation_bins(box, d)
     s_dd, _, g = lattice_spectra(box, lp, pr, 0.0, 1.0 / (float(pr.nbar_h3_mpc3) * 64))
     var0, cross = lattice_monopole_cross(box, bins, s_dd, g)
     vol = jnp.full(4, box.volume_mpc3_h3)
     amp = doppler_prefactor(integ_d) * nums.f * integ_d.calH_h_mpc
     cx = np.asarray(cross_covariance(nums.b, nums.f, nums.nbar_h3_mpc3, vol, amp, ci))[0, 0]
-    cm = np.asarray(multipole_covariance(nums.b, nums.f, nums.nbar_h3_mpc3, vol, jnp.asarray(d), 4.0, ci))[0, 0, 0]
+    cm = np.asarray(
+        multipole_covariance(nums.b, nums.f, nums.nbar_h3_mpc3, vol, jnp.asarray(d), 4.0, ci)
+    )[0, 0, 0]
     # diagonals to 8%; every element to 8% of the block's largest (small far-off-diagonal
     # elements carry the box's missing large-scale modes, 10-30% of themselves)
     np.testing.assert_allclose(np.diag(cross), np.diag(cx), rtol=0.08)
@@ -145,7 +192,10 @@ def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
 
 def _fd_fisher(setup, cosmo, names, st, th, h=1e-4):
     sv, numbers, integ, ci, kg, jl = setup
-    fun = lambda t: model(jnp.asarray(t), st, cosmo, numbers, jnp.asarray(sv.z_edges), integ, ci, kg, jl)  # noqa: E731
+
+    def fun(t):
+        return model(jnp.asarray(t), st, cosmo, numbers, jnp.asarray(sv.z_edges), integ, ci, kg, jl)  # noqa: E731
+
     x0, c0 = (np.asarray(a) for a in fun(th))
     jac = []
     for i in range(len(th)):
@@ -166,16 +216,23 @@ def test_fisher_matches_finite_differences(setup, cosmo, probe, growth):
     f_fd = _fd_fisher(setup, cosmo, names, st, np.asarray(th))
     scale = np.sqrt(np.einsum("bii->bi", f_fd))
     # relative to sqrt(F_ii F_jj): exact zeros (other bins' parameters) compare as zeros
-    np.testing.assert_allclose(f_ad / (scale[:, :, None] * scale[:, None, :] + 1e-300), f_fd / (scale[:, :, None] * scale[:, None, :] + 1e-300), atol=tol.FISHER_VS_FD)
+    np.testing.assert_allclose(
+        f_ad / (scale[:, :, None] * scale[:, None, :] + 1e-300),
+        f_fd / (scale[:, :, None] * scale[:, None, :] + 1e-300),
+        atol=tol.FISHER_VS_FD,
+    )
 
 
+@pytest.mark.slow
 def test_fisher_through_cosmology_matches_finite_differences(setup, cosmo):
     names = ("f_0", "b_0", "Omega_c", "h")
     th, st, f_ad = _fisher(setup, cosmo, names, probe="both")
     f_fd = _fd_fisher(setup, cosmo, names, st, np.asarray(th))
     tot_ad, tot_fd = f_ad.sum(0), f_fd.sum(0)
     s = np.sqrt(np.diag(tot_fd))
-    np.testing.assert_allclose(tot_ad / np.outer(s, s), tot_fd / np.outer(s, s), atol=tol.FISHER_VS_FD)
+    np.testing.assert_allclose(
+        tot_ad / np.outer(s, s), tot_fd / np.outer(s, s), atol=tol.FISHER_VS_FD
+    )
 
 
 def test_fisher_symmetric_psd_and_area_law(setup, cosmo):
@@ -186,7 +243,9 @@ def test_fisher_symmetric_psd_and_area_law(setup, cosmo):
         assert np.linalg.eigvalsh(fb).min() > -1e-10 * np.abs(fb).max()
     sv, numbers, integ, ci, kg, jl = setup
     quarter = dataclasses.replace(numbers, area_deg2=numbers.area_deg2 / 4)
-    f4 = np.asarray(fisher_per_bin(th, st, cosmo, quarter, jnp.asarray(sv.z_edges), integ, ci, kg, jl))
+    f4 = np.asarray(
+        fisher_per_bin(th, st, cosmo, quarter, jnp.asarray(sv.z_edges), integ, ci, kg, jl)
+    )
     e1, e4 = invert_fisher(f1.sum(0), names), invert_fisher(f4.sum(0), names)
     np.testing.assert_allclose(e4.marginal, 2 * e1.marginal, rtol=tol.EXACT)
 
@@ -219,6 +278,8 @@ def test_fisher_traces_once(setup, cosmo):
     names = parameter_names(4, "f")
     th, st, _ = _fisher(setup, cosmo, names, probe="both")
     size = fisher_per_bin._cache_size()
-    other = dataclasses.replace(numbers, area_deg2=numbers.area_deg2 * 2, sigma_kappa=numbers.sigma_kappa * 0.5)
+    other = dataclasses.replace(
+        numbers, area_deg2=numbers.area_deg2 * 2, sigma_kappa=numbers.sigma_kappa * 0.5
+    )
     fisher_per_bin(th * 1.01, st, cosmo, other, jnp.asarray(sv.z_edges), integ, ci, kg, jl)
     assert fisher_per_bin._cache_size() == size

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxdipole.dipole.pipeline import forecast_from_integrals
-from jaxdipole.fisher.sweep import sharded_snr_sweep, snr_sweep, stack_numbers
+from jaxdipole.fisher.sweep import snr_sweep, stack_numbers
 
 
 def test_vmap_sweep_equals_single_calls(preset_forecast):
@@ -33,6 +33,7 @@ def test_stack_numbers_checks_lengths(preset_forecast):
         stack_numbers(numbers, 4, area_deg2=[1.0, 2.0, 3.0])
 
 
+@pytest.mark.slow
 def test_sharded_sweep_on_two_cpu_devices():
     """Run in a fresh process: XLA_FLAGS must be set before JAX starts."""
     code = textwrap.dedent(
@@ -61,7 +62,11 @@ def test_sharded_sweep_on_two_cpu_devices():
         print("OK", len(jax.devices()))
         """
     )
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    env = dict(
+        os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "OK 2" in out.stdout

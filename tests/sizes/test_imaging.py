@@ -7,7 +7,14 @@ import pytest
 
 galsim = pytest.importorskip("galsim")
 
-from jaxdipole.sizes.imaging import LsstY1, galaxy_flux_adu, make_imaging, noiseless_stamp, simulate_stamp, stamp_size_px  # noqa: E402
+from jaxdipole.sizes.imaging import (  # noqa: E402
+    LsstY1,
+    galaxy_flux_adu,
+    make_imaging,
+    noiseless_stamp,
+    simulate_stamp,
+    stamp_size_px,
+)
 from jaxdipole.sizes.measure import hsm_calibration, measure_galight, measure_hsm  # noqa: E402
 
 
@@ -24,10 +31,17 @@ def calib(imaging):
 def test_flux_equation_and_stamp_rules(imaging):
     cfg = imaging.config
     # paper Eq. (galaxy_flux): at m = Z one second gives 1/gain ADU
-    assert galaxy_flux_adu(cfg.zero_point_mag, cfg) == pytest.approx(cfg.t_exp_s / cfg.gain_e_per_adu, rel=1e-14)
-    assert galaxy_flux_adu(cfg.zero_point_mag + 2.5, cfg) == pytest.approx(0.1 * cfg.t_exp_s / cfg.gain_e_per_adu, rel=1e-14)
+    assert galaxy_flux_adu(cfg.zero_point_mag, cfg) == pytest.approx(
+        cfg.t_exp_s / cfg.gain_e_per_adu, rel=1e-14
+    )
+    assert galaxy_flux_adu(cfg.zero_point_mag + 2.5, cfg) == pytest.approx(
+        0.1 * cfg.t_exp_s / cfg.gain_e_per_adu, rel=1e-14
+    )
     assert stamp_size_px(1.0, cfg) == 125 and stamp_size_px(0.8, cfg) == 101
-    assert stamp_size_px(0.01, cfg) == cfg.min_stamp_px and stamp_size_px(10.0, cfg) == cfg.max_stamp_px
+    assert (
+        stamp_size_px(0.01, cfg) == cfg.min_stamp_px
+        and stamp_size_px(10.0, cfg) == cfg.max_stamp_px
+    )
     assert all(stamp_size_px(r, cfg) % 2 == 1 for r in np.geomspace(0.01, 10, 50))
     for r in (0.02, 0.1, 0.5, 2.0, 3.2):  # the stamp holds the flux (docstring: > 99.5%)
         assert noiseless_stamp(r, 19.0, imaging).sum() / galaxy_flux_adu(19.0, cfg) > 0.995
@@ -40,7 +54,9 @@ def test_flux_equation_and_stamp_rules(imaging):
 
 def test_noise_is_seeded_and_matches_the_rms_map(imaging, monkeypatch):
     # the PSF is built once: simulating must not build another optical PSF
-    monkeypatch.setattr(galsim, "OpticalPSF", lambda *a, **k: (_ for _ in ()).throw(AssertionError("PSF rebuilt")))
+    monkeypatch.setattr(
+        galsim, "OpticalPSF", lambda *a, **k: (_ for _ in ()).throw(AssertionError("PSF rebuilt"))
+    )
     a, b, c = (simulate_stamp(0.3, 19.0, s, imaging) for s in (5, 5, 6))
     np.testing.assert_array_equal(a.image, b.image)
     assert not np.array_equal(a.image, c.image)
@@ -51,7 +67,9 @@ def test_noise_is_seeded_and_matches_the_rms_map(imaging, monkeypatch):
     assert abs(np.mean(stamps.mean(axis=0) - a.model) / np.mean(a.rms)) < 0.01
     cfg = imaging.config
     sky = cfg.sky_adu_per_arcsec2 * cfg.pixel_scale_arcsec**2
-    corner = math.sqrt((sky / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2) / cfg.n_visits)
+    corner = math.sqrt(
+        (sky / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2) / cfg.n_visits
+    )
     assert a.rms[0, 0] == pytest.approx(corner, rel=1e-3)  # sky-dominated corner: the coadd formula
 
 
@@ -65,7 +83,14 @@ def test_hsm_calibration_recovers_noiseless_sizes(imaging, calib):
 
 def test_hsm_on_noisy_stamps_and_failures(imaging, calib):
     r_true = 0.5
-    rs = np.array([measure_hsm(simulate_stamp(r_true, 19.4, s, imaging).image, imaging, calib).r_half_arcsec for s in range(60)])
+    rs = np.array(
+        [
+            measure_hsm(
+                simulate_stamp(r_true, 19.4, s, imaging).image, imaging, calib
+            ).r_half_arcsec
+            for s in range(60)
+        ]
+    )
     assert np.all(np.isfinite(rs))
     assert abs(rs.mean() - r_true) < 4 * rs.std(ddof=1) / np.sqrt(len(rs)) + 1e-3 * r_true
     res = measure_hsm(-np.ones((41, 41)), imaging, calib)  # no positive flux: the moments fail

@@ -11,7 +11,13 @@ pytest.importorskip("galsim")
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from jaxdipole.sizes.imaging import galaxy_flux_adu, make_imaging, noiseless_stamp, simulate_stamp, stamp_size_px  # noqa: E402
+from jaxdipole.sizes.imaging import (  # noqa: E402
+    galaxy_flux_adu,
+    make_imaging,
+    noiseless_stamp,
+    simulate_stamp,
+    stamp_size_px,
+)
 from jaxdipole.sizes.measure import hsm_calibration, measure_jaxfit  # noqa: E402
 from jaxdipole.sizes.sersicfit import fit_sersic, fit_side_px, fit_stamp, fit_tables, model_image  # noqa: E402
 
@@ -41,7 +47,7 @@ def test_model_matches_galsim_render_and_noiseless_fit_recovers_r(imaging, r):
     lo = n // 2 - side // 2
     theta = jnp.array([math.log(galaxy_flux_adu(18.5, imaging.config)), math.log(r), 0.0, 0.0])
     model = np.asarray(model_image(theta, tab, side, t.pad_px, imaging.config.pixel_scale_arcsec))
-    data = clean[lo:lo + side, lo:lo + side]
+    data = clean[lo : lo + side, lo : lo + side]
     assert np.abs(model - data).max() / data.max() < MODEL_VS_GALSIM
     rms = simulate_stamp(r, 18.5, 1, imaging).rms
     r_fit, _, iters, ok = fit_stamp(clean, rms, 1.05 * r, t, imaging.config.pixel_scale_arcsec)
@@ -64,7 +70,10 @@ def test_model_derivatives_match_finite_differences(imaging):
         e = np.zeros(4)
         e[i] = h
         fd = (np.asarray(f(theta + e)) - np.asarray(f(theta - e))) / (2 * h)
-        assert np.abs(jac[..., i] - fd).max() < 1e-6 * scale, (i, np.abs(jac[..., i] - fd).max() / scale)
+        assert np.abs(jac[..., i] - fd).max() < 1e-6 * scale, (
+            i,
+            np.abs(jac[..., i] - fd).max() / scale,
+        )
 
 
 def test_noise_scatter_is_the_cramer_rao_bound(imaging):
@@ -82,9 +91,12 @@ def test_noise_scatter_is_the_cramer_rao_bound(imaging):
         fits.append(math.log(r_fit / r))
     st = simulate_stamp(r, m, 100, imaging)
     lo = st.image.shape[0] // 2 - side // 2
-    w = 1 / st.rms[lo:lo + side, lo:lo + side].ravel()
+    w = 1 / st.rms[lo : lo + side, lo : lo + side].ravel()
     theta = jnp.array([math.log(galaxy_flux_adu(m, imaging.config)), math.log(r), 0.0, 0.0])
-    jac = np.asarray(jax.jacfwd(lambda th: model_image(th, tab, side, t.pad_px, p).ravel())(theta)) * w[:, None]
+    jac = (
+        np.asarray(jax.jacfwd(lambda th: model_image(th, tab, side, t.pad_px, p).ravel())(theta))
+        * w[:, None]
+    )
     crb = math.sqrt(np.linalg.inv(jac.T @ jac)[1, 1])
     fits = np.array(fits)
     assert abs(np.sqrt(np.mean(fits**2)) / crb - 1) < 0.3
@@ -95,7 +107,11 @@ def test_fit_traces_once_per_side_and_measurer_reports_failure(imaging):
     calib = hsm_calibration(imaging)
     tables = {}
     before = fit_sersic._cache_size()
-    for seed, r in ((1, 0.8), (2, 0.801), (3, 0.802)):  # one stamp side (101 px), so one fitted side
+    for seed, r in (
+        (1, 0.8),
+        (2, 0.801),
+        (3, 0.802),
+    ):  # one stamp side (101 px), so one fitted side
         st = simulate_stamp(r, 18.0, seed, imaging)
         res = measure_jaxfit(st.image, st.rms, imaging, calib, tables)
         assert res.ok and abs(res.r_half_arcsec / r - 1) < 0.01

@@ -5,13 +5,22 @@ import math
 import numpy as np
 import pytest
 
-from jaxdipole.galaxies.catalogue import COLUMNS, COSMODC2, Catalogue, bgs_bright, clean, read_catalogue
+from jaxdipole.galaxies.catalogue import (
+    COLUMNS,
+    COSMODC2,
+    Catalogue,
+    bgs_bright,
+    clean,
+    read_catalogue,
+)
 from jaxdipole.sizes.scatter import fine_curve, intrinsic_scatter, measured_scatter
 from jaxdipole.survey import ConfigError
 
 
 def _write_csv(path, names, rows):
-    path.write_text(",".join(names) + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    path.write_text(
+        ",".join(names) + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n"
+    )
 
 
 def test_read_csv_with_cosmodc2_names_and_errors(tmp_path):
@@ -19,7 +28,11 @@ def test_read_csv_with_cosmodc2_names_and_errors(tmp_path):
     p = tmp_path / "dc2.csv"
     _write_csv(p, [COSMODC2[c] for c in COLUMNS], rows)
     cat = read_catalogue(p, "cosmodc2")
-    assert len(cat) == 2 and cat.mag_r.tolist() == [19.0, 19.3] and cat.r_half_arcsec.tolist() == [0.9, 0.5]
+    assert (
+        len(cat) == 2
+        and cat.mag_r.tolist() == [19.0, 19.3]
+        and cat.r_half_arcsec.tolist() == [0.9, 0.5]
+    )
     with pytest.raises(ConfigError, match=r"column\(s\) \['z'"):
         read_catalogue(p)  # identity mapping: the file has cosmoDC2 names
     with pytest.raises(ConfigError, match="mapping 'dc3'"):
@@ -58,7 +71,12 @@ def test_clean_counts_every_dropped_row():
     cat = Catalogue(z=z, mag_g=mag, mag_r=mag, mag_z=mag, r_half_arcsec=r)
     kept, dropped = clean(cat)
     assert len(kept) == 2 and kept.z.tolist() == [0.1, 0.25]
-    assert dropped == {"non-finite value": 1, "z <= 0": 1, "r_half_arcsec <= 0": 1, "magnitude outside (0, 40)": 1}
+    assert dropped == {
+        "non-finite value": 1,
+        "z <= 0": 1,
+        "r_half_arcsec <= 0": 1,
+        "magnitude outside (0, 40)": 1,
+    }
     assert len(kept) + sum(dropped.values()) == len(cat)
 
 
@@ -125,7 +143,9 @@ def test_lf_counts_example_is_consistent():
     import runpy
     from pathlib import Path
 
-    mod = runpy.run_path(str(Path(__file__).resolve().parents[2] / "examples" / "bgs_counts_from_lf.py"))
+    mod = runpy.run_path(
+        str(Path(__file__).resolve().parents[2] / "examples" / "bgs_counts_from_lf.py")
+    )
     assert mod["k_correction"](0.1) == pytest.approx(-2.5 * math.log10(1.1), abs=1e-6)
     c = mod["counts_per_deg2_per_dz"](mod["LFS"]["Blanton+03"], n_z=400)
     assert c.shape == (5,) and np.all(np.isfinite(c) & (c > 0))
@@ -153,7 +173,12 @@ def test_mock_counts_within_20pct_of_fdr_and_the_stored_calibration_is_the_fit()
     """The issue's check: r < 19.5 counts within 20% of the DESI FDR dN/dz in each paper
     bin. With Loveday et al.'s own phi* and Q the model misses it above z = 0.3; the data
     file's (phi*, Q) must be what fit_to_fdr() returns (to the 4 decimals stored)."""
-    from jaxdipole.galaxies.mock import counts_vs_fdr, fit_to_fdr, load_mock_params, with_published_lf
+    from jaxdipole.galaxies.mock import (
+        counts_vs_fdr,
+        fit_to_fdr,
+        load_mock_params,
+        with_published_lf,
+    )
 
     params = load_mock_params()
     _, _, ratio = counts_vs_fdr(params)
@@ -171,15 +196,17 @@ def test_mock_intrinsic_scatter_and_cuts(mock):
     galaxies at one apparent m_r (absolute M differing by their K-corrections) while the
     model mixes them at one M; within 0.3-0.6 as the issue asks; std(ln R) below it, as
     for any log-normal mixture of this width."""
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.galaxies import selection
     from jaxdipole.galaxies.catalogue import bgs_bright, cuts_applied
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.galaxies import selection
-    from jaxdipole.cosmology import PLANCK18_PAPER
 
     edges = [0.1, 0.2, 0.3, 0.4, 0.5]
     sel = mock.take(bgs_bright(mock) & (mock.z >= 0.1) & (mock.z < 0.5))
     res = intrinsic_scatter(sel, edges)
-    model = selection.bin_statistics(selection.model_arrays(load_mock_params()), PLANCK18_PAPER, np.asarray(edges), 19.5)
+    model = selection.bin_statistics(
+        selection.model_arrays(load_mock_params()), PLANCK18_PAPER, np.asarray(edges), 19.5
+    )
     assert np.all((res.sigma_ratio > 0.3) & (res.sigma_ratio < 0.6))
     np.testing.assert_allclose(res.sigma_ratio, np.asarray(model.sigma_kappa_intrinsic), atol=0.04)
     assert np.all(res.sigma_lnr < res.sigma_ratio)
@@ -195,7 +222,11 @@ def test_mock_r_z_follows_its_table_and_the_colour_cuts_remove_nothing(mock):
 
     t = load_mock_params()["r_z"]
     g_r, r_z = mock.mag_g - mock.mag_r, mock.mag_r - mock.mag_z
-    resid = r_z - np.interp(mock.z, t["z"], t["intercept"]) - np.interp(mock.z, t["z"], t["slope"]) * g_r
+    resid = (
+        r_z
+        - np.interp(mock.z, t["z"], t["intercept"])
+        - np.interp(mock.z, t["z"], t["slope"]) * g_r
+    )
     for lo in (0.1, 0.2, 0.3, 0.4):
         m = (mock.z >= lo) & (mock.z < lo + 0.1)
         want = np.sqrt(np.mean(np.interp(mock.z[m], t["z"], t["scatter"]) ** 2))
@@ -221,7 +252,9 @@ def test_r_z_table_is_what_its_script_makes(capsys):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     mod.main()
-    made = tomllib.loads("\n".join(ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith("#")))["r_z"]
+    made = tomllib.loads(
+        "\n".join(ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith("#"))
+    )["r_z"]
     stored = load_mock_params()["r_z"]
     for key in ("z", "intercept", "slope", "scatter"):
         np.testing.assert_allclose(made[key], stored[key], atol=1e-4)

@@ -4,11 +4,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import tolerances as tol
 from scipy import stats
 
-import tolerances as tol
-from jaxdipole.validation.estimator import dipole_estimator, dipole_pair_sum, grid_catalogue, make_separation_bins
+from jaxdipole.validation.estimator import (
+    dipole_estimator,
+    dipole_pair_sum,
+    grid_catalogue,
+    make_separation_bins,
+)
 from jaxdipole.validation.lattice import lattice_covariance, lattice_mean, lattice_spectra
+from jaxdipole.validation.run import ValidationConfig, _measure_chunk, case_key, load_case, run_case
 from jaxdipole.validation.simulate import (
     Box,
     FieldParams,
@@ -19,14 +25,17 @@ from jaxdipole.validation.simulate import (
     poisson_counts,
     realisation_key,
 )
-from jaxdipole.validation.run import ValidationConfig, _measure_chunk, case_key, load_case, run_case
 from jaxdipole.validation.theory import kappa_noise_per_cell, mean_count_noise
 
 
 def _params(nbar, sigma=0.4):
     return FieldParams(
-        b=jnp.asarray(1.45), f=jnp.asarray(0.61), calH_h_mpc=jnp.asarray(3.4e-4), r_mpc_h=jnp.asarray(430.0),
-        sigma_kappa=jnp.asarray(sigma), nbar_h3_mpc3=jnp.asarray(nbar),
+        b=jnp.asarray(1.45),
+        f=jnp.asarray(0.61),
+        calH_h_mpc=jnp.asarray(3.4e-4),
+        r_mpc_h=jnp.asarray(430.0),
+        sigma_kappa=jnp.asarray(sigma),
+        nbar_h3_mpc3=jnp.asarray(nbar),
     )
 
 
@@ -116,7 +125,12 @@ def _many(box, lp, bins, pr, treatment, n, seed):
 
 @pytest.mark.parametrize(
     "treatment,nbar,model",
-    [("cell", 2e-2, "cell"), ("sum", 2e-2, "galaxy"), ("sum", 1e-3, "galaxy"), ("mean", 1e-3, "galaxy_mean")],
+    [
+        ("cell", 2e-2, "cell"),
+        ("sum", 2e-2, "galaxy"),
+        ("sum", 1e-3, "galaxy"),
+        ("mean", 1e-3, "galaxy_mean"),
+    ],
 )
 def test_small_boxes_against_lattice_theory(cosmo, small, treatment, nbar, model):
     """Mean and variance of 600 small boxes against the exact lattice prediction.
@@ -151,7 +165,9 @@ def test_grid_catalogue_rules():
     delta, kappa = grid_catalogue(pos, kap, box, "sum")
     nbar = 3 / 64
     assert delta[0, 0, 0] == pytest.approx(2 / nbar - 1) and delta[1, 1, 1] == pytest.approx(-1)
-    assert kappa[0, 0, 0] == pytest.approx(0.6 / nbar) and kappa[3, 3, 3] == pytest.approx(-0.3 / nbar)
+    assert kappa[0, 0, 0] == pytest.approx(0.6 / nbar) and kappa[3, 3, 3] == pytest.approx(
+        -0.3 / nbar
+    )
     _, kmean = grid_catalogue(pos, kap, box, "mean")
     assert kmean[0, 0, 0] == pytest.approx(0.3 / (2 / 64)) and kmean[1, 1, 1] == 0.0
     with pytest.raises(ValueError, match="positions_mpc_h: must lie in"):
@@ -183,13 +199,17 @@ def _case(small, folder, n, chunk, stop_after=None):
         if stop_after is not None and len(calls) >= stop_after:
             raise KeyboardInterrupt  # a kill between two chunk files
 
-    return run_case(cfg, 0, folder, lp, _params(1e-3), make_separation_bins(box, [10.0, 20.0, 30.0]), progress)
+    return run_case(
+        cfg, 0, folder, lp, _params(1e-3), make_separation_bins(box, [10.0, 20.0, 30.0]), progress
+    )
 
 
 def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         _case(small, tmp_path / "killed", n=11, chunk=3, stop_after=2)
-    (tmp_path / "killed" / ".partial_real_000006_000008.npz").write_bytes(b"half a file")  # killed mid-write
+    (tmp_path / "killed" / ".partial_real_000006_000008.npz").write_bytes(
+        b"half a file"
+    )  # killed mid-write
     ran = _case(small, tmp_path / "killed", n=11, chunk=3)
     assert ran == 5  # 6 were on disk
     resumed = load_case(tmp_path / "killed", 11)

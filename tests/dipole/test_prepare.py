@@ -1,0 +1,137 @@
+"""The one preparation step: every stage sees the forecast options the user chose.
+
+A CAMB table or a shell width used to be dropped where Fisher and the optimiser rebuilt
+their integrals; here each stage's numbers are compared with the forecast's own for the
+same options (exact to rounding), and with the defaults (they must differ).
+"""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import tolerances as tol
+
+from jaxdipole.design.optimise import OptimiseConfig, make_problem, objective_at_design
+from jaxdipole.dipole.covariance import covariance_terms
+from jaxdipole.dipole.pipeline import run_prepared
+from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.dipole.signal import xi_dipole
+from jaxdipole.errors import ConfigError, FisherError
+from jaxdipole.fisher.matrix import (
+    FisherSetup,
+    fiducial_values,
+    fisher_per_bin,
+    model,
+    parameter_names,
+)
+from jaxdipole.fisher.run import run_fisher
+
+OPTIONS = {
+    "default": ForecastOptions(),
+    "shell": ForecastOptions(shell_width_mpc_h=20.0),
+    "camb": ForecastOptions(power="camb"),
+}
+
+
+@pytest.fixture(scope="module")
+def prepared(preset, cosmo):
+    sv = preset.replace(separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0)))
+    return {name: prepare(sv, cosmo, opts) for name, opts in OPTIONS.items()}
+
+
+def test_options_change_the_forecast(prepared):
+    snr = {k: run_prepared(p).snr_all for k, p in prepared.items()}
+    assert (
+        abs(snr["shell"] / snr["default"] - 1) > 1e-3
+        and abs(snr["camb"] / snr["default"] - 1) > 1e-4
+    )
+    assert (
+        prepared["camb"].options.power == "camb" and prepared["camb"].tables.power_table is not None
+    )
+
+
+@pytest.mark.parametrize("name", ["default", "shell", "camb"])
+def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, name):
+    prep = prepared[name]
+    prob = make_problem(prep, OptimiseConfig())
+    got = -float(objective_at_design(19.5, prep.survey.l_p_mpc_h, prob))
+    np.testing.assert_allclose(got, run_prepared(prep).snr_all, rtol=tol.EXACT)
+
+
+@pytest.mark.parametrize("name", ["shell", "camb"])
+def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
+    """F_f,b of the dipole equals J^T C^-1 J from the forecast's own xi and covariance of
+    the same prepared survey (J by autodiff of xi_dipole), and differs from the default's."""
+    prep = prepared[name]
+    res = run_fisher(prep)
+    n = prep.survey.n_bins
+    names = parameter_names(n, "f")
+
+    def xi_of(theta):
+        nums = dataclasses.replace(prep.numbers, f=theta[:n], b=theta[n:])
+        return xi_dipole(nums, prep.integ)
+
+    theta = jnp.concatenate([prep.numbers.f, prep.numbers.b])
+    jac = jax.jacfwd(xi_of)(theta)  # [n_bins, n_d, n_par]
+    cov = covariance_terms(prep.numbers, prep.integ, prep.options.noise).total(
+        prep.options.kappa_shot
+    )
+    direct = sum(
+        np.asarray(jac[i]).T @ np.linalg.solve(np.asarray(cov[i]), np.asarray(jac[i]))
+        for i in range(n)
+    )
+    got = np.asarray(res["sets"]["f_dipole"]["fisher_per_bin"]).sum(0)
+    np.testing.assert_allclose(got, direct, rtol=1e-9, atol=1e-12 * np.abs(direct).max())
+    assert res["forecast_options"] == prep.options.as_dict()
+    base = np.asarray(run_fisher(prepared["default"])["sets"]["f_dipole"]["fisher_per_bin"]).sum(0)
+    diag = np.diag(got) / np.diag(base) - 1
+    assert np.max(np.abs(diag)) > 1e-4
+    assert list(res["sets"]["f_dipole"]["names"]) == list(names)
+
+
+def test_fisher_rebuilds_integrals_with_the_users_shell_width(prepared):
+    """With a cosmological parameter free the integrals are rebuilt inside the model: at the
+    fiducial point that rebuild is the forecast's own signal, shells included."""
+    prep = prepared["shell"]
+    names = parameter_names(prep.survey.n_bins, "f", bias=True, cosmology=("h",))
+    setup = FisherSetup(names=names, probe="dipole")
+    theta = jnp.asarray(
+        fiducial_values(names, prep.cosmo, prep.numbers, np.asarray(prep.survey.z_mid))
+    )
+    x, cov = model(
+        theta, setup, prep.cosmo, prep.numbers, prep.z_edges, prep.integ, None, prep.tables, None
+    )
+    fc = run_prepared(prep)
+    np.testing.assert_allclose(np.asarray(x), np.asarray(fc.result.xi), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(cov), np.asarray(fc.result.cov), rtol=1e-10)
+
+
+def test_fisher_refuses_cosmology_with_a_tabulated_spectrum(prepared):
+    prep = prepared["camb"]
+    names = parameter_names(prep.survey.n_bins, "f", bias=True, cosmology=("sigma8",))
+    theta = jnp.asarray(
+        fiducial_values(names, prep.cosmo, prep.numbers, np.asarray(prep.survey.z_mid))
+    )
+    with pytest.raises(FisherError, match="tabulated P"):
+        fisher_per_bin(
+            theta,
+            FisherSetup(names=names, probe="dipole"),
+            prep.cosmo,
+            prep.numbers,
+            prep.z_edges,
+            prep.integ,
+            None,
+            prep.tables,
+            None,
+        )
+
+
+def test_bad_options_name_the_field():
+    with pytest.raises(ConfigError, match="shell_width_mpc_h.*--shell-width"):
+        ForecastOptions(shell_width_mpc_h=-1.0)
+    with pytest.raises(ConfigError, match="'power' .* 'ccl'"):
+        ForecastOptions(power="ccl")
+    with pytest.raises(ConfigError, match="'noise'"):
+        ForecastOptions(noise="pixel")
