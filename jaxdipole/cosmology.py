@@ -17,6 +17,7 @@ import warnings
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
@@ -85,12 +86,12 @@ def efunc(cosmo: Cosmology, z):
     return jnp.sqrt(om * zp1**3 + orad * zp1**4 + (1.0 - om - orad))
 
 
-def conformal_hubble_h_mpc(cosmo: Cosmology, z):
+def conformal_hubble_h_mpc(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """calH(z) = a H(z) / c in h/Mpc."""
     return efunc(cosmo, z) / ((1.0 + jnp.asarray(z)) * HUBBLE_DISTANCE_MPC_H)
 
 
-def comoving_distance_mpc_h(cosmo: Cosmology, z):
+def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """r(z) = (c/H0) int_0^z dz'/E(z') in Mpc/h, by 64-node Gauss-Legendre.
 
     1/E(z) is analytic on [0, z] for the z < 3 this code is used at, so 64 nodes
@@ -103,7 +104,9 @@ def comoving_distance_mpc_h(cosmo: Cosmology, z):
     return HUBBLE_DISTANCE_MPC_H * integral
 
 
-def shell_volume_mpc3_h3(cosmo: Cosmology, z_lo, z_hi, area_deg2):
+def shell_volume_mpc3_h3(
+    cosmo: Cosmology, z_lo: ArrayLike, z_hi: ArrayLike, area_deg2: ArrayLike
+) -> jax.Array:
     """Comoving volume of a redshift shell over ``area_deg2`` in (Mpc/h)^3."""
     full_sky_deg2 = 4.0 * np.pi * (180.0 / np.pi) ** 2
     r_lo = comoving_distance_mpc_h(cosmo, z_lo)
@@ -148,7 +151,7 @@ def _integrate_growth(cosmo, lna_end, lna_start, steps):
     return y
 
 
-def growth(cosmo: Cosmology, z):
+def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Linear growth D(z) normalised to D(0) = 1, and f(z) = dlnD/dlna.
 
     Returns a pair of arrays shaped like ``z``.
@@ -164,12 +167,12 @@ def growth(cosmo: Cosmology, z):
     return d[:-1].reshape(z.shape), f[:-1].reshape(z.shape)
 
 
-def growth_factor(cosmo: Cosmology, z):
+def growth_factor(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """D(z), D(0) = 1."""
     return growth(cosmo, z)[0]
 
 
-def growth_rate(cosmo: Cosmology, z):
+def growth_rate(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """f(z) = dlnD/dlna."""
     return growth(cosmo, z)[1]
 

@@ -12,6 +12,7 @@ import interpax
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import Cosmology, growth_factor, linear_power_eh
@@ -26,7 +27,7 @@ class PowerTable:
     ln_p: jax.Array
 
 
-def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
+def make_power_table(k_h_mpc: ArrayLike, p_mpc3_h3: ArrayLike) -> PowerTable:
     """Validate and wrap a z = 0 table. k must be positive and increasing, P positive."""
     k = np.asarray(k_h_mpc, dtype=float)
     p = np.asarray(p_mpc3_h3, dtype=float)
@@ -47,8 +48,12 @@ def make_power_table(k_h_mpc, p_mpc3_h3) -> PowerTable:
 
 
 def linear_power(
-    cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None, extrapolate: bool = False
-):
+    cosmo: Cosmology,
+    k_h_mpc: ArrayLike,
+    z: ArrayLike,
+    table: PowerTable | None = None,
+    extrapolate: bool = False,
+) -> jax.Array:
     """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, else the table.
 
     The table is used as given (its amplitude is not renormalised to cosmo.sigma8).
@@ -79,7 +84,9 @@ def _edge_power_law(table: PowerTable, lnk, end):
     return ln_p[end] + slope * (lnk - k_end)
 
 
-def camb_power_table(cosmo: Cosmology, k_min_h_mpc=1e-5, k_max_h_mpc=20.0, n_k=800) -> PowerTable:
+def camb_power_table(
+    cosmo: Cosmology, k_min_h_mpc: float = 1e-5, k_max_h_mpc: float = 20.0, n_k: int = 800
+) -> PowerTable:
     """Run CAMB (optional extra ``jaxdipole[camb]``) for the linear z = 0 matter power.
 
     Massless neutrinos with N_eff from ``cosmo``, A_s chosen so sigma_8 matches.

@@ -375,7 +375,7 @@ def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
         raise ConfigError(str(exc)) from None
 
 
-def load_config(path) -> tuple[Survey, Cosmology]:
+def load_config(path: str | Path) -> tuple[Survey, Cosmology]:
     """Survey and cosmology from a TOML file (see docs/conventions.md for the keys)."""
     config = read_toml(path)
     cosmo = cosmology_from_dict(config, source=str(path))

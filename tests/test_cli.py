@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import jaxdipole as jd
 from jaxdipole.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,8 +99,9 @@ def test_bad_toml_value_no_traceback(tmp_path):
 def test_example_runs(tmp_path):
     mod = runpy.run_path(str(ROOT / "examples" / "forecast_desi_lsst.py"))
     result = mod["main"](str(tmp_path))
-    # the galaxy model (the default): S/N 12.2, 7.2, 3.6, 0.84 per bin
-    np.testing.assert_allclose(np.asarray(result.snr_bins), [12.23, 7.22, 3.56, 0.84], rtol=0.01)
+    # the example's result is the package's default forecast (the galaxy model)
+    expected = jd.forecast(jd.load_preset("desi-bgs-lsst-y1")).snr_bins
+    np.testing.assert_allclose(np.asarray(result.snr_bins), expected, rtol=1e-12)
     assert (tmp_path / "signal.png").exists()
 
 

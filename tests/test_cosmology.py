@@ -83,7 +83,7 @@ def test_camb_table(cosmo):
     ratio = np.asarray(jd.linear_power(cosmo, k, 0.0, table)) / np.asarray(
         jd.linear_power(cosmo, k, 0.0)
     )
-    # Eisenstein-Hu is a fit to Boltzmann codes: within 5% (dependencies.md: up to 4.1% at BAO).
+    # Eisenstein-Hu is a fit to Boltzmann codes: within 5% (its BAO wiggles are the least exact part).
     assert np.all(np.abs(ratio - 1) < 0.05)
 
 

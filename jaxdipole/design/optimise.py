@@ -20,7 +20,7 @@ nbar = nbar_preset n(m)/n(19.5), b = b_preset <b/b*>(m)/<b/b*>(19.5),
 sigma_kappa = sigma_kappa,preset sigma_int(m)/sigma_int(19.5).
 
 The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
-so S/N grows without bound as l_p shrinks (physics notes section 2). Freeing l_p under
+so S/N grows without bound as l_p shrinks (docs/physics.md section 2). Freeing l_p under
 ``cell`` is refused with that reason; under ``galaxy`` (N_kappa = sigma^2/nbar, the
 model the simulations support) l_p is a real design choice within its bounds.
 """

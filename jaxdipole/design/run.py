@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 
 from jaxdipole.design.optimise import (
@@ -36,10 +39,10 @@ def _design_row(prob, m_lim, l_p, z_edges=None):
 def run_optimise(
     prep: Prepared,
     config: OptimiseConfig,
-    out,
+    out: str | Path,
     n_grid: int = 25,
     figures: bool = True,
-    on_step=None,
+    on_step: Callable | None = None,
 ) -> dict:
     """Optimise, check against a vmap grid scan, write the outputs into ``out``; returns the
     summary (with the written paths under 'paths')."""

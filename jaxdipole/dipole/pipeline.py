@@ -17,6 +17,7 @@ from functools import partial
 
 import jax
 import numpy as np
+from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth_rate
@@ -45,8 +46,11 @@ class ForecastResult:
 
 @partial(jax.jit, static_argnames=("noise", "kappa_shot"))
 def forecast_from_integrals(
-    numbers: SurveyNumbers, integ: ForecastIntegrals, noise="galaxy", kappa_shot=False
-):
+    numbers: SurveyNumbers,
+    integ: ForecastIntegrals,
+    noise: str = "galaxy",
+    kappa_shot: bool = False,
+) -> ForecastResult:
     """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
     xi = xi_dipole(numbers, integ)
     terms = covariance_terms(numbers, integ, noise)
@@ -70,8 +74,8 @@ def _as_tables(tables) -> Tables:
 def forecast_from_cosmology(
     cosmo: Cosmology,
     numbers: SurveyNumbers,
-    z_edges,
-    d_mpc_h,
+    z_edges: ArrayLike,
+    d_mpc_h: ArrayLike,
     tables: Tables | KGrid,
     noise: str = "galaxy",
     kappa_shot: bool = False,

@@ -29,10 +29,12 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, efunc, growth_rate
 from jaxdipole.dipole.covariance import covariance_terms
+from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.prepare import Tables, integrals, kernels
 from jaxdipole.dipole.signal import doppler_prefactor, xi_dipole
 from jaxdipole.errors import FisherError
@@ -51,7 +53,7 @@ PROBES = ("dipole", "clustering", "both")
 
 
 def parameter_names(
-    n_bins: int, growth: str = "f", bias: bool = True, cosmology=()
+    n_bins: int, growth: str = "f", bias: bool = True, cosmology: tuple[str, ...] = ()
 ) -> tuple[str, ...]:
     """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then ``cosmology``."""
     if growth not in ("f", "gamma"):
@@ -205,8 +207,16 @@ def model(
 
 @partial(jax.jit, static_argnames=("setup",))
 def fisher_per_bin(
-    theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci, tables=None, jl=None
-):
+    theta: ArrayLike,
+    setup: FisherSetup,
+    cosmo: Cosmology,
+    numbers: SurveyNumbers,
+    z_edges: ArrayLike,
+    integ: ForecastIntegrals,
+    ci: ClusteringIntegrals | None,
+    tables: Tables | None = None,
+    jl: jax.Array | None = None,
+) -> jax.Array:
     """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
     fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, tables, jl)  # noqa: E731
     x, cov = fun(theta)
@@ -247,7 +257,9 @@ class FisherErrors:
     correlation: np.ndarray
 
 
-def invert_fisher(fisher, names, degeneracy_tol: float = 1e-10) -> FisherErrors:
+def invert_fisher(
+    fisher: ArrayLike, names: tuple[str, ...], degeneracy_tol: float = 1e-10
+) -> FisherErrors:
     """Errors from F, or a :class:`FisherError` naming the unconstrained combination.
 
     F is scaled to unit diagonal first; an eigenvalue below ``degeneracy_tol`` times the

@@ -21,7 +21,7 @@ with A = (1 - 1/(calH r)) f calH (signal.py) and w the separation-shell width (l
 Xi_3). The cross-covariance does NOT vanish: it pairs one Delta-Delta and one Delta-kappa
 power, P_DD P_Dk, and both the odd weight of the dipole and P_Dk ~ i mu are odd in mu, so
 their product is even. It is small when kappa noise dominates (its size relative to the
-blocks is the Delta-kappa correlation coefficient per mode); fisher.py keeps it.
+blocks is the Delta-kappa correlation coefficient per mode); fisher/matrix.py keeps it.
 The mu averages are polynomials in b and f, done exactly by Gauss-Legendre in mu.
 """
 

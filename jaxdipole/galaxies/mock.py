@@ -1,5 +1,5 @@
 """The built-in BGS-like mock catalogue: galaxies drawn from the galaxy model of
-``selection.py`` (luminosity function, colour-magnitude model, colour-dependent
+``galaxies/selection.py`` (luminosity function, colour-magnitude model, colour-dependent
 K-corrections, red/blue size relations), every parameter in ``data/bgs_mock.toml``.
 
 Draws (exact, by thinning a Poisson process): galaxies are first drawn from the LF down

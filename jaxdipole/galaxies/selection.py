@@ -1,7 +1,7 @@
 """The BGS-like galaxy model in JAX: counts, bias and intrinsic size scatter as
 differentiable functions of the spectroscopic magnitude limit.
 
-One model, two users: ``mock.py`` draws the built-in catalogue from it (NumPy sampling),
+One model, two users: ``galaxies/mock.py`` draws the built-in catalogue from it (NumPy sampling),
 and ``optimise.py`` follows nbar(z), b(z) and sigma_kappa(z) through it as the magnitude
 limit changes. Every number is in ``data/bgs_mock.toml`` with its source:
 - the 0.1r-band luminosity function (Loveday et al. 2012 form, evolution P, Q);
@@ -17,7 +17,7 @@ Magnitudes: absolute M are 0.1r, M - 5 log10 h; apparent r = M + DM(z) + K_r(z, 
 The selection r < m_lim is a logistic step of width ``STEP_MAG`` so that counts are smooth
 in m_lim. The bias this adds is second order in the width, (pi^2/6) STEP_MAG^2 N''/N:
 3e-4 of the counts where they grow like 10^(0.6 m), 4e-3 in the steep last bin at a bright
-limit (tests/test_selection.py checks it against a hard-step quadrature).
+limit (tests/galaxies/test_selection.py checks it against a hard-step quadrature).
 """
 
 from __future__ import annotations
@@ -228,7 +228,7 @@ def bin_statistics(
     sigma_kappa,intrinsic follows the paper's cells: at each (M, z) the red/blue mixture
     of two log-normals has mean sum_i f_i R_i e^(s_i^2/2) and second moment
     sum_i f_i R_i^2 e^(2 s_i^2); its (std/mean)^2 is averaged with the counts as weights
-    and square-rooted (sizes.py does the same over a catalogue's (m_r, z) cells).
+    and square-rooted (sizes/scatter.py does the same over a catalogue's (m_r, z) cells).
     Returns a :class:`BinStatistics`.
     """
     z_edges = jnp.asarray(z_edges, dtype=jnp.float64)

@@ -1,7 +1,7 @@
 """`jaxdipole sizes`: the size-noise stage end to end, resumable and parallel.
 
 1. Read the catalogue, drop bad rows (counted), apply the BGS Bright cut and the redshift
-   range; sigma_kappa,intrinsic per bin from all selected galaxies (sizes.py).
+   range; sigma_kappa,intrinsic per bin from all selected galaxies (sizes/scatter.py).
 2. Draw n galaxies at random (seeded) from the selection; galaxy i of the draw gets the
    noise seed seed_i = SeedSequence([seed, catalogue row]).generate_state(1)[0], so its
    stamp and its measurement depend on nothing else.

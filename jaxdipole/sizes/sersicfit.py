@@ -12,7 +12,7 @@ GalSim's ``kValue``), P the PSF's transform (GalSim's ``drawKImage`` of the same
 the stamps are drawn with), p the pixel scale and the sum over the grid's DFT frequencies.
 Power beyond the Nyquist frequency, which sampling would alias, is left out: the model
 matches GalSim's renders, which include it, to ~6e-6 of the peak pixel
-(tests/test_sersicfit.py).
+(tests/sizes/test_sersicfit.py).
 
 Parameters (log flux, log R, x_0, y_0) are fitted by Levenberg-Marquardt on
 chi^2 = sum((d - m)/rms)^2 with the Jacobian from ``jax.jacfwd``, started from the
@@ -41,7 +41,7 @@ FIT_SIDES_PX = (41, 51, 61, 81, 101, 121, 151, 201)
 MAX_ITER = 40
 DECREMENT_TOL = 1e-6  # in chi^2
 # wrap margins in R (n <= 2, n > 2): noiseless R within 2e-4 at n = 1.5 (R = 16 arcsec)
-# and 1e-4 at n = 4 (R = 0.5, 1.5 arcsec), tests/test_sersicfit.py; grids beyond MAX_PAD_PX cost
+# and 1e-4 at n = 4 (R = 0.5, 1.5 arcsec), tests/sizes/test_sersicfit.py; grids beyond MAX_PAD_PX cost
 # too much for the few n = 4 galaxies above ~8 arcsec that would want them
 WRAP_MARGIN_R = (10.0, 50.0)
 MAX_PAD_PX = 2048

@@ -22,6 +22,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.errors import ConfigError
@@ -71,7 +72,9 @@ def bin_membership(r_mpc_h, d_mpc_h, width_mpc_h):
     return np.where(inside.any(axis=-1), np.argmax(inside, axis=-1), len(d))
 
 
-def make_separation_bins(box: Box, d_mpc_h, width_mpc_h: float | None = None) -> SeparationBins:
+def make_separation_bins(
+    box: Box, d_mpc_h: ArrayLike, width_mpc_h: float | None = None
+) -> SeparationBins:
     """Tabulate the bins; ``width_mpc_h`` defaults to l_p (the paper's Kronecker delta)."""
     width = float(box.l_p_mpc_h if width_mpc_h is None else width_mpc_h)
     d = np.asarray(d_mpc_h, dtype=float)
@@ -134,7 +137,9 @@ def lag_sums(delta, kappa):
     return jnp.fft.irfftn(jnp.conj(jnp.fft.rfftn(delta)) * jnp.fft.rfftn(kappa), s=delta.shape)
 
 
-def dipole_estimator(delta, kappa, bins: SeparationBins, normalisation: str = "counted"):
+def dipole_estimator(
+    delta: ArrayLike, kappa: ArrayLike, bins: SeparationBins, normalisation: str = "counted"
+) -> jax.Array:
     """The paper's dipole estimator xi_hat(d) [n_d] for gridded Delta and kappa [n, n, n].
 
     Jittable and vmappable over leading realisation axes with ``jax.vmap``.
@@ -173,7 +178,9 @@ def dipole_pair_sum(delta, kappa, box: Box, d_mpc_h, width_mpc_h=None, normalisa
     )
 
 
-def grid_catalogue(positions_mpc_h, kappa_hat, box: Box, gridding: str = "sum"):
+def grid_catalogue(
+    positions_mpc_h: ArrayLike, kappa_hat: ArrayLike, box: Box, gridding: str = "sum"
+):
     """Grid a catalogue onto the box: (Delta, kappa) [n, n, n] by nearest-grid-point.
 
     positions_mpc_h [n_gal, 3] in [0, n_side l_p) (last axis along the line of sight),

@@ -1,4 +1,4 @@
-"""Figures of the simulation check, from the summary that validation_report writes."""
+"""Figures of the simulation check, from the summary that validation/run.py writes."""
 
 from __future__ import annotations
 
