@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
 import numpy as np
 
+from jaxdipole._io import write_atomic, write_text_atomic
 from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.fisher.matrix import PROBES
 
@@ -37,7 +39,7 @@ def write_fisher_outputs(outdir, res) -> list[Path]:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "fisher.json", out / "fisher.npz"]
-    paths[0].write_text(json.dumps(res, indent=1))
+    write_text_atomic(paths[0], json.dumps(res, indent=1))
     arrays = {}
     for key, s in res["sets"].items():
         arrays[f"{key}_fisher"] = np.asarray(s["fisher"])
@@ -45,11 +47,13 @@ def write_fisher_outputs(outdir, res) -> list[Path]:
         arrays[f"{key}_names"] = np.asarray(s["names"])
         arrays[f"{key}_fiducial"] = np.asarray(s["fiducial"])
         pn = out / f"fisher_{key}.paramnames"
-        pn.write_text("".join(f"{n}\t{_latex(n)}\n" for n in s["names"]))
+        write_text_atomic(pn, "".join(f"{n}\t{_latex(n)}\n" for n in s["names"]))
         mat = out / f"fisher_{key}.txt"
-        np.savetxt(mat, np.asarray(s["fisher"]), header=" ".join(s["names"]))
+        buf = io.StringIO()
+        np.savetxt(buf, np.asarray(s["fisher"]), header=" ".join(s["names"]))
+        write_text_atomic(mat, buf.getvalue())
         paths += [pn, mat]
-    np.savez(paths[1], **arrays)
+    write_atomic(paths[1], arrays)
     return paths
 
 

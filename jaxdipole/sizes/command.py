@@ -5,7 +5,8 @@ from __future__ import annotations
 from jaxdipole._cli_common import progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
-from jaxdipole.sizes.run import SizesConfig, format_sizes_table, run_sizes
+from jaxdipole.sizes.report import format_sizes_table
+from jaxdipole.sizes.run import SizesConfig, run_sizes
 
 
 def add_parser(sub) -> None:

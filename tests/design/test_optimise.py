@@ -216,3 +216,16 @@ def test_free_edges_refuses_a_survey_without_a_redshift_law(small):
         ConfigError, match="free_edges: needs a survey whose nbar comes from the DESI FDR"
     ):
         make_problem(prep.with_survey(other), OptimiseConfig(free_edges=True))
+
+
+def test_limit_for_counts_compiles_once_for_every_problem(small):
+    """The Newton solve for the area bound takes the galaxy model, cosmology and edges as
+    traced arguments: a second problem with another bound reuses the compiled step."""
+    from jaxdipole.design import optimise as opt
+
+    prep = small[0]
+    first = make_problem(prep, OptimiseConfig(area_max_deg2=12000.0))
+    size = opt._log_counts_and_slope._cache_size()
+    second = make_problem(prep, OptimiseConfig(area_max_deg2=15000.0))
+    assert opt._log_counts_and_slope._cache_size() == size
+    assert second.m_lo < first.m_lo  # a larger area at fixed spectra needs a brighter limit
