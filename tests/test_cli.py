@@ -167,6 +167,7 @@ def test_validate_bad_input(tmp_path, capsys, extra, needle):
     assert needle in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_validate_refuses_to_mix_configs(tmp_path, capsys):
     base = [
         "validate",

@@ -21,9 +21,15 @@ from jaxdipole.fisher.matrix import (
 
 
 def run_fisher(
-    prep: Prepared, b_prior_frac: float = 0.1, cross: bool = True, cov_term: bool = False
+    prep: Prepared,
+    b_prior_frac: float = 0.1,
+    cross: bool = True,
+    cov_term: bool = False,
+    growths: tuple[str, ...] = ("f", "gamma"),
+    probes: tuple[str, ...] = PROBES,
 ) -> dict:
-    """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets.
+    """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets
+    (``growths``) of each of ``probes`` (default: dipole, clustering, both).
 
     The noise model, Xi_4, P(k) and separation shells are ``prep.options``. The b prior
     (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
@@ -39,7 +45,9 @@ def run_fisher(
         prep.tables,
     )
     noise, kappa_shot = prep.options.noise, prep.options.kappa_shot
-    ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
+    ci, jl = None, None
+    if any(p != "dipole" for p in probes):
+        ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
     z_edges, z_mid = jnp.asarray(survey.z_edges), np.asarray(survey.z_mid)
     n = survey.n_bins
     out = {
@@ -51,10 +59,16 @@ def run_fisher(
         "cov_term": cov_term,
         "sets": {},
     }
-    for growth in ("f", "gamma"):
+    bad = [p for p in probes if p not in PROBES] + [g for g in growths if g not in ("f", "gamma")]
+    if bad or not probes or not growths:
+        raise ConfigError(
+            f"run_fisher: probes {list(probes)}, growths {list(growths)}: probes among "
+            f"{', '.join(PROBES)}, growths among f, gamma, at least one of each"
+        )
+    for growth in growths:
         names = parameter_names(n, growth)
         theta = fiducial_values(names, cosmo, numbers, z_mid)
-        for probe in PROBES:
+        for probe in probes:
             setup = FisherSetup(
                 names=names,
                 probe=probe,

@@ -62,7 +62,8 @@ def test_jacfwd_covariance_matches_fd(preset_forecast, field, noise):
 def test_grad_through_cosmology_matches_fd(preset, cosmo, preset_forecast):
     _, numbers, _ = preset_forecast
     kg = make_kgrid()
-    z, d = jnp.asarray(preset.z_edges), jnp.asarray(preset.separations_mpc_h)
+    # every third separation: the same k-integrals and chain rule at a third of the cost
+    z, d = jnp.asarray(preset.z_edges), jnp.asarray(preset.separations_mpc_h)[::3]
 
     def fun(p):
         c = jd.Cosmology(Omega_c=p[0], Omega_b=cosmo.Omega_b, h=p[1], sigma8=p[2], n_s=p[3])

@@ -41,7 +41,7 @@ def _hard_step_counts(p, m_lim):
     return np.array([dndz[(z > lo) & (z < hi)].sum() * dz for lo, hi in zip(EDGES[:-1], EDGES[1:])])
 
 
-@pytest.mark.parametrize("m_lim", [pytest.param(19.0, marks=pytest.mark.slow), 20.0])
+@pytest.mark.parametrize("m_lim", [pytest.param(m, marks=pytest.mark.slow) for m in (19.0, 20.0)])
 def test_counts_against_an_independent_hard_step_quadrature(model, m_lim):
     """The logistic step of width eps = 0.01 mag shifts the counts by (pi^2/6) eps^2 N''/N,
     N''/N ~ (d ln N / dm)^2: 3e-4 where counts grow like 10^(0.6 m), 4e-3 in the steep

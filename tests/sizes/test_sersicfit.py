@@ -76,6 +76,7 @@ def test_model_derivatives_match_finite_differences(imaging):
         )
 
 
+@pytest.mark.slow
 def test_noise_scatter_is_the_cramer_rao_bound(imaging):
     """40 noise realisations of one galaxy: the rms of the fitted ln R equals the
     Cramer-Rao bound sqrt[(J^T J)^-1]_RR of the pixel likelihood within 30% (the sample
@@ -142,6 +143,7 @@ def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(im
         fit_tables(side, imaging, pad_px=201)
 
 
+@pytest.mark.slow
 def test_de_vaucouleurs_option_gets_its_wide_grid():
     """--sersic-n 4: the n = 4 wings wrap from far out; with fit_pad_px's 50 R margin the
     noiseless fit recovers R within 1e-4 (on a twice-the-side grid it is 0.1-0.2% small)."""

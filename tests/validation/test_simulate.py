@@ -126,10 +126,10 @@ def _many(box, lp, bins, pr, treatment, n, seed):
 @pytest.mark.parametrize(
     "treatment,nbar,model",
     [
-        ("cell", 2e-2, "cell"),
-        ("sum", 2e-2, "galaxy"),
-        ("sum", 1e-3, "galaxy"),
-        ("mean", 1e-3, "galaxy_mean"),
+        pytest.param("cell", 2e-2, "cell", marks=pytest.mark.slow),
+        pytest.param("sum", 2e-2, "galaxy", marks=pytest.mark.slow),
+        ("sum", 1e-3, "galaxy"),  # the sparse case, where the noise models differ most
+        pytest.param("mean", 1e-3, "galaxy_mean", marks=pytest.mark.slow),
     ],
 )
 def test_small_boxes_against_lattice_theory(cosmo, small, treatment, nbar, model):

@@ -1,0 +1,37 @@
+"""Run folders (jaxdipole/_io.py): one configuration per folder, atomic files, no item twice."""
+
+import json
+
+import numpy as np
+import pytest
+
+from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole.errors import RunStateError
+
+
+def test_manifest_refuses_another_configuration_and_names_the_keys(tmp_path):
+    path = tmp_path / "run" / "config.json"
+    write_manifest(path, {"seed": 0, "n": 10, "chunk": 5})
+    write_manifest(
+        path, {"seed": 0, "n": 20, "chunk": 7}, ignore=("n", "chunk")
+    )  # ignored keys may change
+    assert json.loads(path.read_text()) == {"seed": 0, "n": 20, "chunk": 7}
+    with pytest.raises(RunStateError, match=r"different settings \(seed: 0 on disk, 1 now\)"):
+        write_manifest(
+            path, {"seed": 1, "n": 20, "chunk": 7}, ignore=("n", "chunk"), what="test run"
+        )
+    with pytest.raises(RunStateError, match="extra: None on disk, 3 now"):
+        write_manifest(path, {"seed": 0, "n": 20, "chunk": 7, "extra": 3})
+    path.write_text("{not json")
+    with pytest.raises(RunStateError, match="unreadable run manifest"):
+        write_manifest(path, {"seed": 0})
+
+
+def test_atomic_writes_leave_no_partial_file_and_duplicates_are_refused(tmp_path):
+    write_atomic(tmp_path / "a_0.npz", {"index": np.arange(3)})
+    write_text_atomic(tmp_path / "t.txt", "hello")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_0.npz", "t.txt"]
+    assert indices_on_disk(tmp_path, "a_*.npz", "index", "items") == {0, 1, 2}
+    write_atomic(tmp_path / "a_1.npz", {"index": np.arange(2, 5)})
+    with pytest.raises(RunStateError, match=r"items \[2\] also in another chunk file"):
+        indices_on_disk(tmp_path, "a_*.npz", "index", "items")
