@@ -11,7 +11,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 matplotlib.use("Agg")
 # XLA compilations are shared by the test workers (pytest -n 2) through an on-disk cache
 # in the checkout (git-ignored); a later run on the same checkout starts warm.
-jax.config.update("jax_compilation_cache_dir", str(Path(__file__).resolve().parents[1] / ".jax_cache"))
+jax.config.update(
+    "jax_compilation_cache_dir", str(Path(__file__).resolve().parents[1] / ".jax_cache")
+)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
 
 import jaxdipole as jd  # noqa: E402
