@@ -173,7 +173,7 @@ def test_cli_sizes_and_forecast_with_its_sigma_kappa(catalogue, tmp_path, capsys
         )
         == 2
     )
-    assert "different settings (n_galaxies" in capsys.readouterr().err
+    assert "n_galaxies: 8 on disk, 9 now" in capsys.readouterr().err
 
 
 def test_dask_cluster_gives_the_same_results(catalogue, tmp_path):
