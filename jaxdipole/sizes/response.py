@@ -1,0 +1,296 @@
+"""The kappa estimator's response to magnification, eta = d<kappa_hat>/d kappa
+(docs/physics.md section 5).
+
+A convergence kappa scales a galaxy's size by (1 + kappa) and its flux by (1 + 2 kappa).
+The paper's estimator compares a galaxy's size with the mean size of the (unlensed)
+galaxies in its cell of *observed* magnitude and redshift,
+
+    kappa_hat = R / Rbar(m_r cell, z cell) - 1,
+
+and assumes eta = 1. A magnified galaxy also moves to a brighter cell, where galaxies are
+larger, and the flux limit lets fainter galaxies in; for R ~ L^alpha the response is
+1 - 2 alpha. The noise the forecast needs is sigma_kappa / |eta| per galaxy.
+
+Two independent measurements of eta per redshift bin:
+
+- :func:`injection_response` (a catalogue drawn past the flux limit): apply kappa = +-k to
+  every galaxy (sizes x (1 + kappa), every band's magnitude - 2.5 log10(1 + 2 kappa)),
+  reselect with the BGS Bright cuts, compute kappa_hat with the calibration of the unlensed
+  sample, and take eta = (<kappa_hat>(+k) - <kappa_hat>(-k)) / (2 k); its error is the
+  scatter of the same over bootstrap resamplings of the catalogue (calibration included).
+- :func:`model_response` (the JAX galaxy model of ``galaxies/selection.py``): the same
+  estimator's mean as a function of kappa, integrated over the model's (z, M, population,
+  colour), differentiated at kappa = 0 by autodiff. The cell means become a Gaussian kernel
+  average in observed magnitude whose variance is that of the cell (mag_cell^2 / 12); at
+  fixed z the redshift cell plays no role (lensing does not move z).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue, bgs_bright
+from jaxdipole.galaxies.selection import GalaxyModel
+
+
+@dataclasses.dataclass(frozen=True)
+class Response:
+    """eta per redshift bin [n_bins], its 1-sigma error (NaN for the model), how many
+    galaxies it was measured on (injection: selected galaxies; model: counts per deg^2),
+    and how: method 'injection' or 'model', estimator 'paper'."""
+
+    z_edges: tuple[float, ...]
+    eta: np.ndarray
+    eta_error: np.ndarray
+    n_galaxies: np.ndarray
+    method: str
+    estimator: str = "paper"
+    kappa: float = float("nan")
+    n_dropped: int = 0  # lensed galaxies landing in a cell with no calibration (left out)
+
+
+def magnify(cat: Catalogue, kappa: float) -> Catalogue:
+    """The catalogue seen through a uniform convergence: R x (1 + kappa), every band's flux x
+    (1 + 2 kappa) (weak-lensing magnification to first order), z unchanged."""
+    if not -0.5 < kappa < 0.5:
+        raise ConfigError(f"kappa = {kappa!r}: must be in (-0.5, 0.5) (weak lensing)")
+    dm = -2.5 * math.log10(1.0 + 2.0 * kappa)
+    return Catalogue(
+        z=cat.z,
+        mag_g=cat.mag_g + dm,
+        mag_r=cat.mag_r + dm,
+        mag_z=cat.mag_z + dm,
+        r_half_arcsec=cat.r_half_arcsec * (1.0 + kappa),
+        source=f"{cat.source} magnified by kappa = {kappa:g}",
+    )
+
+
+def cell_edges(cat: Catalogue, z_edges, mag_cell: float = 0.1, z_cell: float = 0.01):
+    """The paper's cells: mag_cell-wide in m_r over the catalogue's range (with one cell of
+    margin each side), z_cell-wide in z aligned with the bin edges."""
+    if not (mag_cell > 0 and z_cell > 0):
+        raise ConfigError(f"cells mag_cell = {mag_cell!r}, z_cell = {z_cell!r}: must be > 0")
+    lo = (math.floor(float(np.min(cat.mag_r)) / mag_cell) - 1) * mag_cell
+    hi = float(np.max(cat.mag_r)) + 2 * mag_cell
+    mag_edges = np.arange(lo, hi, mag_cell)
+    z_edges = np.asarray(z_edges, dtype=float)
+    z_fine = np.round(np.arange(z_edges[0], z_edges[-1] + 1e-9, z_cell), 10)
+    return mag_edges, z_fine
+
+
+def _cell_index(cat: Catalogue, mag_edges, z_fine):
+    im = np.digitize(cat.mag_r, mag_edges) - 1
+    iz = np.digitize(cat.z, z_fine) - 1
+    ok = (im >= 0) & (im < len(mag_edges) - 1) & (iz >= 0) & (iz < len(z_fine) - 1)
+    flat = np.where(ok, im * (len(z_fine) - 1) + np.where(ok, iz, 0), -1)
+    return flat, (len(mag_edges) - 1) * (len(z_fine) - 1)
+
+
+def paper_calibration(cat: Catalogue, mag_edges, z_fine) -> np.ndarray:
+    """Mean half-light radius per (m_r, z) cell of an unlensed selected sample (NaN where empty)."""
+    flat, size = _cell_index(cat, mag_edges, z_fine)
+    use = flat >= 0
+    n = np.bincount(flat[use], minlength=size)
+    s = np.bincount(flat[use], weights=cat.r_half_arcsec[use], minlength=size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, s / n, np.nan)
+
+
+def paper_kappa_hat(cat: Catalogue, calibration: np.ndarray, mag_edges, z_fine) -> np.ndarray:
+    """kappa_hat = R / Rbar(cell) - 1 per galaxy; NaN where the cell has no calibration."""
+    flat, _ = _cell_index(cat, mag_edges, z_fine)
+    rbar = np.where(flat >= 0, calibration[np.maximum(flat, 0)], np.nan)
+    return cat.r_half_arcsec / rbar - 1.0
+
+
+def _selected(cat: Catalogue, z_edges, r_max):
+    z = np.asarray(z_edges)
+    return bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
+
+
+def _bin_means(values, z, z_edges):
+    ib = np.digitize(z, z_edges) - 1
+    nb = len(z_edges) - 1
+    ok = np.isfinite(values) & (ib >= 0) & (ib < nb)
+    n = np.bincount(ib[ok], minlength=nb)
+    s = np.bincount(ib[ok], weights=values[ok], minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return s / n, n, int(np.sum(~np.isfinite(values)))
+
+
+def _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine):
+    base = cat.take(_selected(cat, z_edges, r_max))
+    calib = paper_calibration(base, mag_edges, z_fine)
+    means, dropped = [], 0
+    for k in (kappa, -kappa):
+        lensed = magnify(cat, k)
+        lensed = lensed.take(_selected(lensed, z_edges, r_max))
+        m, _, d = _bin_means(paper_kappa_hat(lensed, calib, mag_edges, z_fine), lensed.z, z_edges)
+        means.append(m)
+        dropped += d
+    _, n, _ = _bin_means(np.zeros(len(base)), base.z, z_edges)
+    return (means[0] - means[1]) / (2 * kappa), n, dropped
+
+
+def injection_response(
+    cat: Catalogue,
+    z_edges,
+    kappa: float = 0.02,
+    r_max: float = BGS_BRIGHT["r_max"],
+    mag_cell: float = 0.1,
+    z_cell: float = 0.01,
+    n_boot: int = 100,
+    seed: int = 0,
+) -> Response:
+    """eta of the paper estimator per bin by injecting kappa = +-``kappa`` into ``cat``
+    (module docstring). ``cat`` must reach past the flux limit, by more than the
+    magnification's shift 2.5 log10(1 + 2 kappa), or galaxies that would enter are missing."""
+    z_edges = np.asarray(z_edges, dtype=float)
+    shift = 2.5 * math.log10(1 + 2 * abs(kappa))
+    if not float(np.max(cat.mag_r)) > r_max + shift:
+        raise ConfigError(
+            f"injection: the catalogue stops at r = {float(np.max(cat.mag_r)):.3f}; it must reach "
+            f"past r_max + {shift:.3f} = {r_max + shift:.3f} so that magnified galaxies can enter"
+        )
+    if not (isinstance(n_boot, int) and n_boot >= 2):
+        raise ConfigError(f"injection n_boot = {n_boot!r}: must be an integer >= 2")
+    base = cat.take(_selected(cat, z_edges, r_max))
+    mag_edges, z_fine = cell_edges(base, z_edges, mag_cell, z_cell)
+    eta, n, dropped = _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine)
+    rng = np.random.default_rng(seed)
+    boot = np.array(
+        [
+            _eta_paper(
+                cat.take(rng.integers(0, len(cat), len(cat))),
+                z_edges,
+                kappa,
+                r_max,
+                mag_edges,
+                z_fine,
+            )[0]
+            for _ in range(n_boot)
+        ]
+    )
+    return Response(
+        z_edges=tuple(float(z) for z in z_edges),
+        eta=eta,
+        eta_error=np.std(boot, axis=0, ddof=1),
+        n_galaxies=n,
+        method="injection",
+        kappa=float(kappa),
+        n_dropped=dropped,
+    )
+
+
+# ------------------------------------------------------------------ the galaxy model, in JAX
+
+
+def _points(p: GalaxyModel, cosmo: Cosmology, z, m_abs, wm, n_u: int):
+    """Unlensed observed r, mean size and weight of every (M, population, colour node) at z."""
+    u, wu = sel._hermite(n_u)
+    dm = sel.distance_modulus(cosmo, z)
+    phi = sel.schechter(p.luminosity_function, m_abs, z)
+    fb = sel.fraction_blue(p.colours, m_abs, z)
+    r_obs, r_mean, weight = [], [], []
+    for pop, frac, size in (
+        (sel.red_sequence, 1.0 - fb, p.sizes["bulge"]),
+        (sel.blue_cloud, fb, p.sizes["disk"]),
+    ):
+        mean, rms = pop(p.colours, m_abs[:, None], z)
+        colour = mean + rms * u[None, :]
+        r_obs.append(m_abs[:, None] + dm + sel.k_correction(p.k_correction["r"], z, colour))
+        med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs[:, None], colour), z)
+        s = size["scatter_dex"] * sel.LN10
+        r_mean.append(med * jnp.exp(0.5 * s**2) + 0.0 * colour)  # E[R] of the log-normal
+        weight.append((phi * frac * wm)[:, None] * wu[None, :])
+    return (
+        jnp.concatenate([a.ravel() for a in r_obs]),
+        jnp.concatenate([a.ravel() for a in r_mean]),
+        jnp.concatenate([a.ravel() for a in weight]),
+    )
+
+
+@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u", "n_obs"))
+def model_estimator_mean(
+    kappa,
+    p: GalaxyModel,
+    cosmo: Cosmology,
+    z_edges,
+    m_lim,
+    mag_cell: float = 0.1,
+    n_per_bin: int = 6,
+    n_m: int = 600,
+    n_u: int = 12,
+    n_obs: int = 700,
+):
+    """<kappa_hat> of the paper estimator per bin [n_bins] at convergence ``kappa``, and the
+    selected counts per deg^2 [n_bins] (both from the galaxy model; module docstring)."""
+    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
+    zn, wz = sel._gl(z_edges, n_per_bin)
+    m_abs = sel.magnitude_grid(p, n_m)
+    dmag = m_abs[1] - m_abs[0]
+    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)
+    width = mag_cell / math.sqrt(12.0)
+    grid = jnp.linspace(m_lim - 12.0, m_lim + 0.5, n_obs)
+    shift = -2.5 * jnp.log10(1.0 + 2.0 * kappa)
+
+    def at_z(z):
+        r0, rmean, w = _points(p, cosmo, z, m_abs, wm, n_u)
+        s0 = jax.nn.sigmoid((m_lim - r0) / sel.STEP_MAG)
+        ker = jnp.exp(-0.5 * ((grid[:, None] - r0[None, :]) / width) ** 2)
+        den = ker @ (w * s0)
+        rbar = jnp.where(
+            den > 1e-300, (ker @ (w * s0 * rmean)) / jnp.where(den > 1e-300, den, 1.0), 1.0
+        )
+        rk = r0 + shift
+        sk = jax.nn.sigmoid((m_lim - rk) / sel.STEP_MAG)
+        khat = (1.0 + kappa) * rmean / jnp.interp(rk, grid, rbar) - 1.0
+        return jnp.sum(w * sk * khat), jnp.sum(w * sk)
+
+    num, den = jax.lax.map(at_z, zn.reshape(-1))
+    dv = sel.dv_dz_deg2(cosmo, zn.reshape(-1))
+    wzf = (wz.reshape(-1) * dv).reshape(zn.shape)
+    num, den = jnp.sum(wzf * num.reshape(zn.shape), 1), jnp.sum(wzf * den.reshape(zn.shape), 1)
+    return num / den, den
+
+
+def model_response(
+    p: GalaxyModel,
+    cosmo: Cosmology,
+    z_edges,
+    m_lim: float = BGS_BRIGHT["r_max"],
+    mag_cell: float = 0.1,
+    **quadrature,
+) -> Response:
+    """eta of the paper estimator per bin from the galaxy model: d<kappa_hat>/d kappa at
+    kappa = 0 by jax.jacfwd of :func:`model_estimator_mean`."""
+    z_edges = np.asarray(z_edges, dtype=float)
+    n_m = quadrature.get("n_m", 600)
+    n_obs = quadrature.get("n_obs", 700)
+    s = p.sample
+    spacing = max((float(s["m_faint"]) - float(s["m_bright"])) / (n_m - 1), 12.5 / (n_obs - 1))
+    if not mag_cell / math.sqrt(12.0) >= 1.5 * spacing:
+        raise ConfigError(
+            f"model_response mag_cell = {mag_cell!r}: its kernel (width mag_cell/sqrt(12)) must span "
+            f">= 1.5 grid spacings ({spacing:.4f} mag); raise n_m and n_obs"
+        )
+    eta = jax.jacfwd(
+        lambda k: model_estimator_mean(k, p, cosmo, z_edges, m_lim, mag_cell, **quadrature)[0]
+    )(0.0)
+    _, counts = model_estimator_mean(0.0, p, cosmo, z_edges, m_lim, mag_cell, **quadrature)
+    return Response(
+        z_edges=tuple(float(z) for z in z_edges),
+        eta=np.asarray(eta),
+        eta_error=np.full(len(z_edges) - 1, np.nan),
+        n_galaxies=np.asarray(counts),
+        method="model",
+    )

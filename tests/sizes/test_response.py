@@ -1,0 +1,95 @@
+"""The paper estimator's response to magnification (jaxdipole/sizes/response.py): exact
+limits of the galaxy-model derivative and of the injection, and the two against each other."""
+
+import copy
+
+import numpy as np
+import pytest
+
+import jaxdipole as jd
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.galaxies.catalogue import Catalogue
+from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+from jaxdipole.sizes.response import injection_response, magnify, model_response
+
+Z = (0.1, 0.2, 0.3, 0.4, 0.5)
+
+
+def _model(alpha, no_k_correction=False):
+    """The mock's galaxy model with one size relation for both populations, R ~ L^alpha
+    (alpha = beta in the Zhang & Yang form), optionally without K-corrections (so that the
+    rest-frame luminosity the sizes follow is the observed one, up to distance)."""
+    p = copy.deepcopy(load_mock_params())
+    size = {**p["sizes"]["disk"], "alpha": alpha, "beta": alpha}
+    p["sizes"] = {"disk": dict(size), "bulge": dict(size)}
+    if no_k_correction:
+        for band in ("g", "r"):
+            table = np.asarray(p["k_correction"][band], dtype=float)
+            table[:, :5] = 0.0
+            p["k_correction"][band] = table.tolist()
+    return sel.model_arrays(p)
+
+
+def test_model_limits():
+    """Sizes independent of luminosity and no flux limit: kappa_hat = kappa, eta = 1 to
+    rounding. R ~ L^alpha in observed luminosity with the BGS flux limit: eta = 1 - 2 alpha,
+    0 for alpha = 1/2 (surface brightness conserved); the 2e-3 is the quadrature's
+    convergence (n_m, n_u, n_obs doubled move eta by <= 2.3e-3 on the mock's model)."""
+    cosmo = jd.PLANCK18_PAPER
+    flat = model_response(_model(0.0), cosmo, Z, m_lim=25.0)
+    np.testing.assert_allclose(flat.eta, 1.0, atol=1e-10)
+    for alpha in (0.5, 0.3):
+        r = model_response(_model(alpha, no_k_correction=True), cosmo, Z)
+        np.testing.assert_allclose(r.eta, 1 - 2 * alpha, atol=2e-3)
+    with pytest.raises(ConfigError, match="mag_cell = 0.02"):
+        model_response(_model(0.5), cosmo, Z, mag_cell=0.02)
+
+
+def _synthetic(n=40_000, seed=3, r_of_mag=lambda m: np.ones_like(m)):
+    rng = np.random.default_rng(seed)
+    m = rng.uniform(15.0, 20.0, n)
+    return Catalogue(
+        z=rng.uniform(0.1, 0.5, n),
+        mag_g=m + 0.7,
+        mag_r=m,
+        mag_z=m - 0.4,
+        r_half_arcsec=r_of_mag(m),
+        source="synthetic",
+    )
+
+
+def test_injection_limits_and_magnify():
+    cat = _synthetic()
+    lensed = magnify(cat, 0.05)
+    np.testing.assert_allclose(lensed.mag_r - cat.mag_r, -2.5 * np.log10(1.1), rtol=1e-12)
+    np.testing.assert_allclose(lensed.mag_g - lensed.mag_r, cat.mag_g - cat.mag_r, rtol=1e-12)
+    np.testing.assert_allclose(lensed.r_half_arcsec, 1.05 * cat.r_half_arcsec, rtol=1e-12)
+    # constant sizes: every kappa_hat is exactly kappa, whatever enters at the flux limit
+    r = injection_response(cat, Z, kappa=0.02, n_boot=3)
+    np.testing.assert_allclose(r.eta, 1.0, rtol=1e-10)
+    assert np.all(r.n_galaxies > 5000) and r.method == "injection"
+    with pytest.raises(ConfigError, match="must reach past r_max"):
+        injection_response(cat.take(cat.mag_r < 19.5), Z)
+    with pytest.raises(ConfigError, match="kappa = 0.7"):
+        magnify(cat, 0.7)
+
+
+@pytest.mark.slow
+def test_injection_on_the_mock_agrees_with_the_model_derivative():
+    """The mock drawn to r < 19.8 (past the limit) and injected with kappa = +-0.02, against
+    the autodiff response of the model it was drawn from: within 3 sigma of the injection's
+    bootstrap error plus the model quadrature's 3e-3."""
+    params = copy.deepcopy(load_mock_params())
+    params["sample"]["r_max"] = 19.8
+    cat = bgs_mock(seed=1, params=params)
+    inj = injection_response(cat, Z, kappa=0.02, n_boot=40, seed=2)
+    model = model_response(sel.model_arrays(load_mock_params()), jd.PLANCK18_PAPER, Z)
+    assert np.all(np.abs(inj.eta - model.eta) < 3 * inj.eta_error + 3e-3), (
+        inj.eta,
+        inj.eta_error,
+        model.eta,
+    )
+    # the paper's eta = 1 is far from both: the size-luminosity relation of the mock's
+    # galaxies (R ~ L^0.3 disks, steeper bulges at the bright end) cancels most of the signal
+    assert np.all(model.eta < 0.5)
