@@ -1,49 +1,106 @@
-"""The paper estimator's response to magnification on the built-in mock, and what it does
-to the forecast.
+"""Two kappa estimators on the built-in mock: their response to magnification, their
+scatter, and what each does to the forecast.
 
     python examples/kappa_response.py [--n-boot 40]
 
-1. eta per redshift bin from the galaxy model (autodiff of the estimator's mean in kappa)
-   and by injection into the mock drawn past the flux limit (r < 19.8, kappa = +-0.02).
-2. The preset forecast (galaxy noise model) with the paper's eta = 1 and with the
-   effective sigma_kappa / |eta| of the model's response: for a linear response the
-   measured signal is eta xi_dip, so S/N is exactly that of sigma_kappa / |eta|.
+- ``paper``: size over the mean size of its (m_r, z) cell. eta from the galaxy model
+  (autodiff of the estimator's mean in kappa) and by injection into the mock drawn past the
+  flux limit (r < 19.8, kappa = +-0.02); its scatter is the size stage's sigma_kappa.
+- ``optimal``: the score of the galaxy model's likelihood of (ln R, m_r, colour | z),
+  divided by the mean information <F>; sigma_kappa,eff = 1/sqrt(<F>). Injection checks its
+  response (1 by construction) and its scatter (Var(s) against <F>).
+The forecast (galaxy noise model, the preset) with sigma_kappa / |eta| for each: for a
+linear response the measured signal is eta xi_dip, so that S/N is exact.
 """
 
 import argparse
 import copy
 
+import numpy as np
+
 import jaxdipole as jd
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
-from jaxdipole.sizes.response import injection_response, model_response
+from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
+from jaxdipole.sizes.response import _selected, injection_response, magnify, model_response
+from jaxdipole.sizes.scatter import intrinsic_scatter
+
+
+def optimal_by_injection(p, cosmo, cat, z_edges, kappa, n_boot, seed):
+    """Response and Var(s) of the score on ``cat`` (unlensed selection), with bootstrap errors."""
+    s, keep = {}, {}
+    for k in (0.0, kappa, -kappa):
+        lensed = magnify(cat, k)
+        keep[k] = _selected(lensed, z_edges, 19.5)
+        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed), 0.0)
+    ib = np.digitize(cat.z, z_edges) - 1
+    n_bins = len(z_edges) - 1
+
+    def stats(idx):
+        resp, var = [], []
+        for i in range(n_bins):
+            m = {k: keep[k][idx] & (ib[idx] == i) for k in s}
+            resp.append(
+                (s[kappa][idx][m[kappa]].mean() - s[-kappa][idx][m[-kappa]].mean()) / (2 * kappa)
+            )
+            var.append(s[0.0][idx][m[0.0]].var())
+        return np.array(resp), np.array(var)
+
+    rng = np.random.default_rng(seed)
+    boot = [stats(rng.integers(0, len(cat), len(cat))) for _ in range(n_boot)]
+    resp, var = stats(np.arange(len(cat)))
+    return (
+        resp,
+        np.std([b[0] for b in boot], axis=0, ddof=1),
+        var,
+        np.std([b[1] for b in boot], axis=0, ddof=1),
+    )
 
 
 def main(n_boot=40, seed=1):
     survey = jd.load_preset("desi-bgs-lsst-y1")
+    cosmo, z = jd.PLANCK18_PAPER, np.asarray(survey.z_edges)
     params = load_mock_params()
-    model = model_response(sel.model_arrays(params), jd.PLANCK18_PAPER, survey.z_edges)
+    p = sel.model_arrays(params)
     deep = copy.deepcopy(params)
     deep["sample"]["r_max"] = 19.8
-    inj = injection_response(
-        bgs_mock(seed=seed, params=deep), survey.z_edges, kappa=0.02, n_boot=n_boot, seed=seed + 1
-    )
-    base = jd.forecast(survey)
-    eff = survey.replace(
-        sigma_kappa=tuple(s / abs(e) for s, e in zip(survey.sigma_kappa, model.eta))
-    )
-    with_eta = jd.forecast(eff)
-    print("z bin      eta(model)  eta(injection)     N_inj   S/N eta=1  S/N with eta")
+    cat = bgs_mock(seed=seed, params=deep)
+    base = cat.take(_selected(cat, z, 19.5))
+
+    model = model_response(p, cosmo, z)
+    inj = injection_response(cat, z, kappa=0.02, n_boot=n_boot, seed=seed + 1)
+    sigma_paper = intrinsic_scatter(base, z).sigma_ratio
+    f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
+    resp, resp_err, var, var_err = optimal_by_injection(p, cosmo, cat, z, 0.02, n_boot, seed + 2)
+
+    def snr(sigma):
+        return jd.forecast(survey.replace(sigma_kappa=tuple(float(x) for x in sigma)))
+
+    runs = {
+        "preset sigma_kappa, eta = 1 (the paper's assumption)": snr(survey.sigma_kappa),
+        "paper estimator, its scatter / |eta(model)|": snr(sigma_paper / np.abs(model.eta)),
+        "optimal estimator, 1/sqrt(<F>)": snr(1 / np.sqrt(f)),
+    }
+    print("paper estimator")
+    print("z bin      eta(model)  eta(injection)     N_inj  sigma_kappa  sigma/|eta|")
     for i in range(survey.n_bins):
         print(
-            f"{survey.z_edges[i]:.1f}-{survey.z_edges[i + 1]:.1f}   {model.eta[i]:10.3f}  "
-            f"{inj.eta[i]:7.3f} +- {inj.eta_error[i]:.3f}  {inj.n_galaxies[i]:8d}  "
-            f"{base.snr_bins[i]:9.2f}  {with_eta.snr_bins[i]:12.2f}"
+            f"{z[i]:.1f}-{z[i + 1]:.1f}   {model.eta[i]:10.3f}  {inj.eta[i]:7.3f} +- {inj.eta_error[i]:.3f}"
+            f"  {inj.n_galaxies[i]:8d}  {sigma_paper[i]:11.3f}  {sigma_paper[i] / abs(model.eta[i]):11.3f}"
         )
-    print(
-        f"combined S/N: {base.snr_all:.2f} with eta = 1, {with_eta.snr_all:.2f} with the model's eta"
-    )
-    return model, inj, base, with_eta
+    print("optimal estimator")
+    print("z bin      <F>(model)  Var(s) (mock)      response (injection)  sigma_eff")
+    for i in range(survey.n_bins):
+        print(
+            f"{z[i]:.1f}-{z[i + 1]:.1f}   {f[i]:10.3f}  {var[i]:6.3f} +- {var_err[i]:.3f}   "
+            f"{resp[i] / f[i]:7.3f} +- {resp_err[i] / f[i]:.3f}       {1 / np.sqrt(f[i]):8.3f}"
+        )
+    print("forecast S/N per bin and combined")
+    for name, fc in runs.items():
+        print(
+            f"  {name:55s} " + " ".join(f"{x:6.2f}" for x in fc.snr_bins) + f"   {fc.snr_all:6.2f}"
+        )
+    return model, inj, f, resp / f, runs
 
 
 if __name__ == "__main__":

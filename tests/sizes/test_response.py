@@ -93,3 +93,59 @@ def test_injection_on_the_mock_agrees_with_the_model_derivative():
     # the paper's eta = 1 is far from both: the size-luminosity relation of the mock's
     # galaxies (R ~ L^0.3 disks, steeper bulges at the bright end) cancels most of the signal
     assert np.all(model.eta < 0.5)
+
+
+def test_optimal_information_is_converged_and_its_score_has_zero_mean():
+    """<F> per bin, and the mean score, which must vanish (the score's normalisation term
+    cancels the flux limit's): doubling the colour quadrature moves <F> by < 0.3%."""
+    from jaxdipole.sizes.optimal import information_per_bin
+
+    p = sel.model_arrays(load_mock_params())
+    f, mean_s, counts = information_per_bin(p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5)
+    f2, _, _ = information_per_bin(p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5, n_u=20)
+    np.testing.assert_allclose(f, f2, rtol=3e-3)
+    assert np.all(np.abs(np.asarray(mean_s)) < 5e-3 * np.sqrt(np.asarray(f)))
+    # sigma_eff = 1/sqrt(F) near the intrinsic log-normal widths (0.35-0.46 in ln R),
+    # widened by the red/blue mixture at fixed magnitude and colour
+    assert np.all((1 / np.sqrt(f) > 0.4) & (1 / np.sqrt(f) < 0.6))
+
+
+@pytest.mark.slow
+def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_injection():
+    """kappa_hat = s / <F> on the mock (drawn from the same model, past the flux limit):
+    response (<s>(+k) - <s>(-k)) / (2 k <F>) within 3 bootstrap sigma of 1, and Var(s) on
+    the unlensed sample within 3% of <F> (sampling error 1-2.4% per bin, plus the mock's
+    tabulated draws)."""
+    from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
+    from jaxdipole.sizes.response import _selected
+
+    params = copy.deepcopy(load_mock_params())
+    params["sample"]["r_max"] = 19.8
+    cat = bgs_mock(seed=1, params=params)
+    p = sel.model_arrays(load_mock_params())
+    cosmo, z = jd.PLANCK18_PAPER, np.asarray(Z)
+    f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
+    kappa = 0.02
+    s, keep = {}, {}
+    for k in (0.0, kappa, -kappa):
+        lensed = magnify(cat, k)
+        keep[k] = _selected(lensed, z, 19.5)
+        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed), 0.0)
+    ib = np.digitize(cat.z, z) - 1
+
+    def response(idx):
+        out = []
+        for i in range(4):
+            m = {k: keep[k][idx] & (ib[idx] == i) for k in (kappa, -kappa)}
+            out.append(
+                (s[kappa][idx][m[kappa]].mean() - s[-kappa][idx][m[-kappa]].mean())
+                / (2 * kappa * f[i])
+            )
+        return np.array(out)
+
+    eta = response(np.arange(len(cat)))
+    rng = np.random.default_rng(0)
+    err = np.std([response(rng.integers(0, len(cat), len(cat))) for _ in range(30)], axis=0, ddof=1)
+    assert np.all(np.abs(eta - 1) < 3 * err), (eta, err)
+    var = np.array([s[0.0][keep[0.0] & (ib == i)].var() for i in range(4)])
+    np.testing.assert_allclose(var, f, rtol=0.03)

@@ -1,0 +1,191 @@
+"""The likelihood ('optimal') kappa estimator after Alsing et al. (2015, arXiv:1410.7839):
+the per-galaxy Fisher information on kappa of the joint distribution of size, magnitude
+and colour given z, from the JAX galaxy model by autodiff (docs/physics.md section 5).
+
+A galaxy's observables x = (ln R, m_r, c) at its redshift z (c the rest-frame 0.1(g - r),
+which lensing does not change) are drawn, for a convergence kappa, from
+
+    p(x | z, kappa) = p0(ln R - ln(1 + kappa), m_r + delta(kappa), c | z) S(m_r) / N(kappa; z),
+    delta(kappa) = 2.5 log10(1 + 2 kappa),
+
+with p0 the unlensed galaxy model (red/blue mixture of luminosity function, colour
+Gaussians and log-normal sizes; ``galaxies/selection.py``), S the flux limit and N the
+normalisation of the selected sample. The score at kappa = 0,
+
+    s = d ln p / d kappa = -d ln p0 / d ln R + (5 / ln 10) d ln p0 / d m_r - d ln N / d kappa,
+
+has mean zero and variance F(z), the information per galaxy. Per redshift bin,
+sigma_kappa,eff = 1 / sqrt(<F>), and kappa_hat = s / <F> has unit response and that scatter
+(checked by injection in the tests). It knows the population model exactly: a measurement
+would fit that model to the data, so this is the best a DESI x LSST analysis could do with
+these observables, not what a simpler estimator delivers.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
+from jaxdipole.galaxies.selection import GalaxyModel
+
+_POPS = ((sel.red_sequence, "bulge", False), (sel.blue_cloud, "disk", True))
+_ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
+DELTA_PRIME = 5.0 / math.log(10.0)  # d delta / d kappa at kappa = 0
+
+
+def _ln_r_kpc(cosmo: Cosmology, z, r_arcsec):
+    d_a_kpc = comoving_distance_mpc_h(cosmo, z) / (1 + z) / cosmo.h * 1e3
+    return jnp.log(r_arcsec) + jnp.log(d_a_kpc) - math.log(_ARCSEC_PER_RAD)
+
+
+def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc):
+    """ln p0(ln R, m_r, c | z) up to a function of z: the unlensed red/blue mixture."""
+    m_abs = m_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, colour)
+    phi = sel.schechter(p.luminosity_function, m_abs, z)
+    fb = sel.fraction_blue(p.colours, m_abs, z)
+    terms = []
+    for pop, name, blue in _POPS:
+        size = p.sizes[name]
+        mean, rms = pop(p.colours, m_abs, z)
+        s = size["scatter_dex"] * sel.LN10
+        med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs, colour), z)
+        frac = fb if blue else 1.0 - fb
+        terms.append(
+            jnp.log(jnp.maximum(phi * frac, 1e-300))
+            - 0.5 * ((colour - mean) / rms) ** 2
+            - jnp.log(rms)
+            - 0.5 * ((ln_r_kpc - jnp.log(med)) / s) ** 2
+            - jnp.log(s)
+        )
+    return jax.nn.logsumexp(jnp.stack(terms), axis=0)
+
+
+def _score_shape(p, cosmo, z, m_r, colour, ln_r_kpc):
+    """-d ln p0/d ln R + delta' d ln p0/d m_r (the score without the normalisation term)."""
+    g_m, g_r = jax.grad(ln_density, argnums=(3, 5))(p, cosmo, z, m_r, colour, ln_r_kpc)
+    return -g_r + DELTA_PRIME * g_m
+
+
+def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int, n_v: int):
+    """Quadrature points of the unlensed population at z: (m_r, c, ln R_kpc, weight)."""
+    u, wu = sel._hermite(n_u)
+    v, wv = sel._hermite(n_v)
+    m_abs = sel.magnitude_grid(p, n_m)
+    dmag = m_abs[1] - m_abs[0]
+    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)
+    phi = sel.schechter(p.luminosity_function, m_abs, z)
+    fb = sel.fraction_blue(p.colours, m_abs, z)
+    dm = sel.distance_modulus(cosmo, z)
+    out = []
+    for pop, name, blue in _POPS:
+        size = p.sizes[name]
+        mean, rms = pop(p.colours, m_abs[:, None], z)
+        c = mean + rms * u[None, :]  # [n_m, n_u]
+        m_r = m_abs[:, None] + dm + sel.k_correction(p.k_correction["r"], z, c)
+        med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs[:, None], c), z)
+        s = size["scatter_dex"] * sel.LN10
+        ln_r = jnp.log(med)[..., None] + s * v  # [n_m, n_u, n_v]
+        w = (
+            (phi * (fb if blue else 1.0 - fb) * wm)[:, None, None]
+            * wu[None, :, None]
+            * wv[None, None, :]
+        )
+        shape = ln_r.shape
+        out.append(
+            (
+                jnp.broadcast_to(m_r[..., None], shape),
+                jnp.broadcast_to(c[..., None], shape),
+                ln_r,
+                w,
+            )
+        )
+    return tuple(jnp.concatenate([o[i].ravel() for o in out]) for i in range(4))
+
+
+def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v):
+    """(selected count density, sum of s^2, d ln N / d kappa) at z."""
+    m_r, c, ln_r, w = _points(p, cosmo, z, n_m, n_u, n_v)
+    sel_w = w * jax.nn.sigmoid((m_lim - m_r) / sel.STEP_MAG)
+    dsel = -w * jax.grad(lambda m: jnp.sum(jax.nn.sigmoid((m_lim - m) / sel.STEP_MAG)))(
+        m_r
+    )  # -S'(m) w
+    n = jnp.sum(sel_w)
+    dlnn = DELTA_PRIME * jnp.sum(dsel) / n  # -delta' int p0 S' / int p0 S
+    shape = jax.vmap(lambda a, b, d: _score_shape(p, cosmo, z, a, b, d))(m_r, c, ln_r)
+    score = shape - dlnn
+    return n, jnp.sum(sel_w * score**2), jnp.sum(sel_w * score), dlnn
+
+
+@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u", "n_v"))
+def information_per_bin(
+    p: GalaxyModel,
+    cosmo: Cosmology,
+    z_edges,
+    m_lim,
+    n_per_bin: int = 6,
+    n_m: int = 400,
+    n_u: int = 10,
+    n_v: int = 10,
+):
+    """Per redshift bin: the mean information on kappa per selected galaxy <F>, the mean
+    score (zero to quadrature precision, a check) and the selected counts per deg^2."""
+    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
+    zn, wz = sel._gl(z_edges, n_per_bin)
+    n, s2, s1, _ = jax.lax.map(lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v), zn.reshape(-1))
+    wzf = wz.reshape(-1) * sel.dv_dz_deg2(cosmo, zn.reshape(-1))
+
+    def per_bin(x):
+        return jnp.sum((wzf * x).reshape(zn.shape), axis=1)
+
+    counts = per_bin(n)
+    return per_bin(s2) / counts, per_bin(s1) / counts, counts
+
+
+def normalisation_slope(
+    p: GalaxyModel, cosmo: Cosmology, z, m_lim, n_m: int = 400, n_u: int = 10, n_v: int = 10
+):
+    """d ln N(kappa; z) / d kappa at the redshifts ``z`` (the score's normalisation term)."""
+    return jax.lax.map(
+        lambda zz: _at_z(p, cosmo, zz, m_lim, n_m, n_u, n_v)[3], jnp.asarray(z, dtype=float)
+    )
+
+
+def rest_colour(p: GalaxyModel, z, g_minus_r, n_grid: int = 400):
+    """Rest-frame 0.1(g - r) from observed g - r at z, inverting c + K_g(z, c) - K_r(z, c)
+    (monotonic in c over the model's colours) on a grid."""
+    c = jnp.linspace(-0.3, 1.5, n_grid)
+    z = jnp.asarray(z)[:, None]
+    obs = (
+        c
+        + sel.k_correction(p.k_correction["g"], z, c)
+        - sel.k_correction(p.k_correction["r"], z, c)
+    )
+    return jax.vmap(jnp.interp)(jnp.asarray(g_minus_r), obs, jnp.broadcast_to(c, obs.shape))
+
+
+def galaxy_scores(
+    p: GalaxyModel,
+    cosmo: Cosmology,
+    cat: Catalogue,
+    m_lim: float = BGS_BRIGHT["r_max"],
+    z_range=(0.1, 0.5),
+    n_z: int = 41,
+) -> np.ndarray:
+    """The score s of every galaxy of ``cat`` (observables z, m_r, g - r, R), with the
+    normalisation term interpolated from ``n_z`` redshifts over ``z_range``."""
+    zt = np.linspace(z_range[0], z_range[1], n_z)
+    slope = np.asarray(jax.jit(normalisation_slope)(p, cosmo, zt, m_lim))
+    z = jnp.asarray(cat.z)
+    c = rest_colour(p, z, cat.mag_g - cat.mag_r)
+    ln_r = _ln_r_kpc(cosmo, z, jnp.asarray(cat.r_half_arcsec))
+    shape = jax.jit(jax.vmap(lambda a, b, cc, d: _score_shape(p, cosmo, a, b, cc, d)))(
+        z, jnp.asarray(cat.mag_r), c, ln_r
+    )
+    return np.asarray(shape) - np.interp(cat.z, zt, slope)
