@@ -4,10 +4,14 @@ options, and turning them into one :class:`~jaxdipole.dipole.prepare.Prepared`."
 from __future__ import annotations
 
 import argparse
+import sys
 
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.prepare import ForecastOptions, Prepared, prepare
+from jaxdipole.errors import ConfigError
 from jaxdipole.survey import PRESETS
+
+NO_INFORMATION_SIGMA = 1e6  # a bin whose estimator does not respond to kappa: S/N ~ 0 there
 
 NOISE_HELP = (
     "kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
@@ -28,7 +32,13 @@ def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--sigma-kappa",
         default=None,
-        help="sigma_kappa.json from jaxdipole sizes: its sigma_kappa,total per bin",
+        help="sigma_kappa.json from jaxdipole sizes: its estimator's sigma_kappa_effective per bin "
+        "(total / abs(response))",
+    )
+    p.add_argument(
+        "--estimator",
+        default=None,
+        help="with --sigma-kappa: which kappa estimator's values (paper, optimal; default: the file's)",
     )
 
 
@@ -62,11 +72,22 @@ def load_survey(args):
         survey, cosmo = load_config(args.config)
     else:
         survey, cosmo = load_preset(args.preset or PRESETS[0], PLANCK18_PAPER), PLANCK18_PAPER
+    if getattr(args, "estimator", None) and not getattr(args, "sigma_kappa", None):
+        raise ConfigError(f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE")
     if getattr(args, "sigma_kappa", None):
         from jaxdipole.sizes.run import read_sigma_kappa
 
+        sig, what, dead = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
+        for i in dead:
+            print(
+                f"jaxdipole: note: z bin {i}: the estimator's response is below 3 times its error, so "
+                f"it carries no kappa information (sigma_kappa set to {NO_INFORMATION_SIGMA:g})",
+                file=sys.stderr,
+            )
+        sig = [NO_INFORMATION_SIGMA if i in dead else float(s) for i, s in enumerate(sig)]
         survey = survey.replace(
-            sigma_kappa=tuple(float(x) for x in read_sigma_kappa(args.sigma_kappa, survey.z_edges))
+            sigma_kappa=tuple(sig),
+            description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo
 

@@ -83,6 +83,7 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     outdir.mkdir(parents=True, exist_ok=True)
     meta = {
         "survey": survey.name,
+        "survey_description": survey.description,
         "noise_model": prep.options.noise,
         "forecast_options": prep.options.as_dict(),
         "cosmology": {

@@ -6,6 +6,7 @@ from jaxdipole._cli_common import progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
 from jaxdipole.sizes.report import format_sizes_table
+from jaxdipole.sizes.response import RESPONSE_METHODS
 from jaxdipole.sizes.run import SizesConfig, run_sizes
 
 
@@ -75,6 +76,14 @@ def add_parser(sub) -> None:
         help="z width of the intrinsic-scatter cells (default 0.01)",
     )
     sz.add_argument(
+        "--response",
+        default="auto",
+        choices=RESPONSE_METHODS,
+        help="how each kappa estimator's response to magnification is measured: auto (default: the "
+        "galaxy model for the mock, injection for a catalogue deeper than the flux limit, else none), "
+        "model, injection, none",
+    )
+    sz.add_argument(
         "--out", default="sizes_out", help="output folder; rerunning resumes (default sizes_out)"
     )
     sz.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -96,6 +105,7 @@ def run(args) -> int:
         z_cell=args.z_cell,
         galight_cutout=args.galight_cutout,
         galight_mode=args.galight_mode,
+        response=args.response,
     )
     factory, bars = progress_bars(not args.no_progress, "galaxy")
     try:

@@ -17,6 +17,7 @@ def format_sizes_table(summary: dict, out) -> str:
             f"{b['sigma_kappa_intrinsic']:8.4f} {b['sigma_kappa_intrinsic_lnR']:6.3f} {b['sigma_kappa_total']:8.4f} "
             f"{b['b_kappa_arcsec']:8.4f}"
         )
+    lines += _estimator_lines(summary)
     lines.append(
         f"dropped rows: {summary['dropped_rows']}; outside the BGS cut or z range: {summary['failed_bgs_cut_or_z']}; "
         f"cuts applied: {', '.join(summary['cuts_applied'])}"
@@ -26,3 +27,29 @@ def format_sizes_table(summary: dict, out) -> str:
         + (f" and {len(summary.get('figures', []))} figures" if summary.get("figures") else "")
     )
     return "\n".join(lines)
+
+
+def _estimator_lines(summary: dict) -> list[str]:
+    """Per estimator: response +- error and sigma_kappa_effective per bin."""
+    if "estimators" not in summary:
+        return []
+    lines = [
+        f"kappa estimators (response from: {summary['response_method']}; default "
+        f"{summary['default_estimator']!r}): response, sigma_kappa_effective = total / |response|"
+    ]
+    for name, rows in summary["estimators"].items():
+        cells = []
+        for r in rows:
+            resp = (
+                "  n/a "
+                if r["response"] is None
+                else f"{r['response']:6.3f}+-{r['response_error']:.3f}"
+            )
+            eff = (
+                "no kappa info"
+                if r["sigma_kappa_effective"] is None
+                else f"{r['sigma_kappa_effective']:.3f}"
+            )
+            cells.append(f"{resp} {eff}")
+        lines.append(f"  {name:8s} " + " | ".join(cells))
+    return lines

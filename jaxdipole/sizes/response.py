@@ -294,3 +294,116 @@ def model_response(
         n_galaxies=np.asarray(counts),
         method="model",
     )
+
+
+# ------------------------------------------------------------------ per-estimator summary
+
+RESPONSE_METHODS = ("auto", "model", "injection", "none")
+QUADRATURE_ERROR = (
+    3e-3  # the model responses' quadrature convergence (tests/sizes/test_response.py)
+)
+
+
+def estimator_summary(
+    sel_cat: Catalogue,
+    z_edges,
+    sigma_paper_total,
+    sigma_measured,
+    method: str,
+    is_mock: bool,
+    deep_catalogue=None,
+    m_lim: float = BGS_BRIGHT["r_max"],
+    kappa: float = 0.02,
+    n_boot: int = 40,
+    seed: int = 0,
+    cosmo=None,
+) -> dict:
+    """Per estimator and bin: response, its error, sigma_kappa_total and sigma_kappa_effective
+    (= total / abs(response)), with how the response was obtained; and the default estimator.
+
+    ``method``: 'model' (the galaxy model; the built-in mock only), 'injection' (needs
+    ``deep_catalogue`` reaching past the flux limit), 'none', or 'auto' (model for the mock,
+    injection for a deep enough catalogue, else none). A bin whose abs(response) is below 3
+    times its error carries no kappa information: its effective sigma is None.
+    """
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.optimal import information_per_bin
+
+    if method not in RESPONSE_METHODS:
+        raise ConfigError(
+            f"sizes response = {method!r}: must be one of {', '.join(RESPONSE_METHODS)}"
+        )
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    z_edges = np.asarray(z_edges, dtype=float)
+    shift = 2.5 * math.log10(1 + 2 * kappa)
+    deep_enough = deep_catalogue is not None and float(np.max(deep_catalogue.mag_r)) > m_lim + shift
+    if method == "auto":
+        method = "model" if is_mock else ("injection" if deep_enough else "none")
+    if method == "model" and not is_mock:
+        raise ConfigError(
+            "sizes response 'model': the galaxy model describes the built-in mock only; use "
+            "'injection' (a catalogue reaching past the flux limit) or 'none'"
+        )
+    if method == "injection" and not deep_enough:
+        raise ConfigError(
+            f"sizes response 'injection': the catalogue must reach past r = {m_lim + shift:.3f} "
+            "(the flux limit plus the magnification's shift)"
+        )
+    n_bins = len(z_edges) - 1
+    out = {
+        "method": method,
+        "kappa_injected": kappa if method == "injection" else None,
+        "estimators": {},
+    }
+    if method == "none":
+        out["estimators"]["paper"] = _rows(
+            sigma_paper_total,
+            np.full(n_bins, np.nan),
+            np.full(n_bins, np.nan),
+            "not measured (eta = 1 assumed)",
+        )
+        out["default_estimator"] = "paper"
+        return out
+    if method == "model":
+        p = sel.model_arrays(load_mock_params())
+        r = model_response(p, cosmo, z_edges, m_lim)
+        eta, err, how = r.eta, np.full(n_bins, QUADRATURE_ERROR), "galaxy model, autodiff"
+    else:
+        r = injection_response(
+            deep_catalogue, z_edges, kappa=kappa, r_max=m_lim, n_boot=n_boot, seed=seed
+        )
+        eta, err, how = r.eta, r.eta_error, f"injection of kappa = +-{kappa:g}, {n_boot} bootstraps"
+    out["estimators"]["paper"] = _rows(sigma_paper_total, eta, err, how)
+    out["default_estimator"] = "paper"
+    if is_mock:
+        p = sel.model_arrays(load_mock_params())
+        f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z_edges, m_lim))
+        total = np.sqrt(1.0 / f + np.nan_to_num(np.asarray(sigma_measured, dtype=float)) ** 2)
+        out["estimators"]["optimal"] = _rows(
+            total,
+            np.ones(n_bins),
+            np.full(n_bins, QUADRATURE_ERROR),
+            "unit by construction (score / <F>); sigma from the model's <F>",
+        )
+        out["default_estimator"] = "optimal"
+    return out
+
+
+def _rows(total, eta, err, how) -> list[dict]:
+    rows = []
+    for t, e, de in zip(np.asarray(total, float), np.asarray(eta, float), np.asarray(err, float)):
+        measured = np.isfinite(e)
+        informative = (not measured) or abs(e) > 3 * de
+        eff = (t / abs(e)) if measured and informative else (t if not measured else None)
+        rows.append(
+            {
+                "response": float(e) if measured else None,
+                "response_error": float(de) if measured else None,
+                "sigma_kappa_total": float(t),
+                "sigma_kappa_effective": None if eff is None else float(eff),
+                "informative": bool(informative),
+                "response_from": how,
+            }
+        )
+    return rows

@@ -38,6 +38,7 @@ from jaxdipole.sizes.measure import (
     measure_hsm,
     measure_jaxfit,
 )
+from jaxdipole.sizes.response import RESPONSE_METHODS, estimator_summary
 from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
@@ -62,6 +63,9 @@ class SizesConfig:
     galight_mode: str = (
         "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
     )
+    # how the estimators' response to kappa is obtained (sizes/response.py): auto, model,
+    # injection or none; post-processing only, so not part of the run's identity
+    response: str = "auto"
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
@@ -78,6 +82,10 @@ class SizesConfig:
             raise ConfigError(
                 f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}"
             )
+        if self.response not in RESPONSE_METHODS:
+            raise ConfigError(
+                f"sizes response {self.response!r}: must be one of {', '.join(RESPONSE_METHODS)}"
+            )
         for name in ("mag_cell", "z_cell"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
@@ -92,6 +100,7 @@ class SizesConfig:
         d = dataclasses.asdict(self)
         d.pop("chunk")
         d.pop("keep_stamps")
+        d.pop("response")
         if self.measurer != "galight":
             d.pop("galight_cutout")  # no effect on other measurers: older runs resume
             d.pop("galight_mode")
@@ -303,6 +312,7 @@ def run_sizes(
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["cuts_applied"] = cuts
+    summary.update(_estimators(config, sel, summary))
     write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures
@@ -311,6 +321,45 @@ def run_sizes(
             str(p) for p in write_sizes_figures(out, sel, intrinsic, res, config.z_edges)
         ]
     return summary
+
+
+def deep_catalogue(config: SizesConfig):
+    """The catalogue the response is injected into: for the mock, a second draw (seed + 1)
+    to r < 19.8, past the flux limit; for a file, every clean row (before the BGS cut)."""
+    if config.catalogue == "mock":
+        import copy
+
+        from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+
+        params = copy.deepcopy(load_mock_params())
+        params["sample"]["r_max"] = 19.8
+        return bgs_mock(seed=config.seed + 1, params=params)
+    return clean(read_catalogue(config.catalogue, config.columns))[0]
+
+
+def _estimators(config: SizesConfig, sel, summary) -> dict:
+    is_mock = config.catalogue == "mock"
+    deep = None
+    if config.response == "injection" or (config.response == "auto" and not is_mock):
+        deep = deep_catalogue(config)
+    total = [b["sigma_kappa_total"] for b in summary["bins"]]
+    measured = [b["sigma_kappa_measured"] for b in summary["bins"]]
+    est = estimator_summary(
+        sel,
+        config.z_edges,
+        total,
+        measured,
+        config.response,
+        is_mock,
+        deep_catalogue=deep,
+        seed=config.seed,
+    )
+    return {
+        "response_method": est["method"],
+        "kappa_injected": est["kappa_injected"],
+        "default_estimator": est["default_estimator"],
+        "estimators": est["estimators"],
+    }
 
 
 def summarise(config, res, intrinsic, dropped, n_cut, n_selected) -> dict:
@@ -347,25 +396,52 @@ def summarise(config, res, intrinsic, dropped, n_cut, n_selected) -> dict:
     }
 
 
-def read_sigma_kappa(path, z_edges) -> np.ndarray:
-    """sigma_kappa,total per bin from a sigma_kappa.json, checked against ``z_edges``."""
-
+def read_sigma_kappa(
+    path, z_edges, estimator: str | None = None
+) -> tuple[np.ndarray, str, list[int]]:
+    """sigma_kappa per bin from a sigma_kappa.json, checked against ``z_edges``: the
+    effective value (total / abs(response)) of ``estimator`` (default: the file's default
+    estimator), or sigma_kappa,total with eta = 1 for a file made before responses were
+    measured. Returns (sigma, what was read, bins that carry no kappa information)."""
+    where = f"option '--sigma-kappa': {path}"
     try:
         data = json.loads(Path(path).read_text())
         file_edges = [float(x) for x in data["z_edges"]]
-        sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
+        estimators = data.get("estimators")
+        if estimators is None:
+            if estimator is not None:
+                raise ConfigError(
+                    f"{where} has no per-estimator values (made before they existed); drop "
+                    f"--estimator {estimator}"
+                )
+            sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
+            what, dead = "sigma_kappa_total (eta = 1 assumed)", []
+        else:
+            name = data["default_estimator"] if estimator is None else estimator
+            if name not in estimators:
+                raise ConfigError(
+                    f"option '--estimator' = {name!r}: {path} has {', '.join(estimators)}"
+                )
+            rows = estimators[name]
+            dead = [i for i, r in enumerate(rows) if not r["informative"]]
+            sig = np.array(
+                [
+                    float("nan")
+                    if r["sigma_kappa_effective"] is None
+                    else float(r["sigma_kappa_effective"])
+                    for r in rows
+                ]
+            )
+            what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:
-        raise ConfigError(f"option '--sigma-kappa': {path}: no such file") from None
+        raise ConfigError(f"{where}: no such file") from None
     except (ValueError, KeyError, TypeError) as exc:
-        raise ConfigError(
-            f"option '--sigma-kappa': {path}: not a sigma_kappa.json from jaxdipole sizes ({exc})"
-        ) from None
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{where}: not a sigma_kappa.json from jaxdipole sizes ({exc})") from None
     if not np.allclose(file_edges, z_edges):
-        raise ConfigError(
-            f"option '--sigma-kappa': {path} has z_edges {file_edges}, the survey {list(z_edges)}"
-        )
-    if not np.all(np.isfinite(sig) & (sig > 0)):
-        raise ConfigError(
-            f"option '--sigma-kappa': {path}: sigma_kappa_total {sig.tolist()} must be finite and > 0"
-        )
-    return sig
+        raise ConfigError(f"{where} has z_edges {file_edges}, the survey {list(z_edges)}")
+    live = np.array([i not in dead for i in range(len(sig))])
+    if not np.all(np.isfinite(sig[live]) & (sig[live] > 0)):
+        raise ConfigError(f"{where}: sigma_kappa {sig.tolist()} must be finite and > 0")
+    return sig, what, dead

@@ -1,0 +1,117 @@
+"""What the size stage hands the forecast: per kappa estimator, the response, its error and
+sigma_kappa_effective = total / abs(response) (sizes/response.py), read by
+``jaxdipole forecast --sigma-kappa FILE [--estimator NAME]``."""
+
+import json
+
+import numpy as np
+import pytest
+
+from jaxdipole.cli import main
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import Catalogue
+from jaxdipole.sizes.response import estimator_summary
+from jaxdipole.sizes.run import read_sigma_kappa
+
+Z = (0.1, 0.2, 0.3, 0.4, 0.5)
+
+
+def test_mock_gets_paper_and_optimal_from_the_galaxy_model():
+    total = [0.5, 0.47, 0.47, 0.48]
+    est = estimator_summary(None, Z, total, [0.001] * 4, "auto", is_mock=True)
+    assert est["method"] == "model" and est["default_estimator"] == "optimal"
+    paper, optimal = est["estimators"]["paper"], est["estimators"]["optimal"]
+    for t, row in zip(total, paper):
+        assert row["informative"]
+        np.testing.assert_allclose(
+            row["sigma_kappa_effective"], t / abs(row["response"]), rtol=1e-12
+        )
+    assert all(r["response"] == 1.0 for r in optimal)
+    # the likelihood estimator beats the paper's in every bin on the mock
+    assert all(
+        o["sigma_kappa_effective"] < p["sigma_kappa_effective"] for o, p in zip(optimal, paper)
+    )
+
+
+def test_injection_for_a_deep_user_catalogue_and_the_none_fallback():
+    rng = np.random.default_rng(4)
+    n = 20_000
+    m = rng.uniform(15.0, 20.0, n)
+    deep = Catalogue(
+        z=rng.uniform(0.1, 0.5, n),
+        mag_g=m + 0.7,
+        mag_r=m,
+        mag_z=m - 0.4,
+        r_half_arcsec=np.full(n, 0.8),
+        source="deep",
+    )
+    est = estimator_summary(
+        None, Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=deep, n_boot=3
+    )
+    assert est["method"] == "injection" and list(est["estimators"]) == ["paper"]
+    np.testing.assert_allclose([r["response"] for r in est["estimators"]["paper"]], 1.0, rtol=1e-10)
+    shallow = deep.take(deep.mag_r < 19.5)
+    est = estimator_summary(
+        None, Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=shallow
+    )
+    assert est["method"] == "none"
+    assert [r["sigma_kappa_effective"] for r in est["estimators"]["paper"]] == [0.4] * 4
+    with pytest.raises(ConfigError, match="model.*built-in mock only"):
+        estimator_summary(None, Z, [0.4] * 4, [0.0] * 4, "model", is_mock=False)
+    with pytest.raises(ConfigError, match="injection.*must reach past"):
+        estimator_summary(
+            None, Z, [0.4] * 4, [0.0] * 4, "injection", is_mock=False, deep_catalogue=shallow
+        )
+
+
+def _file(tmp_path, estimators=True):
+    rows = lambda eta, err: [  # noqa: E731
+        {
+            "response": e,
+            "response_error": de,
+            "sigma_kappa_total": 0.5,
+            "sigma_kappa_effective": None if abs(e) <= 3 * de else 0.5 / abs(e),
+            "informative": abs(e) > 3 * de,
+            "response_from": "test",
+        }
+        for e, de in zip(eta, err)
+    ]
+    data = {"z_edges": list(Z), "bins": [{"sigma_kappa_total": 0.5} for _ in range(4)]}
+    if estimators:
+        data.update(
+            default_estimator="paper",
+            estimators={
+                "paper": rows([0.3, 0.01, -0.2, 0.5], [0.01, 0.01, 0.01, 0.01]),
+                "optimal": rows([1.0] * 4, [0.003] * 4),
+            },
+        )
+    path = tmp_path / "sigma_kappa.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_forecast_reads_the_effective_values_and_flags_bins_without_information(tmp_path, capsys):
+    path = _file(tmp_path)
+    sig, what, dead = read_sigma_kappa(path, Z)
+    assert dead == [1] and "paper" in what
+    np.testing.assert_allclose(sig[[0, 2, 3]], [0.5 / 0.3, 0.5 / 0.2, 1.0])
+    sig, _, dead = read_sigma_kappa(path, Z, "optimal")
+    assert dead == [] and np.allclose(sig, 0.5)
+    (tmp_path / "old").mkdir()
+    old = _file(tmp_path / "old", estimators=False)
+    sig, what, _ = read_sigma_kappa(old, Z)
+    assert np.allclose(sig, 0.5) and "eta = 1" in what
+    with pytest.raises(ConfigError, match="drop --estimator"):
+        read_sigma_kappa(old, Z, "paper")
+    out = tmp_path / "f"
+    assert main(["forecast", "--sigma-kappa", str(path), "--no-figures", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "z bin 1: the estimator's response is below 3 times its error" in err
+    meta = json.loads((out / "forecast.json").read_text())
+    assert meta["bins"][1]["total_snr"] < 1e-3 < meta["bins"][0]["total_snr"]
+    assert "estimator 'paper'" in meta["survey_description"]
+    assert (
+        main(["forecast", "--sigma-kappa", str(path), "--estimator", "best", "--out", str(out)])
+        == 2
+    )
+    assert "option '--estimator' = 'best'" in capsys.readouterr().err
