@@ -22,7 +22,10 @@ Two independent measurements of eta per redshift bin:
   estimator's mean as a function of kappa, integrated over the model's (z, M, population,
   colour), differentiated at kappa = 0 by autodiff. The cell means become a Gaussian kernel
   average in observed magnitude whose variance is that of the cell (mag_cell^2 / 12); at
-  fixed z the redshift cell plays no role (lensing does not move z).
+  fixed z the redshift cell plays no role (lensing does not move z). The model's absolute
+  magnitude grid ends at the data file's m_faint; a flux limit fainter than that grid reaches
+  (m_lim well past 21) acts as a cut in true luminosity, which magnification does not move,
+  and biases eta by ~1% (seen with R ~ L^alpha at m_lim = 25); the BGS limit is inside it.
 """
 
 from __future__ import annotations
