@@ -21,40 +21,9 @@ import numpy as np
 import jaxdipole as jd
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
-from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
-from jaxdipole.sizes.response import _selected, injection_response, magnify, model_response
+from jaxdipole.sizes.optimal import information_per_bin, injection_check
+from jaxdipole.sizes.response import injection_response, model_response, selected_mask
 from jaxdipole.sizes.scatter import intrinsic_scatter
-
-
-def optimal_by_injection(p, cosmo, cat, z_edges, kappa, n_boot, seed):
-    """Response and Var(s) of the score on ``cat`` (unlensed selection), with bootstrap errors."""
-    s, keep = {}, {}
-    for k in (0.0, kappa, -kappa):
-        lensed = magnify(cat, k)
-        keep[k] = _selected(lensed, z_edges, 19.5)
-        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed), 0.0)
-    ib = np.digitize(cat.z, z_edges) - 1
-    n_bins = len(z_edges) - 1
-
-    def stats(idx):
-        resp, var = [], []
-        for i in range(n_bins):
-            m = {k: keep[k][idx] & (ib[idx] == i) for k in s}
-            resp.append(
-                (s[kappa][idx][m[kappa]].mean() - s[-kappa][idx][m[-kappa]].mean()) / (2 * kappa)
-            )
-            var.append(s[0.0][idx][m[0.0]].var())
-        return np.array(resp), np.array(var)
-
-    rng = np.random.default_rng(seed)
-    boot = [stats(rng.integers(0, len(cat), len(cat))) for _ in range(n_boot)]
-    resp, var = stats(np.arange(len(cat)))
-    return (
-        resp,
-        np.std([b[0] for b in boot], axis=0, ddof=1),
-        var,
-        np.std([b[1] for b in boot], axis=0, ddof=1),
-    )
 
 
 def main(n_boot=40, seed=1):
@@ -65,13 +34,13 @@ def main(n_boot=40, seed=1):
     deep = copy.deepcopy(params)
     deep["sample"]["r_max"] = 19.8
     cat = bgs_mock(seed=seed, params=deep)
-    base = cat.take(_selected(cat, z, 19.5))
+    base = cat.take(selected_mask(cat, z, 19.5))
 
     model = model_response(p, cosmo, z)
     inj = injection_response(cat, z, kappa=0.02, n_boot=n_boot, seed=seed + 1)
     sigma_paper = intrinsic_scatter(base, z).sigma_ratio
     f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
-    resp, resp_err, var, var_err = optimal_by_injection(p, cosmo, cat, z, 0.02, n_boot, seed + 2)
+    resp, resp_err, var, var_err = injection_check(p, cosmo, cat, z, 0.02, n_boot, seed + 2)
 
     def snr(sigma):
         return jd.forecast(survey.replace(sigma_kappa=tuple(float(x) for x in sigma)))

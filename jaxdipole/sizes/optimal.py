@@ -189,3 +189,48 @@ def galaxy_scores(
         z, jnp.asarray(cat.mag_r), c, ln_r
     )
     return np.asarray(shape) - np.interp(cat.z, zt, slope)
+
+
+def injection_check(
+    p: GalaxyModel,
+    cosmo: Cosmology,
+    cat: Catalogue,
+    z_edges,
+    kappa: float = 0.02,
+    n_boot: int = 30,
+    seed: int = 0,
+    m_lim: float = BGS_BRIGHT["r_max"],
+):
+    """The score estimator on a catalogue drawn past the flux limit: per bin its response
+    (<s>(+kappa) - <s>(-kappa)) / (2 kappa) (to be divided by <F>) and Var(s) of the unlensed
+    selection, each with its error from ``n_boot`` bootstrap resamplings of ``cat``.
+    Returns (response, response_error, variance, variance_error), each [n_bins]."""
+    from jaxdipole.sizes.response import magnify, selected_mask
+
+    z_edges = np.asarray(z_edges, dtype=float)
+    s, keep = {}, {}
+    for k in (0.0, kappa, -kappa):
+        lensed = magnify(cat, k)
+        keep[k] = selected_mask(lensed, z_edges, m_lim)
+        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed, m_lim), 0.0)
+    ib = np.digitize(cat.z, z_edges) - 1
+
+    def stats(idx):
+        resp, var = [], []
+        for i in range(len(z_edges) - 1):
+            m = {k: keep[k][idx] & (ib[idx] == i) for k in s}
+            resp.append(
+                (s[kappa][idx][m[kappa]].mean() - s[-kappa][idx][m[-kappa]].mean()) / (2 * kappa)
+            )
+            var.append(s[0.0][idx][m[0.0]].var())
+        return np.array(resp), np.array(var)
+
+    rng = np.random.default_rng(seed)
+    boot = [stats(rng.integers(0, len(cat), len(cat))) for _ in range(n_boot)]
+    resp, var = stats(np.arange(len(cat)))
+    return (
+        resp,
+        np.std([b[0] for b in boot], axis=0, ddof=1),
+        var,
+        np.std([b[1] for b in boot], axis=0, ddof=1),
+    )

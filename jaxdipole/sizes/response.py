@@ -115,7 +115,8 @@ def paper_kappa_hat(cat: Catalogue, calibration: np.ndarray, mag_edges, z_fine) 
     return cat.r_half_arcsec / rbar - 1.0
 
 
-def _selected(cat: Catalogue, z_edges, r_max):
+def selected_mask(cat: Catalogue, z_edges, r_max) -> np.ndarray:
+    """The BGS Bright selection within the redshift range of ``z_edges``."""
     z = np.asarray(z_edges)
     return bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
 
@@ -131,12 +132,12 @@ def _bin_means(values, z, z_edges):
 
 
 def _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine):
-    base = cat.take(_selected(cat, z_edges, r_max))
+    base = cat.take(selected_mask(cat, z_edges, r_max))
     calib = paper_calibration(base, mag_edges, z_fine)
     means, dropped = [], 0
     for k in (kappa, -kappa):
         lensed = magnify(cat, k)
-        lensed = lensed.take(_selected(lensed, z_edges, r_max))
+        lensed = lensed.take(selected_mask(lensed, z_edges, r_max))
         m, _, d = _bin_means(paper_kappa_hat(lensed, calib, mag_edges, z_fine), lensed.z, z_edges)
         means.append(m)
         dropped += d
@@ -166,7 +167,7 @@ def injection_response(
         )
     if not (isinstance(n_boot, int) and n_boot >= 2):
         raise ConfigError(f"injection n_boot = {n_boot!r}: must be an integer >= 2")
-    base = cat.take(_selected(cat, z_edges, r_max))
+    base = cat.take(selected_mask(cat, z_edges, r_max))
     mag_edges, z_fine = cell_edges(base, z_edges, mag_cell, z_cell)
     eta, n, dropped = _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine)
     rng = np.random.default_rng(seed)

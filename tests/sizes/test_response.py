@@ -116,8 +116,7 @@ def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_inje
     response (<s>(+k) - <s>(-k)) / (2 k <F>) within 3 bootstrap sigma of 1, and Var(s) on
     the unlensed sample within 3% of <F> (sampling error 1-2.4% per bin, plus the mock's
     tabulated draws)."""
-    from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
-    from jaxdipole.sizes.response import _selected
+    from jaxdipole.sizes.optimal import information_per_bin, injection_check
 
     params = copy.deepcopy(load_mock_params())
     params["sample"]["r_max"] = 19.8
@@ -125,27 +124,6 @@ def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_inje
     p = sel.model_arrays(load_mock_params())
     cosmo, z = jd.PLANCK18_PAPER, np.asarray(Z)
     f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
-    kappa = 0.02
-    s, keep = {}, {}
-    for k in (0.0, kappa, -kappa):
-        lensed = magnify(cat, k)
-        keep[k] = _selected(lensed, z, 19.5)
-        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed), 0.0)
-    ib = np.digitize(cat.z, z) - 1
-
-    def response(idx):
-        out = []
-        for i in range(4):
-            m = {k: keep[k][idx] & (ib[idx] == i) for k in (kappa, -kappa)}
-            out.append(
-                (s[kappa][idx][m[kappa]].mean() - s[-kappa][idx][m[-kappa]].mean())
-                / (2 * kappa * f[i])
-            )
-        return np.array(out)
-
-    eta = response(np.arange(len(cat)))
-    rng = np.random.default_rng(0)
-    err = np.std([response(rng.integers(0, len(cat), len(cat))) for _ in range(30)], axis=0, ddof=1)
-    assert np.all(np.abs(eta - 1) < 3 * err), (eta, err)
-    var = np.array([s[0.0][keep[0.0] & (ib == i)].var() for i in range(4)])
+    resp, resp_err, var, _ = injection_check(p, cosmo, cat, z, kappa=0.02, n_boot=30)
+    assert np.all(np.abs(resp / f - 1) < 3 * resp_err / f), (resp / f, resp_err / f)
     np.testing.assert_allclose(var, f, rtol=0.03)
