@@ -127,3 +127,27 @@ def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_inje
     resp, resp_err, var, _ = injection_check(p, cosmo, cat, z, kappa=0.02, n_boot=30)
     assert np.all(np.abs(resp / f - 1) < 3 * resp_err / f), (resp / f, resp_err / f)
     np.testing.assert_allclose(var, f, rtol=0.03)
+
+
+def test_optimal_sigma_gradient_in_the_magnitude_limit_matches_finite_differences():
+    """d sigma_kappa,eff / d m_lim by autodiff against central differences (what an optimiser
+    over the magnitude limit would use); a coarse quadrature, the same for both. The step is
+    small against the flux limit's 0.01-mag logistic width: the central difference's error
+    is ~ (h / 0.01)^2 = 4e-6."""
+    import jax
+
+    from jaxdipole.sizes.optimal import information_per_bin
+
+    p = sel.model_arrays(load_mock_params())
+    q = dict(n_per_bin=3, n_m=200, n_u=6, n_v=6)
+
+    def sigma(m):
+        return 1.0 / jax.numpy.sqrt(
+            information_per_bin(p, jd.PLANCK18_PAPER, np.asarray(Z), m, **q)[0]
+        )
+
+    g = np.asarray(jax.jacfwd(sigma)(19.3))
+    h = 2e-5
+    fd = (np.asarray(sigma(19.3 + h)) - np.asarray(sigma(19.3 - h))) / (2 * h)
+    np.testing.assert_allclose(g, fd, rtol=2e-5, atol=1e-8)
+    assert np.all(np.isfinite(g)) and np.any(np.abs(g) > 1e-4)
