@@ -63,6 +63,15 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def check_out_dir(path) -> None:
+    """Refuse an output folder that exists as something else, before any work is done."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"option '--out' = {str(path)!r}: exists and is not a folder")
+
+
 def load_survey(args):
     """(survey, cosmology) from --preset / --config, with --sigma-kappa applied."""
     from jaxdipole.cosmology import PLANCK18_PAPER
@@ -94,6 +103,7 @@ def load_survey(args):
 
 def prepared_from_args(args) -> Prepared:
     """The one preparation step for a command's survey and forecast options."""
+    check_out_dir(args.out)
     survey, cosmo = load_survey(args)
     options = ForecastOptions(
         noise=args.noise,

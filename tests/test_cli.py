@@ -227,3 +227,32 @@ def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
     assert cli.main(["validate", "--quick"]) == 130
     err = capsys.readouterr().err
     assert "interrupted" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["fisher", "--b-prior", "1e-300", "--no-figures"], "option '--b-prior' = 1e-300"),
+        (
+            ["validate", "--quick", "--seed", "99999999999999999999"],
+            "validation seed = 99999999999999999999",
+        ),
+        (["sizes", "--seed", "-1", "--no-progress"], "sizes seed = -1"),
+        (
+            ["optimise", "--area-max", "1e9", "--no-figures"],
+            "optimise area_max_deg2 = 1000000000.0",
+        ),
+    ],
+)
+def test_out_of_range_options_are_refused_with_their_name(args, needle, tmp_path, capsys):
+    assert main(args + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", ["forecast", "fisher", "optimise", "validate", "sizes"])
+def test_an_output_path_that_is_a_file_is_refused_before_any_work(command, tmp_path, capsys):
+    target = tmp_path / "taken"
+    target.write_text("not a folder")
+    assert main([command, "--out", str(target)]) == 2
+    assert "option '--out'" in capsys.readouterr().err and target.read_text() == "not a folder"

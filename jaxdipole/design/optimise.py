@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from jaxdipole.constants import GAMMA_FIDUCIAL
+from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL, PRIOR_FRAC_MIN
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.pipeline import forecast_from_integrals
@@ -86,8 +86,15 @@ class OptimiseConfig:
             raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
         if not self.min_width > 0:
             raise ConfigError(f"optimise min_width = {self.min_width!r}: must be > 0")
-        if not self.b_prior_frac > 0:
-            raise ConfigError(f"optimise b_prior_frac = {self.b_prior_frac!r}: must be > 0")
+        if not (math.isfinite(self.b_prior_frac) and self.b_prior_frac >= PRIOR_FRAC_MIN):
+            raise ConfigError(
+                f"optimise b_prior_frac = {self.b_prior_frac!r}: must be finite and >= {PRIOR_FRAC_MIN:g}"
+            )
+        if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
+            raise ConfigError(
+                f"optimise area_max_deg2 = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
+                "(the full sky)"
+            )
         lo, hi = self.lp_bounds_mpc_h
         if not 0 < lo < hi:
             raise ConfigError(

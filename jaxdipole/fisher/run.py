@@ -6,6 +6,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole.constants import PRIOR_FRAC_MIN
 from jaxdipole.dipole.prepare import Prepared
 from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import (
@@ -35,8 +36,10 @@ def run_fisher(
     (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
     b without it; clustering and the combination are quoted without it.
     """
-    if not (np.isfinite(b_prior_frac) and b_prior_frac > 0):
-        raise ConfigError(f"option '--b-prior' = {b_prior_frac!r}: must be a fraction > 0")
+    if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac):
+        raise ConfigError(
+            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction >= {PRIOR_FRAC_MIN:g}"
+        )
     survey, cosmo, numbers, integ, tables = (
         prep.survey,
         prep.cosmo,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import progress_bars
+from jaxdipole._cli_common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
 from jaxdipole.sizes.report import format_sizes_table
@@ -90,6 +90,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    check_out_dir(args.out)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
     config = SizesConfig(

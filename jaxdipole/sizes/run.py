@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import bgs_bright, clean, cuts_applied, read_catalogue
 from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
@@ -81,6 +82,16 @@ class SizesConfig:
         if self.galight_mode not in GALIGHT_MODES:
             raise ConfigError(
                 f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}"
+            )
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or not (
+                0 <= self.seed < SEED_MAX  # the response's second mock draw uses seed + 1
+            )
+        ):
+            raise ConfigError(
+                f"sizes seed = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
             )
         if self.response not in RESPONSE_METHODS:
             raise ConfigError(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import progress_bars
+from jaxdipole._cli_common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import PRESETS
 from jaxdipole.validation.report import format_validation_table, write_validation_outputs
@@ -63,6 +63,7 @@ def _parse_bins(text):
 
 
 def run(args) -> int:
+    check_out_dir(args.out)
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
     given = {
         "bins": None if args.bins is None else _parse_bins(args.bins),

@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
 from jaxdipole.errors import ConfigError, RunStateError
@@ -82,6 +83,12 @@ class ValidationConfig:
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")
         if len(set(self.bins)) != len(self.bins):
             bad("bins", "repeats a bin")
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or not (0 <= self.seed <= SEED_MAX)
+        ):
+            bad("seed", f"must be an integer in [0, {SEED_MAX}]")
         for field in ("n_realisations", "chunk"):
             if not (
                 isinstance(getattr(self, field), (int, np.integer)) and getattr(self, field) >= 1
