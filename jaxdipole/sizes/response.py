@@ -214,7 +214,7 @@ def _points(p: GalaxyModel, cosmo: Cosmology, z, m_abs, wm, n_u: int):
         r_obs.append(m_abs[:, None] + dm + sel.k_correction(p.k_correction["r"], z, colour))
         med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs[:, None], colour), z)
         s = size["scatter_dex"] * sel.LN10
-        r_mean.append(med * jnp.exp(0.5 * s**2) + 0.0 * colour)  # E[R] of the log-normal
+        r_mean.append(med * jnp.exp(0.5 * s**2))  # E[R] of the log-normal, [n_m, n_u]
         weight.append((phi * frac * wm)[:, None] * wu[None, :])
     return (
         jnp.concatenate([a.ravel() for a in r_obs]),
@@ -309,7 +309,6 @@ QUADRATURE_ERROR = (
 
 
 def estimator_summary(
-    sel_cat: Catalogue,
     z_edges,
     sigma_paper_total,
     sigma_measured,

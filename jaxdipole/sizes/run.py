@@ -323,7 +323,7 @@ def run_sizes(
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["cuts_applied"] = cuts
-    summary.update(_estimators(config, sel, summary))
+    summary.update(_estimators(config, summary))
     write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures
@@ -348,7 +348,7 @@ def deep_catalogue(config: SizesConfig):
     return clean(read_catalogue(config.catalogue, config.columns))[0]
 
 
-def _estimators(config: SizesConfig, sel, summary) -> dict:
+def _estimators(config: SizesConfig, summary) -> dict:
     is_mock = config.catalogue == "mock"
     deep = None
     if config.response == "injection" or (config.response == "auto" and not is_mock):
@@ -356,7 +356,6 @@ def _estimators(config: SizesConfig, sel, summary) -> dict:
     total = [b["sigma_kappa_total"] for b in summary["bins"]]
     measured = [b["sigma_kappa_measured"] for b in summary["bins"]]
     est = estimator_summary(
-        sel,
         config.z_edges,
         total,
         measured,

@@ -18,7 +18,7 @@ Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 
 def test_mock_gets_paper_and_optimal_from_the_galaxy_model():
     total = [0.5, 0.47, 0.47, 0.48]
-    est = estimator_summary(None, Z, total, [0.001] * 4, "auto", is_mock=True)
+    est = estimator_summary(Z, total, [0.001] * 4, "auto", is_mock=True)
     assert est["method"] == "model" and est["default_estimator"] == "optimal"
     paper, optimal = est["estimators"]["paper"], est["estimators"]["optimal"]
     for t, row in zip(total, paper):
@@ -46,21 +46,19 @@ def test_injection_for_a_deep_user_catalogue_and_the_none_fallback():
         source="deep",
     )
     est = estimator_summary(
-        None, Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=deep, n_boot=3
+        Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=deep, n_boot=3
     )
     assert est["method"] == "injection" and list(est["estimators"]) == ["paper"]
     np.testing.assert_allclose([r["response"] for r in est["estimators"]["paper"]], 1.0, rtol=1e-10)
     shallow = deep.take(deep.mag_r < 19.5)
-    est = estimator_summary(
-        None, Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=shallow
-    )
+    est = estimator_summary(Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=shallow)
     assert est["method"] == "none"
     assert [r["sigma_kappa_effective"] for r in est["estimators"]["paper"]] == [0.4] * 4
     with pytest.raises(ConfigError, match="model.*built-in mock only"):
-        estimator_summary(None, Z, [0.4] * 4, [0.0] * 4, "model", is_mock=False)
+        estimator_summary(Z, [0.4] * 4, [0.0] * 4, "model", is_mock=False)
     with pytest.raises(ConfigError, match="injection.*must reach past"):
         estimator_summary(
-            None, Z, [0.4] * 4, [0.0] * 4, "injection", is_mock=False, deep_catalogue=shallow
+            Z, [0.4] * 4, [0.0] * 4, "injection", is_mock=False, deep_catalogue=shallow
         )
 
 
