@@ -14,13 +14,12 @@ linear response the measured signal is eta xi_dip, so that S/N is exact.
 """
 
 import argparse
-import copy
 
 import numpy as np
 
 import jaxdipole as jd
 from jaxdipole.galaxies import selection as sel
-from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params
 from jaxdipole.sizes.optimal import information_per_bin, injection_check
 from jaxdipole.sizes.response import injection_response, model_response, selected_mask
 from jaxdipole.sizes.scatter import intrinsic_scatter
@@ -29,11 +28,8 @@ from jaxdipole.sizes.scatter import intrinsic_scatter
 def main(n_boot=40, seed=1):
     survey = jd.load_preset("desi-bgs-lsst-y1")
     cosmo, z = jd.PLANCK18_PAPER, np.asarray(survey.z_edges)
-    params = load_mock_params()
-    p = sel.model_arrays(params)
-    deep = copy.deepcopy(params)
-    deep["sample"]["r_max"] = 19.8
-    cat = bgs_mock(seed=seed, params=deep)
+    p = sel.model_arrays(load_mock_params())
+    cat = bgs_mock_past_limit(seed=seed)
     base = cat.take(selected_mask(cat, z, 19.5))
 
     model = model_response(p, cosmo, z)

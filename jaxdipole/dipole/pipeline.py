@@ -23,7 +23,14 @@ from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth_rate
 from jaxdipole.dipole.covariance import CovarianceTerms, covariance_terms
 from jaxdipole.dipole.kernels import ForecastIntegrals
-from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, integrals, prepare
+from jaxdipole.dipole.prepare import (
+    ForecastOptions,
+    Prepared,
+    Tables,
+    as_tables,
+    integrals,
+    prepare,
+)
 from jaxdipole.dipole.quadrature import KGrid
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.dipole.snr import snr_combined, snr_per_separation, snr_total
@@ -66,10 +73,6 @@ def forecast_from_integrals(
     )
 
 
-def _as_tables(tables) -> Tables:
-    return tables if isinstance(tables, Tables) else Tables(kgrid=tables)
-
-
 @partial(jax.jit, static_argnames=("noise", "kappa_shot", "f_from_cosmology"))
 def forecast_from_cosmology(
     cosmo: Cosmology,
@@ -83,7 +86,7 @@ def forecast_from_cosmology(
 ) -> ForecastResult:
     """The full forecast from the cosmology (``tables``: a :class:`Tables`, or just a
     k-grid); f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
-    integ = integrals(cosmo, z_edges, d_mpc_h, _as_tables(tables))
+    integ = integrals(cosmo, z_edges, d_mpc_h, as_tables(tables))
     if f_from_cosmology:
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
         numbers = dataclasses.replace(numbers, f=growth_rate(cosmo, z_mid))

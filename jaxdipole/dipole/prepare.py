@@ -88,6 +88,11 @@ class Tables:
     shell_width_mpc_h: float | None = static_field(default=None)
 
 
+def as_tables(tables: Tables | KGrid | None) -> Tables | None:
+    """``tables`` as :class:`Tables`: a bare k-grid becomes Tables(kgrid); None stays None."""
+    return tables if tables is None or isinstance(tables, Tables) else Tables(kgrid=tables)
+
+
 def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKernels:
     """:func:`~jaxdipole.dipole.kernels.make_kernels` with the tables of ``tables``."""
     return make_kernels(

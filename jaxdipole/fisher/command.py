@@ -6,7 +6,7 @@ from pathlib import Path
 
 from jaxdipole._cli_common import add_forecast_options, add_survey_arguments, prepared_from_args
 from jaxdipole.fisher.report import format_fisher_table, plot_ellipses, write_fisher_outputs
-from jaxdipole.fisher.run import run_fisher
+from jaxdipole.fisher.run import check_b_prior, run_fisher
 
 
 def add_parser(sub) -> None:
@@ -32,6 +32,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    check_b_prior(args.b_prior)  # before the preparation, which is the slow part
     prep = prepared_from_args(args)
     res = run_fisher(
         prep, b_prior_frac=args.b_prior, cross=not args.no_cross, cov_term=args.cov_term

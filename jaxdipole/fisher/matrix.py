@@ -35,7 +35,7 @@ from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, efunc, growth_rate
 from jaxdipole.dipole.covariance import covariance_terms
 from jaxdipole.dipole.kernels import ForecastIntegrals
-from jaxdipole.dipole.prepare import Tables, integrals, kernels
+from jaxdipole.dipole.prepare import Tables, as_tables, integrals, kernels
 from jaxdipole.dipole.signal import doppler_prefactor, xi_dipole
 from jaxdipole.errors import FisherError
 from jaxdipole.fisher.multipoles import (
@@ -146,10 +146,6 @@ def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, 
     return cosmo, dataclasses.replace(numbers, b=b, f=f)
 
 
-def _as_tables(tables) -> Tables | None:
-    return tables if tables is None or isinstance(tables, Tables) else Tables(kgrid=tables)
-
-
 def model(
     theta, setup: FisherSetup, cosmo, numbers, z_edges, integ, ci: ClusteringIntegrals, tables, jl
 ):
@@ -165,7 +161,7 @@ def model(
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
     cosmo, nums = _apply(theta, setup, cosmo, numbers, z_mid)
     if setup.varies_cosmology:
-        tables = _as_tables(tables)
+        tables = as_tables(tables)
         if tables is None:
             raise FisherError(
                 "cosmological parameters free: pass the tables the integrals were built with"
@@ -300,7 +296,7 @@ def invert_fisher(
 def clustering_integrals(cosmo, z_edges, d_mpc_h, tables):
     """The multipole integrals at ``cosmo`` and the j_l table they used (``tables``: the
     :class:`~jaxdipole.dipole.prepare.Tables` of the dipole's integrals, or a k-grid)."""
-    tables = _as_tables(tables)
+    tables = as_tables(tables)
     kern = kernels(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), tables)
     jl = jl_tables(tables.kgrid.k_h_mpc, d_mpc_h)
     return integrate_clustering(kern, jl), jl

@@ -21,6 +21,14 @@ from jaxdipole.fisher.matrix import (
 )
 
 
+def check_b_prior(b_prior_frac: float) -> None:
+    """The fractional prior on b must be a finite number >= PRIOR_FRAC_MIN."""
+    if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac):
+        raise ConfigError(
+            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction >= {PRIOR_FRAC_MIN:g}"
+        )
+
+
 def run_fisher(
     prep: Prepared,
     b_prior_frac: float = 0.1,
@@ -36,10 +44,7 @@ def run_fisher(
     (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
     b without it; clustering and the combination are quoted without it.
     """
-    if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac):
-        raise ConfigError(
-            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction >= {PRIOR_FRAC_MIN:g}"
-        )
+    check_b_prior(b_prior_frac)
     survey, cosmo, numbers, integ, tables = (
         prep.survey,
         prep.cosmo,

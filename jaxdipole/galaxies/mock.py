@@ -180,3 +180,13 @@ def bgs_mock(
         r_half_arcsec=r_arcsec,
         source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)",
     )
+
+
+def bgs_mock_past_limit(
+    seed: int = 0, r_max: float = 19.8, cosmo: Cosmology = PLANCK18_PAPER
+) -> Catalogue:
+    """The mock drawn to r < ``r_max``, past the BGS limit of 19.5: the galaxies that a
+    magnification injection lets into the sample must be in the catalogue to begin with."""
+    params = load_mock_params()
+    params["sample"] = {**params["sample"], "r_max": float(r_max)}
+    return bgs_mock(seed=seed, cosmo=cosmo, params=params)

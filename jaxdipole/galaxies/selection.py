@@ -206,9 +206,52 @@ def selected_density(p, cosmo: Cosmology, z, m_abs, m_lim, n_u: int = 24):
     return tuple(out)
 
 
+def redshift_integrals(cosmo: Cosmology, z_edges, n_per_bin: int, at_z):
+    """Per redshift bin, int dz dV/dz(per deg^2) of each output of ``at_z(z)`` (a tuple of
+    scalars), by Gauss-Legendre with ``n_per_bin`` nodes per bin; ``at_z`` is mapped with
+    lax.map, so one redshift's intermediates are in memory at a time."""
+    zn, wz = _gl(jnp.asarray(z_edges, dtype=jnp.float64), n_per_bin)
+    flat = zn.reshape(-1)
+    values = jax.lax.map(at_z, flat)
+    w = wz.reshape(-1) * dv_dz_deg2(cosmo, flat)
+    return tuple(jnp.sum((w * v).reshape(zn.shape), axis=1) for v in values)
+
+
 def magnitude_grid(p, n_m: int = 1600):
     s = p.sample
     return jnp.linspace(s["m_bright"], s["m_faint"], n_m)
+
+
+def magnitude_nodes(p, n_m: int = 1600):
+    """The absolute-magnitude grid [n_m] and its trapezoid weights [n_m]."""
+    m_abs = magnitude_grid(p, n_m)
+    dmag = m_abs[1] - m_abs[0]
+    return m_abs, jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)
+
+
+def population_nodes(p, cosmo: Cosmology, z, n_m: int, n_u: int):
+    """The unlensed population at one redshift on the (M, colour node) grid, per population
+    (red sequence with the bulge sizes, then blue cloud with the disk sizes): a tuple of
+    (observed r, rest colour 0.1(g - r), median half-light radius [kpc], log-normal width
+    in ln R, weight = phi x fraction x dM x Gauss-Hermite weight), arrays [n_m, n_u]."""
+    u, wu = _hermite(n_u)
+    m_abs, wm = magnitude_nodes(p, n_m)
+    mm = m_abs[:, None]
+    phi = schechter(p.luminosity_function, m_abs, z)
+    fb = fraction_blue(p.colours, m_abs, z)
+    dm = distance_modulus(cosmo, z)
+    out = []
+    for pop, frac, size in (
+        (red_sequence, 1.0 - fb, p.sizes["bulge"]),
+        (blue_cloud, fb, p.sizes["disk"]),
+    ):
+        mean, rms = pop(p.colours, mm, z)
+        colour = mean + rms * u[None, :]
+        r_obs = mm + dm + k_correction(p.k_correction["r"], z, colour)
+        median = median_size_kpc(size, rest_frame_m0r(p, cosmo, mm, colour), z)
+        weight = (phi * frac * wm)[:, None] * wu[None, :]
+        out.append((r_obs, colour, median, size["scatter_dex"] * LN10, weight))
+    return tuple(out)
 
 
 def _gl(z_edges, n_per_bin):
@@ -233,9 +276,7 @@ def bin_statistics(
     """
     z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
     zn, wz = _gl(z_edges, n_per_bin)
-    m_abs = magnitude_grid(p, n_m)
-    dmag = m_abs[1] - m_abs[0]
-    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)  # trapezoid
+    m_abs, wm = magnitude_nodes(p, n_m)
     flat = zn.reshape(-1)
     red, blue = selected_density(p, cosmo, flat, m_abs, m_lim, n_u)
     dens = red + blue

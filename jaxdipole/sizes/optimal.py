@@ -74,36 +74,18 @@ def _score_shape(p, cosmo, z, m_r, colour, ln_r_kpc):
 
 
 def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int, n_v: int):
-    """Quadrature points of the unlensed population at z: (m_r, c, ln R_kpc, weight)."""
-    u, wu = sel._hermite(n_u)
+    """Quadrature points of the unlensed population at z: (m_r, c, ln R_kpc, weight), the
+    (M, colour) nodes of each population times ``n_v`` Gauss-Hermite nodes in ln R."""
     v, wv = sel._hermite(n_v)
-    m_abs = sel.magnitude_grid(p, n_m)
-    dmag = m_abs[1] - m_abs[0]
-    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)
-    phi = sel.schechter(p.luminosity_function, m_abs, z)
-    fb = sel.fraction_blue(p.colours, m_abs, z)
-    dm = sel.distance_modulus(cosmo, z)
     out = []
-    for pop, name, blue in _POPS:
-        size = p.sizes[name]
-        mean, rms = pop(p.colours, m_abs[:, None], z)
-        c = mean + rms * u[None, :]  # [n_m, n_u]
-        m_r = m_abs[:, None] + dm + sel.k_correction(p.k_correction["r"], z, c)
-        med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs[:, None], c), z)
-        s = size["scatter_dex"] * sel.LN10
+    for m_r, c, med, s, w in sel.population_nodes(p, cosmo, z, n_m, n_u):
         ln_r = jnp.log(med)[..., None] + s * v  # [n_m, n_u, n_v]
-        w = (
-            (phi * (fb if blue else 1.0 - fb) * wm)[:, None, None]
-            * wu[None, :, None]
-            * wv[None, None, :]
-        )
-        shape = ln_r.shape
         out.append(
             (
-                jnp.broadcast_to(m_r[..., None], shape),
-                jnp.broadcast_to(c[..., None], shape),
+                jnp.broadcast_to(m_r[..., None], ln_r.shape),
+                jnp.broadcast_to(c[..., None], ln_r.shape),
                 ln_r,
-                w,
+                w[..., None] * wv,
             )
         )
     return tuple(jnp.concatenate([o[i].ravel() for o in out]) for i in range(4))
@@ -136,16 +118,10 @@ def information_per_bin(
 ):
     """Per redshift bin: the mean information on kappa per selected galaxy <F>, the mean
     score (zero to quadrature precision, a check) and the selected counts per deg^2."""
-    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
-    zn, wz = sel._gl(z_edges, n_per_bin)
-    n, s2, s1, _ = jax.lax.map(lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v), zn.reshape(-1))
-    wzf = wz.reshape(-1) * sel.dv_dz_deg2(cosmo, zn.reshape(-1))
-
-    def per_bin(x):
-        return jnp.sum((wzf * x).reshape(zn.shape), axis=1)
-
-    counts = per_bin(n)
-    return per_bin(s2) / counts, per_bin(s1) / counts, counts
+    counts, s2, s1 = sel.redshift_integrals(
+        cosmo, z_edges, n_per_bin, lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v)[:3]
+    )
+    return s2 / counts, s1 / counts, counts
 
 
 def normalisation_slope(
@@ -181,14 +157,24 @@ def galaxy_scores(
     """The score s of every galaxy of ``cat`` (observables z, m_r, g - r, R), with the
     normalisation term interpolated from ``n_z`` redshifts over ``z_range``."""
     zt = np.linspace(z_range[0], z_range[1], n_z)
-    slope = np.asarray(jax.jit(normalisation_slope)(p, cosmo, zt, m_lim))
-    z = jnp.asarray(cat.z)
-    c = rest_colour(p, z, cat.mag_g - cat.mag_r)
-    ln_r = _ln_r_kpc(cosmo, z, jnp.asarray(cat.r_half_arcsec))
-    shape = jax.jit(jax.vmap(lambda a, b, cc, d: _score_shape(p, cosmo, a, b, cc, d)))(
-        z, jnp.asarray(cat.mag_r), c, ln_r
+    slope = np.asarray(_normalisation_slope_jit(p, cosmo, zt, m_lim))
+    return np.asarray(
+        _score_shapes_jit(p, cosmo, cat.z, cat.mag_r, cat.mag_g - cat.mag_r, cat.r_half_arcsec)
+    ) - np.interp(cat.z, zt, slope)
+
+
+def _score_shapes(p, cosmo, z, m_r, g_minus_r, r_arcsec):
+    z = jnp.asarray(z)
+    c = rest_colour(p, z, g_minus_r)
+    ln_r = _ln_r_kpc(cosmo, z, jnp.asarray(r_arcsec))
+    return jax.vmap(_score_shape, in_axes=(None, None, 0, 0, 0, 0))(
+        p, cosmo, z, jnp.asarray(m_r), c, ln_r
     )
-    return np.asarray(shape) - np.interp(cat.z, zt, slope)
+
+
+# compiled once, not per call: the model, cosmology and galaxies are traced arguments
+_normalisation_slope_jit = jax.jit(normalisation_slope)
+_score_shapes_jit = jax.jit(_score_shapes)
 
 
 def injection_check(

@@ -115,7 +115,7 @@ def paper_kappa_hat(cat: Catalogue, calibration: np.ndarray, mag_edges, z_fine) 
     return cat.r_half_arcsec / rbar - 1.0
 
 
-def selected_mask(cat: Catalogue, z_edges, r_max) -> np.ndarray:
+def selected_mask(cat: Catalogue, z_edges, r_max: float = BGS_BRIGHT["r_max"]) -> np.ndarray:
     """The BGS Bright selection within the redshift range of ``z_edges``."""
     z = np.asarray(z_edges)
     return bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
@@ -198,28 +198,14 @@ def injection_response(
 # ------------------------------------------------------------------ the galaxy model, in JAX
 
 
-def _points(p: GalaxyModel, cosmo: Cosmology, z, m_abs, wm, n_u: int):
-    """Unlensed observed r, mean size and weight of every (M, population, colour node) at z."""
-    u, wu = sel._hermite(n_u)
-    dm = sel.distance_modulus(cosmo, z)
-    phi = sel.schechter(p.luminosity_function, m_abs, z)
-    fb = sel.fraction_blue(p.colours, m_abs, z)
-    r_obs, r_mean, weight = [], [], []
-    for pop, frac, size in (
-        (sel.red_sequence, 1.0 - fb, p.sizes["bulge"]),
-        (sel.blue_cloud, fb, p.sizes["disk"]),
-    ):
-        mean, rms = pop(p.colours, m_abs[:, None], z)
-        colour = mean + rms * u[None, :]
-        r_obs.append(m_abs[:, None] + dm + sel.k_correction(p.k_correction["r"], z, colour))
-        med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs[:, None], colour), z)
-        s = size["scatter_dex"] * sel.LN10
-        r_mean.append(med * jnp.exp(0.5 * s**2))  # E[R] of the log-normal, [n_m, n_u]
-        weight.append((phi * frac * wm)[:, None] * wu[None, :])
+def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int):
+    """Unlensed observed r, mean size (E[R] of the log-normal) and weight of every
+    (M, population, colour node) at z, flattened."""
+    pops = sel.population_nodes(p, cosmo, z, n_m, n_u)
     return (
-        jnp.concatenate([a.ravel() for a in r_obs]),
-        jnp.concatenate([a.ravel() for a in r_mean]),
-        jnp.concatenate([a.ravel() for a in weight]),
+        jnp.concatenate([r.ravel() for r, _, _, _, _ in pops]),
+        jnp.concatenate([(med * jnp.exp(0.5 * s**2)).ravel() for _, _, med, s, _ in pops]),
+        jnp.concatenate([w.ravel() for _, _, _, _, w in pops]),
     )
 
 
@@ -238,17 +224,12 @@ def model_estimator_mean(
 ):
     """<kappa_hat> of the paper estimator per bin [n_bins] at convergence ``kappa``, and the
     selected counts per deg^2 [n_bins] (both from the galaxy model; module docstring)."""
-    z_edges = jnp.asarray(z_edges, dtype=jnp.float64)
-    zn, wz = sel._gl(z_edges, n_per_bin)
-    m_abs = sel.magnitude_grid(p, n_m)
-    dmag = m_abs[1] - m_abs[0]
-    wm = jnp.full(n_m, dmag).at[0].set(0.5 * dmag).at[-1].set(0.5 * dmag)
     width = mag_cell / math.sqrt(12.0)
     grid = jnp.linspace(m_lim - 12.0, m_lim + 0.5, n_obs)
     shift = -2.5 * jnp.log10(1.0 + 2.0 * kappa)
 
     def at_z(z):
-        r0, rmean, w = _points(p, cosmo, z, m_abs, wm, n_u)
+        r0, rmean, w = _points(p, cosmo, z, n_m, n_u)
         s0 = jax.nn.sigmoid((m_lim - r0) / sel.STEP_MAG)
         ker = jnp.exp(-0.5 * ((grid[:, None] - r0[None, :]) / width) ** 2)
         den = ker @ (w * s0)
@@ -260,10 +241,7 @@ def model_estimator_mean(
         khat = (1.0 + kappa) * rmean / jnp.interp(rk, grid, rbar) - 1.0
         return jnp.sum(w * sk * khat), jnp.sum(w * sk)
 
-    num, den = jax.lax.map(at_z, zn.reshape(-1))
-    dv = sel.dv_dz_deg2(cosmo, zn.reshape(-1))
-    wzf = (wz.reshape(-1) * dv).reshape(zn.shape)
-    num, den = jnp.sum(wzf * num.reshape(zn.shape), 1), jnp.sum(wzf * den.reshape(zn.shape), 1)
+    num, den = sel.redshift_integrals(cosmo, z_edges, n_per_bin, at_z)
     return num / den, den
 
 
@@ -368,8 +346,8 @@ def estimator_summary(
         )
         out["default_estimator"] = "paper"
         return out
+    p = sel.model_arrays(load_mock_params()) if is_mock else None  # the mock's own galaxy model
     if method == "model":
-        p = sel.model_arrays(load_mock_params())
         r = model_response(p, cosmo, z_edges, m_lim)
         eta, err, how = r.eta, np.full(n_bins, QUADRATURE_ERROR), "galaxy model, autodiff"
     else:
@@ -380,7 +358,6 @@ def estimator_summary(
     out["estimators"]["paper"] = _rows(sigma_paper_total, eta, err, how)
     out["default_estimator"] = "paper"
     if is_mock:
-        p = sel.model_arrays(load_mock_params())
         f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z_edges, m_lim))
         total = np.sqrt(1.0 / f + np.nan_to_num(np.asarray(sigma_measured, dtype=float)) ** 2)
         out["estimators"]["optimal"] = _rows(

@@ -29,7 +29,7 @@ import numpy as np
 from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
-from jaxdipole.galaxies.catalogue import bgs_bright, clean, cuts_applied, read_catalogue
+from jaxdipole.galaxies.catalogue import clean, cuts_applied, read_catalogue
 from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
 from jaxdipole.sizes.measure import (
     GALIGHT_MODES,
@@ -39,7 +39,7 @@ from jaxdipole.sizes.measure import (
     measure_hsm,
     measure_jaxfit,
 )
-from jaxdipole.sizes.response import RESPONSE_METHODS, estimator_summary
+from jaxdipole.sizes.response import RESPONSE_METHODS, estimator_summary, selected_mask
 from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
@@ -119,18 +119,21 @@ class SizesConfig:
         return d
 
 
-def select(config: SizesConfig):
-    """(selected catalogue, dropped counts, number failing the cut, rows drawn for imaging,
-    the cuts applied)."""
+def load_clean(config: SizesConfig):
+    """(the catalogue with bad rows removed, the counts of rows dropped per reason)."""
     if config.catalogue == "mock":
         from jaxdipole.galaxies.mock import bgs_mock
 
-        raw = bgs_mock(seed=config.seed)
-    else:
-        raw = read_catalogue(config.catalogue, config.columns)
-    cat, dropped = clean(raw)
+        return clean(bgs_mock(seed=config.seed))
+    return clean(read_catalogue(config.catalogue, config.columns))
+
+
+def select(config: SizesConfig, loaded=None):
+    """(selected catalogue, dropped counts, number failing the cut, rows drawn for imaging,
+    the cuts applied); ``loaded``: :func:`load_clean`'s result, if already read."""
+    cat, dropped = load_clean(config) if loaded is None else loaded
     z = np.asarray(config.z_edges)
-    mask = bgs_bright(cat) & (cat.z >= z[0]) & (cat.z < z[-1])
+    mask = selected_mask(cat, z)
     sel = cat.take(mask)
     if len(sel) == 0:
         raise ConfigError(
@@ -264,7 +267,10 @@ def run_sizes(
     (an address such as tcp://host:8786) for catalogues too big for one machine.
     """
     require_galsim()  # before any work, and before workers are spawned
-    sel, dropped, n_cut, rows, cuts = select(config)  # input errors before anything is written
+    loaded = load_clean(config)
+    sel, dropped, n_cut, rows, cuts = select(
+        config, loaded
+    )  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_manifest(out / "sizes_config.json", config.identity(), what="sizes run")
@@ -323,7 +329,7 @@ def run_sizes(
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["cuts_applied"] = cuts
-    summary.update(_estimators(config, summary))
+    summary.update(_estimators(config, summary, loaded[0]))
     write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures
@@ -334,25 +340,22 @@ def run_sizes(
     return summary
 
 
-def deep_catalogue(config: SizesConfig):
+def deep_catalogue(config: SizesConfig, clean_catalogue):
     """The catalogue the response is injected into: for the mock, a second draw (seed + 1)
-    to r < 19.8, past the flux limit; for a file, every clean row (before the BGS cut)."""
+    to r < 19.8, past the flux limit; for a file, ``clean_catalogue``, its clean rows
+    before the BGS cut."""
     if config.catalogue == "mock":
-        import copy
+        from jaxdipole.galaxies.mock import bgs_mock_past_limit
 
-        from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
-
-        params = copy.deepcopy(load_mock_params())
-        params["sample"]["r_max"] = 19.8
-        return bgs_mock(seed=config.seed + 1, params=params)
-    return clean(read_catalogue(config.catalogue, config.columns))[0]
+        return bgs_mock_past_limit(seed=config.seed + 1)
+    return clean_catalogue
 
 
-def _estimators(config: SizesConfig, summary) -> dict:
+def _estimators(config: SizesConfig, summary, clean_catalogue) -> dict:
     is_mock = config.catalogue == "mock"
     deep = None
     if config.response == "injection" or (config.response == "auto" and not is_mock):
-        deep = deep_catalogue(config)
+        deep = deep_catalogue(config, clean_catalogue)
     total = [b["sigma_kappa_total"] for b in summary["bins"]]
     measured = [b["sigma_kappa_measured"] for b in summary["bins"]]
     est = estimator_summary(

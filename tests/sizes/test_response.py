@@ -10,7 +10,7 @@ import jaxdipole as jd
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params
 from jaxdipole.sizes.response import injection_response, magnify, model_response
 
 Z = (0.1, 0.2, 0.3, 0.4, 0.5)
@@ -80,9 +80,7 @@ def test_injection_on_the_mock_agrees_with_the_model_derivative():
     """The mock drawn to r < 19.8 (past the limit) and injected with kappa = +-0.02, against
     the autodiff response of the model it was drawn from: within 3 sigma of the injection's
     bootstrap error plus the model quadrature's 3e-3."""
-    params = copy.deepcopy(load_mock_params())
-    params["sample"]["r_max"] = 19.8
-    cat = bgs_mock(seed=1, params=params)
+    cat = bgs_mock_past_limit(seed=1)
     inj = injection_response(cat, Z, kappa=0.02, n_boot=40, seed=2)
     model = model_response(sel.model_arrays(load_mock_params()), jd.PLANCK18_PAPER, Z)
     assert np.all(np.abs(inj.eta - model.eta) < 3 * inj.eta_error + 3e-3), (
@@ -118,9 +116,7 @@ def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_inje
     tabulated draws)."""
     from jaxdipole.sizes.optimal import information_per_bin, injection_check
 
-    params = copy.deepcopy(load_mock_params())
-    params["sample"]["r_max"] = 19.8
-    cat = bgs_mock(seed=1, params=params)
+    cat = bgs_mock_past_limit(seed=1)
     p = sel.model_arrays(load_mock_params())
     cosmo, z = jd.PLANCK18_PAPER, np.asarray(Z)
     f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
