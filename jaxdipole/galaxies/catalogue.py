@@ -4,7 +4,10 @@ A catalogue needs five columns, named here
 
     z, mag_g, mag_r, mag_z (apparent AB magnitudes), r_half_arcsec (half-light radius),
 
-and a column mapping tells which of the file's columns they are. ``COSMODC2`` is the
+and a column mapping tells which of the file's columns they are; an optional sixth,
+``sigma_v_km_s`` (the stellar velocity dispersion a spectrum measures for early-type
+galaxies, NaN where not measured), feeds the fundamental-plane and likelihood kappa
+estimators (sizes/invariant.py, sizes/optimal.py). ``COSMODC2`` is the
 mapping for cosmoDC2 through GCRCatalogs' schema (``redshift``, the unlensed
 ``mag_true_<band>_lsst``, and ``size_true``, the unlensed half-light radius of the major
 axis in arcsec), so a user with cosmoDC2 runs the stage on it unchanged.
@@ -25,7 +28,8 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 
 COLUMNS = ("z", "mag_g", "mag_r", "mag_z", "r_half_arcsec")
-IDENTITY = {c: c for c in COLUMNS}
+OPTIONAL = ("sigma_v_km_s",)  # read when the file has it; NaN where absent
+IDENTITY = {c: c for c in COLUMNS + OPTIONAL}
 COSMODC2 = {
     "z": "redshift",
     "mag_g": "mag_true_g_lsst",
@@ -40,7 +44,8 @@ BGS_BRIGHT = {"r_max": 19.5, "gr_range": (-1.0, 4.0), "rz_range": (-1.0, 4.0)}
 
 @dataclasses.dataclass(frozen=True)
 class Catalogue:
-    """Galaxies as NumPy arrays of equal length (columns of ``COLUMNS``)."""
+    """Galaxies as NumPy arrays of equal length (columns of ``COLUMNS``, and
+    ``sigma_v_km_s``, all NaN when not given)."""
 
     z: np.ndarray
     mag_g: np.ndarray
@@ -48,9 +53,12 @@ class Catalogue:
     mag_z: np.ndarray
     r_half_arcsec: np.ndarray
     source: str = ""
+    sigma_v_km_s: np.ndarray | None = None
 
     def __post_init__(self):
-        n = {c: np.shape(getattr(self, c)) for c in COLUMNS}
+        if self.sigma_v_km_s is None:
+            object.__setattr__(self, "sigma_v_km_s", np.full(np.shape(self.z), np.nan))
+        n = {c: np.shape(getattr(self, c)) for c in COLUMNS + OPTIONAL}
         if len(set(n.values())) != 1 or len(next(iter(n.values()))) != 1:
             raise ConfigError(
                 f"catalogue {self.source!r}: columns must be 1-d and of equal length, got {n}"
@@ -64,7 +72,9 @@ class Catalogue:
         return not np.all(np.isnan(getattr(self, column)))
 
     def take(self, mask) -> Catalogue:
-        return Catalogue(**{c: getattr(self, c)[mask] for c in COLUMNS}, source=self.source)
+        return Catalogue(
+            **{c: getattr(self, c)[mask] for c in COLUMNS + OPTIONAL}, source=self.source
+        )
 
 
 def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
@@ -135,7 +145,13 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
     if not path.exists():
         raise ConfigError(f"catalogue {path}: no such file")
     cols = _read_columns(path, [mapping[c] for c in COLUMNS])
-    return Catalogue(**{c: cols[mapping[c]] for c in COLUMNS}, source=str(path))
+    extra = {}
+    for c in OPTIONAL:
+        try:
+            extra[c] = _read_columns(path, [mapping.get(c, c)])[mapping.get(c, c)]
+        except ConfigError:
+            pass  # the optional column is absent
+    return Catalogue(**{c: cols[mapping[c]] for c in COLUMNS}, **extra, source=str(path))
 
 
 def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
@@ -153,6 +169,7 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
         "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
         "z <= 0": ~(cat.z > 0),
         "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
+        "sigma_v_km_s <= 0": cat.sigma_v_km_s <= 0,  # NaN (not measured) is kept
         "magnitude outside (0, 40)": ~np.all(
             [(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0
         ),

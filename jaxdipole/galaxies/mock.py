@@ -11,7 +11,9 @@ linear relation of the data file's [r_z] table (kcorrect templates, see there), 
 scatter; it is drawn last, so the other draws are those of a mock without it. Sizes:
 rest-frame 0.0r magnitude in true-h units, M_0.0r = M + 5 log10 h + K_r(0, colour); red
 galaxies take the bulge size relation, blue the disk one; R in physical kpc becomes
-arcsec through the angular-diameter distance.
+arcsec through the angular-diameter distance. Red galaxies then get a velocity dispersion
+from the fundamental plane given their R and rest-frame surface brightness (data file,
+[velocity_dispersion]), drawn after everything else; blue ones get NaN.
 
 The LF's phi* and Q are calibrated to the DESI FDR dN/dz (:func:`fit_to_fdr`; the data
 file records the published values and why): :func:`counts_vs_fdr` is the comparison.
@@ -159,8 +161,8 @@ def bgs_mock(
         med = np.asarray(sel.median_size_kpc(size, m_rest[mask], z[mask]))
         r_kpc[mask] = med * 10 ** (float(size["scatter_dex"]) * size_noise[mask])
     keep = mag_r < s["r_max"]
-    z, mag_r, colour, k_r, k_g, r_kpc, blue = (
-        a[keep] for a in (z, mag_r, colour, k_r, k_g, r_kpc, blue)
+    z, mag_r, colour, k_r, k_g, r_kpc, blue, m_rest = (
+        a[keep] for a in (z, mag_r, colour, k_r, k_g, r_kpc, blue, m_rest)
     )
     chi = np.asarray(comoving_distance_mpc_h(cosmo, z))
     d_a_kpc = chi / (1 + z) / cosmo.h * 1e3
@@ -172,12 +174,18 @@ def bgs_mock(
         + np.interp(z, t["z"], t["slope"]) * g_r
         + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z))
     )
+    # drawn last, so that every earlier draw (and so the catalogue without it) is unchanged
+    vd = p.velocity_dispersion
+    log_sv = np.asarray(
+        sel.log10_sigma_v_mean(vd, r_kpc, sel.surface_brightness_rest(m_rest, r_kpc))
+    ) + float(vd["scatter_dex"] / vd["a"]) * rng.standard_normal(len(z))
     return Catalogue(
         z=z,
         mag_g=mag_r + g_r,
         mag_r=mag_r,
         mag_z=mag_r - r_z,
         r_half_arcsec=r_arcsec,
+        sigma_v_km_s=np.where(blue, np.nan, 10**log_sv),
         source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)",
     )
 

@@ -49,6 +49,7 @@ class GalaxyModel:
     k_correction: dict
     colours: dict
     sizes: dict
+    velocity_dispersion: dict
     bias: dict
     r_z: dict
     sample: dict
@@ -309,6 +310,23 @@ def median_size_kpc(size, m_rest_true_h, z):
     lum = 10 ** (-0.4 * (m_rest_true_h - size["m0"]))
     r = size["gamma_kpc"] * lum ** size["alpha"] * (1 + lum) ** (size["beta"] - size["alpha"])
     return r / (1 + 1 / (1 + jnp.exp(-4 * (z - 1))))
+
+
+# 2.5 log10(2 pi) + 5 log10(kpc / 10 pc in arcsec at 10 pc): mu_e = M + 5 log10 R_kpc + MU_ZERO
+MU_ZERO = 2.5 * math.log10(2.0 * math.pi) + 5.0 * math.log10(100.0 * 180.0 / math.pi * 3600.0)
+
+
+def surface_brightness_rest(m_rest_true_h, r_kpc):
+    """Rest-frame mean surface brightness within the half-light radius, mag/arcsec^2:
+    mu_e = M + 2.5 log10(2 pi R_kpc^2) + 36.57 (the luminosity L/2 spread over pi R^2)."""
+    return m_rest_true_h + 5.0 * jnp.log10(r_kpc) + MU_ZERO
+
+
+def log10_sigma_v_mean(vd, r_kpc, mu_e):
+    """Mean log10 sigma_v [km/s] of an early-type galaxy of size R_e [kpc] and surface
+    brightness mu_e on the fundamental plane (data file, [velocity_dispersion]); the
+    scatter about it is vd['scatter_dex'] / vd['a']."""
+    return (jnp.log10(r_kpc) - vd["b"] * mu_e - vd["c"]) / vd["a"]
 
 
 def rest_frame_m0r(p, cosmo: Cosmology, m_abs, colour):

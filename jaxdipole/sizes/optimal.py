@@ -45,8 +45,16 @@ def _ln_r_kpc(cosmo: Cosmology, z, r_arcsec):
     return jnp.log(r_arcsec) + jnp.log(d_a_kpc) - math.log(_ARCSEC_PER_RAD)
 
 
-def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc):
-    """ln p0(ln R, m_r, c | z) up to a function of z: the unlensed red/blue mixture."""
+MIXTURE, EARLY, LATE = 0, 1, 2  # what a galaxy's spectrum says of its class
+
+
+def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc, log10_sv=0.0, kind=0):
+    """ln p0(ln R, m_r, c [, class, log10 sigma_v] | z) up to a function of z.
+
+    ``kind``: MIXTURE (class unknown: the red/blue mixture, as for a catalogue without
+    velocity dispersions); EARLY (a measured sigma_v: the red population times the
+    fundamental plane's Gaussian in log10 sigma_v given R and the rest-frame surface
+    brightness, [velocity_dispersion] of the data file); LATE (no sigma_v: the blue one)."""
     m_abs = m_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, colour)
     phi = sel.schechter(p.luminosity_function, m_abs, z)
     fb = sel.fraction_blue(p.colours, m_abs, z)
@@ -64,12 +72,28 @@ def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc):
             - 0.5 * ((ln_r_kpc - jnp.log(med)) / s) ** 2
             - jnp.log(s)
         )
-    return jax.nn.logsumexp(jnp.stack(terms), axis=0)
+    vd = p.velocity_dispersion
+    r_kpc = jnp.exp(ln_r_kpc)
+    mu = sel.surface_brightness_rest(sel.rest_frame_m0r(p, cosmo, m_abs, colour), r_kpc)
+    w = vd["scatter_dex"] / vd["a"]
+    plane = -0.5 * ((log10_sv - sel.log10_sigma_v_mean(vd, r_kpc, mu)) / w) ** 2 - jnp.log(w)
+    mixture = jax.nn.logsumexp(jnp.stack(terms), axis=0)
+    return jnp.where(kind == EARLY, terms[0] + plane, jnp.where(kind == LATE, terms[1], mixture))
 
 
-def _score_shape(p, cosmo, z, m_r, colour, ln_r_kpc):
+# Fisher information of the plane's Gaussian in log10 sigma_v: lensing moves ln R at fixed
+# surface brightness, so the plane's mean moves by 1 / (a ln 10) per unit kappa against a
+# width scatter_dex / a; the information adds, (1 / (ln 10 scatter_dex))^2, to every early
+# type's (its mean over sigma_v is zero: the selection does not look at sigma_v).
+def plane_information(p: GalaxyModel):
+    return 1.0 / (sel.LN10 * p.velocity_dispersion["scatter_dex"]) ** 2
+
+
+def _score_shape(p, cosmo, z, m_r, colour, ln_r_kpc, log10_sv=0.0, kind=MIXTURE):
     """-d ln p0/d ln R + delta' d ln p0/d m_r (the score without the normalisation term)."""
-    g_m, g_r = jax.grad(ln_density, argnums=(3, 5))(p, cosmo, z, m_r, colour, ln_r_kpc)
+    g_m, g_r = jax.grad(ln_density, argnums=(3, 5))(
+        p, cosmo, z, m_r, colour, ln_r_kpc, log10_sv, kind
+    )
     return -g_r + DELTA_PRIME * g_m
 
 
@@ -78,7 +102,9 @@ def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int, n_v: int):
     (M, colour) nodes of each population times ``n_v`` Gauss-Hermite nodes in ln R."""
     v, wv = sel._hermite(n_v)
     out = []
-    for m_r, c, med, s, w in sel.population_nodes(p, cosmo, z, n_m, n_u):
+    for kind, (m_r, c, med, s, w) in zip(
+        (EARLY, LATE), sel.population_nodes(p, cosmo, z, n_m, n_u), strict=True
+    ):
         ln_r = jnp.log(med)[..., None] + s * v  # [n_m, n_u, n_v]
         out.append(
             (
@@ -86,26 +112,42 @@ def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int, n_v: int):
                 jnp.broadcast_to(c[..., None], ln_r.shape),
                 ln_r,
                 w[..., None] * wv,
+                jnp.full(ln_r.shape, kind),
             )
         )
-    return tuple(jnp.concatenate([o[i].ravel() for o in out]) for i in range(4))
+    return tuple(jnp.concatenate([o[i].ravel() for o in out]) for i in range(5))
 
 
-def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v):
-    """(selected count density, sum of s^2, d ln N / d kappa) at z."""
-    m_r, c, ln_r, w = _points(p, cosmo, z, n_m, n_u, n_v)
+def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v=False):
+    """(selected count density, sum of s^2, sum of s, d ln N / d kappa) at z; with
+    ``with_sigma_v`` the class is known and early types carry sigma_v."""
+    m_r, c, ln_r, w, kind = _points(p, cosmo, z, n_m, n_u, n_v)
+    if not with_sigma_v:
+        kind = jnp.full(kind.shape, MIXTURE)
     sel_w = w * jax.nn.sigmoid((m_lim - m_r) / sel.STEP_MAG)
     dsel = -w * jax.grad(lambda m: jnp.sum(jax.nn.sigmoid((m_lim - m) / sel.STEP_MAG)))(
         m_r
     )  # -S'(m) w
     n = jnp.sum(sel_w)
     dlnn = DELTA_PRIME * jnp.sum(dsel) / n  # -delta' int p0 S' / int p0 S
-    shape = jax.vmap(lambda a, b, d: _score_shape(p, cosmo, z, a, b, d))(m_r, c, ln_r)
+    # sigma_v at its plane mean: the score's sigma_v term has zero mean there, and its
+    # variance is added below as plane_information
+    shape = jax.vmap(
+        lambda a, b, d, k: _score_shape(p, cosmo, z, a, b, d, _plane_mean(p, cosmo, z, a, b, d), k)
+    )(m_r, c, ln_r, kind)
     score = shape - dlnn
-    return n, jnp.sum(sel_w * score**2), jnp.sum(sel_w * score), dlnn
+    extra = jnp.where(kind == EARLY, plane_information(p), 0.0)
+    return n, jnp.sum(sel_w * (score**2 + extra)), jnp.sum(sel_w * score), dlnn
 
 
-@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u", "n_v"))
+def _plane_mean(p, cosmo, z, m_r, colour, ln_r_kpc):
+    m_abs = m_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, colour)
+    r_kpc = jnp.exp(ln_r_kpc)
+    mu = sel.surface_brightness_rest(sel.rest_frame_m0r(p, cosmo, m_abs, colour), r_kpc)
+    return sel.log10_sigma_v_mean(p.velocity_dispersion, r_kpc, mu)
+
+
+@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u", "n_v", "with_sigma_v"))
 def information_per_bin(
     p: GalaxyModel,
     cosmo: Cosmology,
@@ -115,11 +157,18 @@ def information_per_bin(
     n_m: int = 400,
     n_u: int = 10,
     n_v: int = 10,
+    with_sigma_v: bool = False,
 ):
     """Per redshift bin: the mean information on kappa per selected galaxy <F>, the mean
-    score (zero to quadrature precision, a check) and the selected counts per deg^2."""
+    score (zero to quadrature precision, a check) and the selected counts per deg^2.
+    ``with_sigma_v``: early types' velocity dispersions and every galaxy's class are
+    observed too (the estimator ``optimal-sigma-v``); False: (ln R, m_r, c) only
+    (``optimal``)."""
     counts, s2, s1 = sel.redshift_integrals(
-        cosmo, z_edges, n_per_bin, lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v)[:3]
+        cosmo,
+        z_edges,
+        n_per_bin,
+        lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v)[:3],
     )
     return s2 / counts, s1 / counts, counts
 
@@ -146,6 +195,14 @@ def rest_colour(p: GalaxyModel, z, g_minus_r, n_grid: int = 400):
     return jax.vmap(jnp.interp)(jnp.asarray(g_minus_r), obs, jnp.broadcast_to(c, obs.shape))
 
 
+def galaxy_kinds(cat: Catalogue, use_sigma_v: bool = False) -> np.ndarray:
+    """EARLY where sigma_v is measured and LATE elsewhere, for a catalogue that carries
+    velocity dispersions (and ``use_sigma_v``); MIXTURE for every galaxy otherwise."""
+    if use_sigma_v and cat.has("sigma_v_km_s"):
+        return np.where(np.isfinite(cat.sigma_v_km_s), EARLY, LATE)
+    return np.full(len(cat), MIXTURE)
+
+
 def galaxy_scores(
     p: GalaxyModel,
     cosmo: Cosmology,
@@ -153,22 +210,27 @@ def galaxy_scores(
     m_lim: float = BGS_BRIGHT["r_max"],
     z_range=(0.1, 0.5),
     n_z: int = 41,
+    use_sigma_v: bool = False,
 ) -> np.ndarray:
-    """The score s of every galaxy of ``cat`` (observables z, m_r, g - r, R), with the
-    normalisation term interpolated from ``n_z`` redshifts over ``z_range``."""
+    """The score s of every galaxy of ``cat`` (observables z, m_r, g - r, R and, where
+    measured and ``use_sigma_v``, sigma_v), with the normalisation term interpolated from
+    ``n_z`` redshifts over ``z_range``."""
     zt = np.linspace(z_range[0], z_range[1], n_z)
     slope = np.asarray(_normalisation_slope_jit(p, cosmo, zt, m_lim))
-    return np.asarray(
-        _score_shapes_jit(p, cosmo, cat.z, cat.mag_r, cat.mag_g - cat.mag_r, cat.r_half_arcsec)
-    ) - np.interp(cat.z, zt, slope)
+    kind = galaxy_kinds(cat, use_sigma_v)
+    log_sv = np.where(kind == EARLY, np.log10(np.where(kind == EARLY, cat.sigma_v_km_s, 1.0)), 0.0)
+    shapes = _score_shapes_jit(
+        p, cosmo, cat.z, cat.mag_r, cat.mag_g - cat.mag_r, cat.r_half_arcsec, log_sv, kind
+    )
+    return np.asarray(shapes) - np.interp(cat.z, zt, slope)
 
 
-def _score_shapes(p, cosmo, z, m_r, g_minus_r, r_arcsec):
+def _score_shapes(p, cosmo, z, m_r, g_minus_r, r_arcsec, log10_sv, kind):
     z = jnp.asarray(z)
     c = rest_colour(p, z, g_minus_r)
     ln_r = _ln_r_kpc(cosmo, z, jnp.asarray(r_arcsec))
-    return jax.vmap(_score_shape, in_axes=(None, None, 0, 0, 0, 0))(
-        p, cosmo, z, jnp.asarray(m_r), c, ln_r
+    return jax.vmap(_score_shape, in_axes=(None, None, 0, 0, 0, 0, 0, 0))(
+        p, cosmo, z, jnp.asarray(m_r), c, ln_r, jnp.asarray(log10_sv), jnp.asarray(kind)
     )
 
 
@@ -186,6 +248,7 @@ def injection_check(
     n_boot: int = 30,
     seed: int = 0,
     m_lim: float = BGS_BRIGHT["r_max"],
+    use_sigma_v: bool = False,
 ):
     """The score estimator on a catalogue drawn past the flux limit: per bin its response
     (<s>(+kappa) - <s>(-kappa)) / (2 kappa) (to be divided by <F>) and Var(s) of the unlensed
@@ -198,7 +261,9 @@ def injection_check(
     for k in (0.0, kappa, -kappa):
         lensed = magnify(cat, k)
         keep[k] = selected_mask(lensed, z_edges, m_lim)
-        s[k] = np.where(keep[k], galaxy_scores(p, cosmo, lensed, m_lim), 0.0)
+        s[k] = np.where(
+            keep[k], galaxy_scores(p, cosmo, lensed, m_lim, use_sigma_v=use_sigma_v), 0.0
+        )
     ib = np.digitize(cat.z, z_edges) - 1
 
     def stats(idx):

@@ -43,13 +43,14 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue, bgs_bright
 from jaxdipole.galaxies.selection import GalaxyModel
+from jaxdipole.sizes.estimators import ESTIMATORS, PAPER, scatter_per_bin
 
 
 @dataclasses.dataclass(frozen=True)
 class Response:
     """eta per redshift bin [n_bins], its 1-sigma error (NaN for the model), how many
     galaxies it was measured on (injection: selected galaxies; model: counts per deg^2),
-    and how: method 'injection' or 'model', estimator 'paper'."""
+    how (method 'injection' or 'model') and for which estimator (sizes/estimators.py)."""
 
     z_edges: tuple[float, ...]
     eta: np.ndarray
@@ -59,6 +60,8 @@ class Response:
     estimator: str = "paper"
     kappa: float = float("nan")
     n_dropped: int = 0  # lensed galaxies landing in a cell with no calibration (left out)
+    scatter: np.ndarray | None = None  # rms kappa_hat of the unlensed selection (injection)
+    scatter_error: np.ndarray | None = None
 
 
 def magnify(cat: Catalogue, kappa: float) -> Catalogue:
@@ -73,46 +76,9 @@ def magnify(cat: Catalogue, kappa: float) -> Catalogue:
         mag_r=cat.mag_r + dm,
         mag_z=cat.mag_z + dm,
         r_half_arcsec=cat.r_half_arcsec * (1.0 + kappa),
+        sigma_v_km_s=cat.sigma_v_km_s,  # a spectrum's line widths are not lensed
         source=f"{cat.source} magnified by kappa = {kappa:g}",
     )
-
-
-def cell_edges(cat: Catalogue, z_edges, mag_cell: float = 0.1, z_cell: float = 0.01):
-    """The paper's cells: mag_cell-wide in m_r over the catalogue's range (with one cell of
-    margin each side), z_cell-wide in z aligned with the bin edges."""
-    if not (mag_cell > 0 and z_cell > 0):
-        raise ConfigError(f"cells mag_cell = {mag_cell!r}, z_cell = {z_cell!r}: must be > 0")
-    lo = (math.floor(float(np.min(cat.mag_r)) / mag_cell) - 1) * mag_cell
-    hi = float(np.max(cat.mag_r)) + 2 * mag_cell
-    mag_edges = np.arange(lo, hi, mag_cell)
-    z_edges = np.asarray(z_edges, dtype=float)
-    z_fine = np.round(np.arange(z_edges[0], z_edges[-1] + 1e-9, z_cell), 10)
-    return mag_edges, z_fine
-
-
-def _cell_index(cat: Catalogue, mag_edges, z_fine):
-    im = np.digitize(cat.mag_r, mag_edges) - 1
-    iz = np.digitize(cat.z, z_fine) - 1
-    ok = (im >= 0) & (im < len(mag_edges) - 1) & (iz >= 0) & (iz < len(z_fine) - 1)
-    flat = np.where(ok, im * (len(z_fine) - 1) + np.where(ok, iz, 0), -1)
-    return flat, (len(mag_edges) - 1) * (len(z_fine) - 1)
-
-
-def paper_calibration(cat: Catalogue, mag_edges, z_fine) -> np.ndarray:
-    """Mean half-light radius per (m_r, z) cell of an unlensed selected sample (NaN where empty)."""
-    flat, size = _cell_index(cat, mag_edges, z_fine)
-    use = flat >= 0
-    n = np.bincount(flat[use], minlength=size)
-    s = np.bincount(flat[use], weights=cat.r_half_arcsec[use], minlength=size)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, s / n, np.nan)
-
-
-def paper_kappa_hat(cat: Catalogue, calibration: np.ndarray, mag_edges, z_fine) -> np.ndarray:
-    """kappa_hat = R / Rbar(cell) - 1 per galaxy; NaN where the cell has no calibration."""
-    flat, _ = _cell_index(cat, mag_edges, z_fine)
-    rbar = np.where(flat >= 0, calibration[np.maximum(flat, 0)], np.nan)
-    return cat.r_half_arcsec / rbar - 1.0
 
 
 def selected_mask(cat: Catalogue, z_edges, r_max: float = BGS_BRIGHT["r_max"]) -> np.ndarray:
@@ -131,18 +97,18 @@ def _bin_means(values, z, z_edges):
         return s / n, n, int(np.sum(~np.isfinite(values)))
 
 
-def _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine):
+def _eta(cat, z_edges, kappa, r_max, estimator, edges):
     base = cat.take(selected_mask(cat, z_edges, r_max))
-    calib = paper_calibration(base, mag_edges, z_fine)
+    calib = estimator.calibrate(base, z_edges, edges)
     means, dropped = [], 0
     for k in (kappa, -kappa):
         lensed = magnify(cat, k)
         lensed = lensed.take(selected_mask(lensed, z_edges, r_max))
-        m, _, d = _bin_means(paper_kappa_hat(lensed, calib, mag_edges, z_fine), lensed.z, z_edges)
+        m, _, d = _bin_means(estimator.kappa_hat(lensed, calib), lensed.z, z_edges)
         means.append(m)
         dropped += d
-    _, n, _ = _bin_means(np.zeros(len(base)), base.z, z_edges)
-    return (means[0] - means[1]) / (2 * kappa), n, dropped
+    scatter, n = scatter_per_bin(estimator, base, calib, z_edges)
+    return (means[0] - means[1]) / (2 * kappa), n, dropped, scatter
 
 
 def injection_response(
@@ -150,14 +116,15 @@ def injection_response(
     z_edges,
     kappa: float = 0.02,
     r_max: float = BGS_BRIGHT["r_max"],
-    mag_cell: float = 0.1,
-    z_cell: float = 0.01,
+    estimator=PAPER,
     n_boot: int = 100,
     seed: int = 0,
 ) -> Response:
-    """eta of the paper estimator per bin by injecting kappa = +-``kappa`` into ``cat``
-    (module docstring). ``cat`` must reach past the flux limit, by more than the
-    magnification's shift 2.5 log10(1 + 2 kappa), or galaxies that would enter are missing."""
+    """eta of ``estimator`` (sizes/estimators.py; default the paper's) per bin by injecting
+    kappa = +-``kappa`` into ``cat`` (module docstring), and its scatter on the unlensed
+    selection, each with a bootstrap error (the calibration redone on every resampling).
+    ``cat`` must reach past the flux limit, by more than the magnification's shift
+    2.5 log10(1 + 2 kappa), or galaxies that would enter are missing."""
     z_edges = np.asarray(z_edges, dtype=float)
     shift = 2.5 * math.log10(1 + 2 * abs(kappa))
     if not float(np.max(cat.mag_r)) > r_max + shift:
@@ -168,30 +135,24 @@ def injection_response(
     if not (isinstance(n_boot, int) and n_boot >= 2):
         raise ConfigError(f"injection n_boot = {n_boot!r}: must be an integer >= 2")
     base = cat.take(selected_mask(cat, z_edges, r_max))
-    mag_edges, z_fine = cell_edges(base, z_edges, mag_cell, z_cell)
-    eta, n, dropped = _eta_paper(cat, z_edges, kappa, r_max, mag_edges, z_fine)
+    edges = estimator.calibrate(base, z_edges).edges if hasattr(estimator, "widths") else None
+    eta, n, dropped, scatter = _eta(cat, z_edges, kappa, r_max, estimator, edges)
     rng = np.random.default_rng(seed)
-    boot = np.array(
-        [
-            _eta_paper(
-                cat.take(rng.integers(0, len(cat), len(cat))),
-                z_edges,
-                kappa,
-                r_max,
-                mag_edges,
-                z_fine,
-            )[0]
-            for _ in range(n_boot)
-        ]
-    )
+    boot = [
+        _eta(cat.take(rng.integers(0, len(cat), len(cat))), z_edges, kappa, r_max, estimator, edges)
+        for _ in range(n_boot)
+    ]
     return Response(
         z_edges=tuple(float(z) for z in z_edges),
         eta=eta,
-        eta_error=np.std(boot, axis=0, ddof=1),
+        eta_error=np.std([b[0] for b in boot], axis=0, ddof=1),
         n_galaxies=n,
         method="injection",
+        estimator=estimator.name,
         kappa=float(kappa),
         n_dropped=dropped,
+        scatter=scatter,
+        scatter_error=np.std([b[3] for b in boot], axis=0, ddof=1),
     )
 
 
@@ -302,10 +263,16 @@ def estimator_summary(
     """Per estimator and bin: response, its error, sigma_kappa_total and sigma_kappa_effective
     (= total / abs(response)), with how the response was obtained; and the default estimator.
 
-    ``method``: 'model' (the galaxy model; the built-in mock only), 'injection' (needs
-    ``deep_catalogue`` reaching past the flux limit), 'none', or 'auto' (model for the mock,
-    injection for a deep enough catalogue, else none). A bin whose abs(response) is below 3
-    times its error carries no kappa information: its effective sigma is None.
+    ``method`` (for the ``paper`` estimator): 'model' (the galaxy model; the built-in mock
+    only), 'injection' (needs ``deep_catalogue`` reaching past the flux limit), 'none', or
+    'auto' (model for the mock, injection for a deep enough catalogue, else none). With a
+    deep enough ``deep_catalogue`` the ``invariant`` and (where it carries sigma_v)
+    ``fundamental-plane`` estimators are measured by injection, their scatter on its
+    unlensed selection; for the mock, ``optimal`` and ``optimal-photometric`` come from the
+    galaxy model's information. Each estimator's total adds ``sigma_measured`` (the image
+    pipeline's) in quadrature. A bin whose abs(response) is below 3 times its error
+    carries no kappa information: its effective sigma is None. The default estimator is
+    :func:`best_estimator`'s.
     """
     from jaxdipole.cosmology import PLANCK18_PAPER
     from jaxdipole.galaxies.mock import load_mock_params
@@ -334,7 +301,7 @@ def estimator_summary(
     n_bins = len(z_edges) - 1
     out = {
         "method": method,
-        "kappa_injected": kappa if method == "injection" else None,
+        "kappa_injected": kappa if (deep_enough and method != "none") else None,
         "estimators": {},
     }
     if method == "none":
@@ -356,18 +323,70 @@ def estimator_summary(
         )
         eta, err, how = r.eta, r.eta_error, f"injection of kappa = +-{kappa:g}, {n_boot} bootstraps"
     out["estimators"]["paper"] = _rows(sigma_paper_total, eta, err, how)
-    out["default_estimator"] = "paper"
+    measured = np.nan_to_num(np.asarray(sigma_measured, dtype=float))
+    if deep_enough:
+        out["not_measured"] = {}
+        for name in ("invariant", "fundamental-plane"):
+            if name == "fundamental-plane" and not deep_catalogue.has("sigma_v_km_s"):
+                out["not_measured"][name] = "the catalogue has no sigma_v_km_s column"
+                continue
+            try:
+                r = injection_response(
+                    deep_catalogue,
+                    z_edges,
+                    kappa=kappa,
+                    r_max=m_lim,
+                    estimator=ESTIMATORS[name],
+                    n_boot=n_boot,
+                    seed=seed,
+                )
+            except ConfigError as exc:
+                out["not_measured"][name] = str(exc)
+                continue
+            out["estimators"][name] = _rows(
+                np.sqrt(r.scatter**2 + measured**2),
+                r.eta,
+                r.eta_error,
+                f"injection of kappa = +-{kappa:g}, {n_boot} bootstraps; scatter of the "
+                "unlensed selection of the same catalogue",
+            )
     if is_mock:
-        f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z_edges, m_lim))
-        total = np.sqrt(1.0 / f + np.nan_to_num(np.asarray(sigma_measured, dtype=float)) ** 2)
-        out["estimators"]["optimal"] = _rows(
-            total,
-            np.ones(n_bins),
-            np.full(n_bins, QUADRATURE_ERROR),
-            "unit by construction (score / <F>); sigma from the model's <F>",
-        )
-        out["default_estimator"] = "optimal"
+        for name, with_sv in (("optimal", False), ("optimal-sigma-v", True)):
+            f, _, _ = (
+                np.asarray(a)
+                for a in information_per_bin(p, cosmo, z_edges, m_lim, with_sigma_v=with_sv)
+            )
+            out["estimators"][name] = _rows(
+                np.sqrt(1.0 / f + measured**2),
+                np.ones(n_bins),
+                np.full(n_bins, QUADRATURE_ERROR),
+                "unit by construction (score / <F>); sigma from the model's <F>"
+                + (", with every early type's sigma_v" if with_sv else ""),
+            )
+    out["default_estimator"] = best_estimator(out["estimators"])
     return out
+
+
+# Estimators that need a velocity dispersion for every early type: DESI measures them only
+# in its peculiar-velocity survey, at z ~ 0.05-0.15 and a much lower density than BGS (Ye et
+# al. 2025, Section 3.1), so these are upper bounds and never the default.
+NEEDS_SIGMA_V = ("fundamental-plane", "optimal-sigma-v")
+
+
+def best_estimator(estimators: dict) -> str:
+    """Of the estimators a DESI x LSST analysis can run on every galaxy (not NEEDS_SIGMA_V),
+    the one with the most kappa information, sum over bins of 1 / sigma_kappa_effective^2
+    (bins without information add nothing)."""
+
+    def information(rows):
+        return sum(
+            1.0 / r["sigma_kappa_effective"] ** 2
+            for r in rows
+            if r["informative"] and r["sigma_kappa_effective"]
+        )
+
+    runnable = [name for name in estimators if name not in NEEDS_SIGMA_V]
+    return max(runnable, key=lambda name: information(estimators[name]))
 
 
 def _rows(total, eta, err, how) -> list[dict]:

@@ -353,9 +353,9 @@ def deep_catalogue(config: SizesConfig, clean_catalogue):
 
 def _estimators(config: SizesConfig, summary, clean_catalogue) -> dict:
     is_mock = config.catalogue == "mock"
-    deep = None
-    if config.response == "injection" or (config.response == "auto" and not is_mock):
-        deep = deep_catalogue(config, clean_catalogue)
+    # the injection-measured estimators need a catalogue past the flux limit whenever the
+    # response is measured at all (for the mock, a second, deeper draw)
+    deep = None if config.response == "none" else deep_catalogue(config, clean_catalogue)
     total = [b["sigma_kappa_total"] for b in summary["bins"]]
     measured = [b["sigma_kappa_measured"] for b in summary["bins"]]
     est = estimator_summary(

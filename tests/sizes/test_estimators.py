@@ -19,6 +19,7 @@ Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 def test_mock_gets_paper_and_optimal_from_the_galaxy_model():
     total = [0.5, 0.47, 0.47, 0.48]
     est = estimator_summary(Z, total, [0.001] * 4, "auto", is_mock=True)
+    assert list(est["estimators"]) == ["paper", "optimal", "optimal-sigma-v"]
     assert est["method"] == "model" and est["default_estimator"] == "optimal"
     paper, optimal = est["estimators"]["paper"], est["estimators"]["optimal"]
     for t, row in zip(total, paper):
@@ -48,8 +49,13 @@ def test_injection_for_a_deep_user_catalogue_and_the_none_fallback():
     est = estimator_summary(
         Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=deep, n_boot=3
     )
-    assert est["method"] == "injection" and list(est["estimators"]) == ["paper"]
+    assert est["method"] == "injection" and list(est["estimators"]) == ["paper", "invariant"]
+    assert "sigma_v_km_s" in est["not_measured"]["fundamental-plane"]
     np.testing.assert_allclose([r["response"] for r in est["estimators"]["paper"]], 1.0, rtol=1e-10)
+    # the log estimator: (ln 1.02 - ln 0.98) / 0.04 = 1 + kappa^2 / 3
+    np.testing.assert_allclose(
+        [r["response"] for r in est["estimators"]["invariant"]], 1.0, rtol=2e-4
+    )
     shallow = deep.take(deep.mag_r < 19.5)
     est = estimator_summary(Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=shallow)
     assert est["method"] == "none"

@@ -99,30 +99,39 @@ def test_optimal_information_is_converged_and_its_score_has_zero_mean():
     from jaxdipole.sizes.optimal import information_per_bin
 
     p = sel.model_arrays(load_mock_params())
-    f, mean_s, counts = information_per_bin(p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5)
-    f2, _, _ = information_per_bin(p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5, n_u=20)
-    np.testing.assert_allclose(f, f2, rtol=3e-3)
-    assert np.all(np.abs(np.asarray(mean_s)) < 5e-3 * np.sqrt(np.asarray(f)))
-    # sigma_eff = 1/sqrt(F) near the intrinsic log-normal widths (0.35-0.46 in ln R),
-    # widened by the red/blue mixture at fixed magnitude and colour
-    assert np.all((1 / np.sqrt(f) > 0.4) & (1 / np.sqrt(f) < 0.6))
+    for with_sv, lo, hi in ((False, 0.4, 0.6), (True, 0.18, 0.26)):
+        f, mean_s, counts = information_per_bin(
+            p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5, with_sigma_v=with_sv
+        )
+        f2, _, _ = information_per_bin(
+            p, jd.PLANCK18_PAPER, np.asarray(Z), 19.5, n_u=20, with_sigma_v=with_sv
+        )
+        np.testing.assert_allclose(f, f2, rtol=3e-3)
+        assert np.all(np.abs(np.asarray(mean_s)) < 5e-3 * np.sqrt(np.asarray(f)))
+        # (ln R, m_r, c): sigma_eff = 1/sqrt(F) near the intrinsic log-normal widths
+        # (0.35-0.46 in ln R), widened by the red/blue mixture at fixed magnitude and colour;
+        # with sigma_v the early types (40-50%) add (1 / (ln 10 x 0.07 dex))^2 = 38.5 each
+        assert np.all((1 / np.sqrt(f) > lo) & (1 / np.sqrt(f) < hi)), 1 / np.sqrt(f)
 
 
 @pytest.mark.slow
 def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_injection():
-    """kappa_hat = s / <F> on the mock (drawn from the same model, past the flux limit):
-    response (<s>(+k) - <s>(-k)) / (2 k <F>) within 3 bootstrap sigma of 1, and Var(s) on
-    the unlensed sample within 3% of <F> (sampling error 1-2.4% per bin, plus the mock's
-    tabulated draws)."""
+    """kappa_hat = s / <F> on the mock (drawn from the same model, past the flux limit), with
+    and without the early types' sigma_v: response (<s>(+k) - <s>(-k)) / (2 k <F>) within 3
+    bootstrap sigma of 1, and Var(s) on the unlensed sample within 3 bootstrap sigma plus 1%
+    (the mock's tabulated draws) of <F>."""
     from jaxdipole.sizes.optimal import information_per_bin, injection_check
 
     cat = bgs_mock_past_limit(seed=1)
     p = sel.model_arrays(load_mock_params())
     cosmo, z = jd.PLANCK18_PAPER, np.asarray(Z)
-    f, _, _ = (np.asarray(a) for a in information_per_bin(p, cosmo, z, 19.5))
-    resp, resp_err, var, _ = injection_check(p, cosmo, cat, z, kappa=0.02, n_boot=30)
-    assert np.all(np.abs(resp / f - 1) < 3 * resp_err / f), (resp / f, resp_err / f)
-    np.testing.assert_allclose(var, f, rtol=0.03)
+    for with_sv in (False, True):
+        f = np.asarray(information_per_bin(p, cosmo, z, 19.5, with_sigma_v=with_sv)[0])
+        resp, resp_err, var, var_err = injection_check(
+            p, cosmo, cat, z, kappa=0.02, n_boot=30, use_sigma_v=with_sv
+        )
+        assert np.all(np.abs(resp / f - 1) < 3 * resp_err / f), (resp / f, resp_err / f)
+        assert np.all(np.abs(var - f) < 3 * var_err + 0.01 * f), (var / f, var_err / f)
 
 
 def test_optimal_sigma_gradient_in_the_magnitude_limit_matches_finite_differences():

@@ -65,16 +65,19 @@ def test_read_fits_and_hdf5_when_available(tmp_path):
 
 
 def test_clean_counts_every_dropped_row():
-    z = np.array([0.1, np.nan, -0.1, 0.2, 0.3, 0.25])
-    r = np.array([1.0, 1.0, 1.0, 0.0, 1.0, 1.0])
-    mag = np.array([19.0, 19.0, 19.0, 19.0, 99.0, 18.0])
-    cat = Catalogue(z=z, mag_g=mag, mag_r=mag, mag_z=mag, r_half_arcsec=r)
+    z = np.array([0.1, np.nan, -0.1, 0.2, 0.3, 0.25, 0.3])
+    r = np.array([1.0, 1.0, 1.0, 0.0, 1.0, 1.0, 1.0])
+    mag = np.array([19.0, 19.0, 19.0, 19.0, 99.0, 18.0, 18.0])
+    sv = np.array([np.nan, 200.0, 200.0, 200.0, 200.0, 180.0, -5.0])  # NaN: not measured
+    cat = Catalogue(z=z, mag_g=mag, mag_r=mag, mag_z=mag, r_half_arcsec=r, sigma_v_km_s=sv)
     kept, dropped = clean(cat)
     assert len(kept) == 2 and kept.z.tolist() == [0.1, 0.25]
+    assert kept.sigma_v_km_s[1] == 180.0 and np.isnan(kept.sigma_v_km_s[0])
     assert dropped == {
         "non-finite value": 1,
         "z <= 0": 1,
         "r_half_arcsec <= 0": 1,
+        "sigma_v_km_s <= 0": 1,
         "magnitude outside (0, 40)": 1,
     }
     assert len(kept) + sum(dropped.values()) == len(cat)
