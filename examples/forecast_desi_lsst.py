@@ -2,8 +2,9 @@
 
     python examples/forecast_desi_lsst.py [OUTDIR]
 
-Builds the preset survey, runs both kappa noise models, prints the per-bin S/N beside
-the paper's, changes one survey number at fixed cosmology (the fast path: the prepared
+Builds the paper's set-up (preset ``ye2025``: its sigma_kappa with eta = 1), runs both
+kappa noise models and prints the per-bin S/N beside the paper's; then the default preset
+(the likelihood kappa estimator's effective noise), and changes one survey number at fixed cosmology (the fast path: the prepared
 integrals are reused, nothing retraces), and writes the same figures as
 ``jaxdipole forecast`` (galaxy model, the default since the simulation check of
 ``jaxdipole validate``).
@@ -21,16 +22,17 @@ from jaxdipole.dipole.report import PAPER_SNR
 
 
 def main(outdir="example_out"):
-    survey = jd.load_preset("desi-bgs-lsst-y1")
-    paper = PAPER_SNR[survey.name]
+    published = jd.load_preset("ye2025")
+    paper = PAPER_SNR[published.name]
     for noise in ("cell", "galaxy"):
-        res = jd.forecast(survey, noise=noise)
+        res = jd.forecast(published, noise=noise)
         print(
             f"{noise:>6}: S/N per bin",
             [round(float(s), 2) for s in res.snr_bins],
             "paper",
             list(paper),
         )
+    survey = jd.load_preset("desi-bgs-lsst-y1")
     prep = jd.prepare(survey)  # the galaxy model, as jaxdipole forecast
     res = jd.run_prepared(prep)
     print(res)

@@ -72,6 +72,11 @@ def check_out_dir(path) -> None:
         raise ConfigError(f"option '--out' = {str(path)!r}: exists and is not a folder")
 
 
+def kappa_estimator_of(what: str) -> str:
+    """The estimator name in read_sigma_kappa's description ('eta1' for an old file)."""
+    return what.split("'")[1] if what.startswith("estimator '") else "eta1"
+
+
 def load_survey(args):
     """(survey, cosmology) from --preset / --config, with --sigma-kappa applied."""
     from jaxdipole.cosmology import PLANCK18_PAPER
@@ -96,6 +101,8 @@ def load_survey(args):
         sig = [NO_INFORMATION_SIGMA if i in dead else float(s) for i, s in enumerate(sig)]
         survey = survey.replace(
             sigma_kappa=tuple(sig),
+            kappa_estimator=kappa_estimator_of(what),
+            sigma_kappa_measured=None,
             description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo

@@ -22,7 +22,19 @@ from jaxdipole.constants import FULL_SKY_DEG2
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.errors import ConfigError
 
-PRESETS = ("desi-bgs-lsst-y1",)
+PRESETS = ("desi-bgs-lsst-y1", "ye2025")
+# What a survey's sigma_kappa is: 'eta1', the estimator's scatter with its response to kappa
+# assumed to be 1 (the paper's assumption); or an estimator of sizes/estimators.py and
+# sizes/optimal.py, whose sigma_kappa,effective = total scatter / abs(response) it holds.
+KAPPA_ESTIMATORS = (
+    "eta1",
+    "paper",
+    "redshift",
+    "invariant",
+    "fundamental-plane",
+    "optimal",
+    "optimal-sigma-v",
+)
 
 
 def _bad(field, value, why):
@@ -37,7 +49,8 @@ class Survey:
 
     Units: nbar in (h/Mpc)^3, lengths in Mpc/h, area in deg^2. ``nbar_kappa`` is the
     number density of the galaxies whose sizes give kappa (None: the same galaxies as
-    the Delta tracer).
+    the Delta tracer). ``kappa_estimator`` says what ``sigma_kappa`` is (KAPPA_ESTIMATORS);
+    ``sigma_kappa_measured`` is its image-measurement part, per bin (None: not given).
     """
 
     name: str
@@ -50,8 +63,16 @@ class Survey:
     separations_mpc_h: tuple[float, ...]
     nbar_kappa_h3_mpc3: tuple[float, ...] | None = None
     description: str = ""
+    kappa_estimator: str = "eta1"
+    sigma_kappa_measured: tuple[float, ...] | None = None
 
     def __post_init__(self):
+        if self.kappa_estimator not in KAPPA_ESTIMATORS:
+            raise _bad(
+                "kappa_estimator",
+                self.kappa_estimator,
+                f"must be one of {', '.join(KAPPA_ESTIMATORS)}",
+            )
         for name in (
             "z_edges",
             "b",
@@ -59,6 +80,7 @@ class Survey:
             "sigma_kappa",
             "separations_mpc_h",
             "nbar_kappa_h3_mpc3",
+            "sigma_kappa_measured",
         ):
             value = getattr(self, name)
             if value is None:
@@ -90,7 +112,13 @@ class Survey:
         if np.any(np.diff(z) <= 0):
             raise _bad("z_edges", self.z_edges, "edges must be strictly increasing")
         n_bins = z.size - 1
-        for name in ("b", "nbar_h3_mpc3", "sigma_kappa", "nbar_kappa_h3_mpc3"):
+        for name in (
+            "b",
+            "nbar_h3_mpc3",
+            "sigma_kappa",
+            "nbar_kappa_h3_mpc3",
+            "sigma_kappa_measured",
+        ):
             value = getattr(self, name)
             if value is not None and len(value) != n_bins:
                 raise _bad(
@@ -104,6 +132,14 @@ class Survey:
             raise _bad("nbar_kappa_h3_mpc3", self.nbar_kappa_h3_mpc3, "number density must be > 0")
         if any(v < 0 for v in self.sigma_kappa):
             raise _bad("sigma_kappa", self.sigma_kappa, "must be >= 0")
+        if self.sigma_kappa_measured is not None and any(
+            not 0 <= m <= t for m, t in zip(self.sigma_kappa_measured, self.sigma_kappa)
+        ):
+            raise _bad(
+                "sigma_kappa_measured",
+                self.sigma_kappa_measured,
+                "must be >= 0 and at most sigma_kappa in each bin",
+            )
         if not 0 < self.area_deg2 <= FULL_SKY_DEG2 * (1 + 1e-9):
             raise _bad(
                 "area_deg2",
@@ -186,6 +222,8 @@ _SURVEY_KEYS = {
     "nbar_kappa_h3_mpc3",
     "dndz",
     "cosmology",
+    "kappa_estimator",
+    "sigma_kappa_measured",
 }
 _COSMO_KEYS = {"Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"}
 
@@ -310,6 +348,8 @@ def survey_from_dict(
         nbar_h3_mpc3=nbar,
         nbar_kappa_h3_mpc3=config.get("nbar_kappa_h3_mpc3"),
         sigma_kappa=config["sigma_kappa"],
+        kappa_estimator=config.get("kappa_estimator", "eta1"),
+        sigma_kappa_measured=config.get("sigma_kappa_measured"),
         area_deg2=config["area_deg2"],
         l_p_mpc_h=config["l_p_mpc_h"],
         separations_mpc_h=_separations(config["separations_mpc_h"]),

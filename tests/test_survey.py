@@ -38,6 +38,20 @@ def test_preset_numbers(preset, cosmo):
     np.testing.assert_allclose(preset.b, 1.34 / d, rtol=1e-12)
 
 
+def test_preset_sigma_kappa_is_the_likelihood_estimators_and_ye2025_the_papers():
+    """desi-bgs-lsst-y1 holds what data/make_kappa_noise.py makes (to its 4 stored decimals);
+    ye2025 is the same survey with the paper's Table 2 and eta = 1."""
+    from jaxdipole.data.make_kappa_noise import preset_sigma_kappa
+
+    preset, paper = load_preset("desi-bgs-lsst-y1"), load_preset("ye2025")
+    assert preset.kappa_estimator == "optimal" and paper.kappa_estimator == "eta1"
+    np.testing.assert_allclose(preset.sigma_kappa, preset_sigma_kappa(), atol=5e-5)
+    assert paper.sigma_kappa == (0.48, 0.44, 0.39, 0.40)
+    assert preset.replace(sigma_kappa=paper.sigma_kappa, kappa_estimator="eta1") == paper.replace(
+        name=preset.name, description=preset.description
+    )
+
+
 def test_nbar_from_dndz_partial_overlap(cosmo):
     # A bin straddling two slices gets the integral of the step function.
     got = nbar_from_dndz(cosmo, [0.15, 0.25], [0.1, 0.2, 0.3], [1000.0, 2000.0])
@@ -62,6 +76,8 @@ def test_nbar_from_dndz_partial_overlap(cosmo):
         ("separations_mpc_h", [20.0, 10.0], "separations_mpc_h"),
         ("b", [1.0, 1.0, 1.0], "'b'"),
         ("nbar_kappa_h3_mpc3", [0.0, 1.0], "nbar_kappa"),
+        ("kappa_estimator", "best", "kappa_estimator"),
+        ("sigma_kappa_measured", [0.5, 0.01], "sigma_kappa_measured"),
     ],
 )
 def test_bad_fields_are_named(field, value, match):

@@ -17,7 +17,12 @@ limit the galaxy model's grid covers. nbar(z), b(z) and sigma_kappa(z) follow m_
 through the galaxy model of selection.py as ratios to its values at the preset's
 r < 19.5, so that the fiducial design reproduces the preset forecast exactly:
 nbar = nbar_preset n(m)/n(19.5), b = b_preset <b/b*>(m)/<b/b*>(19.5),
-sigma_kappa = sigma_kappa,preset sigma_int(m)/sigma_int(19.5).
+sigma_kappa = sigma_kappa,preset g(m)/g(19.5), where g follows what the survey's
+sigma_kappa is (``Survey.kappa_estimator``): for 'optimal' and 'optimal-sigma-v' the
+likelihood estimator's effective noise sqrt(1/<F>(m) + measured^2) (sizes/optimal.py), so
+that the design accounts for the estimator's response and the flux limit; for 'eta1' (the
+paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells. An
+estimator whose response is only measured by injection cannot be followed and is refused.
 
 The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
 so S/N grows without bound as l_p shrinks (docs/physics.md section 2). Freeing l_p under
@@ -48,6 +53,13 @@ from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
 from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
+# the kappa estimators whose noise the galaxy model gives as a function of m_lim
+FOLLOWED_ESTIMATORS = ("eta1", "optimal", "optimal-sigma-v")
+# a coarse information quadrature: only ratios to the fiducial enter; its flux-limit step
+# is as wide as its magnitude spacing (0.04 mag), so that the ratios are smooth in m_lim.
+# Over r = 19-21 they agree with the default quadrature's to 1e-2 in the first bin at
+# r = 21, 3e-3 in the next two and 2e-2 in the sparse last (tests/design/test_optimise.py)
+SIGMA_QUADRATURE = {"n_per_bin": 3, "n_m": 200, "n_u": 6, "n_v": 6, "step_mag": 0.04}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,6 +135,7 @@ class Problem:
     n_spec: float
     m_lo: float
     b0: float = 0.0  # free_edges: b = b0 / D(z)
+    sigma_fid: jax.Array | None = None  # kappa_noise(m_fiducial) in the survey's bins
 
     @property
     def m_hi(self) -> float:
@@ -194,11 +207,44 @@ def make_problem(
             f"optimise lp_bounds_mpc_h = {list(config.lp_bounds_mpc_h)}: the upper bound exceeds the "
             f"separation spacing {spacing} Mpc/h (Xi_3 treats l_p as the width of non-overlapping shells)"
         )
+    if survey.kappa_estimator not in FOLLOWED_ESTIMATORS:
+        raise ConfigError(
+            f"optimise: the survey's kappa_estimator = {survey.kappa_estimator!r}: its response is "
+            "measured by injection, not given by the galaxy model as a function of m_lim; the "
+            f"optimiser follows {', '.join(FOLLOWED_ESTIMATORS)}"
+        )
     b0 = _check_free_edges(survey, cosmo, numbers, config) if config.free_edges else 0.0
     m_lo = _limit_for_counts(
         model, cosmo, z_edges, n_spec / config.area_max_deg2, config.m_fiducial
     )
-    return Problem(config, prep, ci, model, fid, n_spec, m_lo, b0)
+    prob = Problem(config, prep, ci, model, fid, n_spec, m_lo, b0)
+    return dataclasses.replace(
+        prob, sigma_fid=kappa_noise(prob, jnp.asarray(z_edges), config.m_fiducial, fid)
+    )
+
+
+def kappa_noise(prob: Problem, z_edges, m_lim, stats: BinStatistics):
+    """g(m_lim) per bin (module docstring): the galaxy model's kappa noise for the survey's
+    kappa_estimator, in the bins ``z_edges``; ``stats``: bin_statistics at (z_edges, m_lim)."""
+    from jaxdipole.sizes.optimal import effective_sigma_kappa
+
+    est = prob.survey.kappa_estimator
+    if est == "eta1":
+        return stats.sigma_kappa_intrinsic
+    measured = prob.survey.sigma_kappa_measured
+    measured = jnp.zeros(len(z_edges) - 1) if measured is None else jnp.asarray(measured)
+    if len(measured) != len(z_edges) - 1 or prob.config.free_edges:
+        z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
+        measured = jnp.interp(z_mid, jnp.asarray(prob.survey.z_mid), measured)
+    return effective_sigma_kappa(
+        prob.model,
+        prob.cosmo,
+        z_edges,
+        m_lim,
+        measured,
+        with_sigma_v=est == "optimal-sigma-v",
+        **SIGMA_QUADRATURE,
+    )
 
 
 def _check_free_edges(survey: Survey, cosmo: Cosmology, numbers, config):
@@ -322,13 +368,19 @@ def numbers_for_design(m_lim, l_p, prob: Problem, z_edges=None) -> SurveyNumbers
         sk0 = jnp.interp(z_mid, zp, jnp.asarray(prob.survey.sigma_kappa))
     area = prob.n_spec / jnp.sum(st.counts_per_deg2)
     ratio = st.nbar_h3_mpc3 / fid.nbar_h3_mpc3
+    if z_edges is None or not prob.config.free_edges:
+        noise = kappa_noise(prob, jnp.asarray(prob.survey.z_edges), m_lim, st) / prob.sigma_fid
+    else:
+        noise = kappa_noise(prob, z_edges, m_lim, st) / kappa_noise(
+            prob, z_edges, prob.config.m_fiducial, fid
+        )
     return dataclasses.replace(
         n,
         nbar_h3_mpc3=nbar0 * ratio,
         nbar_kappa_h3_mpc3=nbar_k0 * ratio,
         b=b0 * st.bias_factor / fid.bias_factor,
         f=f,
-        sigma_kappa=sk0 * st.sigma_kappa_intrinsic / fid.sigma_kappa_intrinsic,
+        sigma_kappa=sk0 * noise,
         area_deg2=area,
         l_p_mpc_h=l_p,
     )

@@ -95,6 +95,7 @@ def run_optimise(
     summary = {
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(config).items()},
         "survey": survey.name,
+        "kappa_estimator": survey.kappa_estimator,
         "forecast_options": prep.options.as_dict(),
         "cost": {
             "n_spectra": prob.n_spec,

@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     fc = run_prepared(prepared_from_args(args))
     rows = summary_rows(fc)
-    print(format_table(rows, fc.snr_all, fc.prepared.options))
+    print(format_table(rows, fc.snr_all, fc.prepared.options, fc.prepared.survey.kappa_estimator))
     paths = write_outputs(args.out, fc, rows)
     if not args.no_figures:
         from jaxdipole.dipole.plots import write_forecast_figures

@@ -11,7 +11,7 @@ from jaxdipole._io import write_atomic, write_text_atomic
 from jaxdipole.dipole.pipeline import Forecast
 
 # Ye et al. (2025) Sec. 4: total S/N per bin for the desi-bgs-lsst-y1 set-up (cell model).
-PAPER_SNR = {"desi-bgs-lsst-y1": (12.98, 12.97, 12.66, 10.41)}
+PAPER_SNR = {"ye2025": (12.98, 12.97, 12.66, 10.41)}
 
 
 def summary_rows(fc: Forecast) -> list[dict]:
@@ -43,8 +43,9 @@ def summary_rows(fc: Forecast) -> list[dict]:
     return rows
 
 
-def format_table(rows, combined, options) -> str:
-    """The printed per-bin table; ``options``: the :class:`ForecastOptions` it was made with."""
+def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
+    """The printed per-bin table; ``options``: the :class:`ForecastOptions` it was made with,
+    ``kappa_estimator`` what its sigma_kappa is (survey.KAPPA_ESTIMATORS)."""
     head = (
         f"{'z range':>11} {'b':>5} {'f':>5} {'nbar[h3/Mpc3]':>13} {'nbar*lp^3':>9} {'sig_k':>5} "
         f"{'V[Gpc3/h3]':>10} {'peak S/N':>8} {'at d':>5} {'total S/N':>9} {'paper':>6}"
@@ -57,6 +58,12 @@ def format_table(rows, combined, options) -> str:
     lines = [
         f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
         f"separation shells {shells}" + (", with Xi_4" if options.kappa_shot else ""),
+        "sig_k: "
+        + (
+            "sigma_kappa with the estimator's response assumed to be 1 (the paper's assumption)"
+            if kappa_estimator == "eta1"
+            else f"sigma_kappa,effective of the '{kappa_estimator}' kappa estimator (total / |response|)"
+        ),
         head,
         "-" * len(head),
     ]
@@ -84,6 +91,8 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     meta = {
         "survey": survey.name,
         "survey_description": survey.description,
+        "kappa_estimator": survey.kappa_estimator,
+        "sigma_kappa": list(survey.sigma_kappa),
         "noise_model": prep.options.noise,
         "forecast_options": prep.options.as_dict(),
         "cosmology": {

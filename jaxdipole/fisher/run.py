@@ -60,6 +60,8 @@ def run_fisher(
     n = survey.n_bins
     out = {
         "survey": survey.name,
+        "kappa_estimator": survey.kappa_estimator,
+        "sigma_kappa": list(survey.sigma_kappa),
         "noise": noise,
         "forecast_options": prep.options.as_dict(),
         "b_prior_frac": b_prior_frac,

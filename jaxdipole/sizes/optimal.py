@@ -118,16 +118,14 @@ def _points(p: GalaxyModel, cosmo: Cosmology, z, n_m: int, n_u: int, n_v: int):
     return tuple(jnp.concatenate([o[i].ravel() for o in out]) for i in range(5))
 
 
-def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v=False):
+def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v=False, step_mag=sel.STEP_MAG):
     """(selected count density, sum of s^2, sum of s, d ln N / d kappa) at z; with
     ``with_sigma_v`` the class is known and early types carry sigma_v."""
     m_r, c, ln_r, w, kind = _points(p, cosmo, z, n_m, n_u, n_v)
     if not with_sigma_v:
         kind = jnp.full(kind.shape, MIXTURE)
-    sel_w = w * jax.nn.sigmoid((m_lim - m_r) / sel.STEP_MAG)
-    dsel = -w * jax.grad(lambda m: jnp.sum(jax.nn.sigmoid((m_lim - m) / sel.STEP_MAG)))(
-        m_r
-    )  # -S'(m) w
+    sel_w = w * jax.nn.sigmoid((m_lim - m_r) / step_mag)
+    dsel = -w * jax.grad(lambda m: jnp.sum(jax.nn.sigmoid((m_lim - m) / step_mag)))(m_r)  # -S'(m) w
     n = jnp.sum(sel_w)
     dlnn = DELTA_PRIME * jnp.sum(dsel) / n  # -delta' int p0 S' / int p0 S
     # sigma_v at its plane mean: the score's sigma_v term has zero mean there, and its
@@ -158,19 +156,31 @@ def information_per_bin(
     n_u: int = 10,
     n_v: int = 10,
     with_sigma_v: bool = False,
+    step_mag: float = sel.STEP_MAG,
 ):
     """Per redshift bin: the mean information on kappa per selected galaxy <F>, the mean
     score (zero to quadrature precision, a check) and the selected counts per deg^2.
     ``with_sigma_v``: early types' velocity dispersions and every galaxy's class are
     observed too (the estimator ``optimal-sigma-v``); False: (ln R, m_r, c) only
-    (``optimal``)."""
+    (``optimal``). ``step_mag``: the width of the smoothed flux limit; a coarse magnitude
+    grid needs it no narrower than the grid's spacing, or <F> is a staircase in m_lim."""
     counts, s2, s1 = sel.redshift_integrals(
         cosmo,
         z_edges,
         n_per_bin,
-        lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v)[:3],
+        lambda z: _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v, step_mag)[:3],
     )
     return s2 / counts, s1 / counts, counts
+
+
+def effective_sigma_kappa(
+    p: GalaxyModel, cosmo: Cosmology, z_edges, m_lim, measured, with_sigma_v=False, **quadrature
+):
+    """sigma_kappa,effective per bin of the likelihood estimator for r < m_lim:
+    sqrt(1 / <F> + measured^2) (its response is 1; ``measured`` the image pipeline's noise
+    per bin). Differentiable in m_lim and z_edges (the optimiser follows it)."""
+    f = information_per_bin(p, cosmo, z_edges, m_lim, with_sigma_v=with_sigma_v, **quadrature)[0]
+    return jnp.sqrt(1.0 / f + jnp.asarray(measured) ** 2)
 
 
 def normalisation_slope(

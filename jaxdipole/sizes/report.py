@@ -51,5 +51,5 @@ def _estimator_lines(summary: dict) -> list[str]:
                 else f"{r['sigma_kappa_effective']:.3f}"
             )
             cells.append(f"{resp} {eff}")
-        lines.append(f"  {name:8s} " + " | ".join(cells))
+        lines.append(f"  {name:19s} " + " | ".join(cells))
     return lines

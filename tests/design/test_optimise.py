@@ -229,3 +229,57 @@ def test_limit_for_counts_compiles_once_for_every_problem(small):
     second = make_problem(prep, OptimiseConfig(area_max_deg2=15000.0))
     assert opt._log_counts_and_slope._cache_size() == size
     assert second.m_lo < first.m_lo  # a larger area at fixed spectra needs a brighter limit
+
+
+def test_kappa_noise_follows_the_survey_estimator(small):
+    """The preset (kappa_estimator 'optimal') follows the likelihood estimator's noise; the
+    paper's set-up ('eta1') the intrinsic scatter of the paper's cells, as before; an
+    estimator known only by injection is refused with the field named."""
+    from jaxdipole.design.optimise import numbers_for_design
+    from jaxdipole.galaxies import selection
+
+    prep, survey, cosmo, *_ = small
+    prob = make_problem(prep, OptimiseConfig())
+    assert survey.kappa_estimator == "optimal"
+    up = np.asarray(numbers_for_design(20.5, 4.0, prob).sigma_kappa) / np.asarray(
+        survey.sigma_kappa
+    )
+    paper = prepare(load_preset("ye2025", cosmo).replace(separations_mpc_h=(10.0, 30.0)), cosmo)
+    prob1 = make_problem(paper, OptimiseConfig())
+    st = [
+        selection.bin_statistics(prob1.model, cosmo, np.asarray(survey.z_edges), m)
+        for m in (20.5, 19.5)
+    ]
+    np.testing.assert_allclose(
+        np.asarray(numbers_for_design(20.5, 4.0, prob1).sigma_kappa),
+        np.asarray(paper.survey.sigma_kappa)
+        * np.asarray(st[0].sigma_kappa_intrinsic / st[1].sigma_kappa_intrinsic),
+        rtol=1e-12,
+    )
+    # a fainter limit adds smaller, fainter galaxies: the likelihood noise per galaxy grows
+    assert np.all(up > 1.0)
+    with pytest.raises(ConfigError, match="kappa_estimator = 'paper'"):
+        make_problem(prepare(survey.replace(kappa_estimator="paper"), cosmo), OptimiseConfig())
+
+
+@pytest.mark.slow
+def test_coarse_kappa_noise_ratios_match_the_default_quadrature():
+    """The optimiser's coarse information quadrature against the default one, as ratios to
+    r < 19.5 (what it uses): within the tolerances stated at SIGMA_QUADRATURE."""
+    from jaxdipole.design.optimise import SIGMA_QUADRATURE
+    from jaxdipole.galaxies import selection
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.optimal import effective_sigma_kappa
+
+    p = selection.model_arrays(load_mock_params())
+    z, meas = np.array([0.1, 0.2, 0.3, 0.4, 0.5]), np.array([0.027, 0.032, 0.032, 0.029])
+
+    def ratio(m, **q):
+        c = jd.PLANCK18_PAPER
+        return np.asarray(effective_sigma_kappa(p, c, z, m, meas, **q)) / np.asarray(
+            effective_sigma_kappa(p, c, z, 19.5, meas, **q)
+        )
+
+    for m in (19.0, 20.0, 21.0):
+        err = np.abs(ratio(m, **SIGMA_QUADRATURE) / ratio(m) - 1)
+        assert np.all(err < [1e-2, 3e-3, 4e-3, 2e-2]), (m, err)

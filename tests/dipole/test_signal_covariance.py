@@ -157,14 +157,15 @@ def test_covariance_symmetric_positive(preset_forecast):
     assert np.all(np.linalg.eigvalsh(cov) > 0)
 
 
-def test_paper_snr(preset_forecast):
-    """Cell model on the preset: the paper's figures within the issue's 20%."""
-    res = preset_forecast[0]
+def test_paper_snr(cosmo):
+    """Cell model on the paper's set-up (preset ye2025): its figures within the issue's 20%."""
+    fc = jd.forecast(jd.load_preset("ye2025", cosmo), cosmo, noise="cell")
+    res = fc.result
     paper = np.array([12.98, 12.97, 12.66, 10.41])
     np.testing.assert_allclose(np.asarray(res.snr_bins), paper, rtol=0.2)
     peak = np.asarray(res.snr_d).max(axis=1)
     np.testing.assert_allclose(peak[:3], [8, 8, 7], rtol=0.15)
-    d_peak = np.array(preset_forecast[2].d_mpc_h)[np.asarray(res.snr_d).argmax(axis=1)]
+    d_peak = np.array(fc.integ.d_mpc_h)[np.asarray(res.snr_d).argmax(axis=1)]
     assert np.all((d_peak[:3] >= 10) & (d_peak[:3] <= 25))
 
 
