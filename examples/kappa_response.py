@@ -42,7 +42,7 @@ def main(n_boot=40, seed=1):
         return jd.forecast(survey.replace(sigma_kappa=tuple(float(x) for x in sigma)))
 
     runs = {
-        "preset sigma_kappa, eta = 1 (the paper's assumption)": snr(survey.sigma_kappa),
+        "paper's sigma_kappa, eta = 1 (its assumption)": snr(jd.load_preset("ye2025").sigma_kappa),
         "paper estimator, its scatter / |eta(model)|": snr(sigma_paper / np.abs(model.eta)),
         "optimal estimator, 1/sqrt(<F>)": snr(1 / np.sqrt(f)),
     }

@@ -45,6 +45,13 @@ def add_parser(sub) -> None:
         "--quick", action="store_true", help="small try: 32^3 cells, d <= 60 Mpc/h, 50 boxes"
     )
     v.add_argument(
+        "--magnified",
+        action="store_true",
+        help="the kappa estimators' response instead: galaxies with sizes and fluxes from the "
+        "mock, magnified by the box's kappa, selected at r < 19.5 (default bin 0, 64^3 cells, "
+        "d <= 100 Mpc/h, 200 boxes)",
+    )
+    v.add_argument(
         "--out",
         default="validate_out",
         help="output folder; rerunning resumes (default validate_out)",
@@ -64,6 +71,8 @@ def _parse_bins(text):
 
 def run(args) -> int:
     check_out_dir(args.out)
+    if args.magnified:
+        return _run_magnified(args)
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
     given = {
         "bins": None if args.bins is None else _parse_bins(args.bins),
@@ -87,4 +96,36 @@ def run(args) -> int:
     print(format_validation_table(summary))
     paths = write_validation_outputs(args.out, summary, figures=not args.no_figures)
     print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _run_magnified(args) -> int:
+    from jaxdipole.validation.magnified import MagnifiedConfig, format_magnified, run_magnified
+
+    if args.counts != "unclustered":
+        raise ConfigError(
+            "option '--counts' with --magnified: the magnified check uses unclustered counts"
+        )
+    base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
+    given = {
+        "bins": None if args.bins is None else _parse_bins(args.bins),
+        "n_side": args.n_side,
+        "n_realisations": args.realisations,
+        "d_max_mpc_h": args.d_max,
+        "chunk": args.chunk,
+    }
+    base.update({k: v for k, v in given.items() if v is not None})
+    if args.preset not in PRESETS:
+        raise ConfigError(
+            f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}"
+        )
+    config = MagnifiedConfig(preset=args.preset, seed=args.seed, **base)
+    factory, bars = progress_bars(not args.no_progress, "box")
+    try:
+        summary = run_magnified(config, args.out, progress_factory=factory)
+    finally:
+        for bar in bars:
+            bar.close()
+    print(format_magnified(summary))
+    print(f"wrote {args.out}/magnified.json")
     return 0
