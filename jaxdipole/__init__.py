@@ -47,6 +47,7 @@ from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, 
 from jaxdipole.fisher.run import run_fisher  # noqa: E402
 from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
 from jaxdipole.survey import (  # noqa: E402
+    KAPPA_ESTIMATORS,
     PRESETS,
     Survey,
     SurveyNumbers,
@@ -65,6 +66,7 @@ from jaxdipole.validation.simulate import Box  # noqa: E402
 __all__ = [
     "FULL_SKY_DEG2",
     "GAMMA_FIDUCIAL",
+    "KAPPA_ESTIMATORS",
     "PLANCK18_PAPER",
     "PRESETS",
     "Box",
