@@ -127,6 +127,15 @@ def schechter(lf, m_abs, z):
     return 0.4 * LN10 * phi_star * x ** (lf["alpha"] + 1) * jnp.exp(-x)
 
 
+def log_schechter(lf, m_abs, z):
+    """ln phi(M, z), computed in logs: phi underflows in the LF's bright tail, and a log of
+    a clipped phi has second derivatives of 0 x inf there (the likelihood's score is
+    differentiated again in z by the optimiser)."""
+    log_phi_star = (lf["log10_phi_star_h3_mpc3"] + 0.4 * lf["P"] * (z - lf["z_ref"])) * LN10
+    log_x = 0.4 * LN10 * (lf["m_star"] - lf["Q"] * (z - lf["z_ref"]) - m_abs)
+    return math.log(0.4 * LN10) + log_phi_star + (lf["alpha"] + 1) * log_x - jnp.exp(log_x)
+
+
 def l_over_lstar(lf, m_abs, z):
     return 10 ** (0.4 * (lf["m_star"] - lf["Q"] * (z - lf["z_ref"]) - m_abs))
 

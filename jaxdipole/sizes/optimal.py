@@ -56,7 +56,7 @@ def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc, log10
     fundamental plane's Gaussian in log10 sigma_v given R and the rest-frame surface
     brightness, [velocity_dispersion] of the data file); LATE (no sigma_v: the blue one)."""
     m_abs = m_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, colour)
-    phi = sel.schechter(p.luminosity_function, m_abs, z)
+    log_phi = sel.log_schechter(p.luminosity_function, m_abs, z)
     fb = sel.fraction_blue(p.colours, m_abs, z)
     terms = []
     for pop, name, blue in _POPS:
@@ -66,7 +66,8 @@ def ln_density(p: GalaxyModel, cosmo: Cosmology, z, m_r, colour, ln_r_kpc, log10
         med = sel.median_size_kpc(size, sel.rest_frame_m0r(p, cosmo, m_abs, colour), z)
         frac = fb if blue else 1.0 - fb
         terms.append(
-            jnp.log(jnp.maximum(phi * frac, 1e-300))
+            log_phi
+            + jnp.log(jnp.clip(frac, 1e-12, 1.0))  # a fraction clipped at 0 or 1: no 0 x inf
             - 0.5 * ((colour - mean) / rms) ** 2
             - jnp.log(rms)
             - 0.5 * ((ln_r_kpc - jnp.log(med)) / s) ** 2

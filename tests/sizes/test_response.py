@@ -156,3 +156,14 @@ def test_optimal_sigma_gradient_in_the_magnitude_limit_matches_finite_difference
     fd = (np.asarray(sigma(19.3 + h)) - np.asarray(sigma(19.3 - h))) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=2e-5, atol=1e-8)
     assert np.all(np.isfinite(g)) and np.any(np.abs(g) > 1e-4)
+
+    # and in an inner bin edge (the optimiser's free edges differentiate the score in z)
+    def sigma_edges(z2):
+        z = jax.numpy.asarray(Z).at[2].set(z2)
+        return 1.0 / jax.numpy.sqrt(information_per_bin(p, jd.PLANCK18_PAPER, z, 19.5, **q)[0])
+
+    g = np.asarray(jax.jacfwd(sigma_edges)(0.3))
+    h = 1e-5
+    fd = (np.asarray(sigma_edges(0.3 + h)) - np.asarray(sigma_edges(0.3 - h))) / (2 * h)
+    assert np.all(np.isfinite(g)) and np.abs(g[1]) > 1e-3
+    np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-7)
