@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -62,14 +63,30 @@ def write_manifest(
     write_text_atomic(path, json.dumps(identity, indent=1))
 
 
+def read_chunk(path: Path, keys, what: str) -> dict[str, np.ndarray]:
+    """Arrays ``keys`` of one chunk file; a file that cannot be read (truncated, empty,
+    corrupted, missing an array) is a RunStateError that names it and how to repair it:
+    its items are never skipped or mixed, they are recomputed once it is gone."""
+    try:
+        with np.load(path) as f:
+            return {k: f[k] for k in keys}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise RunStateError(
+            f"{path}: unreadable chunk of {what} ({type(exc).__name__}: {exc}); delete it "
+            f"(rm {path}) and rerun the same command, which recomputes its {what}"
+        ) from None
+
+
 def indices_on_disk(folder: Path, pattern: str, key: str, what: str) -> set[int]:
     """The values of array ``key`` over the files ``pattern`` in ``folder``; an index in two
     files is an error (a run must never hold an item twice)."""
     done: set[int] = set()
     for p in sorted(Path(folder).glob(pattern)):
-        with np.load(p) as f:
-            idx = set(int(i) for i in f[key])
+        idx = set(int(i) for i in read_chunk(p, (key,), what)[key])
         if done & idx:
-            raise RunStateError(f"{p}: {what} {sorted(done & idx)[:5]} also in another chunk file")
+            raise RunStateError(
+                f"{p}: {what} {sorted(done & idx)[:5]} also in another chunk file; delete one "
+                f"of the two (rm {p}) and rerun the same command"
+            )
         done |= idx
     return done

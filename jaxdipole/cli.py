@@ -9,6 +9,7 @@ its traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from jaxdipole.design import command as optimise_command
@@ -27,14 +28,27 @@ COMMANDS = {
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (the option and the value, no usage block)."""
+
+    def error(self, message):
+        self.exit(2, f"jaxdipole: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="jaxdipole", description="Doppler magnification dipole forecasts"
-    )
+    p = _Parser(prog="jaxdipole", description="Doppler magnification dipole forecasts")
     sub = p.add_subparsers(dest="command", required=True)
     for module in COMMANDS.values():
         module.add_parser(sub)
     return p
+
+
+class Terminated(Exception):
+    """SIGTERM, raised in the main thread so that every ``finally`` runs (workers stopped)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -42,8 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # figures go to files; set here, never on import of the package
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return COMMANDS[args.command].run(args)
+    except Terminated:
+        print("jaxdipole: terminated; run the same command again to resume", file=sys.stderr)
+        return 143
     except (JaxdipoleError, OSError) as exc:
         print(f"jaxdipole: error: {exc}", file=sys.stderr)
         return 2
@@ -51,6 +69,8 @@ def main(argv: list[str] | None = None) -> int:
         # finished chunks are on disk; validate and sizes pick up from them
         print("jaxdipole: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -56,13 +56,24 @@ class Cosmology:
     growth_steps: int = static_field(default=400)
 
     def __post_init__(self):
-        for name in ("Omega_c", "Omega_b", "h", "sigma8", "n_s"):
+        from jaxdipole.ranges import check_number
+
+        concrete = {}
+        for name in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"):
             value = getattr(self, name)
-            if isinstance(value, (int, float, np.floating, np.integer)):
-                if not np.isfinite(value) or value <= 0:
-                    raise ConfigError(
-                        f"cosmology field '{name}' = {value!r}: must be finite and > 0"
-                    )
+            # traced leaves (autodiff, vmap) are not checked; concrete ones always are
+            if isinstance(value, (int, float, np.floating, np.integer)) or name in (
+                "N_eff",
+                "T_cmb_K",
+            ):
+                concrete[name] = check_number(name, value, "cosmology")
+        if "Omega_c" in concrete and "Omega_b" in concrete:
+            om = concrete["Omega_c"] + concrete["Omega_b"]
+            if om > 1.0 + 1e-12:
+                raise ConfigError(
+                    f"cosmology: Omega_c + Omega_b = {om:g} must be <= 1 (flat: Omega_Lambda = "
+                    "1 - Omega_m would be negative)"
+                )
 
     @property
     def Omega_m(self):

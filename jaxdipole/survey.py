@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -21,6 +22,7 @@ from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.constants import FULL_SKY_DEG2
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.errors import ConfigError
+from jaxdipole.ranges import MAX_SEPARATIONS, check_number, check_numbers
 
 PRESETS = ("desi-bgs-lsst-y1", "ye2025")
 # What a survey's sigma_kappa is: 'eta1', the estimator's scatter with its response to kappa
@@ -85,24 +87,31 @@ class Survey:
             value = getattr(self, name)
             if value is None:
                 continue
-            try:
-                arr = np.asarray(value, dtype=float)
-            except (TypeError, ValueError):
-                raise _bad(name, value, "must be a list of numbers") from None
-            if arr.ndim != 1 or arr.size == 0:
-                raise _bad(name, value, "must be a non-empty list of numbers")
-            if not np.all(np.isfinite(arr)):
-                raise _bad(name, value, "contains NaN or inf")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            object.__setattr__(self, name, check_numbers(name, value, "survey"))
+        if len(self.separations_mpc_h) > MAX_SEPARATIONS:
+            raise _bad(
+                "separations_mpc_h",
+                f"{len(self.separations_mpc_h)} entries",
+                f"at most {MAX_SEPARATIONS} (each is a row of the j1 tables)",
+            )
         for name in ("area_deg2", "l_p_mpc_h"):
             value = getattr(self, name)
             if (
                 isinstance(value, bool)
-                or not isinstance(value, (int, float))
+                or not isinstance(value, numbers.Real)
                 or not math.isfinite(value)
             ):
                 raise _bad(name, value, "must be a finite number")
             object.__setattr__(self, name, float(value))
+        check_number("l_p_mpc_h", self.l_p_mpc_h, "survey")
+        check_number("area_deg2", self.area_deg2, "survey")
+        if self.separations_mpc_h[0] < self.l_p_mpc_h:
+            raise _bad(
+                "separations_mpc_h",
+                self.separations_mpc_h,
+                f"the smallest separation must be >= l_p_mpc_h = {self.l_p_mpc_h:g} (a pair of "
+                "cells closer than one cell is not a separation the grid resolves)",
+            )
 
         z = np.asarray(self.z_edges)
         if z.size < 2:
@@ -240,9 +249,17 @@ def _separations(value):
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)
         ):
             raise _bad("separations_mpc_h", value, "start, stop and step must be numbers")
+        if not all(math.isfinite(v) for v in (start, stop, step)):
+            raise _bad("separations_mpc_h", value, "start, stop and step must be finite")
         if step <= 0 or stop < start:
             raise _bad("separations_mpc_h", value, "need step > 0 and stop >= start")
         n = int(round((stop - start) / step)) + 1
+        if n > MAX_SEPARATIONS:
+            raise _bad(
+                "separations_mpc_h",
+                value,
+                f"gives {n} separations; at most {MAX_SEPARATIONS} (each is a row of the j1 tables)",
+            )
         return tuple(float(start + i * step) for i in range(n))
     return value
 
@@ -268,8 +285,8 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
     Counts per deg^2 in each bin (the integral of the piecewise-constant dN/dz over the
     bin) divided by the bin's comoving volume per deg^2 in ``cosmo``.
     """
-    ze = np.asarray(dndz_z_edges, dtype=float)
-    dn = np.asarray(dndz_per_deg2, dtype=float)
+    ze = np.asarray(check_numbers("dndz.z_edges", dndz_z_edges, "survey"))
+    dn = np.asarray(check_numbers("dndz.per_deg2", dndz_per_deg2, "survey"))
     if ze.ndim != 1 or dn.shape != (ze.size - 1,) or np.any(np.diff(ze) <= 0):
         raise _bad(
             "dndz",
@@ -292,7 +309,17 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
 def survey_from_dict(
     config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: str = "config"
 ) -> Survey:
-    """Build a :class:`Survey` from a parsed config; ``preset`` names a base to override."""
+    """Build a :class:`Survey` from a parsed config; ``preset`` names a base to override.
+    Every error names ``source`` (the file)."""
+    try:
+        return _survey_from_dict(config, cosmo, source)
+    except ConfigError as exc:
+        if str(exc).startswith(source):
+            raise
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
     if not isinstance(config, dict):
         raise ConfigError(
             f"{source}: expected a table of survey fields, got {type(config).__name__}"
@@ -305,6 +332,10 @@ def survey_from_dict(
     config = dict(config)
     if "preset" in config:
         base = _preset_dict(config.pop("preset"))
+        if "sigma_kappa" in config:
+            # the user's own sigma_kappa: what the preset says of its own no longer applies
+            base.pop("kappa_estimator", None)
+            base.pop("sigma_kappa_measured", None)
         base.update(config)
         config = base
     config.pop("cosmology", None)
@@ -323,9 +354,7 @@ def survey_from_dict(
     z_edges = config["z_edges"]
 
     if "bias_b0" in config:
-        b0 = config["bias_b0"]
-        if isinstance(b0, bool) or not isinstance(b0, (int, float)) or not b0 > 0:
-            raise _bad("bias_b0", b0, "must be a number > 0")
+        b0 = check_number("bias_b0", config["bias_b0"], source)
         zb = _edges_or_raise(z_edges)
         d, _ = growth(cosmo, jnp.asarray(0.5 * (zb[1:] + zb[:-1])))
         bias = list(np.asarray(b0 / d))
@@ -357,10 +386,7 @@ def survey_from_dict(
 
 
 def _edges_or_raise(z_edges) -> np.ndarray:
-    try:
-        z = np.asarray(z_edges, dtype=float)
-    except (TypeError, ValueError):
-        raise _bad("z_edges", z_edges, "must be a list of numbers") from None
+    z = np.asarray(check_numbers("z_edges", z_edges, "survey"))
     if (
         z.ndim != 1
         or z.size < 2
@@ -387,9 +413,13 @@ def load_preset(name: str, cosmo: Cosmology = PLANCK18_PAPER) -> Survey:
 def read_toml(path) -> dict:
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read config file {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"config file {str(path)!r} is not UTF-8 text (byte {exc.start}: {exc.reason})"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -407,8 +437,7 @@ def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
             f"{source}: unknown cosmology key {unknown[0]!r} (known: {', '.join(sorted(_COSMO_KEYS))})"
         )
     for key, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"cosmology field '{key}' = {value!r}: must be a number")
+        check_number(key, value, f"{source} [cosmology]")
     try:
         return Cosmology(**{k: float(v) for k, v in table.items()})
     except ValueError as exc:

@@ -149,9 +149,9 @@ def test_validate_runs_resumes_and_reports(tmp_path, capsys):
     [
         (["--bins", "0,x"], "option '--bins' = '0,x'"),
         (["--bins", "7"], "bin 7 does not exist"),
-        (["--n-side", "15"], "n_side = 15"),
-        (["--d-max", "40"], "exceeds half the box"),
-        (["--realisations", "2"], "validation n_realisations = 2"),
+        (["--n-side", "15"], "n_side (--n-side) = 15"),
+        (["--d-max", "40"], "d_max_mpc_h (--d-max) = 40.0: must be below half the box"),
+        (["--realisations", "2"], "validation n_realisations (--realisations) = 2"),
         (["--preset", "nope"], "option '--preset' = 'nope'"),
     ],
 )
@@ -235,12 +235,12 @@ def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
         (["fisher", "--b-prior", "1e-300", "--no-figures"], "option '--b-prior' = 1e-300"),
         (
             ["validate", "--quick", "--seed", "99999999999999999999"],
-            "validation seed = 99999999999999999999",
+            "validation seed (--seed) = 99999999999999999999",
         ),
         (["sizes", "--seed", "-1", "--no-progress"], "sizes seed = -1"),
         (
             ["optimise", "--area-max", "1e9", "--no-figures"],
-            "optimise area_max_deg2 = 1000000000.0",
+            "optimise area_max_deg2 (--area-max) = 1000000000.0",
         ),
     ],
 )

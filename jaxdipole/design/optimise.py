@@ -95,16 +95,18 @@ class OptimiseConfig:
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
         if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
-            raise ConfigError(f"optimise f_bin = {self.f_bin!r}: must be an integer >= 0")
-        if not self.min_width > 0:
-            raise ConfigError(f"optimise min_width = {self.min_width!r}: must be > 0")
+            raise ConfigError(f"optimise f_bin (--f-bin) = {self.f_bin!r}: must be an integer >= 0")
+        if not (math.isfinite(self.min_width) and 0 < self.min_width < 1):
+            raise ConfigError(
+                f"optimise min_width (--min-width) = {self.min_width!r}: must be in (0, 1)"
+            )
         if not (math.isfinite(self.b_prior_frac) and self.b_prior_frac >= PRIOR_FRAC_MIN):
             raise ConfigError(
-                f"optimise b_prior_frac = {self.b_prior_frac!r}: must be finite and >= {PRIOR_FRAC_MIN:g}"
+                f"optimise b_prior_frac (--b-prior) = {self.b_prior_frac!r}: must be finite and >= {PRIOR_FRAC_MIN:g}"
             )
         if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
             raise ConfigError(
-                f"optimise area_max_deg2 = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
+                f"optimise area_max_deg2 (--area-max) = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
                 "(the full sky)"
             )
         lo, hi = self.lp_bounds_mpc_h
@@ -114,12 +116,14 @@ class OptimiseConfig:
             )
         if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
             raise ConfigError(
-                f"optimise m_max = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)"
+                f"optimise m_max (--m-max) = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)"
             )
         if not (isinstance(self.steps, int) and self.steps >= 1):
-            raise ConfigError(f"optimise steps = {self.steps!r}: must be an integer >= 1")
-        if not self.learning_rate > 0:
-            raise ConfigError(f"optimise learning_rate = {self.learning_rate!r}: must be > 0")
+            raise ConfigError(f"optimise steps (--steps) = {self.steps!r}: must be an integer >= 1")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ConfigError(
+                f"optimise learning_rate (--lr) = {self.learning_rate!r}: must be finite and > 0"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,6 +189,12 @@ def make_problem(
     if z_edges[0] < 0.1 - 1e-12:
         raise ConfigError(
             f"optimise: survey z_edges start at {z_edges[0]}: the galaxy model's grid needs z >= 0.1"
+        )
+    z_top = float(model.sample["z_max"])
+    if z_edges[-1] > z_top + 1e-12:
+        raise ConfigError(
+            f"optimise: survey z_edges end at {z_edges[-1]}: the galaxy model (data/bgs_mock.toml) "
+            f"stops at z = {z_top:g}"
         )
     fid = selection.bin_statistics(model, cosmo, z_edges, config.m_fiducial)
     n_spec = survey.area_deg2 * float(jnp.sum(fid.counts_per_deg2))

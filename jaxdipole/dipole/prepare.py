@@ -164,6 +164,14 @@ def prepare(
     ``tables`` (or ``kgrid`` / ``power_table``) override the defaults the options imply.
     """
     options = ForecastOptions() if options is None else options
+    w = options.shell_width_mpc_h
+    if w is not None and not survey.l_p_mpc_h <= w <= 2.0 * survey.separations_mpc_h[0]:
+        raise ConfigError(
+            f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be in "
+            f"[l_p, 2 d_min] = [{survey.l_p_mpc_h:g}, {2.0 * survey.separations_mpc_h[0]:g}] "
+            "Mpc/h (no thinner than a grid cell; a shell about the smallest separation must "
+            "not reach d = 0)"
+        )
     given = power_table if tables is None else tables.power_table
     if given is not None and options.power == "eh":
         options = dataclasses.replace(options, power="table")

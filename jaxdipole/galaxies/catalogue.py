@@ -38,6 +38,10 @@ COSMODC2 = {
     "r_half_arcsec": "size_true",
 }
 MAPPINGS = {"identity": IDENTITY, "cosmodc2": COSMODC2}
+# Larger than any galaxy's half-light radius a BGS-like catalogue holds (the mock's largest
+# is 83 arcsec, at z = 0.01; at z >= 0.1 below 20); a stamp sized for a much larger R would
+# not fit in memory (GalSim sizes stamps by R: 1e5 arcsec asked for 512 TiB).
+R_HALF_MAX_ARCSEC = 120.0
 # BGS Bright (the paper, Section 3.1): r < 19.5, -1 < g - r < 4, -1 < r - z < 4
 BGS_BRIGHT = {"r_max": 19.5, "gr_range": (-1.0, 4.0), "rz_range": (-1.0, 4.0)}
 
@@ -80,7 +84,12 @@ class Catalogue:
 def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+        try:
+            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                f"catalogue {path}: not UTF-8 text (byte {exc.start}: {exc.reason})"
+            ) from None
         available = list(data.dtype.names or ())
         get = lambda n: np.atleast_1d(data[n])  # noqa: E731
     elif suffix in (".fits", ".fit"):
@@ -155,7 +164,8 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
 
 
 def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
-    """Drop rows with non-finite values, z <= 0, R <= 0 or magnitudes outside (0, 40).
+    """Drop rows with non-finite values, z <= 0, R <= 0 or > R_HALF_MAX_ARCSEC, a measured
+    sigma_v <= 0, or magnitudes outside (0, 40).
 
     A g or z band that is NaN in every row is taken as not provided (the built-in mock has
     no z band) and is not checked; z, mag_r and r_half_arcsec are always required.
@@ -169,6 +179,7 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
         "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
         "z <= 0": ~(cat.z > 0),
         "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
+        f"r_half_arcsec > {R_HALF_MAX_ARCSEC:g}": cat.r_half_arcsec > R_HALF_MAX_ARCSEC,
         "sigma_v_km_s <= 0": cat.sigma_v_km_s <= 0,  # NaN (not measured) is kept
         "magnitude outside (0, 40)": ~np.all(
             [(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0

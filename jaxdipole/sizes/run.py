@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import multiprocessing
@@ -26,7 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole._io import (
+    indices_on_disk,
+    read_chunk,
+    write_atomic,
+    write_manifest,
+    write_text_atomic,
+)
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import clean, cuts_applied, read_catalogue
@@ -97,13 +104,28 @@ class SizesConfig:
             raise ConfigError(
                 f"sizes response {self.response!r}: must be one of {', '.join(RESPONSE_METHODS)}"
             )
-        for name in ("mag_cell", "z_cell"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"sizes {name} = {getattr(self, name)!r}: must be > 0")
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] < 0:
             raise ConfigError(
                 f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two"
+            )
+        for name, hi in (("mag_cell", 5.0), ("z_cell", float(np.min(np.diff(z))))):
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not 0 < v <= hi * (1 + 1e-9)
+            ):
+                raise ConfigError(
+                    f"sizes {name} (--{name.replace('_', '-')}) = {v!r}: must be a number in "
+                    f"(0, {hi:g}]"
+                    + (" (the narrowest redshift bin)" if name == "z_cell" else " mag")
+                )
+        steps = (z - z[0]) / self.z_cell
+        if not np.allclose(steps, np.round(steps), atol=1e-6):
+            raise ConfigError(
+                f"sizes z_cell (--z-cell) = {self.z_cell!r}: the cells must tile the redshift bins "
+                f"{list(self.z_edges)} (each edge a whole number of cells from the first)"
             )
 
     def identity(self) -> dict:
@@ -152,7 +174,34 @@ def galaxy_seed(seed: int, row: int) -> int:
 _WORKER = {}
 
 
-def _init_worker(sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
+def _stop_workers(pool) -> None:
+    """Terminate a ProcessPoolExecutor's processes now (their chunks are not written; the
+    rerun recomputes them)."""
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+    """A daemon thread in each worker: exit when the parent is gone (killed, even by
+    SIGKILL, which no handler sees), instead of running on as an orphan."""
+    import threading
+    import time
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(period_s)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _init_worker(
+    sersic_n: float, measurer: str, galight: tuple = (0.5, "polished"), parent_pid=None
+):
+    if parent_pid is not None:
+        _exit_with_parent(parent_pid)
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
     imaging = make_imaging(LsstY1(sersic_n=sersic_n))
     _WORKER.update(
@@ -205,6 +254,15 @@ def _measure_chunk(task):
     }, stamps
 
 
+def file_sha256(path) -> str:
+    """The SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def done_rows(folder: Path) -> set[int]:
     return indices_on_disk(folder, "galaxies_*.npz", "row", "galaxies")
 
@@ -212,8 +270,7 @@ def done_rows(folder: Path) -> set[int]:
 def load_results(folder: Path) -> dict[str, np.ndarray]:
     parts = []
     for p in sorted(folder.glob("galaxies_*.npz")):
-        with np.load(p) as f:
-            parts.append({k: f[k] for k in RESULT_FIELDS + ("reason",)})
+        parts.append(read_chunk(p, RESULT_FIELDS + ("reason",), "galaxies"))
     if not parts:
         return {k: np.array([]) for k in RESULT_FIELDS + ("reason",)}
     out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -273,7 +330,11 @@ def run_sizes(
     )  # input errors before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_manifest(out / "sizes_config.json", config.identity(), what="sizes run")
+    identity = config.identity()
+    if config.catalogue != "mock":
+        # the content, not only the path: an edited catalogue must not reuse old measurements
+        identity["catalogue_sha256"] = file_sha256(config.catalogue)
+    write_manifest(out / "sizes_config.json", identity, what="sizes run")
 
     mag_edges = np.arange(
         np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell,
@@ -310,7 +371,12 @@ def run_sizes(
                 workers,
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_init_worker,
-                initargs=(config.sersic_n, config.measurer, _galight_options(config)),
+                initargs=(
+                    config.sersic_n,
+                    config.measurer,
+                    _galight_options(config),
+                    os.getpid(),
+                ),
             )
             results = pool.map(_measure_chunk, tasks)
         try:
@@ -321,6 +387,10 @@ def run_sizes(
                 write_atomic(out / f"galaxies_{first:08d}_{last:08d}.npz", arrays)
                 if step is not None:
                     step(len(arrays["row"]))
+        except BaseException:
+            if workers > 1:
+                _stop_workers(pool)  # an interrupt or SIGTERM: do not wait for their chunks
+            raise
         finally:
             if workers > 1:
                 pool.shutdown(cancel_futures=True)
@@ -328,6 +398,7 @@ def run_sizes(
         np.save(out / "psf.npy", make_imaging(LsstY1(sersic_n=config.sersic_n)).psf_image)
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
+    summary["config"] = identity  # with the catalogue's hash
     summary["cuts_applied"] = cuts
     summary.update(_estimators(config, summary, loaded[0]))
     write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
@@ -452,7 +523,7 @@ def read_sigma_kappa(
         if isinstance(exc, ConfigError):
             raise
         raise ConfigError(f"{where}: not a sigma_kappa.json from jaxdipole sizes ({exc})") from None
-    if not np.allclose(file_edges, z_edges):
+    if len(file_edges) != len(z_edges) or not np.allclose(file_edges, z_edges):
         raise ConfigError(f"{where} has z_edges {file_edges}, the survey {list(z_edges)}")
     live = np.array([i not in dead for i in range(len(sig))])
     if not np.all(np.isfinite(sig[live]) & (sig[live] > 0)):

@@ -308,12 +308,12 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
 
 
 def _load(folder, n_realisations, names):
+    from jaxdipole._io import read_chunk
     from jaxdipole.errors import RunStateError
 
     parts = []
     for p in sorted(folder.glob("real_*.npz")):
-        with np.load(p) as z:
-            parts.append({k: z[k] for k in ("index",) + names})
+        parts.append(read_chunk(p, ("index",) + names, "realisations"))
     index = np.concatenate([p["index"] for p in parts]) if parts else np.array([], dtype=int)
     keep = np.flatnonzero(index < n_realisations)
     order = keep[np.argsort(index[keep])]

@@ -29,7 +29,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole._io import indices_on_disk, write_atomic, write_manifest, write_text_atomic
+from jaxdipole._io import (
+    indices_on_disk,
+    read_chunk,
+    write_atomic,
+    write_manifest,
+    write_text_atomic,
+)
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
@@ -76,8 +82,19 @@ class ValidationConfig:
     counts: str = "unclustered"
 
     def __post_init__(self):
+        flags = {
+            "bins": "--bins",
+            "seed": "--seed",
+            "n_realisations": "--realisations",
+            "chunk": "--chunk",
+            "d_max_mpc_h": "--d-max",
+            "n_side": "--n-side",
+            "counts": "--counts",
+        }
+
         def bad(field, why):
-            raise ConfigError(f"validation {field} = {getattr(self, field)!r}: {why}")
+            flag = f" ({flags[field]})" if field in flags else ""
+            raise ConfigError(f"validation {field}{flag} = {getattr(self, field)!r}: {why}")
 
         if not self.bins or any((not isinstance(b, (int, np.integer))) or b < 0 for b in self.bins):
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")
@@ -102,6 +119,13 @@ class ValidationConfig:
             bad("d_step_mpc_h", "must be > 0")
         if not self.d_max_mpc_h >= self.d_min_mpc_h:
             bad("d_max_mpc_h", f"must be >= d_min_mpc_h = {self.d_min_mpc_h}")
+        if not (
+            isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0
+        ):
+            bad("n_side", "must be an even integer >= 4")
+        half = 0.5 * self.n_side * self.l_p_mpc_h
+        if not self.d_max_mpc_h < half:
+            bad("d_max_mpc_h", f"must be below half the box, {half:g} Mpc/h (n_side x l_p / 2)")
         self.box  # validates n_side and l_p
         make_separation_bins(self.box, self.separations_mpc_h)  # validates d against the box
 
@@ -200,8 +224,7 @@ def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
     """All measurements of a case, rows ordered by realisation index; checks completeness."""
     parts = []
     for p in sorted(folder.glob("real_*.npz")):
-        with np.load(p) as z:
-            parts.append({k: z[k] for k in ("index",) + MEASUREMENTS})
+        parts.append(read_chunk(p, ("index",) + MEASUREMENTS, "realisations"))
     if not parts:
         raise RunStateError(f"{folder}: no realisations on disk")
     index = np.concatenate([p["index"] for p in parts])

@@ -135,9 +135,9 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
         make_problem(cell, OptimiseConfig(free_lp=True))
     with pytest.raises(ConfigError, match="objective 'chi2'"):
         OptimiseConfig(objective="chi2")
-    with pytest.raises(ConfigError, match="m_max = 22"):
+    with pytest.raises(ConfigError, match=r"m_max \(--m-max\) = 22"):
         OptimiseConfig(m_max=22.0)
-    with pytest.raises(ConfigError, match="f_bin = -1"):
+    with pytest.raises(ConfigError, match="f_bin \\(--f-bin\\) = -1"):
         OptimiseConfig(f_bin=-1)
 
 

@@ -46,6 +46,17 @@ def test_model_limits():
         model_response(_model(0.5), cosmo, Z, mag_cell=0.02)
 
 
+@pytest.mark.slow
+def test_surface_brightness_conserving_sizes_give_zero_response():
+    """R ~ L^(1/2) exactly, conditioned on observed magnitude: eta = 0 within 1e-3. With the
+    paper's 0.1-mag cells the cells straddling the flux limit leave up to 1.5e-3 (the
+    residual scales as mag_cell^2: 1.3e-4 to 2.7e-4 at 0.05 mag, quadrature doubled)."""
+    r = model_response(
+        _model(0.5, no_k_correction=True), jd.PLANCK18_PAPER, Z, mag_cell=0.05, n_m=1200, n_obs=1400
+    )
+    assert np.all(np.abs(r.eta) < 1e-3), r.eta
+
+
 def _synthetic(n=40_000, seed=3, r_of_mag=lambda m: np.ones_like(m)):
     rng = np.random.default_rng(seed)
     m = rng.uniform(15.0, 20.0, n)

@@ -77,6 +77,7 @@ def test_clean_counts_every_dropped_row():
         "non-finite value": 1,
         "z <= 0": 1,
         "r_half_arcsec <= 0": 1,
+        "r_half_arcsec > 120": 0,
         "sigma_v_km_s <= 0": 1,
         "magnitude outside (0, 40)": 1,
     }

@@ -1,0 +1,103 @@
+"""The physical ranges every input is checked against, in one place (the README's
+"Configuration" section lists them; tests/test_ranges.py checks it does).
+
+Each entry: (low, high, why). Both bounds are inclusive; a value outside, NaN, inf, a
+boolean or a string is refused with the field, the value and the range named. The ranges
+are wide enough for any survey or cosmology this tool forecasts and narrow enough that a
+typo (H0 typed for h, a bin edge at z = 2e4) cannot run to a silently wrong answer.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from jaxdipole.constants import FULL_SKY_DEG2
+from jaxdipole.errors import ConfigError
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+RANGES: dict[str, tuple[float, float, str]] = {
+    # cosmology
+    "Omega_c": (0.01, 0.99, "cold dark matter density today (Omega_c + Omega_b <= 1)"),
+    "Omega_b": (0.001, 0.2, "baryon density today"),
+    "h": (0.2, 1.5, "H0 / (100 km/s/Mpc): 0.677, not 67.7"),
+    "sigma8": (0.1, 2.0, "rms linear fluctuation in 8 Mpc/h spheres"),
+    "n_s": (0.5, 1.5, "scalar spectral index"),
+    "N_eff": (0.0, 10.0, "effective number of massless neutrinos"),
+    "T_cmb_K": (0.0, 5.0, "CMB temperature today [K]; near 0 turns radiation off"),
+    # survey
+    "z_edges": (0.0, 5.0, "redshift bin edges (beyond z = 5 this linear theory is untested)"),
+    "b": (0.1, 20.0, "linear galaxy bias"),
+    "nbar_h3_mpc3": (1e-9, 10.0, "galaxy number density [(h/Mpc)^3]"),
+    "nbar_kappa_h3_mpc3": (1e-9, 10.0, "size-sample number density [(h/Mpc)^3]"),
+    "sigma_kappa": (0.0, 1e6, "kappa noise per galaxy (1e6: a bin without kappa information)"),
+    "sigma_kappa_measured": (0.0, 10.0, "image-measurement part of sigma_kappa"),
+    "l_p_mpc_h": (0.5, 50.0, "grid cell size [Mpc/h]"),
+    "area_deg2": (1e-4, FULL_SKY_DEG2, "survey overlap [deg^2], at most the full sky"),
+    "separations_mpc_h": (0.5, 2000.0, "dipole separations [Mpc/h]; at least l_p"),
+    "bias_b0": (0.1, 20.0, "b(z) = b0 / D(z)"),
+    "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
+    "dndz.z_edges": (0.0, 5.0, "dN/dz slice edges"),
+}
+MAX_SEPARATIONS = 2000  # entries in a separation table: each costs a j1 table row per k
+
+
+def check_number(field: str, value, source: str = "") -> float:
+    """``value`` as a float within RANGES[field]; ConfigError naming field, value, range
+    and ``source`` (a file) otherwise."""
+    lo, hi, why = RANGES[field]
+    where = f"{source}: " if source else ""
+    if not _is_number(value):
+        raise ConfigError(
+            f"{where}field '{field}' = {value!r}: must be a number in [{lo:g}, {hi:g}] ({why})"
+        )
+    v = float(value)
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ConfigError(
+            f"{where}field '{field}' = {value!r}: must be in [{lo:g}, {hi:g}] ({why})"
+        )
+    return v
+
+
+def check_numbers(field: str, values, source: str = "") -> tuple[float, ...]:
+    """A non-empty list of numbers, each within RANGES[field]."""
+    where = f"{source}: " if source else ""
+    if hasattr(values, "dtype"):  # an array: numeric and one-dimensional
+        arr = np.asarray(values)
+        if arr.dtype.kind not in "iuf" or arr.ndim != 1:
+            raise ConfigError(
+                f"{where}field '{field}' = {arr.tolist()!r}: must be a non-empty list of numbers"
+            )
+        values = [float(v) for v in arr]
+    if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__len__") or len(values) == 0:
+        raise ConfigError(
+            f"{where}field '{field}' = {values!r}: must be a non-empty list of numbers"
+        )
+    lo, hi, why = RANGES[field]
+    out = []
+    for v in values:
+        if not _is_number(v):
+            raise ConfigError(
+                f"{where}field '{field}' = {list(values)!r}: entry {v!r} is not a number "
+                f"(each must be in [{lo:g}, {hi:g}], {why})"
+            )
+        out.append(float(v))
+    bad = [v for v in out if not (math.isfinite(v) and lo <= v <= hi)]
+    if bad:
+        raise ConfigError(
+            f"{where}field '{field}' = {list(values)!r}: {bad[0]!r} is outside [{lo:g}, {hi:g}] ({why})"
+        )
+    return tuple(out)
+
+
+def table_markdown() -> str:
+    """The README's table of ranges."""
+    rows = ["| field | allowed | what |", "|---|---|---|"]
+    rows += [f"| `{k}` | {lo:g} to {hi:g} | {why} |" for k, (lo, hi, why) in RANGES.items()]
+    return "\n".join(rows)

@@ -1,0 +1,240 @@
+"""Generated malformed inputs for every command (hypothesis): each must exit with status 2
+and one line on stderr that names the offending field or option, never a traceback, NaN
+or a result. The strategies only make values that are invalid for their field, so no
+example runs a forecast; a value the ranges accept would be a bug in the strategy."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jaxdipole.cli import main
+from jaxdipole.ranges import RANGES
+
+SETTINGS = settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+
+
+def _toml(value) -> str:
+    """A TOML literal for the generated values (floats incl. nan/inf, bools, strings,
+    lists, inline tables)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML basic-string escapes
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    raise TypeError(value)
+
+
+def _outside(field):
+    """Numbers outside RANGES[field], non-finite numbers, and values of the wrong type."""
+    lo, hi, _ = RANGES[field]
+    numbers = st.one_of(
+        st.floats(max_value=lo, exclude_max=True, allow_nan=False, allow_infinity=False),
+        st.floats(min_value=hi, exclude_min=True, allow_nan=False, allow_infinity=False),
+        st.sampled_from([math.nan, math.inf, -math.inf]),
+    )
+    wrong_type = st.one_of(
+        st.booleans(), st.text(max_size=6), st.lists(st.integers(0, 3), max_size=2)
+    )
+    return st.one_of(numbers, wrong_type)
+
+
+SCALARS = ["area_deg2", "l_p_mpc_h", "bias_b0"]
+LISTS = {"sigma_kappa": 4, "z_edges": 5}
+COSMO = ["h", "Omega_c", "Omega_b", "sigma8", "n_s", "N_eff", "T_cmb_K"]
+
+
+def _run(tmp_path, argv, capsys):
+    rc = main(argv)
+    err = capsys.readouterr().err.strip()
+    return rc, err
+
+
+def _assert_one_line_naming(rc, err, name):
+    assert rc == 2, err
+    assert "Traceback" not in err and "\n" not in err, err
+    assert name in err, (name, err)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_generated_bad_survey_fields(tmp_path, capsys, data):
+    kind = data.draw(st.sampled_from(["scalar", "list", "cosmo", "separations"]))
+    if kind == "scalar":
+        field = data.draw(st.sampled_from(SCALARS))
+        value = data.draw(_outside(field))
+        text = f'preset = "desi-bgs-lsst-y1"\n{field} = {_toml(value)}\n'
+        if field == "bias_b0":
+            text = text.replace("preset", "#") + _BASE_WITHOUT_BIAS
+    elif kind == "list":
+        field = data.draw(st.sampled_from(sorted(LISTS)))
+        n = LISTS[field]
+        bad = data.draw(_outside(field))
+        pos = data.draw(st.integers(0, n - 1))
+        good = [0.4] * n if field == "sigma_kappa" else [0.1, 0.2, 0.3, 0.4, 0.5]
+        value = good[:pos] + [bad] + good[pos + 1 :]
+        if data.draw(st.booleans()):
+            value = value[: data.draw(st.integers(0, n - 1))]  # a wrong length instead
+            value = value or [bad]
+        text = f'preset = "desi-bgs-lsst-y1"\n{field} = {_toml(value)}\n'
+    elif kind == "cosmo":
+        field = data.draw(st.sampled_from(COSMO))
+        text = f'preset = "desi-bgs-lsst-y1"\n[cosmology]\n{field} = {_toml(data.draw(_outside(field)))}\n'
+    else:
+        field = "separations_mpc_h"
+        key = data.draw(st.sampled_from(["start", "stop", "step"]))
+        table = {"start": 10.0, "stop": 100.0, "step": 10.0}
+        table[key] = data.draw(
+            st.one_of(
+                st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -5.0, 1e-9]),
+                st.booleans(),
+                st.text(max_size=4),
+            )
+        )
+        text = f'preset = "desi-bgs-lsst-y1"\n{field} = {_toml(table)}\n'
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    rc, err = _run(tmp_path, ["forecast", "--config", str(path), "--no-figures"], capsys)
+    _assert_one_line_naming(rc, err, field)
+    assert "bad.toml" in err
+
+
+_BASE_WITHOUT_BIAS = """
+z_edges = [0.1, 0.2, 0.3, 0.4, 0.5]
+area_deg2 = 5900.0
+l_p_mpc_h = 4.0
+sigma_kappa = [0.5, 0.5, 0.47, 0.46]
+separations_mpc_h = { start = 10.0, stop = 310.0, step = 10.0 }
+nbar_h3_mpc3 = [1e-2, 5e-3, 1e-3, 1e-4]
+"""
+
+
+@SETTINGS
+@given(raw=st.binary(min_size=1, max_size=64))
+def test_undecodable_or_truncated_config_files(tmp_path, capsys, raw):
+    path = tmp_path / "raw.toml"
+    path.write_bytes(b"\xff" + raw)  # never UTF-8
+    rc, err = _run(tmp_path, ["forecast", "--config", str(path), "--no-figures"], capsys)
+    _assert_one_line_naming(rc, err, "raw.toml")
+
+
+OPTIONS = [
+    (["forecast"], "--shell-width", ["abc", "nan", "inf", "-1", "0", "1e-9", "1e6"]),
+    (["fisher"], "--b-prior", ["x", "nan", "inf", "-0.1", "1e-300", "0"]),
+    (["optimise"], "--area-max", ["x", "nan", "inf", "-1", "1e9", "0"]),
+    (["optimise"], "--steps", ["x", "0", "-3", "1.5"]),
+    (["optimise"], "--lr", ["x", "nan", "-1", "0"]),
+    (["validate"], "--seed", ["x", "-1", "99999999999999999999", "1.5"]),
+    (["validate"], "--n-side", ["x", "3", "-8", "7"]),
+    (["validate"], "--realisations", ["x", "0", "2", "-1"]),
+    (["validate"], "--d-max", ["x", "nan", "-5", "1e9"]),
+    (["sizes"], "--seed", ["x", "-1", "99999999999999999999"]),
+    (["sizes"], "--mag-cell", ["x", "nan", "inf", "0", "-1", "100"]),
+    (["sizes"], "--z-cell", ["x", "nan", "0", "100", "0.03"]),
+    (["sizes"], "--n-galaxies", ["x", "0", "-5"]),
+    (["sizes"], "--chunk", ["x", "0", "-1"]),
+]
+
+
+@SETTINGS
+@given(data=st.data())
+def test_generated_bad_options(tmp_path, capsys, data):
+    command, option, values = data.draw(st.sampled_from(OPTIONS))
+    value = data.draw(st.sampled_from(values))
+    argv = command + [option, value, "--out", str(tmp_path / "out")]
+    try:
+        rc, err = _run(tmp_path, argv, capsys)
+    except SystemExit as exc:  # argparse: a value of the wrong type
+        rc, err = exc.code, capsys.readouterr().err.strip()
+    name = option.lstrip("-").replace("-", "_")
+    assert rc == 2 and "Traceback" not in err and "\n" not in err, err
+    assert option in err or name in err, (option, err)
+
+
+@pytest.mark.slow
+def test_sigterm_and_sigkill_take_the_workers_with_them(tmp_path):
+    """`jaxdipole sizes` on two spawned workers, signalled while they measure: after
+    SIGTERM the parent reports it in one line and exits 143; after either signal no worker
+    (nor the resource tracker) is left running."""
+    import signal
+    import time
+
+    rng = np.random.default_rng(1)
+    n = 40
+    z, r = rng.uniform(0.1, 0.5, n), rng.uniform(16.5, 19.4, n)
+    cat = tmp_path / "cat.csv"
+    np.savetxt(
+        cat,
+        np.column_stack([z, r + 0.8, r, r - 0.4, rng.uniform(0.4, 1.5, n)]),
+        delimiter=",",
+        header="z,mag_g,mag_r,mag_z,r_half_arcsec",
+        comments="",
+    )
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        out = tmp_path / f"out_{sig}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "jaxdipole.cli", "sizes", "--catalogue", str(cat)]
+            + ["--n-galaxies", "40", "--chunk", "2", "--workers", "2", "--no-progress"]
+            + ["--response", "none", "--out", str(out)],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        children = []
+        for _ in range(240):
+            time.sleep(0.5)
+            children = _children(proc.pid)
+            if len(children) >= 2 and list(out.glob("galaxies_*.npz")):
+                break
+        assert len(children) >= 2, "the workers never started"
+        proc.send_signal(sig)
+        proc.wait(timeout=60)
+        err = proc.stderr.read()
+        if sig == signal.SIGTERM:
+            assert proc.returncode == 143 and "terminated" in err and "Traceback" not in err
+        deadline = time.time() + 15
+        while time.time() < deadline and any(_alive(c) for c in children):
+            time.sleep(0.5)
+        assert not any(_alive(c) for c in children), (sig, children)
+
+
+def _children(pid):
+    try:
+        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    except FileNotFoundError:
+        pytest.skip("pgrep not available")
+    return [int(x) for x in out.split()]
+
+
+def _alive(pid):
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie (exited, not yet reaped by init) is not running
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False

@@ -1,0 +1,27 @@
+"""The ranges table (jaxdipole/ranges.py) is the one the README lists, and its checks."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxdipole.errors import ConfigError
+from jaxdipole.ranges import RANGES, check_number, check_numbers, table_markdown
+
+
+def test_readme_lists_the_enforced_ranges():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert table_markdown() in readme
+
+
+@pytest.mark.parametrize("field", list(RANGES))
+def test_each_range_refuses_its_edges_out_and_accepts_inside(field):
+    lo, hi, _ = RANGES[field]
+    assert check_number(field, lo) == lo and check_number(field, hi) == hi
+    for bad in (math.nan, math.inf, True, "1", hi * 1.01 + 1e-9, lo - abs(lo) * 0.01 - 1e-9):
+        with pytest.raises(ConfigError, match=field):
+            check_number(field, bad)
+    assert check_numbers(field, np.array([lo, hi])) == (lo, hi)
+    with pytest.raises(ConfigError, match=f"{field}.*entry True"):
+        check_numbers(field, [lo, True])
