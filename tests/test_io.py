@@ -35,3 +35,25 @@ def test_atomic_writes_leave_no_partial_file_and_duplicates_are_refused(tmp_path
     write_atomic(tmp_path / "a_1.npz", {"index": np.arange(2, 5)})
     with pytest.raises(RunStateError, match=r"items \[2\] also in another chunk file"):
         indices_on_disk(tmp_path, "a_*.npz", "index", "items")
+
+
+@pytest.mark.parametrize("damage", ["empty", "truncated", "garbage", "missing key"])
+def test_an_unreadable_chunk_is_named_with_its_repair(tmp_path, damage):
+    from jaxdipole._io import indices_on_disk, read_chunk, write_atomic
+
+    good = tmp_path / "real_000000_000001.npz"
+    write_atomic(good, {"index": np.array([0, 1]), "x": np.ones(2)})
+    path = tmp_path / "real_000002_000003.npz"
+    write_atomic(path, {"index": np.array([2, 3]), "x": np.ones(2)})
+    raw = path.read_bytes()
+    if damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "truncated":
+        path.write_bytes(raw[: len(raw) // 2])
+    elif damage == "garbage":
+        path.write_bytes(b"\x00not a zip" * 10)
+    else:
+        write_atomic(path, {"other": np.ones(2)})
+    with pytest.raises(RunStateError, match=f"{path.name}.*rm {path}.*recomputes"):
+        indices_on_disk(tmp_path, "real_*.npz", "index", "realisations")
+    assert read_chunk(good, ("index",), "realisations")["index"].tolist() == [0, 1]

@@ -86,6 +86,22 @@ def test_kill_and_resume_gives_every_galaxy_once_and_identical_results(catalogue
     assert (tmp_path / "straight" / "psf.npy").exists()
 
 
+def test_an_edited_catalogue_is_refused_by_its_run_folder(catalogue, tmp_path):
+    """The manifest holds the catalogue's SHA-256: editing the file in place and rerunning
+    into the same folder is refused (the old measurements are not reused)."""
+    from jaxdipole.errors import RunStateError
+
+    cat = tmp_path / "cat.csv"
+    cat.write_bytes(catalogue.read_bytes())
+    cfg = _config(cat, n_galaxies=2, chunk=2)
+    run_sizes(cfg, tmp_path / "run", workers=1)
+    lines = cat.read_text().splitlines()
+    lines[3] = lines[3].replace(lines[3].split(",")[-1], "0.77")
+    cat.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RunStateError, match="catalogue_sha256"):
+        run_sizes(cfg, tmp_path / "run", workers=1)
+
+
 @pytest.mark.slow
 def test_cli_sizes_and_forecast_with_its_sigma_kappa(catalogue, tmp_path, capsys):
     out = tmp_path / "s"
