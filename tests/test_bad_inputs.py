@@ -238,3 +238,50 @@ def _alive(pid):
             return f.read().split()[2] != "Z"
     except OSError:
         return False
+
+
+JSON_VALUES = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.floats(), st.text(max_size=5), st.integers()),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=5), st.dictionaries(st.text(max_size=8), inner, max_size=4)
+    ),
+    max_leaves=12,
+)
+
+
+@SETTINGS
+@given(
+    doc=st.one_of(
+        JSON_VALUES,
+        st.fixed_dictionaries({"z_edges": JSON_VALUES, "bins": JSON_VALUES}),
+        st.fixed_dictionaries(
+            {
+                "z_edges": st.just([0.1, 0.2, 0.3, 0.4, 0.5]),
+                "default_estimator": JSON_VALUES,
+                "estimators": JSON_VALUES.filter(lambda v: v is not None),  # None: old format
+                "bins": st.just([{"sigma_kappa_total": 0.5}] * 4),
+            }
+        ),
+    )
+)
+def test_generated_bad_sigma_kappa_files(tmp_path, capsys, doc):
+    path = tmp_path / "sk.json"
+    path.write_text(json.dumps(doc))
+    rc, err = _run(tmp_path, ["forecast", "--sigma-kappa", str(path), "--no-figures"], capsys)
+    _assert_one_line_naming(rc, err, "--sigma-kappa")
+
+
+GOOD_CSV = b"z,mag_g,mag_r,mag_z,r_half_arcsec\n0.2,18.5,18.0,17.6,0.9\n0.3,19.0,18.4,18.0,0.7\n"
+
+
+@SETTINGS
+@given(cut=st.integers(0, len(GOOD_CSV) - 40), junk=st.binary(max_size=12))
+def test_generated_truncated_catalogues(tmp_path, capsys, cut, junk):
+    """A catalogue cut short inside its header, or with bytes that are not UTF-8 or not
+    numbers, is refused naming the file; no galaxy is measured."""
+    pytest.importorskip("galsim")
+    path = tmp_path / "cat.csv"
+    path.write_bytes(GOOD_CSV[:cut] + b"\xff" + junk)
+    argv = ["sizes", "--catalogue", str(path), "--no-progress", "--out", str(tmp_path / "o")]
+    rc, err = _run(tmp_path, argv, capsys)
+    _assert_one_line_naming(rc, err, "cat.csv")

@@ -501,12 +501,18 @@ def read_sigma_kappa(
             sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
             what, dead = "sigma_kappa_total (eta = 1 assumed)", []
         else:
-            name = data["default_estimator"] if estimator is None else estimator
+            if not (isinstance(estimators, dict) and estimators):
+                raise ValueError(f"'estimators' = {estimators!r} is not a table of estimators")
+            name = data.get("default_estimator") if estimator is None else estimator
             if name not in estimators:
+                if estimator is None:
+                    raise ValueError(f"its default_estimator {name!r} is not among its estimators")
                 raise ConfigError(
-                    f"option '--estimator' = {name!r}: {path} has {', '.join(estimators)}"
+                    f"option '--estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}"
                 )
             rows = estimators[name]
+            if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+                raise ValueError(f"estimator {name!r}: {rows!r} is not a list of bins")
             dead = [i for i, r in enumerate(rows) if not r["informative"]]
             sig = np.array(
                 [
@@ -519,12 +525,18 @@ def read_sigma_kappa(
             what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:
         raise ConfigError(f"{where}: no such file") from None
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError, OverflowError) as exc:
         if isinstance(exc, ConfigError):
             raise
-        raise ConfigError(f"{where}: not a sigma_kappa.json from jaxdipole sizes ({exc})") from None
+        raise ConfigError(
+            f"{where}: not a sigma_kappa.json from jaxdipole sizes ({type(exc).__name__}: {exc})"
+        ) from None
     if len(file_edges) != len(z_edges) or not np.allclose(file_edges, z_edges):
         raise ConfigError(f"{where} has z_edges {file_edges}, the survey {list(z_edges)}")
+    if len(sig) != len(z_edges) - 1:
+        raise ConfigError(
+            f"{where}: {len(sig)} bins of sigma_kappa for its {len(z_edges) - 1} redshift bins"
+        )
     live = np.array([i not in dead for i in range(len(sig))])
     if not np.all(np.isfinite(sig[live]) & (sig[live] > 0)):
         raise ConfigError(f"{where}: sigma_kappa {sig.tolist()} must be finite and > 0")
