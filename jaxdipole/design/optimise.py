@@ -21,8 +21,9 @@ sigma_kappa = sigma_kappa,preset g(m)/g(19.5), where g follows what the survey's
 sigma_kappa is (``Survey.kappa_estimator``): for 'optimal' and 'optimal-sigma-v' the
 likelihood estimator's effective noise sqrt(1/<F>(m) + measured^2) (sizes/optimal.py), so
 that the design accounts for the estimator's response and the flux limit; for 'eta1' (the
-paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells. An
-estimator whose response is only measured by injection cannot be followed and is refused.
+paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells. The other
+estimators are refused: the paper's response crosses zero (sigma/|eta| diverges) and the
+lensing-invariant and fundamental-plane responses are known only by injection.
 
 The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
 so S/N grows without bound as l_p shrinks (docs/physics.md section 2). Freeing l_p under
@@ -219,9 +220,10 @@ def make_problem(
         )
     if survey.kappa_estimator not in FOLLOWED_ESTIMATORS:
         raise ConfigError(
-            f"optimise: the survey's kappa_estimator = {survey.kappa_estimator!r}: its response is "
-            "measured by injection, not given by the galaxy model as a function of m_lim; the "
-            f"optimiser follows {', '.join(FOLLOWED_ESTIMATORS)}"
+            f"optimise: the survey's kappa_estimator = {survey.kappa_estimator!r}: the optimiser "
+            f"follows the galaxy model's noise for {', '.join(FOLLOWED_ESTIMATORS)} only (the paper "
+            "estimator's response crosses zero, so its sigma / |eta| diverges within the range of "
+            "m_lim; invariant and fundamental-plane are known only by injection)"
         )
     b0 = _check_free_edges(survey, cosmo, numbers, config) if config.free_edges else 0.0
     m_lo = _limit_for_counts(

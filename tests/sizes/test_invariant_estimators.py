@@ -60,6 +60,7 @@ def test_constant_sizes_give_unit_response_for_every_estimator(name):
     assert r.n_dropped == 0 or "mag_r" in getattr(est, "coordinates", ())
 
 
+@pytest.mark.slow
 def test_mock_velocity_dispersions_and_the_plane_zero_point():
     """Early types (the red sequence) carry sigma_v, blue galaxies none; an L* early type has
     150-250 km/s (SDSS: ~200 km/s); moving the plane's zero point c changes every sigma_v by
