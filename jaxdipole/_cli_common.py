@@ -89,7 +89,7 @@ def load_survey(args):
     if getattr(args, "estimator", None) and not getattr(args, "sigma_kappa", None):
         raise ConfigError(f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE")
     if getattr(args, "sigma_kappa", None):
-        from jaxdipole.sizes.run import read_sigma_kappa
+        from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
 
         sig, what, dead = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
         for i in dead:

@@ -6,8 +6,8 @@ from jaxdipole._cli_common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
 from jaxdipole.sizes.report import format_sizes_table
-from jaxdipole.sizes.response import RESPONSE_METHODS
 from jaxdipole.sizes.run import SizesConfig, run_sizes
+from jaxdipole.sizes.summary import RESPONSE_METHODS
 
 
 def add_parser(sub) -> None:

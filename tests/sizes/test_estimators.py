@@ -1,5 +1,5 @@
 """What the size stage hands the forecast: per kappa estimator, the response, its error and
-sigma_kappa_effective = total / abs(response) (sizes/response.py), read by
+sigma_kappa_effective = total / abs(response) (sizes/summary.py), read by
 ``jaxdipole forecast --sigma-kappa FILE [--estimator NAME]``."""
 
 import json
@@ -10,8 +10,8 @@ import pytest
 from jaxdipole.cli import main
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.sizes.response import estimator_summary
-from jaxdipole.sizes.run import read_sigma_kappa
+from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
+from jaxdipole.sizes.summary import estimator_summary
 
 Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 

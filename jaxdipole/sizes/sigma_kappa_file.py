@@ -1,0 +1,75 @@
+"""Reading a sigma_kappa.json from ``jaxdipole sizes`` back into a survey
+(``--sigma-kappa FILE [--estimator NAME]`` of forecast, fisher and optimise): every way a
+file can be malformed is a ConfigError naming the option and the file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole.errors import ConfigError
+
+
+def read_sigma_kappa(
+    path, z_edges, estimator: str | None = None
+) -> tuple[np.ndarray, str, list[int]]:
+    """sigma_kappa per bin from a sigma_kappa.json, checked against ``z_edges``: the
+    effective value (total / abs(response)) of ``estimator`` (default: the file's default
+    estimator), or sigma_kappa,total with eta = 1 for a file made before responses were
+    measured. Returns (sigma, what was read, bins that carry no kappa information)."""
+    where = f"option '--sigma-kappa': {path}"
+    try:
+        data = json.loads(Path(path).read_text())
+        file_edges = [float(x) for x in data["z_edges"]]
+        estimators = data.get("estimators")
+        if estimators is None:
+            if estimator is not None:
+                raise ConfigError(
+                    f"{where} has no per-estimator values (made before they existed); drop "
+                    f"--estimator {estimator}"
+                )
+            sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
+            what, dead = "sigma_kappa_total (eta = 1 assumed)", []
+        else:
+            if not (isinstance(estimators, dict) and estimators):
+                raise ValueError(f"'estimators' = {estimators!r} is not a table of estimators")
+            name = data.get("default_estimator") if estimator is None else estimator
+            if name not in estimators:
+                if estimator is None:
+                    raise ValueError(f"its default_estimator {name!r} is not among its estimators")
+                raise ConfigError(
+                    f"option '--estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}"
+                )
+            rows = estimators[name]
+            if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+                raise ValueError(f"estimator {name!r}: {rows!r} is not a list of bins")
+            dead = [i for i, r in enumerate(rows) if not r["informative"]]
+            sig = np.array(
+                [
+                    float("nan")
+                    if r["sigma_kappa_effective"] is None
+                    else float(r["sigma_kappa_effective"])
+                    for r in rows
+                ]
+            )
+            what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
+    except FileNotFoundError:
+        raise ConfigError(f"{where}: no such file") from None
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError, OverflowError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(
+            f"{where}: not a sigma_kappa.json from jaxdipole sizes ({type(exc).__name__}: {exc})"
+        ) from None
+    if len(file_edges) != len(z_edges) or not np.allclose(file_edges, z_edges):
+        raise ConfigError(f"{where} has z_edges {file_edges}, the survey {list(z_edges)}")
+    if len(sig) != len(z_edges) - 1:
+        raise ConfigError(
+            f"{where}: {len(sig)} bins of sigma_kappa for its {len(z_edges) - 1} redshift bins"
+        )
+    live = np.array([i not in dead for i in range(len(sig))])
+    if not np.all(np.isfinite(sig[live]) & (sig[live] > 0)):
+        raise ConfigError(f"{where}: sigma_kappa {sig.tolist()} must be finite and > 0")
+    return sig, what, dead

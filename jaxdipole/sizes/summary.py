@@ -1,0 +1,183 @@
+"""What the size stage hands the forecast: per kappa estimator and redshift bin, the
+response to magnification, its error, sigma_kappa_total and sigma_kappa_effective
+(= total / abs(response)), and the default estimator (docs/physics.md section 5).
+``jaxdipole sizes`` writes it into sigma_kappa.json; ``--sigma-kappa FILE`` reads it back
+(sizes/sigma_kappa_file.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.galaxies.catalogue import BGS_BRIGHT
+from jaxdipole.sizes.estimators import ESTIMATORS
+from jaxdipole.sizes.response import injection_response, model_response
+
+RESPONSE_METHODS = ("auto", "model", "injection", "none")
+QUADRATURE_ERROR = (
+    3e-3  # the model responses' quadrature convergence (tests/sizes/test_response.py)
+)
+
+
+def estimator_summary(
+    z_edges,
+    sigma_paper_total,
+    sigma_measured,
+    method: str,
+    is_mock: bool,
+    deep_catalogue=None,
+    m_lim: float = BGS_BRIGHT["r_max"],
+    kappa: float = 0.02,
+    n_boot: int = 40,
+    seed: int = 0,
+    cosmo=None,
+) -> dict:
+    """Per estimator and bin: response, its error, sigma_kappa_total and sigma_kappa_effective
+    (= total / abs(response)), with how the response was obtained; and the default estimator.
+
+    ``method`` (for the ``paper`` estimator): 'model' (the galaxy model; the built-in mock
+    only), 'injection' (needs ``deep_catalogue`` reaching past the flux limit), 'none', or
+    'auto' (model for the mock, injection for a deep enough catalogue, else none). With a
+    deep enough ``deep_catalogue`` the ``invariant`` and (where it carries sigma_v)
+    ``fundamental-plane`` estimators are measured by injection, their scatter on its
+    unlensed selection; for the mock, ``optimal`` and ``optimal-photometric`` come from the
+    galaxy model's information. Each estimator's total adds ``sigma_measured`` (the image
+    pipeline's) in quadrature. A bin whose abs(response) is below 3 times its error
+    carries no kappa information: its effective sigma is None. The default estimator is
+    :func:`best_estimator`'s.
+    """
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.optimal import information_per_bin
+
+    if method not in RESPONSE_METHODS:
+        raise ConfigError(
+            f"sizes response = {method!r}: must be one of {', '.join(RESPONSE_METHODS)}"
+        )
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    z_edges = np.asarray(z_edges, dtype=float)
+    shift = 2.5 * math.log10(1 + 2 * kappa)
+    deep_enough = deep_catalogue is not None and float(np.max(deep_catalogue.mag_r)) > m_lim + shift
+    if method == "auto":
+        method = "model" if is_mock else ("injection" if deep_enough else "none")
+    if method == "model" and not is_mock:
+        raise ConfigError(
+            "sizes response 'model': the galaxy model describes the built-in mock only; use "
+            "'injection' (a catalogue reaching past the flux limit) or 'none'"
+        )
+    if method == "injection" and not deep_enough:
+        raise ConfigError(
+            f"sizes response 'injection': the catalogue must reach past r = {m_lim + shift:.3f} "
+            "(the flux limit plus the magnification's shift)"
+        )
+    n_bins = len(z_edges) - 1
+    out = {
+        "method": method,
+        "kappa_injected": kappa if (deep_enough and method != "none") else None,
+        "estimators": {},
+    }
+    if method == "none":
+        out["estimators"]["paper"] = _rows(
+            sigma_paper_total,
+            np.full(n_bins, np.nan),
+            np.full(n_bins, np.nan),
+            "not measured (eta = 1 assumed)",
+        )
+        out["default_estimator"] = "paper"
+        return out
+    p = sel.model_arrays(load_mock_params()) if is_mock else None  # the mock's own galaxy model
+    if method == "model":
+        r = model_response(p, cosmo, z_edges, m_lim)
+        eta, err, how = r.eta, np.full(n_bins, QUADRATURE_ERROR), "galaxy model, autodiff"
+    else:
+        r = injection_response(
+            deep_catalogue, z_edges, kappa=kappa, r_max=m_lim, n_boot=n_boot, seed=seed
+        )
+        eta, err, how = r.eta, r.eta_error, f"injection of kappa = +-{kappa:g}, {n_boot} bootstraps"
+    out["estimators"]["paper"] = _rows(sigma_paper_total, eta, err, how)
+    measured = np.nan_to_num(np.asarray(sigma_measured, dtype=float))
+    if deep_enough:
+        out["not_measured"] = {}
+        for name in ("invariant", "fundamental-plane"):
+            if name == "fundamental-plane" and not deep_catalogue.has("sigma_v_km_s"):
+                out["not_measured"][name] = "the catalogue has no sigma_v_km_s column"
+                continue
+            try:
+                r = injection_response(
+                    deep_catalogue,
+                    z_edges,
+                    kappa=kappa,
+                    r_max=m_lim,
+                    estimator=ESTIMATORS[name],
+                    n_boot=n_boot,
+                    seed=seed,
+                )
+            except ConfigError as exc:
+                out["not_measured"][name] = str(exc)
+                continue
+            out["estimators"][name] = _rows(
+                np.sqrt(r.scatter**2 + measured**2),
+                r.eta,
+                r.eta_error,
+                f"injection of kappa = +-{kappa:g}, {n_boot} bootstraps; scatter of the "
+                "unlensed selection of the same catalogue",
+            )
+    if is_mock:
+        for name, with_sv in (("optimal", False), ("optimal-sigma-v", True)):
+            f, _, _ = (
+                np.asarray(a)
+                for a in information_per_bin(p, cosmo, z_edges, m_lim, with_sigma_v=with_sv)
+            )
+            out["estimators"][name] = _rows(
+                np.sqrt(1.0 / f + measured**2),
+                np.ones(n_bins),
+                np.full(n_bins, QUADRATURE_ERROR),
+                "unit by construction (score / <F>); sigma from the model's <F>"
+                + (", with every early type's sigma_v" if with_sv else ""),
+            )
+    out["default_estimator"] = best_estimator(out["estimators"])
+    return out
+
+
+# Estimators that need a velocity dispersion for every early type: DESI measures them only
+# in its peculiar-velocity survey, at z ~ 0.05-0.15 and a much lower density than BGS (Ye et
+# al. 2025, Section 3.1), so these are upper bounds and never the default.
+NEEDS_SIGMA_V = ("fundamental-plane", "optimal-sigma-v")
+
+
+def best_estimator(estimators: dict) -> str:
+    """Of the estimators a DESI x LSST analysis can run on every galaxy (not NEEDS_SIGMA_V),
+    the one with the most kappa information, sum over bins of 1 / sigma_kappa_effective^2
+    (bins without information add nothing)."""
+
+    def information(rows):
+        return sum(
+            1.0 / r["sigma_kappa_effective"] ** 2
+            for r in rows
+            if r["informative"] and r["sigma_kappa_effective"]
+        )
+
+    runnable = [name for name in estimators if name not in NEEDS_SIGMA_V]
+    return max(runnable, key=lambda name: information(estimators[name]))
+
+
+def _rows(total, eta, err, how) -> list[dict]:
+    rows = []
+    for t, e, de in zip(np.asarray(total, float), np.asarray(eta, float), np.asarray(err, float)):
+        measured = np.isfinite(e)
+        informative = (not measured) or abs(e) > 3 * de
+        eff = (t / abs(e)) if measured and informative else (t if not measured else None)
+        rows.append(
+            {
+                "response": float(e) if measured else None,
+                "response_error": float(de) if measured else None,
+                "sigma_kappa_total": float(t),
+                "sigma_kappa_effective": None if eff is None else float(eff),
+                "informative": bool(informative),
+                "response_from": how,
+            }
+        )
+    return rows
