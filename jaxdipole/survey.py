@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -19,7 +18,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
-from jaxdipole.constants import FULL_SKY_DEG2
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import MAX_SEPARATIONS, check_number, check_numbers
@@ -95,16 +93,7 @@ class Survey:
                 f"at most {MAX_SEPARATIONS} (each is a row of the j1 tables)",
             )
         for name in ("area_deg2", "l_p_mpc_h"):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, numbers.Real)
-                or not math.isfinite(value)
-            ):
-                raise _bad(name, value, "must be a finite number")
-            object.__setattr__(self, name, float(value))
-        check_number("l_p_mpc_h", self.l_p_mpc_h, "survey")
-        check_number("area_deg2", self.area_deg2, "survey")
+            object.__setattr__(self, name, check_number(name, getattr(self, name), "survey"))
         if self.separations_mpc_h[0] < self.l_p_mpc_h:
             raise _bad(
                 "separations_mpc_h",
@@ -116,8 +105,6 @@ class Survey:
         z = np.asarray(self.z_edges)
         if z.size < 2:
             raise _bad("z_edges", self.z_edges, "need at least two edges")
-        if np.any(z < 0):
-            raise _bad("z_edges", self.z_edges, "edges must be >= 0")
         if np.any(np.diff(z) <= 0):
             raise _bad("z_edges", self.z_edges, "edges must be strictly increasing")
         n_bins = z.size - 1
@@ -133,14 +120,6 @@ class Survey:
                 raise _bad(
                     name, value, f"has {len(value)} entries but z_edges defines {n_bins} bins"
                 )
-        if any(v <= 0 for v in self.b):
-            raise _bad("b", self.b, "bias must be > 0")
-        if any(v <= 0 for v in self.nbar_h3_mpc3):
-            raise _bad("nbar_h3_mpc3", self.nbar_h3_mpc3, "number density must be > 0")
-        if self.nbar_kappa_h3_mpc3 is not None and any(v <= 0 for v in self.nbar_kappa_h3_mpc3):
-            raise _bad("nbar_kappa_h3_mpc3", self.nbar_kappa_h3_mpc3, "number density must be > 0")
-        if any(v < 0 for v in self.sigma_kappa):
-            raise _bad("sigma_kappa", self.sigma_kappa, "must be >= 0")
         if self.sigma_kappa_measured is not None and any(
             not 0 <= m <= t for m, t in zip(self.sigma_kappa_measured, self.sigma_kappa)
         ):
@@ -149,17 +128,7 @@ class Survey:
                 self.sigma_kappa_measured,
                 "must be >= 0 and at most sigma_kappa in each bin",
             )
-        if not 0 < self.area_deg2 <= FULL_SKY_DEG2 * (1 + 1e-9):
-            raise _bad(
-                "area_deg2",
-                self.area_deg2,
-                f"must be > 0 and <= the full sky ({FULL_SKY_DEG2:.2f})",
-            )
-        if self.l_p_mpc_h <= 0:
-            raise _bad("l_p_mpc_h", self.l_p_mpc_h, "cell size must be > 0")
         d = np.asarray(self.separations_mpc_h)
-        if np.any(d <= 0):
-            raise _bad("separations_mpc_h", self.separations_mpc_h, "separations must be > 0")
         if np.any(np.diff(d) <= 0):
             raise _bad(
                 "separations_mpc_h",
@@ -293,8 +262,6 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
             {"z_edges": list(ze), "per_deg2": list(dn)},
             "need increasing z_edges and one value per slice",
         )
-    if np.any(dn < 0) or not np.all(np.isfinite(dn)):
-        raise _bad("dndz.per_deg2", list(dn), "counts must be finite and >= 0")
     zb = np.asarray(z_edges, dtype=float)
     if zb[0] < ze[0] - 1e-12 or zb[-1] > ze[-1] + 1e-12:
         raise _bad("dndz.z_edges", list(ze), f"must cover the survey bins {list(zb)}")
@@ -387,13 +354,7 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
 
 def _edges_or_raise(z_edges) -> np.ndarray:
     z = np.asarray(check_numbers("z_edges", z_edges, "survey"))
-    if (
-        z.ndim != 1
-        or z.size < 2
-        or not np.all(np.isfinite(z))
-        or np.any(z < 0)
-        or np.any(np.diff(z) <= 0)
-    ):
+    if z.size < 2 or np.any(np.diff(z) <= 0):
         raise _bad("z_edges", z_edges, "need >= 2 finite, non-negative, strictly increasing edges")
     return z
 
