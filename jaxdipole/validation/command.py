@@ -69,10 +69,8 @@ def _parse_bins(text):
         ) from None
 
 
-def run(args) -> int:
-    check_out_dir(args.out)
-    if args.magnified:
-        return _run_magnified(args)
+def _config_fields(args) -> dict:
+    """The box, separation and run fields given on the command line (over --quick's)."""
     base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
     given = {
         "bins": None if args.bins is None else _parse_bins(args.bins),
@@ -86,13 +84,26 @@ def run(args) -> int:
         raise ConfigError(
             f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}"
         )
-    config = ValidationConfig(preset=args.preset, seed=args.seed, counts=args.counts, **base)
+    return base
+
+
+def _with_progress(runner, config, args):
     factory, bars = progress_bars(not args.no_progress, "box")
     try:
-        summary = run_validation(config, args.out, progress_factory=factory)
+        return runner(config, args.out, progress_factory=factory)
     finally:
         for bar in bars:
             bar.close()
+
+
+def run(args) -> int:
+    check_out_dir(args.out)
+    if args.magnified:
+        return _run_magnified(args)
+    config = ValidationConfig(
+        preset=args.preset, seed=args.seed, counts=args.counts, **_config_fields(args)
+    )
+    summary = _with_progress(run_validation, config, args)
     print(format_validation_table(summary))
     paths = write_validation_outputs(args.out, summary, figures=not args.no_figures)
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -106,26 +117,8 @@ def _run_magnified(args) -> int:
         raise ConfigError(
             "option '--counts' with --magnified: the magnified check uses unclustered counts"
         )
-    base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
-    given = {
-        "bins": None if args.bins is None else _parse_bins(args.bins),
-        "n_side": args.n_side,
-        "n_realisations": args.realisations,
-        "d_max_mpc_h": args.d_max,
-        "chunk": args.chunk,
-    }
-    base.update({k: v for k, v in given.items() if v is not None})
-    if args.preset not in PRESETS:
-        raise ConfigError(
-            f"option '--preset' = {args.preset!r}: must be one of {', '.join(PRESETS)}"
-        )
-    config = MagnifiedConfig(preset=args.preset, seed=args.seed, **base)
-    factory, bars = progress_bars(not args.no_progress, "box")
-    try:
-        summary = run_magnified(config, args.out, progress_factory=factory)
-    finally:
-        for bar in bars:
-            bar.close()
+    config = MagnifiedConfig(preset=args.preset, seed=args.seed, **_config_fields(args))
+    summary = _with_progress(run_magnified, config, args)
     print(format_magnified(summary))
     print(f"wrote {args.out}/magnified.json")
     return 0

@@ -215,20 +215,21 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
     from jaxdipole.dipole.prepare import ForecastOptions, prepare
     from jaxdipole.sizes.estimators import PAPER
     from jaxdipole.sizes.response import injection_response
-    from jaxdipole.survey import load_preset
     from jaxdipole.validation.estimator import make_separation_bins
-    from jaxdipole.validation.run import _chunk_path, case_key, case_params, done_indices
+    from jaxdipole.validation.run import (
+        _chunk_path,
+        case_key,
+        case_params,
+        done_indices,
+        load_case,
+        survey_of,
+    )
     from jaxdipole.validation.simulate import make_lattice_power
     from jaxdipole.validation.theory import amplitude_fit, case_theory
 
     cosmo = PLANCK18_PAPER if cosmo is None else cosmo
     out = Path(out)
-    survey = load_preset(config.preset, cosmo)
-    for b in config.bins:
-        if b >= survey.n_bins:
-            raise ConfigError(
-                f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})"
-            )
+    survey = survey_of(config, cosmo)
     write_manifest(
         out / "config.json",
         config.as_dict(),
@@ -275,7 +276,7 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
             write_atomic(_chunk_path(folder, int(idx[0]), int(idx[-1])), {"index": idx, **arrays})
             if step is not None:
                 step(len(idx))
-        sims = _load(folder, config.n_realisations, names)
+        sims = load_case(folder, config.n_realisations, names)
         template = case_theory(prep, b, box, lp, params, bins)["xi_lat"]
         inj = injection_response(pool.cat, (z_lo, z_hi), estimator=PAPER, n_boot=20, seed=1)
         expected = {"paper": (float(inj.eta[0]), float(inj.eta_error[0])), "optimal": (1.0, 0.0)}
@@ -305,23 +306,6 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
     summary = {"config": config.as_dict(), "d_mpc_h": vc.separations_mpc_h.tolist(), "cases": rows}
     write_text_atomic(out / "magnified.json", json.dumps(summary, indent=1))
     return summary
-
-
-def _load(folder, n_realisations, names):
-    from jaxdipole._io import read_chunk
-    from jaxdipole.errors import RunStateError
-
-    parts = []
-    for p in sorted(folder.glob("real_*.npz")):
-        parts.append(read_chunk(p, ("index",) + names, "realisations"))
-    index = np.concatenate([p["index"] for p in parts]) if parts else np.array([], dtype=int)
-    keep = np.flatnonzero(index < n_realisations)
-    order = keep[np.argsort(index[keep])]
-    if not np.array_equal(index[order], np.arange(n_realisations)):
-        raise RunStateError(
-            f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}"
-        )
-    return {n: np.concatenate([p[n] for p in parts])[order] for n in names}
 
 
 def format_magnified(summary) -> str:

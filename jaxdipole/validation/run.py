@@ -220,11 +220,12 @@ def run_case(config: ValidationConfig, case: int, folder: Path, lp, params, bins
     return len(todo)
 
 
-def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
-    """All measurements of a case, rows ordered by realisation index; checks completeness."""
+def load_case(folder: Path, n_realisations: int, names=MEASUREMENTS) -> dict[str, np.ndarray]:
+    """Measurements ``names`` of a case, rows ordered by realisation index; checks
+    completeness."""
     parts = []
     for p in sorted(folder.glob("real_*.npz")):
-        parts.append(read_chunk(p, ("index",) + MEASUREMENTS, "realisations"))
+        parts.append(read_chunk(p, ("index",) + tuple(names), "realisations"))
     if not parts:
         raise RunStateError(f"{folder}: no realisations on disk")
     index = np.concatenate([p["index"] for p in parts])
@@ -234,7 +235,18 @@ def load_case(folder: Path, n_realisations: int) -> dict[str, np.ndarray]:
         raise RunStateError(
             f"{folder}: realisations on disk do not include every one of 0..{n_realisations - 1}"
         )
-    return {name: np.concatenate([p[name] for p in parts])[order] for name in MEASUREMENTS}
+    return {name: np.concatenate([p[name] for p in parts])[order] for name in names}
+
+
+def survey_of(config, cosmo):
+    """The preset a validation config simulates, its bins checked against the config's."""
+    survey = load_preset(config.preset, cosmo)
+    for b in config.bins:
+        if b >= survey.n_bins:
+            raise ConfigError(
+                f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})"
+            )
+    return survey
 
 
 def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
@@ -246,12 +258,7 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
     """
     cosmo = PLANCK18_PAPER if cosmo is None else cosmo
     out = Path(out)
-    survey = load_preset(config.preset, cosmo)
-    for b in config.bins:
-        if b >= survey.n_bins:
-            raise ConfigError(
-                f"validation bins: bin {b} does not exist (preset {config.preset!r} has {survey.n_bins})"
-            )
+    survey = survey_of(config, cosmo)
     # chunking never changes a result (realisation i depends only on seed, case, i)
     write_manifest(
         out / "config.json",
