@@ -129,11 +129,16 @@ def _at_z(p, cosmo, z, m_lim, n_m, n_u, n_v, with_sigma_v=False, step_mag=sel.ST
     dsel = -w * jax.grad(lambda m: jnp.sum(jax.nn.sigmoid((m_lim - m) / step_mag)))(m_r)  # -S'(m) w
     n = jnp.sum(sel_w)
     dlnn = DELTA_PRIME * jnp.sum(dsel) / n  # -delta' int p0 S' / int p0 S
+
     # sigma_v at its plane mean: the score's sigma_v term has zero mean there, and its
     # variance is added below as plane_information
-    shape = jax.vmap(
-        lambda a, b, d, k: _score_shape(p, cosmo, z, a, b, d, _plane_mean(p, cosmo, z, a, b, d), k)
-    )(m_r, c, ln_r, kind)
+    # (without sigma_v every kind is MIXTURE and the plane term is not selected: skip its mean)
+    def sigma_v(a, b, d):
+        return _plane_mean(p, cosmo, z, a, b, d) if with_sigma_v else 0.0
+
+    shape = jax.vmap(lambda a, b, d, k: _score_shape(p, cosmo, z, a, b, d, sigma_v(a, b, d), k))(
+        m_r, c, ln_r, kind
+    )
     score = shape - dlnn
     extra = jnp.where(kind == EARLY, plane_information(p), 0.0)
     return n, jnp.sum(sel_w * (score**2 + extra)), jnp.sum(sel_w * score), dlnn
