@@ -45,7 +45,9 @@ from jaxdipole.errors import (  # noqa: E402
 )
 from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names  # noqa: E402
 from jaxdipole.fisher.run import run_fisher  # noqa: E402
+from jaxdipole.fog import FOG_MODELS  # noqa: E402
 from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
+from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table  # noqa: E402
 from jaxdipole.survey import (  # noqa: E402
     KAPPA_ESTIMATORS,
     PRESETS,
@@ -64,11 +66,13 @@ from jaxdipole.validation.estimator import (  # noqa: E402
 from jaxdipole.validation.simulate import Box  # noqa: E402
 
 __all__ = [
+    "FOG_MODELS",
     "FULL_SKY_DEG2",
     "GAMMA_FIDUCIAL",
     "KAPPA_ESTIMATORS",
     "PLANCK18_PAPER",
     "PRESETS",
+    "SPECTRA",
     "Box",
     "ConfigError",
     "Cosmology",
@@ -99,6 +103,7 @@ __all__ = [
     "growth",
     "growth_factor",
     "growth_rate",
+    "halofit_power",
     "invert_fisher",
     "linear_power",
     "load_config",
@@ -111,5 +116,6 @@ __all__ = [
     "run_optimise",
     "run_prepared",
     "shell_volume_mpc3_h3",
+    "spectra_table",
     "survey_from_dict",
 ]

@@ -9,6 +9,8 @@ import sys
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.prepare import ForecastOptions, Prepared, prepare
 from jaxdipole.errors import ConfigError
+from jaxdipole.fog import FOG_MODELS
+from jaxdipole.spectra import SPECTRA
 from jaxdipole.survey import PRESETS
 
 NO_INFORMATION_SIGMA = 1e6  # a bin whose estimator does not respond to kappa: S/N ~ 0 there
@@ -56,10 +58,52 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
         help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)",
     )
     p.add_argument(
+        "--shells",
+        default="contiguous",
+        choices=("contiguous", "paper"),
+        help="separation shells: contiguous (default; they tile the separations, what an "
+        "estimator counts) or paper (j1 at the bin centre, shells of width l_p in Xi_3)",
+    )
+    p.add_argument(
         "--shell-width",
         type=float,
         default=None,
-        help="average j1 over contiguous separation shells of this width [Mpc/h]; default: paper convention",
+        help="width of the contiguous shells [Mpc/h] (default: the separation spacing)",
+    )
+    p.add_argument(
+        "--spectra",
+        default="linear",
+        choices=SPECTRA,
+        help="matter and velocity spectra: linear (default), halofit (P_dd only), bel2019 or "
+        "jennings2012 (halofit P_dd with fitted P_dt, P_tt; docs/physics.md section 6)",
+    )
+    p.add_argument(
+        "--fog",
+        default="gaussian",
+        choices=FOG_MODELS,
+        help="fingers-of-god damping of Delta: gaussian (default) or lorentzian",
+    )
+    p.add_argument(
+        "--fog-sigma-v",
+        type=float,
+        default=0.0,
+        metavar="MPC_H",
+        help="velocity dispersion of the fingers of god [Mpc/h] (default 0: none)",
+    )
+    p.add_argument(
+        "--z-nodes",
+        type=int,
+        default=1,
+        metavar="N",
+        help="forecast: average each redshift bin over N sub-shells with the estimator's pair "
+        "weights (default 1: the bin centre; docs/physics.md section 7)",
+    )
+    p.add_argument(
+        "--d-min",
+        type=float,
+        default=None,
+        metavar="MPC_H",
+        help="smallest dipole separation used [Mpc/h] (default: the survey's first)",
     )
 
 
@@ -108,16 +152,46 @@ def load_survey(args):
     return survey, cosmo
 
 
-def prepared_from_args(args) -> Prepared:
-    """The one preparation step for a command's survey and forecast options."""
-    check_out_dir(args.out)
-    survey, cosmo = load_survey(args)
-    options = ForecastOptions(
+def cut_separations(survey, d_min, flag: str = "--d-min", keep_below: bool = False):
+    """The survey with separations below ``d_min`` dropped (None: unchanged); refused if
+    fewer than two would be left. ``keep_below``: only check, drop nothing (a caller that
+    masks instead, as the Fisher matrix does for its two probes)."""
+    if d_min is None:
+        return survey
+    from jaxdipole.ranges import check_number
+
+    d_min = check_number("d_min_mpc_h", d_min, f"option '{flag}'")
+    kept = tuple(d for d in survey.separations_mpc_h if d >= d_min - 1e-9)
+    if len(kept) < 2:
+        raise ConfigError(
+            f"option '{flag}' = {d_min:g}: leaves {len(kept)} of the survey's separations "
+            f"({survey.separations_mpc_h[0]:g} to {survey.separations_mpc_h[-1]:g} Mpc/h); "
+            "need at least two"
+        )
+    return survey if keep_below else survey.replace(separations_mpc_h=kept)
+
+
+def forecast_options_of(args) -> ForecastOptions:
+    return ForecastOptions(
         noise=args.noise,
         kappa_shot=args.kappa_shot,
         power=args.power,
+        shells=args.shells,
         shell_width_mpc_h=args.shell_width,
+        spectra=args.spectra,
+        fog=args.fog,
+        fog_sigma_v_mpc_h=args.fog_sigma_v,
+        z_nodes=args.z_nodes,
     )
+
+
+def prepared_from_args(args, cut: bool = True) -> Prepared:
+    """The one preparation step for a command's survey and forecast options; ``cut``:
+    drop the separations below --d-min (the Fisher command masks them instead)."""
+    check_out_dir(args.out)
+    survey, cosmo = load_survey(args)
+    options = forecast_options_of(args)
+    survey = cut_separations(survey, getattr(args, "d_min", None), keep_below=not cut)
     return prepare(survey, cosmo, options)
 
 

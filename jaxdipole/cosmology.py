@@ -231,12 +231,13 @@ def sigma_r_unnormalised(cosmo: Cosmology, r_mpc_h, transfer=eisenstein_hu_trans
     return jnp.sqrt(0.5 * (_S8_LNK_HI - _S8_LNK_LO) * jnp.sum(_S8_W * integrand))
 
 
-def linear_power_eh(cosmo: Cosmology, k_h_mpc, z):
+def linear_power_eh(cosmo: Cosmology, k_h_mpc, z, with_growth: bool = True):
     """Linear P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu, normalised to ``cosmo.sigma8`` at z=0.
 
-    Broadcasts k against z: pass z[:, None] and k[None, :] for a table.
+    Broadcasts k against z: pass z[:, None] and k[None, :] for a table. ``with_growth``
+    False: the z = 0 spectrum, z ignored (no growth integration traced).
     """
     k = jnp.asarray(k_h_mpc, dtype=float)
     amp = (cosmo.sigma8 / sigma_r_unnormalised(cosmo, 8.0)) ** 2
     p0 = amp * k**cosmo.n_s * eisenstein_hu_transfer(cosmo, k) ** 2
-    return p0 * growth_factor(cosmo, z) ** 2
+    return p0 * growth_factor(cosmo, z) ** 2 if with_growth else p0

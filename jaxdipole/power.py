@@ -61,8 +61,15 @@ def linear_power(
     ln P linearly in ln k from the table's last decade at high k (first at low k); the
     forecast asks for that only at the ultraviolet tail nodes of Xi_2 (quadrature.py).
     """
+    return linear_power_z0(cosmo, k_h_mpc, table, extrapolate) * growth_factor(cosmo, z) ** 2
+
+
+def linear_power_z0(
+    cosmo: Cosmology, k_h_mpc: ArrayLike, table: PowerTable | None = None, extrapolate=False
+) -> jax.Array:
+    """P_m(k, z = 0) of :func:`linear_power` (no growth factor computed)."""
     if table is None:
-        return linear_power_eh(cosmo, k_h_mpc, z)
+        return linear_power_eh(cosmo, k_h_mpc, 0.0, with_growth=False)
     lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
     # interpax takes 1-D query points; k may be a broadcast table such as k[None, :].
     ln_p = interpax.interp1d(
@@ -71,7 +78,7 @@ def linear_power(
     if extrapolate:
         ln_p = jnp.where(lnk > table.ln_k[-1], _edge_power_law(table, lnk, -1), ln_p)
         ln_p = jnp.where(lnk < table.ln_k[0], _edge_power_law(table, lnk, 0), ln_p)
-    return jnp.exp(ln_p) * growth_factor(cosmo, z) ** 2
+    return jnp.exp(ln_p)
 
 
 def _edge_power_law(table: PowerTable, lnk, end):

@@ -42,6 +42,13 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "area_deg2": (1e-4, FULL_SKY_DEG2, "survey overlap [deg^2], at most the full sky"),
     "separations_mpc_h": (0.5, 2000.0, "dipole separations [Mpc/h]; at least l_p"),
     "bias_b0": (0.1, 20.0, "b(z) = b0 / D(z)"),
+    # forecast options
+    "d_min_mpc_h": (
+        0.5,
+        2000.0,
+        "smallest separation a probe uses [Mpc/h] (--d-min, --d-min-clustering)",
+    ),
+    "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h] (--fog-sigma-v)"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "dndz.z_edges": (0.0, 5.0, "dN/dz slice edges"),
 }

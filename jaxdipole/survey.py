@@ -65,6 +65,11 @@ class Survey:
     description: str = ""
     kappa_estimator: str = "eta1"
     sigma_kappa_measured: tuple[float, ...] | None = None
+    # the laws b and nbar came from, where they did (config keys bias_b0 and [dndz]): the
+    # redshift-integrated bins (dipole/zbins.py) follow them within each bin
+    bias_b0: float | None = None
+    dndz_z_edges: tuple[float, ...] | None = None
+    dndz_per_deg2: tuple[float, ...] | None = None
 
     def __post_init__(self):
         if self.kappa_estimator not in KAPPA_ESTIMATORS:
@@ -320,11 +325,13 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
 
     z_edges = config["z_edges"]
 
+    laws = {}
     if "bias_b0" in config:
         b0 = check_number("bias_b0", config["bias_b0"], source)
         zb = _edges_or_raise(z_edges)
         d, _ = growth(cosmo, jnp.asarray(0.5 * (zb[1:] + zb[:-1])))
         bias = list(np.asarray(b0 / d))
+        laws["bias_b0"] = b0
     else:
         bias = config["bias"]
     if "dndz" in config:
@@ -334,6 +341,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         nbar = list(
             nbar_from_dndz(cosmo, _edges_or_raise(z_edges), table["z_edges"], table["per_deg2"])
         )
+        laws["dndz_z_edges"] = tuple(float(x) for x in table["z_edges"])
+        laws["dndz_per_deg2"] = tuple(float(x) for x in table["per_deg2"])
     else:
         nbar = config["nbar_h3_mpc3"]
     return Survey(
@@ -349,6 +358,7 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         area_deg2=config["area_deg2"],
         l_p_mpc_h=config["l_p_mpc_h"],
         separations_mpc_h=_separations(config["separations_mpc_h"]),
+        **laws,
     )
 
 

@@ -24,7 +24,12 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "noise": "galaxy",
         "kappa_shot": False,
         "power": "eh",
-        "shell_width_mpc_h": None,
+        "shells": "contiguous",
+        "shell_width_mpc_h": 10.0,  # the preset's separation spacing
+        "spectra": "linear",
+        "fog": "gaussian",
+        "fog_sigma_v_mpc_h": 0.0,
+        "z_nodes": 1,
     }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default, issue 5
     arrays = np.load(tmp_path / "forecast.npz")
@@ -158,7 +163,7 @@ def test_validate_runs_resumes_and_reports(tmp_path, capsys):
 def test_validate_bad_input(tmp_path, capsys, extra, needle):
     assert (
         main(
-            ["validate", "--n-side", "16", "--d-max", "30", "--out", str(tmp_path), "--no-progress"]
+            ["validate", "--n-side", "16", "--d-max", "20", "--out", str(tmp_path), "--no-progress"]
             + extra
         )
         == 2
@@ -256,3 +261,35 @@ def test_an_output_path_that_is_a_file_is_refused_before_any_work(command, tmp_p
     target.write_text("not a folder")
     assert main([command, "--out", str(target)]) == 2
     assert "option '--out'" in capsys.readouterr().err and target.read_text() == "not a folder"
+
+
+def test_d_min_is_the_sub_block_of_the_full_forecast(tmp_path, capsys):
+    """`forecast --d-min 30 --shells paper` against an independent calculation: the S/N of
+    the d >= 30 sub-block of the full forecast's xi and covariance by a dense NumPy solve
+    (the covariance elements themselves are checked against scipy quad in
+    tests/dipole/test_signal_covariance.py)."""
+    assert (
+        main(
+            [
+                "forecast",
+                "--d-min",
+                "30",
+                "--shells",
+                "paper",
+                "--no-figures",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    meta = json.loads((tmp_path / "forecast.json").read_text())
+    full = jd.forecast(jd.load_preset("desi-bgs-lsst-y1"), shells="paper")
+    d = np.asarray(full.integ.d_mpc_h)
+    keep = d >= 30
+    xi, cov = np.asarray(full.result.xi)[:, keep], np.asarray(full.result.cov)[:, keep][:, :, keep]
+    dense = [np.sqrt(x @ np.linalg.solve(c, x)) for x, c in zip(xi, cov)]
+    np.testing.assert_allclose([b["total_snr"] for b in meta["bins"]], dense, rtol=1e-10)
+    assert meta["d_min_mpc_h"] == 30.0
+    assert main(["forecast", "--d-min", "305", "--out", str(tmp_path)]) == 2
+    assert "'--d-min' = 305: leaves 1" in capsys.readouterr().err

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import add_forecast_options, add_survey_arguments, prepared_from_args
+from jaxdipole._cli_common import (
+    add_forecast_options,
+    add_survey_arguments,
+    cut_separations,
+    load_survey,
+    prepared_from_args,
+)
 from jaxdipole.design.optimise import OBJECTIVES, OptimiseConfig
 from jaxdipole.design.report import format_summary
 from jaxdipole.design.run import run_optimise
@@ -30,6 +36,13 @@ def add_parser(sub) -> None:
         default="dipole",
         choices=("dipole", "both"),
         help="for sigma_f/sigma_gamma: dipole (with --b-prior) or dipole+clustering",
+    )
+    op.add_argument(
+        "--d-min-clustering",
+        type=float,
+        default=None,
+        metavar="MPC_H",
+        help="with --probe both: smallest separation of the clustering multipoles [Mpc/h]",
     )
     op.add_argument(
         "--b-prior",
@@ -86,10 +99,20 @@ def run(args) -> int:
         m_max=args.m_max,
         steps=args.steps,
         learning_rate=args.lr,
+        d_min_dipole_mpc_h=args.d_min,
+        d_min_clustering_mpc_h=args.d_min_clustering,
     )
-    summary = run_optimise(
-        prepared_from_args(args), config, args.out, n_grid=args.grid, figures=not args.no_figures
-    )
+    clustering = args.objective != "snr" and args.probe == "both"
+    if args.d_min_clustering is not None:
+        if not clustering:
+            raise ConfigError(
+                f"option '--d-min-clustering' = {args.d_min_clustering:g}: only with "
+                "--probe both and --objective sigma_f or sigma_gamma (the clustering multipoles)"
+            )
+        cut_separations(load_survey(args)[0], args.d_min_clustering, "--d-min-clustering", True)
+    # the separations both probes need are kept; each Fisher probe masks its own cut
+    prep = prepared_from_args(args, cut=not clustering)
+    summary = run_optimise(prep, config, args.out, n_grid=args.grid, figures=not args.no_figures)
     print(format_summary(summary))
     print("wrote " + ", ".join(summary["paths"]))
     return 0

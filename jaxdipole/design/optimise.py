@@ -87,6 +87,10 @@ class OptimiseConfig:
     m_fiducial: float = 19.5
     steps: int = 150
     learning_rate: float = 0.1
+    # scale cuts of the Fisher objectives (None: every separation of the survey); the S/N
+    # objective uses the survey's separations, which --d-min cuts before this
+    d_min_dipole_mpc_h: float | None = None
+    d_min_clustering_mpc_h: float | None = None
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -180,6 +184,17 @@ def make_problem(
         raise ConfigError(
             "optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
             "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'"
+        )
+    if prep.options.z_nodes != 1:
+        raise ConfigError(
+            f"forecast option 'z_nodes' (--z-nodes) = {prep.options.z_nodes}: the optimiser "
+            "uses the bin-centre model only; use 1"
+        )
+    if config.free_lp and prep.options.shell_width_mpc_h is not None:
+        raise ConfigError(
+            "optimise free_lp (--free-lp) with contiguous separation shells: l_p then enters "
+            "neither the kappa noise ('galaxy') nor Xi_3 (the shells' width does), so the "
+            "objective does not depend on it; use --shells paper to optimise the paper's l_p"
         )
     if config.objective != "snr" and config.probe == "both" and ci is None:
         raise ConfigError(
@@ -419,7 +434,7 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
         if ci is not None:
             ci = integrate_clustering(
                 kernels(prob.cosmo, z_edges, d, prob.tables),
-                jl_tables(prob.tables.kgrid.k_h_mpc, d),
+                jl_tables(prob.tables.kgrid.k_h_mpc, d, prob.tables.shell_width_mpc_h),
             )
     opts = prob.prep.options
     if cfg.objective == "snr":
@@ -437,7 +452,14 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
             parameter_names(n_bins, growth="f", bias=True),
             jnp.concatenate([nums.f, nums.b]),
         )
-    setup = FisherSetup(names=names, probe=cfg.probe, noise=opts.noise, kappa_shot=opts.kappa_shot)
+    setup = FisherSetup(
+        names=names,
+        probe=cfg.probe,
+        noise=opts.noise,
+        kappa_shot=opts.kappa_shot,
+        d_min_dipole_mpc_h=cfg.d_min_dipole_mpc_h,
+        d_min_clustering_mpc_h=cfg.d_min_clustering_mpc_h,
+    )
     fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
     n_growth = len(names) - n_bins
     prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])

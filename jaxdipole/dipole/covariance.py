@@ -11,9 +11,13 @@ Gaussian covariance of the l = 1 coefficient of the Delta-kappa cross-correlatio
 split into
     Xi_1 (cosmic variance)       = (9/V) A^2 (b^2/5 + 2bf/7 + f^2/9) (1/pi^2) int dk P_m^2 j1 j1
     Xi_2 (kappa noise x Delta)   = (9/(2 pi^2 V)) N_kappa (b^2/3 + 2bf/5 + f^2/7) int dk k^2 P_m j1 j1
-    Xi_3 (kappa noise x shot)    = 3 N_kappa / (4 pi V nbar d^2 w) delta_dd'
+    Xi_3 (kappa noise x shot)    = 3 N_kappa / (4 pi V nbar d^2 w) delta_dd'  [paper shells;
+                                   d^2 w -> (d_hi^3 - d_lo^3)/3 for contiguous ones]
     Xi_4 (kappa signal x shot)   = (9/(2 pi^2 V)) A^2 / (5 nbar) int dk P_m j1 j1   [dropped by the paper]
-where Xi_3 uses int dk k^2 j1(kd) j1(kd') = pi/(2 d^2) delta_D(d - d') averaged over
+in linear theory. With nonlinear spectra and fingers of god (spectra.py, fog.py) the mu
+averages become k-dependent weights inside the integrals, still one coefficient per b^2,
+bf and f^2 (kernels.py, docs/physics.md section 6). Xi_3 uses
+int dk k^2 j1(kd) j1(kd') = pi/(2 d^2) delta_D(d - d') averaged over
 separation shells of width w (w = l_p in the paper's convention, which reproduces its
 Eq. (cov3)).
 
@@ -30,6 +34,7 @@ import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.dipole.kernels import ForecastIntegrals
+from jaxdipole.dipole.quadrature import shell_measure
 from jaxdipole.dipole.signal import doppler_prefactor
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import SurveyNumbers
@@ -75,14 +80,15 @@ def covariance_terms(
     n_kappa = kappa_noise_power(numbers, noise)
     bcol = lambda x: x[:, None, None]  # noqa: E731
 
-    xi1 = bcol(9.0 / vol * amp2 * (b**2 / 5 + 2 * b * f / 7 + f**2 / 9) / np.pi**2) * integ.i_pp
-    xi2 = (
-        bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa * (b**2 / 3 + 2 * b * f / 5 + f**2 / 7))
-        * integ.i_k2p
-    )
-    width = numbers.l_p_mpc_h if integ.shell_width_mpc_h is None else integ.shell_width_mpc_h
+    def bf(i):  # b^2 i[:, 0] + b f i[:, 1] + f^2 i[:, 2], the mu-averages inside i (kernels.py)
+        return bcol(b**2) * i[:, 0] + bcol(b * f) * i[:, 1] + bcol(f**2) * i[:, 2]
+
+    xi1 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2) * bf(integ.i_pp)
+    xi2 = bcol(9.0 / (2 * np.pi**2 * vol) * n_kappa) * bf(integ.i_k2p)
+    paper = integ.shell_width_mpc_h is None
+    width = numbers.l_p_mpc_h if paper else integ.shell_width_mpc_h
     d = integ.d_mpc_h
-    diag = 3.0 / (4.0 * np.pi * width * d**2)  # [n_d]
+    diag = 3.0 / (4.0 * np.pi * shell_measure(d, width, not paper))  # [n_d]
     xi3 = bcol(n_kappa / (vol * numbers.nbar_h3_mpc3)) * (diag[:, None] * np.eye(d.shape[0]))[None]
     xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * integ.i_p
     return CovarianceTerms(xi1=xi1, xi2=xi2, xi3=xi3, xi4=xi4)

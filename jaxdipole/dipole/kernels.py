@@ -2,7 +2,8 @@
 
 Two stages, both pure:
 - :class:`ForecastKernels` (:func:`make_kernels`): the k-quadrature, the j1(k d) table,
-  P_m(k, z) at each bin centre, calH and r there, and the shell volume per deg^2;
+  the matter and velocity spectra at each bin centre (spectra.py), the fingers-of-god
+  model (fog.py), calH and r there, and the shell volume per deg^2;
 - :class:`ForecastIntegrals` (:func:`integrate_kernels`): the four k-integrals the
   signal and covariance are made of, per bin. They do not depend on any survey number
   (b, f, sigma_kappa, nbar, area, l_p enter only as coefficients), so holding them
@@ -23,7 +24,9 @@ from jaxdipole.cosmology import (
     shell_volume_mpc3_h3,
 )
 from jaxdipole.dipole.quadrature import KGrid, j1_table
+from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import PowerTable, linear_power
+from jaxdipole.spectra import spectra_table
 
 
 @pytree_dataclass
@@ -31,8 +34,10 @@ class ForecastKernels:
     """Tables for one cosmology and binning. Shapes: n_bins, n_d separations, n_k nodes.
 
     d_mpc_h [n_d]; kgrid (nodes, weights) [n_k]; j1 [n_d, n_k]; p_mpc3_h3 [n_bins, n_k]
-    (linear P_m at each bin centre); p_tail_mpc3_h3 [n_bins, n_tail] (the same at the
-    grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3 [n_bins].
+    (linear P_m at each bin centre); spectra_mpc3_h3 [n_bins, 3, n_k] (P_dd, P_dt, P_tt of
+    spectra.py, all P_m for 'linear'); spectra_tail_mpc3_h3 [n_bins, 3, n_tail] (the same at
+    the grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3
+    [n_bins]; fog_sigma_v_mpc_h (a leaf) with the static ``fog`` model (fog.py).
     ``shell_width_mpc_h`` (static): None for the paper's convention (j1 at the bin
     centre, separation shells of width l_p in Xi_3), else the width of the separation
     shells, used for both the j1 average and Xi_3.
@@ -42,11 +47,15 @@ class ForecastKernels:
     kgrid: KGrid
     j1: jax.Array
     p_mpc3_h3: jax.Array
-    p_tail_mpc3_h3: jax.Array
+    spectra_mpc3_h3: jax.Array
+    spectra_tail_mpc3_h3: jax.Array
     calH_h_mpc: jax.Array
     r_mpc_h: jax.Array
     vol_per_deg2_mpc3_h3: jax.Array
+    fog_sigma_v_mpc_h: jax.Array | float = 0.0
     shell_width_mpc_h: float | None = static_field(default=None)
+    spectra: str = static_field(default="linear")
+    fog: str = static_field(default="gaussian")
 
 
 def make_kernels(
@@ -56,10 +65,14 @@ def make_kernels(
     kgrid: KGrid,
     power_table: PowerTable | None = None,
     shell_width_mpc_h: float | None = None,
+    spectra: str = "linear",
+    fog: str = "gaussian",
+    fog_sigma_v_mpc_h=0.0,
 ) -> ForecastKernels:
     """Evaluate the tables at the bin centres z_mid = (z_lo + z_hi) / 2.
 
-    Pure and jittable in ``cosmo``, ``z_edges``, ``d_mpc_h``, ``kgrid`` and the table.
+    Pure and jittable in ``cosmo``, ``z_edges``, ``d_mpc_h``, ``kgrid``, the table and
+    ``fog_sigma_v_mpc_h``.
     """
     z_edges = jnp.asarray(z_edges, dtype=float)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
@@ -69,24 +82,33 @@ def make_kernels(
         kgrid=kgrid,
         j1=j1_table(k, d_mpc_h, shell_width_mpc_h),
         p_mpc3_h3=linear_power(cosmo, k[None, :], z_mid[:, None], power_table),
-        p_tail_mpc3_h3=linear_power(
-            cosmo, kgrid.k_tail_h_mpc[None, :], z_mid[:, None], power_table, extrapolate=True
-        ),
+        spectra_mpc3_h3=spectra_table(cosmo, k, z_mid, spectra, power_table),
+        spectra_tail_mpc3_h3=spectra_table(cosmo, kgrid.k_tail_h_mpc, z_mid, spectra, power_table),
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),
+        fog_sigma_v_mpc_h=fog_sigma_v_mpc_h,
         shell_width_mpc_h=shell_width_mpc_h,
+        spectra=spectra,
+        fog=fog,
     )
 
 
 @pytree_dataclass
 class ForecastIntegrals:
-    """The k-integrals per bin, [n_bins, n_d] or [n_bins, n_d, n_d], and the geometry.
+    """The k-integrals per bin and the geometry. With P_dd, P_dt, P_tt (spectra.py),
+    <.> the mu-average and G the fingers-of-god damping (fog.py), G = 1 and every P = P_m
+    in linear theory:
 
-    i_nu    = int dk k P_m j1(kd)                 (signal, (Mpc/h)^2)
-    i_pp    = int dk P_m^2 j1(kd) j1(kd')        (Xi_1, (Mpc/h)^5)
-    i_k2p   = int dk k^2 P_m j1(kd) j1(kd')      (Xi_2, 1)
-    i_p     = int dk P_m j1(kd) j1(kd')          (Xi_4, (Mpc/h)^2)
+    i_nu  [n_bins, 2, n_d]       signal, (Mpc/h)^2: the coefficients of b and f,
+          3 int dk k j1(kd) (P_dt <mu^2 G>, P_tt <mu^4 G>)          (linear: 1, 3/5 of I_nu)
+    i_pp  [n_bins, 3, n_d, n_d]  Xi_1, (Mpc/h)^5: of b^2, b f, f^2,
+          int dk j1 j1' ((P_dd P_tt + P_dt^2) <mu^4 G^2>, 4 P_dt P_tt <mu^6 G^2>,
+          2 P_tt^2 <mu^8 G^2>)                                    (linear: 2/5, 4/7, 2/9)
+    i_k2p [n_bins, 3, n_d, n_d]  Xi_2, 1: of b^2, b f, f^2,
+          int dk k^2 j1 j1' (P_dd <mu^2 G^2>, 2 P_dt <mu^4 G^2>, P_tt <mu^6 G^2>)
+                                                                  (linear: 1/3, 2/5, 1/7)
+    i_p   [n_bins, n_d, n_d]     Xi_4, (Mpc/h)^2: int dk P_tt j1 j1'
     """
 
     d_mpc_h: jax.Array
@@ -100,39 +122,57 @@ class ForecastIntegrals:
     shell_width_mpc_h: float | None = static_field(default=None)
 
 
-def velocity_integral(kern: ForecastKernels):
-    """I_nu(d) = int dk k P_m(k) j1(k d), shape [n_bins, n_d], in (Mpc/h)^2."""
-    g = kern.kgrid.w * kern.kgrid.k_h_mpc * kern.p_mpc3_h3  # [n_bins, n_k]
-    return g @ kern.j1.T
+def velocity_integral(kern: ForecastKernels, g):
+    """int dk g(k) k j1(k d) for g [..., n_k]: [..., n_d], in (Mpc/h)^2 x units of g / Mpc/h^3."""
+    return (kern.kgrid.w * kern.kgrid.k_h_mpc * g) @ kern.j1.T
 
 
 def kk_integral(kern: ForecastKernels, g, g_tail):
-    """int dk g(k) j1(k d) j1(k d') -> [n_bins, n_d, n_d], for g on the grid [n_bins, n_k]
-    and on its tail nodes [n_bins, n_tail].
+    """int dk g(k) j1(k d) j1(k d') -> [..., n_d, n_d], for g on the grid [..., n_k]
+    and on its tail nodes [..., n_tail].
 
     Past k_max the product j1 j1 is replaced by its oscillation average
     delta_dd' / (2 k^2 d^2) (quadrature.py); with shell-averaged kernels it falls as
     k^-4 instead and the tail is dropped.
     """
-    jw = kern.j1[None, :, :] * (kern.kgrid.w * g)[:, None, :]
-    body = jw @ kern.j1.T
+    body = (kern.j1 * (kern.kgrid.w * g)[..., None, :]) @ kern.j1.T
     if kern.shell_width_mpc_h is not None:
         return body
-    tail = jnp.sum(kern.kgrid.w_tail * g_tail / kern.kgrid.k_tail_h_mpc**2, axis=-1)  # [n_bins]
+    tail = jnp.sum(kern.kgrid.w_tail * g_tail / kern.kgrid.k_tail_h_mpc**2, axis=-1)
     d = kern.d_mpc_h
-    return body + tail[:, None, None] * jnp.diag(0.5 / d**2)[None]
+    return body + tail[..., None, None] * jnp.diag(0.5 / d**2)
+
+
+def mu_moments(kern: ForecastKernels, k, power: int, orders):
+    """<mu^n G^power(k mu sigma_v)> for n in ``orders``: [len(orders), n_k]."""
+    w = mu_weights(k, kern.fog_sigma_v_mpc_h, kern.fog, power)
+    return jnp.stack([w @ MU_NODES**n for n in orders])
+
+
+def _dipole_integrands(kern: ForecastKernels, k, s):
+    """(signal [n_bins, 2, n_k], Xi_1 [n_bins, 3, n_k], Xi_2 [n_bins, 3, n_k], Xi_4) for
+    spectra ``s`` [n_bins, 3, n_k] on nodes k (class docstring)."""
+    dd, dt, tt = s[:, 0], s[:, 1], s[:, 2]
+    g1 = mu_moments(kern, k, 1, (2, 4))
+    g2 = mu_moments(kern, k, 2, (2, 4, 6, 8))
+    sig = 3.0 * jnp.stack([dt * g1[0], tt * g1[1]], axis=1)
+    xi1 = jnp.stack([(dd * tt + dt**2) * g2[1], 4 * dt * tt * g2[2], 2 * tt**2 * g2[3]], axis=1)
+    xi2 = k**2 * jnp.stack([dd * g2[0], 2 * dt * g2[1], tt * g2[2]], axis=1)
+    return sig, xi1, xi2, tt
 
 
 def integrate_kernels(kern: ForecastKernels) -> ForecastIntegrals:
     """Do the k-integrals of the signal and of Xi_1, Xi_2, Xi_4 (Xi_3 is analytic)."""
-    k, p = kern.kgrid.k_h_mpc, kern.p_mpc3_h3
-    kt, pt = kern.kgrid.k_tail_h_mpc, kern.p_tail_mpc3_h3
+    sig, xi1, xi2, xi4 = _dipole_integrands(kern, kern.kgrid.k_h_mpc, kern.spectra_mpc3_h3)
+    _, xi1_t, xi2_t, xi4_t = _dipole_integrands(
+        kern, kern.kgrid.k_tail_h_mpc, kern.spectra_tail_mpc3_h3
+    )
     return ForecastIntegrals(
         d_mpc_h=kern.d_mpc_h,
-        i_nu=velocity_integral(kern),
-        i_pp=kk_integral(kern, p**2, pt**2),
-        i_k2p=kk_integral(kern, k**2 * p, kt**2 * pt),
-        i_p=kk_integral(kern, p, pt),
+        i_nu=velocity_integral(kern, sig),
+        i_pp=kk_integral(kern, xi1, xi1_t),
+        i_k2p=kk_integral(kern, xi2, xi2_t),
+        i_p=kk_integral(kern, xi4, xi4_t),
         calH_h_mpc=kern.calH_h_mpc,
         r_mpc_h=kern.r_mpc_h,
         vol_per_deg2_mpc3_h3=kern.vol_per_deg2_mpc3_h3,

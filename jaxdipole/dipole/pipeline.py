@@ -96,10 +96,15 @@ def forecast_from_cosmology(
 @dataclasses.dataclass(frozen=True)
 class Forecast:
     """A forecast and what it was made from: ``prepared`` (survey, cosmology, options,
-    tables, numbers, integrals) and ``result`` (signal, covariance, S/N)."""
+    tables, numbers, integrals) and ``result`` (signal, covariance, S/N). With
+    ``options.z_nodes`` > 1 the result is the pair-weighted average over the bins'
+    sub-shells (zbins.py), ``centre`` the bin-centre forecast and ``amplitude_ratio`` the
+    best-fit amplitude of the centre's signal to the averaged one, per bin."""
 
     prepared: Prepared
     result: ForecastResult
+    centre: ForecastResult | None = None
+    amplitude_ratio: np.ndarray | None = None
 
     @property
     def numbers(self) -> SurveyNumbers:
@@ -122,18 +127,39 @@ class Forecast:
         per_bin = ", ".join(f"{s:.2f}" for s in self.snr_bins)
         return (
             f"Forecast({self.prepared.survey.name!r}, noise={opts.noise!r}, power={opts.power!r}, "
-            f"shell_width_mpc_h={opts.shell_width_mpc_h}, kappa_shot={opts.kappa_shot}: "
+            f"shells={opts.shells!r}, shell_width_mpc_h={opts.shell_width_mpc_h}, "
+            f"spectra={opts.spectra!r}, fog={opts.fog!r}, fog_sigma_v_mpc_h={opts.fog_sigma_v_mpc_h}, "
+            f"kappa_shot={opts.kappa_shot}: "
             f"S/N per bin [{per_bin}], combined {self.snr_all:.2f})"
         )
 
 
 def run_prepared(prep: Prepared) -> Forecast:
-    """Signal, covariance and S/N of a :class:`Prepared` survey."""
+    """Signal, covariance and S/N of a :class:`Prepared` survey (bin-averaged over
+    ``options.z_nodes`` sub-shells per bin when that is > 1)."""
     o = prep.options
-    return Forecast(
-        prep,
-        forecast_from_integrals(prep.numbers, prep.integ, noise=o.noise, kappa_shot=o.kappa_shot),
+    run = partial(forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot)
+    centre = run(prep.numbers, prep.integ)
+    if o.z_nodes == 1:
+        return Forecast(prep, centre)
+    from jaxdipole.dipole import zbins
+
+    sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
+    res = run(sub.numbers, sub.integ)
+    terms = jax.tree_util.tree_map(lambda c: zbins.combine_cov(c, w), res.terms)
+    xi = zbins.combine_mean(res.xi, w)
+    cov = terms.total(o.kappa_shot)
+    snr_bins = snr_total(xi, cov)
+    avg = ForecastResult(
+        xi=xi,
+        terms=terms,
+        cov=cov,
+        snr_d=snr_per_separation(xi, cov),
+        snr_bins=snr_bins,
+        snr_all=snr_combined(snr_bins),
     )
+    ratio = np.asarray(zbins.amplitude_ratio(centre.xi, xi, cov))
+    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio)
 
 
 def forecast(
@@ -148,15 +174,15 @@ def forecast(
     """The forecast for a :class:`Survey`: ``jd.forecast(jd.load_preset("desi-bgs-lsst-y1"))``.
 
     Options come as a :class:`ForecastOptions` or as its fields by keyword (``noise="cell"``,
-    ``kappa_shot``, ``power``, ``shell_width_mpc_h``); ``power_table`` supplies a P(k)
-    table of your own (recorded as power 'table').
+    ``shells="paper"``, ``spectra="bel2019"``, ...); ``power_table`` supplies a P(k) table
+    of your own (recorded as power 'table').
     """
     try:
         options = dataclasses.replace(options or ForecastOptions(), **option_values)
     except TypeError:
         bad = sorted(set(option_values) - {f.name for f in dataclasses.fields(ForecastOptions)})
         raise ConfigError(
-            f"forecast: unknown option {bad[0]!r} (options: noise, kappa_shot, power, "
-            "shell_width_mpc_h)"
+            f"forecast: unknown option {bad[0]!r} (options: "
+            f"{', '.join(f.name for f in dataclasses.fields(ForecastOptions))})"
         ) from None
     return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))

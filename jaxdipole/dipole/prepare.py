@@ -27,10 +27,14 @@ from jaxdipole.dipole.kernels import (
 )
 from jaxdipole.dipole.quadrature import KGrid, make_kgrid
 from jaxdipole.errors import ConfigError
+from jaxdipole.fog import FOG_MODELS
 from jaxdipole.power import PowerTable
+from jaxdipole.ranges import check_number
+from jaxdipole.spectra import SPECTRA
 from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
 
 POWER_SPECTRA = ("eh", "camb", "table")  # "table": a P(k) table the caller supplies
+SHELLS = ("contiguous", "paper")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,17 +44,46 @@ class ForecastOptions:
     noise: kappa noise power, 'galaxy' (sigma^2/nbar, default) or 'cell' (the paper's
     sigma^2 l_p^3; docs/physics.md section 2); kappa_shot: add Xi_4; power: linear P(k),
     'eh' (Eisenstein-Hu), 'camb' (a CAMB table of the cosmology, the ``camb`` extra) or
-    'table' (a table the caller passes to :func:`prepare`); shell_width_mpc_h:
-    None for the paper's separation shells (j1 at the bin centre, width l_p in Xi_3), else
-    the width of contiguous separation shells used for both.
+    'table' (a table the caller passes to :func:`prepare`); shells: 'contiguous' (default:
+    separation shells that tile the separations, j1 and Xi_3 averaged over them) or 'paper'
+    (j1 at the bin centre, shells of width l_p in Xi_3, the paper's convention);
+    shell_width_mpc_h: the contiguous shells' width (None: the separation spacing; set by
+    :func:`prepare` to the width used); spectra: P_dd, P_dt, P_tt (spectra.py); fog and
+    fog_sigma_v_mpc_h: the fingers-of-god damping of Delta (fog.py; 0 = none); z_nodes:
+    sub-shells per redshift bin over which the forecast is pair-weighted (1: the bin
+    centre; dipole/zbins.py; the forecast only).
     """
 
     noise: str = "galaxy"
     kappa_shot: bool = False
     power: str = "eh"
     shell_width_mpc_h: float | None = None
+    shells: str = "contiguous"
+    spectra: str = "linear"
+    fog: str = "gaussian"
+    fog_sigma_v_mpc_h: float = 0.0
+    z_nodes: int = 1
 
     def __post_init__(self):
+        n = self.z_nodes
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
+            raise ConfigError(
+                f"forecast option 'z_nodes' (--z-nodes) = {n!r}: must be an integer in [1, 64]"
+            )
+        for field, flag, allowed in (
+            ("shells", "--shells", SHELLS),
+            ("spectra", "--spectra", SPECTRA),
+            ("fog", "--fog", FOG_MODELS),
+        ):
+            if getattr(self, field) not in allowed:
+                raise ConfigError(
+                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
+                    f"of {', '.join(allowed)}"
+                )
+        sv = check_number(
+            "fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option (--fog-sigma-v)"
+        )
+        object.__setattr__(self, "fog_sigma_v_mpc_h", sv)
         if self.noise not in NOISE_MODELS:
             raise ConfigError(
                 f"forecast option 'noise' (--noise) = {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}"
@@ -74,6 +107,11 @@ class ForecastOptions:
                     f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be a finite number > 0 (Mpc/h)"
                 )
             object.__setattr__(self, "shell_width_mpc_h", float(w))
+            if self.shells == "paper":
+                raise ConfigError(
+                    f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: the paper's "
+                    "shells have width l_p; a width goes with shells 'contiguous'"
+                )
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -81,11 +119,17 @@ class ForecastOptions:
 
 @pytree_dataclass
 class Tables:
-    """What the k-integrals are built from besides the cosmology and the binning."""
+    """What the k-integrals are built from besides the cosmology and the binning:
+    the k-grid, an optional P(k) table, the separation-shell width (None: the paper's
+    convention), the spectra and fingers-of-god model (static) and sigma_v (a leaf, so
+    that the forecast is differentiable in it)."""
 
     kgrid: KGrid
     power_table: PowerTable | None = None
+    fog_sigma_v_mpc_h: jax.Array | float = 0.0
     shell_width_mpc_h: float | None = static_field(default=None)
+    spectra: str = static_field(default="linear")
+    fog: str = static_field(default="gaussian")
 
 
 def as_tables(tables: Tables | KGrid | None) -> Tables | None:
@@ -96,7 +140,15 @@ def as_tables(tables: Tables | KGrid | None) -> Tables | None:
 def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKernels:
     """:func:`~jaxdipole.dipole.kernels.make_kernels` with the tables of ``tables``."""
     return make_kernels(
-        cosmo, z_edges, d_mpc_h, tables.kgrid, tables.power_table, tables.shell_width_mpc_h
+        cosmo,
+        z_edges,
+        d_mpc_h,
+        tables.kgrid,
+        tables.power_table,
+        tables.shell_width_mpc_h,
+        tables.spectra,
+        tables.fog,
+        tables.fog_sigma_v_mpc_h,
     )
 
 
@@ -146,8 +198,42 @@ def make_tables(
     return Tables(
         kgrid=make_kgrid() if kgrid is None else kgrid,
         power_table=power_table,
+        fog_sigma_v_mpc_h=options.fog_sigma_v_mpc_h,
         shell_width_mpc_h=options.shell_width_mpc_h,
+        spectra=options.spectra,
+        fog=options.fog,
     )
+
+
+def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
+    """The options with the contiguous shells' width filled in (the separation spacing),
+    or refused where the separations are not evenly spaced or the width does not fit."""
+    if options.shells == "paper":
+        return options
+    d = list(survey.separations_mpc_h)
+    w = options.shell_width_mpc_h
+    if w is None:
+        if len(d) < 2:
+            raise ConfigError(
+                f"survey field 'separations_mpc_h' = {d!r}: contiguous shells (the default) need "
+                "two or more separations to set their width; give --shell-width or --shells paper"
+            )
+        steps = [b - a for a, b in zip(d[:-1], d[1:])]
+        if max(steps) - min(steps) > 1e-9 * max(steps):
+            raise ConfigError(
+                f"survey field 'separations_mpc_h': spacings {min(steps):g} to {max(steps):g} "
+                "Mpc/h are uneven, so contiguous shells (the default) have no single width; give "
+                "--shell-width W or --shells paper"
+            )
+        w = float(steps[0])
+    if not survey.l_p_mpc_h <= w <= 2.0 * d[0]:
+        raise ConfigError(
+            f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be in "
+            f"[l_p, 2 d_min] = [{survey.l_p_mpc_h:g}, {2.0 * d[0]:g}] "
+            "Mpc/h (no thinner than a grid cell; a shell about the smallest separation must "
+            "not reach d = 0)"
+        )
+    return dataclasses.replace(options, shell_width_mpc_h=w)
 
 
 def prepare(
@@ -163,15 +249,7 @@ def prepare(
 
     ``tables`` (or ``kgrid`` / ``power_table``) override the defaults the options imply.
     """
-    options = ForecastOptions() if options is None else options
-    w = options.shell_width_mpc_h
-    if w is not None and not survey.l_p_mpc_h <= w <= 2.0 * survey.separations_mpc_h[0]:
-        raise ConfigError(
-            f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be in "
-            f"[l_p, 2 d_min] = [{survey.l_p_mpc_h:g}, {2.0 * survey.separations_mpc_h[0]:g}] "
-            "Mpc/h (no thinner than a grid cell; a shell about the smallest separation must "
-            "not reach d = 0)"
-        )
+    options = resolve_shells(ForecastOptions() if options is None else options, survey)
     given = power_table if tables is None else tables.power_table
     if given is not None and options.power == "eh":
         options = dataclasses.replace(options, power="table")
@@ -181,10 +259,14 @@ def prepare(
         )
     if tables is None:
         tables = make_tables(cosmo, options, kgrid, power_table)
-    elif tables.shell_width_mpc_h != options.shell_width_mpc_h:
+    elif (tables.shell_width_mpc_h, tables.spectra, tables.fog) != (
+        options.shell_width_mpc_h,
+        options.spectra,
+        options.fog,
+    ) or float(tables.fog_sigma_v_mpc_h) != options.fog_sigma_v_mpc_h:
         raise ConfigError(
-            f"prepare: tables have shell width {tables.shell_width_mpc_h}, options "
-            f"{options.shell_width_mpc_h}"
+            f"prepare: tables (shell width {tables.shell_width_mpc_h}, spectra {tables.spectra}, "
+            f"fog {tables.fog} {float(tables.fog_sigma_v_mpc_h)}) do not match the options {options}"
         )
     numbers = survey_numbers(survey, cosmo)
     integ = integrals(

@@ -124,6 +124,42 @@ def j1_table(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):
     return _shell_mean_j1(k, d - half, d + half)
 
 
+_SUB_SHELLS = 8
+
+
+def shell_measure(d_mpc_h, width_mpc_h, contiguous: bool):
+    """int s^2 ds over each separation shell [d - w/2, d + w/2], in (Mpc/h)^3: the exact
+    (d_hi^3 - d_lo^3)/3 = d^2 w + w^3/12 for contiguous shells, d^2 w in the paper's
+    convention (its Eq. cov3). The shot-noise terms (Xi_3, the multipoles') are
+    (pi/2) / this times their coefficients: int dk k^2 <j1>_i <j1>_j = (pi/2) delta_ij / measure_i.
+    """
+    d = jnp.asarray(d_mpc_h, dtype=float)
+    if not contiguous:
+        return d**2 * width_mpc_h
+    return d**2 * width_mpc_h + width_mpc_h**3 / 12.0
+
+
+def shell_mean_jl(ell: int, k_h_mpc, d_mpc_h, shell_width_mpc_h):
+    """<j_ell(k s)> over the shells [d - w/2, d + w/2] with weight s^2: [n_d, n_k].
+
+    Each shell is cut into 8 sub-shells with 8 Gauss-Legendre nodes each; a sub-shell spans
+    k w / 8 < 1.3 rad at k = 10 h/Mpc and w = 10 Mpc/h, where 8 nodes are exact to ~1e-10.
+    (j1 has a closed form, :func:`j1_table`; the clustering multipoles use this.)
+    """
+    k = jnp.asarray(k_h_mpc, dtype=float)
+    d = jnp.asarray(d_mpc_h, dtype=float)
+    w = shell_width_mpc_h
+    lo = d - 0.5 * w
+    sub = w / _SUB_SHELLS
+    edges = lo[:, None] + sub * np.arange(_SUB_SHELLS)[None, :]  # [n_d, n_sub]
+    s = (edges[..., None] + 0.5 * sub * (_SHELL_X + 1.0)).reshape(d.shape[0], -1)  # [n_d, 64]
+    ws = jnp.tile(0.5 * sub * _SHELL_W, _SUB_SHELLS) * s**2
+    vol = ((d + 0.5 * w) ** 3 - lo**3) / 3.0
+    # one separation at a time: [64, n_k] each, not [n_d, 64, n_k]
+    rows = jax.lax.map(lambda a: a[1] @ spherical_jl(ell, a[0][:, None] * k[None, :]), (s, ws))
+    return rows / vol[:, None]
+
+
 def _jl_series(ell: int, x, n_terms: int = 12):
     """j_ell(x) = x^ell / (2 ell + 1)!! sum_n (-x^2/2)^n / (n! prod_{m=1}^n (2 ell + 2m + 1))."""
     dfact = float(np.prod(np.arange(1, 2 * ell + 2, 2)))

@@ -38,6 +38,12 @@ def summary_rows(fc: Forecast) -> list[dict]:
                 "peak_d_mpc_h": float(d[snr_d[i].argmax()]),
                 "total_snr": float(result.snr_bins[i]),
                 "paper_total_snr": None if paper is None else paper[i],
+                # z_nodes > 1: the bin-centre S/N and the centre template's best-fit
+                # amplitude to the bin-averaged signal (a centre fit biases f by this)
+                "centre_total_snr": None if fc.centre is None else float(fc.centre.snr_bins[i]),
+                "amplitude_ratio": None
+                if fc.amplitude_ratio is None
+                else float(fc.amplitude_ratio[i]),
             }
         )
     return rows
@@ -53,11 +59,17 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
     shells = (
         "paper (l_p)"
         if options.shell_width_mpc_h is None
-        else f"{options.shell_width_mpc_h:g} Mpc/h"
+        else f"contiguous {options.shell_width_mpc_h:g} Mpc/h"
+    )
+    fog = (
+        f", fingers of god {options.fog} sigma_v = {options.fog_sigma_v_mpc_h:g} Mpc/h"
+        if options.fog_sigma_v_mpc_h > 0
+        else ""
     )
     lines = [
         f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
-        f"separation shells {shells}" + (", with Xi_4" if options.kappa_shot else ""),
+        f"spectra {options.spectra}{fog}, separation shells {shells}"
+        + (", with Xi_4" if options.kappa_shot else ""),
         "sig_k: "
         + (
             "sigma_kappa with the estimator's response assumed to be 1 (the paper's assumption)"
@@ -75,6 +87,13 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
             f"{r['peak_d_mpc_h']:5.0f} {r['total_snr']:9.2f} {paper:>6}"
         )
     lines.append(f"all bins combined: S/N = {combined:.2f}")
+    if rows[0].get("amplitude_ratio") is not None:
+        lines.append(
+            f"averaged over {options.z_nodes} sub-shells per bin (pair weights); bin-centre S/N: "
+            + ", ".join(f"{r['centre_total_snr']:.2f}" for r in rows)
+            + "; amplitude of the bin-centre template fitted to the averaged signal: "
+            + ", ".join(f"{r['amplitude_ratio']:.4f}" for r in rows)
+        )
     if any(r["paper_total_snr"] is not None for r in rows):
         lines.append(
             "paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see README)"
@@ -102,6 +121,7 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
         "area_deg2": survey.area_deg2,
         "l_p_mpc_h": survey.l_p_mpc_h,
         "separations_mpc_h": list(survey.separations_mpc_h),
+        "d_min_mpc_h": survey.separations_mpc_h[0],
         "bins": rows,
         "total_snr_combined": float(result.snr_all),
         "snr_d": np.asarray(result.snr_d).tolist(),

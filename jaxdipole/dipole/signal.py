@@ -26,6 +26,12 @@ def doppler_prefactor(integ: ForecastIntegrals):
 
 
 def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
-    """xi_dip(d) per bin, shape [n_bins, n_d] (dimensionless). Linear in b."""
-    amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc * (numbers.b + 0.6 * numbers.f)
-    return amp[:, None] * integ.i_nu / (2.0 * np.pi**2)
+    """xi_dip(d) per bin, shape [n_bins, n_d] (dimensionless). Linear in b.
+
+    (b I_b + f I_f) with the integrals of kernels.py: in linear theory I_b = I_nu and
+    I_f = (3/5) I_nu, the Kaiser factor b + 3f/5; with other spectra I_b carries P_dt and
+    I_f P_tt, each damped once by the fingers of god (docs/physics.md section 6).
+    """
+    amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc
+    b, f = numbers.b[:, None], numbers.f[:, None]
+    return amp[:, None] * (b * integ.i_nu[:, 0] + f * integ.i_nu[:, 1]) / (2.0 * np.pi**2)

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxdipole._cli_common import add_forecast_options, add_survey_arguments, prepared_from_args
+from jaxdipole._cli_common import (
+    add_forecast_options,
+    add_survey_arguments,
+    cut_separations,
+    prepared_from_args,
+)
 from jaxdipole.fisher.report import format_fisher_table, plot_ellipses, write_fisher_outputs
 from jaxdipole.fisher.run import check_b_prior, run_fisher
 
@@ -22,6 +27,13 @@ def add_parser(sub) -> None:
         help="fractional Gaussian prior on b for the dipole alone (default 0.1)",
     )
     fi.add_argument(
+        "--d-min-clustering",
+        type=float,
+        default=None,
+        metavar="MPC_H",
+        help="smallest separation of the clustering multipoles [Mpc/h] (default: the survey's first)",
+    )
+    fi.add_argument(
         "--no-cross", action="store_true", help="drop the clustering-dipole cross-covariance"
     )
     fi.add_argument(
@@ -33,9 +45,15 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     check_b_prior(args.b_prior)  # before the preparation, which is the slow part
-    prep = prepared_from_args(args)
+    prep = prepared_from_args(args, cut=False)  # each probe masks its own cut
+    cut_separations(prep.survey, args.d_min_clustering, "--d-min-clustering", keep_below=True)
     res = run_fisher(
-        prep, b_prior_frac=args.b_prior, cross=not args.no_cross, cov_term=args.cov_term
+        prep,
+        b_prior_frac=args.b_prior,
+        cross=not args.no_cross,
+        cov_term=args.cov_term,
+        d_min_dipole_mpc_h=args.d_min,
+        d_min_clustering_mpc_h=args.d_min_clustering,
     )
     print(format_fisher_table(res, prep.survey))
     paths = write_fisher_outputs(args.out, res)

@@ -121,6 +121,8 @@ class FisherSetup:
     kappa_shot: bool = False
     cross: bool = True
     cov_term: bool = False
+    d_min_dipole_mpc_h: float | None = None
+    d_min_clustering_mpc_h: float | None = None
 
     def __post_init__(self):
         if self.probe not in PROBES:
@@ -129,6 +131,20 @@ class FisherSetup:
     @property
     def varies_cosmology(self) -> bool:
         return any(n in COSMO_PARAMS for n in self.names)
+
+
+def data_mask(setup: FisherSetup, d_mpc_h):
+    """1 for the data-vector entries each probe's scale cut keeps, 0 for the others:
+    [n_d] (dipole), [3 n_d] (clustering, l-major) or [4 n_d] (both: dipole first)."""
+    d = jnp.asarray(d_mpc_h)
+
+    def keep(d_min):
+        return jnp.ones_like(d) if d_min is None else (d >= d_min - 1e-9).astype(d.dtype)
+
+    dip, clu = keep(setup.d_min_dipole_mpc_h), jnp.tile(keep(setup.d_min_clustering_mpc_h), 3)
+    if setup.probe == "dipole":
+        return dip
+    return clu if setup.probe == "clustering" else jnp.concatenate([dip, clu])
 
 
 def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, z_mid):
@@ -174,7 +190,7 @@ def model(
         integ = integrals(cosmo, z_edges, integ.d_mpc_h, tables)
         if setup.probe != "dipole":
             ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
-    n_bins, n_d = integ.i_nu.shape
+    n_bins, n_d = integ.i_nu.shape[0], integ.i_nu.shape[-1]
     vol = integ.vol_per_deg2_mpc3_h3 * nums.area_deg2
     b, f, nbar = nums.b, nums.f, nums.nbar_h3_mpc3
     parts, blocks = [], None
@@ -183,7 +199,8 @@ def model(
         c_dip = covariance_terms(nums, integ, setup.noise).total(setup.kappa_shot)
     if setup.probe in ("clustering", "both"):
         parts.append(multipoles(b, f, ci).reshape(n_bins, 3 * n_d))
-        c_mp = multipole_covariance(b, f, nbar, vol, integ.d_mpc_h, nums.l_p_mpc_h, ci)
+        width = nums.l_p_mpc_h if ci.shell_width_mpc_h is None else ci.shell_width_mpc_h
+        c_mp = multipole_covariance(b, f, nbar, vol, integ.d_mpc_h, width, ci)
         c_mp = c_mp.transpose(0, 1, 3, 2, 4).reshape(n_bins, 3 * n_d, 3 * n_d)
     if setup.probe == "dipole":
         blocks = c_dip
@@ -216,12 +233,19 @@ def fisher_per_bin(
     """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
     fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, tables, jl)  # noqa: E731
     x, cov = fun(theta)
-    jac = jax.jacfwd(lambda t: fun(t)[0])(theta)  # [n_bins, n_data, n_par]
+    # scale cuts: the dropped entries get no derivative and a unit, uncorrelated variance,
+    # which is the Fisher matrix of the kept entries alone, without changing shapes
+    m = data_mask(setup, integ.d_mpc_h)
+    mm = m[:, None] * m[None, :]
+    cov = cov * mm + jnp.diag(1.0 - m)
+    jac = jax.jacfwd(lambda t: fun(t)[0])(theta) * m[:, None]  # [n_bins, n_data, n_par]
     chol = jnp.linalg.cholesky(cov)
     a = jax.scipy.linalg.solve_triangular(chol, jac, lower=True)
     fisher = jnp.einsum("bip,biq->bpq", a, a)
     if setup.cov_term:
-        dcov = jax.jacfwd(lambda t: fun(t)[1])(theta)  # [n_bins, n_data, n_data, n_par]
+        dcov = (
+            jax.jacfwd(lambda t: fun(t)[1])(theta) * mm[..., None]
+        )  # [n_bins, n_data, n_data, n_par]
         m = jnp.linalg.solve(cov[..., None, :, :], jnp.moveaxis(dcov, -1, 1))  # C^-1 dC_p
         fisher = fisher + 0.5 * jnp.einsum("bpij,bqji->bpq", m, m)
     return fisher
@@ -297,6 +321,10 @@ def clustering_integrals(cosmo, z_edges, d_mpc_h, tables):
     """The multipole integrals at ``cosmo`` and the j_l table they used (``tables``: the
     :class:`~jaxdipole.dipole.prepare.Tables` of the dipole's integrals, or a k-grid)."""
     tables = as_tables(tables)
-    kern = kernels(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), tables)
-    jl = jl_tables(tables.kgrid.k_h_mpc, d_mpc_h)
-    return integrate_clustering(kern, jl), jl
+    jl = jl_tables(tables.kgrid.k_h_mpc, d_mpc_h, tables.shell_width_mpc_h)
+    return _clustering(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), tables, jl), jl
+
+
+@jax.jit
+def _clustering(cosmo, z_edges, d_mpc_h, tables, jl):
+    return integrate_clustering(kernels(cosmo, z_edges, d_mpc_h, tables), jl)

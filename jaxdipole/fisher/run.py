@@ -36,15 +36,23 @@ def run_fisher(
     cov_term: bool = False,
     growths: tuple[str, ...] = ("f", "gamma"),
     probes: tuple[str, ...] = PROBES,
+    d_min_dipole_mpc_h: float | None = None,
+    d_min_clustering_mpc_h: float | None = None,
 ) -> dict:
     """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets
     (``growths``) of each of ``probes`` (default: dipole, clustering, both).
 
-    The noise model, Xi_4, P(k) and separation shells are ``prep.options``. The b prior
+    The noise model, Xi_4, spectra and separation shells are ``prep.options``; each probe
+    uses the separations at or above its own cut (``d_min_*``, None: all). The b prior
     (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
     b without it; clustering and the combination are quoted without it.
     """
     check_b_prior(b_prior_frac)
+    if prep.options.z_nodes != 1:
+        raise ConfigError(
+            f"forecast option 'z_nodes' (--z-nodes) = {prep.options.z_nodes}: the Fisher matrices "
+            "are of the bin-centre model only (its f_i and b_i are one number per bin); use 1"
+        )
     survey, cosmo, numbers, integ, tables = (
         prep.survey,
         prep.cosmo,
@@ -67,6 +75,8 @@ def run_fisher(
         "b_prior_frac": b_prior_frac,
         "cross": cross,
         "cov_term": cov_term,
+        "d_min_dipole_mpc_h": d_min_dipole_mpc_h,
+        "d_min_clustering_mpc_h": d_min_clustering_mpc_h,
         "sets": {},
     }
     bad = [p for p in probes if p not in PROBES] + [g for g in growths if g not in ("f", "gamma")]
@@ -86,6 +96,8 @@ def run_fisher(
                 kappa_shot=kappa_shot,
                 cross=cross,
                 cov_term=cov_term,
+                d_min_dipole_mpc_h=d_min_dipole_mpc_h,
+                d_min_clustering_mpc_h=d_min_clustering_mpc_h,
             )
             per_bin = np.asarray(
                 fisher_per_bin(

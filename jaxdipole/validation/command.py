@@ -42,7 +42,14 @@ def add_parser(sub) -> None:
         help="galaxy counts: Poisson about nbar (default) or about nbar (1 + Delta), clipped at 0",
     )
     v.add_argument(
-        "--quick", action="store_true", help="small try: 32^3 cells, d <= 60 Mpc/h, 50 boxes"
+        "--shells",
+        default="contiguous",
+        choices=("contiguous", "paper"),
+        help="separation bins: contiguous (default, width 10 Mpc/h, as the forecast's default) "
+        "or paper (width l_p)",
+    )
+    v.add_argument(
+        "--quick", action="store_true", help="small try: 32^3 cells, d <= 50 Mpc/h, 50 boxes"
     )
     v.add_argument(
         "--magnified",
@@ -71,13 +78,14 @@ def _parse_bins(text):
 
 def _config_fields(args) -> dict:
     """The box, separation and run fields given on the command line (over --quick's)."""
-    base = dict(n_side=32, d_max_mpc_h=60.0, n_realisations=50) if args.quick else {}
+    base = dict(n_side=32, d_max_mpc_h=50.0, n_realisations=50) if args.quick else {}
     given = {
         "bins": None if args.bins is None else _parse_bins(args.bins),
         "n_side": args.n_side,
         "n_realisations": args.realisations,
         "d_max_mpc_h": args.d_max,
         "chunk": args.chunk,
+        "shells": args.shells,
     }
     base.update({k: v for k, v in given.items() if v is not None})
     if args.preset not in PRESETS:

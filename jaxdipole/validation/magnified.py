@@ -157,6 +157,7 @@ class MagnifiedConfig:
     seed: int = 0
     pool_seed: int = 11
     estimators: tuple[str, ...] = MAGNIFIED_ESTIMATORS
+    shells: str = "contiguous"
 
     def __post_init__(self):
         bad = [e for e in self.estimators if e not in MAGNIFIED_ESTIMATORS]
@@ -190,6 +191,7 @@ class MagnifiedConfig:
             n_realisations=self.n_realisations,
             chunk=self.chunk,
             seed=self.seed,
+            shells=self.shells,
         )
 
     def as_dict(self) -> dict:
@@ -212,10 +214,9 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
 
     from jaxdipole._io import write_atomic, write_manifest, write_text_atomic
     from jaxdipole.cosmology import PLANCK18_PAPER
-    from jaxdipole.dipole.prepare import ForecastOptions, prepare
+    from jaxdipole.dipole.prepare import prepare
     from jaxdipole.sizes.estimators import PAPER
     from jaxdipole.sizes.response import injection_response
-    from jaxdipole.validation.estimator import make_separation_bins
     from jaxdipole.validation.run import (
         _chunk_path,
         case_key,
@@ -238,9 +239,9 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
     )
     vc = config.as_validation()
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in vc.separations_mpc_h))
-    prep = prepare(sv, cosmo, ForecastOptions(noise="cell"))
+    prep = prepare(sv, cosmo, vc.forecast_options())
     box = vc.box
-    bins = make_separation_bins(box, vc.separations_mpc_h)
+    bins = vc.bins_of_box()
     names = _measurements(config)
     rows = []
     for case, b in enumerate(config.bins):

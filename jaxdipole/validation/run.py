@@ -80,6 +80,8 @@ class ValidationConfig:
     chunk: int = 10
     seed: int = 0
     counts: str = "unclustered"
+    # separation bins: 'contiguous' (width d_step, the forecast's default) or 'paper' (width l_p)
+    shells: str = "contiguous"
 
     def __post_init__(self):
         flags = {
@@ -90,6 +92,7 @@ class ValidationConfig:
             "d_max_mpc_h": "--d-max",
             "n_side": "--n-side",
             "counts": "--counts",
+            "shells": "--shells",
         }
 
         def bad(field, why):
@@ -115,6 +118,8 @@ class ValidationConfig:
             bad("n_realisations", "must be >= 3 to estimate a covariance")
         if self.counts not in COUNTS:
             bad("counts", f"must be one of {', '.join(COUNTS)}")
+        if self.shells not in ("contiguous", "paper"):
+            bad("shells", "must be contiguous or paper")
         if not self.d_step_mpc_h > 0:
             bad("d_step_mpc_h", "must be > 0")
         if not self.d_max_mpc_h >= self.d_min_mpc_h:
@@ -127,7 +132,30 @@ class ValidationConfig:
         if not self.d_max_mpc_h < half:
             bad("d_max_mpc_h", f"must be below half the box, {half:g} Mpc/h (n_side x l_p / 2)")
         self.box  # validates n_side and l_p
-        make_separation_bins(self.box, self.separations_mpc_h)  # validates d against the box
+        if (
+            self.shells == "contiguous"
+            and not self.l_p_mpc_h <= self.d_step_mpc_h <= 2 * self.d_min_mpc_h
+        ):
+            bad(
+                "d_step_mpc_h",
+                f"contiguous shells of this width need l_p <= width <= 2 d_min = {2 * self.d_min_mpc_h:g}",
+            )
+        self.bins_of_box()  # validates d against the box
+
+    @property
+    def shell_width_mpc_h(self) -> float | None:
+        """The forecast option for these bins: the spacing (contiguous) or None (paper)."""
+        return float(self.d_step_mpc_h) if self.shells == "contiguous" else None
+
+    def forecast_options(self, noise: str = "cell"):
+        """The forecast options whose separation shells are the estimator's bins."""
+        return ForecastOptions(
+            noise=noise, shells=self.shells, shell_width_mpc_h=self.shell_width_mpc_h
+        )
+
+    def bins_of_box(self):
+        """The estimator's separation bins (width d_step, or l_p for the paper's shells)."""
+        return make_separation_bins(self.box, self.separations_mpc_h, self.shell_width_mpc_h)
 
     @property
     def box(self) -> Box:
@@ -267,12 +295,11 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
         what="validation run",
     )
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
-    prep = prepare(
-        sv, cosmo, ForecastOptions(noise="cell")
-    )  # both noise models are compared; integrals do not depend on it
+    # both noise models are compared; the integrals do not depend on it
+    prep = prepare(sv, cosmo, config.forecast_options())
     numbers, integ = prep.numbers, prep.integ
     box = config.box
-    bins = make_separation_bins(box, config.separations_mpc_h)
+    bins = config.bins_of_box()
     rows = []
     for case, b in enumerate(config.bins):
         z_mid = float(survey.z_mid[b])

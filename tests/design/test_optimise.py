@@ -73,7 +73,8 @@ def test_fiducial_design_is_the_preset_forecast(small):
     "objective", ["snr", pytest.param("sigma_f", marks=pytest.mark.slow)]
 )  # sigma_gamma differs from sigma_f only in its parameter list
 def test_objective_gradient_matches_finite_differences(small, objective):
-    prep, survey, cosmo, nums, integ, _ = small
+    _, survey, cosmo, _, _, _ = small
+    prep = prepare(survey, cosmo, ForecastOptions(shells="paper"))  # l_p is Xi_3's width there
     prob = make_problem(
         prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0))
     )
@@ -133,6 +134,8 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
     cell = prepare(prep.survey, prep.cosmo, ForecastOptions(noise="cell"), tables=prep.tables)
     with pytest.raises(ConfigError, match="without bound"):
         make_problem(cell, OptimiseConfig(free_lp=True))
+    with pytest.raises(ConfigError, match="contiguous separation shells.*--shells paper"):
+        make_problem(prep, OptimiseConfig(free_lp=True))
     with pytest.raises(ConfigError, match="objective 'chi2'"):
         OptimiseConfig(objective="chi2")
     with pytest.raises(ConfigError, match=r"m_max \(--m-max\) = 22"):

@@ -30,8 +30,9 @@ from jaxdipole.fisher.run import run_fisher
 
 OPTIONS = {
     "default": ForecastOptions(),
-    "shell": ForecastOptions(shell_width_mpc_h=20.0),
+    "shell": ForecastOptions(shells="paper"),
     "camb": ForecastOptions(power="camb"),
+    "bel": ForecastOptions(spectra="bel2019", fog_sigma_v_mpc_h=3.0),
 }
 
 
@@ -46,13 +47,14 @@ def test_options_change_the_forecast(prepared):
     assert (
         abs(snr["shell"] / snr["default"] - 1) > 1e-3
         and abs(snr["camb"] / snr["default"] - 1) > 1e-4
+        and abs(snr["bel"] / snr["default"] - 1) > 1e-3
     )
     assert (
         prepared["camb"].options.power == "camb" and prepared["camb"].tables.power_table is not None
     )
 
 
-@pytest.mark.parametrize("name", ["default", "shell", "camb"])
+@pytest.mark.parametrize("name", ["default", "shell", "camb", "bel"])
 def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, name):
     prep = prepared[name]
     prob = make_problem(prep, OptimiseConfig())
@@ -60,7 +62,7 @@ def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, nam
     np.testing.assert_allclose(got, run_prepared(prep).snr_all, rtol=tol.EXACT)
 
 
-@pytest.mark.parametrize("name", ["shell", "camb"])
+@pytest.mark.parametrize("name", ["shell", "camb", "bel"])
 def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     """F_f,b of the dipole equals J^T C^-1 J from the forecast's own xi and covariance of
     the same prepared survey (J by autodiff of xi_dipole), and differs from the default's."""
@@ -92,10 +94,11 @@ def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     assert list(res["sets"]["f_dipole"]["names"]) == list(names)
 
 
-def test_fisher_rebuilds_integrals_with_the_users_shell_width(prepared):
+@pytest.mark.parametrize("name", ["shell", "bel"])
+def test_fisher_rebuilds_integrals_with_the_users_options(prepared, name):
     """With a cosmological parameter free the integrals are rebuilt inside the model: at the
-    fiducial point that rebuild is the forecast's own signal, shells included."""
-    prep = prepared["shell"]
+    fiducial point that rebuild is the forecast's own signal, shells and spectra included."""
+    prep = prepared[name]
     names = parameter_names(prep.survey.n_bins, "f", bias=True, cosmology=("h",))
     setup = FisherSetup(names=names, probe="dipole")
     theta = jnp.asarray(
@@ -136,3 +139,22 @@ def test_bad_options_name_the_field():
         ForecastOptions(power="ccl")
     with pytest.raises(ConfigError, match="'noise'"):
         ForecastOptions(noise="pixel")
+    with pytest.raises(ConfigError, match="'spectra' .*--spectra.*'halo'"):
+        ForecastOptions(spectra="halo")
+    with pytest.raises(ConfigError, match="'fog' .*--fog.*'cauchy'"):
+        ForecastOptions(fog="cauchy")
+    with pytest.raises(ConfigError, match="--fog-sigma-v.*fog_sigma_v_mpc_h.*-1"):
+        ForecastOptions(fog_sigma_v_mpc_h=-1.0)
+    with pytest.raises(ConfigError, match="paper.s shells have width l_p"):
+        ForecastOptions(shells="paper", shell_width_mpc_h=10.0)
+
+
+def test_contiguous_shells_need_even_separations(preset, cosmo):
+    sv = preset.replace(separations_mpc_h=(10.0, 20.0, 40.0))
+    with pytest.raises(ConfigError, match="uneven.*--shells paper"):
+        prepare(sv, cosmo)
+    assert prepare(sv, cosmo, ForecastOptions(shells="paper")).options.shell_width_mpc_h is None
+    wide = preset.replace(separations_mpc_h=(10.0, 40.0, 70.0))
+    with pytest.raises(ConfigError, match=r"\[l_p, 2 d_min\]"):
+        prepare(wide, cosmo)
+    assert prepare(preset, cosmo).options.shell_width_mpc_h == 10.0

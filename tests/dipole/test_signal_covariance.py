@@ -159,7 +159,7 @@ def test_covariance_symmetric_positive(preset_forecast):
 
 def test_paper_snr(cosmo):
     """Cell model on the paper's set-up (preset ye2025): its figures within the issue's 20%."""
-    fc = jd.forecast(jd.load_preset("ye2025", cosmo), cosmo, noise="cell")
+    fc = jd.forecast(jd.load_preset("ye2025", cosmo), cosmo, noise="cell", shells="paper")
     res = fc.result
     paper = np.array([12.98, 12.97, 12.66, 10.41])
     np.testing.assert_allclose(np.asarray(res.snr_bins), paper, rtol=0.2)
@@ -167,6 +167,42 @@ def test_paper_snr(cosmo):
     np.testing.assert_allclose(peak[:3], [8, 8, 7], rtol=0.15)
     d_peak = np.array(fc.integ.d_mpc_h)[np.asarray(res.snr_d).argmax(axis=1)]
     assert np.all((d_peak[:3] >= 10) & (d_peak[:3] <= 25))
+
+
+# S/N per bin of the release before contiguous shells and nonlinear spectra existed
+# (commit a5b23cd, its only convention): --shells paper must reproduce them to rounding.
+PAPER_SHELLS_RELEASE = {
+    ("desi-bgs-lsst-y1", "galaxy"): [
+        11.135218876076435,
+        6.39246555252125,
+        2.9661309107164593,
+        0.725005310281102,
+    ],
+    ("desi-bgs-lsst-y1", "cell"): [
+        10.334414597532323,
+        10.702067393130399,
+        10.284413990059784,
+        7.668944107073172,
+    ],
+    ("ye2025", "galaxy"): [
+        12.229659341875022,
+        7.219549774575269,
+        3.559092492543664,
+        0.835978968181292,
+    ],
+    ("ye2025", "cell"): [
+        11.360456319334165,
+        12.010500589707105,
+        12.096888256720083,
+        8.68551035201466,
+    ],
+}
+
+
+@pytest.mark.parametrize("key", sorted(PAPER_SHELLS_RELEASE))
+def test_paper_shells_reproduce_the_previous_release(cosmo, key):
+    fc = jd.forecast(jd.load_preset(key[0], cosmo), cosmo, noise=key[1], shells="paper")
+    np.testing.assert_allclose(fc.snr_bins, PAPER_SHELLS_RELEASE[key], rtol=1e-12)
 
 
 def test_total_matches_dense_solve(preset_forecast):

@@ -46,7 +46,7 @@ def setup(preset, cosmo):
     d = tuple(np.arange(10.0, 311.0, 30.0))
     sv = preset.replace(separations_mpc_h=d)
     kg = make_kgrid()
-    _fc = forecast(sv, cosmo)
+    _fc = forecast(sv, cosmo, shells="paper")
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     ci, jl = clustering_integrals(cosmo, sv.z_edges, d, kg)
     return sv, numbers, integ, ci, kg, jl
@@ -80,7 +80,10 @@ def test_kaiser_multipoles(setup, cosmo):
     sv, numbers, integ, ci, kg, _ = setup
     b, f = np.asarray(numbers.b), np.asarray(numbers.f)
     xi = np.asarray(multipoles(numbers.b, numbers.f, ci))
-    i_xi = np.asarray(ci.i_xi)
+    # in linear theory term a of P_DD (b^2, 2bf mu^2, f^2 mu^4) gives <mu^2a L_l> I_l
+    i_xi = np.asarray(ci.i_xi[:, 2]) / np.array([1 / 5, 4 / 35, 8 / 315])[None, :, None]
+    m2 = np.array([1 / 3, 2 / 15, 0.0])[None, :, None]
+    np.testing.assert_allclose(np.asarray(ci.i_xi[:, 1]), m2 * i_xi, rtol=tol.EXACT, atol=1e-14)
     np.testing.assert_allclose(
         xi[:, 0], (b**2 + 2 * b * f / 3 + f**2 / 5)[:, None] * i_xi[:, 0], rtol=tol.EXACT
     )
@@ -160,7 +163,7 @@ def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
     sv, numbers, integ, _, kg, _ = setup
     d = np.arange(20.0, 121.0, 20.0)
     svd = sv.replace(separations_mpc_h=tuple(d))
-    _fc = forecast(svd, cosmo)
+    _fc = forecast(svd, cosmo, shells="paper")
     _, nums, integ_d = _fc.result, _fc.numbers, _fc.integ
     ci, _ = clustering_integrals(cosmo, svd.z_edges, d, kg)
     box = Box(n_side=128, l_p_mpc_h=4.0)

@@ -191,7 +191,9 @@ def test_bad_boxes_and_bins():
 
 def _case(small, folder, n, chunk, stop_after=None):
     box, lp, bins = small
-    cfg = ValidationConfig(n_side=16, d_max_mpc_h=30.0, n_realisations=n, chunk=chunk, seed=5)
+    cfg = ValidationConfig(
+        n_side=16, d_max_mpc_h=30.0, n_realisations=n, chunk=chunk, seed=5, shells="paper"
+    )
     calls = []
 
     def progress(k):

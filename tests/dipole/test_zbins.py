@@ -1,0 +1,84 @@
+"""Redshift-integrated bins (issue 13 item 3): the thin-bin limit, convergence in the
+number of sub-shells, and the amplitude ratio against an independent quadrature in z."""
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+import jaxdipole as jd
+from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
+from jaxdipole.dipole.zbins import sub_shells
+from jaxdipole.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def short(preset):
+    return preset.replace(separations_mpc_h=tuple(np.arange(10.0, 110.0, 10.0)))
+
+
+def _fc(survey, cosmo, n):
+    return jd.forecast(survey, cosmo, z_nodes=n)
+
+
+def test_one_node_is_the_bin_centre(short, cosmo):
+    a, b = _fc(short, cosmo, 1), jd.forecast(short, cosmo)
+    np.testing.assert_allclose(a.snr_bins, b.snr_bins, rtol=1e-14)
+    assert a.amplitude_ratio is None
+
+
+def test_weights_and_laws(short, cosmo):
+    """Pair weights sum to one per bin; b follows b0/D(z) and nbar the DESI dN/dz, so the
+    sub-shells' pair-weighted counts add up to the bin's."""
+    sub, w = sub_shells(short, cosmo, 4)
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, rtol=1e-14)
+    d = np.asarray(jd.growth_factor(cosmo, np.asarray(sub.z_mid)))
+    np.testing.assert_allclose(np.asarray(sub.b) * d, short.bias_b0, rtol=1e-12)
+    vol = np.asarray(jd.shell_volume_mpc3_h3(cosmo, sub.z_edges[:-1], sub.z_edges[1:], 1.0))
+    counts = (np.asarray(sub.nbar_h3_mpc3) * vol).reshape(4, 4).sum(axis=1)
+    vol_bin = np.asarray(jd.shell_volume_mpc3_h3(cosmo, short.z_edges[:-1], short.z_edges[1:], 1.0))
+    np.testing.assert_allclose(counts, np.asarray(short.nbar_h3_mpc3) * vol_bin, rtol=1e-12)
+
+
+def test_converges_and_matches_an_independent_z_quadrature(short, cosmo):
+    """In linear theory xi(d, z) = a(z) s(d) with a = (1 - 1/(calH r)) f calH (b + 3f/5) D^2,
+    so the averaged signal is <a>_W s(d) for any covariance: the amplitude ratio is
+    int W a dz / (a(z_c) int W dz), W = nbar^2 dV/dz. scipy quad of that against 16
+    sub-shells: within 1e-3 (the midpoint rule's error, falling as 1/n^2; largest in the
+    lowest bin, where 1 - 1/(calH r) ~ -1/z is most curved: 8 -> 16 moves it by 2.2e-3)."""
+    r8, r16 = (_fc(short, cosmo, n) for n in (8, 16))
+    assert np.max(np.abs(r16.amplitude_ratio - r8.amplitude_ratio)) < 3e-3
+    assert np.max(np.abs(r16.snr_bins / r8.snr_bins - 1)) < 3e-3
+    ze, dn = np.asarray(short.dndz_z_edges), np.asarray(short.dndz_per_deg2)
+
+    def a(z):
+        calh = float(jd.conformal_hubble_h_mpc(cosmo, z))
+        r = float(jd.comoving_distance_mpc_h(cosmo, z))
+        dz, f = (float(x) for x in jd.growth(cosmo, z))
+        b = short.bias_b0 / dz
+        return (1 - 1 / (calh * r)) * f * calh * (b + 0.6 * f) * dz**2
+
+    def w(z):  # nbar^2 dV/dz per deg^2 = (dN/dz)^2 / (dV/dz)
+        dndz = dn[np.searchsorted(ze, z, side="right") - 1]
+        r = float(jd.comoving_distance_mpc_h(cosmo, z))
+        e = float(jd.conformal_hubble_h_mpc(cosmo, z)) * (1 + z) * HUBBLE_DISTANCE_MPC_H
+        dvdz = r**2 * HUBBLE_DISTANCE_MPC_H / e
+        return dndz**2 / dvdz
+
+    for i, (lo, hi) in enumerate(zip(short.z_edges[:-1], short.z_edges[1:])):
+        num = integrate.quad(lambda z: w(z) * a(z), lo, hi, epsrel=1e-10)[0]
+        den = integrate.quad(w, lo, hi, epsrel=1e-10)[0]
+        want = num / den / a(0.5 * (lo + hi))
+        assert r16.amplitude_ratio[i] == pytest.approx(want, abs=1e-3), i
+    assert r16.amplitude_ratio[0] > 1.1  # the prefactor halves across z = 0.1-0.2
+
+
+def test_fisher_and_optimiser_refuse_z_nodes(short, cosmo):
+    from jaxdipole.design.optimise import OptimiseConfig, make_problem
+
+    prep = jd.prepare(short, cosmo, jd.ForecastOptions(z_nodes=4))
+    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):
+        jd.run_fisher(prep)
+    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):
+        make_problem(prep, OptimiseConfig())
+    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*65"):
+        jd.ForecastOptions(z_nodes=65)
