@@ -293,3 +293,16 @@ def test_d_min_is_the_sub_block_of_the_full_forecast(tmp_path, capsys):
     assert meta["d_min_mpc_h"] == 30.0
     assert main(["forecast", "--d-min", "305", "--out", str(tmp_path)]) == 2
     assert "'--d-min' = 305: leaves 1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_scale_cut_example_is_the_commands():
+    """examples/scale_cuts.py (the README's table): its row is `forecast --d-min 30` and
+    `run_fisher` with both probes cut at 30 Mpc/h."""
+    mod = runpy.run_path(str(ROOT / "examples" / "scale_cuts.py"))
+    (row,) = mod["run"]([30.0], setups=mod["SETUPS"][:1])
+    survey = jd.load_preset("desi-bgs-lsst-y1")
+    cut = survey.replace(separations_mpc_h=tuple(d for d in survey.separations_mpc_h if d >= 30))
+    np.testing.assert_allclose(row["snr_bins"], jd.forecast(cut).snr_bins, rtol=1e-12)
+    s = row["sigma_f_over_f"]
+    assert all(b <= c for b, c in zip(s["both"], s["clustering"]))
