@@ -99,6 +99,11 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
         "weights (default 1: the bin centre; docs/physics.md section 7)",
     )
     p.add_argument(
+        "--lensing",
+        action="store_true",
+        help="forecast: add the lensing dipole (Delta in front of the kappa galaxy) to the signal",
+    )
+    p.add_argument(
         "--d-min",
         type=float,
         default=None,
@@ -182,6 +187,7 @@ def forecast_options_of(args) -> ForecastOptions:
         fog=args.fog,
         fog_sigma_v_mpc_h=args.fog_sigma_v,
         z_nodes=args.z_nodes,
+        lensing=args.lensing,
     )
 
 

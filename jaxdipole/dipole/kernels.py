@@ -23,6 +23,7 @@ from jaxdipole.cosmology import (
     conformal_hubble_h_mpc,
     shell_volume_mpc3_h3,
 )
+from jaxdipole.dipole.lensing import lensing_amplitude
 from jaxdipole.dipole.quadrature import KGrid, j1_table
 from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import PowerTable, linear_power
@@ -52,6 +53,7 @@ class ForecastKernels:
     calH_h_mpc: jax.Array
     r_mpc_h: jax.Array
     vol_per_deg2_mpc3_h3: jax.Array
+    lens_amp_h2_mpc2: jax.Array
     fog_sigma_v_mpc_h: jax.Array | float = 0.0
     shell_width_mpc_h: float | None = static_field(default=None)
     spectra: str = static_field(default="linear")
@@ -87,6 +89,7 @@ def make_kernels(
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),
+        lens_amp_h2_mpc2=lensing_amplitude(cosmo, z_mid),
         fog_sigma_v_mpc_h=fog_sigma_v_mpc_h,
         shell_width_mpc_h=shell_width_mpc_h,
         spectra=spectra,
@@ -109,6 +112,8 @@ class ForecastIntegrals:
           int dk k^2 j1 j1' (P_dd <mu^2 G^2>, 2 P_dt <mu^4 G^2>, P_tt <mu^6 G^2>)
                                                                   (linear: 1/3, 2/5, 1/7)
     i_p   [n_bins, n_d, n_d]     Xi_4, (Mpc/h)^2: int dk P_tt j1 j1'
+    i_lens [n_bins, n_d]         the lensing dipole per unit b, dimensionless:
+          (3/(4 pi)) A_L int dk P_dd j1(kd), A_L = (3/2) Omega_m (H0/c)^2 (1 + z) (lensing.py)
     """
 
     d_mpc_h: jax.Array
@@ -116,6 +121,7 @@ class ForecastIntegrals:
     i_pp: jax.Array
     i_k2p: jax.Array
     i_p: jax.Array
+    i_lens: jax.Array
     calH_h_mpc: jax.Array
     r_mpc_h: jax.Array
     vol_per_deg2_mpc3_h3: jax.Array
@@ -173,6 +179,9 @@ def integrate_kernels(kern: ForecastKernels) -> ForecastIntegrals:
         i_pp=kk_integral(kern, xi1, xi1_t),
         i_k2p=kk_integral(kern, xi2, xi2_t),
         i_p=kk_integral(kern, xi4, xi4_t),
+        i_lens=kern.lens_amp_h2_mpc2[:, None]
+        * (3.0 / (4.0 * jnp.pi))
+        * velocity_integral(kern, kern.spectra_mpc3_h3[:, 0] / kern.kgrid.k_h_mpc),
         calH_h_mpc=kern.calH_h_mpc,
         r_mpc_h=kern.r_mpc_h,
         vol_per_deg2_mpc3_h3=kern.vol_per_deg2_mpc3_h3,

@@ -33,7 +33,12 @@ from jaxdipole.dipole.prepare import (
 )
 from jaxdipole.dipole.quadrature import KGrid
 from jaxdipole.dipole.signal import xi_dipole
-from jaxdipole.dipole.snr import snr_combined, snr_per_separation, snr_total
+from jaxdipole.dipole.snr import (
+    snr_combined,
+    snr_per_separation,
+    snr_total,
+    template_amplitude,
+)
 from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable
 from jaxdipole.survey import Survey, SurveyNumbers
@@ -51,15 +56,19 @@ class ForecastResult:
     snr_all: jax.Array
 
 
-@partial(jax.jit, static_argnames=("noise", "kappa_shot"))
+@partial(jax.jit, static_argnames=("noise", "kappa_shot", "lensing"))
 def forecast_from_integrals(
     numbers: SurveyNumbers,
     integ: ForecastIntegrals,
     noise: str = "galaxy",
     kappa_shot: bool = False,
+    lensing: bool = False,
 ) -> ForecastResult:
-    """Signal, covariance and S/N for fixed k-integrals (fixed cosmology)."""
+    """Signal, covariance and S/N for fixed k-integrals (fixed cosmology); ``lensing`` adds
+    the lensing dipole b i_lens to the signal (the covariance is the Doppler one)."""
     xi = xi_dipole(numbers, integ)
+    if lensing:
+        xi = xi + numbers.b[:, None] * integ.i_lens
     terms = covariance_terms(numbers, integ, noise)
     cov = terms.total(kappa_shot)
     snr_bins = snr_total(xi, cov)
@@ -99,12 +108,15 @@ class Forecast:
     tables, numbers, integrals) and ``result`` (signal, covariance, S/N). With
     ``options.z_nodes`` > 1 the result is the pair-weighted average over the bins'
     sub-shells (zbins.py), ``centre`` the bin-centre forecast and ``amplitude_ratio`` the
-    best-fit amplitude of the centre's signal to the averaged one, per bin."""
+    best-fit amplitude of the centre's signal to the averaged one, per bin.
+    ``lensing_ratio``: the lensing dipole's best-fit amplitude in units of the Doppler
+    dipole, per bin (the fractional bias a Doppler-only fit would take; bin centres)."""
 
     prepared: Prepared
     result: ForecastResult
     centre: ForecastResult | None = None
     amplitude_ratio: np.ndarray | None = None
+    lensing_ratio: np.ndarray | None = None
 
     @property
     def numbers(self) -> SurveyNumbers:
@@ -138,10 +150,16 @@ def run_prepared(prep: Prepared) -> Forecast:
     """Signal, covariance and S/N of a :class:`Prepared` survey (bin-averaged over
     ``options.z_nodes`` sub-shells per bin when that is > 1)."""
     o = prep.options
-    run = partial(forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot)
+    run = partial(
+        forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot, lensing=o.lensing
+    )
     centre = run(prep.numbers, prep.integ)
+    doppler = xi_dipole(prep.numbers, prep.integ)
+    lens = np.asarray(
+        template_amplitude(doppler, prep.numbers.b[:, None] * prep.integ.i_lens, centre.cov)
+    )
     if o.z_nodes == 1:
-        return Forecast(prep, centre)
+        return Forecast(prep, centre, lensing_ratio=lens)
     from jaxdipole.dipole import zbins
 
     sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
@@ -158,8 +176,8 @@ def run_prepared(prep: Prepared) -> Forecast:
         snr_bins=snr_bins,
         snr_all=snr_combined(snr_bins),
     )
-    ratio = np.asarray(zbins.amplitude_ratio(centre.xi, xi, cov))
-    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio)
+    ratio = np.asarray(template_amplitude(centre.xi, xi, cov))
+    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens)
 
 
 def forecast(

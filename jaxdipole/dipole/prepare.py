@@ -51,7 +51,8 @@ class ForecastOptions:
     :func:`prepare` to the width used); spectra: P_dd, P_dt, P_tt (spectra.py); fog and
     fog_sigma_v_mpc_h: the fingers-of-god damping of Delta (fog.py; 0 = none); z_nodes:
     sub-shells per redshift bin over which the forecast is pair-weighted (1: the bin
-    centre; dipole/zbins.py; the forecast only).
+    centre; dipole/zbins.py; the forecast only); lensing: add the lensing dipole (Delta in
+    front of the kappa galaxy, dipole/lensing.py) to the signal (the forecast only).
     """
 
     noise: str = "galaxy"
@@ -63,8 +64,13 @@ class ForecastOptions:
     fog: str = "gaussian"
     fog_sigma_v_mpc_h: float = 0.0
     z_nodes: int = 1
+    lensing: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.lensing, bool):
+            raise ConfigError(
+                f"forecast option 'lensing' (--lensing) = {self.lensing!r}: must be true or false"
+            )
         n = self.z_nodes
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
             raise ConfigError(

@@ -44,6 +44,10 @@ def summary_rows(fc: Forecast) -> list[dict]:
                 "amplitude_ratio": None
                 if fc.amplitude_ratio is None
                 else float(fc.amplitude_ratio[i]),
+                # the lensing dipole in units of the Doppler one (best-fit amplitude)
+                "lensing_over_doppler": None
+                if fc.lensing_ratio is None
+                else float(fc.lensing_ratio[i]),
             }
         )
     return rows
@@ -87,6 +91,17 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
             f"{r['peak_d_mpc_h']:5.0f} {r['total_snr']:9.2f} {paper:>6}"
         )
     lines.append(f"all bins combined: S/N = {combined:.2f}")
+    if rows[0].get("lensing_over_doppler") is not None:
+        lines.append(
+            "lensing dipole (Delta in front of the kappa galaxy) / Doppler dipole, best-fit "
+            "amplitude per bin: "
+            + ", ".join(f"{r['lensing_over_doppler']:+.4f}" for r in rows)
+            + (
+                " (included in the signal)"
+                if options.lensing
+                else " (not in the signal: --lensing)"
+            )
+        )
     if rows[0].get("amplitude_ratio") is not None:
         lines.append(
             f"averaged over {options.z_nodes} sub-shells per bin (pair weights); bin-centre S/N: "

@@ -21,3 +21,9 @@ def snr_total(xi, cov):
 def snr_combined(snr_bins):
     """All bins together, treating redshift bins as independent volumes."""
     return jnp.sqrt(jnp.sum(snr_bins**2, axis=-1))
+
+
+def template_amplitude(template, signal, cov):
+    """Best-fit A in signal = A template under cov, per bin: (t C^-1 s) / (t C^-1 t)."""
+    ct = jnp.linalg.solve(cov, template[..., None])[..., 0]
+    return jnp.sum(ct * signal, axis=-1) / jnp.sum(ct * template, axis=-1)

@@ -87,12 +87,6 @@ def combine_cov(c_sub, weights):
     return combine_mean(c_sub, jnp.asarray(weights) ** 2)
 
 
-def amplitude_ratio(template, signal, cov):
-    """Best-fit A in signal = A template under cov, per bin: (t C^-1 s) / (t C^-1 t)."""
-    ct = jnp.linalg.solve(cov, template[..., None])[..., 0]
-    return jnp.sum(ct * signal, axis=-1) / jnp.sum(ct * template, axis=-1)
-
-
 def prepare_sub_shells(prep: Prepared, n_z: int) -> tuple[Prepared, np.ndarray]:
     """The prepared sub-shell survey (same cosmology, options, tables) and its weights."""
     sub, w = sub_shells(prep.survey, prep.cosmo, n_z)
