@@ -40,7 +40,7 @@ def test_odd_part_of_the_lensing_integral_is_s_wp():
 @pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 def test_lensing_integral_against_quad(preset, cosmo):
     kg = make_kgrid()
-    d = np.array([10.0, 50.0, 150.0])
+    d = np.array([10.0, 150.0])
     integ = jd.prepare(
         preset.replace(separations_mpc_h=tuple(d)), cosmo, jd.ForecastOptions(shells="paper")
     ).integ

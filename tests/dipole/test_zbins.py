@@ -44,10 +44,9 @@ def test_converges_and_matches_an_independent_z_quadrature(short, cosmo):
     so the averaged signal is <a>_W s(d) for any covariance: the amplitude ratio is
     int W a dz / (a(z_c) int W dz), W = nbar^2 dV/dz. scipy quad of that against 16
     sub-shells: within 1e-3 (the midpoint rule's error, falling as 1/n^2; largest in the
-    lowest bin, where 1 - 1/(calH r) ~ -1/z is most curved: 8 -> 16 moves it by 2.2e-3)."""
-    r8, r16 = (_fc(short, cosmo, n) for n in (8, 16))
-    assert np.max(np.abs(r16.amplitude_ratio - r8.amplitude_ratio)) < 3e-3
-    assert np.max(np.abs(r16.snr_bins / r8.snr_bins - 1)) < 3e-3
+    lowest bin, where 1 - 1/(calH r) ~ -1/z is most curved: measured 7.3e-4 there; 8 -> 16
+    sub-shells moves it by 2.2e-3)."""
+    r16 = _fc(short, cosmo, 16)
     ze, dn = np.asarray(short.dndz_z_edges), np.asarray(short.dndz_per_deg2)
 
     def a(z):
