@@ -158,3 +158,22 @@ def test_contiguous_shells_need_even_separations(preset, cosmo):
     with pytest.raises(ConfigError, match=r"\[l_p, 2 d_min\]"):
         prepare(wide, cosmo)
     assert prepare(preset, cosmo).options.shell_width_mpc_h == 10.0
+
+
+def test_fisher_scale_cut_is_the_fisher_of_the_kept_separations(prepared):
+    """Masking the data vector below d_min (each probe its own cut) gives the Fisher matrix
+    of the survey whose separations start there."""
+    prep = prepared["default"]
+    cut = prep.with_survey(
+        prep.survey.replace(
+            separations_mpc_h=tuple(d for d in prep.survey.separations_mpc_h if d >= 50)
+        )
+    )
+    kw = dict(growths=("f",), probes=("dipole", "clustering"))
+    masked = run_fisher(prep, d_min_dipole_mpc_h=50.0, d_min_clustering_mpc_h=50.0, **kw)
+    direct = run_fisher(cut, **kw)
+    for key in ("f_dipole", "f_clustering"):
+        np.testing.assert_allclose(
+            masked["sets"][key]["fisher"], direct["sets"][key]["fisher"], rtol=1e-8
+        )
+    assert masked["d_min_dipole_mpc_h"] == 50.0

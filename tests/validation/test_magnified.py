@@ -32,7 +32,7 @@ def test_mean_dipole_is_the_response_times_xi_and_resumes(tmp_path):
     the two errors combined, while the paper's is far from 1 (the check can tell them
     apart); the noise-free fields give 1. A second call on the same folder reads the boxes
     back and gives the same numbers."""
-    cfg = MagnifiedConfig(n_side=32, d_max_mpc_h=60.0, n_realisations=100, chunk=30)
+    cfg = MagnifiedConfig(n_side=32, d_max_mpc_h=60.0, n_realisations=100, chunk=30, shells="paper")
     first = run_magnified(cfg, tmp_path)
     fits = first["cases"][0]["fits"]
     assert all(f["agrees"] for f in fits.values()), fits
