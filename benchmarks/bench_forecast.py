@@ -51,7 +51,7 @@ def numpy_forecast(numbers, kern):
     """The same signal, Xi_1..Xi_3 and S/N in vectorised NumPy (cell model)."""
     k, w = np.asarray(kern.kgrid.k_h_mpc), np.asarray(kern.kgrid.w)
     kt, wt = np.asarray(kern.kgrid.k_tail_h_mpc), np.asarray(kern.kgrid.w_tail)
-    p, pt = np.asarray(kern.p_mpc3_h3), np.asarray(kern.p_tail_mpc3_h3)
+    p, pt = np.asarray(kern.p_mpc3_h3), np.asarray(kern.spectra_tail_mpc3_h3[:, 0])
     j1, d = np.asarray(kern.j1), np.asarray(kern.d_mpc_h)
     b, f, sk = (np.asarray(x) for x in (numbers.b, numbers.f, numbers.sigma_kappa))
     nbar, area, lp = (
@@ -117,7 +117,7 @@ def main(argv=None):
     cosmo = jd.PLANCK18_PAPER
     survey = load_preset("desi-bgs-lsst-y1", cosmo)
     kg = make_kgrid()
-    _fc = forecast(survey, cosmo, noise="cell")  # timings do not depend on the model
+    _fc = forecast(survey, cosmo, noise="cell", shells="paper")  # NumPy copy: paper shells
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
     kern = jax.jit(make_kernels)(cosmo, z, d, kg)
@@ -151,7 +151,7 @@ def main(argv=None):
     t_sig, t_pair, quad_signal = quad_costs(
         cosmo, 0.15, np.asarray(d), 10.0, args.quad_sample, np.random.default_rng(1)
     )
-    i_nu = np.asarray(integ.i_nu[0])
+    i_nu = np.asarray(integ.i_nu[0, 0])  # the coefficient of b: I_nu in linear theory
     quad_agree = float(np.max(np.abs(quad_signal / i_nu - 1)))
     t_quad = n_signal * t_sig + n_cov * t_pair
 

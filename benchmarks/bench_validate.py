@@ -52,7 +52,7 @@ def main(argv=None):
     params = case_params(survey, numbers, integ, 0)
     box = cfg.box
     lp = make_lattice_power(cosmo, box, float(survey.z_mid[0]))
-    bins = make_separation_bins(box, cfg.separations_mpc_h)
+    bins = cfg.bins_of_box()
 
     chunk = 4
     keys = jax.vmap(lambda i: case_key(0, 0, i))(jnp.arange(chunk))

@@ -54,7 +54,9 @@ def test_options_change_the_forecast(prepared):
     )
 
 
-@pytest.mark.parametrize("name", ["default", "shell", "camb", "bel"])
+@pytest.mark.parametrize(
+    "name", ["default", "shell", "camb", pytest.param("bel", marks=pytest.mark.slow)]
+)
 def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, name):
     prep = prepared[name]
     prob = make_problem(prep, OptimiseConfig())
@@ -62,7 +64,7 @@ def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, nam
     np.testing.assert_allclose(got, run_prepared(prep).snr_all, rtol=tol.EXACT)
 
 
-@pytest.mark.parametrize("name", ["shell", "camb", "bel"])
+@pytest.mark.parametrize("name", ["shell", "camb", pytest.param("bel", marks=pytest.mark.slow)])
 def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     """F_f,b of the dipole equals J^T C^-1 J from the forecast's own xi and covariance of
     the same prepared survey (J by autodiff of xi_dipole), and differs from the default's."""
@@ -160,7 +162,8 @@ def test_contiguous_shells_need_even_separations(preset, cosmo):
     assert prepare(preset, cosmo).options.shell_width_mpc_h == 10.0
 
 
-def test_fisher_scale_cut_is_the_fisher_of_the_kept_separations(prepared):
+@pytest.mark.parametrize("probe", ["dipole", pytest.param("clustering", marks=pytest.mark.slow)])
+def test_fisher_scale_cut_is_the_fisher_of_the_kept_separations(prepared, probe):
     """Masking the data vector below d_min (each probe its own cut) gives the Fisher matrix
     of the survey whose separations start there."""
     prep = prepared["default"]
@@ -169,10 +172,11 @@ def test_fisher_scale_cut_is_the_fisher_of_the_kept_separations(prepared):
             separations_mpc_h=tuple(d for d in prep.survey.separations_mpc_h if d >= 50)
         )
     )
-    kw = dict(growths=("f",), probes=("dipole", "clustering"))
+    probes = (probe,)
+    kw = dict(growths=("f",), probes=probes)
     masked = run_fisher(prep, d_min_dipole_mpc_h=50.0, d_min_clustering_mpc_h=50.0, **kw)
     direct = run_fisher(cut, **kw)
-    for key in ("f_dipole", "f_clustering"):
+    for key in (f"f_{p}" for p in probes):
         np.testing.assert_allclose(
             masked["sets"][key]["fisher"], direct["sets"][key]["fisher"], rtol=1e-8
         )
