@@ -57,7 +57,7 @@ def test_bel2019_is_not_linear_as_sigma8_vanishes():
 def test_halofit_matches_camb_takahashi(cosmo):
     """Same linear P(k) (CAMB's, A_s tuned to sigma_8 = 0.811), same Takahashi et al. 2012
     formulae: agreement to tol.HALOFIT_VS_CAMB for 0.01 <= k <= 5 h/Mpc at z = 0-1 (measured
-    1e-5), 3e-3 below (CAMB's nonlinear ratio is interpolated there; measured 2.8e-3)."""
+    5.2e-5), 3e-3 below (CAMB's nonlinear ratio is interpolated there; measured 2.8e-3)."""
     camb = pytest.importorskip("camb")
     from jaxdipole.power import camb_params, make_power_table
 

@@ -28,5 +28,5 @@ FFT_VS_PAIRS = 1e-10
 # the issue's 1e-4, in units of sqrt(F_ii F_jj).
 FISHER_VS_FD = 1e-4
 # halofit (Takahashi et al. 2012) vs CAMB 2.0.5's, same linear P(k): same formulae, the
-# difference is sigma(R)'s quadrature and CAMB's interpolation; measured 1e-5 at 0.01 <= k <= 5.
+# difference is sigma(R)'s quadrature and CAMB's interpolation; measured 5.2e-5 at 0.01 <= k <= 5.
 HALOFIT_VS_CAMB = 1e-4
