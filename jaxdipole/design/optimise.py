@@ -185,16 +185,7 @@ def make_problem(
             "optimise free_lp with noise 'cell': under the cell model N_kappa = sigma_kappa^2 l_p^3, so "
             "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'"
         )
-    if prep.options.lensing:
-        raise ConfigError(
-            "forecast option 'lensing' (--lensing): the optimiser use the Doppler dipole only; "
-            "the forecast reports the lensing term's size"
-        )
-    if prep.options.z_nodes != 1:
-        raise ConfigError(
-            f"forecast option 'z_nodes' (--z-nodes) = {prep.options.z_nodes}: the optimiser "
-            "uses the bin-centre model only; use 1"
-        )
+    prep.options.refuse_forecast_only("the optimiser and its objectives")
     if config.free_lp and prep.options.shell_width_mpc_h is not None:
         raise ConfigError(
             "optimise free_lp (--free-lp) with contiguous separation shells: l_p then enters "

@@ -67,16 +67,19 @@ class ForecastOptions:
     lensing: bool = False
 
     def __post_init__(self):
-        if not isinstance(self.lensing, bool):
-            raise ConfigError(
-                f"forecast option 'lensing' (--lensing) = {self.lensing!r}: must be true or false"
-            )
+        for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
+            if not isinstance(getattr(self, field), bool):
+                raise ConfigError(
+                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be true or false"
+                )
         n = self.z_nodes
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
             raise ConfigError(
                 f"forecast option 'z_nodes' (--z-nodes) = {n!r}: must be an integer in [1, 64]"
             )
         for field, flag, allowed in (
+            ("noise", "--noise", NOISE_MODELS),
+            ("power", "--power", POWER_SPECTRA),
             ("shells", "--shells", SHELLS),
             ("spectra", "--spectra", SPECTRA),
             ("fog", "--fog", FOG_MODELS),
@@ -90,18 +93,6 @@ class ForecastOptions:
             "fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option (--fog-sigma-v)"
         )
         object.__setattr__(self, "fog_sigma_v_mpc_h", sv)
-        if self.noise not in NOISE_MODELS:
-            raise ConfigError(
-                f"forecast option 'noise' (--noise) = {self.noise!r}: must be one of {', '.join(NOISE_MODELS)}"
-            )
-        if not isinstance(self.kappa_shot, bool):
-            raise ConfigError(
-                f"forecast option 'kappa_shot' (--kappa-shot) = {self.kappa_shot!r}: must be true or false"
-            )
-        if self.power not in POWER_SPECTRA:
-            raise ConfigError(
-                f"forecast option 'power' (--power) = {self.power!r}: must be one of {', '.join(POWER_SPECTRA)}"
-            )
         w = self.shell_width_mpc_h
         if w is not None:
             if (
@@ -121,6 +112,20 @@ class ForecastOptions:
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+    def refuse_forecast_only(self, who: str) -> None:
+        """Refuse the options only the forecast implements (``who``: the stage, e.g. 'the
+        Fisher matrices'): the lensing term and bin-averaged sub-shells."""
+        if self.lensing:
+            raise ConfigError(
+                f"forecast option 'lensing' (--lensing): {who} use the Doppler dipole only; "
+                "the forecast reports the lensing term's size"
+            )
+        if self.z_nodes != 1:
+            raise ConfigError(
+                f"forecast option 'z_nodes' (--z-nodes) = {self.z_nodes}: {who} use the "
+                "bin-centre model only (one f_i and b_i per bin); use 1"
+            )
 
 
 @pytree_dataclass

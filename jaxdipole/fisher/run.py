@@ -48,16 +48,7 @@ def run_fisher(
     b without it; clustering and the combination are quoted without it.
     """
     check_b_prior(b_prior_frac)
-    if prep.options.lensing:
-        raise ConfigError(
-            "forecast option 'lensing' (--lensing): the Fisher matrices use the Doppler dipole only; "
-            "the forecast reports the lensing term's size"
-        )
-    if prep.options.z_nodes != 1:
-        raise ConfigError(
-            f"forecast option 'z_nodes' (--z-nodes) = {prep.options.z_nodes}: the Fisher matrices "
-            "are of the bin-centre model only (its f_i and b_i are one number per bin); use 1"
-        )
+    prep.options.refuse_forecast_only("the Fisher matrices")
     survey, cosmo, numbers, integ, tables = (
         prep.survey,
         prep.cosmo,
