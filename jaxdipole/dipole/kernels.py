@@ -79,13 +79,17 @@ def make_kernels(
     z_edges = jnp.asarray(z_edges, dtype=float)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
     k = kgrid.k_h_mpc
+    # one call for the grid and its tail: the growth and halofit's nonlinear scale once
+    spec = spectra_table(
+        cosmo, jnp.concatenate([k, kgrid.k_tail_h_mpc]), z_mid, spectra, power_table
+    )
     return ForecastKernels(
         d_mpc_h=jnp.asarray(d_mpc_h, dtype=float),
         kgrid=kgrid,
         j1=j1_table(k, d_mpc_h, shell_width_mpc_h),
         p_mpc3_h3=linear_power(cosmo, k[None, :], z_mid[:, None], power_table),
-        spectra_mpc3_h3=spectra_table(cosmo, k, z_mid, spectra, power_table),
-        spectra_tail_mpc3_h3=spectra_table(cosmo, kgrid.k_tail_h_mpc, z_mid, spectra, power_table),
+        spectra_mpc3_h3=spec[..., : k.shape[0]],
+        spectra_tail_mpc3_h3=spec[..., k.shape[0] :],
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),

@@ -69,7 +69,11 @@ def forecast_from_integrals(
     xi = xi_dipole(numbers, integ)
     if lensing:
         xi = xi + numbers.b[:, None] * integ.i_lens
-    terms = covariance_terms(numbers, integ, noise)
+    return result_of(xi, covariance_terms(numbers, integ, noise), kappa_shot)
+
+
+def result_of(xi, terms: CovarianceTerms, kappa_shot: bool) -> ForecastResult:
+    """The :class:`ForecastResult` of a signal and its covariance terms (S/N from both)."""
     cov = terms.total(kappa_shot)
     snr_bins = snr_total(xi, cov)
     return ForecastResult(
@@ -165,18 +169,8 @@ def run_prepared(prep: Prepared) -> Forecast:
     sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
     res = run(sub.numbers, sub.integ)
     terms = jax.tree_util.tree_map(lambda c: zbins.combine_cov(c, w), res.terms)
-    xi = zbins.combine_mean(res.xi, w)
-    cov = terms.total(o.kappa_shot)
-    snr_bins = snr_total(xi, cov)
-    avg = ForecastResult(
-        xi=xi,
-        terms=terms,
-        cov=cov,
-        snr_d=snr_per_separation(xi, cov),
-        snr_bins=snr_bins,
-        snr_all=snr_combined(snr_bins),
-    )
-    ratio = np.asarray(template_amplitude(centre.xi, xi, cov))
+    avg = result_of(zbins.combine_mean(res.xi, w), terms, o.kappa_shot)
+    ratio = np.asarray(template_amplitude(centre.xi, avg.xi, avg.cov))
     return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from jaxdipole.cosmology import growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.prepare import Prepared, prepare
 from jaxdipole.errors import ConfigError
-from jaxdipole.survey import Survey, dndz_counts_per_deg2
+from jaxdipole.survey import Survey, nbar_from_dndz
 
 
 def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
@@ -47,15 +47,10 @@ def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
         b = tuple(float(x) for x in survey.bias_b0 / np.asarray(d))
     nbar = np.asarray(rep(survey.nbar_h3_mpc3))
     if survey.dndz_z_edges is not None:
-        counts = np.asarray(
-            dndz_counts_per_deg2(jnp.asarray(edges), survey.dndz_z_edges, survey.dndz_per_deg2)
-        )
-        vol = np.asarray(shell_volume_mpc3_h3(cosmo, edges[:-1], edges[1:], 1.0))
-        nbar = counts / vol
-        if np.any(nbar <= 0):
-            raise ConfigError(
-                f"survey dN/dz gives no galaxies in a sub-shell of z {edges.tolist()}: use fewer --z-nodes"
-            )
+        try:
+            nbar = nbar_from_dndz(cosmo, edges, survey.dndz_z_edges, survey.dndz_per_deg2)
+        except ConfigError as exc:
+            raise ConfigError(f"{exc} (sub-shells of --z-nodes {n_z}: use fewer)") from None
     scale = nbar / np.asarray(rep(survey.nbar_h3_mpc3))
     nbar_k = None
     if survey.nbar_kappa_h3_mpc3 is not None:
