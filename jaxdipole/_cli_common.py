@@ -32,6 +32,12 @@ def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument(
         "--config", default=None, help="TOML survey file (keys in docs/conventions.md)"
     )
+    src.add_argument(
+        "--pairing",
+        default=None,
+        help="a one-region survey pairing (jaxdipole compare's presets, or a TOML file): its "
+        "sample, imaging noise and overlap area (docs/pairings.md)",
+    )
     p.add_argument(
         "--sigma-kappa",
         default=None,
@@ -41,7 +47,8 @@ def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--estimator",
         default=None,
-        help="with --sigma-kappa: which kappa estimator's values (paper, optimal; default: the file's)",
+        help="with --sigma-kappa: which kappa estimator's values (paper, optimal; default: the "
+        "file's); with --pairing: optimal (default) or optimal-sigma-v",
     )
 
 
@@ -139,12 +146,21 @@ def load_survey(args):
     from jaxdipole.cosmology import PLANCK18_PAPER
     from jaxdipole.survey import load_config, load_preset
 
+    if getattr(args, "pairing", None):
+        if getattr(args, "sigma_kappa", None):
+            raise ConfigError(
+                "option '--sigma-kappa': not with --pairing (a pairing's sigma_kappa comes from "
+                "its sample and imaging)"
+            )
+        return pairing_survey(args.pairing, args.estimator or "optimal"), PLANCK18_PAPER
     if args.config:
         survey, cosmo = load_config(args.config)
     else:
         survey, cosmo = load_preset(args.preset or PRESETS[0], PLANCK18_PAPER), PLANCK18_PAPER
     if getattr(args, "estimator", None) and not getattr(args, "sigma_kappa", None):
-        raise ConfigError(f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE")
+        raise ConfigError(
+            f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE or --pairing"
+        )
     if getattr(args, "sigma_kappa", None):
         from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
 
@@ -163,6 +179,24 @@ def load_survey(args):
             description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo
+
+
+def pairing_survey(name: str, estimator: str):
+    """The survey of a one-region pairing, with the shipped measured-noise table."""
+    from jaxdipole.compare.pairings import load_pairing, region_survey, shipped_noise_table
+    from jaxdipole.cosmology import PLANCK18_PAPER
+
+    pairing = load_pairing(name)
+    if len(pairing.regions) != 1:
+        raise ConfigError(
+            f"option '--pairing' = {name!r}: has {len(pairing.regions)} regions "
+            f"({', '.join(r.imaging for r in pairing.regions)}); forecast, fisher and optimise "
+            "take one survey, jaxdipole compare combines regions"
+        )
+    survey, _ = region_survey(
+        pairing, pairing.regions[0], estimator, PLANCK18_PAPER, shipped_noise_table()
+    )
+    return survey
 
 
 def cut_separations(survey, d_min, flag: str = "--d-min", keep_below: bool = False):

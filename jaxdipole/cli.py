@@ -1,4 +1,5 @@
-"""Command line: ``jaxdipole forecast``, ``fisher``, ``optimise``, ``validate`` and ``sizes``.
+"""Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``
+and ``sizes``.
 
 Parser assembly and dispatch only; each command lives in its stage's ``command`` module.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
@@ -12,6 +13,7 @@ import argparse
 import signal
 import sys
 
+from jaxdipole.compare import command as compare_command
 from jaxdipole.design import command as optimise_command
 from jaxdipole.dipole import command as forecast_command
 from jaxdipole.errors import JaxdipoleError
@@ -21,6 +23,7 @@ from jaxdipole.validation import command as validate_command
 
 COMMANDS = {
     "forecast": forecast_command,
+    "compare": compare_command,
     "fisher": fisher_command,
     "optimise": optimise_command,
     "sizes": sizes_command,

@@ -50,6 +50,23 @@ RANGES: dict[str, tuple[float, float, str]] = {
     ),
     "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h] (--fog-sigma-v)"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
+    "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
+    # imaging descriptions (data/imaging/*.toml, sizes/descriptions.py)
+    "pixel_scale_arcsec": (0.01, 2.0, "imaging pixel side [arcsec]"),
+    "zero_point_mag": (15.0, 35.0, "AB magnitude giving 1 e-/s"),
+    "sky_mag_arcsec2": (15.0, 25.0, "sky brightness [AB mag/arcsec^2]"),
+    "sky_adu_per_arcsec2": (1e-3, 1e8, "sky per visit [ADU/arcsec^2]"),
+    "t_exp_s": (0.1, 1e5, "exposure time of one visit [s]"),
+    "n_visits": (1.0, 1e4, "visits in the coadd (or in a depth's coadd)"),
+    "gain_e_per_adu": (0.1, 100.0, "detector gain [e-/ADU]"),
+    "read_noise_e": (0.0, 100.0, "read noise per exposure [e- rms]"),
+    "footprint_area_deg2": (1e-4, FULL_SKY_DEG2, "imaging footprint [deg^2]"),
+    "psf.fwhm_arcsec": (0.01, 5.0, "PSF FWHM of the description's profile [arcsec]"),
+    "depth.mag": (15.0, 35.0, "published point-source depth [AB mag]"),
+    "depth.n_sigma": (1.0, 100.0, "S/N of the published depth"),
+    "depth.n_visits": (1.0, 1e4, "visits the published depth refers to"),
+    "depth.aperture_diameter_arcsec": (0.05, 20.0, "aperture of the published depth [arcsec]"),
+    "depth.galaxy_r_half_arcsec": (0.01, 10.0, "galaxy of a published galaxy depth [arcsec]"),
     "dndz.z_edges": (0.0, 5.0, "dN/dz slice edges"),
 }
 MAX_SEPARATIONS = 2000  # entries in a separation table: each costs a j1 table row per k

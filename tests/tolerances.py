@@ -30,3 +30,10 @@ FISHER_VS_FD = 1e-4
 # halofit (Takahashi et al. 2012) vs CAMB 2.0.5's, same linear P(k): same formulae, the
 # difference is sigma(R)'s quadrature and CAMB's interpolation; measured 5.2e-5 at 0.01 <= k <= 5.
 HALOFIT_VS_CAMB = 1e-4
+# An imaging description's 5-sigma (or its source's S/N) depth computed from its own numbers
+# vs the published depth, mag: published depths are medians over a footprint's seeing, sky
+# and airmass, the files hold nominal values, and the PSF model is Kolmogorov rather than
+# the measured profile; measured 0.05-0.21 mag. 0.25 mag still catches a factor 2 in the
+# visits or exposure time (0.38 mag) and a zero point for ADU instead of e- (>= 0.2 mag at
+# gain >= 1.5 where sky-limited, 0.4 where source-limited).
+DEPTH_VS_PUBLISHED_MAG = 0.25

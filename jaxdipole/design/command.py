@@ -87,7 +87,19 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     if args.grid < 3:
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
+    extra = {}
+    if args.pairing:
+        from jaxdipole.compare.pairings import load_pairing
+
+        sample = load_pairing(args.pairing).sample
+        if sample.r_max is None:
+            raise ConfigError(
+                f"option '--pairing' = {args.pairing!r}: sample {sample.name!r} is not described "
+                "by the galaxy model the optimiser follows (its kappa noise is given per bin)"
+            )
+        extra["m_fiducial"] = sample.r_max  # the design starts at the sample's own flux limit
     config = OptimiseConfig(
+        **extra,
         objective=args.objective,
         f_bin=args.f_bin,
         probe=args.probe,

@@ -1,9 +1,11 @@
-"""``jaxdipole sizes``: sigma_kappa per redshift bin from a catalogue and LSST Y1 stamps."""
+"""``jaxdipole sizes``: sigma_kappa per redshift bin from a catalogue and the stamps of an
+imaging description (``--imaging``, default lsst-y1)."""
 
 from __future__ import annotations
 
 from jaxdipole._cli_common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
+from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, IMAGING
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
 from jaxdipole.sizes.report import format_sizes_table
 from jaxdipole.sizes.run import SizesConfig, run_sizes
@@ -12,7 +14,8 @@ from jaxdipole.sizes.summary import RESPONSE_METHODS
 
 def add_parser(sub) -> None:
     sz = sub.add_parser(
-        "sizes", help="size-noise stage: sigma_kappa per bin from a catalogue and LSST Y1 stamps"
+        "sizes",
+        help="size-noise stage: sigma_kappa per bin from a catalogue and simulated imaging stamps",
     )
     sz.add_argument(
         "--catalogue",
@@ -54,6 +57,12 @@ def add_parser(sub) -> None:
         help="Dask scheduler address (tcp://host:8786): run the chunks on that cluster",
     )
     sz.add_argument("--chunk", type=int, default=50, help="galaxies per file written (default 50)")
+    sz.add_argument(
+        "--imaging",
+        default=DEFAULT_IMAGING,
+        help=f"imaging description the stamps are simulated with: one of {', '.join(IMAGING)} "
+        f"(default {DEFAULT_IMAGING}), or a TOML file (docs/pairings.md)",
+    )
     sz.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sz.add_argument(
         "--sersic-n",
@@ -107,6 +116,7 @@ def run(args) -> int:
         galight_cutout=args.galight_cutout,
         galight_mode=args.galight_mode,
         response=args.response,
+        imaging=args.imaging,
     )
     factory, bars = progress_bars(not args.no_progress, "galaxy")
     try:

@@ -1,4 +1,9 @@
-"""LSST Y1-like galaxy stamps with GalSim, the paper's Section 3.3 set-up (runs outside JAX).
+"""Galaxy stamps with GalSim for one imaging description (runs outside JAX).
+
+The description (:class:`ImagingDescription`; built-in ones in data/imaging/*.toml, read by
+sizes/descriptions.py) fixes the band, pixels, PSF, zero point, sky, exposures and read
+noise; the defaults below are the paper's Section 3.3 LSST Y1 set-up (``lsst-y1-paper``),
+which is what the numbers in this docstring describe.
 
 Each galaxy is a round Sersic profile (n = 1.5; n = 4 as an option) of half-light radius
 R (arcsec) and r-band magnitude m, with flux in ADU from the paper's Eq. (galaxy_flux),
@@ -11,7 +16,8 @@ in waves defocus 0.06, astig1 0.02, astig2 -0.03, coma1 0.02, coma2 -0.04) and d
 0.2 arcsec pixels.
 
 Noise: one 30 s visit has sky 18000 ADU/arcsec^2, Poisson noise on galaxy + sky and read
-noise 3.4 e- rms (GalSim's CCDNoise: variance (S + B)/g + (RN/g)^2 in ADU^2). The Y1 coadd
+noise 3.4 e- rms (GalSim's CCDNoise: variance (S + B)/g + (RN/g)^2 in ADU^2; a visit of
+several exposures has RN^2 times their number). The Y1 coadd
 of 82.5 visits is emulated, as the paper does, by scaling that single-visit noise by
 1/sqrt(82.5): every term, read noise included, averages down like independent visits.
 The returned image is sky-subtracted; the rms map is sqrt([(S + B)/g + (RN/g)^2]/82.5)
@@ -49,18 +55,37 @@ def require_galsim():
     return galsim
 
 
-@dataclasses.dataclass(frozen=True)
-class LsstY1:
-    """The observing set-up, paper Section 3.3 and GalSim's examples/lsst.yaml."""
+PSF_MODELS = ("kolmogorov", "gaussian")  # the atmosphere (ground) or a space telescope's core
+OPTICS = ("galsim-lsst", "none")  # the GalSim LSST optical PSF of the paper, or none
 
+
+@dataclasses.dataclass(frozen=True)
+class ImagingDescription:
+    """One imaging survey's observing set-up in one band (a coadd of ``n_visits`` visits of
+    ``t_exp_s`` seconds, each of ``exposures_per_visit`` reads). The defaults are the
+    paper's LSST Y1 set-up (Section 3.3, GalSim's examples/lsst.yaml), the built-in
+    description ``lsst-y1-paper``; the others are TOML files (sizes/descriptions.py).
+
+    zero_point_mag: the AB magnitude that gives 1 e-/s; sky_adu_per_arcsec2: sky per visit;
+    read_noise_e: rms per exposure; seeing_fwhm_arcsec: FWHM of the ``psf_model`` profile,
+    convolved with the ``optics`` PSF. ``sersic_n`` and the stamp sizes are the simulated
+    galaxies', not the survey's.
+    """
+
+    name: str = "lsst-y1-paper"
+    band: str = "r"
     pixel_scale_arcsec: float = 0.2
     zero_point_mag: float = 28.36
     t_exp_s: float = 30.0
     gain_e_per_adu: float = 1.6
     sky_adu_per_arcsec2: float = 18000.0
     read_noise_e: float = 3.4
+    exposures_per_visit: int = 1
     n_visits: float = 82.5
     seeing_fwhm_arcsec: float = 0.7
+    psf_model: str = "kolmogorov"
+    optics: str = "galsim-lsst"
+    footprint_area_deg2: float | None = None
     lam_over_diam_arcsec: float = 0.017
     obscuration: float = 0.4
     nstruts: int = 4
@@ -82,17 +107,56 @@ class LsstY1:
             "pixel_scale_arcsec",
             "t_exp_s",
             "gain_e_per_adu",
+            "sky_adu_per_arcsec2",
             "n_visits",
             "seeing_fwhm_arcsec",
             "sersic_n",
         ):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"imaging {name} = {v!r}: must be a finite number > 0")
+            if isinstance(v, bool) or not (
+                isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+            ):
+                raise ConfigError(
+                    f"imaging {self.name!r}: {name} = {v!r}: must be a finite number > 0"
+                )
+        for name in ("zero_point_mag", "read_noise_e"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ConfigError(f"imaging {self.name!r}: {name} = {v!r}: must be a finite number")
+        if self.read_noise_e < 0:
+            raise ConfigError(
+                f"imaging {self.name!r}: read_noise_e = {self.read_noise_e!r}: must be >= 0"
+            )
+        if not (isinstance(self.exposures_per_visit, int) and self.exposures_per_visit >= 1):
+            raise ConfigError(
+                f"imaging {self.name!r}: exposures_per_visit = {self.exposures_per_visit!r}: "
+                "must be an integer >= 1"
+            )
+        if self.psf_model not in PSF_MODELS:
+            raise ConfigError(
+                f"imaging {self.name!r}: psf model = {self.psf_model!r}: must be one of "
+                f"{', '.join(PSF_MODELS)}"
+            )
+        if self.optics not in OPTICS:
+            raise ConfigError(
+                f"imaging {self.name!r}: psf optics = {self.optics!r}: must be one of "
+                f"{', '.join(OPTICS)}"
+            )
         if not 0.3 <= self.sersic_n <= 6.2:
             raise ConfigError(
                 f"imaging sersic_n = {self.sersic_n!r}: GalSim's Sersic needs 0.3 <= n <= 6.2"
             )
+
+    @property
+    def read_noise_per_visit_e(self) -> float:
+        """rms read noise of one visit: its exposures' reads add in quadrature."""
+        return self.read_noise_e * math.sqrt(self.exposures_per_visit)
+
+    def replace(self, **changes) -> ImagingDescription:
+        return dataclasses.replace(self, **changes)
+
+
+LsstY1 = ImagingDescription  # the paper's set-up under its earlier name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,7 +165,7 @@ class Imaging:
     drawn with method='no_pixel' and unit sum, what galight wants: a PSF image that
     already holds the pixel response would apply it twice)."""
 
-    config: LsstY1
+    config: ImagingDescription
     psf: object
     psf_image: np.ndarray
 
@@ -110,10 +174,16 @@ class Imaging:
         return self.config.sky_adu_per_arcsec2 * self.config.pixel_scale_arcsec**2
 
 
-def make_imaging(config: LsstY1 | None = None) -> Imaging:
+def make_psf(cfg: ImagingDescription):
+    """The GalSim PSF of a description: its profile, convolved with its optics."""
     galsim = require_galsim()
 
-    cfg = LsstY1() if config is None else config
+    if cfg.psf_model == "kolmogorov":
+        profile = galsim.Kolmogorov(fwhm=cfg.seeing_fwhm_arcsec)
+    else:
+        profile = galsim.Gaussian(fwhm=cfg.seeing_fwhm_arcsec)
+    if cfg.optics == "none":
+        return profile
     optics = galsim.OpticalPSF(
         lam_over_diam=cfg.lam_over_diam_arcsec,
         obscuration=cfg.obscuration,
@@ -126,7 +196,13 @@ def make_imaging(config: LsstY1 | None = None) -> Imaging:
         coma1=cfg.coma1,
         coma2=cfg.coma2,
     )
-    psf = galsim.Convolve(galsim.Kolmogorov(fwhm=cfg.seeing_fwhm_arcsec), optics)
+    return galsim.Convolve(profile, optics)
+
+
+def make_imaging(config: ImagingDescription | None = None) -> Imaging:
+    """The set-up with its PSF built (default: the paper's, ``lsst-y1-paper``)."""
+    cfg = ImagingDescription() if config is None else config
+    psf = make_psf(cfg)
     img = psf.drawImage(
         nx=cfg.psf_stamp_px,
         ny=cfg.psf_stamp_px,
@@ -137,7 +213,7 @@ def make_imaging(config: LsstY1 | None = None) -> Imaging:
     return Imaging(config=cfg, psf=psf, psf_image=img / img.sum())
 
 
-def galaxy_flux_adu(mag, config: LsstY1):
+def galaxy_flux_adu(mag, config: ImagingDescription):
     """Paper Eq. (galaxy_flux): (t_exp / gain) 10^(-0.4 (m - Z)), ADU per visit."""
     return (
         config.t_exp_s
@@ -146,7 +222,7 @@ def galaxy_flux_adu(mag, config: LsstY1):
     )
 
 
-def stamp_size_px(r_half_arcsec: float, config: LsstY1) -> int:
+def stamp_size_px(r_half_arcsec: float, config: ImagingDescription) -> int:
     """25 R / pixel scale, odd, within [min_stamp_px, max_stamp_px] (module docstring)."""
     n = int(math.ceil(config.stamp_factor * r_half_arcsec / config.pixel_scale_arcsec))
     n += 1 - n % 2
@@ -196,12 +272,14 @@ def simulate_stamp(r_half_arcsec: float, mag: float, seed: int, imaging: Imaging
     visit = galsim.Image(model + sky, scale=cfg.pixel_scale_arcsec)
     visit.addNoise(
         galsim.CCDNoise(
-            galsim.BaseDeviate(int(seed)), gain=cfg.gain_e_per_adu, read_noise=cfg.read_noise_e
+            galsim.BaseDeviate(int(seed)),
+            gain=cfg.gain_e_per_adu,
+            read_noise=cfg.read_noise_per_visit_e,
         )
     )
     noise = (visit.array - model - sky) / math.sqrt(cfg.n_visits)
     var = (
-        (model + sky) / cfg.gain_e_per_adu + (cfg.read_noise_e / cfg.gain_e_per_adu) ** 2
+        (model + sky) / cfg.gain_e_per_adu + (cfg.read_noise_per_visit_e / cfg.gain_e_per_adu) ** 2
     ) / cfg.n_visits
     return Stamp(
         image=model + noise,

@@ -37,7 +37,8 @@ from jaxdipole._io import (
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import clean, cuts_applied, read_catalogue
-from jaxdipole.sizes.imaging import LsstY1, make_imaging, require_galsim, simulate_stamp
+from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, load_imaging
+from jaxdipole.sizes.imaging import ImagingDescription, make_imaging, require_galsim, simulate_stamp
 from jaxdipole.sizes.measure import (
     GALIGHT_MODES,
     MEASURERS,
@@ -75,6 +76,8 @@ class SizesConfig:
     # how the estimators' response to kappa is obtained (sizes/response.py): auto, model,
     # injection or none; post-processing only, so not part of the run's identity
     response: str = "auto"
+    # the imaging description the stamps are simulated with: a built-in name or a TOML file
+    imaging: str = DEFAULT_IMAGING
 
     def __post_init__(self):
         if self.measurer not in MEASURERS:
@@ -122,6 +125,7 @@ class SizesConfig:
                     f"(0, {hi:g}]"
                     + (" (the narrowest redshift bin)" if name == "z_cell" else " mag")
                 )
+        self.description()  # a bad --imaging is refused before any work
         steps = (z - z[0]) / self.z_cell
         if not np.allclose(steps, np.round(steps), atol=1e-6):
             raise ConfigError(
@@ -129,9 +133,15 @@ class SizesConfig:
                 f"{list(self.z_edges)} (each edge a whole number of cells from the first)"
             )
 
+    def description(self) -> ImagingDescription:
+        """The imaging description, with the stamps' Sersic index."""
+        return load_imaging(self.imaging).imaging.replace(sersic_n=self.sersic_n)
+
     def identity(self) -> dict:
-        """What a resumed run must share with the run on disk (not chunk, not keep_stamps)."""
+        """What a resumed run must share with the run on disk (not chunk, not keep_stamps);
+        the imaging by its numbers, so an edited description file is a different run."""
         d = dataclasses.asdict(self)
+        d["imaging"] = {"name": self.imaging, "numbers": dataclasses.asdict(self.description())}
         d.pop("chunk")
         d.pop("keep_stamps")
         d.pop("response")
@@ -199,26 +209,31 @@ def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
 
 
 def _init_worker(
-    sersic_n: float, measurer: str, galight: tuple = (0.5, "polished"), parent_pid=None
+    desc: ImagingDescription,
+    measurer: str,
+    galight: tuple = (0.5, "polished"),
+    parent_pid=None,
 ):
     if parent_pid is not None:
         _exit_with_parent(parent_pid)
     # one PSF (and one HSM table) per process, shared by every galaxy it handles
-    imaging = make_imaging(LsstY1(sersic_n=sersic_n))
+    imaging = make_imaging(desc)
     _WORKER.update(
         imaging=imaging,
         calib=hsm_calibration(imaging) if measurer in ("hsm", "jaxfit") else None,
         measurer=measurer,
         galight=galight,
         fit_tables={},
-        key=(sersic_n, measurer, galight),
+        key=(desc, measurer, galight),
     )
 
 
-def _measure_chunk_dask(task, sersic_n: float, measurer: str, galight: tuple = (0.5, "polished")):
+def _measure_chunk_dask(
+    task, desc: ImagingDescription, measurer: str, galight: tuple = (0.5, "polished")
+):
     """:func:`_measure_chunk` on a Dask worker, which has no initializer: set up once."""
-    if _WORKER.get("key") != (sersic_n, measurer, galight):
-        _init_worker(sersic_n, measurer, galight)
+    if _WORKER.get("key") != (desc, measurer, galight):
+        _init_worker(desc, measurer, galight)
     return _measure_chunk(task)
 
 
@@ -300,7 +315,7 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
         futures = client.map(
             _measure_chunk_dask,
             tasks,
-            sersic_n=config.sersic_n,
+            desc=config.description(),
             measurer=config.measurer,
             galight=_galight_options(config),
             pure=False,
@@ -364,7 +379,7 @@ def run_sizes(
             results = _dask_results(scheduler, tasks, config)
             workers = 1  # nothing local to shut down
         elif workers == 1:
-            _init_worker(config.sersic_n, config.measurer, _galight_options(config))
+            _init_worker(config.description(), config.measurer, _galight_options(config))
             results = map(_measure_chunk, tasks)
         else:
             # spawn, not fork: the parent has started JAX's threads, which a forked child must not inherit
@@ -373,7 +388,7 @@ def run_sizes(
                 mp_context=multiprocessing.get_context("spawn"),
                 initializer=_init_worker,
                 initargs=(
-                    config.sersic_n,
+                    config.description(),
                     config.measurer,
                     _galight_options(config),
                     os.getpid(),
@@ -396,7 +411,7 @@ def run_sizes(
             if workers > 1:
                 pool.shutdown(cancel_futures=True)
     if config.keep_stamps and not (out / "psf.npy").exists():
-        np.save(out / "psf.npy", make_imaging(LsstY1(sersic_n=config.sersic_n)).psf_image)
+        np.save(out / "psf.npy", make_imaging(config.description()).psf_image)
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["config"] = identity  # with the catalogue's hash

@@ -1,0 +1,2 @@
+"""Survey pairings: spectroscopic samples, imaging descriptions and their overlaps, and
+``jaxdipole compare`` (which pairing gives the best dipole)."""

@@ -1,0 +1,142 @@
+"""`jaxdipole compare`: the forecast and the dipole's Fisher errors for a list of pairings.
+
+Per pairing, each region (compare/pairings.py) is prepared and forecast like any survey
+(the same ForecastOptions for every pairing); regions are independent patches of sky, so
+
+    (S/N_bin)^2 = sum_regions (S/N_bin,region)^2,    F = sum_regions F_region,
+
+and the Fisher matrices of the 'f' set (f_i, b_i) and the 'gamma' set (gamma, b_i) of the
+dipole alone are summed before the b prior (width b_prior_frac b_i, once) is added and
+inverted. Each finished pairing is written to ``out/pairings/NAME.json`` at once; a rerun
+with the same settings (``out/compare_config.json``) skips those, so a killed run loses at
+most the pairing in flight and never computes one twice.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole._io import write_manifest, write_text_atomic
+from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
+from jaxdipole.cosmology import PLANCK18_PAPER
+from jaxdipole.dipole.pipeline import run_prepared
+from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.fisher.matrix import add_priors, invert_fisher
+from jaxdipole.fisher.run import check_b_prior, run_fisher
+
+
+@dataclasses.dataclass(frozen=True)
+class CompareConfig:
+    pairings: tuple[str, ...]
+    estimator: str = "optimal"
+    d_min_mpc_h: float | None = None
+    b_prior_frac: float = 0.1
+    options: ForecastOptions = ForecastOptions()
+
+    def identity(self, table: dict) -> dict:
+        """What a resumed run must share with the one on disk: every setting (not the
+        list of pairings, which a rerun may extend) and the measured-noise table."""
+        text = json.dumps(table, sort_keys=True).encode()
+        return {
+            "estimator": self.estimator,
+            "d_min_mpc_h": self.d_min_mpc_h,
+            "b_prior_frac": self.b_prior_frac,
+            "forecast_options": self.options.as_dict(),
+            "noise_table_sha256": hashlib.sha256(text).hexdigest(),
+        }
+
+
+def _cut(survey, d_min):
+    from jaxdipole._cli_common import cut_separations
+
+    return cut_separations(survey, d_min)
+
+
+def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=PLANCK18_PAPER):
+    """The result of one pairing (module docstring) as a JSON-ready dict."""
+    check_b_prior(config.b_prior_frac)
+    regions, snr2, fisher = [], None, {}
+    intrinsic = None
+    for region in pairing.regions:
+        survey, record = region_survey(pairing, region, config.estimator, cosmo, table, intrinsic)
+        intrinsic = np.asarray(record["sigma_kappa_intrinsic"])  # the sample's, once
+        prep = prepare(_cut(survey, config.d_min_mpc_h), cosmo, config.options)
+        fc = run_prepared(prep)
+        fi = run_fisher(prep, b_prior_frac=config.b_prior_frac, probes=("dipole",))
+        snr_bins = np.asarray(fc.snr_bins)
+        snr2 = snr_bins**2 if snr2 is None else snr2 + snr_bins**2
+        for key, st in fi["sets"].items():
+            per_bin = np.asarray(st["fisher_per_bin"])
+            if key in fisher:
+                fisher[key]["per_bin"] += per_bin
+            else:
+                fisher[key] = {
+                    "per_bin": per_bin,
+                    "names": st["names"],
+                    "fiducial": st["fiducial"],
+                    "priors": st["priors"],
+                }
+        record.update(
+            snr_bins=snr_bins.tolist(),
+            snr_total=float(np.sqrt(np.sum(snr_bins**2))),
+            nbar_h3_mpc3=list(survey.nbar_h3_mpc3),
+            b=list(survey.b),
+        )
+        regions.append(record)
+    errors = {}
+    for key, st in fisher.items():
+        total = add_priors(st["per_bin"].sum(0), st["names"], st["priors"])
+        errors[key] = dict(
+            zip(st["names"], invert_fisher(total, st["names"]).marginal.tolist(), strict=True)
+        )
+    f_names = [n for n in fisher["f_dipole"]["names"] if n.startswith("f_")]
+    fid = dict(zip(fisher["f_dipole"]["names"], fisher["f_dipole"]["fiducial"], strict=True))
+    s = pairing.sample
+    return {
+        "pairing": pairing.name,
+        "description": pairing.description,
+        "sample": s.name,
+        "imaging": [r.imaging for r in pairing.regions],
+        "area_deg2": pairing.area_deg2,
+        "z_edges": list(s.z_edges),
+        "snr_bins": np.sqrt(snr2).tolist(),
+        "snr_total": float(np.sqrt(np.sum(snr2))),
+        "sigma_f_over_f": [errors["f_dipole"][n] / fid[n] for n in f_names],
+        "sigma_gamma": errors["gamma_dipole"]["gamma"],
+        "regions": regions,
+        "estimator": config.estimator,
+        "forecast_options": config.options.as_dict(),
+        "d_min_mpc_h": config.d_min_mpc_h,
+        "b_prior_frac": config.b_prior_frac,
+        "probe": "dipole (b prior on each b_i, once over the regions)",
+    }
+
+
+def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
+    """Every pairing of ``config`` into folder ``out`` (resumable, module docstring);
+    returns the summary also written as ``out/compare.json``."""
+    out = Path(out)
+    pairings = [load_pairing(p) for p in config.pairings]  # all errors before any work
+    identity = config.identity(table)
+    write_manifest(out / "compare_config.json", identity, what="compare run")
+    folder = out / "pairings"
+    folder.mkdir(parents=True, exist_ok=True)
+    results = []
+    for pairing in pairings:
+        path = folder / f"{pairing.name}.json"
+        if path.exists():
+            res = json.loads(path.read_text())
+        else:
+            res = compare_pairing(pairing, config, table)
+            write_text_atomic(path, json.dumps(res, indent=1))
+        results.append(res)
+        if progress is not None:
+            progress(res)
+    summary = {"settings": identity, "pairings": results}
+    write_text_atomic(out / "compare.json", json.dumps(summary, indent=1))
+    return summary

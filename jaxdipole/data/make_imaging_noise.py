@@ -1,0 +1,89 @@
+"""The measurement noise of each built-in imaging description, the table ``jaxdipole compare``
+reads (data/imaging_sigma_kappa.json): for every description, the command
+
+    jaxdipole sizes --imaging NAME --n-galaxies N --seed 0 --no-stamps --no-figures --out DIR/NAME
+
+(the built-in BGS-like mock, jaxfit measurer, the same galaxies and noise seeds for every
+description) and, per redshift bin, the sigma_kappa,measured it printed.
+
+    python -m jaxdipole.data.make_imaging_noise [--n-galaxies 1500] [--work DIR]
+
+Runs resume (each is a ``jaxdipole sizes`` folder under DIR); the table is rewritten at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from importlib import resources
+from pathlib import Path
+
+from jaxdipole.sizes.descriptions import IMAGING
+
+TABLE = "data/imaging_sigma_kappa.json"
+
+
+def command(name: str, n_galaxies: int, out: str) -> list[str]:
+    return [
+        "sizes",
+        "--imaging",
+        name,
+        "--n-galaxies",
+        str(n_galaxies),
+        "--seed",
+        "0",
+        "--no-stamps",
+        "--no-figures",
+        "--no-progress",
+        "--out",
+        out,
+    ]
+
+
+WHAT = (
+    "sigma_kappa,measured per redshift bin of each imaging description: the rms of "
+    "(R_measured - R_true) / R_true of the built-in BGS-like mock's galaxies (r < 19.5) in that "
+    "description's simulated coadd, measured by the jaxfit Sersic fit"
+)
+
+
+def measure_table(names, n_galaxies: int, work) -> dict:
+    """{name: row} for the imaging descriptions ``names``: each a ``jaxdipole sizes`` run in
+    ``work/NAME`` (resumed if there) and the sigma_kappa,measured it found per bin."""
+    from jaxdipole.cli import main as cli
+
+    table = {}
+    for name in names:
+        out = str(Path(work) / name)
+        cmd = command(name, n_galaxies, out)
+        if cli(cmd) != 0:
+            raise SystemExit(f"jaxdipole {' '.join(cmd)} failed")
+        summary = json.loads((Path(out) / "sigma_kappa.json").read_text())
+        table[name] = {
+            "command": "jaxdipole " + " ".join(c for c in cmd if c != "--no-progress"),
+            "z_edges": summary["z_edges"],
+            "n_measured_per_bin": [b["n_obj"] for b in summary["bins"]],
+            "sigma_kappa_measured": [b["sigma_kappa_measured"] for b in summary["bins"]],
+            "imaging_numbers": summary["config"]["imaging"]["numbers"],
+        }
+    return table
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--n-galaxies", type=int, default=1500)
+    p.add_argument("--work", default="imaging_noise_runs")
+    p.add_argument("--only", nargs="*", default=list(IMAGING))
+    args = p.parse_args(argv)
+    path = Path(str(resources.files("jaxdipole").joinpath(TABLE)))
+    table = json.loads(path.read_text()) if path.exists() else {"imaging": {}}
+    table["imaging"].update(measure_table(args.only, args.n_galaxies, args.work))
+    table["what"] = WHAT
+    table["made_by"] = f"python -m jaxdipole.data.make_imaging_noise --n-galaxies {args.n_galaxies}"
+    path.write_text(json.dumps(table, indent=1) + "\n")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,230 @@
+"""Imaging-survey descriptions: TOML files (built in: data/imaging/NAME.toml) read into an
+:class:`~jaxdipole.sizes.imaging.ImagingDescription` and the published depth it must
+reproduce, with every number's source.
+
+A file holds the band's pixel scale, zero point (AB mag for 1 e-/s), sky brightness
+(``sky_mag_arcsec2``, or ``sky_adu_per_arcsec2`` per visit where the source gives that),
+exposure time per visit, reads per visit, visits in the coadd, gain, read noise, footprint
+area, a ``[psf]`` table (model, fwhm_arcsec, optics), a ``[depth]`` table (the published
+point-source depth: mag, n_sigma, photometry psf or aperture, aperture_diameter_arcsec,
+n_visits it refers to) and a ``[sources]`` table that names where each of those numbers
+was read (keys as written, ``psf.fwhm_arcsec`` for table entries). A number without a
+source, an unknown key or a value outside its range is a ConfigError naming the file and
+the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from jaxdipole.errors import ConfigError
+from jaxdipole.ranges import check_number
+from jaxdipole.sizes.imaging import OPTICS, PSF_MODELS, ImagingDescription
+from jaxdipole.sizes.photometry import PHOTOMETRY
+
+IMAGING = (
+    "lsst-y1",
+    "lsst-y1-paper",
+    "lsst-y10",
+    "des-y6",
+    "decals-dr10",
+    "bass-mzls",
+)
+# HSC-SSP Wide and Euclid VIS are not built in: with the numbers this project could source,
+# their computed depths missed the published ones by +0.34 and +1.66 mag (docs/pairings.md)
+DEFAULT_IMAGING = IMAGING[0]
+
+_NUMBERS = (
+    "pixel_scale_arcsec",
+    "zero_point_mag",
+    "t_exp_s",
+    "n_visits",
+    "gain_e_per_adu",
+    "read_noise_e",
+    "footprint_area_deg2",
+)
+_TOP = {"name", "description", "band", "exposures_per_visit", "sky_mag_arcsec2"}
+_TOP |= {"sky_adu_per_arcsec2", "psf", "depth", "sources"} | set(_NUMBERS)
+_PSF = {"model", "fwhm_arcsec", "optics"}
+_DEPTH = {"mag", "n_sigma", "photometry", "n_visits", "aperture_diameter_arcsec"}
+_DEPTH |= {"galaxy_r_half_arcsec"}
+
+
+@dataclasses.dataclass(frozen=True)
+class PublishedDepth:
+    """A depth the description's source publishes: a point source at S/N = n_sigma has
+    magnitude ``mag`` with PSF or aperture photometry in a coadd of ``n_visits``."""
+
+    mag: float
+    n_sigma: float
+    photometry: str
+    n_visits: float
+    aperture_diameter_arcsec: float | None = None
+    galaxy_r_half_arcsec: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ImagingFile:
+    """A description as read: the set-up, its published depth, and every field's source."""
+
+    imaging: ImagingDescription
+    depth: PublishedDepth
+    description: str
+    sources: dict
+    origin: str
+
+    def record(self) -> dict:
+        """What an output file records of the imaging: name, origin and every number."""
+        fields = dataclasses.asdict(self.imaging)
+        return {"name": self.imaging.name, "origin": self.origin, "numbers": fields}
+
+
+def _sky_adu(config: dict, where: str) -> float:
+    has_mag, has_adu = "sky_mag_arcsec2" in config, "sky_adu_per_arcsec2" in config
+    if has_mag == has_adu:
+        raise ConfigError(
+            f"{where}: give exactly one of 'sky_mag_arcsec2' or 'sky_adu_per_arcsec2'"
+        )
+    if has_adu:
+        return check_number("sky_adu_per_arcsec2", config["sky_adu_per_arcsec2"], where)
+    mu = check_number("sky_mag_arcsec2", config["sky_mag_arcsec2"], where)
+    # e- per arcsec^2 in one visit, over the gain
+    zp = check_number("zero_point_mag", config["zero_point_mag"], where)
+    t = check_number("t_exp_s", config["t_exp_s"], where)
+    gain = check_number("gain_e_per_adu", config["gain_e_per_adu"], where)
+    return 10.0 ** (-0.4 * (mu - zp)) * t / gain
+
+
+def _table(config: dict, key: str, allowed: set, where: str) -> dict:
+    table = config.get(key)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: missing the [{key}] table")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {key}.{unknown[0]!r} (known: {', '.join(sorted(allowed))})"
+        )
+    return table
+
+
+def _choice(value, choices, field: str, where: str) -> str:
+    if value not in choices:
+        raise ConfigError(
+            f"{where}: field '{field}' = {value!r}: must be one of {', '.join(choices)}"
+        )
+    return value
+
+
+def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
+    """Validate a parsed description (module docstring); errors name ``origin``."""
+    where = f"imaging {origin}"
+    if not isinstance(config, dict):
+        raise ConfigError(f"{where}: expected a table of imaging fields")
+    unknown = sorted(set(config) - _TOP)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(_TOP))})")
+    for key in ("name", "band", *_NUMBERS):
+        if key not in config:
+            raise ConfigError(f"{where}: missing required key {key!r}")
+    numbers = {k: check_number(k, config[k], where) for k in _NUMBERS}
+    sky_adu = _sky_adu(config, where)
+    psf = _table(config, "psf", _PSF, where)
+    depth = _table(config, "depth", _DEPTH, where)
+    for key in ("model", "fwhm_arcsec"):
+        if key not in psf:
+            raise ConfigError(f"{where}: missing required key 'psf.{key}'")
+    for key in ("mag", "n_sigma", "photometry", "n_visits"):
+        if key not in depth:
+            raise ConfigError(f"{where}: missing required key 'depth.{key}'")
+    photometry = _choice(depth["photometry"], PHOTOMETRY, "depth.photometry", where)
+    aperture = depth.get("aperture_diameter_arcsec")
+    if (photometry == "aperture") != (aperture is not None):
+        raise ConfigError(
+            f"{where}: 'depth.aperture_diameter_arcsec' is needed with, and only with, "
+            "depth.photometry = 'aperture'"
+        )
+    r_half = depth.get("galaxy_r_half_arcsec")
+    if (photometry == "galaxy") != (r_half is not None):
+        raise ConfigError(
+            f"{where}: 'depth.galaxy_r_half_arcsec' is needed with, and only with, "
+            "depth.photometry = 'galaxy'"
+        )
+    published = PublishedDepth(
+        mag=check_number("depth.mag", depth["mag"], where),
+        n_sigma=check_number("depth.n_sigma", depth["n_sigma"], where),
+        photometry=photometry,
+        n_visits=check_number("depth.n_visits", depth["n_visits"], where),
+        aperture_diameter_arcsec=None
+        if aperture is None
+        else check_number("depth.aperture_diameter_arcsec", aperture, where),
+        galaxy_r_half_arcsec=None
+        if r_half is None
+        else check_number("depth.galaxy_r_half_arcsec", r_half, where),
+    )
+    n_exp = config.get("exposures_per_visit", 1)
+    if isinstance(n_exp, bool) or not isinstance(n_exp, int) or not 1 <= n_exp <= 100:
+        raise ConfigError(
+            f"{where}: field 'exposures_per_visit' = {n_exp!r}: must be an integer in [1, 100]"
+        )
+
+    sources = config.get("sources")
+    if not isinstance(sources, dict):
+        raise ConfigError(f"{where}: missing the [sources] table (where each number was read)")
+    needed = [k for k in config if k not in ("name", "description", "psf", "depth", "sources")]
+    needed += [f"psf.{k}" for k in psf] + [f"depth.{k}" for k in depth]
+    for key in needed:
+        text = sources.get(key)
+        if not (isinstance(text, str) and text.strip()):
+            raise ConfigError(f"{where}: field '{key}' has no source (add it to [sources])")
+    extra = sorted(set(sources) - set(needed))
+    if extra:
+        raise ConfigError(
+            f"{where}: [sources] names {extra[0]!r}, which is not a field of the file"
+        )
+
+    imaging = ImagingDescription(
+        name=str(config["name"]),
+        band=str(config["band"]),
+        pixel_scale_arcsec=numbers["pixel_scale_arcsec"],
+        zero_point_mag=numbers["zero_point_mag"],
+        t_exp_s=numbers["t_exp_s"],
+        gain_e_per_adu=numbers["gain_e_per_adu"],
+        sky_adu_per_arcsec2=sky_adu,
+        read_noise_e=numbers["read_noise_e"],
+        exposures_per_visit=n_exp,
+        n_visits=numbers["n_visits"],
+        seeing_fwhm_arcsec=check_number("psf.fwhm_arcsec", psf["fwhm_arcsec"], where),
+        psf_model=_choice(psf["model"], PSF_MODELS, "psf.model", where),
+        optics=_choice(psf.get("optics", "none"), OPTICS, "psf.optics", where),
+        footprint_area_deg2=numbers["footprint_area_deg2"],
+    )
+    return ImagingFile(
+        imaging=imaging,
+        depth=published,
+        description=str(config.get("description", "")),
+        sources=dict(sources),
+        origin=origin,
+    )
+
+
+def _read(path: Path) -> dict:
+    from jaxdipole.survey import read_toml
+
+    return read_toml(path)
+
+
+def load_imaging(name_or_path: str) -> ImagingFile:
+    """A built-in description by name (IMAGING) or a TOML file by path."""
+    if name_or_path in IMAGING:
+        text = resources.files("jaxdipole").joinpath(f"data/imaging/{name_or_path}.toml")
+        return imaging_from_dict(tomllib.loads(text.read_text()), repr(name_or_path))
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        raise ConfigError(
+            f"option '--imaging' = {name_or_path!r}: not a built-in description "
+            f"({', '.join(IMAGING)}) nor a TOML file"
+        )
+    return imaging_from_dict(_read(path), str(path))
