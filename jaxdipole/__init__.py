@@ -5,7 +5,8 @@
 
 Stages (subpackages): ``dipole`` (signal, covariance, S/N), ``fisher``, ``design``
 (survey optimisation), ``galaxies`` (the galaxy model and mock), ``sizes`` (the
-size-noise stage), ``validation`` (the simulation check). Importing the package sets
+size-noise stage and imaging descriptions), ``compare`` (survey pairings),
+``validation`` (the simulation check). Importing the package sets
 ``jax_enable_x64`` and nothing else (no matplotlib backend, no caches).
 """
 
@@ -14,6 +15,8 @@ import jax
 # float64 everywhere: the covariance spans ~8 decades and FD gradient checks need it.
 jax.config.update("jax_enable_x64", True)
 
+from jaxdipole.compare.pairings import PAIRINGS, load_pairing  # noqa: E402
+from jaxdipole.compare.run import CompareConfig, run_compare  # noqa: E402
 from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL  # noqa: E402
 from jaxdipole.cosmology import (  # noqa: E402
     PLANCK18_PAPER,
@@ -47,6 +50,8 @@ from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, 
 from jaxdipole.fisher.run import run_fisher  # noqa: E402
 from jaxdipole.fog import FOG_MODELS  # noqa: E402
 from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
+from jaxdipole.sizes.descriptions import IMAGING, load_imaging  # noqa: E402
+from jaxdipole.sizes.imaging import ImagingDescription  # noqa: E402
 from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table  # noqa: E402
 from jaxdipole.survey import (  # noqa: E402
     KAPPA_ESTIMATORS,
@@ -67,6 +72,8 @@ from jaxdipole.validation.simulate import Box  # noqa: E402
 
 __all__ = [
     "FOG_MODELS",
+    "IMAGING",
+    "PAIRINGS",
     "FULL_SKY_DEG2",
     "GAMMA_FIDUCIAL",
     "KAPPA_ESTIMATORS",
@@ -74,6 +81,8 @@ __all__ = [
     "PRESETS",
     "SPECTRA",
     "Box",
+    "CompareConfig",
+    "ImagingDescription",
     "ConfigError",
     "Cosmology",
     "FisherError",
@@ -106,6 +115,8 @@ __all__ = [
     "halofit_power",
     "invert_fisher",
     "linear_power",
+    "load_imaging",
+    "load_pairing",
     "load_config",
     "load_preset",
     "make_power_table",
@@ -113,6 +124,7 @@ __all__ = [
     "parameter_names",
     "prepare",
     "run_fisher",
+    "run_compare",
     "run_optimise",
     "run_prepared",
     "shell_volume_mpc3_h3",

@@ -69,8 +69,9 @@ def add_parser(sub) -> None:
     op.add_argument(
         "--area-max",
         type=float,
-        default=18000.0,
-        help="largest area allowed, deg^2 (default 18000, LSST's footprint)",
+        default=None,
+        help="largest area allowed, deg^2 (default 18000, LSST's footprint; with --pairing the "
+        "smaller of its sample's and its imaging's footprints)",
     )
     op.add_argument(
         "--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)"
@@ -87,17 +88,24 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     if args.grid < 3:
         raise ConfigError(f"option '--grid' = {args.grid}: must be >= 3")
-    extra = {}
+    extra = {} if args.area_max is None else {"area_max_deg2": args.area_max}
     if args.pairing:
         from jaxdipole.compare.pairings import load_pairing
+        from jaxdipole.sizes.descriptions import load_imaging
 
-        sample = load_pairing(args.pairing).sample
+        pairing = load_pairing(args.pairing)
+        sample = pairing.sample
         if sample.r_max is None:
             raise ConfigError(
                 f"option '--pairing' = {args.pairing!r}: sample {sample.name!r} is not described "
                 "by the galaxy model the optimiser follows (its kappa noise is given per bin)"
             )
         extra["m_fiducial"] = sample.r_max  # the design starts at the sample's own flux limit
+        if args.area_max is None:  # the surveys cannot overlap beyond either footprint
+            footprints = [sample.footprint_area_deg2] + [
+                load_imaging(r.imaging).imaging.footprint_area_deg2 for r in pairing.regions
+            ]
+            extra["area_max_deg2"] = min(footprints)
     config = OptimiseConfig(
         **extra,
         objective=args.objective,
@@ -107,7 +115,6 @@ def run(args) -> int:
         free_lp=args.free_lp,
         free_edges=args.free_edges,
         min_width=args.min_width,
-        area_max_deg2=args.area_max,
         m_max=args.m_max,
         steps=args.steps,
         learning_rate=args.lr,

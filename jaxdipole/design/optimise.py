@@ -350,6 +350,8 @@ def design_from_theta(theta, prob: Problem):
 
 def theta_from_design(m_lim, l_p, prob: Problem, z_edges=None) -> np.ndarray:
     def logit(x):
+        # a design on a bound (the fiducial area equal to --area-max) starts just inside it
+        x = min(max(x, 1e-9), 1 - 1e-9)
         return math.log(x / (1 - x))
 
     cfg = prob.config
