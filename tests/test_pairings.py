@@ -150,6 +150,32 @@ def test_worse_seeing_measures_sizes_worse_on_the_same_galaxies():
     assert np.all(np.asarray(table["lsst-y10"]["sigma_kappa_measured"]) < lsst)
 
 
+def test_size_stage_measures_worse_in_worse_seeing_live():
+    """The stage itself (stamps and the calibrated-moments measurer, no JAX fit to compile):
+    the same 40 galaxies with the same noise seeds measure worse in BASS (1.5" seeing,
+    0.454" pixels, 3 passes) than in LSST Y1. Measured: 0.003 against 0.018."""
+    from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
+    from jaxdipole.sizes.measure import hsm_calibration, measure_hsm
+
+    rng = np.random.default_rng(3)
+    r_half = np.exp(rng.normal(np.log(1.2), 0.45, 40))  # the mock's median R, its scatter
+    mag = rng.uniform(17.0, 19.5, 40)
+    rms = {}
+    for name in ("lsst-y1", "bass-mzls"):
+        im = make_imaging(load_imaging(name).imaging)
+        cal = hsm_calibration(im)
+        frac = [
+            measure_hsm(
+                simulate_stamp(float(r), float(m), 100 + i, im).image, im, cal
+            ).r_half_arcsec
+            / r
+            - 1
+            for i, (r, m) in enumerate(zip(r_half, mag))
+        ]
+        rms[name] = float(np.sqrt(np.mean(np.square(frac))))
+    assert rms["bass-mzls"] > 2 * rms["lsst-y1"], rms
+
+
 def _pairing(**changes):
     cfg = _toml("data/pairings/desi-bgs-x-legacy.toml")
     cfg.update(changes)
