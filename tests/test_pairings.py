@@ -210,6 +210,25 @@ def test_bad_pairings_are_named():
         pairing_from_dict(unknown, "t.toml")
 
 
+def test_imaging_from_a_file_and_bad_imaging_option(tmp_path, capsys):
+    src = resources.files("jaxdipole").joinpath("data/imaging/lsst-y1.toml").read_text()
+    path = tmp_path / "my-lsst.toml"
+    path.write_text(
+        src.replace('name = "lsst-y1"', 'name = "my-lsst"').replace(
+            "n_visits = 18.4", "n_visits = 36.8"
+        )
+    )
+    mine = load_imaging(str(path))
+    assert mine.imaging.name == "my-lsst" and mine.imaging.n_visits == 36.8
+    assert mine.record()["origin"] == str(path)
+    assert main(["sizes", "--imaging", "sdss", "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "'--imaging' = 'sdss'" in err and "Traceback" not in err
+    path.write_text(src.replace("[psf]", "[psf]\nfwhm = 0.7"))
+    assert main(["sizes", "--imaging", str(path), "--out", str(tmp_path / "s")]) == 2
+    assert "unknown key 'psf.fwhm'" in capsys.readouterr().err
+
+
 def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
     assert main(["compare", "desi-bgs-x-nowhere", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err

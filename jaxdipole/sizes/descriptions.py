@@ -105,7 +105,7 @@ def _table(config: dict, key: str, allowed: set, where: str) -> dict:
     unknown = sorted(set(table) - allowed)
     if unknown:
         raise ConfigError(
-            f"{where}: unknown key {key}.{unknown[0]!r} (known: {', '.join(sorted(allowed))})"
+            f"{where}: unknown key '{key}.{unknown[0]}' (known: {', '.join(sorted(allowed))})"
         )
     return table
 

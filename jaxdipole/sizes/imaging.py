@@ -156,9 +156,6 @@ class ImagingDescription:
         return dataclasses.replace(self, **changes)
 
 
-LsstY1 = ImagingDescription  # the paper's set-up under its earlier name
-
-
 @dataclasses.dataclass(frozen=True)
 class Imaging:
     """The set-up with its PSF built: ``psf`` (GalSim object) and ``psf_image`` (array,

@@ -8,7 +8,7 @@ import pytest
 galsim = pytest.importorskip("galsim")
 
 from jaxdipole.sizes.imaging import (  # noqa: E402
-    LsstY1,
+    ImagingDescription,
     galaxy_flux_adu,
     make_imaging,
     noiseless_stamp,
@@ -47,7 +47,7 @@ def test_flux_equation_and_stamp_rules(imaging):
         assert noiseless_stamp(r, 19.0, imaging).sum() / galaxy_flux_adu(19.0, cfg) > 0.995
     assert imaging.psf_image.sum() == pytest.approx(1.0, rel=1e-12)
     with pytest.raises(ValueError, match="imaging sersic_n = 9"):
-        LsstY1(sersic_n=9.0)
+        ImagingDescription(sersic_n=9.0)
     with pytest.raises(ValueError, match="half-light radius -1"):
         noiseless_stamp(-1.0, 19.0, imaging)
 

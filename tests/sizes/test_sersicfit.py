@@ -149,10 +149,10 @@ def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(im
 def test_de_vaucouleurs_option_gets_its_wide_grid():
     """--sersic-n 4: the n = 4 wings wrap from far out; with fit_pad_px's 50 R margin the
     noiseless fit recovers R within 1e-4 (on a twice-the-side grid it is 0.1-0.2% small)."""
-    from jaxdipole.sizes.imaging import LsstY1
+    from jaxdipole.sizes.imaging import ImagingDescription
     from jaxdipole.sizes.sersicfit import fit_pad_px
 
-    imaging4 = make_imaging(LsstY1(sersic_n=4.0))
+    imaging4 = make_imaging(ImagingDescription(sersic_n=4.0))
     p = imaging4.config.pixel_scale_arcsec
     for r in (0.5, 1.5):
         st = simulate_stamp(r, 18.5, 1, imaging4)
