@@ -32,9 +32,10 @@ IMAGING = (
     "des-y6",
     "decals-dr10",
     "bass-mzls",
+    "hsc-wide",
 )
-# HSC-SSP Wide and Euclid VIS are not built in: with the numbers this project could source,
-# their computed depths missed the published ones by +0.34 and +1.66 mag (docs/pairings.md)
+# Euclid VIS is not built in: with the numbers this project could source, its computed
+# depth misses the published one by +0.52 mag (docs/pairings.md)
 DEFAULT_IMAGING = IMAGING[0]
 
 _NUMBERS = (
