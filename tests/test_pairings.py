@@ -282,6 +282,14 @@ def test_compare_equals_the_forecasts_one_by_one(tmp_path, monkeypatch):
     assert main(["compare", *names, "--out", str(out), "--no-figures"]) == 0
     # other settings in the same folder are refused, naming the setting
     assert main(["compare", *names, "--out", str(out), "--estimator", "optimal-sigma-v"]) == 2
+    # an edited pairing of the same name is recomputed: half the area, S/N / sqrt(2)
+    monkeypatch.undo()
+    text = resources.files("jaxdipole").joinpath(f"data/pairings/{names[0]}.toml").read_text()
+    edited = tmp_path / "edited.toml"
+    edited.write_text(text.replace("area_deg2 = 5900.0", "area_deg2 = 2950.0"))
+    assert main(["compare", str(edited), "--out", str(out), "--no-figures"]) == 0
+    half = json.loads((out / "pairings" / f"{names[0]}.json").read_text())
+    assert half["snr_total"] == pytest.approx(got[names[0]]["snr_total"] / np.sqrt(2), rel=1e-10)
 
 
 @pytest.mark.slow

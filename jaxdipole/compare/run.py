@@ -7,9 +7,10 @@ Per pairing, each region (compare/pairings.py) is prepared and forecast like any
 
 and the Fisher matrices of the 'f' set (f_i, b_i) and the 'gamma' set (gamma, b_i) of the
 dipole alone are summed before the b prior (width b_prior_frac b_i, once) is added and
-inverted. Each finished pairing is written to ``out/pairings/NAME.json`` at once; a rerun
-with the same settings (``out/compare_config.json``) skips those, so a killed run loses at
-most the pairing in flight and never computes one twice.
+inverted. Each finished pairing is written to ``out/pairings/NAME.json`` at once, with its
+definition (sample, regions, areas); a rerun with the same settings
+(``out/compare_config.json``) skips those whose definition is unchanged, so a killed run
+loses at most the pairing in flight and never computes one twice.
 """
 
 from __future__ import annotations
@@ -129,10 +130,12 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     results = []
     for pairing in pairings:
         path = folder / f"{pairing.name}.json"
-        if path.exists():
-            res = json.loads(path.read_text())
-        else:
+        # an edited pairing, sample or imaging file is recomputed, not read back
+        definition = json.loads(json.dumps(dataclasses.asdict(pairing)))
+        res = json.loads(path.read_text()) if path.exists() else None
+        if res is None or res.get("definition") != definition:
             res = compare_pairing(pairing, config, table)
+            res["definition"] = definition
             write_text_atomic(path, json.dumps(res, indent=1))
         results.append(res)
         if progress is not None:

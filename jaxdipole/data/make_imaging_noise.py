@@ -57,7 +57,9 @@ def measure_table(names, n_galaxies: int, work) -> dict:
         out = str(Path(work) / name)
         cmd = command(name, n_galaxies, out)
         if cli(cmd) != 0:
-            raise SystemExit(f"jaxdipole {' '.join(cmd)} failed")
+            from jaxdipole.errors import RunStateError
+
+            raise RunStateError(f"jaxdipole {' '.join(cmd)} failed (its error is above)")
         summary = json.loads((Path(out) / "sigma_kappa.json").read_text())
         table[name] = {
             "command": "jaxdipole " + " ".join(c for c in cmd if c != "--no-progress"),
