@@ -46,17 +46,18 @@ def small(cosmo):
 
 
 @pytest.mark.parametrize(
-    # slow: the explicit pair loop costs 17 s; one normalisation in the default run
+    # slow: the explicit pair loop costs 17 s on 10^3; one normalisation, on 8^3, by default
     "normalisation",
     ["counted", pytest.param("paper", marks=pytest.mark.slow)],
 )
 def test_fft_estimator_equals_direct_pair_sum(cosmo, normalisation):
-    box = Box(n_side=10, l_p_mpc_h=4.0)
+    n_side = 10 if normalisation == "paper" else 8  # the pair loop costs n_side^6
+    box = Box(n_side=n_side, l_p_mpc_h=4.0)
     lp = make_lattice_power(cosmo, box, 0.15)
     pr = _params(1e-2)
     delta, kappa = gaussian_fields(realisation_key(1, 0), box, lp, pr)
     delta, kappa, _ = galaxy_noise(realisation_key(1, 1), box, pr, delta, kappa)
-    d = [6.0, 10.0, 14.0, 18.0]
+    d = [6.0, 10.0, 14.0, 18.0][: 4 if n_side == 10 else 3]  # within half the box
     bins = make_separation_bins(box, d)
     fft = np.asarray(dipole_estimator(delta, kappa, bins, normalisation))
     direct = dipole_pair_sum(delta, kappa, box, d, normalisation=normalisation)
@@ -211,25 +212,27 @@ def _case(small, folder, n, chunk, stop_after=None):
 
 
 def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
+    # 12 and 15 realisations in chunks of 3 (and 12 in chunks of 4): two chunk shapes, so
+    # two compilations
     with pytest.raises(KeyboardInterrupt):
-        _case(small, tmp_path / "killed", n=11, chunk=3, stop_after=2)
+        _case(small, tmp_path / "killed", n=12, chunk=3, stop_after=2)
     (tmp_path / "killed" / ".partial_real_000006_000008.npz").write_bytes(
         b"half a file"
     )  # killed mid-write
-    ran = _case(small, tmp_path / "killed", n=11, chunk=3)
-    assert ran == 5  # 6 were on disk
-    resumed = load_case(tmp_path / "killed", 11)
-    _case(small, tmp_path / "straight", n=11, chunk=3)
-    straight = load_case(tmp_path / "straight", 11)
+    ran = _case(small, tmp_path / "killed", n=12, chunk=3)
+    assert ran == 6  # 6 were on disk
+    resumed = load_case(tmp_path / "killed", 12)
+    _case(small, tmp_path / "straight", n=12, chunk=3)
+    straight = load_case(tmp_path / "straight", 12)
     for name, arr in straight.items():
         np.testing.assert_array_equal(resumed[name], arr)
-    _case(small, tmp_path / "other_chunks", n=11, chunk=4)
-    for name, arr in load_case(tmp_path / "other_chunks", 11).items():
+    _case(small, tmp_path / "other_chunks", n=12, chunk=4)
+    for name, arr in load_case(tmp_path / "other_chunks", 12).items():
         np.testing.assert_array_equal(arr, straight[name])
     # asking for more realisations extends the run; asking again does nothing
-    assert _case(small, tmp_path / "straight", n=13, chunk=3) == 2
-    assert _case(small, tmp_path / "straight", n=13, chunk=3) == 0
-    shorter = load_case(tmp_path / "straight", 11)  # the first 11 of the longer run
+    assert _case(small, tmp_path / "straight", n=15, chunk=3) == 3
+    assert _case(small, tmp_path / "straight", n=15, chunk=3) == 0
+    shorter = load_case(tmp_path / "straight", 12)  # the first 12 of the longer run
     for name, arr in straight.items():
         np.testing.assert_array_equal(shorter[name], arr)
 
