@@ -101,6 +101,9 @@ def test_bad_toml_value_no_traceback(tmp_path):
     assert proc.returncode == 2 and "sigma_kappa" in proc.stderr and "Traceback" not in proc.stderr
 
 
+# slow: 12 s cold, a full default forecast with figures (test_forecast_writes_everything
+# covers the CLI's outputs in the default run)
+@pytest.mark.slow
 def test_example_runs(tmp_path):
     mod = runpy.run_path(str(ROOT / "examples" / "forecast_desi_lsst.py"))
     result = mod["main"](str(tmp_path))

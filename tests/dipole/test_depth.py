@@ -66,6 +66,8 @@ def test_deep_bins_are_the_infinite_forecast(preset, cosmo):
     assert np.all(fc.snr_bins < inf.snr_bins)
 
 
+# slow: 16 s cold (exact lattice sums); the window moments and the deep-bin limit stay default
+@pytest.mark.slow
 def test_slab_on_the_lattice(preset, cosmo):
     """A slab of 24 planes of 4 Mpc/h in a 192 Mpc/h box, exact lattice sums: the pair count
     against wbar (lattice vs continuum shells: 2e-3 measured, tolerance 5e-3), and the mean
