@@ -220,7 +220,7 @@ def test_imaging_from_a_file_and_bad_imaging_option(tmp_path, capsys):
     )
     mine = load_imaging(str(path))
     assert mine.imaging.name == "my-lsst" and mine.imaging.n_visits == 36.8
-    assert mine.record()["origin"] == str(path)
+    assert mine.origin == str(path)
     assert main(["sizes", "--imaging", "sdss", "--out", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
     assert "'--imaging' = 'sdss'" in err and "Traceback" not in err

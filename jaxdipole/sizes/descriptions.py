@@ -77,11 +77,6 @@ class ImagingFile:
     sources: dict
     origin: str
 
-    def record(self) -> dict:
-        """What an output file records of the imaging: name, origin and every number."""
-        fields = dataclasses.asdict(self.imaging)
-        return {"name": self.imaging.name, "origin": self.origin, "numbers": fields}
-
 
 def _sky_adu(config: dict, where: str) -> float:
     has_mag, has_adu = "sky_mag_arcsec2" in config, "sky_adu_per_arcsec2" in config
@@ -211,12 +206,6 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
     )
 
 
-def _read(path: Path) -> dict:
-    from jaxdipole.survey import read_toml
-
-    return read_toml(path)
-
-
 def load_imaging(name_or_path: str) -> ImagingFile:
     """A built-in description by name (IMAGING) or a TOML file by path."""
     if name_or_path in IMAGING:
@@ -228,4 +217,6 @@ def load_imaging(name_or_path: str) -> ImagingFile:
             f"option '--imaging' = {name_or_path!r}: not a built-in description "
             f"({', '.join(IMAGING)}) nor a TOML file"
         )
-    return imaging_from_dict(_read(path), str(path))
+    from jaxdipole.survey import read_toml
+
+    return imaging_from_dict(read_toml(path), str(path))
