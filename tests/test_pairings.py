@@ -304,3 +304,16 @@ def test_computed_sample_numbers_are_the_scripts():
     s = load_sample("4most-crs-bg")
     np.testing.assert_allclose(s.dndz_per_deg2, d, atol=0.051)
     assert s.bias_b0 == pytest.approx(b, abs=5e-4)
+
+
+@pytest.mark.slow
+def test_des_overlap_is_the_footprint_monte_carlo():
+    """The DESI x DES area is the DES n DECaLS Monte Carlo of data/make_overlaps.py (rerun
+    with a tenth of the points: error ~11 deg^2), and DES's own polygon gives about its
+    published 5,000 deg^2."""
+    from jaxdipole.data.make_overlaps import overlaps
+
+    got = overlaps(400_000, seed=1)
+    area, err = got["des_and_decals"]
+    assert abs(load_pairing("desi-bgs-x-des").area_deg2 - area) < 4 * err
+    assert got["des"][0] == pytest.approx(5000.0, rel=0.05)
