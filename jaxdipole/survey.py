@@ -397,6 +397,21 @@ def read_toml(path) -> dict:
         raise ConfigError(f"malformed TOML in {str(path)!r}: {exc}") from None
 
 
+def read_builtin_or_file(
+    name_or_path: str, builtins, folder: str, unknown: str
+) -> tuple[dict, str]:
+    """(parsed TOML, origin) of a built-in file ``data/FOLDER/NAME.toml`` when
+    ``name_or_path`` is one of ``builtins``, else of the file at that path; a name that is
+    neither is refused with ``unknown`` (the caller's wording, naming the field)."""
+    if name_or_path in builtins:
+        text = resources.files("jaxdipole").joinpath(f"data/{folder}/{name_or_path}.toml")
+        return tomllib.loads(text.read_text()), repr(name_or_path)
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        raise ConfigError(unknown)
+    return read_toml(path), str(path)
+
+
 def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
     """The ``[cosmology]`` table of a config (absent: the paper's cosmology)."""
     table = config.get("cosmology", {})

@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import tomllib
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
@@ -30,7 +28,7 @@ from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number
 from jaxdipole.sizes.descriptions import load_imaging
-from jaxdipole.survey import Survey, survey_from_dict
+from jaxdipole.survey import Survey, read_builtin_or_file, survey_from_dict
 
 PAIRINGS = (
     "desi-bgs-x-lsst-y1",
@@ -124,17 +122,13 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
 
 def load_pairing(name_or_path: str) -> Pairing:
     """A built-in pairing by name (PAIRINGS) or a TOML file by path."""
-    if name_or_path in PAIRINGS:
-        text = resources.files("jaxdipole").joinpath(f"data/pairings/{name_or_path}.toml")
-        return pairing_from_dict(tomllib.loads(text.read_text()), repr(name_or_path))
-    path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        raise ConfigError(
-            f"pairing {name_or_path!r}: not a built-in pairing ({', '.join(PAIRINGS)}) nor a TOML file"
-        )
-    from jaxdipole.survey import read_toml
-
-    return pairing_from_dict(read_toml(path), str(path))
+    config, origin = read_builtin_or_file(
+        name_or_path,
+        PAIRINGS,
+        "pairings",
+        f"pairing {name_or_path!r}: not a built-in pairing ({', '.join(PAIRINGS)}) nor a TOML file",
+    )
+    return pairing_from_dict(config, origin)
 
 
 def shipped_noise_table() -> dict:

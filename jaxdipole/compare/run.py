@@ -60,7 +60,6 @@ def _cut(survey, d_min):
 
 def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=PLANCK18_PAPER):
     """The result of one pairing (module docstring) as a JSON-ready dict."""
-    check_b_prior(config.b_prior_frac)
     regions, snr2, fisher = [], None, {}
     intrinsic = None
     for region in pairing.regions:
@@ -122,7 +121,8 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     """Every pairing of ``config`` into folder ``out`` (resumable, module docstring);
     returns the summary also written as ``out/compare.json``."""
     out = Path(out)
-    pairings = [load_pairing(p) for p in config.pairings]  # all errors before any work
+    check_b_prior(config.b_prior_frac)  # all errors before any work
+    pairings = [load_pairing(p) for p in config.pairings]
     identity = config.identity(table)
     write_manifest(out / "compare_config.json", identity, what="compare run")
     folder = out / "pairings"

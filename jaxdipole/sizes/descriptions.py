@@ -16,9 +16,6 @@ the field.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
-from importlib import resources
-from pathlib import Path
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number
@@ -78,7 +75,7 @@ class ImagingFile:
     origin: str
 
 
-def _sky_adu(config: dict, where: str) -> float:
+def _sky_adu(config: dict, numbers: dict, where: str) -> float:
     has_mag, has_adu = "sky_mag_arcsec2" in config, "sky_adu_per_arcsec2" in config
     if has_mag == has_adu:
         raise ConfigError(
@@ -87,10 +84,8 @@ def _sky_adu(config: dict, where: str) -> float:
     if has_adu:
         return check_number("sky_adu_per_arcsec2", config["sky_adu_per_arcsec2"], where)
     mu = check_number("sky_mag_arcsec2", config["sky_mag_arcsec2"], where)
-    # e- per arcsec^2 in one visit, over the gain
-    zp = check_number("zero_point_mag", config["zero_point_mag"], where)
-    t = check_number("t_exp_s", config["t_exp_s"], where)
-    gain = check_number("gain_e_per_adu", config["gain_e_per_adu"], where)
+    # e- per arcsec^2 in one visit, over the gain (``numbers``: the file's checked numbers)
+    zp, t, gain = (numbers[k] for k in ("zero_point_mag", "t_exp_s", "gain_e_per_adu"))
     return 10.0 ** (-0.4 * (mu - zp)) * t / gain
 
 
@@ -126,7 +121,7 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
         if key not in config:
             raise ConfigError(f"{where}: missing required key {key!r}")
     numbers = {k: check_number(k, config[k], where) for k in _NUMBERS}
-    sky_adu = _sky_adu(config, where)
+    sky_adu = _sky_adu(config, numbers, where)
     psf = _table(config, "psf", _PSF, where)
     depth = _table(config, "depth", _DEPTH, where)
     for key in ("model", "fwhm_arcsec"):
@@ -208,15 +203,13 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
 
 def load_imaging(name_or_path: str) -> ImagingFile:
     """A built-in description by name (IMAGING) or a TOML file by path."""
-    if name_or_path in IMAGING:
-        text = resources.files("jaxdipole").joinpath(f"data/imaging/{name_or_path}.toml")
-        return imaging_from_dict(tomllib.loads(text.read_text()), repr(name_or_path))
-    path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        raise ConfigError(
-            f"option '--imaging' = {name_or_path!r}: not a built-in description "
-            f"({', '.join(IMAGING)}) nor a TOML file"
-        )
-    from jaxdipole.survey import read_toml
+    from jaxdipole.survey import read_builtin_or_file
 
-    return imaging_from_dict(read_toml(path), str(path))
+    config, origin = read_builtin_or_file(
+        name_or_path,
+        IMAGING,
+        "imaging",
+        f"option '--imaging' = {name_or_path!r}: not a built-in description "
+        f"({', '.join(IMAGING)}) nor a TOML file",
+    )
+    return imaging_from_dict(config, origin)
