@@ -37,3 +37,11 @@ HALOFIT_VS_CAMB = 1e-4
 # visits or exposure time (0.38 mag) and a zero point for ADU instead of e- (>= 0.2 mag at
 # gain >= 1.5 where sky-limited, 0.4 where source-limited).
 DEPTH_VS_PUBLISHED_MAG = 0.25
+# The one-sided data response (sizes/calibration.py) of the power-law population against its
+# analytic 1 - 2 alpha, and each one-sided difference against the analytic curve: the
+# issue's 1e-3; measured 1e-4 to 8e-4 (Sobol sampling with 2^19 galaxies, quadratic in k).
+ANALYTIC_RESPONSE = 1e-3
+# The data response against two-sided injection into the deep truth, and a calibrated
+# estimator's response against the injected truth: pulls in units of the errors combined in
+# quadrature (both bootstrap errors), the 3 sigma.
+RESPONSE_VS_INJECTION_SIGMA = 3.0

@@ -122,6 +122,35 @@ def _bounding_tables(params, cosmo, n_z=3000, n_m=3000):
     return z, mags, cum_m, dndz, m_lim
 
 
+def draw_redshifts_and_magnitudes(params, cosmo: Cosmology, area: float, rng):
+    """Redshifts and 0.1r absolute magnitudes of the candidates (module docstring): a
+    Poisson number over ``area`` deg^2 from dN/dz of the LF integrated to the loosest limit
+    any colour allows, then M from that redshift row's LF."""
+    z_grid, mags, cum_m, dndz, _ = _bounding_tables(params, cosmo)
+    cum_z = np.concatenate([[0.0], np.cumsum(0.5 * (dndz[1:] + dndz[:-1]) * np.diff(z_grid))])
+    n = rng.poisson(area * cum_z[-1])
+    z = np.interp(rng.uniform(0, cum_z[-1], n), cum_z, z_grid)
+    iz = np.clip(np.rint((z - z_grid[0]) / (z_grid[1] - z_grid[0])).astype(int), 0, len(z_grid) - 1)
+    # M from the nearest row's LF, cut at the row's bound (the final r cut is exact anyway)
+    f_lim = cum_m[iz, -1]
+    u = rng.uniform(0, 1, n) * f_lim
+    absmag = np.empty(n)
+    for i in np.unique(iz):  # one inverse-CDF table per z row
+        rows = iz == i
+        absmag[rows] = np.interp(u[rows], cum_m[i], mags)
+    return z, absmag
+
+
+def draw_r_minus_z(params, z, g_r, rng):
+    """Observed r - z from observed g - r through the [r_z] table, with its scatter."""
+    t = params["r_z"]
+    return (
+        np.interp(z, t["z"], t["intercept"])
+        + np.interp(z, t["z"], t["slope"]) * g_r
+        + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z))
+    )
+
+
 def bgs_mock(
     seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area_deg2: float | None = None
 ) -> Catalogue:
@@ -134,18 +163,8 @@ def bgs_mock(
     p = sel.model_arrays(params)
     col = p.colours
     rng = np.random.default_rng(seed)
-    z_grid, mags, cum_m, dndz, m_lim_grid = _bounding_tables(params, cosmo)
-    cum_z = np.concatenate([[0.0], np.cumsum(0.5 * (dndz[1:] + dndz[:-1]) * np.diff(z_grid))])
-    n = rng.poisson(area * cum_z[-1])
-    z = np.interp(rng.uniform(0, cum_z[-1], n), cum_z, z_grid)
-    iz = np.clip(np.rint((z - z_grid[0]) / (z_grid[1] - z_grid[0])).astype(int), 0, len(z_grid) - 1)
-    # M from the nearest row's LF, cut at the row's bound (the final r cut is exact anyway)
-    f_lim = cum_m[iz, -1]
-    u = rng.uniform(0, 1, n) * f_lim
-    absmag = np.empty(n)
-    for i in np.unique(iz):  # one inverse-CDF table per z row
-        rows = iz == i
-        absmag[rows] = np.interp(u[rows], cum_m[i], mags)
+    z, absmag = draw_redshifts_and_magnitudes(params, cosmo, area, rng)
+    n = len(z)
     blue = rng.uniform(0, 1, n) < np.asarray(sel.fraction_blue(col, absmag, z))
     mean_r, rms_r = (np.asarray(a) for a in sel.red_sequence(col, absmag, z))
     mean_b, rms_b = (np.asarray(a) for a in sel.blue_cloud(col, absmag, z))
@@ -168,12 +187,7 @@ def bgs_mock(
     d_a_kpc = chi / (1 + z) / cosmo.h * 1e3
     r_arcsec = r_kpc / d_a_kpc * (180 / math.pi * 3600)
     g_r = colour + k_g - k_r
-    t = params["r_z"]
-    r_z = (
-        np.interp(z, t["z"], t["intercept"])
-        + np.interp(z, t["z"], t["slope"]) * g_r
-        + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z))
-    )
+    r_z = draw_r_minus_z(params, z, g_r, rng)
     # drawn last, so that every earlier draw (and so the catalogue without it) is unchanged
     vd = p.velocity_dispersion
     log_sv = np.asarray(

@@ -1,0 +1,280 @@
+"""The kappa response calibrated from the observed catalogue alone (docs/sizes.md,
+"The response from the data").
+
+A survey holds only the flux-limited sample. De-magnifying it by a uniform kappa = -k
+(sizes x (1 - k), fluxes x (1 - 2k)) and re-applying the selection gives exactly the
+sample the survey would have seen through that convergence: galaxies only leave, so
+nothing beyond the limit is needed. With the estimator's calibration made once on the
+observed sample and held fixed (as a survey holds it while the local kappa varies),
+
+    D(k) = (<T>(0) - <T>(-k)) / k = eta - (1/2) <T>''(0) k + O(k^2),
+
+and a polynomial in k through D at several steps, evaluated at k = 0 (Richardson
+extrapolation), removes the O(k) term: two steps leave O(k^2).
+
+When the one-sided derivative is the two-sided one: <T>(kappa) = int T p0(x(kappa)) S / N,
+and kappa moves the selection boundary in the unlensed variables to m_lim + delta(kappa).
+The derivative at 0 has a boundary term with the population's density *at* the limit,
+which the observed side holds; <T> is differentiable at 0 (left = right derivative) when
+the population's density is continuous across the limit, as a physical population's is.
+It fails where the selection is not a function of the catalogue's own lensed observables
+(a completeness that depends on something not in the catalogue), which the user must
+model in ``select``.
+
+Estimators follow one protocol: ``calibrate(base, z_edges) -> calib`` on the observed
+selected sample and ``kappa_hat(cat, calib) -> [n]`` (NaN where undefined), as in
+``sizes/estimators.py``; score estimators are wrapped by :class:`ScoreEstimator`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
+from jaxdipole.sizes.response import Response, _bin_means, magnify, selected_mask
+
+# one-sided steps and a straight line in k through them: the line's O(k^2) residual is
+# below 1e-3 for the power-law population (tests/sizes/test_calibration.py), and four steps
+# to 0.04 halve the bootstrap error of two steps to 0.02 on the mock
+DEFAULT_STEPS = (0.01, 0.02, 0.03, 0.04)
+DEFAULT_DEGREE = 1
+
+
+def extrapolate_to_zero(steps, values, degree: int = 1):
+    """The least-squares polynomial of ``degree`` in k through (steps, values)
+    [n_steps, ...], at k = 0; with len(steps) = degree + 1 it is Richardson's
+    extrapolation (the interpolating polynomial)."""
+    k = np.asarray(steps, dtype=float)
+    v = np.asarray(values, dtype=float)
+    basis = np.vander(k, degree + 1, increasing=True)
+    coef = np.linalg.lstsq(basis, v.reshape(len(k), -1), rcond=None)[0]
+    return coef[0].reshape(v.shape[1:])
+
+
+def _check_steps(steps):
+    s = tuple(steps)
+    if (
+        len(s) < 2
+        or len(set(s)) != len(s)
+        or not all(
+            isinstance(k, (int, float)) and not isinstance(k, bool) and 0 < k < 0.2 for k in s
+        )
+    ):
+        raise ConfigError(
+            f"response steps = {list(s)!r}: must be two or more distinct numbers in (0, 0.2) (de-magnifications)"
+        )
+    return s
+
+
+def one_sided_differences(base: Catalogue, z_edges, estimator, calib, steps, select):
+    """D(k) per step and bin [n_steps, n_bins], and <T>(0) per bin, for the selected sample
+    ``base`` with the calibration ``calib`` held fixed."""
+    t0, n0, _ = _bin_means(estimator.kappa_hat(base, calib), base.z, z_edges)
+    d = []
+    for k in steps:
+        dim = magnify(base, -k)
+        dim = dim.take(select(dim))
+        tk, _, _ = _bin_means(estimator.kappa_hat(dim, calib), dim.z, z_edges)
+        d.append((t0 - tk) / k)
+    return np.array(d), t0, n0
+
+
+def data_response(
+    cat: Catalogue,
+    z_edges,
+    estimator,
+    steps=DEFAULT_STEPS,
+    r_max: float = BGS_BRIGHT["r_max"],
+    n_boot: int = 40,
+    seed: int = 0,
+    recalibrate: bool = True,
+    select=None,
+    degree: int = DEFAULT_DEGREE,
+    calib=None,
+) -> Response:
+    """eta per bin of ``estimator`` from the observed catalogue ``cat`` (module docstring):
+    the one-sided differences at ``steps`` extrapolated to k = 0, with a bootstrap error
+    over the catalogue's galaxies (the calibration redone on every resampling when
+    ``recalibrate``; held at the full sample's otherwise, for estimators whose fit is
+    costly: then the error is that of this calibration's response). ``select``: the
+    survey's selection (catalogue -> mask), default the BGS Bright cuts at ``r_max`` within
+    the bins' redshift range. ``calib``: a calibration already made on the observed
+    sample (implies ``recalibrate`` False)."""
+    steps = _check_steps(steps)
+    if not (isinstance(degree, int) and 1 <= degree < len(steps)):
+        raise ConfigError(
+            f"response degree = {degree!r}: must be an integer in [1, {len(steps) - 1}]"
+        )
+    z_edges = np.asarray(z_edges, dtype=float)
+    if not (isinstance(n_boot, int) and n_boot >= 2):
+        raise ConfigError(f"response n_boot = {n_boot!r}: must be an integer >= 2")
+    if select is None:
+        select = lambda c: selected_mask(c, z_edges, r_max)  # noqa: E731
+    base = cat.take(select(cat))
+    if len(base) == 0:
+        raise ConfigError(f"data response: no galaxy of {cat.source!r} passes the selection")
+
+    rng = np.random.default_rng(seed)
+    if recalibrate and calib is None:
+
+        def measure(sample):
+            calib = estimator.calibrate(sample, z_edges)
+            d, _, n = one_sided_differences(sample, z_edges, estimator, calib, steps, select)
+            return extrapolate_to_zero(steps, d, degree), n
+
+        eta, n = measure(base)
+        boot = [measure(base.take(rng.integers(0, len(base), len(base))))[0] for _ in range(n_boot)]
+    else:
+        # with the calibration fixed, each galaxy's kappa_hat at each step is fixed too:
+        # compute them once and resample galaxies
+        calib = estimator.calibrate(base, z_edges) if calib is None else calib
+        t0 = estimator.kappa_hat(base, calib)
+        lensed = [_kappa_hat_lensed(base, -k, estimator, calib, select) for k in steps]
+
+        def measure(idx):
+            m0, n, _ = _bin_means(t0[idx], base.z[idx], z_edges)
+            d = [
+                (m0 - _bin_means(t[idx], base.z[idx], z_edges)[0]) / k
+                for k, t in zip(steps, lensed)
+            ]
+            return extrapolate_to_zero(steps, d, degree), n
+
+        eta, n = measure(np.arange(len(base)))
+        boot = [measure(rng.integers(0, len(base), len(base)))[0] for _ in range(n_boot)]
+    return Response(
+        z_edges=tuple(float(z) for z in z_edges),
+        eta=eta,
+        eta_error=np.std(boot, axis=0, ddof=1),
+        n_galaxies=n,
+        method="data",
+        estimator=getattr(estimator, "name", type(estimator).__name__),
+        kappa=-float(max(steps)),
+    )
+
+
+def _kappa_hat_lensed(cat, kappa, estimator, calib, select):
+    """kappa_hat of every galaxy of ``cat`` seen through ``kappa`` with the calibration
+    fixed, NaN where the lensed galaxy is not selected."""
+    lensed = magnify(cat, kappa)
+    keep = select(lensed)
+    out = np.full(len(cat), np.nan)
+    out[keep] = estimator.kappa_hat(lensed.take(keep), calib)
+    return out
+
+
+def injection_response_fixed(
+    deep: Catalogue,
+    z_edges,
+    estimator,
+    calib,
+    kappa: float = 0.02,
+    r_max: float = BGS_BRIGHT["r_max"],
+    n_boot: int = 40,
+    seed: int = 0,
+) -> Response:
+    """The truth a data response is checked against: two-sided injection of +-``kappa``
+    into a catalogue ``deep`` that reaches past the flux limit, with the estimator's
+    calibration ``calib`` (made on the observed sample) held fixed, and the scatter of
+    kappa_hat on the unlensed selection; bootstrap errors over the deep galaxies."""
+    z_edges = np.asarray(z_edges, dtype=float)
+
+    def select(c):
+        return selected_mask(c, z_edges, r_max)
+
+    t = {k: _kappa_hat_lensed(deep, k, estimator, calib, select) for k in (kappa, -kappa, 0.0)}
+
+    def measure(idx):
+        zz = deep.z[idx]
+        plus, _, _ = _bin_means(t[kappa][idx], zz, z_edges)
+        minus, _, _ = _bin_means(t[-kappa][idx], zz, z_edges)
+        mean0, n, _ = _bin_means(t[0.0][idx], zz, z_edges)
+        sq, _, _ = _bin_means(t[0.0][idx] ** 2, zz, z_edges)
+        return (plus - minus) / (2 * kappa), np.sqrt(sq - mean0**2), n
+
+    eta, scatter, n = measure(np.arange(len(deep)))
+    rng = np.random.default_rng(seed)
+    boot = [measure(rng.integers(0, len(deep), len(deep))) for _ in range(n_boot)]
+    return Response(
+        z_edges=tuple(float(z) for z in z_edges),
+        eta=eta,
+        eta_error=np.std([b[0] for b in boot], axis=0, ddof=1),
+        n_galaxies=n,
+        method="injection, calibration fixed",
+        estimator=getattr(estimator, "name", type(estimator).__name__),
+        kappa=float(kappa),
+        scatter=scatter,
+        scatter_error=np.std([b[1] for b in boot], axis=0, ddof=1),
+    )
+
+
+# ------------------------------------------------------------------ score estimators
+
+
+@dataclasses.dataclass(frozen=True)
+class ScoreCalibration:
+    """A score estimator's calibration: its population model (``model``), the mean score
+    per z slice of the observed sample (subtracted: a model that is not the population's
+    leaves a mean offset) and the mean information per bin used as normaliser."""
+
+    model: object
+    z_slices: np.ndarray
+    slice_mean: np.ndarray
+    norm: np.ndarray
+    z_edges: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class ScoreEstimator:
+    """kappa_hat = (s - <s>_slice) / <s^2>_bin for a per-galaxy score s = d ln p / d kappa
+    of a population model: ``fit(base, z_edges) -> model`` and ``score(model, cat) -> [n]``.
+    The normaliser is the score's variance on the observed sample (the model's own <F> is
+    what an over-confident model inflates, issue 22), so the response is 1 only where the
+    model is the population; the data response measures what it is."""
+
+    name: str
+    fit: object
+    score: object
+    z_slice: float = 0.01
+
+    def calibrate(self, base: Catalogue, z_edges) -> ScoreCalibration:
+        z_edges = np.asarray(z_edges, dtype=float)
+        model = self.fit(base, z_edges)
+        s = np.asarray(self.score(model, base))
+        n_sl = max(1, int(round((z_edges[-1] - z_edges[0]) / self.z_slice)))
+        z_slices = np.linspace(z_edges[0], z_edges[-1], n_sl + 1)
+        mean, _, _ = _bin_means(s, base.z, z_slices)
+        centred = s - _lookup(mean, base.z, z_slices)
+        var, _, _ = _bin_means(centred**2, base.z, z_edges)
+        return ScoreCalibration(model, z_slices, np.nan_to_num(mean), var, z_edges)
+
+    def kappa_hat(self, cat: Catalogue, calib: ScoreCalibration) -> np.ndarray:
+        s = np.asarray(self.score(calib.model, cat))
+        centred = s - _lookup(calib.slice_mean, cat.z, calib.z_slices)
+        return centred / _lookup(calib.norm, cat.z, calib.z_edges)
+
+
+def _lookup(per_cell, z, edges):
+    i = np.clip(np.digitize(z, edges) - 1, 0, len(edges) - 2)
+    return np.asarray(per_cell)[i]
+
+
+def known_model_estimator(p=None, cosmo=None, m_lim: float = BGS_BRIGHT["r_max"]):
+    """The ``optimal`` estimator (sizes/optimal.py) with the built-in mock's own galaxy
+    model as its population: the bound on the package mock, and only there."""
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.galaxies import selection as sel
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.optimal import galaxy_scores
+
+    p = sel.model_arrays(load_mock_params()) if p is None else p
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    return ScoreEstimator(
+        "optimal",
+        fit=lambda base, z_edges: (p, cosmo, (float(z_edges[0]), float(z_edges[-1]))),
+        score=lambda model, cat: galaxy_scores(
+            model[0], model[1], cat, m_lim, z_range=(model[2][0] - 0.01, model[2][1] + 0.01)
+        ),
+    )

@@ -1,0 +1,122 @@
+"""The response calibrated from the observed catalogue (sizes/calibration.py): against the
+analytic response of a power-law population, and against two-sided injection into the
+deep truth on both mock families."""
+
+import numpy as np
+import pytest
+from scipy.stats import norm, qmc
+
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import Catalogue
+from jaxdipole.sizes.calibration import (
+    data_response,
+    extrapolate_to_zero,
+    one_sided_differences,
+)
+from jaxdipole.sizes.estimators import ESTIMATORS
+from jaxdipole.sizes.response import injection_response, selected_mask
+from tests.tolerances import ANALYTIC_RESPONSE, RESPONSE_VS_INJECTION_SIGMA
+
+Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+
+
+def power_law_population(alpha, n=2**19, beta=0.6, span_mag=14.0, seed=0):
+    """dN/dm ~ 10^(beta m) over span_mag below r = 19.5 at every z, and R ~ L^alpha with a
+    log-normal scatter (0.3 in ln R) and a z-dependent normalisation; a Sobol sequence
+    stratifies (z, m, scatter), so the integrals converge like 1/n. Through a flux limit
+    the mean R of the selected sample scales as L_lim^alpha, so the estimator 'redshift'
+    (R over its z cell's mean) has <kappa_hat>(kappa) = (1 + kappa)(1 + 2 kappa)^-alpha - 1,
+    response 1 - 2 alpha. The bright end must be far (span_mag): R-weighted, the LF
+    converges like 10^((beta - 0.4 alpha) m)."""
+    u = qmc.Sobol(3, seed=seed).random(n)
+    z = 0.1 + 0.4 * u[:, 0]
+    x = np.log10(1 + u[:, 1] * (10 ** (beta * span_mag) - 1)) / beta - span_mag
+    mag_r = 19.5 + x
+    m_abs = mag_r - 5 * np.log10(z / 0.1) - 20.0
+    ln_r = (
+        np.log(2.0)
+        - 0.4 * np.log(10) * alpha * (m_abs + 20)
+        + 0.3 * norm.ppf(u[:, 2])
+        - np.log(z / 0.1)
+    )
+    return Catalogue(
+        z=z,
+        mag_g=mag_r + 0.7,
+        mag_r=mag_r,
+        mag_z=mag_r - 0.4,
+        r_half_arcsec=np.exp(ln_r),
+        source=f"power law alpha = {alpha}",
+    )
+
+
+@pytest.mark.parametrize("alpha", [0.3, 0.6])
+def test_one_sided_response_matches_the_analytic_one(alpha):
+    cat = power_law_population(alpha)
+    z_edges = np.array([0.1, 0.3, 0.5])
+    est = ESTIMATORS["redshift"]
+
+    def select(c):
+        return selected_mask(c, z_edges)
+
+    base = cat.take(select(cat))
+    steps = (0.01, 0.02, 0.03, 0.04)
+    d, t0, _ = one_sided_differences(
+        base, z_edges, est, est.calibrate(base, z_edges), steps, select
+    )
+    np.testing.assert_allclose(t0, 0.0, atol=1e-12)  # a calibration's own mean
+    # the one-sided differences follow the analytic curve, O(k) term included ...
+    exact = np.array([-((1 - k) * (1 - 2 * k) ** -alpha - 1) / k for k in steps])
+    np.testing.assert_allclose(d, np.repeat(exact[:, None], 2, axis=1), atol=ANALYTIC_RESPONSE)
+    # ... and the extrapolation to k = 0 gives 1 - 2 alpha
+    np.testing.assert_allclose(
+        extrapolate_to_zero(steps, d, degree=2), 1 - 2 * alpha, atol=ANALYTIC_RESPONSE
+    )
+
+
+def test_extrapolation_is_exact_for_polynomials():
+    k = (0.01, 0.02, 0.03)
+    vals = [0.4 - 0.7 * x + 2.0 * x**2 for x in k]
+    assert extrapolate_to_zero(k, vals, degree=2) == pytest.approx(0.4, abs=1e-12)
+    assert extrapolate_to_zero(k[:2], vals[:2], degree=1) == pytest.approx(
+        2 * vals[0] - vals[1], abs=1e-12
+    )  # two steps: Richardson
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"steps": (0.02,)}, "steps"),
+        ({"steps": (0.02, 0.02)}, "steps"),
+        ({"steps": (0.01, 0.3)}, "steps"),
+        ({"steps": (0.01, 0.02), "degree": 2}, "degree"),
+        ({"n_boot": 1}, "n_boot"),
+    ],
+)
+def test_bad_options_are_refused(kwargs, field):
+    cat = power_law_population(0.3, n=2**10)
+    with pytest.raises(ConfigError, match=field):
+        data_response(cat, Z_EDGES, ESTIMATORS["redshift"], **kwargs)
+
+
+@pytest.fixture(scope="module")
+def deep_mock():
+    from jaxdipole.galaxies.mock import bgs_mock_past_limit
+
+    return bgs_mock_past_limit(seed=1)
+
+
+def _pulls(data, inj):
+    return np.abs(data.eta - inj.eta) / np.hypot(data.eta_error, inj.eta_error)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "invariant"])
+def test_data_response_matches_injection_on_the_package_mock(deep_mock, name):
+    """The observed sample is the deep draw cut at r < 19.5: the data response sees only
+    that; the injection sees the galaxies past the limit too. The two errors are combined
+    in quadrature (they share galaxies, so this is conservative)."""
+    est = ESTIMATORS[name]
+    data = data_response(deep_mock, Z_EDGES, est, n_boot=12)
+    inj = injection_response(deep_mock, Z_EDGES, estimator=est, n_boot=12)
+    pulls = _pulls(data, inj)
+    assert np.all(pulls < RESPONSE_VS_INJECTION_SIGMA), (data.eta, inj.eta, pulls)
