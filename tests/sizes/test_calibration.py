@@ -120,3 +120,27 @@ def test_data_response_matches_injection_on_the_package_mock(deep_mock, name):
     inj = injection_response(deep_mock, Z_EDGES, estimator=est, n_boot=12)
     pulls = _pulls(data, inj)
     assert np.all(pulls < RESPONSE_VS_INJECTION_SIGMA), (data.eta, inj.eta, pulls)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fam", ["mock", "blanton-shen", "blanton-shen-bluer"])
+def test_calibrated_estimators_on_both_families(fam):
+    """examples/kappa_calibration.py on one population: for every estimator the response
+    from the data agrees with two-sided injection into the deep truth (3 sigma); the learned
+    estimator's sigma_kappa,effective is within 25% of the population's bound in the two
+    lowest bins (issue 22) and, within errors, not below it."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "kappa_calibration.py"
+    spec = importlib.util.spec_from_file_location("kappa_calibration", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = mod.main([fam], n_boot=12, seed=1)[fam]
+    for name, r in rows.items():
+        assert np.all(np.abs(r["pull"]) < RESPONSE_VS_INJECTION_SIGMA), (name, r["pull"])
+    bound = rows["optimal" if fam == "mock" else "true score"]
+    learned = np.array(rows["learned"]["sigma_kappa_effective"][:2])
+    ratio = learned / np.array(bound["sigma_kappa_effective"][:2])
+    assert np.all(ratio < 1.25), ratio
+    assert np.all(ratio > 0.9), ratio  # a response error of ~5% allows 0.95
