@@ -69,17 +69,26 @@ def _check_steps(steps):
     return s
 
 
+def _lensed_kappa_hats(base: Catalogue, estimator, calib, steps, select):
+    """kappa_hat of every galaxy of ``base`` unlensed, and de-magnified by each step (NaN
+    where it leaves the selection), the calibration held fixed."""
+    t0 = estimator.kappa_hat(base, calib)
+    return t0, [_kappa_hat_lensed(base, -k, estimator, calib, select) for k in steps]
+
+
+def _differences(t0, lensed, z, z_edges, steps, idx):
+    """D(k) per step and bin [n_steps, n_bins], <T>(0) and the counts per bin, over the
+    galaxies ``idx`` (a bootstrap resampling, or all of them)."""
+    m0, n, _ = _bin_means(t0[idx], z[idx], z_edges)
+    d = [(m0 - _bin_means(t[idx], z[idx], z_edges)[0]) / k for k, t in zip(steps, lensed)]
+    return np.array(d), m0, n
+
+
 def one_sided_differences(base: Catalogue, z_edges, estimator, calib, steps, select):
     """D(k) per step and bin [n_steps, n_bins], and <T>(0) per bin, for the selected sample
     ``base`` with the calibration ``calib`` held fixed."""
-    t0, n0, _ = _bin_means(estimator.kappa_hat(base, calib), base.z, z_edges)
-    d = []
-    for k in steps:
-        dim = magnify(base, -k)
-        dim = dim.take(select(dim))
-        tk, _, _ = _bin_means(estimator.kappa_hat(dim, calib), dim.z, z_edges)
-        d.append((t0 - tk) / k)
-    return np.array(d), t0, n0
+    t0, lensed = _lensed_kappa_hats(base, estimator, calib, steps, select)
+    return _differences(t0, lensed, base.z, z_edges, steps, np.arange(len(base)))
 
 
 def data_response(
@@ -131,15 +140,10 @@ def data_response(
         # with the calibration fixed, each galaxy's kappa_hat at each step is fixed too:
         # compute them once and resample galaxies
         calib = estimator.calibrate(base, z_edges) if calib is None else calib
-        t0 = estimator.kappa_hat(base, calib)
-        lensed = [_kappa_hat_lensed(base, -k, estimator, calib, select) for k in steps]
+        t0, lensed = _lensed_kappa_hats(base, estimator, calib, steps, select)
 
         def measure(idx):
-            m0, n, _ = _bin_means(t0[idx], base.z[idx], z_edges)
-            d = [
-                (m0 - _bin_means(t[idx], base.z[idx], z_edges)[0]) / k
-                for k, t in zip(steps, lensed)
-            ]
+            d, _, n = _differences(t0, lensed, base.z, z_edges, steps, idx)
             return extrapolate_to_zero(steps, d, degree), n
 
         eta, n = measure(np.arange(len(base)))

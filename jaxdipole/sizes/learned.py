@@ -182,9 +182,10 @@ def fit_population(
     max_galaxies: int = 50_000,
 ) -> LearnedPopulation:
     """Fit the truncated mixture to the selected sample ``cat`` (all of it is r < m_lim):
-    each number of ``components`` is fitted to a random (1 - held_out_fraction) of the
-    galaxies (at most ``max_galaxies``), the one with the best held-out log-likelihood per
-    galaxy is refitted to all of them. Adam, ``steps`` steps, every draw seeded."""
+        each number of ``components`` is fitted to a random (1 - held_out_fraction) of the
+        galaxies (at most ``max_galaxies``), the one with the best held-out log-likelihood per
+        galaxy is refitted to all of them. Adam, ``steps`` steps in compiled blocks of 100
+    (rounded down, at least one block), every draw seeded."""
     if not len(cat) > 50 * DIM:
         raise ConfigError(f"learned population: {len(cat)} galaxies; needs more than {50 * DIM}")
     comps = tuple(components)
