@@ -3,6 +3,7 @@ manifest that keeps a folder to one configuration, and the indices already on di
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import zipfile
@@ -90,3 +91,12 @@ def indices_on_disk(folder: Path, pattern: str, key: str, what: str) -> set[int]
             )
         done |= idx
     return done
+
+
+def file_sha256(path) -> str:
+    """The SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

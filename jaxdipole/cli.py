@@ -1,5 +1,5 @@
-"""Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``
-and ``sizes``.
+"""Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``,
+``sizes`` and ``kappa``.
 
 Parser assembly and dispatch only; each command lives in its stage's ``command`` module.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
@@ -19,6 +19,7 @@ from jaxdipole.dipole import command as forecast_command
 from jaxdipole.errors import JaxdipoleError
 from jaxdipole.fisher import command as fisher_command
 from jaxdipole.sizes import command as sizes_command
+from jaxdipole.sizes import kappa_command
 from jaxdipole.validation import command as validate_command
 
 COMMANDS = {
@@ -28,6 +29,7 @@ COMMANDS = {
     "optimise": optimise_command,
     "sizes": sizes_command,
     "validate": validate_command,
+    "kappa": kappa_command,
 }
 
 

@@ -156,6 +156,18 @@ OPTIONS = [
     (["sizes"], "--z-cell", ["x", "nan", "0", "100", "0.03"]),
     (["sizes"], "--n-galaxies", ["x", "0", "-5"]),
     (["sizes"], "--chunk", ["x", "0", "-1"]),
+    (["kappa", "--catalogue", "mock"], "--estimator", ["x", "", "OPTIMAL"]),
+    (["kappa", "--catalogue", "mock"], "--columns", ["x", ""]),
+    (["kappa", "--catalogue", "mock"], "--z-edges", ["x", "0.5,0.1", "0,0.1", "nan,1", "0.1", ""]),
+    (
+        ["kappa", "--catalogue", "mock"],
+        "--steps",
+        ["x", "0.01", "0.3,0.1", "0.01,0.01", "-0.01,0.02"],
+    ),
+    (["kappa", "--catalogue", "mock"], "--degree", ["x", "0", "4", "1.5"]),
+    (["kappa", "--catalogue", "mock"], "--n-boot", ["x", "1", "0", "-3"]),
+    (["kappa", "--catalogue", "mock"], "--seed", ["x", "-1", "99999999999999999999"]),
+    (["kappa", "--catalogue", "mock"], "--r-max", ["x", "nan", "inf", "5", "100"]),
 ]
 
 

@@ -163,6 +163,29 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
     return Catalogue(**{c: cols[mapping[c]] for c in COLUMNS}, **extra, source=str(path))
 
 
+def bad_rows(cat: Catalogue) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(mask of the rows :func:`clean` drops, the dropped rows' indices per reason): a row
+    is listed under the first reason it meets, in :func:`clean`'s order."""
+    present = [c for c in COLUMNS if c in ("z", "mag_r", "r_half_arcsec") or cat.has(c)]
+    mags = [c for c in ("mag_g", "mag_r", "mag_z") if c in present]
+    with np.errstate(invalid="ignore"):
+        reasons = {
+            "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
+            "z <= 0": ~(cat.z > 0),
+            "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
+            f"r_half_arcsec > {R_HALF_MAX_ARCSEC:g}": cat.r_half_arcsec > R_HALF_MAX_ARCSEC,
+            "sigma_v_km_s <= 0": cat.sigma_v_km_s <= 0,  # NaN (not measured) is kept
+            "magnitude outside (0, 40)": ~np.all(
+                [(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0
+            ),
+        }
+    rows, bad = {}, np.zeros(len(cat), dtype=bool)
+    for why, mask in reasons.items():
+        rows[why] = np.flatnonzero(mask & ~bad)
+        bad |= mask
+    return bad, rows
+
+
 def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
     """Drop rows with non-finite values, z <= 0, R <= 0 or > R_HALF_MAX_ARCSEC, a measured
     sigma_v <= 0, or magnitudes outside (0, 40).
@@ -173,24 +196,8 @@ def clean(cat: Catalogue) -> tuple[Catalogue, dict[str, int]]:
     Returns the kept rows and the number dropped for each reason (a row is counted under
     the first reason it meets, in the order listed).
     """
-    present = [c for c in COLUMNS if c in ("z", "mag_r", "r_half_arcsec") or cat.has(c)]
-    mags = [c for c in ("mag_g", "mag_r", "mag_z") if c in present]
-    reasons = {
-        "non-finite value": ~np.all([np.isfinite(getattr(cat, c)) for c in present], axis=0),
-        "z <= 0": ~(cat.z > 0),
-        "r_half_arcsec <= 0": ~(cat.r_half_arcsec > 0),
-        f"r_half_arcsec > {R_HALF_MAX_ARCSEC:g}": cat.r_half_arcsec > R_HALF_MAX_ARCSEC,
-        "sigma_v_km_s <= 0": cat.sigma_v_km_s <= 0,  # NaN (not measured) is kept
-        "magnitude outside (0, 40)": ~np.all(
-            [(getattr(cat, c) > 0) & (getattr(cat, c) < 40) for c in mags], axis=0
-        ),
-    }
-    dropped, bad = {}, np.zeros(len(cat), dtype=bool)
-    for why, mask in reasons.items():
-        new = mask & ~bad
-        dropped[why] = int(new.sum())
-        bad |= mask
-    return cat.take(~bad), dropped
+    bad, rows = bad_rows(cat)
+    return cat.take(~bad), {why: len(r) for why, r in rows.items()}
 
 
 def bgs_bright(

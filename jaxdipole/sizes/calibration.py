@@ -91,6 +91,22 @@ def one_sided_differences(base: Catalogue, z_edges, estimator, calib, steps, sel
     return _differences(t0, lensed, base.z, z_edges, steps, np.arange(len(base)))
 
 
+def response_from_kappa_hats(t0, lensed, z, z_edges, steps, degree, n_boot, seed):
+    """(eta, its bootstrap error, galaxies) per bin from each galaxy's kappa_hat unlensed
+    (``t0``) and de-magnified by each of ``steps`` (``lensed``, NaN where it leaves the
+    selection), with the calibration fixed: each galaxy's values are then fixed too, so the
+    bootstrap resamples galaxies."""
+    rng = np.random.default_rng(seed)
+
+    def measure(idx):
+        d, _, n = _differences(t0, lensed, z, z_edges, steps, idx)
+        return extrapolate_to_zero(steps, d, degree), n
+
+    eta, n = measure(np.arange(len(z)))
+    boot = [measure(rng.integers(0, len(z), len(z)))[0] for _ in range(n_boot)]
+    return eta, np.std(boot, axis=0, ddof=1), n
+
+
 def data_response(
     cat: Catalogue,
     z_edges,
@@ -126,8 +142,8 @@ def data_response(
     if len(base) == 0:
         raise ConfigError(f"data response: no galaxy of {cat.source!r} passes the selection")
 
-    rng = np.random.default_rng(seed)
     if recalibrate and calib is None:
+        rng = np.random.default_rng(seed)
 
         def measure(sample):
             calib = estimator.calibrate(sample, z_edges)
@@ -136,22 +152,17 @@ def data_response(
 
         eta, n = measure(base)
         boot = [measure(base.take(rng.integers(0, len(base), len(base))))[0] for _ in range(n_boot)]
+        eta_error = np.std(boot, axis=0, ddof=1)
     else:
-        # with the calibration fixed, each galaxy's kappa_hat at each step is fixed too:
-        # compute them once and resample galaxies
         calib = estimator.calibrate(base, z_edges) if calib is None else calib
         t0, lensed = _lensed_kappa_hats(base, estimator, calib, steps, select)
-
-        def measure(idx):
-            d, _, n = _differences(t0, lensed, base.z, z_edges, steps, idx)
-            return extrapolate_to_zero(steps, d, degree), n
-
-        eta, n = measure(np.arange(len(base)))
-        boot = [measure(rng.integers(0, len(base), len(base)))[0] for _ in range(n_boot)]
+        eta, eta_error, n = response_from_kappa_hats(
+            t0, lensed, base.z, z_edges, steps, degree, n_boot, seed
+        )
     return Response(
         z_edges=tuple(float(z) for z in z_edges),
         eta=eta,
-        eta_error=np.std(boot, axis=0, ddof=1),
+        eta_error=eta_error,
         n_galaxies=n,
         method="data",
         estimator=getattr(estimator, "name", type(estimator).__name__),
@@ -243,9 +254,11 @@ class ScoreEstimator:
     score: object
     z_slice: float = 0.01
 
-    def calibrate(self, base: Catalogue, z_edges) -> ScoreCalibration:
+    def calibrate(self, base: Catalogue, z_edges, model=None) -> ScoreCalibration:
+        """The calibration on the observed sample ``base``; ``model``: a population already
+        fitted to it (a resumed run's), else ``fit`` is called."""
         z_edges = np.asarray(z_edges, dtype=float)
-        model = self.fit(base, z_edges)
+        model = self.fit(base, z_edges) if model is None else model
         s = np.asarray(self.score(model, base))
         n_sl = max(1, int(round((z_edges[-1] - z_edges[0]) / self.z_slice)))
         z_slices = np.linspace(z_edges[0], z_edges[-1], n_sl + 1)

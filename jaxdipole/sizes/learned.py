@@ -33,6 +33,7 @@ error costs variance, not bias.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import jax
@@ -40,6 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from jaxdipole._io import read_chunk, write_atomic
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
@@ -259,6 +261,43 @@ def learned_scores(pop: LearnedPopulation, cat: Catalogue, chunk: int = 65536) -
             : chunk - pad
         ]
     return out
+
+
+def save_population(pop: LearnedPopulation, path) -> None:
+    """Write a fitted population (atomically) for a resumed run to read back; the
+    cosmology is not stored: :func:`load_population` is given it."""
+    meta = {
+        "m_lim": pop.m_lim,
+        "n_components": pop.n_components,
+        "held_out": {str(k): v for k, v in pop.held_out.items()},
+        "seed": pop.seed,
+    }
+    write_atomic(
+        path,
+        {
+            **{f"param_{k}": v for k, v in pop.params.items()},
+            "shift": pop.shift,
+            "scale": pop.scale,
+            "meta": np.array(json.dumps(meta)),
+        },
+    )
+
+
+def load_population(path, cosmo: Cosmology = PLANCK18_PAPER) -> LearnedPopulation:
+    """A population written by :func:`save_population`."""
+    keys = ("param_logits", "param_means", "param_raw", "shift", "scale", "meta")
+    f = read_chunk(path, keys, "fitted population")
+    meta = json.loads(str(f["meta"]))
+    return LearnedPopulation(
+        params={k: f[f"param_{k}"] for k in ("logits", "means", "raw")},
+        shift=f["shift"],
+        scale=f["scale"],
+        m_lim=float(meta["m_lim"]),
+        n_components=int(meta["n_components"]),
+        held_out={int(k): v for k, v in meta["held_out"].items()},
+        seed=int(meta["seed"]),
+        cosmo=cosmo,
+    )
 
 
 def learned_estimator(m_lim: float = BGS_BRIGHT["r_max"], seed: int = 0, **fit_options):

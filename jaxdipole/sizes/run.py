@@ -17,7 +17,6 @@
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 import multiprocessing
@@ -28,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import (
+    file_sha256,
     indices_on_disk,
     read_chunk,
     write_atomic,
@@ -268,15 +268,6 @@ def _measure_chunk(task):
         "seed": np.asarray(seeds),
         "reason": np.asarray(reasons, dtype=str),
     }, stamps
-
-
-def file_sha256(path) -> str:
-    """The SHA-256 of a file's bytes, read in 1 MiB blocks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def done_rows(folder: Path) -> set[int]:

@@ -1,0 +1,361 @@
+"""Per-galaxy kappa for a measurement: ``jaxdipole kappa`` (docs/sizes.md, "Per-galaxy
+kappa from a catalogue").
+
+Everything is learned from the catalogue itself: the estimator's calibration (for the
+``learned`` estimator, its population model) on the observed, selected sample, and the
+response by one-sided de-magnification of the same sample with that calibration held
+fixed (sizes/calibration.py). Each selected galaxy's kappa_hat is divided by its bin's
+response, so its mean over a region is that region's convergence to first order (less the
+survey's mean, which every calibration absorbs; a dipole does not see it).
+
+The run is resumable: the fitted population and each (step, chunk) block of kappa_hat are
+written as they are made, under ``DIR/work``, and a rerun of the same command reads them;
+a folder holding a run with other settings is refused (``DIR/kappa_run.json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole._io import (
+    _partial,
+    file_sha256,
+    read_chunk,
+    write_atomic,
+    write_manifest,
+    write_text_atomic,
+)
+from jaxdipole.constants import SEED_MAX
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import (
+    BGS_BRIGHT,
+    MAPPINGS,
+    Catalogue,
+    bad_rows,
+    cuts_applied,
+    read_catalogue,
+)
+from jaxdipole.sizes.calibration import (
+    DEFAULT_DEGREE,
+    DEFAULT_STEPS,
+    _check_steps,
+    known_model_estimator,
+    response_from_kappa_hats,
+)
+from jaxdipole.sizes.response import _bin_means, magnify, selected_mask
+
+ESTIMATOR_NOTES = {
+    "learned": "likelihood estimator, population a truncated Gaussian mixture fitted to this "
+    "catalogue's selected sample (sizes/learned.py)",
+    "paper": "R / <R>(m_r, z cell) - 1 (Ye et al. 2025, eq. 3.1; cells 0.1 mag x 0.01)",
+    "invariant": "size at fixed surface brightness and colour (sizes/estimators.py)",
+    "optimal": "likelihood estimator with the built-in mock's galaxy model: the bound on the "
+    "package's mock, biased on any other population (sizes/optimal.py)",
+}
+KAPPA_ESTIMATORS = tuple(ESTIMATOR_NOTES)
+# galaxies per evaluation: every block is padded to this length, so a compiled score is
+# traced once whatever the catalogue's length (sizes/learned.py uses the same chunk)
+CHUNK = 65536
+# a bin whose |response| is below this many of its errors has no kappa information: its
+# kappa_hat is not divided by noise (NaN, and said so in kappa.json)
+INFORMATIVE_SIGMA = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class KappaConfig:
+    """The settings of a ``jaxdipole kappa`` run; checked at construction."""
+
+    catalogue: str
+    columns: str = "identity"
+    estimator: str = "learned"
+    z_edges: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
+    r_max: float = BGS_BRIGHT["r_max"]
+    steps: tuple[float, ...] = DEFAULT_STEPS
+    degree: int = DEFAULT_DEGREE
+    n_boot: int = 40
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.estimator not in KAPPA_ESTIMATORS:
+            raise ConfigError(
+                f"kappa estimator (--estimator) = {self.estimator!r}: must be one of "
+                f"{', '.join(KAPPA_ESTIMATORS)}"
+            )
+        if self.columns not in MAPPINGS:
+            raise ConfigError(
+                f"kappa columns (--columns) = {self.columns!r}: must be one of {', '.join(MAPPINGS)}"
+            )
+        z = np.asarray(self.z_edges, dtype=float)
+        if z.ndim != 1 or len(z) < 2 or not np.all(np.isfinite(z)) or not np.all(np.diff(z) > 0):
+            raise ConfigError(
+                f"kappa z_edges (--z-edges) = {list(self.z_edges)}: must be two or more "
+                "increasing finite numbers"
+            )
+        if z[0] <= 0:
+            raise ConfigError(f"kappa z_edges (--z-edges) = {list(self.z_edges)}: must be > 0")
+        if not (
+            isinstance(self.r_max, (int, float))
+            and not isinstance(self.r_max, bool)
+            and math.isfinite(self.r_max)
+            and 10 < self.r_max < 30
+        ):
+            raise ConfigError(f"kappa r_max (--r-max) = {self.r_max!r}: must be in (10, 30) mag")
+        try:
+            _check_steps(self.steps)
+        except ConfigError as exc:
+            raise ConfigError(f"kappa --steps: {exc}") from None
+        if not (
+            isinstance(self.degree, int)
+            and not isinstance(self.degree, bool)
+            and 1 <= self.degree < len(self.steps)
+        ):
+            raise ConfigError(
+                f"kappa degree (--degree) = {self.degree!r}: must be an integer in "
+                f"[1, {len(self.steps) - 1}] (fewer than the steps)"
+            )
+        if not (
+            isinstance(self.n_boot, int) and not isinstance(self.n_boot, bool) and self.n_boot >= 2
+        ):
+            raise ConfigError(f"kappa n_boot (--n-boot) = {self.n_boot!r}: must be an integer >= 2")
+        if not (
+            isinstance(self.seed, int)
+            and not isinstance(self.seed, bool)
+            and 0 <= self.seed < SEED_MAX
+        ):
+            raise ConfigError(
+                f"kappa seed (--seed) = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
+            )
+
+    def identity(self) -> dict:
+        """What a resumed run must share with the run on disk; the catalogue by its bytes."""
+        d = dataclasses.asdict(self)
+        d["z_edges"], d["steps"] = list(self.z_edges), list(self.steps)
+        if self.catalogue != "mock":
+            d["catalogue_sha256"] = file_sha256(self.catalogue)
+        return d
+
+
+def load(config: KappaConfig) -> Catalogue:
+    """The catalogue as given (every row, in order): a file, or 'mock' (the built-in BGS-like
+    mock drawn with the run's seed)."""
+    if config.catalogue == "mock":
+        from jaxdipole.galaxies.mock import bgs_mock
+
+        return bgs_mock(seed=config.seed)
+    return read_catalogue(config.catalogue, config.columns)
+
+
+def estimator_of(config: KappaConfig):
+    """The estimator object of ``config.estimator`` (the calibration protocol of
+    sizes/calibration.py)."""
+    if config.estimator == "learned":
+        from jaxdipole.sizes.learned import learned_estimator
+
+        return learned_estimator(m_lim=config.r_max, seed=config.seed)
+    if config.estimator == "optimal":
+        return known_model_estimator(m_lim=config.r_max)
+    from jaxdipole.sizes.estimators import ESTIMATORS
+
+    return ESTIMATORS[config.estimator]
+
+
+def _calibration(config, est, base, work: Path, note):
+    """The estimator's calibration on the selected sample; the learned population is
+    written once fitted and read back on a resumed run."""
+    z_edges = np.asarray(config.z_edges)
+    if config.estimator != "learned":
+        return est.calibrate(base, z_edges), None
+    from jaxdipole.sizes.learned import fit_population, load_population, save_population
+
+    path = work / "population.npz"
+    if path.exists():
+        model = load_population(path)
+    else:
+        note(f"fitting the population model to {len(base)} selected galaxies")
+        model = fit_population(base, m_lim=config.r_max, seed=config.seed)
+        save_population(model, path)
+    return est.calibrate(base, z_edges, model=model), model.identity()
+
+
+def _block(est, calib, base: Catalogue, rows: np.ndarray, k: float, select) -> np.ndarray:
+    """Raw kappa_hat of the galaxies ``rows`` of ``base`` de-magnified by ``k`` (NaN where
+    they leave the selection), evaluated as one block padded to CHUNK."""
+    lensed = base.take(rows) if k == 0 else magnify(base.take(rows), -k)
+    keep = select(lensed)
+    padded = lensed.take(np.concatenate([np.arange(len(rows)), np.zeros(CHUNK - len(rows), int)]))
+    t = np.asarray(est.kappa_hat(padded, calib), dtype=float)[: len(rows)]
+    return np.where(keep, t, np.nan)
+
+
+def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarray]:
+    """Raw kappa_hat per step (0 first, then each de-magnification), every block read from
+    ``work`` when a previous run wrote it, else computed and written."""
+    z_edges = np.asarray(config.z_edges)
+
+    def select(c):
+        return selected_mask(c, z_edges, config.r_max)
+
+    starts = range(0, len(base), CHUNK)
+    todo = [(i, j) for i in range(len(config.steps) + 1) for j in starts]
+    path = lambda i, j: work / f"step{i}_rows{j:09d}.npz"  # noqa: E731
+    done = sum(min(CHUNK, len(base) - j) for i, j in todo if path(i, j).exists())
+    update = progress((len(config.steps) + 1) * len(base), done)
+    out = [np.empty(len(base)) for _ in range(len(config.steps) + 1)]
+    for i, j in todo:
+        rows = np.arange(j, min(j + CHUNK, len(base)))
+        if path(i, j).exists():
+            out[i][rows] = read_chunk(path(i, j), ("kappa_hat",), "kappa_hat")["kappa_hat"]
+            continue
+        k = 0.0 if i == 0 else float(config.steps[i - 1])
+        out[i][rows] = _block(est, calib, base, rows, k, select)
+        write_atomic(path(i, j), {"kappa_hat": out[i][rows]})
+        if update:
+            update(len(rows))
+    return out
+
+
+def run_kappa(config: KappaConfig, out, progress=None, note=None) -> dict:
+    """Run (or resume) ``jaxdipole kappa`` into folder ``out``: writes ``kappa.csv`` and
+    ``kappa.json`` (module docstring) and returns the latter's content. ``progress(total,
+    done)`` may return an update callable (a progress bar); ``note(text)`` reports a stage."""
+    out = Path(out)
+    work = out / "work"
+    progress = progress or (lambda total, done: None)
+    note = note or (lambda text: None)
+    cat = load(config)
+    if len(cat) == 0:
+        raise ConfigError(f"catalogue {config.catalogue}: no rows")
+    write_manifest(out / "kappa_run.json", config.identity(), what="kappa run")
+    work.mkdir(parents=True, exist_ok=True)
+    z_edges = np.asarray(config.z_edges, dtype=float)
+    bad, why = bad_rows(cat)
+    good_rows = np.flatnonzero(~bad)
+    good = cat.take(good_rows)
+    sel = selected_mask(good, z_edges, config.r_max)
+    if not sel.any():
+        raise ConfigError(
+            f"catalogue {config.catalogue}: no galaxy passes the selection "
+            f"(r < {config.r_max:g}, {z_edges[0]:g} <= z < {z_edges[-1]:g})"
+        )
+    base_rows, base = good_rows[sel], good.take(sel)
+
+    est = estimator_of(config)
+    calib, model_identity = _calibration(config, est, base, work, note)
+    t = _kappa_hats(config, est, calib, base, work, progress)
+    note("bootstrapping the response")
+    eta, eta_err, n = response_from_kappa_hats(
+        t[0], t[1:], base.z, z_edges, config.steps, config.degree, config.n_boot, config.seed
+    )
+    mean, _, _ = _bin_means(t[0], base.z, z_edges)
+    sq, _, _ = _bin_means(t[0] ** 2, base.z, z_edges)
+    scatter = np.sqrt(np.maximum(sq - mean**2, 0.0))
+    with np.errstate(invalid="ignore"):
+        informative = np.abs(eta) > INFORMATIVE_SIGMA * eta_err  # False where undefined
+
+    b = np.clip(np.digitize(base.z, z_edges) - 1, 0, len(z_edges) - 2)
+    kappa_hat = np.full(len(cat), np.nan)
+    kappa_hat[base_rows] = np.where(informative[b], t[0] / eta[b], np.nan)
+    selected = np.zeros(len(cat), dtype=int)
+    selected[base_rows] = 1
+    bins = np.full(len(cat), -1, dtype=int)
+    bins[base_rows] = b
+    _write_csv(out / "kappa.csv", kappa_hat, selected, bins)
+
+    summary = {
+        "catalogue": {
+            "path": config.catalogue,
+            "columns": config.columns,
+            "rows": len(cat),
+            "bad_rows": {
+                w: {"count": len(r), "first_rows": [int(x) for x in r[:10]]}
+                for w, r in why.items()
+                if len(r)
+            },
+            "selected": int(len(base)),
+            "selection": cuts_applied(good) + [f"{z_edges[0]:g} <= z < {z_edges[-1]:g}"],
+        },
+        "estimator": config.estimator,
+        "estimator_description": ESTIMATOR_NOTES[config.estimator],
+        "population_model": model_identity,
+        "response_method": {
+            "method": "data",
+            "description": "one-sided de-magnification of the selected sample by each step, "
+            "the selection re-applied, the calibration made on the observed sample held "
+            f"fixed; a degree-{config.degree} least-squares polynomial in the step through "
+            f"the differences, at 0; {config.n_boot} bootstrap resamplings of the galaxies "
+            "(docs/sizes.md, 'The response from the data')",
+            "steps": list(config.steps),
+            "degree": config.degree,
+            "n_boot": config.n_boot,
+        },
+        "seed": config.seed,
+        "z_edges": z_edges.tolist(),
+        "bins": [
+            {
+                "z_min": float(z_edges[i]),
+                "z_max": float(z_edges[i + 1]),
+                "n_selected": int(n[i]),
+                "response": _finite_or_none(eta[i]),
+                "response_error": _finite_or_none(eta_err[i]),
+                "scatter": _finite_or_none(scatter[i]),
+                "sigma_kappa_effective": float(scatter[i] / abs(eta[i]))
+                if informative[i]
+                else None,
+                "informative": bool(informative[i]),
+            }
+            for i in range(len(z_edges) - 1)
+        ],
+        "kappa_csv": "one row per input row, in input order: kappa_hat (the estimator's, "
+        "divided by its bin's response; NaN where not selected or the bin is not "
+        f"informative, |response| <= {INFORMATIVE_SIGMA:g} x its error), selected (0/1), "
+        "bin (0-based; -1 where not selected)",
+    }
+    write_text_atomic(out / "kappa.json", json.dumps(summary, indent=1))
+    return summary
+
+
+def _finite_or_none(x):
+    """A number for JSON; None where undefined (a bin with too few galaxies)."""
+    return float(x) if np.isfinite(x) else None
+
+
+def _write_csv(path: Path, kappa_hat, selected, bins) -> None:
+    tmp = _partial(path)
+    with open(tmp, "w") as fh:
+        fh.write("kappa_hat,selected,bin\n")
+        np.savetxt(
+            fh,
+            np.column_stack([kappa_hat, selected, bins]),
+            fmt=("%.8g", "%d", "%d"),
+            delimiter=",",
+        )
+    os.replace(tmp, path)
+
+
+def format_kappa_table(summary: dict, out) -> str:
+    """The per-bin table the command prints."""
+    c = summary["catalogue"]
+    lines = [
+        f"{c['rows']} rows, {sum(b['count'] for b in c['bad_rows'].values())} bad, "
+        f"{c['selected']} selected ({', '.join(c['selection'])}); estimator {summary['estimator']}",
+    ]
+    for w, b in c["bad_rows"].items():
+        lines.append(f"  dropped {b['count']} row(s): {w} (first, 0-based: {b['first_rows']})")
+    lines += [
+        "  z bin      galaxies  response        scatter  sigma_kappa_eff",
+    ]
+    for b in summary["bins"]:
+        f = lambda key, fmt: "-" if b[key] is None else format(b[key], fmt)  # noqa: E731
+        lines.append(
+            f"  {b['z_min']:.2f}-{b['z_max']:.2f}  {b['n_selected']:9d}  "
+            f"{f('response', '+.3f')} +- {f('response_error', '.3f')}  {f('scatter', '.3f')}"
+            f"    {f('sigma_kappa_effective', '.3f')}"
+        )
+    lines.append(f"wrote {Path(out) / 'kappa.csv'} and {Path(out) / 'kappa.json'}")
+    return "\n".join(lines)

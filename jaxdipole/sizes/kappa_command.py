@@ -1,0 +1,101 @@
+"""``jaxdipole kappa``: per-galaxy kappa_hat of a catalogue, its estimator calibrated and its
+response measured from the catalogue itself (sizes/kappa.py)."""
+
+from __future__ import annotations
+
+import sys
+
+from jaxdipole._cli_common import check_out_dir, progress_bars
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import MAPPINGS
+from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
+from jaxdipole.sizes.kappa import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
+
+
+def _floats(option: str, text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(
+            f"option '{option}' = {text!r}: must be comma-separated numbers"
+        ) from None
+
+
+def add_parser(sub) -> None:
+    k = sub.add_parser(
+        "kappa",
+        help="per-galaxy kappa_hat of a catalogue, calibrated on the catalogue itself",
+    )
+    k.add_argument(
+        "--catalogue",
+        required=True,
+        help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock",
+    )
+    k.add_argument(
+        "--columns",
+        default="identity",
+        help=f"column mapping: {' or '.join(MAPPINGS)} (identity: z, mag_g, mag_r, mag_z, r_half_arcsec)",
+    )
+    k.add_argument(
+        "--estimator",
+        default="learned",
+        help=f"kappa estimator: one of {', '.join(KAPPA_ESTIMATORS)} (default learned: the "
+        "likelihood estimator with its population fitted to the catalogue)",
+    )
+    k.add_argument(
+        "--z-edges",
+        default="0.1,0.2,0.3,0.4,0.5",
+        help="redshift bin edges (default 0.1,0.2,0.3,0.4,0.5)",
+    )
+    k.add_argument(
+        "--r-max", type=float, default=19.5, help="the catalogue's r-band flux limit (default 19.5)"
+    )
+    k.add_argument(
+        "--steps",
+        default=",".join(f"{s:g}" for s in DEFAULT_STEPS),
+        help="de-magnification steps of the response (default "
+        + ",".join(f"{s:g}" for s in DEFAULT_STEPS)
+        + ")",
+    )
+    k.add_argument(
+        "--degree",
+        type=int,
+        default=DEFAULT_DEGREE,
+        help=f"degree of the polynomial in the step extrapolated to 0 (default {DEFAULT_DEGREE})",
+    )
+    k.add_argument(
+        "--n-boot", type=int, default=40, help="bootstrap resamplings of the response (default 40)"
+    )
+    k.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    k.add_argument("--out", default="kappa_out", help="output folder; rerunning resumes")
+    k.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    check_out_dir(args.out)
+    config = KappaConfig(
+        catalogue=args.catalogue,
+        columns=args.columns,
+        estimator=args.estimator,
+        z_edges=_floats("--z-edges", args.z_edges),
+        r_max=args.r_max,
+        steps=_floats("--steps", args.steps),
+        degree=args.degree,
+        n_boot=args.n_boot,
+        seed=args.seed,
+    )
+    factory, bars = progress_bars(not args.no_progress, "galaxy")
+
+    def note(text):
+        if not args.no_progress:
+            print(f"jaxdipole kappa: {text}", file=sys.stderr)
+
+    try:
+        summary = run_kappa(
+            config, args.out, progress=lambda t, d: factory(t, d, "kappa_hat"), note=note
+        )
+    finally:
+        for bar in bars:
+            bar.close()
+    print(format_kappa_table(summary, args.out))
+    return 0
