@@ -164,7 +164,7 @@ def load_survey(args):
     if getattr(args, "sigma_kappa", None):
         from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
 
-        sig, what, dead = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
+        sig, what, dead, frac = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
         for i in dead:
             print(
                 f"jaxdipole: note: z bin {i}: the estimator's response is below 3 times its error, so "
@@ -176,6 +176,7 @@ def load_survey(args):
             sigma_kappa=tuple(sig),
             kappa_estimator=kappa_estimator_of(what),
             sigma_kappa_measured=None,
+            response_error_frac=None if frac is None else tuple(frac),
             description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo

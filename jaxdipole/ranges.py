@@ -38,6 +38,11 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "nbar_kappa_h3_mpc3": (1e-9, 10.0, "size-sample number density [(h/Mpc)^3]"),
     "sigma_kappa": (0.0, 1e6, "kappa noise per galaxy (1e6: a bin without kappa information)"),
     "sigma_kappa_measured": (0.0, 10.0, "image-measurement part of sigma_kappa"),
+    "response_error_frac": (
+        0.0,
+        0.9,
+        "fractional 1-sigma error of the kappa estimator's calibrated response",
+    ),
     "l_p_mpc_h": (0.5, 50.0, "grid cell size [Mpc/h]"),
     "area_deg2": (1e-4, FULL_SKY_DEG2, "survey overlap [deg^2], at most the full sky"),
     "separations_mpc_h": (0.5, 2000.0, "dipole separations [Mpc/h]; at least l_p"),

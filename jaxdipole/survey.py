@@ -22,7 +22,7 @@ from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import MAX_SEPARATIONS, check_number, check_numbers
 
-PRESETS = ("desi-bgs-lsst-y1", "ye2025")
+PRESETS = ("desi-bgs-lsst-y1", "ye2025", "desi-bgs-lsst-y1-bound")
 # What a survey's sigma_kappa is: 'eta1', the estimator's scatter with its response to kappa
 # assumed to be 1 (the paper's assumption); or an estimator of sizes/estimators.py and
 # sizes/optimal.py, whose sigma_kappa,effective = total scatter / abs(response) it holds.
@@ -34,6 +34,7 @@ KAPPA_ESTIMATORS = (
     "fundamental-plane",
     "optimal",
     "optimal-sigma-v",
+    "learned",
 )
 
 
@@ -51,6 +52,10 @@ class Survey:
     number density of the galaxies whose sizes give kappa (None: the same galaxies as
     the Delta tracer). ``kappa_estimator`` says what ``sigma_kappa`` is (KAPPA_ESTIMATORS);
     ``sigma_kappa_measured`` is its image-measurement part, per bin (None: not given).
+    ``response_error_frac`` is the fractional 1-sigma error of the estimator's response as
+    the survey calibrates it, per bin (None: taken as exact): kappa_hat is divided by the
+    measured response, so the error is a multiplicative error on the dipole, a nuisance
+    amplitude in the Fisher matrices (fisher/matrix.py).
     """
 
     name: str
@@ -65,6 +70,7 @@ class Survey:
     description: str = ""
     kappa_estimator: str = "eta1"
     sigma_kappa_measured: tuple[float, ...] | None = None
+    response_error_frac: tuple[float, ...] | None = None
     # the laws b and nbar came from, where they did (config keys bias_b0 and [dndz]): the
     # redshift-integrated bins (dipole/zbins.py) follow them within each bin
     bias_b0: float | None = None
@@ -86,6 +92,7 @@ class Survey:
             "separations_mpc_h",
             "nbar_kappa_h3_mpc3",
             "sigma_kappa_measured",
+            "response_error_frac",
         ):
             value = getattr(self, name)
             if value is None:
@@ -119,6 +126,7 @@ class Survey:
             "sigma_kappa",
             "nbar_kappa_h3_mpc3",
             "sigma_kappa_measured",
+            "response_error_frac",
         ):
             value = getattr(self, name)
             if value is not None and len(value) != n_bins:
@@ -207,6 +215,7 @@ _SURVEY_KEYS = {
     "cosmology",
     "kappa_estimator",
     "sigma_kappa_measured",
+    "response_error_frac",
 }
 _COSMO_KEYS = {"Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"}
 
@@ -308,6 +317,7 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
             # the user's own sigma_kappa: what the preset says of its own no longer applies
             base.pop("kappa_estimator", None)
             base.pop("sigma_kappa_measured", None)
+            base.pop("response_error_frac", None)
         base.update(config)
         config = base
     config.pop("cosmology", None)
@@ -355,6 +365,7 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         sigma_kappa=config["sigma_kappa"],
         kappa_estimator=config.get("kappa_estimator", "eta1"),
         sigma_kappa_measured=config.get("sigma_kappa_measured"),
+        response_error_frac=config.get("response_error_frac"),
         area_deg2=config["area_deg2"],
         l_p_mpc_h=config["l_p_mpc_h"],
         separations_mpc_h=_separations(config["separations_mpc_h"]),

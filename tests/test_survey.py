@@ -38,20 +38,38 @@ def test_preset_numbers(preset, cosmo):
     np.testing.assert_allclose(preset.b, 1.34 / d, rtol=1e-12)
 
 
-# slow: the likelihood estimator from the galaxy model (14 s cold)
+# slow: jaxdipole kappa on 2,000 deg^2 of the mock (4.5 min)
 @pytest.mark.slow
-def test_preset_sigma_kappa_is_the_likelihood_estimators_and_ye2025_the_papers():
-    """desi-bgs-lsst-y1 holds what data/make_kappa_noise.py makes (to its 4 stored decimals);
+def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_path):
+    """desi-bgs-lsst-y1 holds what data/make_kappa_noise.py makes: the learned estimator's
+    sigma_kappa_effective and response error, to 2e-3 (the stored 4 decimals, and a fit of
+    600 Adam steps whose last digits follow the machine's floating-point reductions); it
+    does not beat the known-model bound by more than the response's 2 sigma in any bin;
     ye2025 is the same survey with the paper's Table 2 and eta = 1."""
-    from jaxdipole.data.make_kappa_noise import preset_sigma_kappa
+    from jaxdipole.data.make_kappa_noise import learned_kappa_noise, preset_sigma_kappa
 
     preset, paper = load_preset("desi-bgs-lsst-y1"), load_preset("ye2025")
-    assert preset.kappa_estimator == "optimal" and paper.kappa_estimator == "eta1"
-    np.testing.assert_allclose(preset.sigma_kappa, preset_sigma_kappa(), atol=5e-5)
+    assert preset.kappa_estimator == "learned" and paper.kappa_estimator == "eta1"
+    sigma, frac, summary = learned_kappa_noise(workdir=tmp_path)
+    np.testing.assert_allclose(preset.sigma_kappa, sigma, atol=2e-3)
+    np.testing.assert_allclose(preset.response_error_frac, frac, atol=2e-3)
+    bound = preset_sigma_kappa()
+    known = load_preset("desi-bgs-lsst-y1-bound")
+    assert known.kappa_estimator == "optimal"
+    np.testing.assert_allclose(known.sigma_kappa, bound, atol=5e-5)
+    assert known.replace(
+        name=preset.name,
+        description=preset.description,
+        sigma_kappa=preset.sigma_kappa,
+        kappa_estimator="learned",
+        response_error_frac=preset.response_error_frac,
+    ) == preset
+    err = np.array([b["response_error"] / b["response"] for b in summary["bins"]])
+    assert np.all(np.asarray(preset.sigma_kappa) > bound * (1 - 2 * err)), (sigma, bound)
     assert paper.sigma_kappa == (0.48, 0.44, 0.39, 0.40)
-    assert preset.replace(sigma_kappa=paper.sigma_kappa, kappa_estimator="eta1") == paper.replace(
-        name=preset.name, description=preset.description
-    )
+    assert preset.replace(
+        sigma_kappa=paper.sigma_kappa, kappa_estimator="eta1", response_error_frac=None
+    ) == paper.replace(name=preset.name, description=preset.description)
 
 
 def test_nbar_from_dndz_partial_overlap(cosmo):

@@ -1,12 +1,26 @@
-"""The preset's sigma_kappa: the likelihood ('optimal') kappa estimator's effective noise per
-galaxy, sqrt(1/<F> + sigma_measured^2), from the built-in galaxy model (data/bgs_mock.toml)
-for r < 19.5 in the preset's bins, with the paper's LSST Y1 measurement noise (its Table 2).
+"""The preset's kappa noise per galaxy and its response calibration.
 
-    python -m jaxdipole.data.make_kappa_noise
+    python -m jaxdipole.data.make_kappa_noise [--bound] [--area 2000] [--seed 11] [--workdir DIR]
 
-prints the lines of desi-bgs-lsst-y1.toml that it makes; tests/test_survey.py checks that
+Default: the ``learned`` estimator (sizes/learned.py), as a survey would run it:
+``jaxdipole kappa`` (sizes/kappa.py) on the built-in mock (data/bgs_mock.toml, r < 19.5)
+drawn over ``--area`` deg^2, its population and its response learned from that catalogue
+alone. Per bin, sigma_kappa,effective = sqrt(scatter^2 + measured^2) / abs(response), with
+the paper's LSST Y1 measurement noise (its Table 2), and the fractional response error
+scaled from the mock's area to the preset's 5,900 deg^2 (the bootstrap error of a mean over
+galaxies falls as 1 / sqrt(area)).
+
+``--bound``: the known-model likelihood estimator (``optimal``) instead, sqrt(1/<F> +
+measured^2) from the galaxy model itself: the bound on this mock, and the preset before
+issue 22.
+
+Prints the lines of desi-bgs-lsst-y1.toml that it makes; tests/test_survey.py checks that
 the preset still holds them.
 """
+
+import argparse
+import math
+import tempfile
 
 import numpy as np
 
@@ -17,10 +31,13 @@ from jaxdipole.sizes.optimal import effective_sigma_kappa
 
 Z_EDGES = (0.1, 0.2, 0.3, 0.4, 0.5)
 MEASURED = (0.027, 0.032, 0.032, 0.029)  # Ye et al. 2025, Table 2, sigma_kappa,measured
-ESTIMATOR = "optimal"
+PRESET_AREA_DEG2 = 5900.0
+LEARNED_AREA_DEG2 = 2000.0
+LEARNED_SEED = 11
 
 
-def preset_sigma_kappa(estimator: str = ESTIMATOR) -> np.ndarray:
+def preset_sigma_kappa(estimator: str = "optimal") -> np.ndarray:
+    """The known-model estimator's sigma_kappa,effective ('optimal' or 'optimal-sigma-v')."""
     p = sel.model_arrays(load_mock_params())
     return np.asarray(
         effective_sigma_kappa(
@@ -34,8 +51,44 @@ def preset_sigma_kappa(estimator: str = ESTIMATOR) -> np.ndarray:
     )
 
 
+def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
+    """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
+    content) of the learned estimator on the built-in mock over ``area_deg2``."""
+    from jaxdipole.galaxies.mock import bgs_mock
+    from jaxdipole.sizes.kappa import KappaConfig, run_kappa
+
+    cat = bgs_mock(seed=seed, area_deg2=area_deg2)
+    config = KappaConfig(
+        catalogue=f"built-in mock, seed {seed}, {area_deg2:g} deg^2",
+        estimator="learned",
+        z_edges=Z_EDGES,
+        seed=seed,
+    )
+    out = workdir or tempfile.mkdtemp(prefix="make_kappa_noise_")
+    summary = run_kappa(config, out, catalogue=cat)
+    bins = summary["bins"]
+    eta = np.array([b["response"] for b in bins])
+    scatter = np.array([b["scatter"] for b in bins])
+    err = np.array([b["response_error"] for b in bins])
+    sigma = np.sqrt(scatter**2 + np.square(MEASURED)) / np.abs(eta)
+    frac = err / np.abs(eta) * math.sqrt(area_deg2 / PRESET_AREA_DEG2)
+    return sigma, frac, summary
+
+
 if __name__ == "__main__":
-    sig = preset_sigma_kappa()
-    print(f'kappa_estimator = "{ESTIMATOR}"')
-    print("sigma_kappa = [" + ", ".join(f"{s:.4f}" for s in sig) + "]")
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bound", action="store_true", help="the known-model estimator instead")
+    ap.add_argument("--area", type=float, default=LEARNED_AREA_DEG2)
+    ap.add_argument("--seed", type=int, default=LEARNED_SEED)
+    ap.add_argument("--workdir", default=None)
+    a = ap.parse_args()
+    if a.bound:
+        print('kappa_estimator = "optimal"')
+        print("sigma_kappa = [" + ", ".join(f"{s:.4f}" for s in preset_sigma_kappa()) + "]")
+    else:
+        sig, frac, s = learned_kappa_noise(a.area, a.seed, a.workdir)
+        print('kappa_estimator = "learned"')
+        print("sigma_kappa = [" + ", ".join(f"{x:.4f}" for x in sig) + "]")
+        print("response_error_frac = [" + ", ".join(f"{x:.4f}" for x in frac) + "]")
+        print("# responses " + ", ".join(f"{b['response']:.4f}" for b in s["bins"]))
     print("sigma_kappa_measured = [" + ", ".join(f"{m}" for m in MEASURED) + "]")

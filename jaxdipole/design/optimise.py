@@ -21,8 +21,11 @@ sigma_kappa = sigma_kappa,preset g(m)/g(19.5), where g follows what the survey's
 sigma_kappa is (``Survey.kappa_estimator``): for 'optimal' and 'optimal-sigma-v' the
 likelihood estimator's effective noise sqrt(1/<F>(m) + measured^2) (sizes/optimal.py), so
 that the design accounts for the estimator's response and the flux limit; for 'eta1' (the
-paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells. The other
-estimators are refused: the paper's response crosses zero (sigma/|eta| diverges) and the
+paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells; for
+'learned' (the likelihood estimator with its population fitted to the catalogue) the same
+g as 'optimal': its noise is taken to stay the same multiple of the bound's at every limit
+(1.02-1.06 in the bins that carry the S/N on every mock, docs/sizes.md), an assumption
+the optimiser's output names. The other estimators are refused: the paper's response crosses zero (sigma/|eta| diverges) and the
 lensing-invariant and fundamental-plane responses are known only by injection.
 
 The l_p artefact: under the paper's ``cell`` noise model N_kappa = sigma_kappa^2 l_p^3,
@@ -55,7 +58,7 @@ from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 # the kappa estimators whose noise the galaxy model gives as a function of m_lim
-FOLLOWED_ESTIMATORS = ("eta1", "optimal", "optimal-sigma-v")
+FOLLOWED_ESTIMATORS = ("eta1", "optimal", "optimal-sigma-v", "learned")
 # a coarse information quadrature: only ratios to the fiducial enter; its flux-limit step
 # is as wide as its magnitude spacing (0.04 mag), so that the ratios are smooth in m_lim.
 # Over r = 19-21 they agree with the default quadrature's to 1e-2 in the first bin at

@@ -96,6 +96,10 @@ def run_optimise(
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(config).items()},
         "survey": survey.name,
         "kappa_estimator": survey.kappa_estimator,
+        "kappa_noise_follows": "the known-model bound's g(m_lim), the learned estimator taken "
+        "as the same multiple of the bound at every limit"
+        if survey.kappa_estimator == "learned"
+        else None,
         "forecast_options": prep.options.as_dict(),
         "cost": {
             "n_spectra": prob.n_spec,

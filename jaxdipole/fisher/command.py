@@ -39,6 +39,12 @@ def add_parser(sub) -> None:
     fi.add_argument(
         "--cov-term", action="store_true", help="add (1/2) Tr(C^-1 dC C^-1 dC) (see docs/fisher.md)"
     )
+    fi.add_argument(
+        "--no-response-calibration",
+        action="store_true",
+        help="take the kappa response as exact (default: its measured error, where the survey "
+        "or --sigma-kappa file gives one, is a nuisance amplitude per bin)",
+    )
     fi.add_argument("--out", default="fisher_out", help="output folder (default fisher_out)")
     fi.add_argument("--no-figures", action="store_true", help="skip the ellipse figure")
 
@@ -54,6 +60,7 @@ def run(args) -> int:
         cov_term=args.cov_term,
         d_min_dipole_mpc_h=args.d_min,
         d_min_clustering_mpc_h=args.d_min_clustering,
+        response_calibration=not args.no_response_calibration,
     )
     print(format_fisher_table(res, prep.survey))
     paths = write_fisher_outputs(args.out, res)

@@ -15,6 +15,11 @@ Parameters (names as used everywhere, bins numbered from 0):
     f_i      growth rate in bin i (the default target), fiducial f(z) of the cosmology;
     gamma    growth index, f_i = Omega_m(z_i)^gamma for every bin, fiducial 0.55;
     b_i      linear bias in bin i (nuisance), fiducial the survey's b;
+    A_i      the kappa response's calibration in bin i (nuisance), fiducial 1: kappa_hat is
+             divided by a measured response eta (1 + e), so the measured dipole is
+             xi_dip / (1 + e) ~ A_i xi_dip, with a Gaussian prior of the survey's fractional
+             response error (Survey.response_error_frac); the dipole's covariance scales as
+             A_i^2 and its cross-covariance with the multipoles as A_i;
     sigma8, Omega_c, Omega_b, h, n_s   the cosmology of the linear P_m(k) (and of calH, r
              and the bin volumes); when none of f_i or gamma is free, f follows the cosmology.
 f_i and gamma exclude each other. A Gaussian prior of width sigma on any parameter adds
@@ -53,9 +58,14 @@ PROBES = ("dipole", "clustering", "both")
 
 
 def parameter_names(
-    n_bins: int, growth: str = "f", bias: bool = True, cosmology: tuple[str, ...] = ()
+    n_bins: int,
+    growth: str = "f",
+    bias: bool = True,
+    cosmology: tuple[str, ...] = (),
+    response: tuple[int, ...] = (),
 ) -> tuple[str, ...]:
-    """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then ``cosmology``."""
+    """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then A_i for
+    the bins ``response``, then ``cosmology``."""
     if growth not in ("f", "gamma"):
         raise FisherError(f"growth parameterisation {growth!r}: must be 'f' or 'gamma'")
     bad = [p for p in cosmology if p not in COSMO_PARAMS]
@@ -66,6 +76,10 @@ def parameter_names(
     names = [f"f_{i}" for i in range(n_bins)] if growth == "f" else ["gamma"]
     if bias:
         names += [f"b_{i}" for i in range(n_bins)]
+    bad = [i for i in response if not (isinstance(i, int) and 0 <= i < n_bins)]
+    if bad:
+        raise FisherError(f"response amplitudes for bins {bad}: bins are 0..{n_bins - 1}")
+    names += [f"A_{i}" for i in response]
     return tuple(names) + tuple(cosmology)
 
 
@@ -78,13 +92,14 @@ def check_names(names, n_bins: int) -> None:
     allowed = (
         {f"f_{i}" for i in range(n_bins)}
         | {f"b_{i}" for i in range(n_bins)}
+        | {f"A_{i}" for i in range(n_bins)}
         | {"gamma"}
         | set(COSMO_PARAMS)
     )
     bad = [n for n in names if n not in allowed]
     if bad:
         raise FisherError(
-            f"parameter(s) {bad}: not among f_i, b_i (i < {n_bins}), gamma, {', '.join(COSMO_PARAMS)}"
+            f"parameter(s) {bad}: not among f_i, b_i, A_i (i < {n_bins}), gamma, {', '.join(COSMO_PARAMS)}"
         )
     if len(set(names)) != len(names):
         raise FisherError(f"parameters {list(names)}: a name repeats")
@@ -101,6 +116,8 @@ def fiducial_values(names, cosmo: Cosmology, numbers: SurveyNumbers, z_mid) -> n
             vals.append(float(numbers.f[int(n[2:])]))
         elif n.startswith("b_"):
             vals.append(float(numbers.b[int(n[2:])]))
+        elif n.startswith("A_"):
+            vals.append(1.0)
         else:
             vals.append(float(getattr(cosmo, n)))
     return np.array(vals)
@@ -148,7 +165,7 @@ def data_mask(setup: FisherSetup, d_mpc_h):
 
 
 def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, z_mid):
-    """The cosmology and survey numbers at parameter point ``theta``."""
+    """The cosmology, survey numbers and response amplitudes [n_bins] at ``theta``."""
     vals = dict(zip(setup.names, theta))
     n_bins = numbers.b.shape[0]
     cosmo = dataclasses.replace(cosmo, **{p: vals[p] for p in COSMO_PARAMS if p in vals})
@@ -159,7 +176,8 @@ def _apply(theta, setup: FisherSetup, cosmo: Cosmology, numbers: SurveyNumbers, 
     else:
         f = growth_rate(cosmo, z_mid)
     b = jnp.stack([vals.get(f"b_{i}", numbers.b[i]) for i in range(n_bins)])
-    return cosmo, dataclasses.replace(numbers, b=b, f=f)
+    amp = jnp.stack([jnp.asarray(vals.get(f"A_{i}", 1.0), dtype=b.dtype) for i in range(n_bins)])
+    return cosmo, dataclasses.replace(numbers, b=b, f=f), amp
 
 
 def model(
@@ -175,7 +193,7 @@ def model(
     """
     z_edges = jnp.asarray(z_edges)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
-    cosmo, nums = _apply(theta, setup, cosmo, numbers, z_mid)
+    cosmo, nums, resp = _apply(theta, setup, cosmo, numbers, z_mid)
     if setup.varies_cosmology:
         tables = as_tables(tables)
         if tables is None:
@@ -195,8 +213,10 @@ def model(
     b, f, nbar = nums.b, nums.f, nums.nbar_h3_mpc3
     parts, blocks = [], None
     if setup.probe in ("dipole", "both"):
-        parts.append(xi_dipole(nums, integ))
-        c_dip = covariance_terms(nums, integ, setup.noise).total(setup.kappa_shot)
+        parts.append(resp[:, None] * xi_dipole(nums, integ))
+        c_dip = resp[:, None, None] ** 2 * covariance_terms(nums, integ, setup.noise).total(
+            setup.kappa_shot
+        )
     if setup.probe in ("clustering", "both"):
         parts.append(multipoles(b, f, ci).reshape(n_bins, 3 * n_d))
         width = nums.l_p_mpc_h if ci.shell_width_mpc_h is None else ci.shell_width_mpc_h
@@ -208,7 +228,7 @@ def model(
         blocks = c_mp
     else:
         amp = doppler_prefactor(integ) * f * integ.calH_h_mpc
-        cx = cross_covariance(b, f, nbar, vol, amp, ci).reshape(
+        cx = resp[:, None, None] * cross_covariance(b, f, nbar, vol, amp, ci).reshape(
             n_bins, 3 * n_d, n_d
         )  # rows xi_l(d), cols xi_dip(d')
         cx = cx if setup.cross else jnp.zeros_like(cx)

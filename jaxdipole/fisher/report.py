@@ -30,6 +30,15 @@ def format_fisher_table(res, survey) -> str:
         lines.append(f"{survey.z_edges[i]:5.2f}-{survey.z_edges[i + 1]:<5.2f} {fid:6.3f} {cells}")
     g = " ".join(f"{sets[f'gamma_{p}']['marginal'][0]:22.4f}" for p in PROBES)
     lines.append(f"{'sigma(gamma)':>11} {GAMMA_FIDUCIAL:6.2f} {g}")
+    rc = res["response_calibration"]
+    if rc["included"]:
+        widths = ", ".join(f"{x:.3f}" for x in rc["response_error_frac"])
+        lines.append(
+            "the dipole's errors include the kappa response's calibration: an amplitude A_i per "
+            f"bin, marginalised with a prior of the measured fractional response error ({widths})"
+        )
+    else:
+        lines.append(f"kappa response calibration not included: {rc['why_not']}")
     return "\n".join(lines)
 
 
@@ -60,7 +69,7 @@ def write_fisher_outputs(outdir, res) -> list[Path]:
 def _latex(name: str) -> str:
     if name == "gamma":
         return r"\gamma"
-    if name[:2] in ("f_", "b_"):
+    if name[:2] in ("f_", "b_", "A_"):
         return f"{name[0]}_{{{name[2:]}}}"
     return name
 

@@ -38,6 +38,7 @@ def run_fisher(
     probes: tuple[str, ...] = PROBES,
     d_min_dipole_mpc_h: float | None = None,
     d_min_clustering_mpc_h: float | None = None,
+    response_calibration: bool = True,
 ) -> dict:
     """Fisher matrices and errors for the 'f' (f_i, b_i) and 'gamma' (gamma, b_i) sets
     (``growths``) of each of ``probes`` (default: dipole, clustering, both).
@@ -46,6 +47,11 @@ def run_fisher(
     uses the separations at or above its own cut (``d_min_*``, None: all). The b prior
     (width b_prior_frac * b_i) is applied to the dipole alone, which cannot separate f and
     b without it; clustering and the combination are quoted without it.
+
+    With ``response_calibration`` and a survey that carries its kappa response's error
+    (``Survey.response_error_frac``), every set with the dipole frees an amplitude A_i per
+    bin whose error is non-zero, with a Gaussian prior of that width (fisher/matrix.py):
+    sigma(f) then includes the calibration.
     """
     check_b_prior(b_prior_frac)
     prep.options.refuse_forecast_only("the Fisher matrices")
@@ -62,6 +68,8 @@ def run_fisher(
         ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
     z_edges, z_mid = jnp.asarray(survey.z_edges), np.asarray(survey.z_mid)
     n = survey.n_bins
+    frac = survey.response_error_frac if response_calibration else None
+    resp_bins = () if frac is None else tuple(i for i in range(n) if frac[i] > 0)
     out = {
         "survey": survey.name,
         "kappa_estimator": survey.kappa_estimator,
@@ -73,6 +81,19 @@ def run_fisher(
         "cov_term": cov_term,
         "d_min_dipole_mpc_h": d_min_dipole_mpc_h,
         "d_min_clustering_mpc_h": d_min_clustering_mpc_h,
+        "response_calibration": {
+            "included": bool(resp_bins),
+            "response_error_frac": None
+            if survey.response_error_frac is None
+            else list(survey.response_error_frac),
+            "why_not": None
+            if resp_bins
+            else (
+                "switched off (--no-response-calibration)"
+                if not response_calibration and survey.response_error_frac is not None
+                else "the survey gives no response error (taken as exact)"
+            ),
+        },
         "sets": {},
     }
     bad = [p for p in probes if p not in PROBES] + [g for g in growths if g not in ("f", "gamma")]
@@ -82,9 +103,9 @@ def run_fisher(
             f"{', '.join(PROBES)}, growths among f, gamma, at least one of each"
         )
     for growth in growths:
-        names = parameter_names(n, growth)
-        theta = fiducial_values(names, cosmo, numbers, z_mid)
         for probe in probes:
+            names = parameter_names(n, growth, response=resp_bins if probe != "clustering" else ())
+            theta = fiducial_values(names, cosmo, numbers, z_mid)
             setup = FisherSetup(
                 names=names,
                 probe=probe,
@@ -103,8 +124,10 @@ def run_fisher(
             priors = (
                 {f"b_{i}": b_prior_frac * float(numbers.b[i]) for i in range(n)}
                 if probe == "dipole"
-                else None
+                else {}
             )
+            if probe != "clustering":
+                priors.update({f"A_{i}": float(frac[i]) for i in resp_bins})
             total = add_priors(per_bin.sum(0), names, priors)
             errs = invert_fisher(total, names)
             out["sets"][f"{growth}_{probe}"] = {

@@ -132,11 +132,12 @@ class KappaConfig:
                 f"kappa seed (--seed) = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
             )
 
-    def identity(self) -> dict:
-        """What a resumed run must share with the run on disk; the catalogue by its bytes."""
+    def identity(self, file: bool = True) -> dict:
+        """What a resumed run must share with the run on disk; the catalogue by its bytes
+        (when ``file``: a catalogue read from ``catalogue``)."""
         d = dataclasses.asdict(self)
         d["z_edges"], d["steps"] = list(self.z_edges), list(self.steps)
-        if self.catalogue != "mock":
+        if file and self.catalogue != "mock":
             d["catalogue_sha256"] = file_sha256(self.catalogue)
         return d
 
@@ -220,18 +221,21 @@ def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarr
     return out
 
 
-def run_kappa(config: KappaConfig, out, progress=None, note=None) -> dict:
+def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None) -> dict:
     """Run (or resume) ``jaxdipole kappa`` into folder ``out``: writes ``kappa.csv`` and
     ``kappa.json`` (module docstring) and returns the latter's content. ``progress(total,
-    done)`` may return an update callable (a progress bar); ``note(text)`` reports a stage."""
+    done)`` may return an update callable (a progress bar); ``note(text)`` reports a stage.
+    ``catalogue``: a :class:`Catalogue` already in memory, used instead of reading
+    ``config.catalogue`` (which then only names it)."""
     out = Path(out)
     work = out / "work"
     progress = progress or (lambda total, done: None)
     note = note or (lambda text: None)
-    cat = load(config)
+    cat = load(config) if catalogue is None else catalogue
     if len(cat) == 0:
         raise ConfigError(f"catalogue {config.catalogue}: no rows")
-    write_manifest(out / "kappa_run.json", config.identity(), what="kappa run")
+    identity = config.identity(file=catalogue is None)
+    write_manifest(out / "kappa_run.json", identity, what="kappa run")
     work.mkdir(parents=True, exist_ok=True)
     z_edges = np.asarray(config.z_edges, dtype=float)
     bad, why = bad_rows(cat)

@@ -1,6 +1,7 @@
-"""Reading a sigma_kappa.json from ``jaxdipole sizes`` back into a survey
-(``--sigma-kappa FILE [--estimator NAME]`` of forecast, fisher and optimise): every way a
-file can be malformed is a ConfigError naming the option and the file."""
+"""Reading a sigma_kappa.json from ``jaxdipole sizes``, or a kappa.json from ``jaxdipole
+kappa``, back into a survey (``--sigma-kappa FILE [--estimator NAME]`` of forecast, fisher
+and optimise): every way a file can be malformed is a ConfigError naming the option and the
+file."""
 
 from __future__ import annotations
 
@@ -12,19 +13,59 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 
 
+def _fraction(rows, dead) -> np.ndarray | None:
+    """response_error / abs(response) per bin, 0 in the bins ``dead`` (no kappa information:
+    no calibration to carry) and where the file gives no error; None if it gives none."""
+    if all(r.get("response_error") is None for r in rows):
+        return None
+    return np.array(
+        [
+            0.0
+            if i in dead or not r.get("response") or r.get("response_error") is None
+            else abs(float(r["response_error"]) / float(r["response"]))
+            for i, r in enumerate(rows)
+        ]
+    )
+
+
 def read_sigma_kappa(
     path, z_edges, estimator: str | None = None
-) -> tuple[np.ndarray, str, list[int]]:
-    """sigma_kappa per bin from a sigma_kappa.json, checked against ``z_edges``: the
-    effective value (total / abs(response)) of ``estimator`` (default: the file's default
-    estimator), or sigma_kappa,total with eta = 1 for a file made before responses were
-    measured. Returns (sigma, what was read, bins that carry no kappa information)."""
+) -> tuple[np.ndarray, str, list[int], np.ndarray | None]:
+    """sigma_kappa per bin from a sigma_kappa.json (``jaxdipole sizes``) or a kappa.json
+    (``jaxdipole kappa``), checked against ``z_edges``: the effective value (total /
+    abs(response)) of ``estimator`` (default: the file's default estimator; a kappa.json
+    holds one), or sigma_kappa,total with eta = 1 for a file made before responses were
+    measured. Returns (sigma, what was read, bins that carry no kappa information, the
+    response's fractional error per bin or None)."""
     where = f"option '--sigma-kappa': {path}"
+    frac = None
     try:
         data = json.loads(Path(path).read_text())
         file_edges = [float(x) for x in data["z_edges"]]
         estimators = data.get("estimators")
-        if estimators is None:
+        if "response_method" in data:  # a kappa.json
+            name = data["estimator"]
+            if estimator is not None and estimator != name:
+                raise ConfigError(
+                    f"option '--estimator' = {estimator!r}: {path} is jaxdipole kappa's for "
+                    f"estimator {name!r} only"
+                )
+            rows = data["bins"]
+            dead = [i for i, r in enumerate(rows) if not r["informative"]]
+            sig = np.array(
+                [
+                    float("nan")
+                    if r["sigma_kappa_effective"] is None
+                    else float(r["sigma_kappa_effective"])
+                    for r in rows
+                ]
+            )
+            frac = _fraction(rows, dead)
+            what = (
+                f"estimator {name!r}, sigma_kappa_effective (jaxdipole kappa on "
+                f"{data['catalogue']['path']}, response from the data)"
+            )
+        elif estimators is None:
             if estimator is not None:
                 raise ConfigError(
                     f"{where} has no per-estimator values (made before they existed); drop "
@@ -54,6 +95,7 @@ def read_sigma_kappa(
                     for r in rows
                 ]
             )
+            frac = _fraction(rows, dead)
             what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:
         raise ConfigError(f"{where}: no such file") from None
@@ -72,4 +114,8 @@ def read_sigma_kappa(
     live = np.array([i not in dead for i in range(len(sig))])
     if not np.all(np.isfinite(sig[live]) & (sig[live] > 0)):
         raise ConfigError(f"{where}: sigma_kappa {sig.tolist()} must be finite and > 0")
-    return sig, what, dead
+    if frac is not None and not np.all(np.isfinite(frac) & (frac < 0.9)):
+        raise ConfigError(
+            f"{where}: response errors {frac.tolist()} (fractional) must be finite and < 0.9"
+        )
+    return sig, what, dead, frac

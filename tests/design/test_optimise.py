@@ -243,17 +243,25 @@ def test_limit_for_counts_compiles_once_for_every_problem(small):
 # slow: 12 s cold
 @pytest.mark.slow
 def test_kappa_noise_follows_the_survey_estimator(small):
-    """The preset (kappa_estimator 'optimal') follows the likelihood estimator's noise; the
-    paper's set-up ('eta1') the intrinsic scatter of the paper's cells, as before; an
-    estimator known only by injection is refused with the field named."""
+    """The preset (kappa_estimator 'learned') follows the likelihood estimator's noise, as
+    'optimal' does (the same ratio g(m)/g(19.5)); the paper's set-up ('eta1') the intrinsic
+    scatter of the paper's cells, as before; an estimator known only by injection is refused
+    with the field named."""
     from jaxdipole.design.optimise import numbers_for_design
     from jaxdipole.galaxies import selection
 
     prep, survey, cosmo, *_ = small
     prob = make_problem(prep, OptimiseConfig())
-    assert survey.kappa_estimator == "optimal"
+    assert survey.kappa_estimator == "learned"
     up = np.asarray(numbers_for_design(20.5, 4.0, prob).sigma_kappa) / np.asarray(
         survey.sigma_kappa
+    )
+    bound = prepare(survey.replace(kappa_estimator="optimal"), cosmo)
+    np.testing.assert_allclose(
+        np.asarray(numbers_for_design(20.5, 4.0, make_problem(bound, OptimiseConfig())).sigma_kappa)
+        / np.asarray(survey.sigma_kappa),
+        up,
+        rtol=1e-12,
     )
     paper = prepare(load_preset("ye2025", cosmo).replace(separations_mpc_h=(10.0, 30.0)), cosmo)
     prob1 = make_problem(paper, OptimiseConfig())

@@ -83,7 +83,8 @@ def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     """F_f,b of the dipole equals J^T C^-1 J from the forecast's own xi and covariance of
     the same prepared survey (J by autodiff of xi_dipole), and differs from the default's."""
     prep = prepared[name]
-    res = run_fisher(prep, growths=("f",), probes=("dipole",))
+    # the (f, b) block: the response amplitudes are the other test's (test_fisher.py)
+    res = run_fisher(prep, growths=("f",), probes=("dipole",), response_calibration=False)
     n = prep.survey.n_bins
     names = parameter_names(n, "f")
 
@@ -103,7 +104,9 @@ def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     got = np.asarray(res["sets"]["f_dipole"]["fisher_per_bin"]).sum(0)
     np.testing.assert_allclose(got, direct, rtol=1e-9, atol=1e-12 * np.abs(direct).max())
     assert res["forecast_options"] == prep.options.as_dict()
-    base = run_fisher(prepared["default"], growths=("f",), probes=("dipole",))
+    base = run_fisher(
+        prepared["default"], growths=("f",), probes=("dipole",), response_calibration=False
+    )
     base = np.asarray(base["sets"]["f_dipole"]["fisher_per_bin"]).sum(0)
     diag = np.diag(got) / np.diag(base) - 1
     assert np.max(np.abs(diag)) > 1e-4

@@ -175,15 +175,16 @@ def test_paper_snr(cosmo):
 
 # S/N per bin of the release before contiguous shells and nonlinear spectra existed
 # (commit a5b23cd, its only convention): --shells paper --depth infinite must reproduce
-# them to rounding.
+# them to rounding. That release's default preset is desi-bgs-lsst-y1-bound now (the
+# known-model bound on sigma_kappa; the default holds the learned estimator's since issue 22).
 PAPER_SHELLS_RELEASE = {
-    ("desi-bgs-lsst-y1", "galaxy"): [
+    ("desi-bgs-lsst-y1-bound", "galaxy"): [
         11.135218876076435,
         6.39246555252125,
         2.9661309107164593,
         0.725005310281102,
     ],
-    ("desi-bgs-lsst-y1", "cell"): [
+    ("desi-bgs-lsst-y1-bound", "cell"): [
         10.334414597532323,
         10.702067393130399,
         10.284413990059784,

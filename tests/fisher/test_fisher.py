@@ -214,7 +214,8 @@ def _fd_fisher(setup, cosmo, names, st, th, h=1e-4):
 @pytest.mark.parametrize("probe", ["dipole", "clustering", "both"])
 @pytest.mark.parametrize("growth", ["f", "gamma"])
 def test_fisher_matches_finite_differences(setup, cosmo, probe, growth):
-    names = parameter_names(4, growth)
+    # with the response amplitudes A_i free (they do not enter the clustering)
+    names = parameter_names(4, growth, response=(0, 1, 2, 3) if probe != "clustering" else ())
     th, st, f_ad = _fisher(setup, cosmo, names, probe=probe)
     f_fd = _fd_fisher(setup, cosmo, names, st, np.asarray(th))
     scale = np.sqrt(np.einsum("bii->bi", f_fd))
@@ -236,6 +237,31 @@ def test_fisher_through_cosmology_matches_finite_differences(setup, cosmo):
     np.testing.assert_allclose(
         tot_ad / np.outer(s, s), tot_fd / np.outer(s, s), atol=tol.FISHER_VS_FD
     )
+
+
+def test_response_amplitude_information_is_the_dipole_snr_squared(setup, cosmo):
+    """A_i is a pure amplitude of the dipole: F_{A_i A_i} = x^T C^-1 x of bin i, the squared
+    S/N the forecast computes by its own path (dipole/snr.py); and a calibration prior
+    much tighter than the data leaves sigma(f_i) as without it, while the measured widths
+    can only raise it."""
+    sv, numbers, integ, ci, kg, jl = setup
+    fc = forecast(sv, cosmo, shells="paper")
+    names = parameter_names(4, "f", response=(0, 1, 2, 3))
+    _, _, f = _fisher(setup, cosmo, names, probe="dipole")
+    for i in range(4):
+        a = names.index(f"A_{i}")
+        np.testing.assert_allclose(f[i, a, a], float(fc.result.snr_bins[i]) ** 2, rtol=1e-10)
+    base_names = parameter_names(4, "f")
+    _, _, f0 = _fisher(setup, cosmo, base_names, probe="dipole")
+    b_prior = {f"b_{i}": 0.1 * float(numbers.b[i]) for i in range(4)}
+    base = invert_fisher(add_priors(f0.sum(0), base_names, b_prior), base_names).marginal[:4]
+    for width, compare in ((1e-6, "equal"), (0.03, "larger")):
+        priors = {**b_prior, **{f"A_{i}": width for i in range(4)}}
+        got = invert_fisher(add_priors(f.sum(0), names, priors), names).marginal[:4]
+        if compare == "equal":
+            np.testing.assert_allclose(got, base, rtol=1e-6)
+        else:
+            assert np.all(got > base * (1 + 1e-6))
 
 
 def test_fisher_symmetric_psd_and_area_law(setup, cosmo):

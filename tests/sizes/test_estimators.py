@@ -98,14 +98,14 @@ def _file(tmp_path, estimators=True):
 
 def test_forecast_reads_the_effective_values_and_flags_bins_without_information(tmp_path, capsys):
     path = _file(tmp_path)
-    sig, what, dead = read_sigma_kappa(path, Z)
+    sig, what, dead, _ = read_sigma_kappa(path, Z)
     assert dead == [1] and "paper" in what
     np.testing.assert_allclose(sig[[0, 2, 3]], [0.5 / 0.3, 0.5 / 0.2, 1.0])
-    sig, _, dead = read_sigma_kappa(path, Z, "optimal")
+    sig, _, dead, _ = read_sigma_kappa(path, Z, "optimal")
     assert dead == [] and np.allclose(sig, 0.5)
     (tmp_path / "old").mkdir()
     old = _file(tmp_path / "old", estimators=False)
-    sig, what, _ = read_sigma_kappa(old, Z)
+    sig, what, _, _ = read_sigma_kappa(old, Z)
     assert np.allclose(sig, 0.5) and "eta = 1" in what
     with pytest.raises(ConfigError, match="drop --estimator"):
         read_sigma_kappa(old, Z, "paper")
