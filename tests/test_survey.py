@@ -57,13 +57,16 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
     known = load_preset("desi-bgs-lsst-y1-bound")
     assert known.kappa_estimator == "optimal"
     np.testing.assert_allclose(known.sigma_kappa, bound, atol=5e-5)
-    assert known.replace(
-        name=preset.name,
-        description=preset.description,
-        sigma_kappa=preset.sigma_kappa,
-        kappa_estimator="learned",
-        response_error_frac=preset.response_error_frac,
-    ) == preset
+    assert (
+        known.replace(
+            name=preset.name,
+            description=preset.description,
+            sigma_kappa=preset.sigma_kappa,
+            kappa_estimator="learned",
+            response_error_frac=preset.response_error_frac,
+        )
+        == preset
+    )
     err = np.array([b["response_error"] / b["response"] for b in summary["bins"]])
     assert np.all(np.asarray(preset.sigma_kappa) > bound * (1 - 2 * err)), (sigma, bound)
     assert paper.sigma_kappa == (0.48, 0.44, 0.39, 0.40)

@@ -127,7 +127,8 @@ def data_response(
     costly: then the error is that of this calibration's response). ``select``: the
     survey's selection (catalogue -> mask), default the BGS Bright cuts at ``r_max`` within
     the bins' redshift range. ``calib``: a calibration already made on the observed
-    sample (implies ``recalibrate`` False)."""
+    sample (implies ``recalibrate`` False). The Response's ``scatter`` is that of kappa_hat
+    on the selected sample with the full sample's calibration."""
     steps = _check_steps(steps)
     if not (isinstance(degree, int) and 1 <= degree < len(steps)):
         raise ConfigError(
@@ -153,12 +154,15 @@ def data_response(
         eta, n = measure(base)
         boot = [measure(base.take(rng.integers(0, len(base), len(base))))[0] for _ in range(n_boot)]
         eta_error = np.std(boot, axis=0, ddof=1)
+        t0 = estimator.kappa_hat(base, estimator.calibrate(base, z_edges))
     else:
         calib = estimator.calibrate(base, z_edges) if calib is None else calib
         t0, lensed = _lensed_kappa_hats(base, estimator, calib, steps, select)
         eta, eta_error, n = response_from_kappa_hats(
             t0, lensed, base.z, z_edges, steps, degree, n_boot, seed
         )
+    mean, _, _ = _bin_means(t0, base.z, z_edges)
+    sq, _, _ = _bin_means(t0**2, base.z, z_edges)
     return Response(
         z_edges=tuple(float(z) for z in z_edges),
         eta=eta,
@@ -167,6 +171,7 @@ def data_response(
         method="data",
         estimator=getattr(estimator, "name", type(estimator).__name__),
         kappa=-float(max(steps)),
+        scatter=np.sqrt(np.maximum(sq - mean**2, 0.0)),
     )
 
 

@@ -89,8 +89,9 @@ def add_parser(sub) -> None:
         default="auto",
         choices=RESPONSE_METHODS,
         help="how each kappa estimator's response to magnification is measured: auto (default: the "
-        "galaxy model for the mock, injection for a catalogue deeper than the flux limit, else none), "
-        "model, injection, none",
+        "galaxy model for the mock, the data response for a catalogue), data (from the catalogue "
+        "itself: de-magnified and re-selected), model, injection (a catalogue deeper than the "
+        "flux limit), none",
     )
     sz.add_argument(
         "--out", default="sizes_out", help="output folder; rerunning resumes (default sizes_out)"

@@ -73,8 +73,8 @@ class SizesConfig:
     galight_mode: str = (
         "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
     )
-    # how the estimators' response to kappa is obtained (sizes/response.py): auto, model,
-    # injection or none; post-processing only, so not part of the run's identity
+    # how the estimators' response to kappa is obtained (sizes/summary.py): auto, data,
+    # model, injection or none; post-processing only, so not part of the run's identity
     response: str = "auto"
     # the imaging description the stamps are simulated with: a built-in name or a TOML file
     imaging: str = DEFAULT_IMAGING
@@ -432,8 +432,14 @@ def deep_catalogue(config: SizesConfig, clean_catalogue):
 def _estimators(config: SizesConfig, summary, clean_catalogue) -> dict:
     is_mock = config.catalogue == "mock"
     # the injection-measured estimators need a catalogue past the flux limit whenever the
-    # response is measured at all (for the mock, a second, deeper draw)
-    deep = None if config.response == "none" else deep_catalogue(config, clean_catalogue)
+    # response is measured at all (for the mock, a second, deeper draw); the data response
+    # only the observed catalogue itself
+    if config.response == "none":
+        deep = None
+    elif config.response == "data":
+        deep = clean_catalogue
+    else:
+        deep = deep_catalogue(config, clean_catalogue)
     total = [b["sigma_kappa_total"] for b in summary["bins"]]
     measured = [b["sigma_kappa_measured"] for b in summary["bins"]]
     est = estimator_summary(

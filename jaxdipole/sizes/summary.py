@@ -13,10 +13,11 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT
+from jaxdipole.sizes.calibration import DEFAULT_STEPS as DATA_STEPS
 from jaxdipole.sizes.estimators import ESTIMATORS
 from jaxdipole.sizes.response import injection_response, model_response
 
-RESPONSE_METHODS = ("auto", "model", "injection", "none")
+RESPONSE_METHODS = ("auto", "data", "model", "injection", "none")
 QUADRATURE_ERROR = (
     3e-3  # the model responses' quadrature convergence (tests/sizes/test_response.py)
 )
@@ -38,9 +39,10 @@ def estimator_summary(
     """Per estimator and bin: response, its error, sigma_kappa_total and sigma_kappa_effective
     (= total / abs(response)), with how the response was obtained; and the default estimator.
 
-    ``method`` (for the ``paper`` estimator): 'model' (the galaxy model; the built-in mock
-    only), 'injection' (needs ``deep_catalogue`` reaching past the flux limit), 'none', or
-    'auto' (model for the mock, injection for a deep enough catalogue, else none). With a
+    ``method``: 'data' (every estimator's response from the observed catalogue
+    ``deep_catalogue`` alone, sizes/calibration.py: :func:`data_summary`), 'model' (the
+    galaxy model; the built-in mock only), 'injection' (needs ``deep_catalogue`` reaching
+    past the flux limit), 'none', or 'auto' (model for the mock, data for a catalogue). With a
     deep enough ``deep_catalogue`` the ``invariant`` and (where it carries sigma_v)
     ``fundamental-plane`` estimators are measured by injection, their scatter on its
     unlensed selection; for the mock, ``optimal`` and ``optimal-photometric`` come from the
@@ -62,7 +64,13 @@ def estimator_summary(
     shift = 2.5 * math.log10(1 + 2 * kappa)
     deep_enough = deep_catalogue is not None and float(np.max(deep_catalogue.mag_r)) > m_lim + shift
     if method == "auto":
-        method = "model" if is_mock else ("injection" if deep_enough else "none")
+        method = "model" if is_mock else "data"
+    if method == "data":
+        if deep_catalogue is None:
+            raise ConfigError("sizes response 'data': needs the catalogue")
+        return data_summary(
+            z_edges, sigma_paper_total, sigma_measured, deep_catalogue, m_lim, n_boot, seed
+        )
     if method == "model" and not is_mock:
         raise ConfigError(
             "sizes response 'model': the galaxy model describes the built-in mock only; use "
@@ -138,6 +146,62 @@ def estimator_summary(
                 "unit by construction (score / <F>); sigma from the model's <F>"
                 + (", with every early type's sigma_v" if with_sv else ""),
             )
+    out["default_estimator"] = best_estimator(out["estimators"])
+    return out
+
+
+def data_summary(
+    z_edges, sigma_paper_total, sigma_measured, catalogue, m_lim, n_boot=40, seed=0
+) -> dict:
+    """:func:`estimator_summary`'s table with every response measured from ``catalogue``
+    itself (one-sided de-magnification of its selection, the calibration held fixed:
+    sizes/calibration.py), for paper, invariant, fundamental-plane (where the catalogue
+    has sigma_v) and learned (its population fitted to the same selection). The paper
+    estimator's scatter is the stage's (``sigma_paper_total``); the others' is that of
+    their kappa_hat on the selection, with ``sigma_measured`` in quadrature. An estimator
+    that cannot be calibrated on the catalogue is listed in ``not_measured`` with why."""
+    from jaxdipole.sizes.calibration import data_response
+    from jaxdipole.sizes.learned import learned_estimator
+    from jaxdipole.sizes.response import selected_mask
+
+    z_edges = np.asarray(z_edges, dtype=float)
+    measured = np.nan_to_num(np.asarray(sigma_measured, dtype=float))
+    base = catalogue.take(selected_mask(catalogue, z_edges, m_lim))
+    out = {"method": "data", "kappa_injected": None, "estimators": {}, "not_measured": {}}
+    candidates = {
+        "paper": ESTIMATORS["paper"],
+        "invariant": ESTIMATORS["invariant"],
+        "fundamental-plane": ESTIMATORS["fundamental-plane"],
+        "learned": learned_estimator(m_lim=m_lim, seed=seed),
+    }
+    for name, est in candidates.items():
+        if name == "fundamental-plane" and not base.has("sigma_v_km_s"):
+            out["not_measured"][name] = "the catalogue has no sigma_v_km_s column"
+            continue
+        try:
+            calib = est.calibrate(base, z_edges)
+            r = data_response(
+                base, z_edges, est, r_max=m_lim, n_boot=n_boot, seed=seed, calib=calib
+            )
+        except ConfigError as exc:
+            out["not_measured"][name] = str(exc)
+            continue
+        total = (
+            np.asarray(sigma_paper_total, dtype=float)
+            if name == "paper"
+            else np.sqrt(r.scatter**2 + measured**2)
+        )
+        out["estimators"][name] = _rows(
+            total,
+            r.eta,
+            r.eta_error,
+            "data: one-sided de-magnification of the catalogue's own selection by "
+            f"{', '.join(f'{k:g}' for k in DATA_STEPS)}, calibration fixed, {n_boot} bootstraps",
+        )
+    if not out["estimators"]:
+        raise ConfigError(
+            f"sizes response 'data': no estimator could be calibrated ({out['not_measured']})"
+        )
     out["default_estimator"] = best_estimator(out["estimators"])
     return out
 

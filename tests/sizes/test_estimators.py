@@ -49,7 +49,7 @@ def test_injection_for_a_deep_user_catalogue_and_the_none_fallback():
         source="deep",
     )
     est = estimator_summary(
-        Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=deep, n_boot=3
+        Z, [0.4] * 4, [0.0] * 4, "injection", is_mock=False, deep_catalogue=deep, n_boot=3
     )
     assert est["method"] == "injection" and list(est["estimators"]) == ["paper", "invariant"]
     assert "sigma_v_km_s" in est["not_measured"]["fundamental-plane"]
@@ -59,9 +59,26 @@ def test_injection_for_a_deep_user_catalogue_and_the_none_fallback():
         [r["response"] for r in est["estimators"]["invariant"]], 1.0, rtol=2e-4
     )
     shallow = deep.take(deep.mag_r < 19.5)
-    est = estimator_summary(Z, [0.4] * 4, [0.0] * 4, "auto", is_mock=False, deep_catalogue=shallow)
+    est = estimator_summary(Z, [0.4] * 4, [0.0] * 4, "none", is_mock=False, deep_catalogue=shallow)
     assert est["method"] == "none"
     assert [r["sigma_kappa_effective"] for r in est["estimators"]["paper"]] == [0.4] * 4
+    # a catalogue's default is the data response, from the observed selection alone: for
+    # sizes that do not depend on luminosity R / <R>_cell and ln R respond with 1 (to the
+    # extrapolation's O(k^2), 1e-3), exactly as by injection; the learned estimator needs
+    # more than 200 galaxies per fit and says so when it cannot (the slow test below fits it)
+    est = estimator_summary(
+        Z,
+        [0.4] * 4,
+        [0.0] * 4,
+        "auto",
+        is_mock=False,
+        deep_catalogue=shallow.take(np.arange(150)),
+        n_boot=3,
+    )
+    assert est["method"] == "data" and set(est["estimators"]) == {"paper"}
+    assert "needs more than 200" in est["not_measured"]["learned"]
+    assert "no redshift cell has 50 galaxies" in est["not_measured"]["invariant"]
+    np.testing.assert_allclose([r["response"] for r in est["estimators"]["paper"]], 1.0, atol=1e-3)
     with pytest.raises(ConfigError, match="model.*built-in mock only"):
         estimator_summary(Z, [0.4] * 4, [0.0] * 4, "model", is_mock=False)
     with pytest.raises(ConfigError, match="injection.*must reach past"):
@@ -121,3 +138,22 @@ def test_forecast_reads_the_effective_values_and_flags_bins_without_information(
         == 2
     )
     assert "option '--estimator' = 'best'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_data_response_summary_fits_the_learned_estimator():
+    """`jaxdipole sizes --response data` on a mock catalogue: the learned estimator is fitted
+    to its selection and its response measured from it (0.9-1 on this mock, docs/sizes.md),
+    informative in the two lowest bins, within 30% of 1 there (a mixture fitted to 40,000
+    galaxies is not the population: 0.9-1 on 300 deg^2), and it is the default (the most
+    kappa information of the estimators every galaxy allows)."""
+    from jaxdipole.galaxies.mock import bgs_mock
+
+    cat = bgs_mock(seed=5, area_deg2=60.0)
+    est = estimator_summary(
+        Z, [1.0] * 4, [0.0] * 4, "data", is_mock=True, deep_catalogue=cat, n_boot=5
+    )
+    rows = est["estimators"]["learned"]
+    assert est["default_estimator"] == "learned"
+    for r in rows[:2]:
+        assert r["informative"] and abs(r["response"] - 1) < 0.3, r
