@@ -177,6 +177,8 @@ def load_survey(args):
             kappa_estimator=kappa_estimator_of(what),
             sigma_kappa_measured=None,
             response_error_frac=None if frac is None else tuple(frac),
+            b_kappa_over_b=None,  # the file's estimator is not the preset's
+            db_kappa_over_b_dz=None,
             description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo

@@ -38,6 +38,12 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "nbar_kappa_h3_mpc3": (1e-9, 10.0, "size-sample number density [(h/Mpc)^3]"),
     "sigma_kappa": (0.0, 1e6, "kappa noise per galaxy (1e6: a bin without kappa information)"),
     "sigma_kappa_measured": (0.0, 10.0, "image-measurement part of sigma_kappa"),
+    "b_kappa_over_b": (
+        -1.0,
+        1.0,
+        "the kappa estimator's environment bias over the tracer's, Cov(kappa_hat, b(x)/b)",
+    ),
+    "db_kappa_over_b_dz": (-5.0, 5.0, "d(b_kappa / b) / dz within each bin"),
     "response_error_frac": (
         0.0,
         0.9,

@@ -55,7 +55,10 @@ class Survey:
     ``response_error_frac`` is the fractional 1-sigma error of the estimator's response as
     the survey calibrates it, per bin (None: taken as exact): kappa_hat is divided by the
     measured response, so the error is a multiplicative error on the dipole, a nuisance
-    amplitude in the Fisher matrices (fisher/matrix.py).
+    amplitude in the Fisher matrices (fisher/matrix.py). ``b_kappa_over_b`` and
+    ``db_kappa_over_b_dz`` (both or neither, per bin) are the estimator's environment
+    bias in units of the tracer's and its slope in z: the forecast reports the extra
+    kappa power and the spurious dipole they cause (dipole/environment.py).
     """
 
     name: str
@@ -71,6 +74,8 @@ class Survey:
     kappa_estimator: str = "eta1"
     sigma_kappa_measured: tuple[float, ...] | None = None
     response_error_frac: tuple[float, ...] | None = None
+    b_kappa_over_b: tuple[float, ...] | None = None
+    db_kappa_over_b_dz: tuple[float, ...] | None = None
     # the laws b and nbar came from, where they did (config keys bias_b0 and [dndz]): the
     # redshift-integrated bins (dipole/zbins.py) follow them within each bin
     bias_b0: float | None = None
@@ -93,6 +98,8 @@ class Survey:
             "nbar_kappa_h3_mpc3",
             "sigma_kappa_measured",
             "response_error_frac",
+            "b_kappa_over_b",
+            "db_kappa_over_b_dz",
         ):
             value = getattr(self, name)
             if value is None:
@@ -127,12 +134,20 @@ class Survey:
             "nbar_kappa_h3_mpc3",
             "sigma_kappa_measured",
             "response_error_frac",
+            "b_kappa_over_b",
+            "db_kappa_over_b_dz",
         ):
             value = getattr(self, name)
             if value is not None and len(value) != n_bins:
                 raise _bad(
                     name, value, f"has {len(value)} entries but z_edges defines {n_bins} bins"
                 )
+        if (self.b_kappa_over_b is None) != (self.db_kappa_over_b_dz is None):
+            raise _bad(
+                "b_kappa_over_b" if self.b_kappa_over_b is None else "db_kappa_over_b_dz",
+                None,
+                "b_kappa_over_b and db_kappa_over_b_dz come together (give both or neither)",
+            )
         if self.sigma_kappa_measured is not None and any(
             not 0 <= m <= t for m, t in zip(self.sigma_kappa_measured, self.sigma_kappa)
         ):
@@ -216,6 +231,8 @@ _SURVEY_KEYS = {
     "kappa_estimator",
     "sigma_kappa_measured",
     "response_error_frac",
+    "b_kappa_over_b",
+    "db_kappa_over_b_dz",
 }
 _COSMO_KEYS = {"Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"}
 
@@ -318,6 +335,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
             base.pop("kappa_estimator", None)
             base.pop("sigma_kappa_measured", None)
             base.pop("response_error_frac", None)
+            base.pop("b_kappa_over_b", None)
+            base.pop("db_kappa_over_b_dz", None)
         base.update(config)
         config = base
     config.pop("cosmology", None)
@@ -366,6 +385,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         kappa_estimator=config.get("kappa_estimator", "eta1"),
         sigma_kappa_measured=config.get("sigma_kappa_measured"),
         response_error_frac=config.get("response_error_frac"),
+        b_kappa_over_b=config.get("b_kappa_over_b"),
+        db_kappa_over_b_dz=config.get("db_kappa_over_b_dz"),
         area_deg2=config["area_deg2"],
         l_p_mpc_h=config["l_p_mpc_h"],
         separations_mpc_h=_separations(config["separations_mpc_h"]),

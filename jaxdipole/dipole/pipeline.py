@@ -115,13 +115,20 @@ class Forecast:
     sub-shells (zbins.py), ``centre`` the bin-centre forecast and ``amplitude_ratio`` the
     best-fit amplitude of the centre's signal to the averaged one, per bin.
     ``lensing_ratio``: the lensing dipole's best-fit amplitude in units of the Doppler
-    dipole, per bin (the fractional bias a Doppler-only fit would take; bin centres)."""
+    dipole, per bin (the fractional bias a Doppler-only fit would take; bin centres).
+    ``environment``: where the survey gives its kappa estimator's environment bias, the
+    terms of environment.py (bin centres), with ``environment_ratio`` the spurious
+    dipole's best-fit amplitude in units of the Doppler one and ``environment_snr`` the
+    S/N per bin with its power added to the covariance."""
 
     prepared: Prepared
     result: ForecastResult
     centre: ForecastResult | None = None
     amplitude_ratio: np.ndarray | None = None
     lensing_ratio: np.ndarray | None = None
+    environment: object | None = None
+    environment_ratio: np.ndarray | None = None
+    environment_snr: np.ndarray | None = None
 
     @property
     def numbers(self) -> SurveyNumbers:
@@ -163,8 +170,9 @@ def run_prepared(prep: Prepared) -> Forecast:
     lens = np.asarray(
         template_amplitude(doppler, prep.numbers.b[:, None] * prep.integ.i_lens, centre.cov)
     )
+    env = _environment(prep, doppler, centre)
     if o.z_nodes == 1:
-        return Forecast(prep, centre, lensing_ratio=lens)
+        return Forecast(prep, centre, lensing_ratio=lens, **env)
     from jaxdipole.dipole import zbins
 
     sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
@@ -187,7 +195,33 @@ def run_prepared(prep: Prepared) -> Forecast:
         terms = jax.tree_util.tree_map(lambda c: zbins.combine_cov(c, w), res.terms)
     avg = result_of(xi, terms, o.kappa_shot)
     ratio = np.asarray(template_amplitude(centre.xi, avg.xi, avg.cov))
-    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens)
+    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens, **env)
+
+
+def _environment(prep: Prepared, doppler, centre) -> dict:
+    """Forecast's environment fields (environment.py) for a survey that gives b_kappa / b."""
+    s = prep.survey
+    if s.b_kappa_over_b is None:
+        return {}
+    from jaxdipole.dipole.environment import environment_terms
+    from jaxdipole.dipole.prepare import kernels
+
+    kern = kernels(prep.cosmo, prep.z_edges, prep.integ.d_mpc_h, prep.tables)
+    env = environment_terms(
+        kern,
+        prep.integ,
+        prep.numbers,
+        prep.cosmo,
+        s.z_mid,
+        s.b_kappa_over_b,
+        s.db_kappa_over_b_dz,
+        prep.options.noise,
+    )
+    return {
+        "environment": env,
+        "environment_ratio": np.asarray(template_amplitude(doppler, env.xi_env, centre.cov)),
+        "environment_snr": np.asarray(snr_total(centre.xi, centre.cov + env.cov_env)),
+    }
 
 
 def forecast(

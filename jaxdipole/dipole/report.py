@@ -48,9 +48,26 @@ def summary_rows(fc: Forecast) -> list[dict]:
                 "lensing_over_doppler": None
                 if fc.lensing_ratio is None
                 else float(fc.lensing_ratio[i]),
+                **_environment_row(fc, i),
             }
         )
     return rows
+
+
+def _environment_row(fc: Forecast, i: int) -> dict:
+    """The environment term of bin i (dipole/environment.py), where the survey gives it."""
+    if fc.environment is None:
+        return {}
+    env = fc.environment
+    return {
+        # the kappa estimator's environment bias, its power over the white kappa noise at
+        # k = 0.1 h/Mpc, the spurious dipole's best-fit amplitude in units of the Doppler
+        # one, and the S/N with its power in the covariance
+        "b_kappa": float(env.b_kappa[i]),
+        "environment_power_over_kappa_noise_k0.1": float(env.power_ratio[i]),
+        "environment_dipole_over_doppler": float(fc.environment_ratio[i]),
+        "total_snr_with_environment_power": float(fc.environment_snr[i]),
+    }
 
 
 def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
@@ -101,6 +118,18 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
                 if options.lensing
                 else " (not in the signal: --lensing)"
             )
+        )
+    if rows[0].get("b_kappa") is not None:
+        lines.append(
+            "kappa_hat's environment term (b_kappa delta_m): b_kappa per bin "
+            + ", ".join(f"{r['b_kappa']:.4f}" for r in rows)
+            + "; its power / the white kappa noise at k = 0.1 h/Mpc "
+            + ", ".join(f"{r['environment_power_over_kappa_noise_k0.1']:.3g}" for r in rows)
+            + "; spurious dipole / Doppler dipole, best-fit amplitude "
+            + ", ".join(f"{r['environment_dipole_over_doppler']:+.4f}" for r in rows)
+            + "; S/N with its power in the covariance "
+            + ", ".join(f"{r['total_snr_with_environment_power']:.2f}" for r in rows)
+            + " (not in the forecast above)"
         )
     if rows[0].get("amplitude_ratio") is not None:
         lines.append(

@@ -87,6 +87,8 @@ def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
         sigma_kappa=rep(survey.sigma_kappa),
         sigma_kappa_measured=rep(survey.sigma_kappa_measured),
         response_error_frac=rep(survey.response_error_frac),
+        b_kappa_over_b=rep(survey.b_kappa_over_b),
+        db_kappa_over_b_dz=rep(survey.db_kappa_over_b_dz),
     )
     vol = np.asarray(shell_volume_mpc3_h3(cosmo, edges[:-1], edges[1:], 1.0))
     pairs = (nbar * (nbar if nbar_k is None else np.asarray(nbar_k)) * vol).reshape(-1, n_z)

@@ -1,0 +1,130 @@
+"""kappa_hat responds to the density too: the environment term of the kappa estimator
+(docs/physics.md section 10).
+
+Magnitudes, colours and sizes depend on environment, so the galaxies of a denser region
+are not a fair draw of the population and their mean kappa_hat is not zero: with the
+galaxies of properties x biased by b(x), n(x, r) = nbar p(x) [1 + b(x) delta_m(r)],
+
+    <kappa_hat>(r) = kappa(r) + b_kappa delta_m(r),   b_kappa = <kappa_hat b(x)> = b Cov(kappa_hat, b(x)/b)
+
+(sizes/environment.py measures b_kappa / b on a catalogue). Two consequences, per bin:
+
+1. extra kappa power b_kappa^2 P_m(k) beside the white noise N_kappa of the forecast
+   (its ratio at k = 0.1 h/Mpc is reported), and in the dipole's covariance (the
+   covariance.py integrand with P_kk -> P_kk + b_kappa^2 P_m and P_Dk -> P_Dk + (b + f
+   mu^2) b_kappa P_m, linear theory):
+
+       C_env = (9 / (2 pi^2 V)) b_kappa^2 [2 (b^2/3 + 2bf/5 + f^2/7) int dk k^2 P_m^2 j1 j1'
+                                            + (1 / (3 nbar)) int dk k^2 P_m j1 j1'];
+
+2. a spurious dipole. b b_kappa xi_mm is even, so it reaches the dipole only through
+   what breaks the symmetry between the two ends of a pair: the Delta galaxy at
+   chi - s/2 and the kappa galaxy at chi + s/2 (s = d mu, the estimator's sign) carry
+   amplitudes that evolve differently across the bin. To first order in s, with
+   X0 = (1/2 pi^2) int dk k^2 P_m j0(kd) and X2 = (1/2 pi^2) int dk k^2 P_m j2(kd)
+   (the cross-correlation (b + f/3) b_kappa X0 - (2f/3) b_kappa X2 L2(mu)),
+
+       xi_env(d) = (d/2) b_kappa [ b G_b X0 + f G_f (X0/3 - (4/15) X2) ],
+       G_b = d ln(b_kappa / b) / dchi,   G_f = d ln(b_kappa / f) / dchi,
+       d/dchi = calH (1 + z) d/dz,
+
+   computed as b_kappa G_b = b calH (1 + z) d(b_kappa/b)/dz (finite where b_kappa
+   crosses zero) and b_kappa G_f = b_kappa G_b + b_kappa calH (1 + z) d ln(b/f)/dz.
+
+   The growth D(chi - s/2) D(chi + s/2) is even to this order, so only the ratio of the
+   two tracers' amplitudes enters. It is first order in d times the amplitudes' gradient
+   (d/r_H-like, the order of the Doppler dipole's own (1 - 1/(calH r)) calH factor); a
+   wide-angle term of the even correlation adds at O(d/r) for an end-point line of sight
+   and at O((d/r)^2) for the mid-point one; neither is here (the forecast is plane
+   parallel, the simulated slabs have a fixed axis). d ln b/dz = f/(1 + z) (b = b0/D, the
+   preset's law; assumed for every survey), d ln f/dz by central differences.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from jaxdipole._pytree import pytree_dataclass
+from jaxdipole.cosmology import conformal_hubble_h_mpc, growth_rate
+from jaxdipole.dipole.covariance import kappa_noise_power
+from jaxdipole.dipole.depth import covariance_factor
+from jaxdipole.dipole.kernels import ForecastKernels, kk_integral
+from jaxdipole.dipole.quadrature import jl_table
+from jaxdipole.power import linear_power
+
+K_REPORT_H_MPC = 0.1  # where the extra power is compared with the white kappa noise
+
+
+@pytree_dataclass
+class EnvironmentTerms:
+    """Per bin: b_kappa [n_bins], b_kappa^2 P_m / N_kappa at K_REPORT_H_MPC [n_bins], the
+    spurious dipole [n_bins, n_d] and its covariance term [n_bins, n_d, n_d]."""
+
+    b_kappa: jax.Array
+    power_ratio: jax.Array
+    xi_env: jax.Array
+    cov_env: jax.Array
+
+
+def correlation_multipoles(kern: ForecastKernels):
+    """(X0, X2) [n_bins, n_d]: (1/2 pi^2) int dk k^2 P_m j_l(kd), l = 0, 2, linear P_m at
+    the bin centres, j_l averaged over the separation shells where the forecast's are."""
+    k = kern.kgrid.k_h_mpc
+    w = kern.kgrid.w * k**2 * kern.p_mpc3_h3 / (2 * jnp.pi**2)
+    j0 = jl_table(0, k, kern.d_mpc_h, kern.shell_width_mpc_h)
+    j2 = jl_table(2, k, kern.d_mpc_h, kern.shell_width_mpc_h)
+    return w @ j0.T, w @ j2.T
+
+
+def gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz):
+    """(b_kappa G_b / b, b_kappa G_f / b) [n_bins] in h/Mpc (module docstring), from
+    b_kappa / b and its slope in z: finite where b_kappa crosses zero, as their product
+    with b_kappa is."""
+    z = jnp.asarray(z_mid)
+    f = growth_rate(cosmo, z)
+    h = 1e-3  # the growth rate is smooth in z: central differences to ~1e-6
+    dlnf_dz = (jnp.log(growth_rate(cosmo, z + h)) - jnp.log(growth_rate(cosmo, z - h))) / (2 * h)
+    to_chi = conformal_hubble_h_mpc(cosmo, z) * (1 + z)
+    dlnb_dz = f / (1 + z)
+    ratio = jnp.asarray(b_kappa_over_b)
+    g_b = to_chi * jnp.asarray(slope_dz)
+    g_f = g_b + ratio * to_chi * (dlnb_dz - dlnf_dz)
+    return g_b, g_f
+
+
+def environment_terms(
+    kern: ForecastKernels,
+    integ,
+    numbers,
+    cosmo,
+    z_mid,
+    b_kappa_over_b,
+    slope_dz,
+    noise: str,
+) -> EnvironmentTerms:
+    """The environment term's numbers per bin (module docstring) at the bin centres
+    ``z_mid``, for the estimator's b_kappa / b and its slope in z."""
+    b, f = numbers.b, numbers.f
+    b_kappa = b * jnp.asarray(b_kappa_over_b)
+    z_mid = jnp.asarray(z_mid)
+    x0, x2 = correlation_multipoles(kern)
+    g_b, g_f = gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz)
+    d = kern.d_mpc_h[None, :]
+    col = lambda x: x[:, None]  # noqa: E731
+    xi_env = 0.5 * d * col(b) * (col(b * g_b) * x0 + col(f * g_f) * (x0 / 3 - 4.0 / 15.0 * x2))
+    p_k = linear_power(cosmo, jnp.asarray([K_REPORT_H_MPC]), z_mid[:, None])[:, 0]
+    ratio = b_kappa**2 * p_k / kappa_noise_power(numbers, noise)
+    p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]
+    k, k_tail = kern.kgrid.k_h_mpc, kern.kgrid.k_tail_h_mpc
+    i_pp = kk_integral(kern, k**2 * p**2, k_tail**2 * p_tail**2)
+    i_p = kk_integral(kern, k**2 * p, k_tail**2 * p_tail)
+    vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
+    w_bf = b**2 / 3 + 2 * b * f / 5 + f**2 / 7
+    pre = 9.0 / (2 * jnp.pi**2 * vol) * b_kappa**2
+    cov = pre[:, None, None] * (
+        2 * w_bf[:, None, None] * i_pp + i_p / (3 * numbers.nbar_h3_mpc3)[:, None, None]
+    )
+    if integ.depth == "slab":
+        cov = cov * covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
+    return EnvironmentTerms(b_kappa=b_kappa, power_ratio=ratio, xi_env=xi_env, cov_env=cov)

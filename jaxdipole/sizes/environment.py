@@ -1,0 +1,92 @@
+"""The environment bias of a kappa estimator on a catalogue (docs/physics.md section 10).
+
+Galaxies of properties x cluster with bias b(x), so a region of matter overdensity delta_m
+holds the population reweighted by 1 + b(x) delta_m, and the mean kappa_hat there moves
+by b_kappa delta_m with
+
+    b_kappa / b = Cov(kappa_hat, b(x) / b)    (over the selected galaxies of a z slice),
+
+b the sample's mean bias. b(x) here is luminosity-dependent, b / b* = 0.85 + 0.15 L/L*
+(Norberg et al. 2001, MNRAS 328, 64; 2dFGRS), optionally times a colour factor
+(``red_over_blue``: the bias of red-sequence galaxies over the blue cloud's at fixed
+luminosity, 1 by default: this module takes no published value for it, and the docs show
+the sensitivity; a galaxy's red-sequence membership is its probability under the galaxy
+model's two-Gaussian colour model). L/L* of a catalogue galaxy comes from its m_r and observed g - r
+through the built-in galaxy model's K-corrections and L*(z) (galaxies/selection.py): the
+conversion a survey would replace with its own. Size-density terms (at fixed luminosity
+and colour) are not modelled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxdipole.cosmology import PLANCK18_PAPER
+from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.galaxies.catalogue import Catalogue
+from jaxdipole.sizes.response import _bin_means
+
+SLICES_PER_BIN = 5  # z slices per bin for the mean and for the slope
+
+
+def bias_weights(cat: Catalogue, red_over_blue: float = 1.0, params=None, cosmo=None):
+    """b(x) / b* per galaxy (module docstring)."""
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.optimal import rest_colour
+
+    if not (np.isfinite(red_over_blue) and red_over_blue > 0):
+        raise ConfigError(f"environment red_over_blue = {red_over_blue!r}: must be > 0")
+    p = sel.model_arrays(load_mock_params() if params is None else params)
+    cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    colour = np.asarray(rest_colour(p, cat.z, cat.mag_g - cat.mag_r))
+    m_abs = (
+        cat.mag_r
+        - np.asarray(sel.distance_modulus(cosmo, cat.z))
+        - np.asarray(sel.k_correction(p.k_correction["r"], cat.z, colour))
+    )
+    lum = np.asarray(sel.l_over_lstar(p.luminosity_function, m_abs, cat.z))
+    w = p.bias["a"] + p.bias["b"] * lum
+    if red_over_blue == 1.0:
+        return w
+    return w * (1.0 + (red_over_blue - 1.0) * red_probability(p, m_abs, cat.z, colour))
+
+
+def red_probability(p, m_abs, z, colour):
+    """P(red sequence | 0.1(g - r), M, z) in the galaxy model's two-Gaussian colour model."""
+    from scipy.stats import norm
+
+    mean_r, rms_r = (np.asarray(a) for a in sel.red_sequence(p.colours, m_abs, z))
+    mean_b, rms_b = (np.asarray(a) for a in sel.blue_cloud(p.colours, m_abs, z))
+    fb = np.clip(np.asarray(sel.fraction_blue(p.colours, m_abs, z)), 1e-12, 1 - 1e-12)
+    red = (1 - fb) * norm.pdf(colour, mean_r, rms_r)
+    blue = fb * norm.pdf(colour, mean_b, rms_b)
+    return red / np.maximum(red + blue, 1e-300)
+
+
+def environment_bias(kappa_hat, weights, z, z_edges):
+    """(b_kappa / b, its error, d(b_kappa / b) / dz) per bin: the
+    covariance of kappa_hat with b(x)/<b> in z slices (SLICES_PER_BIN per bin, each
+    slice's own means removed), averaged over the bin's slices with the galaxies as
+    weights; the slope from a straight line through the slices' values."""
+    kappa_hat, weights, z = (np.asarray(a, dtype=float) for a in (kappa_hat, weights, z))
+    ok = np.isfinite(kappa_hat) & np.isfinite(weights)
+    kappa_hat, weights, z = kappa_hat[ok], weights[ok], z[ok]
+    z_edges = np.asarray(z_edges, dtype=float)
+    out = []
+    for lo, hi in zip(z_edges[:-1], z_edges[1:]):
+        edges = np.linspace(lo, hi, SLICES_PER_BIN + 1)
+        t_mean, n, _ = _bin_means(kappa_hat, z, edges)
+        w_mean, _, _ = _bin_means(weights, z, edges)
+        i = np.clip(np.digitize(z, edges) - 1, 0, SLICES_PER_BIN - 1)
+        inside = (z >= lo) & (z < hi)
+        prod = (kappa_hat - t_mean[i]) * (weights / w_mean[i] - 1.0)
+        cov, _, _ = _bin_means(prod[inside], z[inside], edges)
+        sq, _, _ = _bin_means(prod[inside] ** 2, z[inside], edges)
+        err = np.sqrt(np.maximum(sq - cov**2, 0.0) / np.maximum(n, 1))
+        value = float(np.sum(n * cov) / np.sum(n))
+        error = float(np.sqrt(np.sum((n * err) ** 2)) / np.sum(n))
+        zc = 0.5 * (edges[1:] + edges[:-1])
+        slope = np.polyfit(zc, cov, 1, w=1.0 / np.maximum(err, 1e-12))[0]
+        out.append((value, error, float(slope)))
+    return tuple(np.array(x) for x in zip(*out))
