@@ -53,6 +53,9 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
     sigma, frac, summary = learned_kappa_noise(workdir=tmp_path)
     np.testing.assert_allclose(preset.sigma_kappa, sigma, atol=2e-3)
     np.testing.assert_allclose(preset.response_error_frac, frac, atol=2e-3)
+    env = summary["environment"]
+    np.testing.assert_allclose(preset.b_kappa_over_b, env["b_kappa_over_b"], atol=2e-3)
+    np.testing.assert_allclose(preset.db_kappa_over_b_dz, env["db_kappa_over_b_dz"], atol=2e-2)
     bound = preset_sigma_kappa()
     known = load_preset("desi-bgs-lsst-y1-bound")
     assert known.kappa_estimator == "optimal"
@@ -71,7 +74,11 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
     assert np.all(np.asarray(preset.sigma_kappa) > bound * (1 - 2 * err)), (sigma, bound)
     assert paper.sigma_kappa == (0.48, 0.44, 0.39, 0.40)
     assert preset.replace(
-        sigma_kappa=paper.sigma_kappa, kappa_estimator="eta1", response_error_frac=None
+        sigma_kappa=paper.sigma_kappa,
+        kappa_estimator="eta1",
+        response_error_frac=None,
+        b_kappa_over_b=None,
+        db_kappa_over_b_dz=None,
     ) == paper.replace(name=preset.name, description=preset.description)
 
 

@@ -53,7 +53,8 @@ def preset_sigma_kappa(estimator: str = "optimal") -> np.ndarray:
 
 def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
     """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
-    content) of the learned estimator on the built-in mock over ``area_deg2``."""
+    content) of the learned estimator on the built-in mock over ``area_deg2``; kappa.json's
+    ``environment`` holds b_kappa / b and its slope (sizes/environment.py)."""
     from jaxdipole.galaxies.mock import bgs_mock
     from jaxdipole.sizes.kappa import KappaConfig, run_kappa
 
@@ -91,4 +92,9 @@ if __name__ == "__main__":
         print("sigma_kappa = [" + ", ".join(f"{x:.4f}" for x in sig) + "]")
         print("response_error_frac = [" + ", ".join(f"{x:.4f}" for x in frac) + "]")
         print("# responses " + ", ".join(f"{b['response']:.4f}" for b in s["bins"]))
+        env = s["environment"]
+        print("b_kappa_over_b = [" + ", ".join(f"{x:.4f}" for x in env["b_kappa_over_b"]) + "]")
+        print(
+            "db_kappa_over_b_dz = [" + ", ".join(f"{x:.4f}" for x in env["db_kappa_over_b_dz"]) + "]"
+        )
     print("sigma_kappa_measured = [" + ", ".join(f"{m}" for m in MEASURED) + "]")

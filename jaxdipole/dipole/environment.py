@@ -10,12 +10,15 @@ galaxies of properties x biased by b(x), n(x, r) = nbar p(x) [1 + b(x) delta_m(r
 (sizes/environment.py measures b_kappa / b on a catalogue). Two consequences, per bin:
 
 1. extra kappa power b_kappa^2 P_m(k) beside the white noise N_kappa of the forecast
-   (its ratio at k = 0.1 h/Mpc is reported), and in the dipole's covariance (the
-   covariance.py integrand with P_kk -> P_kk + b_kappa^2 P_m and P_Dk -> P_Dk + (b + f
-   mu^2) b_kappa P_m, linear theory):
+   (its ratio at k = 0.1 h/Mpc is reported). In the dipole's covariance it nearly
+   cancels: b_kappa delta_m and Delta = (b + f mu^2) delta_m + shot come from the same
+   density modes, and the estimator's odd pair weights sum a coherent pair of fields to
+   zero, mode by mode (for W odd, sum_r W(r) sum_x a delta(x) c delta(x + r) = 0 for any
+   even a(k), c(k)). In Wick's theorem the even cross-spectrum h = (b + f mu^2) b_kappa P_m
+   enters as -h^2 (the odd Doppler one, i g, as +g^2), and P_DD b_kappa^2 P_m - h^2 leaves
+   only Delta's shot noise times the environment power:
 
-       C_env = (9 / (2 pi^2 V)) b_kappa^2 [2 (b^2/3 + 2bf/5 + f^2/7) int dk k^2 P_m^2 j1 j1'
-                                            + (1 / (3 nbar)) int dk k^2 P_m j1 j1'];
+       C_env = (9 / (2 pi^2 V)) (b_kappa^2 / (3 nbar)) int dk k^2 P_m j1(kd) j1(kd');
 
 2. a spurious dipole. b b_kappa xi_mm is even, so it reaches the dipole only through
    what breaks the symmetry between the two ends of a pair: the Delta galaxy at
@@ -117,14 +120,10 @@ def environment_terms(
     ratio = b_kappa**2 * p_k / kappa_noise_power(numbers, noise)
     p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]
     k, k_tail = kern.kgrid.k_h_mpc, kern.kgrid.k_tail_h_mpc
-    i_pp = kk_integral(kern, k**2 * p**2, k_tail**2 * p_tail**2)
     i_p = kk_integral(kern, k**2 * p, k_tail**2 * p_tail)
     vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
-    w_bf = b**2 / 3 + 2 * b * f / 5 + f**2 / 7
-    pre = 9.0 / (2 * jnp.pi**2 * vol) * b_kappa**2
-    cov = pre[:, None, None] * (
-        2 * w_bf[:, None, None] * i_pp + i_p / (3 * numbers.nbar_h3_mpc3)[:, None, None]
-    )
+    pre = 9.0 / (2 * jnp.pi**2 * vol) * b_kappa**2 / (3 * numbers.nbar_h3_mpc3)
+    cov = pre[:, None, None] * i_p
     if integ.depth == "slab":
         cov = cov * covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
     return EnvironmentTerms(b_kappa=b_kappa, power_ratio=ratio, xi_env=xi_env, cov_env=cov)

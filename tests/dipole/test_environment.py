@@ -1,0 +1,136 @@
+"""The environment term of kappa_hat (dipole/environment.py, sizes/environment.py).
+
+Independent checks: Gaussian boxes with kappa = b_kappa delta (no Doppler term), whose
+dipole estimator cancels pair by pair without shot noise and whose variance with shot
+noise is the lattice Wick sum with the even cross-spectrum entering as -h^2; and a
+catalogue whose kappa_hat is built from the bias weights, for b_kappa / b."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxdipole as jd
+from jaxdipole.errors import ConfigError
+from jaxdipole.power import linear_power
+from jaxdipole.sizes.environment import bias_weights, environment_bias
+from jaxdipole.validation.estimator import dipole_estimator, make_separation_bins
+from jaxdipole.validation.lattice import lattice_covariance
+from jaxdipole.validation.simulate import Box, make_lattice_power, realisation_key
+
+B, F, B_KAPPA, NBAR = 1.45, 0.61, 0.037, 1.9e-2
+
+
+def _fields(key, box, lp, shot_var):
+    """(Delta, kappa) with Delta = (b + f mu^2) delta + shot, kappa = b_kappa delta."""
+    k1, k2 = jax.random.split(key)
+    delta_k = jnp.fft.rfftn(jax.random.normal(k1, box.shape)) * jnp.sqrt(
+        lp.p_mpc3_h3 / box.l_p_mpc_h**3
+    )
+    big = jnp.fft.irfftn((B + F * lp.mu2) * delta_k, s=box.shape)
+    big = big + jnp.sqrt(shot_var) * jax.random.normal(k2, box.shape)
+    return big, jnp.fft.irfftn(B_KAPPA * delta_k, s=box.shape)
+
+
+@pytest.fixture(scope="module")
+def box_setup(cosmo):
+    box = Box(n_side=32, l_p_mpc_h=4.0)
+    return box, make_lattice_power(cosmo, box, 0.15), make_separation_bins(box, [8.0, 16.0, 24.0])
+
+
+def test_coherent_fields_give_no_dipole(box_setup):
+    """Without shot noise the environment part of kappa is a filtered copy of the density
+    modes Delta is made of: the odd-weighted sum over pairs is zero in every realisation
+    (to rounding, 1e-10 of the monopole-sized products it sums)."""
+    box, lp, bins = box_setup
+    big, kappa = _fields(realisation_key(3, 0), box, lp, 0.0)
+    xi = np.asarray(dipole_estimator(big, kappa, bins))
+    scale = float(jnp.mean(big * kappa))
+    assert np.max(np.abs(xi)) < 1e-10 * abs(scale), (xi, scale)
+
+
+def test_shot_noise_times_environment_power_is_the_variance(box_setup):
+    """With shot noise the dipole estimator's variance over 1500 boxes is the lattice Wick
+    sum with S_DD S_kk - h^2 = shot x b_kappa^2 P (within 5 sigma of the sampling error of a
+    variance, sqrt(2/n)); the +h^2 a |P_Dk|^2 reading would give is 10x larger and refused."""
+    box, lp, bins = box_setup
+    shot = 1.0 / (NBAR * box.l_p_mpc_h**3)
+    n = 1500
+    keys = jax.vmap(lambda i: realisation_key(5, i))(jnp.arange(n))
+    one = lambda k: dipole_estimator(*_fields(k, box, lp, shot), bins)  # noqa: E731
+    x = np.asarray(jax.jit(lambda ks: jax.lax.map(one, ks))(keys))
+    p_cell = np.asarray(lp.p_mpc3_h3) / box.l_p_mpc_h**3
+    nonzero = p_cell > 0
+    kaiser = B + F * np.asarray(lp.mu2)
+    s_kk = B_KAPPA**2 * p_cell
+    expect = np.diag(lattice_covariance(box, bins, shot * nonzero, s_kk, 0.0 * s_kk))
+    h = kaiser * B_KAPPA * p_cell
+    wrong = np.diag(lattice_covariance(box, bins, kaiser**2 * p_cell + shot * nonzero, s_kk, h))
+    var = x.var(axis=0, ddof=1)
+    np.testing.assert_allclose(var, expect, rtol=5 * np.sqrt(2 / n))
+    assert np.all(wrong > 3 * expect)
+
+
+def test_forecast_reports_the_environment_term(cosmo):
+    """The default preset carries its estimator's b_kappa / b: the forecast reports b_kappa
+    = b x that, the extra power's ratio to the white noise at k = 0.1 (b_kappa^2 P_m(0.1) /
+    N_kappa, recomputed here), the spurious dipole (linear in the slope: doubling it doubles
+    the b G_b part) and an S/N with the environment power that can only be lower."""
+    from jaxdipole.dipole.covariance import kappa_noise_power
+
+    preset = jd.load_preset("desi-bgs-lsst-y1", cosmo)
+    fc = jd.forecast(preset, cosmo)
+    env = fc.environment
+    b = np.asarray(fc.numbers.b)
+    np.testing.assert_allclose(env.b_kappa, b * np.asarray(preset.b_kappa_over_b), rtol=1e-12)
+    p01 = np.asarray(linear_power(cosmo, jnp.asarray([0.1]), jnp.asarray(preset.z_mid)[:, None]))[
+        :, 0
+    ]
+    n_k = np.asarray(kappa_noise_power(fc.numbers, "galaxy"))
+    np.testing.assert_allclose(
+        env.power_ratio, np.asarray(env.b_kappa) ** 2 * p01 / n_k, rtol=1e-10
+    )
+    assert np.all(fc.environment_snr <= fc.snr_bins + 1e-12)
+    flat = jd.forecast(preset.replace(db_kappa_over_b_dz=(0.0,) * 4), cosmo).environment
+    steep = jd.forecast(
+        preset.replace(db_kappa_over_b_dz=tuple(2 * x for x in preset.db_kappa_over_b_dz)), cosmo
+    ).environment
+    np.testing.assert_allclose(
+        np.asarray(steep.xi_env) - np.asarray(flat.xi_env),
+        2 * (np.asarray(env.xi_env) - np.asarray(flat.xi_env)),
+        rtol=1e-10,
+        atol=1e-20,
+    )
+
+
+def test_environment_bias_of_a_built_in_estimator():
+    """A kappa_hat that is exactly c (w / <w> - 1) + independent noise has b_kappa / b =
+    c Var(w / <w>) per bin (to its sampling error), and a c growing linearly in z gives its
+    slope; the bias weights follow Norberg's law (0.85 + 0.15 L/L*, so >= 0.85)."""
+    from jaxdipole.galaxies.mock import bgs_mock
+    from jaxdipole.sizes.response import selected_mask
+
+    z_edges = [0.1, 0.2, 0.3, 0.4, 0.5]
+    cat = bgs_mock(seed=7, area_deg2=10.0)
+    cat = cat.take(selected_mask(cat, z_edges))
+    w = bias_weights(cat)
+    assert np.all(w >= 0.85)
+    rng = np.random.default_rng(2)
+    c = 0.5 + 2.0 * (cat.z - 0.3)
+    # the definition: b(x) over its mean in z slices of 0.02 (SLICES_PER_BIN = 5 per bin)
+    edges = np.round(np.arange(0.1, 0.5001, 0.02), 10)
+    s_idx = np.clip(np.digitize(cat.z, edges) - 1, 0, len(edges) - 2)
+    w_mean = np.array([w[s_idx == j].mean() for j in range(len(edges) - 1)])
+    rel = w / w_mean[s_idx] - 1
+    t = c * rel + 0.3 * rng.standard_normal(len(cat))
+    value, error, slope = environment_bias(t, w, cat.z, z_edges)
+    expect = np.array(
+        [
+            np.mean((c * rel**2)[(cat.z >= lo) & (cat.z < hi)])
+            for lo, hi in zip(z_edges[:-1], z_edges[1:])
+        ]
+    )
+    assert np.all(np.abs(value - expect) < 5 * error + 0.1 * np.abs(expect)), (value, expect)
+    assert np.all(slope[:3] > 0)
+    with pytest.raises(ConfigError, match="red_over_blue"):
+        bias_weights(cat, red_over_blue=0.0)
