@@ -80,6 +80,15 @@ def correlation_multipoles(kern: ForecastKernels):
     return w @ j0.T, w @ j2.T
 
 
+def spurious_dipole(d_mpc_h, b, f, bk_gb, bk_gf, x0, x2):
+    """xi_env(d) = (d/2) [b (b_kappa G_b) X0 + f (b_kappa G_f) (X0/3 - (4/15) X2)]
+    (module docstring) for per-bin b, f, b_kappa G_b, b_kappa G_f [n_bins] (h/Mpc) and
+    X0, X2 [n_bins, n_d]."""
+    col = lambda x: jnp.asarray(x)[:, None]  # noqa: E731
+    d = jnp.asarray(d_mpc_h)[None, :]
+    return 0.5 * d * (col(b * bk_gb) * x0 + col(f * bk_gf) * (x0 / 3 - 4.0 / 15.0 * x2))
+
+
 def gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz):
     """(b_kappa G_b / b, b_kappa G_f / b) [n_bins] in h/Mpc (module docstring), from
     b_kappa / b and its slope in z: finite where b_kappa crosses zero, as their product
@@ -113,9 +122,7 @@ def environment_terms(
     z_mid = jnp.asarray(z_mid)
     x0, x2 = correlation_multipoles(kern)
     g_b, g_f = gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz)
-    d = kern.d_mpc_h[None, :]
-    col = lambda x: x[:, None]  # noqa: E731
-    xi_env = 0.5 * d * col(b) * (col(b * g_b) * x0 + col(f * g_f) * (x0 / 3 - 4.0 / 15.0 * x2))
+    xi_env = spurious_dipole(kern.d_mpc_h, b, f, b * g_b, b * g_f, x0, x2)
     p_k = linear_power(cosmo, jnp.asarray([K_REPORT_H_MPC]), z_mid[:, None])[:, 0]
     ratio = b_kappa**2 * p_k / kappa_noise_power(numbers, noise)
     p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]

@@ -134,3 +134,49 @@ def test_environment_bias_of_a_built_in_estimator():
     assert np.all(slope[:3] > 0)
     with pytest.raises(ConfigError, match="red_over_blue"):
         bias_weights(cat, red_over_blue=0.0)
+
+
+@pytest.mark.parametrize("b", [1.45, 0.0])
+def test_spurious_dipole_against_the_exact_lattice_expectation(cosmo, b):
+    """An even cross-correlation whose kappa end grows linearly along the line of sight,
+    kappa = e1 (chi - chi_c) delta in a 512 Mpc/h slab of a 1024 Mpc/h box (uniform
+    weights): the estimator's exact expectation, sum over the lattice lags of cos(beta)
+    xi_{Delta delta}(r) times the slab's pair sums of the kappa coefficient, over its
+    sum of cos^2(beta) O(r_z), computed from the lattice correlation alone (no X0, X2, no
+    mu algebra), against spurious_dipole's (d/2) e1 [b X0 + f (X0/3 - (4/15) X2)] with the
+    continuum X0, X2 of the same P_m. Within 5% at d = 24-56 Mpc/h and 10% at 96 (the
+    lattice's discreteness and its missing k < 2 pi / 1024, which matter more as d grows;
+    the depth window's d/L tilt); b = 0 isolates the f term and its quadrupole (3% at
+    d <= 56, 8% at 96; 1-3% with b = 1.45)."""
+    from jaxdipole.dipole.environment import spurious_dipole
+    from jaxdipole.dipole.quadrature import jl_table, make_kgrid
+    from jaxdipole.validation.estimator import lattice_lags
+
+    box = Box(n_side=128, l_p_mpc_h=8.0)
+    lp = make_lattice_power(cosmo, box, 0.15)
+    f, e1, planes = 0.61, 1.0 / 400, 64
+    p_cell = np.asarray(lp.p_mpc3_h3) / box.l_p_mpc_h**3
+    xi = np.fft.irfftn((b + f * np.asarray(lp.mu2)) * p_cell, s=box.shape, axes=(0, 1, 2)).ravel()
+    w = (np.arange(box.n_side) < planes).astype(float)
+    chi = np.arange(box.n_side) * box.l_p_mpc_h
+    c_e = e1 * (chi - 0.5 * (planes - 1) * box.l_p_mpc_h) * w
+    d = np.array([24.0, 40.0, 56.0, 96.0])
+    bins = make_separation_bins(box, d, 16.0)
+    lags = range(-box.n_side // 2, box.n_side // 2)
+    o = np.array([np.dot(w, np.roll(w, -m)) for m in lags])
+    a = np.array([np.dot(w, np.roll(c_e, -m)) for m in lags])
+    rz = np.rint(np.broadcast_to(lattice_lags(box)[2], box.shape).ravel() / box.l_p_mpc_h)
+    idx, cb, st = (np.asarray(x) for x in (bins.lag_index, bins.lag_cos_beta, bins.bin_start))
+    r = rz[idx].astype(int) + box.n_side // 2
+    num, den = cb * a[r] * xi[idx], cb**2 * o[r]
+    exact = np.array(
+        [num[st[i] : st[i + 1]].sum() / den[st[i] : st[i + 1]].sum() for i in range(4)]
+    )
+    kg = make_kgrid()
+    k, wk = np.asarray(kg.k_h_mpc), np.asarray(kg.w)
+    weights = wk * k**2 * np.asarray(linear_power(cosmo, jnp.asarray(k), 0.15)) / (2 * np.pi**2)
+    x0 = weights @ np.asarray(jl_table(0, k, d, 16.0)).T
+    x2 = weights @ np.asarray(jl_table(2, k, d, 16.0)).T
+    one = lambda v: np.array([v])  # noqa: E731
+    pred = np.asarray(spurious_dipole(d, one(b), one(f), one(e1), one(e1), x0[None], x2[None]))[0]
+    assert np.all(np.abs(exact / pred - 1) < [0.05, 0.05, 0.05, 0.1]), exact / pred
