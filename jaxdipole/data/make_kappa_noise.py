@@ -95,6 +95,8 @@ if __name__ == "__main__":
         env = s["environment"]
         print("b_kappa_over_b = [" + ", ".join(f"{x:.4f}" for x in env["b_kappa_over_b"]) + "]")
         print(
-            "db_kappa_over_b_dz = [" + ", ".join(f"{x:.4f}" for x in env["db_kappa_over_b_dz"]) + "]"
+            "db_kappa_over_b_dz = ["
+            + ", ".join(f"{x:.4f}" for x in env["db_kappa_over_b_dz"])
+            + "]"
         )
     print("sigma_kappa_measured = [" + ", ".join(f"{m}" for m in MEASURED) + "]")

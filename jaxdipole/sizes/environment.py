@@ -90,3 +90,71 @@ def environment_bias(kappa_hat, weights, z, z_edges):
         slope = np.polyfit(zc, cov, 1, w=1.0 / np.maximum(err, 1e-12))[0]
         out.append((value, error, float(slope)))
     return tuple(np.array(x) for x in zip(*out))
+
+
+class BiasWeightEstimator:
+    """b(x)/<b(x)>_slice - 1 as an estimator (the calibration protocol of
+    sizes/calibration.py), so that its response to magnification is measured from the
+    data like any kappa_hat's: brighter galaxies are more biased, and a magnified sample
+    looks brighter."""
+
+    name = "bias weight"
+
+    def __init__(self, red_over_blue: float = 1.0):
+        self.red_over_blue = red_over_blue
+
+    def calibrate(self, base: Catalogue, z_edges):
+        edges = _slices(z_edges)
+        mean, _, _ = _bin_means(bias_weights(base, self.red_over_blue), base.z, edges)
+        return edges, mean
+
+    def kappa_hat(self, cat: Catalogue, calib):
+        edges, mean = calib
+        i = np.clip(np.digitize(cat.z, edges) - 1, 0, len(edges) - 2)
+        return bias_weights(cat, self.red_over_blue) / mean[i] - 1.0
+
+
+def _slices(z_edges):
+    z = np.asarray(z_edges, dtype=float)
+    return np.concatenate(
+        [np.linspace(lo, hi, SLICES_PER_BIN + 1)[:-1] for lo, hi in zip(z[:-1], z[1:])] + [z[-1:]]
+    )
+
+
+def projected(kappa_hat, base: Catalogue, z_edges, red_over_blue: float = 1.0, n_boot=20, seed=0):
+    """The estimator with the environment direction projected out, per bin:
+    kappa_hat' = (kappa_hat - c u) / (1 - c eta_u), u = b(x)/<b>_slice - 1 and
+    c = Cov(kappa_hat, u) / Var(u), so that Cov(kappa_hat', u) = 0 (b_kappa' = 0) and its
+    response is 1 again (eta_u, u's response to magnification, from the data:
+    sizes/calibration.py). ``kappa_hat`` is a calibrated estimator's (response 1) on the
+    selected sample ``base``. Returns per bin c, eta_u, the scatter before and after and
+    the effective noise after (scatter / |1 - c eta_u|)."""
+    from jaxdipole.sizes.calibration import data_response
+
+    est = BiasWeightEstimator(red_over_blue)
+    calib = est.calibrate(base, z_edges)
+    u = est.kappa_hat(base, calib)
+    eta_u = data_response(base, z_edges, est, calib=calib, n_boot=n_boot, seed=seed).eta
+    z_edges = np.asarray(z_edges, dtype=float)
+    ok = np.isfinite(kappa_hat)
+    t, uu, z = kappa_hat[ok], u[ok], base.z[ok]
+    cov, _, _ = _bin_means(
+        (t - _bin_lookup(t, z, z_edges)) * (uu - _bin_lookup(uu, z, z_edges)), z, z_edges
+    )
+    var_u, _, _ = _bin_means((uu - _bin_lookup(uu, z, z_edges)) ** 2, z, z_edges)
+    var_t, _, _ = _bin_means((t - _bin_lookup(t, z, z_edges)) ** 2, z, z_edges)
+    c = cov / var_u
+    after = np.sqrt(np.maximum(var_t - c**2 * var_u, 0.0))
+    return {
+        "c": c,
+        "eta_u": eta_u,
+        "scatter_before": np.sqrt(var_t),
+        "scatter_after": after,
+        "sigma_effective_after": after / np.abs(1 - c * eta_u),
+    }
+
+
+def _bin_lookup(values, z, z_edges):
+    mean, _, _ = _bin_means(values, z, z_edges)
+    i = np.clip(np.digitize(z, z_edges) - 1, 0, len(z_edges) - 2)
+    return mean[i]
