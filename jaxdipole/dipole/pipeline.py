@@ -203,18 +203,16 @@ def _environment(prep: Prepared, doppler, centre) -> dict:
     s = prep.survey
     if s.b_kappa_over_b is None:
         return {}
-    from jaxdipole.dipole.environment import environment_terms
-    from jaxdipole.dipole.prepare import kernels
-
-    kern = kernels(prep.cosmo, prep.z_edges, prep.integ.d_mpc_h, prep.tables)
-    env = environment_terms(
-        kern,
+    env = _environment_terms(
+        prep.cosmo,
+        prep.z_edges,
+        prep.integ.d_mpc_h,
+        prep.tables,
         prep.integ,
         prep.numbers,
-        prep.cosmo,
-        s.z_mid,
-        s.b_kappa_over_b,
-        s.db_kappa_over_b_dz,
+        jnp.asarray(s.z_mid),
+        jnp.asarray(s.b_kappa_over_b),
+        jnp.asarray(s.db_kappa_over_b_dz),
         prep.options.noise,
     )
     return {
@@ -222,6 +220,16 @@ def _environment(prep: Prepared, doppler, centre) -> dict:
         "environment_ratio": np.asarray(template_amplitude(doppler, env.xi_env, centre.cov)),
         "environment_snr": np.asarray(snr_total(centre.xi, centre.cov + env.cov_env)),
     }
+
+
+@partial(jax.jit, static_argnames=("noise",))
+def _environment_terms(cosmo, z_edges, d_mpc_h, tables, integ, numbers, z_mid, bk, slope, noise):
+    """One compiled call: the kernels' tables and the environment terms (environment.py)."""
+    from jaxdipole.dipole.environment import environment_terms
+    from jaxdipole.dipole.prepare import kernels
+
+    kern = kernels(cosmo, z_edges, d_mpc_h, tables)
+    return environment_terms(kern, integ, numbers, cosmo, z_mid, bk, slope, noise)
 
 
 def forecast(

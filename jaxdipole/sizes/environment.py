@@ -68,7 +68,8 @@ def environment_bias(kappa_hat, weights, z, z_edges):
     """(b_kappa / b, its error, d(b_kappa / b) / dz) per bin: the
     covariance of kappa_hat with b(x)/<b> in z slices (SLICES_PER_BIN per bin, each
     slice's own means removed), averaged over the bin's slices with the galaxies as
-    weights; the slope from a straight line through the slices' values."""
+    weights; the slope from a straight line through the slices' values. NaN for a bin
+    with a slice of fewer than two galaxies (a bin whose kappa_hat is undefined)."""
     kappa_hat, weights, z = (np.asarray(a, dtype=float) for a in (kappa_hat, weights, z))
     ok = np.isfinite(kappa_hat) & np.isfinite(weights)
     kappa_hat, weights, z = kappa_hat[ok], weights[ok], z[ok]
@@ -83,6 +84,9 @@ def environment_bias(kappa_hat, weights, z, z_edges):
         prod = (kappa_hat - t_mean[i]) * (weights / w_mean[i] - 1.0)
         cov, _, _ = _bin_means(prod[inside], z[inside], edges)
         sq, _, _ = _bin_means(prod[inside] ** 2, z[inside], edges)
+        if np.any(n < 2):  # a bin without kappa_hat (not informative) or too sparse
+            out.append((np.nan, np.nan, np.nan))
+            continue
         err = np.sqrt(np.maximum(sq - cov**2, 0.0) / np.maximum(n, 1))
         value = float(np.sum(n * cov) / np.sum(n))
         error = float(np.sqrt(np.sum((n * err) ** 2)) / np.sum(n))

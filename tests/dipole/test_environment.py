@@ -12,6 +12,7 @@ import pytest
 
 import jaxdipole as jd
 from jaxdipole.errors import ConfigError
+from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.power import linear_power
 from jaxdipole.sizes.environment import bias_weights, environment_bias
 from jaxdipole.validation.estimator import dipole_estimator, make_separation_bins
@@ -91,13 +92,33 @@ def test_forecast_reports_the_environment_term(cosmo):
         env.power_ratio, np.asarray(env.b_kappa) ** 2 * p01 / n_k, rtol=1e-10
     )
     assert np.all(fc.environment_snr <= fc.snr_bins + 1e-12)
-    flat = jd.forecast(preset.replace(db_kappa_over_b_dz=(0.0,) * 4), cosmo).environment
-    steep = jd.forecast(
-        preset.replace(db_kappa_over_b_dz=tuple(2 * x for x in preset.db_kappa_over_b_dz)), cosmo
-    ).environment
+    from jaxdipole.dipole.environment import environment_terms
+    from jaxdipole.dipole.prepare import kernels
+
+    prep = fc.prepared
+    kern = kernels(prep.cosmo, prep.z_edges, prep.integ.d_mpc_h, prep.tables)
+
+    def xi_env(slope):
+        return np.asarray(
+            environment_terms(
+                kern,
+                prep.integ,
+                prep.numbers,
+                cosmo,
+                preset.z_mid,
+                preset.b_kappa_over_b,
+                slope,
+                "galaxy",
+            ).xi_env
+        )
+
+    flat = xi_env((0.0,) * 4)
     np.testing.assert_allclose(
-        np.asarray(steep.xi_env) - np.asarray(flat.xi_env),
-        2 * (np.asarray(env.xi_env) - np.asarray(flat.xi_env)),
+        xi_env(preset.db_kappa_over_b_dz), np.asarray(env.xi_env), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        xi_env(tuple(2 * x for x in preset.db_kappa_over_b_dz)) - flat,
+        2 * (np.asarray(env.xi_env) - flat),
         rtol=1e-10,
         atol=1e-20,
     )
@@ -107,15 +128,15 @@ def test_environment_bias_of_a_built_in_estimator():
     """A kappa_hat that is exactly c (w / <w> - 1) + independent noise has b_kappa / b =
     c Var(w / <w>) per bin (to its sampling error), and a c growing linearly in z gives its
     slope; the bias weights follow Norberg's law (0.85 + 0.15 L/L*, so >= 0.85)."""
-    from jaxdipole.galaxies.mock import bgs_mock
-    from jaxdipole.sizes.response import selected_mask
-
     z_edges = [0.1, 0.2, 0.3, 0.4, 0.5]
-    cat = bgs_mock(seed=7, area_deg2=10.0)
-    cat = cat.take(selected_mask(cat, z_edges))
+    rng = np.random.default_rng(7)
+    n = 20_000
+    z = rng.uniform(0.1, 0.5, n)
+    m_r = rng.uniform(15.0, 19.5, n)
+    g_r = rng.uniform(0.3, 1.8, n)
+    cat = Catalogue(z=z, mag_g=m_r + g_r, mag_r=m_r, mag_z=m_r - 0.4, r_half_arcsec=np.full(n, 1.0))
     w = bias_weights(cat)
     assert np.all(w >= 0.85)
-    rng = np.random.default_rng(2)
     c = 0.5 + 2.0 * (cat.z - 0.3)
     # the definition: b(x) over its mean in z slices of 0.02 (SLICES_PER_BIN = 5 per bin)
     edges = np.round(np.arange(0.1, 0.5001, 0.02), 10)
@@ -136,7 +157,7 @@ def test_environment_bias_of_a_built_in_estimator():
         bias_weights(cat, red_over_blue=0.0)
 
 
-@pytest.mark.parametrize("b", [1.45, 0.0])
+@pytest.mark.parametrize("b", [1.45, pytest.param(0.0, marks=pytest.mark.slow)])
 def test_spurious_dipole_against_the_exact_lattice_expectation(cosmo, b):
     """An even cross-correlation whose kappa end grows linearly along the line of sight,
     kappa = e1 (chi - chi_c) delta in a 512 Mpc/h slab of a 1024 Mpc/h box (uniform

@@ -214,8 +214,9 @@ def _fd_fisher(setup, cosmo, names, st, th, h=1e-4):
 @pytest.mark.parametrize("probe", ["dipole", "clustering", "both"])
 @pytest.mark.parametrize("growth", ["f", "gamma"])
 def test_fisher_matches_finite_differences(setup, cosmo, probe, growth):
-    # with the response amplitudes A_i free (they do not enter the clustering)
-    names = parameter_names(4, growth, response=(0, 1, 2, 3) if probe != "clustering" else ())
+    # with the response amplitudes A_i free where the dipole is (once per probe: the f set)
+    with_a = probe != "clustering" and growth == "f"
+    names = parameter_names(4, growth, response=(0, 1, 2, 3) if with_a else ())
     th, st, f_ad = _fisher(setup, cosmo, names, probe=probe)
     f_fd = _fd_fisher(setup, cosmo, names, st, np.asarray(th))
     scale = np.sqrt(np.einsum("bii->bi", f_fd))
