@@ -13,6 +13,7 @@ never retrace.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from functools import partial
 
 import jax
@@ -116,19 +117,22 @@ class Forecast:
     best-fit amplitude of the centre's signal to the averaged one, per bin.
     ``lensing_ratio``: the lensing dipole's best-fit amplitude in units of the Doppler
     dipole, per bin (the fractional bias a Doppler-only fit would take; bin centres).
-    ``environment``: where the survey gives its kappa estimator's environment bias, the
-    terms of environment.py (bin centres), with ``environment_ratio`` the spurious
-    dipole's best-fit amplitude in units of the Doppler one and ``environment_snr`` the
-    S/N per bin with its power added to the covariance."""
+    ``environment`` (computed on first use, one compiled call): where the survey gives its
+    kappa estimator's environment bias, a dict of the terms of environment.py (``terms``,
+    bin centres), ``ratio`` (the spurious dipole's best-fit amplitude in units of the
+    Doppler one) and ``snr`` (the S/N per bin with its power added to the covariance);
+    None otherwise."""
 
     prepared: Prepared
     result: ForecastResult
     centre: ForecastResult | None = None
     amplitude_ratio: np.ndarray | None = None
     lensing_ratio: np.ndarray | None = None
-    environment: object | None = None
-    environment_ratio: np.ndarray | None = None
-    environment_snr: np.ndarray | None = None
+
+    @functools.cached_property
+    def environment(self) -> dict | None:
+        centre = self.result if self.centre is None else self.centre
+        return _environment(self.prepared, centre)
 
     @property
     def numbers(self) -> SurveyNumbers:
@@ -170,9 +174,8 @@ def run_prepared(prep: Prepared) -> Forecast:
     lens = np.asarray(
         template_amplitude(doppler, prep.numbers.b[:, None] * prep.integ.i_lens, centre.cov)
     )
-    env = _environment(prep, doppler, centre)
     if o.z_nodes == 1:
-        return Forecast(prep, centre, lensing_ratio=lens, **env)
+        return Forecast(prep, centre, lensing_ratio=lens)
     from jaxdipole.dipole import zbins
 
     sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
@@ -195,14 +198,15 @@ def run_prepared(prep: Prepared) -> Forecast:
         terms = jax.tree_util.tree_map(lambda c: zbins.combine_cov(c, w), res.terms)
     avg = result_of(xi, terms, o.kappa_shot)
     ratio = np.asarray(template_amplitude(centre.xi, avg.xi, avg.cov))
-    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens, **env)
+    return Forecast(prep, avg, centre=centre, amplitude_ratio=ratio, lensing_ratio=lens)
 
 
-def _environment(prep: Prepared, doppler, centre) -> dict:
-    """Forecast's environment fields (environment.py) for a survey that gives b_kappa / b."""
+def _environment(prep: Prepared, centre) -> dict | None:
+    """Forecast.environment (environment.py) for a survey that gives b_kappa / b."""
     s = prep.survey
     if s.b_kappa_over_b is None:
-        return {}
+        return None
+    doppler = xi_dipole(prep.numbers, prep.integ)
     env = _environment_terms(
         prep.cosmo,
         prep.z_edges,
@@ -216,9 +220,9 @@ def _environment(prep: Prepared, doppler, centre) -> dict:
         prep.options.noise,
     )
     return {
-        "environment": env,
-        "environment_ratio": np.asarray(template_amplitude(doppler, env.xi_env, centre.cov)),
-        "environment_snr": np.asarray(snr_total(centre.xi, centre.cov + env.cov_env)),
+        "terms": env,
+        "ratio": np.asarray(template_amplitude(doppler, env.xi_env, centre.cov)),
+        "snr": np.asarray(snr_total(centre.xi, centre.cov + env.cov_env)),
     }
 
 

@@ -58,15 +58,15 @@ def _environment_row(fc: Forecast, i: int) -> dict:
     """The environment term of bin i (dipole/environment.py), where the survey gives it."""
     if fc.environment is None:
         return {}
-    env = fc.environment
+    env, ratio, snr = (fc.environment[k] for k in ("terms", "ratio", "snr"))
     return {
         # the kappa estimator's environment bias, its power over the white kappa noise at
         # k = 0.1 h/Mpc, the spurious dipole's best-fit amplitude in units of the Doppler
         # one, and the S/N with its power in the covariance
         "b_kappa": float(env.b_kappa[i]),
         "environment_power_over_kappa_noise_k0.1": float(env.power_ratio[i]),
-        "environment_dipole_over_doppler": float(fc.environment_ratio[i]),
-        "total_snr_with_environment_power": float(fc.environment_snr[i]),
+        "environment_dipole_over_doppler": float(ratio[i]),
+        "total_snr_with_environment_power": float(snr[i]),
     }
 
 

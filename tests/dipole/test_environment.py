@@ -81,7 +81,7 @@ def test_forecast_reports_the_environment_term(cosmo):
 
     preset = jd.load_preset("desi-bgs-lsst-y1", cosmo)
     fc = jd.forecast(preset, cosmo)
-    env = fc.environment
+    env = fc.environment["terms"]
     b = np.asarray(fc.numbers.b)
     np.testing.assert_allclose(env.b_kappa, b * np.asarray(preset.b_kappa_over_b), rtol=1e-12)
     p01 = np.asarray(linear_power(cosmo, jnp.asarray([0.1]), jnp.asarray(preset.z_mid)[:, None]))[
@@ -91,7 +91,7 @@ def test_forecast_reports_the_environment_term(cosmo):
     np.testing.assert_allclose(
         env.power_ratio, np.asarray(env.b_kappa) ** 2 * p01 / n_k, rtol=1e-10
     )
-    assert np.all(fc.environment_snr <= fc.snr_bins + 1e-12)
+    assert np.all(fc.environment["snr"] <= fc.snr_bins + 1e-12)
     from jaxdipole.dipole.environment import environment_terms
     from jaxdipole.dipole.prepare import kernels
 
