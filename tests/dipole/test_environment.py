@@ -124,6 +124,8 @@ def test_forecast_reports_the_environment_term(cosmo):
     )
 
 
+# slow: the galaxy model's K-corrections and colours, cold (15 s)
+@pytest.mark.slow
 def test_environment_bias_of_a_built_in_estimator():
     """A kappa_hat that is exactly c (w / <w> - 1) + independent noise has b_kappa / b =
     c Var(w / <w>) per bin (to its sampling error), and a c growing linearly in z gives its

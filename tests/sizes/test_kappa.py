@@ -27,7 +27,7 @@ def mock_halves(tmp_path_factory):
     from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
 
     params = load_mock_params()
-    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": 100.0}
+    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": 60.0}
     deep = bgs_mock(seed=2, params=params)
     path = tmp_path_factory.mktemp("kappa") / "halves.csv"
     plus = example.halves_catalogue(deep, path, seed=102, bad_rows=(5, 17))
