@@ -75,16 +75,7 @@ def lightcone(n_real: int, seed: int, z_nodes: int = 16) -> dict:
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo)
     d = D_STEP * np.arange(1, 6)
     z_lo, z_hi = survey.z_edges[0], survey.z_edges[1]
-    first = lambda x: None if x is None else x[:1]  # noqa: E731
-    one = survey.replace(
-        z_edges=(z_lo, z_hi),
-        b=survey.b[:1],
-        nbar_h3_mpc3=survey.nbar_h3_mpc3[:1],
-        sigma_kappa=survey.sigma_kappa[:1],
-        separations_mpc_h=tuple(d),
-        nbar_kappa_h3_mpc3=first(survey.nbar_kappa_h3_mpc3),
-        sigma_kappa_measured=first(survey.sigma_kappa_measured),
-    )
+    one = survey.bins(0, 1).replace(separations_mpc_h=tuple(d))
     box = Box(n_side=N_SIDE, l_p_mpc_h=L_P)
     z_planes, z_plane_edges = plane_redshifts(cosmo, box, z_lo, z_hi)
     z_c = 0.5 * (z_lo + z_hi)

@@ -38,6 +38,19 @@ KAPPA_ESTIMATORS = (
 )
 
 
+# the fields with one entry per redshift bin
+PER_BIN_FIELDS = (
+    "b",
+    "nbar_h3_mpc3",
+    "sigma_kappa",
+    "nbar_kappa_h3_mpc3",
+    "sigma_kappa_measured",
+    "response_error_frac",
+    "b_kappa_over_b",
+    "db_kappa_over_b_dz",
+)
+
+
 def _bad(field, value, why):
     if isinstance(value, tuple):
         value = list(value)
@@ -127,16 +140,7 @@ class Survey:
         if np.any(np.diff(z) <= 0):
             raise _bad("z_edges", self.z_edges, "edges must be strictly increasing")
         n_bins = z.size - 1
-        for name in (
-            "b",
-            "nbar_h3_mpc3",
-            "sigma_kappa",
-            "nbar_kappa_h3_mpc3",
-            "sigma_kappa_measured",
-            "response_error_frac",
-            "b_kappa_over_b",
-            "db_kappa_over_b_dz",
-        ):
+        for name in PER_BIN_FIELDS:
             value = getattr(self, name)
             if value is not None and len(value) != n_bins:
                 raise _bad(
@@ -176,6 +180,16 @@ class Survey:
     def replace(self, **changes) -> Survey:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+    def bins(self, start: int, stop: int) -> Survey:
+        """The survey of redshift bins start..stop-1 alone: every per-bin field sliced."""
+        if not (0 <= start < stop <= self.n_bins):
+            raise ConfigError(f"survey bins {start}:{stop}: must lie within 0:{self.n_bins}")
+        per_bin = {
+            name: None if getattr(self, name) is None else getattr(self, name)[start:stop]
+            for name in PER_BIN_FIELDS
+        }
+        return self.replace(z_edges=self.z_edges[start : stop + 1], **per_bin)
 
 
 @pytree_dataclass

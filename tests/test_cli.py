@@ -206,9 +206,12 @@ def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
     assert main(["fisher", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "sigma(gamma)" in out and "dipole + clustering" in out
+    assert "include the kappa response's calibration" in out
     arrays = np.load(tmp_path / "fisher.npz")
     names = list(arrays["f_both_names"])
-    assert names == [f"f_{i}" for i in range(4)] + [f"b_{i}" for i in range(4)]
+    # the preset carries its response errors: an amplitude A_i per bin with the dipole
+    assert names == [f"{p}_{i}" for p in "fbA" for i in range(4)]
+    assert list(arrays["f_clustering_names"]) == [f"{p}_{i}" for p in "fb" for i in range(4)]
     f = arrays["f_both_fisher"]
     np.testing.assert_allclose(f, f.T, rtol=1e-12)
     assert (tmp_path / "fisher_gamma_both.paramnames").read_text().splitlines()[

@@ -30,8 +30,20 @@ from jaxdipole.sizes.response import _bin_means
 SLICES_PER_BIN = 5  # z slices per bin for the mean and for the slope
 
 
+CHUNK = 65536  # galaxies per evaluation: the rest-colour inversion holds [n, 400] arrays
+
+
 def bias_weights(cat: Catalogue, red_over_blue: float = 1.0, params=None, cosmo=None):
-    """b(x) / b* per galaxy (module docstring)."""
+    """b(x) / b* per galaxy (module docstring), in chunks of CHUNK galaxies."""
+    if len(cat) > CHUNK:
+        return np.concatenate(
+            [
+                bias_weights(
+                    cat.take(np.arange(i, min(i + CHUNK, len(cat)))), red_over_blue, params, cosmo
+                )
+                for i in range(0, len(cat), CHUNK)
+            ]
+        )
     from jaxdipole.galaxies.mock import load_mock_params
     from jaxdipole.sizes.optimal import rest_colour
 

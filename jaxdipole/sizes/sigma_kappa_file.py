@@ -43,7 +43,7 @@ def read_sigma_kappa(
         data = json.loads(Path(path).read_text())
         file_edges = [float(x) for x in data["z_edges"]]
         estimators = data.get("estimators")
-        if "response_method" in data:  # a kappa.json
+        if "kappa_csv" in data:  # a kappa.json from jaxdipole kappa
             name = data["estimator"]
             if estimator is not None and estimator != name:
                 raise ConfigError(

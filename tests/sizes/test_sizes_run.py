@@ -121,6 +121,9 @@ def test_cli_sizes_and_forecast_with_its_sigma_kappa(catalogue, tmp_path, capsys
                 "5",
                 "--z-cell",
                 "0.1",
+                "--response",
+                "none",  # eta = 1: the forecast then reads sigma_kappa_total (the default,
+                # the data response, is tests/sizes/test_estimators.py's)
                 "--out",
                 str(out),
                 "--no-progress",
