@@ -42,8 +42,9 @@ def test_preset_numbers(preset, cosmo):
 @pytest.mark.slow
 def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_path):
     """desi-bgs-lsst-y1 holds what data/make_kappa_noise.py makes: the learned estimator's
-    sigma_kappa_effective and response error, to 2e-3 (the stored 4 decimals, and a fit of
-    600 Adam steps whose last digits follow the machine's floating-point reductions); it
+    sigma_kappa_effective, response error and environment bias, to 2e-3 (the stored 4
+    decimals, and a fit of 600 Adam steps whose last digits follow the machine's
+    floating-point reductions; the bias's slope to 2e-2); it
     does not beat the known-model bound by more than the response's 2 sigma in any bin;
     ye2025 is the same survey with the paper's Table 2 and eta = 1."""
     from jaxdipole.data.make_kappa_noise import learned_kappa_noise, preset_sigma_kappa
@@ -67,6 +68,8 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
             sigma_kappa=preset.sigma_kappa,
             kappa_estimator="learned",
             response_error_frac=preset.response_error_frac,
+            b_kappa_over_b=preset.b_kappa_over_b,
+            db_kappa_over_b_dz=preset.db_kappa_over_b_dz,
         )
         == preset
     )
