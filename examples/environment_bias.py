@@ -7,7 +7,7 @@ Runs (or resumes, in DIR) `jaxdipole kappa` on 2,000 deg^2 of the built-in mock 
 `python -m jaxdipole.data.make_kappa_noise` does (4.5 min the first time), then prints per
 bin b_kappa / b for each red/blue bias ratio at fixed luminosity, and for the luminosity
 term alone the projected estimator's c, eta_u and sigma_kappa,effective before and after
-(about 5 min more).
+(5-11 min more on the 2 cores).
 """
 
 import argparse
