@@ -148,21 +148,19 @@ def data_response(
 
         def measure(sample):
             calib = estimator.calibrate(sample, z_edges)
-            d, _, n = one_sided_differences(sample, z_edges, estimator, calib, steps, select)
-            return extrapolate_to_zero(steps, d, degree), n
+            t0, lensed = _lensed_kappa_hats(sample, estimator, calib, steps, select)
+            d, _, n = _differences(t0, lensed, sample.z, z_edges, steps, np.arange(len(sample)))
+            return extrapolate_to_zero(steps, d, degree), n, t0
 
-        eta, n = measure(base)
+        eta, n, t0 = measure(base)
         boot = [measure(base.take(rng.integers(0, len(base), len(base))))[0] for _ in range(n_boot)]
         eta_error = np.std(boot, axis=0, ddof=1)
-        t0 = estimator.kappa_hat(base, estimator.calibrate(base, z_edges))
     else:
         calib = estimator.calibrate(base, z_edges) if calib is None else calib
         t0, lensed = _lensed_kappa_hats(base, estimator, calib, steps, select)
         eta, eta_error, n = response_from_kappa_hats(
             t0, lensed, base.z, z_edges, steps, degree, n_boot, seed
         )
-    mean, _, _ = _bin_means(t0, base.z, z_edges)
-    sq, _, _ = _bin_means(t0**2, base.z, z_edges)
     return Response(
         z_edges=tuple(float(z) for z in z_edges),
         eta=eta,
@@ -171,8 +169,15 @@ def data_response(
         method="data",
         estimator=getattr(estimator, "name", type(estimator).__name__),
         kappa=-float(max(steps)),
-        scatter=np.sqrt(np.maximum(sq - mean**2, 0.0)),
+        scatter=bin_scatter(t0, base.z, z_edges),
     )
+
+
+def bin_scatter(values, z, z_edges) -> np.ndarray:
+    """rms of ``values`` about their mean in each redshift bin (NaN values left out)."""
+    mean, _, _ = _bin_means(values, z, z_edges)
+    sq, _, _ = _bin_means(values**2, z, z_edges)
+    return np.sqrt(np.maximum(sq - mean**2, 0.0))
 
 
 def _kappa_hat_lensed(cat, kappa, estimator, calib, select):

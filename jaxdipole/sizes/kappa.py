@@ -45,10 +45,11 @@ from jaxdipole.sizes.calibration import (
     DEFAULT_DEGREE,
     DEFAULT_STEPS,
     _check_steps,
+    bin_scatter,
     known_model_estimator,
     response_from_kappa_hats,
 )
-from jaxdipole.sizes.response import _bin_means, magnify, selected_mask
+from jaxdipole.sizes.response import magnify, selected_mask
 
 ESTIMATOR_NOTES = {
     "learned": "likelihood estimator, population a truncated Gaussian mixture fitted to this "
@@ -256,9 +257,7 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     eta, eta_err, n = response_from_kappa_hats(
         t[0], t[1:], base.z, z_edges, config.steps, config.degree, config.n_boot, config.seed
     )
-    mean, _, _ = _bin_means(t[0], base.z, z_edges)
-    sq, _, _ = _bin_means(t[0] ** 2, base.z, z_edges)
-    scatter = np.sqrt(np.maximum(sq - mean**2, 0.0))
+    scatter = bin_scatter(t[0], base.z, z_edges)
     with np.errstate(invalid="ignore"):
         informative = np.abs(eta) > INFORMATIVE_SIGMA * eta_err  # False where undefined
 

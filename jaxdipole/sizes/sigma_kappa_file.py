@@ -28,6 +28,21 @@ def _fraction(rows, dead) -> np.ndarray | None:
     )
 
 
+def _effective(rows):
+    """(sigma_kappa_effective per bin, NaN where undefined; the bins without kappa
+    information; the response's fractional errors) of an estimator's rows."""
+    dead = [i for i, r in enumerate(rows) if not r["informative"]]
+    sig = np.array(
+        [
+            float("nan")
+            if r["sigma_kappa_effective"] is None
+            else float(r["sigma_kappa_effective"])
+            for r in rows
+        ]
+    )
+    return sig, dead, _fraction(rows, dead)
+
+
 def read_sigma_kappa(
     path, z_edges, estimator: str | None = None
 ) -> tuple[np.ndarray, str, list[int], np.ndarray | None]:
@@ -51,16 +66,7 @@ def read_sigma_kappa(
                     f"estimator {name!r} only"
                 )
             rows = data["bins"]
-            dead = [i for i, r in enumerate(rows) if not r["informative"]]
-            sig = np.array(
-                [
-                    float("nan")
-                    if r["sigma_kappa_effective"] is None
-                    else float(r["sigma_kappa_effective"])
-                    for r in rows
-                ]
-            )
-            frac = _fraction(rows, dead)
+            sig, dead, frac = _effective(rows)
             what = (
                 f"estimator {name!r}, sigma_kappa_effective (jaxdipole kappa on "
                 f"{data['catalogue']['path']}, response from the data)"
@@ -86,16 +92,7 @@ def read_sigma_kappa(
             rows = estimators[name]
             if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
                 raise ValueError(f"estimator {name!r}: {rows!r} is not a list of bins")
-            dead = [i for i, r in enumerate(rows) if not r["informative"]]
-            sig = np.array(
-                [
-                    float("nan")
-                    if r["sigma_kappa_effective"] is None
-                    else float(r["sigma_kappa_effective"])
-                    for r in rows
-                ]
-            )
-            frac = _fraction(rows, dead)
+            sig, dead, frac = _effective(rows)
             what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:
         raise ConfigError(f"{where}: no such file") from None
