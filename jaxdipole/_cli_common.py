@@ -12,7 +12,7 @@ from jaxdipole.dipole.prepare import SHELLS, ForecastOptions, Prepared, prepare
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
 from jaxdipole.spectra import SPECTRA
-from jaxdipole.survey import PRESETS
+from jaxdipole.survey import ESTIMATOR_FIELDS, PRESETS
 
 NO_INFORMATION_SIGMA = 1e6  # a bin whose estimator does not respond to kappa: S/N ~ 0 there
 
@@ -127,6 +127,15 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def comma_separated(option: str, text: str, convert, what: str) -> tuple:
+    """``text`` split at commas and each part converted, or a one-line error naming the
+    option, the value and ``what`` it must be."""
+    try:
+        return tuple(convert(x) for x in text.split(","))
+    except ValueError:
+        raise ConfigError(f"option '{option}' = {text!r}: must be comma-separated {what}") from None
+
+
 def check_out_dir(path) -> None:
     """Refuse an output folder that exists as something else, before any work is done."""
     from pathlib import Path
@@ -172,13 +181,15 @@ def load_survey(args):
                 file=sys.stderr,
             )
         sig = [NO_INFORMATION_SIGMA if i in dead else float(s) for i, s in enumerate(sig)]
+        # the file's estimator is not the preset's: none of what the preset says of its own
+        own = {name: None for name in ESTIMATOR_FIELDS}
+        own.update(
+            kappa_estimator=kappa_estimator_of(what),
+            response_error_frac=None if frac is None else tuple(frac),
+        )
         survey = survey.replace(
             sigma_kappa=tuple(sig),
-            kappa_estimator=kappa_estimator_of(what),
-            sigma_kappa_measured=None,
-            response_error_frac=None if frac is None else tuple(frac),
-            b_kappa_over_b=None,  # the file's estimator is not the preset's
-            db_kappa_over_b_dz=None,
+            **own,
             description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
         )
     return survey, cosmo

@@ -51,6 +51,17 @@ PER_BIN_FIELDS = (
 )
 
 
+# what a survey says of its sigma_kappa's estimator: a user's own sigma_kappa (a config over
+# a preset, or a --sigma-kappa file) does not inherit them
+ESTIMATOR_FIELDS = (
+    "kappa_estimator",
+    "sigma_kappa_measured",
+    "response_error_frac",
+    "b_kappa_over_b",
+    "db_kappa_over_b_dz",
+)
+
+
 def _bad(field, value, why):
     if isinstance(value, tuple):
         value = list(value)
@@ -346,11 +357,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         base = _preset_dict(config.pop("preset"))
         if "sigma_kappa" in config:
             # the user's own sigma_kappa: what the preset says of its own no longer applies
-            base.pop("kappa_estimator", None)
-            base.pop("sigma_kappa_measured", None)
-            base.pop("response_error_frac", None)
-            base.pop("b_kappa_over_b", None)
-            base.pop("db_kappa_over_b_dz", None)
+            for name in ESTIMATOR_FIELDS:
+                base.pop(name, None)
         base.update(config)
         config = base
     config.pop("cosmology", None)

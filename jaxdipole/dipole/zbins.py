@@ -52,7 +52,7 @@ from jaxdipole.dipole.depth import aligned_pair_factor
 from jaxdipole.dipole.prepare import Prepared, prepare
 from jaxdipole.dipole.signal import doppler_prefactor
 from jaxdipole.errors import ConfigError
-from jaxdipole.survey import Survey, nbar_from_dndz
+from jaxdipole.survey import PER_BIN_FIELDS, Survey, nbar_from_dndz
 
 
 def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
@@ -77,18 +77,14 @@ def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
     nbar_k = None
     if survey.nbar_kappa_h3_mpc3 is not None:
         nbar_k = tuple(np.asarray(rep(survey.nbar_kappa_h3_mpc3)) * scale)
+    # every other per-bin field holds within a bin: repeated for its sub-shells
+    fields = {name: rep(getattr(survey, name)) for name in PER_BIN_FIELDS}
+    fields.update(b=b, nbar_h3_mpc3=tuple(nbar), nbar_kappa_h3_mpc3=nbar_k)
     sub = dataclasses.replace(
         survey,
         name=f"{survey.name} ({n_z} sub-shells per bin)",
         z_edges=tuple(edges),
-        b=b,
-        nbar_h3_mpc3=tuple(nbar),
-        nbar_kappa_h3_mpc3=nbar_k,
-        sigma_kappa=rep(survey.sigma_kappa),
-        sigma_kappa_measured=rep(survey.sigma_kappa_measured),
-        response_error_frac=rep(survey.response_error_frac),
-        b_kappa_over_b=rep(survey.b_kappa_over_b),
-        db_kappa_over_b_dz=rep(survey.db_kappa_over_b_dz),
+        **fields,
     )
     vol = np.asarray(shell_volume_mpc3_h3(cosmo, edges[:-1], edges[1:], 1.0))
     pairs = (nbar * (nbar if nbar_k is None else np.asarray(nbar_k)) * vol).reshape(-1, n_z)

@@ -12,21 +12,29 @@ from jaxdipole.sizes.run import SizesConfig, run_sizes
 from jaxdipole.sizes.summary import RESPONSE_METHODS
 
 
+def add_catalogue_arguments(p, default: str | None) -> None:
+    """--catalogue (required when ``default`` is None) and --columns, as `sizes` and `kappa`
+    read them."""
+    p.add_argument(
+        "--catalogue",
+        default=default,
+        required=default is None,
+        help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in "
+        "BGS-like mock" + (" (default)" if default == "mock" else ""),
+    )
+    p.add_argument(
+        "--columns",
+        default="identity",
+        help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2",
+    )
+
+
 def add_parser(sub) -> None:
     sz = sub.add_parser(
         "sizes",
         help="size-noise stage: sigma_kappa per bin from a catalogue and simulated imaging stamps",
     )
-    sz.add_argument(
-        "--catalogue",
-        default="mock",
-        help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock (default)",
-    )
-    sz.add_argument(
-        "--columns",
-        default="identity",
-        help="column mapping: identity (z, mag_g, mag_r, mag_z, r_half_arcsec) or cosmodc2",
-    )
+    add_catalogue_arguments(sz, default="mock")
     sz.add_argument(
         "--n-galaxies", type=int, default=10_000, help="galaxies to image (default 10000)"
     )

@@ -35,22 +35,22 @@ CHUNK = 65536  # galaxies per evaluation: the rest-colour inversion holds [n, 40
 
 def bias_weights(cat: Catalogue, red_over_blue: float = 1.0, params=None, cosmo=None):
     """b(x) / b* per galaxy (module docstring), in chunks of CHUNK galaxies."""
-    if len(cat) > CHUNK:
-        return np.concatenate(
-            [
-                bias_weights(
-                    cat.take(np.arange(i, min(i + CHUNK, len(cat)))), red_over_blue, params, cosmo
-                )
-                for i in range(0, len(cat), CHUNK)
-            ]
-        )
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import rest_colour
 
     if not (np.isfinite(red_over_blue) and red_over_blue > 0):
         raise ConfigError(f"environment red_over_blue = {red_over_blue!r}: must be > 0")
     p = sel.model_arrays(load_mock_params() if params is None else params)
     cosmo = PLANCK18_PAPER if cosmo is None else cosmo
+    chunks = [
+        _weights(cat.take(np.arange(i, min(i + CHUNK, len(cat)))), red_over_blue, p, cosmo)
+        for i in range(0, len(cat), CHUNK)
+    ]
+    return np.concatenate(chunks) if chunks else np.zeros(0)
+
+
+def _weights(cat: Catalogue, red_over_blue, p, cosmo):
+    from jaxdipole.sizes.optimal import rest_colour
+
     colour = np.asarray(rest_colour(p, cat.z, cat.mag_g - cat.mag_r))
     m_abs = (
         cat.mag_r
@@ -153,12 +153,11 @@ def projected(kappa_hat, base: Catalogue, z_edges, red_over_blue: float = 1.0, n
     eta_u = data_response(base, z_edges, est, calib=calib, n_boot=n_boot, seed=seed).eta
     z_edges = np.asarray(z_edges, dtype=float)
     ok = np.isfinite(kappa_hat)
-    t, uu, z = kappa_hat[ok], u[ok], base.z[ok]
-    cov, _, _ = _bin_means(
-        (t - _bin_lookup(t, z, z_edges)) * (uu - _bin_lookup(uu, z, z_edges)), z, z_edges
-    )
-    var_u, _, _ = _bin_means((uu - _bin_lookup(uu, z, z_edges)) ** 2, z, z_edges)
-    var_t, _, _ = _bin_means((t - _bin_lookup(t, z, z_edges)) ** 2, z, z_edges)
+    z = base.z[ok]
+    t, uu = (_centred(x[ok], z, z_edges) for x in (kappa_hat, u))
+    cov, _, _ = _bin_means(t * uu, z, z_edges)
+    var_u, _, _ = _bin_means(uu**2, z, z_edges)
+    var_t, _, _ = _bin_means(t**2, z, z_edges)
     c = cov / var_u
     after = np.sqrt(np.maximum(var_t - c**2 * var_u, 0.0))
     return {
@@ -170,7 +169,9 @@ def projected(kappa_hat, base: Catalogue, z_edges, red_over_blue: float = 1.0, n
     }
 
 
-def _bin_lookup(values, z, z_edges):
+def _centred(values, z, z_edges):
+    """``values`` less their mean in each redshift bin."""
+    from jaxdipole.sizes.calibration import _lookup
+
     mean, _, _ = _bin_means(values, z, z_edges)
-    i = np.clip(np.digitize(z, z_edges) - 1, 0, len(z_edges) - 2)
-    return mean[i]
+    return values - _lookup(mean, z, z_edges)

@@ -5,20 +5,14 @@ from __future__ import annotations
 
 import sys
 
-from jaxdipole._cli_common import check_out_dir, progress_bars
-from jaxdipole.errors import ConfigError
-from jaxdipole.galaxies.catalogue import MAPPINGS
+from jaxdipole._cli_common import check_out_dir, comma_separated, progress_bars
 from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
+from jaxdipole.sizes.command import add_catalogue_arguments
 from jaxdipole.sizes.kappa import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
 
 
 def _floats(option: str, text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise ConfigError(
-            f"option '{option}' = {text!r}: must be comma-separated numbers"
-        ) from None
+    return comma_separated(option, text, float, "numbers")
 
 
 def add_parser(sub) -> None:
@@ -26,16 +20,7 @@ def add_parser(sub) -> None:
         "kappa",
         help="per-galaxy kappa_hat of a catalogue, calibrated on the catalogue itself",
     )
-    k.add_argument(
-        "--catalogue",
-        required=True,
-        help="galaxy catalogue (.csv, .fits, .h5, .parquet), or 'mock' for the built-in BGS-like mock",
-    )
-    k.add_argument(
-        "--columns",
-        default="identity",
-        help=f"column mapping: {' or '.join(MAPPINGS)} (identity: z, mag_g, mag_r, mag_z, r_half_arcsec)",
-    )
+    add_catalogue_arguments(k, default=None)
     k.add_argument(
         "--estimator",
         default="learned",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import check_out_dir, progress_bars
+from jaxdipole._cli_common import check_out_dir, comma_separated, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import PRESETS
 from jaxdipole.validation.report import format_validation_table, write_validation_outputs
@@ -68,12 +68,7 @@ def add_parser(sub) -> None:
 
 
 def _parse_bins(text):
-    try:
-        return tuple(int(x) for x in text.split(","))
-    except ValueError:
-        raise ConfigError(
-            f"option '--bins' = {text!r}: must be comma-separated integers, e.g. 0,2"
-        ) from None
+    return comma_separated("--bins", text, int, "integers, e.g. 0,2")
 
 
 def _config_fields(args) -> dict:
