@@ -49,7 +49,14 @@ from jaxdipole.errors import (  # noqa: E402
 from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names  # noqa: E402
 from jaxdipole.fisher.run import run_fisher  # noqa: E402
 from jaxdipole.fog import FOG_MODELS  # noqa: E402
-from jaxdipole.power import PowerTable, camb_power_table, linear_power, make_power_table  # noqa: E402
+from jaxdipole.power import (  # noqa: E402
+    PowerEmulator,
+    PowerTable,
+    camb_power_table,
+    linear_power,
+    load_power_emulator,
+    make_power_table,
+)
 from jaxdipole.sizes.descriptions import IMAGING, load_imaging  # noqa: E402
 from jaxdipole.sizes.imaging import ImagingDescription  # noqa: E402
 from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table  # noqa: E402
@@ -89,6 +96,7 @@ __all__ = [
     "FisherSetup",
     "Forecast",
     "ForecastOptions",
+    "PowerEmulator",
     "ForecastResult",
     "JaxdipoleError",
     "MissingDependencyError",
@@ -101,6 +109,7 @@ __all__ = [
     "SurveyNumbers",
     "Tables",
     "camb_power_table",
+    "load_power_emulator",
     "comoving_distance_mpc_h",
     "conformal_hubble_h_mpc",
     "dipole_estimator",

@@ -9,6 +9,7 @@ import sys
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
 from jaxdipole.dipole.prepare import SHELLS, ForecastOptions, Prepared, prepare
+from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
 from jaxdipole.spectra import SPECTRA
@@ -61,9 +62,18 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--power",
-        default="eh",
-        choices=("eh", "camb"),
-        help="linear P(k): Eisenstein-Hu or CAMB (needs the camb extra)",
+        default="camb-emu",
+        choices=("camb-emu", "eh", "camb"),
+        help="linear P(k): camb-emu (default; Eisenstein-Hu times a CAMB correction fitted over "
+        "the cosmology, within 0.5%% of CAMB), eh (Eisenstein-Hu) or camb (a CAMB table of the "
+        "cosmology; needs the camb extra)",
+    )
+    p.add_argument(
+        "--sky",
+        default="full",
+        choices=SKIES,
+        help="full (default): the wide-angle geometry of the estimator's line of sight at the "
+        "number-count galaxy (docs/physics.md section 1); flat: plane-parallel (the paper's)",
     )
     p.add_argument(
         "--shells",
@@ -245,6 +255,7 @@ def forecast_options_of(args) -> ForecastOptions:
         z_nodes=args.z_nodes,
         lensing=args.lensing,
         depth=args.depth,
+        sky=args.sky,
     )
 
 

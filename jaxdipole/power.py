@@ -1,9 +1,19 @@
-"""Linear matter power: the Eisenstein-Hu default, or a user's tabulated P(k).
+"""Linear matter power: Eisenstein-Hu, Eisenstein-Hu corrected to CAMB, or a table.
 
-A :class:`PowerTable` holds ln k and ln P(k) at z = 0 (for example from CAMB, see
-:func:`camb_power_table`); it is interpolated in ln-ln with interpax cubic splines and
-carried to redshift z with this package's growth factor D(z)^2, which is exact for
-scale-independent growth (massless neutrinos, as in :class:`Cosmology`).
+Three kinds of P(k, z = 0), all carried to redshift z with this package's growth factor
+D(z)^2, which is exact for scale-independent growth (massless neutrinos, as in
+:class:`Cosmology`):
+
+- Eisenstein & Hu (1998) with wiggles (``table=None``; 3% from CAMB near k = 0.1 h/Mpc);
+- :class:`PowerEmulator` (the forecast's default, ``power="camb-emu"``): Eisenstein-Hu of the
+  cosmology times exp(q(k, u)), q a quadratic polynomial in u = (theta - centre) /
+  half_width, theta = (Omega_c, Omega_b, h, n_s), fitted at each k node to ln(P_CAMB / P_EH)
+  over CAMB runs that fill a box of +-10 sigma (Planck 2018) about the fiducial
+  (data/make_power_emulator.py, which wrote data/power_emulator.json with its checks). It
+  follows the cosmology and is differentiable in it; docs/physics.md section 11;
+- :class:`PowerTable`: ln k and ln P(k) at z = 0 (for example from CAMB, see
+  :func:`camb_power_table`), interpolated in ln-ln with interpax cubic splines, fixed at
+  the cosmology it was made for.
 """
 
 from __future__ import annotations
@@ -14,9 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from jaxdipole._pytree import pytree_dataclass
+from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import Cosmology, growth_factor, linear_power_eh
 from jaxdipole.errors import ConfigError, MissingDependencyError
+
+EMULATOR_FILE = "data/power_emulator.json"
 
 
 @pytree_dataclass
@@ -25,6 +37,84 @@ class PowerTable:
 
     ln_k: jax.Array
     ln_p: jax.Array
+
+    follows_cosmology = False
+
+
+@pytree_dataclass
+class PowerEmulator:
+    """The CAMB correction to Eisenstein-Hu (module docstring): ``ln_k`` [n_k] nodes (h/Mpc),
+    ``coefficients`` [n_k, n_terms] of :func:`basis_terms`, ``centre`` and ``half_width``
+    [4] of (Omega_c, Omega_b, h, n_s). Static: the N_eff and T_cmb it was fitted at."""
+
+    ln_k: jax.Array
+    coefficients: jax.Array
+    centre: jax.Array
+    half_width: jax.Array
+    N_eff: float = static_field(default=3.046)
+    T_cmb_K: float = static_field(default=2.7255)
+
+    follows_cosmology = True
+
+
+EMULATOR_PARAMS = ("Omega_c", "Omega_b", "h", "n_s")
+
+
+def basis_terms(u: ArrayLike) -> jax.Array:
+    """[..., 15]: 1, u_i, u_i u_j (i <= j) for u [..., 4], the quadratic basis of the fit."""
+    u = jnp.asarray(u, dtype=float)
+    n = u.shape[-1]
+    quad = [u[..., i] * u[..., j] for i in range(n) for j in range(i, n)]
+    return jnp.stack([jnp.ones(u.shape[:-1]), *[u[..., i] for i in range(n)], *quad], axis=-1)
+
+
+def load_power_emulator() -> PowerEmulator:
+    """The fit shipped in data/power_emulator.json (read from disk on every call: no cache)."""
+    import json
+    from importlib import resources
+
+    data = json.loads(resources.files("jaxdipole").joinpath(EMULATOR_FILE).read_text())
+    return PowerEmulator(
+        ln_k=jnp.asarray(data["ln_k_h_mpc"]),
+        coefficients=jnp.asarray(data["coefficients"]),
+        centre=jnp.asarray(data["centre"]),
+        half_width=jnp.asarray(data["half_width"]),
+        N_eff=float(data["N_eff"]),
+        T_cmb_K=float(data["T_cmb_K"]),
+    )
+
+
+def check_emulator_range(cosmo: Cosmology, emu: PowerEmulator) -> None:
+    """Refuse a concrete cosmology outside the box the correction was fitted in (traced
+    values are not checked: a Fisher matrix or optimiser step stays well inside)."""
+    for name, static in (("N_eff", emu.N_eff), ("T_cmb_K", emu.T_cmb_K)):
+        if abs(float(getattr(cosmo, name)) - static) > 1e-9 * static:
+            raise ConfigError(
+                f"cosmology field '{name}' = {getattr(cosmo, name)!r}: the camb-emu P(k) was "
+                f"fitted at {name} = {static}; use --power camb (a CAMB table of this cosmology) "
+                "or --power eh"
+            )
+    lo = np.asarray(emu.centre) - np.asarray(emu.half_width)
+    hi = np.asarray(emu.centre) + np.asarray(emu.half_width)
+    for name, a, b in zip(EMULATOR_PARAMS, lo, hi):
+        try:
+            value = float(getattr(cosmo, name))
+        except (TypeError, jax.errors.ConcretizationTypeError):
+            continue  # traced
+        if not a - 1e-12 <= value <= b + 1e-12:
+            raise ConfigError(
+                f"cosmology field '{name}' = {value:g}: outside [{a:.4g}, {b:.4g}], the "
+                "box (+-10 sigma of Planck 2018) the camb-emu P(k) was fitted in; use --power "
+                "camb (a CAMB table of this cosmology) or --power eh"
+            )
+
+
+def emulator_log_correction(cosmo: Cosmology, emu: PowerEmulator, lnk) -> jax.Array:
+    """ln(P_CAMB / P_EH) at ln k (h/Mpc), held at its end values outside the nodes."""
+    theta = jnp.stack([jnp.asarray(getattr(cosmo, p), dtype=float) for p in EMULATOR_PARAMS])
+    per_node = emu.coefficients @ basis_terms((theta - emu.centre) / emu.half_width)
+    x = jnp.clip(lnk.ravel(), emu.ln_k[0], emu.ln_k[-1])
+    return interpax.interp1d(x, emu.ln_k, per_node, method="cubic2").reshape(lnk.shape)
 
 
 def make_power_table(k_h_mpc: ArrayLike, p_mpc3_h3: ArrayLike) -> PowerTable:
@@ -51,12 +141,13 @@ def linear_power(
     cosmo: Cosmology,
     k_h_mpc: ArrayLike,
     z: ArrayLike,
-    table: PowerTable | None = None,
+    table: PowerTable | PowerEmulator | None = None,
     extrapolate: bool = False,
 ) -> jax.Array:
-    """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, else the table.
+    """P_m(k, z) in (Mpc/h)^3: Eisenstein-Hu if ``table`` is None, Eisenstein-Hu times the
+    CAMB correction for a :class:`PowerEmulator`, else the :class:`PowerTable`.
 
-    The table is used as given (its amplitude is not renormalised to cosmo.sigma8).
+    A table is used as given (its amplitude is not renormalised to cosmo.sigma8).
     Outside its k range the result is NaN unless ``extrapolate``, which continues
     ln P linearly in ln k from the table's last decade at high k (first at low k); the
     forecast asks for that only at the ultraviolet tail nodes of Xi_2 (quadrature.py).
@@ -65,11 +156,18 @@ def linear_power(
 
 
 def linear_power_z0(
-    cosmo: Cosmology, k_h_mpc: ArrayLike, table: PowerTable | None = None, extrapolate=False
+    cosmo: Cosmology,
+    k_h_mpc: ArrayLike,
+    table: PowerTable | PowerEmulator | None = None,
+    extrapolate=False,
 ) -> jax.Array:
     """P_m(k, z = 0) of :func:`linear_power` (no growth factor computed)."""
-    if table is None:
-        return linear_power_eh(cosmo, k_h_mpc, 0.0, with_growth=False)
+    if table is None or isinstance(table, PowerEmulator):
+        p_eh = linear_power_eh(cosmo, k_h_mpc, 0.0, with_growth=False)
+        if table is None:
+            return p_eh
+        lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
+        return p_eh * jnp.exp(emulator_log_correction(cosmo, table, lnk))
     lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
     # interpax takes 1-D query points; k may be a broadcast table such as k[None, :].
     ln_p = interpax.interp1d(

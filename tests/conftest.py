@@ -33,7 +33,8 @@ def preset(cosmo):
 
 @pytest.fixture(scope="session")
 def preset_forecast(preset, cosmo):
-    """(result, numbers, kernels) for the preset with the cell model and no depth window
-    (the paper's formulas, which the quad references and exact laws check)."""
-    fc = forecast(preset, cosmo, noise="cell", depth="infinite")
+    """(result, numbers, kernels) for the preset with the cell model, no depth window, flat
+    sky and Eisenstein-Hu (the paper's formulas, which the quad references and exact laws
+    check)."""
+    fc = forecast(preset, cosmo, noise="cell", depth="infinite", sky="flat", power="eh")
     return fc.result, fc.numbers, fc.integ

@@ -23,7 +23,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
     assert meta["forecast_options"] == {
         "noise": "galaxy",
         "kappa_shot": False,
-        "power": "eh",
+        "power": "camb-emu",
         "shells": "contiguous",
         "shell_width_mpc_h": 10.0,  # the preset's separation spacing
         "spectra": "linear",
@@ -32,6 +32,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "z_nodes": 1,
         "lensing": False,
         "depth": "slab",
+        "sky": "full",
     }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default, issue 5
     # the preset's environment term is reported per bin (tests/dipole/test_environment.py

@@ -45,3 +45,29 @@ ANALYTIC_RESPONSE = 1e-3
 # estimator's response against the injected truth: pulls in units of the errors combined in
 # quadrature (both bootstrap errors), the issue's 3 sigma.
 RESPONSE_VS_INJECTION_SIGMA = 3.0
+# The full-sky tensor algebra (wide_angle.pair_terms with J1, J3 on the package's k-grid) vs
+# a brute-force plane-wave integral over k directions (96 x 96) and the same k nodes, for a
+# pair 0.5 rad wide: 1e-5 catches a wrong 1/5 or a sign of any term (> 1e-2).
+WIDE_ANGLE_BRUTE_FORCE = 1e-5
+# The (d/r)^2 coefficients of the full-sky dipole at d/r <= 0.02 against the series of
+# docs/physics.md section 1 with a1, a2 by finite differences (h = 1e-3 r): the eps^4 terms
+# are 4e-4 of the eps^2 ones at d/r = 0.02, the differences 1e-6; measured 1e-4 at 10 Mpc/h.
+WIDE_ANGLE_SERIES = 2e-3
+# The camb-emu P(k) against CAMB 2.0.5 (power.py, data/make_power_emulator.py), max over
+# k = 1e-3 - 1 h/Mpc: at the fiducial the fit's residual (measured 8.5e-4; the issue asks
+# 0.5%); +-5 sigma of Planck 2018 in one parameter at a time and the
+# generator's 24 random cosmologies in the +-5 sigma box (measured 2.5e-3; the issue asks 1%);
+# the whole +-10 sigma box it was fitted in (measured 1.1e-2, at its corners: the residual
+# BAO wiggles of EH shift with the sound horizon, which a quadratic does not follow).
+EMULATOR_VS_CAMB_FIDUCIAL = 5e-3
+EMULATOR_VS_CAMB_5_SIGMA = 1e-2
+EMULATOR_VS_CAMB_BOX = 1.5e-2
+# Against COFFE 3.0.1 (tests/dipole/test_coffe.py, slow): the l = 1 coefficient at
+# z = 0.15, 0.35 and d = 10-300 Mpc/h. Same P(k) table, flat sky: COFFE's growth ODE leaves
+# out radiation (1e-4 in f and D); the issue asks 5e-4. Full sky in COFFE's coordinates:
+# the issue's 1e-3; the octupole to 1e-3 of the dipole. End to end (camb-emu vs COFFE's
+# CLASS, full sky): the issue's 0.5% (CAMB vs CLASS differ by ~0.1-0.2% in P(k)).
+COFFE_FLAT = 5e-4
+COFFE_FULL = 1e-3
+COFFE_OCTUPOLE = 1e-3
+COFFE_END_TO_END = 5e-3

@@ -26,6 +26,7 @@ from jaxdipole.cosmology import (
 from jaxdipole.dipole.depth import effective_separation
 from jaxdipole.dipole.lensing import lensing_amplitude
 from jaxdipole.dipole.quadrature import KGrid, j1_table, jl_table
+from jaxdipole.dipole.wide_angle import sky_coefficients
 from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import PowerTable, linear_power
 from jaxdipole.spectra import spectra_table
@@ -40,7 +41,8 @@ class ForecastKernels:
     spectra.py, all P_m for 'linear'); spectra_tail_mpc3_h3 [n_bins, 3, n_tail] (the same at
     the grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3
     [n_bins]; depth_mpc_h [n_bins] the bins' radial extent r(z_hi) - r(z_lo) (depth.py);
-    fog_sigma_v_mpc_h (a leaf) with the static ``fog`` model (fog.py).
+    fog_sigma_v_mpc_h (a leaf) with the static ``fog`` model (fog.py); sky_b, sky_f1,
+    sky_f3 [n_bins, n_d] the full-sky coefficients of wide_angle.py (None for sky 'flat').
     ``shell_width_mpc_h`` (static): None for the paper's convention (j1 at the bin
     centre, separation shells of width l_p in Xi_3), else the width of the separation
     shells, used for both the j1 average and Xi_3.
@@ -59,10 +61,14 @@ class ForecastKernels:
     lens_amp_h2_mpc2: jax.Array
     depth_mpc_h: jax.Array
     fog_sigma_v_mpc_h: jax.Array | float = 0.0
+    sky_b: jax.Array | None = None
+    sky_f1: jax.Array | None = None
+    sky_f3: jax.Array | None = None
     shell_width_mpc_h: float | None = static_field(default=None)
     spectra: str = static_field(default="linear")
     fog: str = static_field(default="gaussian")
     depth: str = static_field(default="slab")
+    sky: str = static_field(default="flat")
 
 
 def make_kernels(
@@ -76,12 +82,14 @@ def make_kernels(
     fog: str = "gaussian",
     fog_sigma_v_mpc_h=0.0,
     depth: str = "slab",
+    sky: str = "flat",
 ) -> ForecastKernels:
     """Evaluate the tables at the bin centres z_mid = (z_lo + z_hi) / 2.
 
     Pure and jittable in ``cosmo``, ``z_edges``, ``d_mpc_h``, ``kgrid``, the table and
     ``fog_sigma_v_mpc_h``. ``depth``: 'slab' (the bins' pair-count window, depth.py) or
-    'infinite' (no window, the paper's and a periodic box's).
+    'infinite' (no window, the paper's and a periodic box's); ``sky``: 'full' (the
+    wide-angle geometry of the estimator's line of sight, wide_angle.py) or 'flat'.
     """
     z_edges = jnp.asarray(z_edges, dtype=float)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
@@ -90,6 +98,16 @@ def make_kernels(
     spec = spectra_table(
         cosmo, jnp.concatenate([k, kgrid.k_tail_h_mpc]), z_mid, spectra, power_table
     )
+    r_mid = comoving_distance_mpc_h(cosmo, z_mid)
+    depth_mpc_h = comoving_distance_mpc_h(cosmo, z_edges[1:]) - comoving_distance_mpc_h(
+        cosmo, z_edges[:-1]
+    )
+    sky_b = sky_f1 = sky_f3 = None
+    if sky == "full":
+        d_eff = effective_separation(d_mpc_h, shell_width_mpc_h, shell_width_mpc_h is not None)
+        sky_b, sky_f1, sky_f3 = sky_coefficients(
+            cosmo, z_mid, r_mid, d_eff, depth_mpc_h, depth == "slab"
+        )
     return ForecastKernels(
         d_mpc_h=jnp.asarray(d_mpc_h, dtype=float),
         kgrid=kgrid,
@@ -99,16 +117,19 @@ def make_kernels(
         spectra_mpc3_h3=spec[..., : k.shape[0]],
         spectra_tail_mpc3_h3=spec[..., k.shape[0] :],
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
-        r_mpc_h=comoving_distance_mpc_h(cosmo, z_mid),
+        r_mpc_h=r_mid,
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),
         lens_amp_h2_mpc2=lensing_amplitude(cosmo, z_mid),
-        depth_mpc_h=comoving_distance_mpc_h(cosmo, z_edges[1:])
-        - comoving_distance_mpc_h(cosmo, z_edges[:-1]),
+        depth_mpc_h=depth_mpc_h,
         fog_sigma_v_mpc_h=fog_sigma_v_mpc_h,
+        sky_b=sky_b,
+        sky_f1=sky_f1,
+        sky_f3=sky_f3,
         shell_width_mpc_h=shell_width_mpc_h,
         spectra=spectra,
         fog=fog,
         depth=depth,
+        sky=sky,
     )
 
 
@@ -133,6 +154,8 @@ class ForecastIntegrals:
           7 int dk k j3(kd) (P_dt <mu L3 G>, P_tt <mu^3 L3 G>)      (linear: 0, 2/5 of I_nu3)
     depth_mpc_h [n_bins], d_eff_mpc_h [n_d]: the bins' radial extent and the separations'
           pair-weighted <s^3>/<s^2>, for the pair-count window (static ``depth``, depth.py)
+    sky_b, sky_f1, sky_f3 [n_bins, n_d]: the full-sky coefficients of i_nu[:, 0], i_nu[:, 1]
+          and i_oct[:, 1] (wide_angle.py, with the window), None for static ``sky`` 'flat'
     """
 
     d_mpc_h: jax.Array
@@ -147,8 +170,12 @@ class ForecastIntegrals:
     vol_per_deg2_mpc3_h3: jax.Array
     depth_mpc_h: jax.Array
     d_eff_mpc_h: jax.Array
+    sky_b: jax.Array | None = None
+    sky_f1: jax.Array | None = None
+    sky_f3: jax.Array | None = None
     shell_width_mpc_h: float | None = static_field(default=None)
     depth: str = static_field(default="slab")
+    sky: str = static_field(default="flat")
 
 
 def velocity_integral(kern: ForecastKernels, g, jl=None):
@@ -217,6 +244,10 @@ def integrate_kernels(kern: ForecastKernels) -> ForecastIntegrals:
         d_eff_mpc_h=effective_separation(
             kern.d_mpc_h, kern.shell_width_mpc_h, kern.shell_width_mpc_h is not None
         ),
+        sky_b=kern.sky_b,
+        sky_f1=kern.sky_f1,
+        sky_f3=kern.sky_f3,
         shell_width_mpc_h=kern.shell_width_mpc_h,
         depth=kern.depth,
+        sky=kern.sky,
     )

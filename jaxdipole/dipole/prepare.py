@@ -27,14 +27,22 @@ from jaxdipole.dipole.kernels import (
     make_kernels,
 )
 from jaxdipole.dipole.quadrature import KGrid, make_kgrid
+from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError, check_type
 from jaxdipole.fog import FOG_MODELS
-from jaxdipole.power import PowerTable
+from jaxdipole.power import (
+    PowerEmulator,
+    PowerTable,
+    check_emulator_range,
+    load_power_emulator,
+)
 from jaxdipole.ranges import check_number
 from jaxdipole.spectra import SPECTRA
 from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
 
-POWER_SPECTRA = ("eh", "camb", "table")  # "table": a P(k) table the caller supplies
+# "camb-emu": Eisenstein-Hu corrected to CAMB, following the cosmology (power.py);
+# "table": a P(k) table the caller supplies
+POWER_SPECTRA = ("camb-emu", "eh", "camb", "table")
 SHELLS = ("contiguous", "paper")
 
 
@@ -44,8 +52,9 @@ class ForecastOptions:
 
     noise: kappa noise power, 'galaxy' (sigma^2/nbar, default) or 'cell' (the paper's
     sigma^2 l_p^3; docs/physics.md section 2); kappa_shot: add Xi_4; power: linear P(k),
-    'eh' (Eisenstein-Hu), 'camb' (a CAMB table of the cosmology, the ``camb`` extra) or
-    'table' (a table the caller passes to :func:`prepare`); shells: 'contiguous' (default:
+    'camb-emu' (default: Eisenstein-Hu times a CAMB correction fitted over the cosmology,
+    power.py), 'eh' (Eisenstein-Hu), 'camb' (a CAMB table of the cosmology, the ``camb``
+    extra) or 'table' (a table the caller passes to :func:`prepare`); shells: 'contiguous' (default:
     separation shells that tile the separations, j1 and Xi_3 averaged over them) or 'paper'
     (j1 at the bin centre, shells of width l_p in Xi_3, the paper's convention);
     shell_width_mpc_h: the contiguous shells' width (None: the separation spacing; set by
@@ -55,12 +64,14 @@ class ForecastOptions:
     centre; dipole/zbins.py; the forecast only); lensing: add the lensing dipole (Delta in
     front of the kappa galaxy, dipole/lensing.py) to the signal (the forecast only); depth:
     'slab' (default: the pair-count window of each bin's radial extent, dipole/depth.py)
-    or 'infinite' (no window: the paper's, and a periodic box's).
+    or 'infinite' (no window: the paper's, and a periodic box's); sky: 'full' (default: the
+    wide-angle geometry of the estimator's line of sight at the number-count galaxy,
+    dipole/wide_angle.py) or 'flat' (plane-parallel, the paper's and a periodic box's).
     """
 
     noise: str = "galaxy"
     kappa_shot: bool = False
-    power: str = "eh"
+    power: str = "camb-emu"
     shell_width_mpc_h: float | None = None
     shells: str = "contiguous"
     spectra: str = "linear"
@@ -69,6 +80,7 @@ class ForecastOptions:
     z_nodes: int = 1
     lensing: bool = False
     depth: str = "slab"
+    sky: str = "full"
 
     def __post_init__(self):
         for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
@@ -88,6 +100,7 @@ class ForecastOptions:
             ("spectra", "--spectra", SPECTRA),
             ("fog", "--fog", FOG_MODELS),
             ("depth", "--depth", DEPTHS),
+            ("sky", "--sky", SKIES),
         ):
             if getattr(self, field) not in allowed:
                 raise ConfigError(
@@ -141,16 +154,17 @@ class Tables:
     that the forecast is differentiable in it)."""
 
     kgrid: KGrid
-    power_table: PowerTable | None = None
+    power_table: PowerTable | PowerEmulator | None = None
     fog_sigma_v_mpc_h: jax.Array | float = 0.0
     shell_width_mpc_h: float | None = static_field(default=None)
     spectra: str = static_field(default="linear")
     fog: str = static_field(default="gaussian")
     depth: str = static_field(default="slab")
+    sky: str = static_field(default="flat")
 
 
 # the options the Tables carry as static fields, under the same names
-_STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth")
+_STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
 def as_tables(tables: Tables | KGrid | None) -> Tables | None:
@@ -171,6 +185,7 @@ def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKerne
         tables.fog,
         tables.fog_sigma_v_mpc_h,
         tables.depth,
+        tables.sky,
     )
 
 
@@ -212,11 +227,13 @@ def make_tables(
     power_table: PowerTable | None = None,
 ) -> Tables:
     """The k-grid (default :func:`make_kgrid`) and, for ``power='camb'``, a CAMB table of
-    ``cosmo`` unless one is given."""
+    ``cosmo`` unless one is given; for 'camb-emu' the shipped CAMB correction."""
     if power_table is None and options.power == "camb":
         from jaxdipole.power import camb_power_table
 
         power_table = camb_power_table(cosmo)
+    if power_table is None and options.power == "camb-emu":
+        power_table = load_power_emulator()
     return Tables(
         kgrid=make_kgrid() if kgrid is None else kgrid,
         power_table=power_table,
@@ -256,6 +273,19 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
     return dataclasses.replace(options, shell_width_mpc_h=w)
 
 
+def _check_power(cosmo: Cosmology, options: ForecastOptions, tables: Tables) -> None:
+    """The P(k) the tables carry is the one the options name (and, for the emulator, the
+    cosmology is inside the box it was fitted in)."""
+    emulated = isinstance(tables.power_table, PowerEmulator)
+    if emulated != (options.power == "camb-emu"):
+        carried = type(tables.power_table).__name__ if tables.power_table is not None else "none"
+        raise ConfigError(
+            f"prepare: option 'power' = {options.power!r} but the tables carry P(k) {carried}"
+        )
+    if emulated:
+        check_emulator_range(cosmo, tables.power_table)
+
+
 def prepare(
     survey: Survey,
     cosmo: Cosmology = PLANCK18_PAPER,
@@ -275,7 +305,7 @@ def prepare(
         check_type("options", options, ForecastOptions)
     options = resolve_shells(ForecastOptions() if options is None else options, survey)
     given = power_table if tables is None else tables.power_table
-    if given is not None and options.power == "eh":
+    if isinstance(given, PowerTable) and options.power in ("eh", "camb-emu"):
         options = dataclasses.replace(options, power="table")
     if options.power == "table" and given is None:
         raise ConfigError(
@@ -289,9 +319,11 @@ def prepare(
     ):
         raise ConfigError(
             f"prepare: tables (shell width {tables.shell_width_mpc_h}, spectra {tables.spectra}, "
-            f"fog {tables.fog} {float(tables.fog_sigma_v_mpc_h)}, depth {tables.depth}) do not "
+            f"fog {tables.fog} {float(tables.fog_sigma_v_mpc_h)}, depth {tables.depth}, sky "
+            f"{tables.sky}) do not "
             f"match the options {options}"
         )
+    _check_power(cosmo, options, tables)
     numbers = survey_numbers(survey, cosmo)
     integ = integrals(
         cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), tables

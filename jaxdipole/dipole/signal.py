@@ -46,6 +46,14 @@ def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
     """
     amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc
     b, f = numbers.b[:, None], numbers.f[:, None]
+    if integ.sky == "full":
+        # wide_angle.py; the coefficients hold the window. i_oct[:, 0] is nonzero only with
+        # fingers of god: it takes the octupole's coefficient, which is its flat-sky leakage
+        # in the flat limit (the damping itself is a plane-parallel model)
+        xi = b * (integ.sky_b * integ.i_nu[:, 0] + integ.sky_f3 * integ.i_oct[:, 0]) + f * (
+            integ.sky_f1 * integ.i_nu[:, 1] + integ.sky_f3 * integ.i_oct[:, 1]
+        )
+        return amp[:, None] * xi / (2.0 * np.pi**2)
     xi = b * integ.i_nu[:, 0] + f * integ.i_nu[:, 1]
     if integ.depth == "slab":
         x = integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None]

@@ -200,7 +200,7 @@ def model(
             raise FisherError(
                 "cosmological parameters free: pass the tables the integrals were built with"
             )
-        if tables.power_table is not None:
+        if not getattr(tables.power_table, "follows_cosmology", True):
             raise FisherError(
                 f"cosmological parameters {[n for n in setup.names if n in COSMO_PARAMS]} free with a "
                 "tabulated P(k): the table does not follow the cosmology; use power 'eh'"

@@ -149,12 +149,15 @@ class ValidationConfig:
 
     def forecast_options(self, noise: str = "cell"):
         """The forecast options whose separation shells are the estimator's bins (depth
-        'infinite': a periodic box loses no pairs)."""
+        'infinite': a periodic box loses no pairs; sky 'flat': its line of sight is one
+        axis; power 'eh': the P(k) the boxes are drawn from, simulate.make_lattice_power)."""
         return ForecastOptions(
             noise=noise,
+            power="eh",
             shells=self.shells,
             shell_width_mpc_h=self.shell_width_mpc_h,
             depth="infinite",
+            sky="flat",
         )
 
     def bins_of_box(self):

@@ -53,9 +53,10 @@ def test_covariance_factor_limits():
 
 
 def test_deep_bins_are_the_infinite_forecast(preset, cosmo):
-    fc = jd.forecast(preset, cosmo)
+    # flat sky: the full-sky coefficients hold the window themselves (test_wide_angle.py)
+    fc = jd.forecast(preset, cosmo, sky="flat")
     deep = dataclasses.replace(fc.integ, depth_mpc_h=fc.integ.depth_mpc_h * 1e9)
-    inf = jd.forecast(preset, cosmo, depth="infinite")
+    inf = jd.forecast(preset, cosmo, depth="infinite", sky="flat")
     res = forecast_from_integrals(fc.numbers, deep)
     np.testing.assert_allclose(np.asarray(res.xi), np.asarray(inf.result.xi), rtol=1e-8)
     np.testing.assert_allclose(np.asarray(res.cov), np.asarray(inf.result.cov), rtol=1e-8)

@@ -208,7 +208,13 @@ PAPER_SHELLS_RELEASE = {
 @pytest.mark.parametrize("key", sorted(PAPER_SHELLS_RELEASE))
 def test_paper_shells_reproduce_the_previous_release(cosmo, key):
     fc = jd.forecast(
-        jd.load_preset(key[0], cosmo), cosmo, noise=key[1], shells="paper", depth="infinite"
+        jd.load_preset(key[0], cosmo),
+        cosmo,
+        noise=key[1],
+        shells="paper",
+        depth="infinite",
+        power="eh",
+        sky="flat",
     )
     np.testing.assert_allclose(fc.snr_bins, PAPER_SHELLS_RELEASE[key], rtol=1e-12)
 

@@ -1,0 +1,142 @@
+"""The full-sky (wide-angle) dipole for the estimator's line of sight (docs/physics.md section 1).
+
+Linear theory, Delta = b delta - (1/calH) d_r(V.n) and kappa_v = -(1 - 1/(calH r)) V.n (the
+paper's Eqs. (Delta) and (kappa_v); n points away from the observer), for a number-count
+galaxy at x1 = r1 n1 and a kappa galaxy at x2 = r2 n2, d = x2 - x1 = d dhat. With
+V = grad psi, psi(k) = f calH delta(k) / k^2, and J_l(d) = (1/(2 pi^2)) int dk k P(k) j_l(k d),
+the exact correlation is (section 1 derives it)
+
+    xi(x1, x2) = A2 f2 calH2 (D2 / D1) { b1 J1 mu2
+                 + f1 [ (J1 + J3) (2 cos(theta) mu1 + mu2) / 5 - J3 mu1^2 mu2 ] },
+
+with mu_i = n_i . dhat, cos(theta) = n1 . n2, A = 1 - 1/(calH r), the J_l at the number-count
+galaxy's redshift. In the plane-parallel limit (n1 = n2) it is
+(b + 3f/5) J1 L1(mu) - (2/5) f J3 L3(mu) times A f calH: the flat-sky dipole and octupole.
+
+The paper's estimator takes the line of sight at the number-count galaxy: beta is the angle
+between d and n1 (its Eq. (dipole)). With that galaxy at the bin centre r and mu = mu1, the
+counted estimator's mean is <xi(mu) mu W(mu)> / <mu^2 W(mu)>, W the pair-count window of
+depth.py (1 for depth 'infinite'). Writing it as
+
+    xi_hat = A f calH / (2 pi^2) [ b g_b I_b + f (g_f1 I_f + g_f3 I_f3) ]
+
+in the flat-sky integrals of kernels.py (I_b = J1, I_f = (3/5) J1, I_f3 = (2/5) J3 in linear
+theory, times 2 pi^2), :func:`sky_coefficients` gives g_b, g_f1, g_f3 by Gauss-Legendre in
+mu over [-u, u], u = min(1, L/d). Flat sky: g_b = g_f1 = 1 and g_f3 = -<mu L3 W>/<mu^2 W>
+(the octupole leakage). The kappa galaxy's redshift follows from r2 by Newton's method, and
+its A, f, calH and D from the cosmology, so evolution across the pair is included; the survey's
+f is the one at the bin centre and is carried to z2 by the cosmology's f(z2) / f(z).
+To second order in eps = d / r, for depth 'infinite' (a1 = dlnQ/dlnr, a2 = r^2 Q'' / (2 Q),
+Q = A f calH D, the kappa galaxy's factor),
+
+    g_b  = 1 + (3/5) (a1 + a2 - 1) eps^2,
+    g_f1 = 1 + (a1/3 + 3 a2/5 - 1/3) eps^2,
+    g_f3 = -(1/7) (a1 + 6 a2/5 - 1) eps^2,
+
+and no odd power of eps (tests/dipole/test_wide_angle.py holds the code to it).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
+from jaxdipole.cosmology import (
+    Cosmology,
+    comoving_distance_mpc_h,
+    conformal_hubble_h_mpc,
+    efunc,
+    growth,
+)
+
+SKIES = ("full", "flat")
+N_MU = 48  # Gauss-Legendre nodes on each half of [-u, u]: 1e-12 for d / r <= 0.7
+_MU_X, _MU_W = np.polynomial.legendre.leggauss(N_MU)
+
+
+def redshift_at_distance(cosmo: Cosmology, r_mpc_h, z_guess, steps: int = 8):
+    """z(r) by Newton's method on r(z) - r = 0 (dr/dz = c / H): ``steps`` from z_guess
+    converge to 1e-13 for |r - r(z_guess)| < 0.7 r; differentiable through the steps."""
+    z = jnp.asarray(z_guess, dtype=float) * jnp.ones_like(r_mpc_h)
+    for _ in range(steps):
+        z = z - (comoving_distance_mpc_h(cosmo, z) - r_mpc_h) * efunc(cosmo, z) / (
+            HUBBLE_DISTANCE_MPC_H
+        )
+        z = jnp.maximum(z, 1e-8)
+    return z
+
+
+def kappa_factor(cosmo: Cosmology, z, r_mpc_h=None):
+    """(Q, D, f) at z: Q = A f calH D with A = 1 - 1/(calH r), the kappa galaxy's factor
+    (calH in h/Mpc, so Q in h/Mpc). ``r_mpc_h`` defaults to r(z)."""
+    calh = conformal_hubble_h_mpc(cosmo, z)
+    r = comoving_distance_mpc_h(cosmo, z) if r_mpc_h is None else r_mpc_h
+    d, f = growth(cosmo, z)
+    return (1.0 - 1.0 / (calh * r)) * f * calh * d, d, f
+
+
+def pair_terms(mu1, mu2, cos_theta):
+    """The geometric factors of b J1, f J1 and f J3 in xi(x1, x2) (module docstring)."""
+    common = (2.0 * cos_theta * mu1 + mu2) / 5.0
+    return mu2, common, common - mu1**2 * mu2
+
+
+def pair_correlation(cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j):
+    """xi(x1, x2) of the module docstring (dimensionless) for a number-count galaxy at
+    comoving distance r1 (redshift z1, bias b1) and a kappa galaxy at r2, cos_theta apart,
+    d = |x2 - x1|; j1, j3 are 2 pi^2 J_l at d with P at redshift z_j (Mpc/h)^2. f at both
+    ends from the cosmology. The independent full-sky form the tests check against COFFE."""
+    mu1 = (r2 * cos_theta - r1) / d
+    mu2 = (r2 - r1 * cos_theta) / d
+    z2 = redshift_at_distance(cosmo, r2, z1)
+    q2 = kappa_factor(cosmo, z2, r2)[0]
+    d1, f1 = growth(cosmo, z1)
+    dj = growth(cosmo, z_j)[0]
+    tb, tf1, tf3 = pair_terms(mu1, mu2, cos_theta)
+    pref = q2 * d1 / dj**2 / (2.0 * np.pi**2)
+    return pref * (b1 * j1 * tb + f1 * (j1 * tf1 + j3 * tf3))
+
+
+def window_nodes(x, shape):
+    """Gauss-Legendre nodes and weights in mu on [-u, 0] and [0, u], u = min(1, 1/x), the
+    weights times the slab window (1 - x |mu|) (depth.py), for x = d / L broadcast to
+    ``shape`` [..., 1]; x None: no window, u = 1. Exact for polynomials of degree
+    2 N_MU - 1 on each half, where the window has no kink."""
+    x = None if x is None else jnp.broadcast_to(x, shape)
+    u = jnp.ones(shape) if x is None else jnp.minimum(1.0, 1.0 / jnp.maximum(x, 1e-300))
+    half = 0.5 * u * (_MU_X + 1.0)
+    w_half = 0.5 * u * _MU_W
+    mu = jnp.concatenate([-half, half], axis=-1)
+    w = jnp.concatenate([w_half, w_half], axis=-1)
+    return mu, (w if x is None else w * (1.0 - x * jnp.abs(mu)))
+
+
+def projected(mu, w, ratio, mu2, cos_theta):
+    """(g_b, g_f1, g_f3): the counted estimator's <xi mu W> / <mu^2 W> of each term of
+    :func:`pair_terms`, in units of the flat-sky integrals I_b, I_f, I_f3 (module
+    docstring); ``ratio`` the kappa galaxy's Q over the bin centre's."""
+    tb, tf1, tf3 = pair_terms(mu, mu2, cos_theta)
+    norm = jnp.sum(w * mu**2, axis=-1)
+
+    def moment(t):
+        return jnp.sum(w * mu * ratio * t, axis=-1) / norm
+
+    return moment(tb), (5.0 / 3.0) * moment(tf1), 2.5 * moment(tf3)
+
+
+def sky_coefficients(cosmo: Cosmology, z_mid, r_mpc_h, d_eff_mpc_h, depth_mpc_h, windowed: bool):
+    """(g_b, g_f1, g_f3) [n_bins, n_d] of the module docstring for the estimator's line of
+    sight at the number-count galaxy, that galaxy at the bin centre (z_mid, r [n_bins]),
+    separations d_eff [n_d]; ``windowed``: the slab window of radial extent depth [n_bins]."""
+    r = jnp.asarray(r_mpc_h)[:, None, None]
+    d = jnp.asarray(d_eff_mpc_h)[None, :, None]
+    shape = (r.shape[0], d.shape[1], 1)
+    x = d / jnp.asarray(depth_mpc_h)[:, None, None] if windowed else None
+    mu, w = window_nodes(x, shape)
+    r2 = jnp.sqrt(r**2 + d**2 + 2.0 * r * d * mu)
+    zc = jnp.asarray(z_mid)[:, None, None]
+    z2 = redshift_at_distance(cosmo, r2, zc)
+    # A2 f2 calH2 (D2 / D1) over the bin centre's A f calH
+    ratio = kappa_factor(cosmo, z2, r2)[0] / kappa_factor(cosmo, zc, r)[0]
+    return projected(mu, w, ratio, (r * mu + d) / r2, (r + d * mu) / r2)

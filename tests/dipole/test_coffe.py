@@ -1,0 +1,141 @@
+"""The peer code as the oracle: COFFE 3.0.1's Doppler-convergence dipole (tests/oracles/
+coffe_dipole.py says how it is isolated) against this package's, at z = 0.15 and 0.35 and
+d = 10-300 Mpc/h: flat sky with the same P(k) table, full sky (in COFFE's coordinates, by
+wide_angle.pair_correlation) with the same table, and end to end (the default camb-emu P(k),
+full sky) against COFFE with its own CLASS.
+
+COFFE needs numpy < 2, so it runs in a venv of its own, made once at $JAXDIPOLE_COFFE_VENV
+(default: jaxdipole-coffe-venv in the temp directory) with `pip install coffe==3.0.1`.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from tolerances import COFFE_END_TO_END, COFFE_FLAT, COFFE_FULL, COFFE_OCTUPOLE
+
+import jaxdipole as jd
+from jaxdipole.cosmology import comoving_distance_mpc_h
+from jaxdipole.dipole import wide_angle as wa
+from jaxdipole.dipole.signal import xi_dipole
+
+pytestmark = pytest.mark.slow
+
+ORACLE = Path(__file__).resolve().parents[1] / "oracles" / "coffe_dipole.py"
+Z_BINS = (0, 2)  # the preset's bins centred at z = 0.15 and 0.35
+SEPARATIONS = (10.0, 20.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0)
+BIAS = 1.5
+
+
+@pytest.fixture(scope="module")
+def coffe_python():
+    venv = Path(
+        os.environ.get("JAXDIPOLE_COFFE_VENV", Path(tempfile.gettempdir()) / "jaxdipole-coffe-venv")
+    )
+    py = venv / "bin" / "python"
+    if not (py.exists() and subprocess.run([py, "-c", "import coffe"]).returncode == 0):
+        subprocess.run([sys.executable, "-m", "venv", "--clear", str(venv)], check=True)
+        got = subprocess.run([py, "-m", "pip", "install", "-q", "coffe==3.0.1"])
+        if got.returncode != 0:
+            pytest.skip("coffe==3.0.1 could not be installed in a separate venv (no index?)")
+    return py
+
+
+def run_coffe(py, cosmo, flat: bool, table=None):
+    z = [0.15, 0.35]
+    inp = {
+        "cosmology": {
+            "Omega_c": cosmo.Omega_c,
+            "Omega_b": cosmo.Omega_b,
+            "h": cosmo.h,
+            "n_s": cosmo.n_s,
+            "sigma8": cosmo.sigma8,
+            "T_cmb_K": cosmo.T_cmb_K,
+            "N_eff": cosmo.N_eff,
+            "Omega_r": float(cosmo.Omega_r),
+        },
+        "k_h_mpc": None if table is None else np.exp(np.asarray(table.ln_k)).tolist(),
+        "p_mpc3_h3": None if table is None else np.exp(np.asarray(table.ln_p)).tolist(),
+        "z_mean": z,
+        "sep_mpc_h": list(SEPARATIONS),
+        "bias": BIAS,
+        "flat": flat,
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "in.json").write_text(json.dumps(inp))
+        subprocess.run([py, ORACLE, Path(tmp) / "in.json", Path(tmp) / "out.json"], check=True)
+        return json.loads((Path(tmp) / "out.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def table(cosmo):
+    pytest.importorskip("camb")
+    return jd.camb_power_table(cosmo, 1e-5, 50.0, 1200)
+
+
+def prepared(cosmo, power_table=None, power="eh"):
+    """The preset's bins with bias BIAS and the cosmology's f, j1 at the bin centre
+    (shells 'paper'), no window, flat sky: the quantities COFFE computes."""
+    sv = jd.load_preset("desi-bgs-lsst-y1", cosmo)
+    z_mid = 0.5 * (np.asarray(sv.z_edges[1:]) + np.asarray(sv.z_edges[:-1]))
+    sv = sv.replace(separations_mpc_h=SEPARATIONS, b=(BIAS,) * 4)  # f: the cosmology's
+    opts = jd.ForecastOptions(shells="paper", depth="infinite", sky="flat", power=power)
+    return jd.prepare(sv, cosmo, opts, power_table=power_table), z_mid
+
+
+def full_sky_multipoles(cosmo, prep, z_mid):
+    """l = 1, 3 in COFFE's coordinates (r_1,2 = rbar -+ d mu / 2) from
+    wide_angle.pair_correlation, with the J_l of the prepared integrals."""
+    integ = prep.integ
+    d = jnp.asarray(SEPARATIONS)[:, None]
+    x, w = np.polynomial.legendre.leggauss(96)
+    mu = jnp.asarray(x)[None, :]
+    out = {1: [], 3: []}
+    for i in Z_BINS:
+        rb = comoving_distance_mpc_h(cosmo, z_mid[i])
+        r1, r2 = rb - d * mu / 2, rb + d * mu / 2
+        ct = (r1**2 + r2**2 - d**2) / (2 * r1 * r2)
+        z1 = wa.redshift_at_distance(cosmo, r1, z_mid[i])
+        j1 = integ.i_nu[i, 0][:, None]
+        j3 = (integ.i_oct[i, 1] / 0.4)[:, None]
+        xi = np.asarray(wa.pair_correlation(cosmo, BIAS, z1, r1, r2, ct, d, j1, j3, z_mid[i]))
+        out[1].append(1.5 * np.sum(w * xi * x, axis=1))
+        out[3].append(3.5 * np.sum(w * xi * 0.5 * (5 * x**3 - 3 * x), axis=1))
+    return {ell: np.array(v) for ell, v in out.items()}
+
+
+def test_traps_are_as_recorded(coffe_python, cosmo, table):
+    """COFFE 3.0.1's omega_baryon setter holds Omega_m, and its flags free a P(k) table: if
+    a later COFFE changes either, the oracle's setting order must be revisited."""
+    got = run_coffe(coffe_python, cosmo, flat=True, table=table)["traps"]
+    assert got == {"omega_baryon_holds_omega_m": True, "flags_free_the_table": True}
+
+
+def test_flat_sky_same_table(coffe_python, cosmo, table):
+    prep, _ = prepared(cosmo, table, power="table")
+    ours = np.asarray(xi_dipole(prep.numbers, prep.integ))[list(Z_BINS)]
+    theirs = np.asarray(run_coffe(coffe_python, cosmo, flat=True, table=table)["l1"])
+    np.testing.assert_allclose(ours, theirs, rtol=COFFE_FLAT)
+
+
+def test_full_sky_same_table(coffe_python, cosmo, table):
+    prep, z_mid = prepared(cosmo, table, power="table")
+    ours = full_sky_multipoles(cosmo, prep, z_mid)
+    theirs = run_coffe(coffe_python, cosmo, flat=False, table=table)
+    np.testing.assert_allclose(ours[1], np.asarray(theirs["l1"]), rtol=COFFE_FULL)
+    l3 = np.asarray(theirs["l3"])
+    assert np.all(np.abs(ours[3] - l3) < COFFE_OCTUPOLE * np.abs(np.asarray(theirs["l1"])))
+
+
+def test_end_to_end_default_power_against_coffe_with_class(coffe_python, cosmo):
+    emu = jd.load_power_emulator()
+    prep, z_mid = prepared(cosmo, emu, power="camb-emu")
+    ours = full_sky_multipoles(cosmo, prep, z_mid)
+    theirs = np.asarray(run_coffe(coffe_python, cosmo, flat=False)["l1"])
+    np.testing.assert_allclose(ours[1], theirs, rtol=COFFE_END_TO_END)

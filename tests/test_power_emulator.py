@@ -1,0 +1,88 @@
+"""The default P(k), power="camb-emu" (power.py): Eisenstein-Hu times a CAMB correction
+quadratic in (Omega_c, Omega_b, h, n_s), against CAMB itself at the fiducial and at shifted
+cosmologies, its gradient against finite differences, and its refusals."""
+
+import dataclasses
+import json
+from importlib import resources
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from tolerances import (
+    EMULATOR_VS_CAMB_5_SIGMA,
+    EMULATOR_VS_CAMB_BOX,
+    EMULATOR_VS_CAMB_FIDUCIAL,
+    GRAD_VS_FD,
+)
+
+import jaxdipole as jd
+from jaxdipole.errors import ConfigError
+from jaxdipole.power import EMULATOR_PARAMS, check_emulator_range, linear_power, load_power_emulator
+
+K_BAND = np.geomspace(1e-3, 1.0, 400)  # the issue's band, h/Mpc
+
+
+def camb_p(cosmo):
+    pytest.importorskip("camb")
+    from jaxdipole.data.make_power_emulator import camb_power
+
+    return camb_power(cosmo, K_BAND)
+
+
+def test_fiducial_within_half_a_percent_of_camb(cosmo):
+    emu = load_power_emulator()
+    got = np.asarray(linear_power(cosmo, K_BAND, 0.0, emu))
+    assert np.max(np.abs(got / camb_p(cosmo) - 1)) < EMULATOR_VS_CAMB_FIDUCIAL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", EMULATOR_PARAMS)
+@pytest.mark.parametrize("n_sigma", [-5.0, 5.0])
+def test_shifted_cosmologies_against_camb(cosmo, name, n_sigma):
+    """+-5 sigma (Planck 2018) in each parameter: within 1% (the issue's requirement)."""
+    from jaxdipole.data.make_power_emulator import PLANCK18_SIGMA
+
+    shifted = dataclasses.replace(
+        cosmo, **{name: getattr(cosmo, name) + n_sigma * PLANCK18_SIGMA[name]}
+    )
+    got = np.asarray(linear_power(shifted, K_BAND, 0.0, load_power_emulator()))
+    assert np.max(np.abs(got / camb_p(shifted) - 1)) < EMULATOR_VS_CAMB_5_SIGMA
+
+
+def test_recorded_checks_are_within_the_tolerances():
+    """The generator's own checks on cosmologies it did not fit (data/power_emulator.json)."""
+    data = json.loads(resources.files("jaxdipole").joinpath("data/power_emulator.json").read_text())
+    assert data["checks"]["half_box_5_sigma"]["max_rel_error_k_1e-3_1"] < EMULATOR_VS_CAMB_5_SIGMA
+    assert data["checks"]["box"]["max_rel_error_k_1e-3_1"] < EMULATOR_VS_CAMB_BOX
+    assert data["params"] == list(EMULATOR_PARAMS)
+
+
+@pytest.mark.parametrize("name", EMULATOR_PARAMS + ("sigma8",))
+def test_gradient_matches_finite_differences(cosmo, name):
+    emu = load_power_emulator()
+    k = jnp.array([0.003, 0.05, 0.1, 0.25])
+
+    def p_of(x):
+        return linear_power(dataclasses.replace(cosmo, **{name: x}), k, 0.2, emu)
+
+    x0 = float(getattr(cosmo, name))
+    step = 1e-4 * x0
+    fd = (np.asarray(p_of(x0 + step)) - np.asarray(p_of(x0 - step))) / (2 * step)
+    ad = np.asarray(jax.jacfwd(p_of)(x0))
+    np.testing.assert_allclose(ad, fd, rtol=GRAD_VS_FD)
+
+
+def test_outside_the_box_is_refused_with_the_field_named(cosmo):
+    emu = load_power_emulator()
+    with pytest.raises(ConfigError, match="Omega_c.*camb-emu"):
+        check_emulator_range(dataclasses.replace(cosmo, Omega_c=0.40), emu)
+    with pytest.raises(ConfigError, match="N_eff"):
+        check_emulator_range(dataclasses.replace(cosmo, N_eff=4.0), emu)
+    survey = jd.load_preset("desi-bgs-lsst-y1")
+    with pytest.raises(ConfigError, match="h"):
+        jd.prepare(survey, dataclasses.replace(cosmo, h=0.8))
+    # --power eh stays available there
+    prep = jd.prepare(survey, dataclasses.replace(cosmo, h=0.8), jd.ForecastOptions(power="eh"))
+    assert prep.options.power == "eh"
