@@ -6,6 +6,9 @@ full sky) against COFFE with its own CLASS.
 
 COFFE needs numpy < 2, so it runs in a venv of its own, made once at $JAXDIPOLE_COFFE_VENV
 (default: jaxdipole-coffe-venv in the temp directory) with `pip install coffe==3.0.1`.
+
+`python tests/dipole/test_coffe.py` prints the accuracy table of README.md and docs/validation.md
+(the same comparisons, and EH and a CAMB table against COFFE's CLASS).
 """
 
 import json
@@ -15,15 +18,18 @@ import sys
 import tempfile
 from pathlib import Path
 
-import jax.numpy as jnp
-import numpy as np
-import pytest
-from tolerances import COFFE_END_TO_END, COFFE_FLAT, COFFE_FULL, COFFE_OCTUPOLE
+if __name__ == "__main__":  # run as a script: the tests' own modules
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import jaxdipole as jd
-from jaxdipole.cosmology import comoving_distance_mpc_h
-from jaxdipole.dipole import wide_angle as wa
-from jaxdipole.dipole.signal import xi_dipole
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from tolerances import COFFE_END_TO_END, COFFE_FLAT, COFFE_FULL, COFFE_OCTUPOLE  # noqa: E402
+
+import jaxdipole as jd  # noqa: E402
+from jaxdipole.cosmology import comoving_distance_mpc_h  # noqa: E402
+from jaxdipole.dipole import wide_angle as wa  # noqa: E402
+from jaxdipole.dipole.signal import xi_dipole  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -33,17 +39,24 @@ SEPARATIONS = (10.0, 20.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0)
 BIAS = 1.5
 
 
-@pytest.fixture(scope="module")
-def coffe_python():
+def coffe_venv_python() -> Path | None:
+    """The COFFE venv's python, made on first use; None where pip cannot install it."""
     venv = Path(
         os.environ.get("JAXDIPOLE_COFFE_VENV", Path(tempfile.gettempdir()) / "jaxdipole-coffe-venv")
     )
     py = venv / "bin" / "python"
     if not (py.exists() and subprocess.run([py, "-c", "import coffe"]).returncode == 0):
         subprocess.run([sys.executable, "-m", "venv", "--clear", str(venv)], check=True)
-        got = subprocess.run([py, "-m", "pip", "install", "-q", "coffe==3.0.1"])
-        if got.returncode != 0:
-            pytest.skip("coffe==3.0.1 could not be installed in a separate venv (no index?)")
+        if subprocess.run([py, "-m", "pip", "install", "-q", "coffe==3.0.1"]).returncode != 0:
+            return None
+    return py
+
+
+@pytest.fixture(scope="module")
+def coffe_python():
+    py = coffe_venv_python()
+    if py is None:
+        pytest.skip("coffe==3.0.1 could not be installed in a separate venv (no index?)")
     return py
 
 
@@ -139,3 +152,56 @@ def test_end_to_end_default_power_against_coffe_with_class(coffe_python, cosmo):
     ours = full_sky_multipoles(cosmo, prep, z_mid)
     theirs = np.asarray(run_coffe(coffe_python, cosmo, flat=False)["l1"])
     np.testing.assert_allclose(ours[1], theirs, rtol=COFFE_END_TO_END)
+
+
+def accuracy_table() -> None:
+    """max |ours / COFFE - 1| over d = 10-300 Mpc/h, per redshift, for each comparison."""
+    cosmo = jd.PLANCK18_PAPER
+    py = coffe_venv_python()
+    tab = jd.camb_power_table(cosmo, 1e-5, 50.0, 1200)
+    flat_c = np.asarray(run_coffe(py, cosmo, flat=True, table=tab)["l1"])
+    full_c = np.asarray(run_coffe(py, cosmo, flat=False, table=tab)["l1"])
+    class_c = np.asarray(run_coffe(py, cosmo, flat=False)["l1"])
+    rows = []
+    prep, z_mid = prepared(cosmo, tab, power="table")
+    rows.append(
+        (
+            "flat sky, same CAMB table",
+            "COFFE flat",
+            np.asarray(xi_dipole(prep.numbers, prep.integ))[list(Z_BINS)],
+            flat_c,
+        )
+    )
+    rows.append(
+        (
+            "full sky, same CAMB table",
+            "COFFE full",
+            full_sky_multipoles(cosmo, prep, z_mid)[1],
+            full_c,
+        )
+    )
+    rows.append(
+        (
+            "flat sky, same CAMB table",
+            "COFFE full",
+            np.asarray(xi_dipole(prep.numbers, prep.integ))[list(Z_BINS)],
+            full_c,
+        )
+    )
+    for label, table, power in (
+        ("full sky, --power eh", None, "eh"),
+        ("full sky, --power camb-emu", jd.load_power_emulator(), "camb-emu"),
+        ("full sky, --power camb", tab, "table"),
+    ):
+        prep, z_mid = prepared(cosmo, table, power=power)
+        rows.append((label, "COFFE + CLASS", full_sky_multipoles(cosmo, prep, z_mid)[1], class_c))
+    print(
+        "package                      | against        | z = 0.15 | z = 0.35  (max |ratio - 1|, d = 10-300 Mpc/h)"
+    )
+    for label, ref, ours, theirs in rows:
+        err = np.max(np.abs(ours / theirs - 1), axis=1)
+        print(f"{label:28s} | {ref:14s} | {err[0]:.1e}  | {err[1]:.1e}")
+
+
+if __name__ == "__main__":
+    accuracy_table()

@@ -5,7 +5,7 @@ docs/physics.md section 1, and its flat limit against the octupole leakage of de
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from tolerances import EXACT, WIDE_ANGLE_BRUTE_FORCE, WIDE_ANGLE_SERIES
+from tolerances import EXACT, GRAD_VS_FD, WIDE_ANGLE_BRUTE_FORCE, WIDE_ANGLE_SERIES
 
 from jaxdipole.cosmology import comoving_distance_mpc_h
 from jaxdipole.dipole import wide_angle as wa
@@ -115,3 +115,32 @@ def test_newton_redshift_inverts_the_distance(cosmo):
     np.testing.assert_allclose(
         np.asarray(comoving_distance_mpc_h(cosmo, z)), np.asarray(r), rtol=EXACT
     )
+
+
+def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
+    """d xi / d(Omega_c, h, n_s) through the emulated P(k), the Newton redshift of the kappa
+    galaxy and the windowed mu quadrature, against central differences."""
+    import dataclasses
+
+    import jax
+
+    import jaxdipole as jd
+    from jaxdipole.dipole.prepare import integrals
+    from jaxdipole.dipole.signal import xi_dipole
+
+    tables = jd.Tables(kgrid=make_kgrid(), power_table=jd.load_power_emulator(), sky="full")
+    z, d = jnp.asarray(preset.z_edges), jnp.array([10.0, 100.0, 300.0])
+    numbers = jd.prepare(preset, cosmo).numbers
+
+    def xi(p):
+        c = dataclasses.replace(cosmo, Omega_c=p[0], h=p[1], n_s=p[2])
+        return xi_dipole(numbers, integrals(c, z, d, tables)).ravel()
+
+    x = jnp.array([cosmo.Omega_c, cosmo.h, cosmo.n_s])
+    jac = np.asarray(jax.jacfwd(xi)(x))
+    for i in range(3):
+        step = jnp.zeros(3).at[i].set(1e-4 * x[i])
+        fd = (np.asarray(xi(x + step)) - np.asarray(xi(x - step))) / (2 * float(step[i]))
+        np.testing.assert_allclose(
+            jac[:, i], fd, rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(fd).max()
+        )

@@ -14,11 +14,17 @@ the kappa galaxy, everything else about tracer 2 cancelling. Tracer 1 is density
 its G vanishes for s_1 = 0.4, f_evo = 2 + calH'/calH^2 (taken from COFFE's own background).
 Lensing and the potential terms are off.
 
-Two traps of COFFE 3.0.1 are checked here, so a later COFFE that changes them fails loudly:
+Three traps of COFFE 3.0.1 are handled here (the first two are probed, so that a later COFFE
+that changes them fails the test loudly):
 - its `omega_baryon` setter holds Omega_m fixed (it moves CDM), so Omega_b is set before
   Omega_m, and Omega_m, Omega_b are read back;
 - setting `has_d1` (or any contribution flag) frees a user P(k) table and COFFE silently
-  reverts to CLASS, so the table is set last and read back at z = 0.
+  reverts to CLASS, so the table is set last and read back at z = 0;
+- G_i is computed once, when the background is first built, from the bias splines set by
+  then; a later set_evolution_bias or set_magnification_bias does not rebuild it, so every
+  spline is set before anything evaluates the background (calH'/calH^2 for f_evo comes from
+  a throwaway instance). Getting this wrong leaves G_1 != 0 and adds a velocity-velocity
+  term that looks like a 1-4% wide-angle error at d = 300 Mpc/h.
 COFFE's units are Mpc and 1/Mpc (no h); the input and output here are in Mpc/h.
 """
 
@@ -30,53 +36,70 @@ import sys
 import numpy as np
 
 
-def setup(inp: dict, s2: float):
+def cosmology(inp: dict):
+    """A COFFE instance with the input's cosmology only (densities in the order that gives
+    the cosmology meant: see the module docstring), read back."""
     import coffe
 
     c = inp["cosmology"]
-    h = c["h"]
     cc = coffe.Coffe()
-    cc.h = h
+    cc.h = c["h"]
     cc.omega_gamma = c["Omega_r"]
     cc.omega_baryon = c["Omega_b"]
     cc.omega_m = c["Omega_c"] + c["Omega_b"]
     cc.n_s = c["n_s"]
     cc.sigma8 = c["sigma8"]
     cc.T_cmb = c["T_cmb_K"]
-    cc.N_ur = c["N_eff"]
+    # COFFE hands CLASS one zero-mass ncdm species (N_ncdm 1, m_ncdm 0, worth N_eff 1.0132 at
+    # CLASS's default T_ncdm) besides N_ur, so N_ur is the rest of N_eff; omega_gamma is
+    # COFFE's own background's whole relativistic density (photons and neutrinos)
+    if cc.m_ncdm != 0:
+        raise RuntimeError(f"COFFE trap: m_ncdm = {cc.m_ncdm}, expected 0 (massless)")
+    cc.N_ur = c["N_eff"] - 1.0132 * cc.N_ncdm
     for name, want in (("omega_m", c["Omega_c"] + c["Omega_b"]), ("omega_baryon", c["Omega_b"])):
         got = getattr(cc, name)
         if abs(got - want) > 1e-10:
             raise RuntimeError(f"COFFE trap: {name} reads {got}, set {want}")
+    return cc
+
+
+def setup(inp: dict, s2: float):
+    # calH'/calH^2 from a throwaway instance: COFFE computes G_i when its background is first
+    # built, from the bias splines set by then, and later set_*_bias calls do not rebuild it
+    # (a third trap), so every spline must be set before anything touches the background
+    z = np.linspace(0.0, 1.5, 301)
+    probe = cosmology(inp)
+    ratio = np.array(
+        [
+            probe.hubble_rate_conformal_derivative(zz) / probe.hubble_rate_conformal(zz) ** 2
+            for zz in z
+        ]
+    )
+    cc = cosmology(inp)
     cc.has_density = True
     cc.has_rsd = True
     cc.has_d1 = True
     cc.has_lensing = False
     cc.has_flatsky_local = bool(inp["flat"])
-    z = np.linspace(0.0, 1.5, 301)
     cc.set_galaxy_bias1(z, np.full_like(z, inp["bias"]))
     cc.set_galaxy_bias2(z, np.full_like(z, inp["bias"]))
     cc.set_magnification_bias1(z, np.full_like(z, 0.4))
     cc.set_magnification_bias2(z, np.full_like(z, s2))
-    # the background first (f_evo of tracer 1 needs calH'/calH^2), then the biases again
-    ratio = np.array(
-        [cc.hubble_rate_conformal_derivative(zz) / cc.hubble_rate_conformal(zz) ** 2 for zz in z]
-    )
-    cc.set_evolution_bias1(z, 2.0 + ratio)
+    cc.set_evolution_bias1(z, 2.0 + ratio)  # G_1 = 0: tracer 1 is density + RSD
     cc.set_evolution_bias2(z, 2.0 + ratio)
     cc.z_mean = inp["z_mean"]
     cc.deltaz = [0.1] * len(inp["z_mean"])
+    h = inp["cosmology"]["h"]
     cc.sep = [s / h for s in inp["sep_mpc_h"]]
     cc.l = [1, 3]
     if inp.get("k_h_mpc") is not None:
         k = np.asarray(inp["k_h_mpc"]) * h
         p = np.asarray(inp["p_mpc3_h3"]) / h**3
         cc.set_power_spectrum_linear(k, p)  # last: the flags above would free it
-        probe = k[len(k) // 2]
-        got = cc.power_spectrum(probe, 0.0)
-        want = p[len(k) // 2]
-        if abs(got / want - 1) > 1e-6:
-            raise RuntimeError(f"COFFE trap: P(k) reads {got} at k = {probe}/Mpc, set {want}")
+        i = len(k) // 2
+        got = cc.power_spectrum(k[i], 0.0)
+        if abs(got / p[i] - 1) > 1e-6:
+            raise RuntimeError(f"COFFE trap: P(k) reads {got} at k = {k[i]}/Mpc, set {p[i]}")
     return cc
 
 
