@@ -286,6 +286,26 @@ def _check_power(cosmo: Cosmology, options: ForecastOptions, tables: Tables) -> 
         check_emulator_range(cosmo, tables.power_table)
 
 
+# the full sky's kappa galaxy sits at r2 >= r - d: keep it well away from the observer,
+# where 1 - 1/(calH r2) diverges (the default preset reaches d / r = 0.71)
+MAX_D_OVER_R_FULL_SKY = 0.9
+
+
+def _check_wide_angles(cosmo: Cosmology, survey: Survey) -> None:
+    from jaxdipole.cosmology import comoving_distance_mpc_h
+
+    z = survey.z_edges
+    r = float(comoving_distance_mpc_h(cosmo, 0.5 * (z[0] + z[1])))
+    d = max(survey.separations_mpc_h)
+    if d > MAX_D_OVER_R_FULL_SKY * r:
+        raise ConfigError(
+            f"survey field 'separations_mpc_h': the largest, {d:g} Mpc/h, exceeds "
+            f"{MAX_D_OVER_R_FULL_SKY} r = {MAX_D_OVER_R_FULL_SKY * r:.0f} Mpc/h at the first bin's "
+            "centre, where the full-sky kappa galaxy would reach the observer; use smaller "
+            "separations or --sky flat"
+        )
+
+
 def prepare(
     survey: Survey,
     cosmo: Cosmology = PLANCK18_PAPER,
@@ -324,6 +344,8 @@ def prepare(
             f"match the options {options}"
         )
     _check_power(cosmo, options, tables)
+    if options.sky == "full":
+        _check_wide_angles(cosmo, survey)
     numbers = survey_numbers(survey, cosmo)
     integ = integrals(
         cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), tables

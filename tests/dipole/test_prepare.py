@@ -166,6 +166,20 @@ def test_bad_options_name_the_field():
         ForecastOptions(fog_sigma_v_mpc_h=-1.0)
     with pytest.raises(ConfigError, match="paper.s shells have width l_p"):
         ForecastOptions(shells="paper", shell_width_mpc_h=10.0)
+    with pytest.raises(ConfigError, match="'sky' .*--sky.*'round'"):
+        ForecastOptions(sky="round")
+
+
+def test_power_and_sky_refusals(preset, cosmo):
+    """Tables that carry another P(k) than the options name, and separations that would put
+    the full-sky kappa galaxy at the observer, are refused with the cause named."""
+    emu_tables = prepare(preset, cosmo).tables
+    with pytest.raises(ConfigError, match="'power' = 'eh'.*PowerEmulator"):
+        prepare(preset, cosmo, ForecastOptions(power="eh"), tables=emu_tables)
+    near = preset.replace(z_edges=(0.03, 0.2, 0.3, 0.4, 0.5))
+    with pytest.raises(ConfigError, match="separations_mpc_h.*--sky flat"):
+        prepare(near, cosmo)
+    assert prepare(near, cosmo, ForecastOptions(sky="flat")).options.sky == "flat"
 
 
 def test_contiguous_shells_need_even_separations(preset, cosmo):
