@@ -59,19 +59,23 @@ def test_recorded_checks_are_within_the_tolerances():
     assert data["params"] == list(EMULATOR_PARAMS)
 
 
-@pytest.mark.parametrize("name", EMULATOR_PARAMS + ("sigma8",))
-def test_gradient_matches_finite_differences(cosmo, name):
+def test_gradient_matches_finite_differences(cosmo):
+    """d P / d theta for theta = (Omega_c, Omega_b, h, n_s, sigma8) in one jacfwd."""
     emu = load_power_emulator()
     k = jnp.array([0.003, 0.05, 0.1, 0.25])
+    names = EMULATOR_PARAMS + ("sigma8",)
 
+    @jax.jit
     def p_of(x):
-        return linear_power(dataclasses.replace(cosmo, **{name: x}), k, 0.2, emu)
+        c = dataclasses.replace(cosmo, **{n: x[i] for i, n in enumerate(names)})
+        return linear_power(c, k, 0.2, emu)
 
-    x0 = float(getattr(cosmo, name))
-    step = 1e-4 * x0
-    fd = (np.asarray(p_of(x0 + step)) - np.asarray(p_of(x0 - step))) / (2 * step)
+    x0 = jnp.array([float(getattr(cosmo, n)) for n in names])
     ad = np.asarray(jax.jacfwd(p_of)(x0))
-    np.testing.assert_allclose(ad, fd, rtol=GRAD_VS_FD)
+    for i in range(len(names)):
+        step = jnp.zeros(len(names)).at[i].set(1e-4 * x0[i])
+        fd = (np.asarray(p_of(x0 + step)) - np.asarray(p_of(x0 - step))) / (2 * float(step[i]))
+        np.testing.assert_allclose(ad[:, i], fd, rtol=GRAD_VS_FD, err_msg=names[i])
 
 
 def test_outside_the_box_is_refused_with_the_field_named(cosmo):

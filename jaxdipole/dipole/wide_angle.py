@@ -24,7 +24,8 @@ in the flat-sky integrals of kernels.py (I_b = J1, I_f = (3/5) J1, I_f3 = (2/5) 
 theory, times 2 pi^2), :func:`sky_coefficients` gives g_b, g_f1, g_f3 by Gauss-Legendre in
 mu over [-u, u], u = min(1, L/d). Flat sky: g_b = g_f1 = 1 and g_f3 = -<mu L3 W>/<mu^2 W>
 (the octupole leakage). The kappa galaxy's redshift follows from r2 by Newton's method, and
-its A, f, calH and D from the cosmology, so evolution across the pair is included; the survey's
+its A, f, calH and D from the cosmology (interpolated in r from 32 Chebyshev nodes per bin),
+so evolution across the pair is included; the survey's
 f is the one at the bin centre and is carried to z2 by the cosmology's f(z2) / f(z).
 To second order in eps = d / r, for depth 'infinite' (a1 = dlnQ/dlnr, a2 = r^2 Q'' / (2 Q),
 Q = A f calH D, the kappa galaxy's factor),
@@ -136,7 +137,35 @@ def sky_coefficients(cosmo: Cosmology, z_mid, r_mpc_h, d_eff_mpc_h, depth_mpc_h,
     mu, w = window_nodes(x, shape)
     r2 = jnp.sqrt(r**2 + d**2 + 2.0 * r * d * mu)
     zc = jnp.asarray(z_mid)[:, None, None]
-    z2 = redshift_at_distance(cosmo, r2, zc)
     # A2 f2 calH2 (D2 / D1) over the bin centre's A f calH
-    ratio = kappa_factor(cosmo, z2, r2)[0] / kappa_factor(cosmo, zc, r)[0]
+    q2 = kappa_factor_interpolated(cosmo, zc[:, 0, 0], r[:, 0, 0], jnp.max(d), r2)
+    ratio = q2 / kappa_factor(cosmo, zc, r)[0]
     return projected(mu, w, ratio, (r * mu + d) / r2, (r + d * mu) / r2)
+
+
+N_CHEB = 32
+_CHEB_T = np.cos((2 * np.arange(N_CHEB) + 1) * np.pi / (2 * N_CHEB))
+_CHEB_W = (-1.0) ** np.arange(N_CHEB) * np.sin((2 * np.arange(N_CHEB) + 1) * np.pi / (2 * N_CHEB))
+
+
+def kappa_factor_interpolated(cosmo: Cosmology, z_mid, r_mpc_h, d_max_mpc_h, r2_mpc_h):
+    """Q = A f calH D of :func:`kappa_factor` at the distances r2 [n_bins, ...], by barycentric
+    interpolation between N_CHEB Chebyshev nodes in r over [r - d_max, r + d_max] per bin
+    (r [n_bins] the bin centres): the growth ODE and Newton's method then run at
+    n_bins x 32 points instead of at every (d, mu) node. Q is smooth there (its nearest
+    singularity is A's pole at r = 0, at least 0.1 d_max below the interval for
+    d_max <= 0.9 r), so 32 nodes hold it to 1e-10 (tests/dipole/test_wide_angle.py)."""
+    r = jnp.asarray(r_mpc_h)[:, None]
+    nodes = r + d_max_mpc_h * _CHEB_T[None, :]
+    z_nodes = redshift_at_distance(cosmo, nodes, jnp.asarray(z_mid)[:, None])
+    q_nodes = kappa_factor(cosmo, z_nodes, nodes)[0]  # [n_bins, N_CHEB]
+    shape = r2_mpc_h.shape
+    x = ((r2_mpc_h.reshape(shape[0], -1) - r) / d_max_mpc_h)[..., None]  # [n_bins, m, 1]
+    diff = x - _CHEB_T
+    # the barycentric formula; a query on a node (diff = 0) takes the node's value
+    on_node = jnp.abs(diff) < 1e-14
+    safe = jnp.where(on_node, 1.0, diff)
+    terms = _CHEB_W / safe
+    q = jnp.sum(terms * q_nodes[:, None, :], -1) / jnp.sum(terms, -1)
+    exact = jnp.sum(jnp.where(on_node, q_nodes[:, None, :], 0.0), -1)
+    return jnp.where(jnp.any(on_node, -1), exact, q).reshape(shape)

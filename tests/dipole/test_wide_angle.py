@@ -2,6 +2,7 @@
 Fourier integral, its small-angle limit against the (d/r)^2 expansion derived in
 docs/physics.md section 1, and its flat limit against the octupole leakage of depth.py."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -12,6 +13,9 @@ from jaxdipole.dipole import wide_angle as wa
 from jaxdipole.dipole.depth import octupole_leakage
 from jaxdipole.dipole.quadrature import jl_table, make_kgrid
 from jaxdipole.power import linear_power
+
+# jitted once for the tests (op by op, the growth scans dominate their time)
+sky_coefficients = jax.jit(wa.sky_coefficients, static_argnums=5)
 
 
 def test_pair_terms_match_a_brute_force_fourier_integral(cosmo):
@@ -63,9 +67,13 @@ def _a1_a2(cosmo, z):
     r = float(comoving_distance_mpc_h(cosmo, z))
     h = 1e-3 * r
 
+    @jax.jit
+    def q_of(rr):
+        zz = wa.redshift_at_distance(cosmo, rr, z)
+        return wa.kappa_factor(cosmo, zz, rr)[0]
+
     def q(rr):
-        zz = wa.redshift_at_distance(cosmo, jnp.asarray(rr), z)
-        return float(wa.kappa_factor(cosmo, zz, jnp.asarray(rr))[0])
+        return float(q_of(jnp.asarray(rr)))
 
     q0, qp, qm = q(r), q(r + h), q(r - h)
     return r, r * (qp - qm) / (2 * h) / q0, r**2 * (qp - 2 * q0 + qm) / h**2 / (2 * q0)
@@ -75,7 +83,7 @@ def _a1_a2(cosmo, z):
 def test_small_angle_limit_is_the_derived_series(cosmo, z):
     r, a1, a2 = _a1_a2(cosmo, z)
     d = jnp.array([1.0, 2.0, 4.0])
-    gb, g1, g3 = wa.sky_coefficients(cosmo, jnp.array([z]), jnp.array([r]), d, None, False)
+    gb, g1, g3 = sky_coefficients(cosmo, jnp.array([z]), jnp.array([r]), d, None, False)
     eps2 = (np.asarray(d) / r) ** 2
     series = (
         (0.6 * (a1 + a2 - 1), np.asarray(gb[0]) - 1),
@@ -102,8 +110,8 @@ def test_deep_window_is_no_window(cosmo):
     z = jnp.array([0.15, 0.35])
     r = comoving_distance_mpc_h(cosmo, z)
     d = jnp.array([10.0, 150.0, 300.0])
-    deep = wa.sky_coefficients(cosmo, z, r, d, jnp.array([1e12, 1e12]), True)
-    none = wa.sky_coefficients(cosmo, z, r, d, None, False)
+    deep = sky_coefficients(cosmo, z, r, d, jnp.array([1e12, 1e12]), True)
+    none = sky_coefficients(cosmo, z, r, d, None, False)
     for a, b in zip(deep, none):
         # W = 1 - x |mu| with x = 3e-10: the coefficients move by O(x)
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-9)
@@ -121,8 +129,6 @@ def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
     """d xi / d(Omega_c, h, n_s) through the emulated P(k), the Newton redshift of the kappa
     galaxy and the windowed mu quadrature, against central differences."""
     import dataclasses
-
-    import jax
 
     import jaxdipole as jd
     from jaxdipole.dipole.prepare import integrals
@@ -144,3 +150,13 @@ def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
         np.testing.assert_allclose(
             jac[:, i], fd, rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(fd).max()
         )
+
+
+def test_interpolated_kappa_factor_is_the_direct_one(cosmo):
+    z = jnp.array([0.15, 0.45])
+    r = comoving_distance_mpc_h(cosmo, z)
+    d_max = 300.0
+    r2 = r[:, None] + d_max * jnp.linspace(-1.0, 1.0, 101)[None, :]
+    got = wa.kappa_factor_interpolated(cosmo, z, r, d_max, r2)
+    direct = wa.kappa_factor(cosmo, wa.redshift_at_distance(cosmo, r2, z[:, None]), r2)[0]
+    np.testing.assert_allclose(np.asarray(got), np.asarray(direct), rtol=1e-9, atol=1e-12)
