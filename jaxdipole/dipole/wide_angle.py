@@ -39,6 +39,7 @@ and no odd power of eps (tests/dipole/test_wide_angle.py holds the code to it).
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -59,13 +60,16 @@ _MU_X, _MU_W = np.polynomial.legendre.leggauss(N_MU)
 def redshift_at_distance(cosmo: Cosmology, r_mpc_h, z_guess, steps: int = 8):
     """z(r) by Newton's method on r(z) - r = 0 (dr/dz = c / H): ``steps`` from z_guess
     converge to 1e-13 for |r - r(z_guess)| < 0.7 r; differentiable through the steps."""
-    z = jnp.asarray(z_guess, dtype=float) * jnp.ones_like(r_mpc_h)
-    for _ in range(steps):
+    z0 = jnp.asarray(z_guess, dtype=float) * jnp.ones_like(r_mpc_h)
+
+    def step(_, z):
         z = z - (comoving_distance_mpc_h(cosmo, z) - r_mpc_h) * efunc(cosmo, z) / (
             HUBBLE_DISTANCE_MPC_H
         )
-        z = jnp.maximum(z, 1e-8)
-    return z
+        return jnp.maximum(z, 1e-8)
+
+    # one traced step, not eight: the compile time of every full-sky forecast
+    return jax.lax.fori_loop(0, steps, step, z0)
 
 
 def kappa_factor(cosmo: Cosmology, z, r_mpc_h=None):
@@ -138,8 +142,11 @@ def sky_coefficients(cosmo: Cosmology, z_mid, r_mpc_h, d_eff_mpc_h, depth_mpc_h,
     r2 = jnp.sqrt(r**2 + d**2 + 2.0 * r * d * mu)
     zc = jnp.asarray(z_mid)[:, None, None]
     # A2 f2 calH2 (D2 / D1) over the bin centre's A f calH
-    q2 = kappa_factor_interpolated(cosmo, zc[:, 0, 0], r[:, 0, 0], jnp.max(d), r2)
-    ratio = q2 / kappa_factor(cosmo, zc, r)[0]
+    # the kappa galaxies and the bin centre from one interpolant (one growth integration to
+    # compile), so that the ratio is exactly 1 at d = 0
+    flat = jnp.concatenate([r2.reshape(r.shape[0], -1), r[:, :, 0]], axis=-1)
+    q = kappa_factor_interpolated(cosmo, zc[:, 0, 0], r[:, 0, 0], jnp.max(d), flat)
+    ratio = q[:, :-1].reshape(r2.shape) / q[:, -1:, None]
     return projected(mu, w, ratio, (r * mu + d) / r2, (r + d * mu) / r2)
 
 
