@@ -176,3 +176,18 @@ def kappa_factor_interpolated(cosmo: Cosmology, z_mid, r_mpc_h, d_max_mpc_h, r2_
     q = jnp.sum(terms * q_nodes[:, None, :], -1) / jnp.sum(terms, -1)
     exact = jnp.sum(jnp.where(on_node, q_nodes[:, None, :], 0.0), -1)
     return jnp.where(jnp.any(on_node, -1), exact, q).reshape(shape)
+
+
+def with_depth(cosmo: Cosmology, z_mid, integ, depth_mpc_h):
+    """``integ`` (ForecastIntegrals) with the bins' radial extent replaced, and for sky
+    'full' the coefficients recomputed, since they hold the window (dipole/zbins.py's
+    sub-shells keep their bin's depth)."""
+    import dataclasses
+
+    integ = dataclasses.replace(integ, depth_mpc_h=depth_mpc_h)
+    if integ.sky != "full":
+        return integ
+    g_b, g_f1, g_f3 = sky_coefficients(
+        cosmo, z_mid, integ.r_mpc_h, integ.d_eff_mpc_h, depth_mpc_h, integ.depth == "slab"
+    )
+    return dataclasses.replace(integ, sky_b=g_b, sky_f1=g_f1, sky_f3=g_f3)

@@ -51,7 +51,7 @@ from jaxdipole.cosmology import comoving_distance_mpc_h, growth, shell_volume_mp
 from jaxdipole.dipole.depth import aligned_pair_factor
 from jaxdipole.dipole.prepare import Prepared, prepare
 from jaxdipole.dipole.signal import doppler_prefactor
-from jaxdipole.dipole.wide_angle import sky_coefficients
+from jaxdipole.dipole.wide_angle import with_depth
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import PER_BIN_FIELDS, Survey, nbar_from_dndz
 
@@ -166,17 +166,6 @@ def prepare_sub_shells(prep: Prepared, n_z: int) -> tuple[Prepared, np.ndarray]:
     sub, w = sub_shells(prep.survey, prep.cosmo, n_z)
     sp = prepare(sub, prep.cosmo, prep.options, tables=prep.tables)
     depth = jnp.repeat(prep.integ.depth_mpc_h, n_z)
-    integ = dataclasses.replace(sp.integ, depth_mpc_h=depth)
-    if integ.sky == "full":
-        # the full-sky coefficients hold the window, so they follow the bin's depth too
-        z = jnp.asarray(sub.z_edges)
-        g_b, g_f1, g_f3 = sky_coefficients(
-            prep.cosmo,
-            0.5 * (z[1:] + z[:-1]),
-            integ.r_mpc_h,
-            integ.d_eff_mpc_h,
-            depth,
-            integ.depth == "slab",
-        )
-        integ = dataclasses.replace(integ, sky_b=g_b, sky_f1=g_f1, sky_f3=g_f3)
+    z = jnp.asarray(sub.z_edges)
+    integ = with_depth(prep.cosmo, 0.5 * (z[1:] + z[:-1]), sp.integ, depth)
     return dataclasses.replace(sp, integ=integ), w

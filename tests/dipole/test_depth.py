@@ -16,6 +16,7 @@ from jaxdipole.dipole.depth import (
     pair_window,
 )
 from jaxdipole.dipole.pipeline import forecast_from_integrals
+from jaxdipole.dipole.wide_angle import with_depth
 from jaxdipole.validation.estimator import _sum_per_bin, lattice_lags, make_separation_bins
 from jaxdipole.validation.lattice import lattice_spectra
 from jaxdipole.validation.run import case_params
@@ -53,10 +54,10 @@ def test_covariance_factor_limits():
 
 
 def test_deep_bins_are_the_infinite_forecast(preset, cosmo):
-    # flat sky: the full-sky coefficients hold the window themselves (test_wide_angle.py)
-    fc = jd.forecast(preset, cosmo, sky="flat")
-    deep = dataclasses.replace(fc.integ, depth_mpc_h=fc.integ.depth_mpc_h * 1e9)
-    inf = jd.forecast(preset, cosmo, depth="infinite", sky="flat")
+    fc = jd.forecast(preset, cosmo)
+    z = np.asarray(preset.z_edges)
+    deep = with_depth(cosmo, 0.5 * (z[1:] + z[:-1]), fc.integ, fc.integ.depth_mpc_h * 1e9)
+    inf = jd.forecast(preset, cosmo, depth="infinite")
     res = forecast_from_integrals(fc.numbers, deep)
     np.testing.assert_allclose(np.asarray(res.xi), np.asarray(inf.result.xi), rtol=1e-8)
     np.testing.assert_allclose(np.asarray(res.cov), np.asarray(inf.result.cov), rtol=1e-8)

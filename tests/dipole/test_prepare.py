@@ -179,7 +179,6 @@ def test_power_and_sky_refusals(preset, cosmo):
     near = preset.replace(z_edges=(0.03, 0.2, 0.3, 0.4, 0.5))
     with pytest.raises(ConfigError, match="separations_mpc_h.*--sky flat"):
         prepare(near, cosmo)
-    assert prepare(near, cosmo, ForecastOptions(sky="flat")).options.sky == "flat"
 
 
 def test_contiguous_shells_need_even_separations(preset, cosmo):

@@ -125,6 +125,8 @@ def test_newton_redshift_inverts_the_distance(cosmo):
     )
 
 
+# slow: 21 s cold; the emulator's own gradient (test_power_emulator.py) stays in the default run
+@pytest.mark.slow
 def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
     """d xi / d(Omega_c, h, n_s) through the emulated P(k), the Newton redshift of the kappa
     galaxy and the windowed mu quadrature, against central differences."""
@@ -157,6 +159,11 @@ def test_interpolated_kappa_factor_is_the_direct_one(cosmo):
     r = comoving_distance_mpc_h(cosmo, z)
     d_max = 300.0
     r2 = r[:, None] + d_max * jnp.linspace(-1.0, 1.0, 101)[None, :]
-    got = wa.kappa_factor_interpolated(cosmo, z, r, d_max, r2)
-    direct = wa.kappa_factor(cosmo, wa.redshift_at_distance(cosmo, r2, z[:, None]), r2)[0]
+    got = jax.jit(wa.kappa_factor_interpolated)(cosmo, z, r, d_max, r2)
+
+    @jax.jit
+    def direct_of(r2):
+        return wa.kappa_factor(cosmo, wa.redshift_at_distance(cosmo, r2, z[:, None]), r2)[0]
+
+    direct = direct_of(r2)
     np.testing.assert_allclose(np.asarray(got), np.asarray(direct), rtol=1e-9, atol=1e-12)
