@@ -79,7 +79,8 @@ def test_slab_on_the_lattice(preset, cosmo):
     d, w, depth_cells = np.array([10.0, 20, 30, 40, 50]), 10.0, 24
     sv = preset.replace(separations_mpc_h=tuple(d))
     box = Box(n_side=64, l_p_mpc_h=4.0)
-    prep = jd.prepare(sv, cosmo, jd.ForecastOptions(depth="infinite"))
+    # the lattice is plane parallel and drawn from EH
+    prep = jd.prepare(sv, cosmo, jd.ForecastOptions(depth="infinite", sky="flat", power="eh"))
     lp = make_lattice_power(cosmo, box, float(sv.z_mid[0]))
     bins = make_separation_bins(box, d, w)
     idx, cos = np.asarray(bins.lag_index), np.asarray(bins.lag_cos_beta)

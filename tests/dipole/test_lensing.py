@@ -44,7 +44,9 @@ def test_lensing_integral_against_quad(preset, cosmo):
     kg = make_kgrid()
     d = np.array([10.0, 150.0])
     integ = jd.prepare(
-        preset.replace(separations_mpc_h=tuple(d)), cosmo, jd.ForecastOptions(shells="paper")
+        preset.replace(separations_mpc_h=tuple(d)),
+        cosmo,
+        jd.ForecastOptions(shells="paper", power="eh"),  # the P(k) of make_kernels below
     ).integ
     kern = make_kernels(cosmo, jnp.asarray(preset.z_edges), jnp.asarray(d), kg)
     spl = interpolate.CubicSpline(np.log(kg.k_h_mpc), np.log(np.asarray(kern.p_mpc3_h3[0])))

@@ -16,8 +16,8 @@ def short(preset):
     return preset.replace(separations_mpc_h=tuple(np.arange(10.0, 110.0, 10.0)))
 
 
-def _fc(survey, cosmo, n, depth="slab"):
-    return jd.forecast(survey, cosmo, z_nodes=n, depth=depth)
+def _fc(survey, cosmo, n, depth="slab", sky="full"):
+    return jd.forecast(survey, cosmo, z_nodes=n, depth=depth, sky=sky)
 
 
 def test_one_node_is_the_bin_centre(short, cosmo):
@@ -47,8 +47,9 @@ def test_converges_and_matches_an_independent_z_quadrature(short, cosmo):
     sub-shells: within 1e-3 (the midpoint rule's error, falling as 1/n^2; largest in the
     lowest bin, where 1 - 1/(calH r) ~ -1/z is most curved: measured 7.3e-4 there; 8 -> 16
     sub-shells moves it by 2.2e-3). Without the depth window, whose pair loss at the bin's
-    edges makes the weights depend on d (test_edge_weights)."""
-    r16 = _fc(short, cosmo, 16, depth="infinite")
+    edges makes the weights depend on d (test_edge_weights), and on the flat sky, where the
+    shape s(d) does not depend on z."""
+    r16 = _fc(short, cosmo, 16, depth="infinite", sky="flat")  # a(z) s(d): plane parallel
     ze, dn = np.asarray(short.dndz_z_edges), np.asarray(short.dndz_per_deg2)
 
     def a(z):

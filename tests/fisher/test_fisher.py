@@ -280,15 +280,33 @@ def test_fisher_symmetric_psd_and_area_law(setup, cosmo):
     np.testing.assert_allclose(e4.marginal, 2 * e1.marginal, rtol=tol.EXACT)
 
 
+# slow: a second full-sky forecast and Fisher matrix (15 s cold)
+@pytest.mark.slow
+def test_full_sky_breaks_the_degeneracy_weakly(setup, cosmo):
+    """The full sky's b and f terms have different wide-angle shapes, so the dipole alone no
+    longer has an exact f-b degeneracy; but what it breaks is worth nothing: with every f_i
+    and b_i free, sigma(f_i) > 10 f_i (measured 14-700)."""
+    from jaxdipole.dipole.prepare import Tables
+
+    sv, numbers, _, ci, kg, jl = setup
+    integ = forecast(sv, cosmo, shells="paper", depth="infinite", sky="full").integ
+    full = (sv, numbers, integ, ci, Tables(kgrid=kg, depth="infinite", sky="full"), jl)
+    names = parameter_names(4, "f")
+    _, _, f = _fisher(full, cosmo, names, probe="dipole")
+    errs = invert_fisher(f.sum(0), names)
+    assert np.all(errs.marginal[:4] > 10 * np.asarray(numbers.f))
+
+
 # slow: builds a second, unwindowed forecast (18 s cold)
 @pytest.mark.slow
 def test_degenerate_sets_are_reported(setup, cosmo):
     # The exact degeneracies hold without the depth window, whose octupole leakage adds a
-    # small f^2 term of its own shape to the dipole.
+    # small f^2 term of its own shape to the dipole, and on the flat sky (the full sky's b and
+    # f terms have different wide-angle shapes, test_full_sky_breaks_the_degeneracy_weakly).
     from jaxdipole.dipole.prepare import Tables
 
     sv, numbers, _, ci, kg, jl = setup
-    integ = forecast(sv, cosmo, shells="paper", depth="infinite").integ
+    integ = forecast(sv, cosmo, shells="paper", depth="infinite", sky="flat").integ
     setup = (sv, numbers, integ, ci, Tables(kgrid=kg, depth="infinite"), jl)
     names = parameter_names(4, "f")
     _, _, f = _fisher(setup, cosmo, names, probe="dipole")
