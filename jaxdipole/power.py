@@ -44,11 +44,13 @@ class PowerTable:
 @pytree_dataclass
 class PowerEmulator:
     """The CAMB correction to Eisenstein-Hu (module docstring): ``ln_k`` [n_k] nodes (h/Mpc),
-    ``coefficients`` [n_k, n_terms] of :func:`basis_terms`, ``centre`` and ``half_width``
-    [4] of (Omega_c, Omega_b, h, n_s). Static: the N_eff and T_cmb it was fitted at."""
+    ``coefficients`` [n_k, n_terms] of :func:`basis_terms` and ``slopes``, their cubic
+    spline's d/dlnk at the nodes, ``centre`` and ``half_width`` [4] of (Omega_c, Omega_b, h,
+    n_s). Static: the N_eff and T_cmb it was fitted at."""
 
     ln_k: jax.Array
     coefficients: jax.Array
+    slopes: jax.Array
     centre: jax.Array
     half_width: jax.Array
     N_eff: float = static_field(default=3.046)
@@ -74,9 +76,13 @@ def load_power_emulator() -> PowerEmulator:
     from importlib import resources
 
     data = json.loads(resources.files("jaxdipole").joinpath(EMULATOR_FILE).read_text())
+    ln_k, coefficients = jnp.asarray(data["ln_k_h_mpc"]), jnp.asarray(data["coefficients"])
     return PowerEmulator(
-        ln_k=jnp.asarray(data["ln_k_h_mpc"]),
-        coefficients=jnp.asarray(data["coefficients"]),
+        ln_k=ln_k,
+        coefficients=coefficients,
+        # the spline is linear in its values, so the slopes of every basis term's column
+        # are solved for once here, not (as a tridiagonal system) in every traced call
+        slopes=interpax.approx_df(ln_k, coefficients, method="cubic2", axis=0),
         centre=jnp.asarray(data["centre"]),
         half_width=jnp.asarray(data["half_width"]),
         N_eff=float(data["N_eff"]),
@@ -112,9 +118,11 @@ def check_emulator_range(cosmo: Cosmology, emu: PowerEmulator) -> None:
 def emulator_log_correction(cosmo: Cosmology, emu: PowerEmulator, lnk) -> jax.Array:
     """ln(P_CAMB / P_EH) at ln k (h/Mpc), held at its end values outside the nodes."""
     theta = jnp.stack([jnp.asarray(getattr(cosmo, p), dtype=float) for p in EMULATOR_PARAMS])
-    per_node = emu.coefficients @ basis_terms((theta - emu.centre) / emu.half_width)
+    phi = basis_terms((theta - emu.centre) / emu.half_width)
     x = jnp.clip(lnk.ravel(), emu.ln_k[0], emu.ln_k[-1])
-    return interpax.interp1d(x, emu.ln_k, per_node, method="cubic2").reshape(lnk.shape)
+    return interpax.interp1d(
+        x, emu.ln_k, emu.coefficients @ phi, method="cubic2", fx=emu.slopes @ phi
+    ).reshape(lnk.shape)
 
 
 def make_power_table(k_h_mpc: ArrayLike, p_mpc3_h3: ArrayLike) -> PowerTable:
