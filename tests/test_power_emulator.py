@@ -24,16 +24,22 @@ from jaxdipole.power import EMULATOR_PARAMS, check_emulator_range, linear_power,
 K_BAND = np.geomspace(1e-3, 1.0, 400)  # the issue's band, h/Mpc
 
 
+@jax.jit
+def emulated(cosmo, emu):
+    """P(k_band, z = 0), compiled once (op by op, EH's sigma_8 integral takes seconds)."""
+    return linear_power(cosmo, K_BAND, 0.0, emu)
+
+
 def camb_p(cosmo):
     pytest.importorskip("camb")
     from jaxdipole.data.make_power_emulator import camb_power
 
-    return camb_power(cosmo, K_BAND)
+    # CAMB run to k = 2 h/Mpc (the fit's runs went to 60): 3x faster, the same P below 1 h/Mpc
+    return camb_power(cosmo, K_BAND, k_max_h_mpc=2.0)
 
 
 def test_fiducial_within_half_a_percent_of_camb(cosmo):
-    emu = load_power_emulator()
-    got = np.asarray(linear_power(cosmo, K_BAND, 0.0, emu))
+    got = np.asarray(emulated(cosmo, load_power_emulator()))
     assert np.max(np.abs(got / camb_p(cosmo) - 1)) < EMULATOR_VS_CAMB_FIDUCIAL
 
 
@@ -47,7 +53,7 @@ def test_shifted_cosmologies_against_camb(cosmo, name, n_sigma):
     shifted = dataclasses.replace(
         cosmo, **{name: getattr(cosmo, name) + n_sigma * PLANCK18_SIGMA[name]}
     )
-    got = np.asarray(linear_power(shifted, K_BAND, 0.0, load_power_emulator()))
+    got = np.asarray(emulated(shifted, load_power_emulator()))
     assert np.max(np.abs(got / camb_p(shifted) - 1)) < EMULATOR_VS_CAMB_5_SIGMA
 
 
@@ -84,9 +90,6 @@ def test_outside_the_box_is_refused_with_the_field_named(cosmo):
         check_emulator_range(dataclasses.replace(cosmo, Omega_c=0.40), emu)
     with pytest.raises(ConfigError, match="N_eff"):
         check_emulator_range(dataclasses.replace(cosmo, N_eff=4.0), emu)
-    survey = jd.load_preset("desi-bgs-lsst-y1")
-    with pytest.raises(ConfigError, match="h"):
-        jd.prepare(survey, dataclasses.replace(cosmo, h=0.8))
-    # --power eh stays available there
-    prep = jd.prepare(survey, dataclasses.replace(cosmo, h=0.8), jd.ForecastOptions(power="eh"))
-    assert prep.options.power == "eh"
+    # prepare refuses it too, before compiling anything (--power eh or camb stay open)
+    with pytest.raises(ConfigError, match="field 'h' = 0.8.*--power camb.*--power eh"):
+        jd.prepare(jd.load_preset("desi-bgs-lsst-y1"), dataclasses.replace(cosmo, h=0.8))

@@ -43,17 +43,17 @@ def k_nodes() -> np.ndarray:
     return np.concatenate([low, mid, high])
 
 
-def camb_power(cosmo, k_h_mpc):
-    """CAMB's linear z = 0 P(k) at ``k_h_mpc``, normalised to cosmo.sigma8."""
+def camb_power(cosmo, k_h_mpc, k_max_h_mpc: float = K_MAX_H_MPC):
+    """CAMB's linear z = 0 P(k) at ``k_h_mpc`` (<= k_max_h_mpc), normalised to cosmo.sigma8."""
     import camb
 
     from jaxdipole.power import camb_params
 
-    pars = camb_params(cosmo, K_MAX_H_MPC)
-    pars.set_matter_power(redshifts=[0.0], kmax=K_MAX_H_MPC * float(cosmo.h) * 1.2, k_per_logint=30)
+    pars = camb_params(cosmo, k_max_h_mpc)
+    pars.set_matter_power(redshifts=[0.0], kmax=k_max_h_mpc * float(cosmo.h) * 1.2, k_per_logint=30)
     res = camb.get_results(pars)
     interp = res.get_matter_power_interpolator(
-        nonlinear=False, hubble_units=True, k_hunit=True, extrap_kmax=K_MAX_H_MPC * 2
+        nonlinear=False, hubble_units=True, k_hunit=True, extrap_kmax=k_max_h_mpc * 2
     )
     p = interp.P(0.0, k_h_mpc)
     return p * (float(cosmo.sigma8) / res.get_sigma8_0()) ** 2

@@ -173,7 +173,10 @@ def test_bad_options_name_the_field():
 def test_power_and_sky_refusals(preset, cosmo):
     """Tables that carry another P(k) than the options name, and separations that would put
     the full-sky kappa galaxy at the observer, are refused with the cause named."""
-    emu_tables = prepare(preset, cosmo).tables
+    from jaxdipole.dipole.prepare import make_tables, resolve_shells
+
+    # refused before any integral is compiled
+    emu_tables = make_tables(cosmo, resolve_shells(ForecastOptions(), preset))
     with pytest.raises(ConfigError, match="'power' = 'eh'.*PowerEmulator"):
         prepare(preset, cosmo, ForecastOptions(power="eh"), tables=emu_tables)
     near = preset.replace(z_edges=(0.03, 0.2, 0.3, 0.4, 0.5))

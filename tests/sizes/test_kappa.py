@@ -34,6 +34,9 @@ def mock_halves(tmp_path_factory):
     return path, plus, len(deep)
 
 
+# slow: 18 s (a full kappa run and its checks); the resume test keeps the kappa CLI in the
+# default run
+@pytest.mark.slow
 def test_kappa_separates_hidden_halves(mock_halves, tmp_path, capsys):
     """The known-model estimator on the package mock (fast; the learned one on a population
     the package has not seen is the slow test below). The two halves' mean kappa_hat, over
