@@ -53,6 +53,8 @@ def test_covariance_factor_limits():
     assert f[0, 0] == 1.0 and np.allclose(f, f.T)
 
 
+# slow: two more forecasts to compile (10 s); the window moments stay in the default run
+@pytest.mark.slow
 def test_deep_bins_are_the_infinite_forecast(preset, cosmo):
     fc = jd.forecast(preset, cosmo)
     z = np.asarray(preset.z_edges)

@@ -58,6 +58,9 @@ def prepared(preset, cosmo):
     return _Lazy(lambda name: prepare(sv, cosmo, OPTIONS[name]))
 
 
+# slow: 14 s (three forecasts); the same prepared options meet the optimiser and the Fisher
+# matrices in the default run
+@pytest.mark.slow
 def test_options_change_the_forecast(prepared):
     # (the Bel et al. spectra's change: tests/test_spectra.py, in every bin)
     snr = {k: run_prepared(prepared[k]).snr_all for k in ("default", "shell", "camb")}

@@ -79,7 +79,7 @@ def _a1_a2(cosmo, z):
     return r, r * (qp - qm) / (2 * h) / q0, r**2 * (qp - 2 * q0 + qm) / h**2 / (2 * q0)
 
 
-@pytest.mark.parametrize("z", [0.15, 0.45])
+@pytest.mark.parametrize("z", [0.15, pytest.param(0.45, marks=pytest.mark.slow)])
 def test_small_angle_limit_is_the_derived_series(cosmo, z):
     r, a1, a2 = _a1_a2(cosmo, z)
     d = jnp.array([1.0, 2.0, 4.0])
@@ -106,6 +106,7 @@ def test_flat_geometry_with_the_window_is_the_octupole_leakage():
     np.testing.assert_allclose(np.asarray(g3), -np.asarray(octupole_leakage(x[:, 0])), atol=EXACT)
 
 
+@pytest.mark.slow
 def test_deep_window_is_no_window(cosmo):
     z = jnp.array([0.15, 0.35])
     r = comoving_distance_mpc_h(cosmo, z)
@@ -154,6 +155,7 @@ def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
         )
 
 
+@pytest.mark.slow
 def test_interpolated_kappa_factor_is_the_direct_one(cosmo):
     z = jnp.array([0.15, 0.45])
     r = comoving_distance_mpc_h(cosmo, z)
