@@ -70,7 +70,7 @@ def test_deep_bins_are_the_infinite_forecast(preset, cosmo):
     assert np.all(fc.snr_bins < inf.snr_bins)
 
 
-# slow: 16 s cold (exact lattice sums); the window moments and the deep-bin limit stay default
+# slow: 16 s cold (exact lattice sums); the window moments stay in the default run
 @pytest.mark.slow
 def test_slab_on_the_lattice(preset, cosmo):
     """A slab of 24 planes of 4 Mpc/h in a 192 Mpc/h box, exact lattice sums: the pair count
