@@ -74,7 +74,8 @@ def main(argv=None):
     cosmo = jd.PLANCK18_PAPER
     survey = load_preset("desi-bgs-lsst-y1", cosmo)
     kg = make_kgrid()
-    _fc = forecast(survey, cosmo, noise="cell", shells="paper")  # the NumPy copy: paper shells
+    # the NumPy copy: paper shells, EH, flat sky (make_kernels' defaults)
+    _fc = forecast(survey, cosmo, noise="cell", shells="paper", power="eh", sky="flat")
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
     kern = jax.jit(make_kernels)(cosmo, z, d, kg)

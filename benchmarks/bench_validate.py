@@ -47,7 +47,7 @@ def main(argv=None):
     from jaxdipole.dipole.pipeline import forecast
 
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in cfg.separations_mpc_h))
-    _fc = forecast(sv, cosmo)
+    _fc = forecast(sv, cosmo, power="eh", sky="flat")  # what the boxes are drawn from
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     params = case_params(survey, numbers, integ, 0)
     box = cfg.box
