@@ -18,6 +18,8 @@ from jaxdipole.power import linear_power
 sky_coefficients = jax.jit(wa.sky_coefficients, static_argnums=5)
 
 
+# slow: 5 s; COFFE checks the same algebra in the slow run too, the series stays default
+@pytest.mark.slow
 def test_pair_terms_match_a_brute_force_fourier_integral(cosmo):
     """b J1 t_b + f (J1 t_f1 + J3 t_f3) against
     int d^3k/(2 pi)^3 (b + f (khat.n1)^2) (khat.n2) P(k)/k sin(k.d), the plane-wave form of
