@@ -10,7 +10,6 @@ coefficients a1, a2 of docs/physics.md section 1, and the default forecast's S/N
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import numpy as np
 
 import jaxdipole as jd
@@ -22,19 +21,10 @@ D_SHOW = (10.0, 50.0, 100.0, 200.0, 300.0)
 
 
 def coffe_coordinates(cosmo, prep, i, z):
-    """l = 1 of xi(x1, x2) with r_1,2 = rbar -+ d mu / 2 (COFFE's pair coordinates)."""
-    d = jnp.asarray(D_SHOW)[:, None]
-    x, w = np.polynomial.legendre.leggauss(96)
-    mu = jnp.asarray(x)[None, :]
-    rb = comoving_distance_mpc_h(cosmo, z)
-    r1, r2 = rb - d * mu / 2, rb + d * mu / 2
-    ct = (r1**2 + r2**2 - d**2) / (2 * r1 * r2)
-    z1 = wa.redshift_at_distance(cosmo, r1, z)
-    j1 = prep.integ.i_nu[i, 0][:, None]
-    j3 = (prep.integ.i_oct[i, 1] / 0.4)[:, None]
+    """l = 1 of the pair correlation in COFFE's mean-distance coordinates."""
+    j1, j3 = prep.integ.i_nu[i, 0], prep.integ.i_oct[i, 1] / 0.4
     b = float(prep.numbers.b[i])
-    xi = wa.pair_correlation(cosmo, b, z1, r1, r2, ct, d, j1, j3, z)
-    return 1.5 * np.sum(w * np.asarray(xi) * x, axis=1)
+    return np.asarray(wa.mean_distance_multipoles(cosmo, b, z, D_SHOW, j1, j3)[0])
 
 
 def main() -> None:

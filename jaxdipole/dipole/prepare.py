@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxdipole._pytree import pytree_dataclass, static_field
-from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology
+from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
 from jaxdipole.dipole.kernels import (
@@ -292,8 +292,6 @@ MAX_D_OVER_R_FULL_SKY = 0.9
 
 
 def _check_wide_angles(cosmo: Cosmology, survey: Survey) -> None:
-    from jaxdipole.cosmology import comoving_distance_mpc_h
-
     z = survey.z_edges
     r = float(comoving_distance_mpc_h(cosmo, 0.5 * (z[0] + z[1])))
     d = max(survey.separations_mpc_h)

@@ -39,6 +39,8 @@ and no odd power of eps (tests/dipole/test_wide_angle.py holds the code to it).
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -73,12 +75,12 @@ def redshift_at_distance(cosmo: Cosmology, r_mpc_h, z_guess, steps: int = 8):
 
 
 def kappa_factor(cosmo: Cosmology, z, r_mpc_h=None):
-    """(Q, D, f) at z: Q = A f calH D with A = 1 - 1/(calH r), the kappa galaxy's factor
-    (calH in h/Mpc, so Q in h/Mpc). ``r_mpc_h`` defaults to r(z)."""
+    """Q = A f calH D at z, A = 1 - 1/(calH r): the kappa galaxy's factor (calH in h/Mpc, so
+    Q in h/Mpc). ``r_mpc_h`` defaults to r(z)."""
     calh = conformal_hubble_h_mpc(cosmo, z)
     r = comoving_distance_mpc_h(cosmo, z) if r_mpc_h is None else r_mpc_h
     d, f = growth(cosmo, z)
-    return (1.0 - 1.0 / (calh * r)) * f * calh * d, d, f
+    return (1.0 - 1.0 / (calh * r)) * f * calh * d
 
 
 def pair_terms(mu1, mu2, cos_theta):
@@ -95,12 +97,41 @@ def pair_correlation(cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j
     mu1 = (r2 * cos_theta - r1) / d
     mu2 = (r2 - r1 * cos_theta) / d
     z2 = redshift_at_distance(cosmo, r2, z1)
-    q2 = kappa_factor(cosmo, z2, r2)[0]
+    q2 = kappa_factor(cosmo, z2, r2)
     d1, f1 = growth(cosmo, z1)
     dj = growth(cosmo, z_j)[0]
     tb, tf1, tf3 = pair_terms(mu1, mu2, cos_theta)
     pref = q2 * d1 / dj**2 / (2.0 * np.pi**2)
     return pref * (b1 * j1 * tb + f1 * (j1 * tf1 + j3 * tf3))
+
+
+def mean_distance_multipoles(cosmo: Cosmology, b, z_mean, d_mpc_h, j1, j3, n_mu: int = 96):
+    """(xi_1, xi_3) [n_d] of :func:`pair_correlation` in COFFE's pair coordinates: mean
+    distance rbar = r(z_mean), r_1,2 = rbar -+ d mu / 2, xi_l = (2l + 1)/2 int dmu L_l(mu) xi
+    (Gauss-Legendre, n_mu nodes); j1, j3 [n_d] as in pair_correlation, P at z_mean. The
+    full-sky form the COFFE comparison and examples/wide_angle.py use."""
+    d = jnp.asarray(d_mpc_h)[:, None]
+    x, w = np.polynomial.legendre.leggauss(n_mu)
+    mu = jnp.asarray(x)[None, :]
+    rb = comoving_distance_mpc_h(cosmo, z_mean)
+    r1, r2 = rb - d * mu / 2, rb + d * mu / 2
+    cos_theta = (r1**2 + r2**2 - d**2) / (2 * r1 * r2)
+    z1 = redshift_at_distance(cosmo, r1, z_mean)
+    xi = pair_correlation(
+        cosmo,
+        b,
+        z1,
+        r1,
+        r2,
+        cos_theta,
+        d,
+        jnp.asarray(j1)[:, None],
+        jnp.asarray(j3)[:, None],
+        z_mean,
+    )
+    return 1.5 * jnp.sum(w * xi * x, axis=1), 3.5 * jnp.sum(
+        w * xi * 0.5 * (5 * x**3 - 3 * x), axis=1
+    )
 
 
 def window_nodes(x, shape):
@@ -165,7 +196,7 @@ def kappa_factor_interpolated(cosmo: Cosmology, z_mid, r_mpc_h, d_max_mpc_h, r2_
     r = jnp.asarray(r_mpc_h)[:, None]
     nodes = r + d_max_mpc_h * _CHEB_T[None, :]
     z_nodes = redshift_at_distance(cosmo, nodes, jnp.asarray(z_mid)[:, None])
-    q_nodes = kappa_factor(cosmo, z_nodes, nodes)[0]  # [n_bins, N_CHEB]
+    q_nodes = kappa_factor(cosmo, z_nodes, nodes)  # [n_bins, N_CHEB]
     shape = r2_mpc_h.shape
     x = ((r2_mpc_h.reshape(shape[0], -1) - r) / d_max_mpc_h)[..., None]  # [n_bins, m, 1]
     diff = x - _CHEB_T
@@ -182,8 +213,6 @@ def with_depth(cosmo: Cosmology, z_mid, integ, depth_mpc_h):
     """``integ`` (ForecastIntegrals) with the bins' radial extent replaced, and for sky
     'full' the coefficients recomputed, since they hold the window (dipole/zbins.py's
     sub-shells keep their bin's depth)."""
-    import dataclasses
-
     integ = dataclasses.replace(integ, depth_mpc_h=depth_mpc_h)
     if integ.sky != "full":
         return integ

@@ -21,13 +21,11 @@ from pathlib import Path
 if __name__ == "__main__":  # run as a script: the tests' own modules
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from tolerances import COFFE_END_TO_END, COFFE_FLAT, COFFE_FULL, COFFE_OCTUPOLE  # noqa: E402
 
 import jaxdipole as jd  # noqa: E402
-from jaxdipole.cosmology import comoving_distance_mpc_h  # noqa: E402
 from jaxdipole.dipole import wide_angle as wa  # noqa: E402
 from jaxdipole.dipole.signal import xi_dipole  # noqa: E402
 
@@ -103,24 +101,16 @@ def prepared(cosmo, power_table=None, power="eh"):
 
 
 def full_sky_multipoles(cosmo, prep, z_mid):
-    """l = 1, 3 in COFFE's coordinates (r_1,2 = rbar -+ d mu / 2) from
-    wide_angle.pair_correlation, with the J_l of the prepared integrals."""
+    """l = 1, 3 in COFFE's coordinates (wide_angle.mean_distance_multipoles), with the J_l
+    of the prepared integrals."""
     integ = prep.integ
-    d = jnp.asarray(SEPARATIONS)[:, None]
-    x, w = np.polynomial.legendre.leggauss(96)
-    mu = jnp.asarray(x)[None, :]
-    out = {1: [], 3: []}
-    for i in Z_BINS:
-        rb = comoving_distance_mpc_h(cosmo, z_mid[i])
-        r1, r2 = rb - d * mu / 2, rb + d * mu / 2
-        ct = (r1**2 + r2**2 - d**2) / (2 * r1 * r2)
-        z1 = wa.redshift_at_distance(cosmo, r1, z_mid[i])
-        j1 = integ.i_nu[i, 0][:, None]
-        j3 = (integ.i_oct[i, 1] / 0.4)[:, None]
-        xi = np.asarray(wa.pair_correlation(cosmo, BIAS, z1, r1, r2, ct, d, j1, j3, z_mid[i]))
-        out[1].append(1.5 * np.sum(w * xi * x, axis=1))
-        out[3].append(3.5 * np.sum(w * xi * 0.5 * (5 * x**3 - 3 * x), axis=1))
-    return {ell: np.array(v) for ell, v in out.items()}
+    out = [
+        wa.mean_distance_multipoles(
+            cosmo, BIAS, z_mid[i], SEPARATIONS, integ.i_nu[i, 0], integ.i_oct[i, 1] / 0.4
+        )
+        for i in Z_BINS
+    ]
+    return {ell: np.array([np.asarray(o[k]) for o in out]) for k, ell in enumerate((1, 3))}
 
 
 def test_traps_are_as_recorded(coffe_python, cosmo, table):

@@ -72,7 +72,7 @@ def _a1_a2(cosmo, z):
     @jax.jit
     def q_of(rr):
         zz = wa.redshift_at_distance(cosmo, rr, z)
-        return wa.kappa_factor(cosmo, zz, rr)[0]
+        return wa.kappa_factor(cosmo, zz, rr)
 
     def q(rr):
         return float(q_of(jnp.asarray(rr)))
@@ -167,7 +167,7 @@ def test_interpolated_kappa_factor_is_the_direct_one(cosmo):
 
     @jax.jit
     def direct_of(r2):
-        return wa.kappa_factor(cosmo, wa.redshift_at_distance(cosmo, r2, z[:, None]), r2)[0]
+        return wa.kappa_factor(cosmo, wa.redshift_at_distance(cosmo, r2, z[:, None]), r2)
 
     direct = direct_of(r2)
     np.testing.assert_allclose(np.asarray(got), np.asarray(direct), rtol=1e-9, atol=1e-12)
