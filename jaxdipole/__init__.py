@@ -6,137 +6,168 @@
 Stages (subpackages): ``dipole`` (signal, covariance, S/N), ``fisher``, ``design``
 (survey optimisation), ``galaxies`` (the galaxy model and mock), ``sizes`` (the
 size-noise stage and imaging descriptions), ``compare`` (survey pairings),
-``validation`` (the simulation check). Importing the package sets
-``jax_enable_x64`` and nothing else (no matplotlib backend, no caches).
+``validation`` (the simulation check).
+
+Importing the package is cheap: it sets float64 and the persistent compilation cache
+(_jaxconfig.py; before JAX is loaded, through JAX's environment variables) and imports
+nothing else; each name below is imported from its module on first use (PEP 562), so
+``import jaxdipole`` does not pay for JAX, GalSim or matplotlib until they are needed.
 """
 
-import jax
+from __future__ import annotations
 
-# float64 everywhere: the covariance spans ~8 decades and FD gradient checks need it.
-jax.config.update("jax_enable_x64", True)
+import importlib
+from typing import TYPE_CHECKING
 
-from jaxdipole.compare.pairings import PAIRINGS, load_pairing  # noqa: E402
-from jaxdipole.compare.run import CompareConfig, run_compare  # noqa: E402
-from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL  # noqa: E402
-from jaxdipole.cosmology import (  # noqa: E402
-    PLANCK18_PAPER,
-    Cosmology,
-    comoving_distance_mpc_h,
-    conformal_hubble_h_mpc,
-    growth,
-    growth_factor,
-    growth_rate,
-    shell_volume_mpc3_h3,
-)
-from jaxdipole.design.optimise import OptimiseConfig  # noqa: E402
-from jaxdipole.design.run import run_optimise  # noqa: E402
-from jaxdipole.dipole.pipeline import (  # noqa: E402
-    Forecast,
-    ForecastResult,
-    forecast,
-    forecast_from_cosmology,
-    forecast_from_integrals,
-    run_prepared,
-)
-from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, prepare  # noqa: E402
-from jaxdipole.errors import (  # noqa: E402
-    ConfigError,
-    FisherError,
-    JaxdipoleError,
-    MissingDependencyError,
-    RunStateError,
-)
-from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names  # noqa: E402
-from jaxdipole.fisher.run import run_fisher  # noqa: E402
-from jaxdipole.fog import FOG_MODELS  # noqa: E402
-from jaxdipole.power import (  # noqa: E402
-    PowerEmulator,
-    PowerTable,
-    camb_power_table,
-    linear_power,
-    load_power_emulator,
-    make_power_table,
-)
-from jaxdipole.sizes.descriptions import IMAGING, load_imaging  # noqa: E402
-from jaxdipole.sizes.imaging import ImagingDescription  # noqa: E402
-from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table  # noqa: E402
-from jaxdipole.survey import (  # noqa: E402
-    KAPPA_ESTIMATORS,
-    PRESETS,
-    Survey,
-    SurveyNumbers,
-    load_config,
-    load_preset,
-    survey_from_dict,
-)
-from jaxdipole.validation.estimator import (  # noqa: E402
-    SeparationBins,
-    dipole_estimator,
-    grid_catalogue,
-    make_separation_bins,
-)
-from jaxdipole.validation.simulate import Box  # noqa: E402
+from jaxdipole import _jaxconfig
 
-__all__ = [
-    "FOG_MODELS",
-    "IMAGING",
-    "PAIRINGS",
-    "FULL_SKY_DEG2",
-    "GAMMA_FIDUCIAL",
-    "KAPPA_ESTIMATORS",
-    "PLANCK18_PAPER",
-    "PRESETS",
-    "SPECTRA",
-    "Box",
-    "CompareConfig",
-    "ImagingDescription",
-    "ConfigError",
-    "Cosmology",
-    "FisherError",
-    "FisherSetup",
-    "Forecast",
-    "ForecastOptions",
-    "PowerEmulator",
-    "ForecastResult",
-    "JaxdipoleError",
-    "MissingDependencyError",
-    "OptimiseConfig",
-    "PowerTable",
-    "Prepared",
-    "RunStateError",
-    "SeparationBins",
-    "Survey",
-    "SurveyNumbers",
-    "Tables",
-    "camb_power_table",
-    "load_power_emulator",
-    "comoving_distance_mpc_h",
-    "conformal_hubble_h_mpc",
-    "dipole_estimator",
-    "fisher_per_bin",
-    "forecast",
-    "forecast_from_cosmology",
-    "forecast_from_integrals",
-    "grid_catalogue",
-    "growth",
-    "growth_factor",
-    "growth_rate",
-    "halofit_power",
-    "invert_fisher",
-    "linear_power",
-    "load_imaging",
-    "load_pairing",
-    "load_config",
-    "load_preset",
-    "make_power_table",
-    "make_separation_bins",
-    "parameter_names",
-    "prepare",
-    "run_fisher",
-    "run_compare",
-    "run_optimise",
-    "run_prepared",
-    "shell_volume_mpc3_h3",
-    "spectra_table",
-    "survey_from_dict",
-]
+_jaxconfig.configure()
+
+# public name -> the module that defines it
+_MODULES = {
+    "jaxdipole.compare.pairings": ("PAIRINGS", "load_pairing"),
+    "jaxdipole.compare.run": ("CompareConfig", "run_compare"),
+    "jaxdipole.constants": ("FULL_SKY_DEG2", "GAMMA_FIDUCIAL"),
+    "jaxdipole.cosmology": (
+        "Cosmology",
+        "PLANCK18_PAPER",
+        "comoving_distance_mpc_h",
+        "conformal_hubble_h_mpc",
+        "growth",
+        "growth_factor",
+        "growth_rate",
+        "shell_volume_mpc3_h3",
+    ),
+    "jaxdipole.design.optimise": ("OptimiseConfig",),
+    "jaxdipole.design.run": ("run_optimise",),
+    "jaxdipole.dipole.pipeline": (
+        "Forecast",
+        "ForecastResult",
+        "forecast",
+        "forecast_from_cosmology",
+        "forecast_from_integrals",
+        "run_prepared",
+    ),
+    "jaxdipole.dipole.prepare": ("ForecastOptions", "Prepared", "Tables", "prepare"),
+    "jaxdipole.errors": (
+        "ConfigError",
+        "FisherError",
+        "JaxdipoleError",
+        "MissingDependencyError",
+        "RunStateError",
+    ),
+    "jaxdipole.fisher.matrix": (
+        "FisherSetup",
+        "fisher_per_bin",
+        "invert_fisher",
+        "parameter_names",
+    ),
+    "jaxdipole.fisher.run": ("run_fisher",),
+    "jaxdipole.fog": ("FOG_MODELS",),
+    "jaxdipole.power": (
+        "PowerEmulator",
+        "PowerTable",
+        "camb_power_table",
+        "linear_power",
+        "load_power_emulator",
+        "make_power_table",
+    ),
+    "jaxdipole.sizes.descriptions": ("IMAGING", "load_imaging"),
+    "jaxdipole.sizes.imaging": ("ImagingDescription",),
+    "jaxdipole.spectra": ("SPECTRA", "halofit_power", "spectra_table"),
+    "jaxdipole.survey": (
+        "KAPPA_ESTIMATORS",
+        "PRESETS",
+        "Survey",
+        "SurveyNumbers",
+        "load_config",
+        "load_preset",
+        "survey_from_dict",
+    ),
+    "jaxdipole.validation.estimator": (
+        "SeparationBins",
+        "dipole_estimator",
+        "grid_catalogue",
+        "make_separation_bins",
+    ),
+    "jaxdipole.validation.simulate": ("Box",),
+}
+_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'jaxdipole' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # the next lookup skips __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from jaxdipole.compare.pairings import PAIRINGS, load_pairing
+    from jaxdipole.compare.run import CompareConfig, run_compare
+    from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL
+    from jaxdipole.cosmology import (
+        PLANCK18_PAPER,
+        Cosmology,
+        comoving_distance_mpc_h,
+        conformal_hubble_h_mpc,
+        growth,
+        growth_factor,
+        growth_rate,
+        shell_volume_mpc3_h3,
+    )
+    from jaxdipole.design.optimise import OptimiseConfig
+    from jaxdipole.design.run import run_optimise
+    from jaxdipole.dipole.pipeline import (
+        Forecast,
+        ForecastResult,
+        forecast,
+        forecast_from_cosmology,
+        forecast_from_integrals,
+        run_prepared,
+    )
+    from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, prepare
+    from jaxdipole.errors import (
+        ConfigError,
+        FisherError,
+        JaxdipoleError,
+        MissingDependencyError,
+        RunStateError,
+    )
+    from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names
+    from jaxdipole.fisher.run import run_fisher
+    from jaxdipole.fog import FOG_MODELS
+    from jaxdipole.power import (
+        PowerEmulator,
+        PowerTable,
+        camb_power_table,
+        linear_power,
+        load_power_emulator,
+        make_power_table,
+    )
+    from jaxdipole.sizes.descriptions import IMAGING, load_imaging
+    from jaxdipole.sizes.imaging import ImagingDescription
+    from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table
+    from jaxdipole.survey import (
+        KAPPA_ESTIMATORS,
+        PRESETS,
+        Survey,
+        SurveyNumbers,
+        load_config,
+        load_preset,
+        survey_from_dict,
+    )
+    from jaxdipole.validation.estimator import (
+        SeparationBins,
+        dipole_estimator,
+        grid_catalogue,
+        make_separation_bins,
+    )
+    from jaxdipole.validation.simulate import Box

@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import warnings
 
+from jaxdipole import _jaxconfig
 from jaxdipole.compare import command as compare_command
 from jaxdipole.design import command as optimise_command
 from jaxdipole.dipole import command as forecast_command
@@ -43,9 +45,43 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="jaxdipole", description="Doppler magnification dipole forecasts")
     sub = p.add_subparsers(dest="command", required=True)
-    for module in COMMANDS.values():
+    for name, module in COMMANDS.items():
         module.add_parser(sub)
+        sub.choices[name].add_argument(
+            "--no-cache",
+            action="store_true",
+            help="do not read or write the compilation cache (JAXDIPOLE_NO_CACHE=1 does the "
+            "same; JAXDIPOLE_CACHE_DIR moves it)",
+        )
     return p
+
+
+class _CacheWarnings(warnings.catch_warnings):
+    """JAX warns, and recompiles, when a compilation-cache entry cannot be read; it does
+    not replace the entry, so every later run would warn again. Those warnings become one
+    note and the entries are deleted (written afresh next run); other warnings pass."""
+
+    def __init__(self):
+        super().__init__(record=True)
+
+    def __exit__(self, *exc):
+        super().__exit__(*exc)
+        bad = [str(w.message) for w in self._records if _jaxconfig.UNREADABLE in str(w.message)]
+        for w in self._records:
+            if _jaxconfig.UNREADABLE not in str(w.message):
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        removed = _jaxconfig.discard_unreadable(bad)
+        if bad:
+            print(
+                f"jaxdipole: note: {len(bad)} compilation-cache entries could not be read and "
+                f"were recompiled; {removed} deleted (written afresh on the next run)",
+                file=sys.stderr,
+            )
+
+    def __enter__(self):
+        self._records = super().__enter__()
+        warnings.simplefilter("default")
+        return self._records
 
 
 class Terminated(Exception):
@@ -58,12 +94,15 @@ def _on_sigterm(signum, frame):
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.no_cache:
+        _jaxconfig.disable_cache()
     import matplotlib
 
     matplotlib.use("Agg")  # figures go to files; set here, never on import of the package
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        return COMMANDS[args.command].run(args)
+        with _CacheWarnings():
+            return COMMANDS[args.command].run(args)
     except Terminated:
         print("jaxdipole: terminated; run the same command again to resume", file=sys.stderr)
         return 143

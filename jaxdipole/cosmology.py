@@ -4,7 +4,9 @@ Pure functions ``f(cosmo, z, ...)`` of a :class:`Cosmology` pytree. Units (see
 docs/conventions.md): lengths in Mpc/h, wavenumbers in h/Mpc, the conformal Hubble
 rate calH = a H / c in h/Mpc, P(k) in (Mpc/h)^3.
 
-Nothing here caches: jax-cosmo keeps distance and growth tables in a mutable
+The public functions are jit-compiled: called eagerly (a survey's nbar from its dN/dz, a
+check of its geometry) each is one compiled call instead of dozens of small ones, and the
+growth ODE's scan is not traced again on every call. Nothing here caches: jax-cosmo keeps distance and growth tables in a mutable
 ``_workspace`` that leaks tracers under jit (its issues #140, #145), so the background
 and growth are integrated here with fixed quadratures on every call, and jax-cosmo is
 used only for its (pure) Eisenstein-Hu transfer function.
@@ -97,11 +99,13 @@ def efunc(cosmo: Cosmology, z):
     return jnp.sqrt(om * zp1**3 + orad * zp1**4 + (1.0 - om - orad))
 
 
+@jax.jit
 def conformal_hubble_h_mpc(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """calH(z) = a H(z) / c in h/Mpc."""
     return efunc(cosmo, z) / ((1.0 + jnp.asarray(z)) * HUBBLE_DISTANCE_MPC_H)
 
 
+@jax.jit
 def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """r(z) = (c/H0) int_0^z dz'/E(z') in Mpc/h, by 64-node Gauss-Legendre.
 
@@ -115,6 +119,7 @@ def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     return HUBBLE_DISTANCE_MPC_H * integral
 
 
+@jax.jit
 def shell_volume_mpc3_h3(
     cosmo: Cosmology, z_lo: ArrayLike, z_hi: ArrayLike, area_deg2: ArrayLike
 ) -> jax.Array:
@@ -162,6 +167,7 @@ def _integrate_growth(cosmo, lna_end, lna_start, steps):
     return y
 
 
+@jax.jit
 def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Linear growth D(z) normalised to D(0) = 1, and f(z) = dlnD/dlna.
 

@@ -18,6 +18,8 @@ D(z)^2, which is exact for scale-independent growth (massless neutrinos, as in
 
 from __future__ import annotations
 
+import functools
+
 import interpax
 import jax
 import jax.numpy as jnp
@@ -70,8 +72,15 @@ def basis_terms(u: ArrayLike) -> jax.Array:
     return jnp.stack([jnp.ones(u.shape[:-1]), *[u[..., i] for i in range(n)], *quad], axis=-1)
 
 
+@jax.jit
+def _spline_slopes(ln_k, values):
+    return interpax.approx_df(ln_k, values, method="cubic2", axis=0)
+
+
+@functools.lru_cache(maxsize=1)
 def load_power_emulator() -> PowerEmulator:
-    """The fit shipped in data/power_emulator.json (read from disk on every call: no cache)."""
+    """The fit shipped in data/power_emulator.json, read once per process (a pytree of
+    immutable concrete arrays, so the one copy is safe to share; nothing traced is kept)."""
     import json
     from importlib import resources
 
@@ -82,7 +91,7 @@ def load_power_emulator() -> PowerEmulator:
         coefficients=coefficients,
         # the spline is linear in its values, so the slopes of every basis term's column
         # are solved for once here, not (as a tridiagonal system) in every traced call
-        slopes=interpax.approx_df(ln_k, coefficients, method="cubic2", axis=0),
+        slopes=_spline_slopes(ln_k, coefficients),
         centre=jnp.asarray(data["centre"]),
         half_width=jnp.asarray(data["half_width"]),
         N_eff=float(data["N_eff"]),

@@ -289,6 +289,7 @@ def _separations(value):
     return value
 
 
+@jax.jit
 def dndz_counts_per_deg2(z_edges, dndz_z_edges, dndz_per_deg2):
     """Counts per deg^2 in each bin of a dN/dz given as constant in slices: the integral of
     the piecewise-constant dN/dz over each bin. Pure JAX, so differentiable in z_edges."""

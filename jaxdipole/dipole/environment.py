@@ -75,8 +75,10 @@ def correlation_multipoles(kern: ForecastKernels):
     the bin centres, j_l averaged over the separation shells where the forecast's are."""
     k = kern.kgrid.k_h_mpc
     w = kern.kgrid.w * k**2 * kern.p_mpc3_h3 / (2 * jnp.pi**2)
-    j0 = jl_table(0, k, kern.d_mpc_h, kern.shell_width_mpc_h)
-    j2 = jl_table(2, k, kern.d_mpc_h, kern.shell_width_mpc_h)
+    j0, j2 = (
+        jl_table(ell, k, kern.d_mpc_h, kern.shell_width_mpc_h) if table is None else table
+        for ell, table in ((0, kern.j0), (2, kern.j2))
+    )
     return w @ j0.T, w @ j2.T
 
 
@@ -89,19 +91,49 @@ def spurious_dipole(d_mpc_h, b, f, bk_gb, bk_gf, x0, x2):
     return 0.5 * d * (col(b * bk_gb) * x0 + col(f * bk_gf) * (x0 / 3 - 4.0 / 15.0 * x2))
 
 
-def gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz):
+@pytree_dataclass
+class EnvironmentIntegrals:
+    """What the environment terms take from the cosmology, per bin (no survey number):
+    X0, X2 [n_bins, n_d] (:func:`correlation_multipoles`); i_p [n_bins, n_d, n_d] =
+    int dk k^2 P_m j1 j1' (the shot-noise term's integral); p_report [n_bins] = P_m at
+    K_REPORT_H_MPC; f, dlnf_dz and to_chi = calH (1 + z) (d/dchi = to_chi d/dz) [n_bins]
+    at the bin centres."""
+
+    x0: jax.Array
+    x2: jax.Array
+    i_p: jax.Array
+    p_report: jax.Array
+    f: jax.Array
+    dlnf_dz: jax.Array
+    to_chi: jax.Array
+
+
+def environment_integrals(kern: ForecastKernels, cosmo, z_mid) -> EnvironmentIntegrals:
+    """:class:`EnvironmentIntegrals` for the kernels' cosmology at the bin centres ``z_mid``."""
+    z = jnp.asarray(z_mid)
+    h = 1e-3  # the growth rate is smooth in z: central differences to ~1e-6
+    f_lo, f, f_hi = growth_rate(cosmo, jnp.stack([z - h, z, z + h]))  # one ODE solve
+    x0, x2 = correlation_multipoles(kern)
+    p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]
+    k, k_tail = kern.kgrid.k_h_mpc, kern.kgrid.k_tail_h_mpc
+    return EnvironmentIntegrals(
+        x0=x0,
+        x2=x2,
+        i_p=kk_integral(kern, k**2 * p, k_tail**2 * p_tail),
+        p_report=linear_power(cosmo, jnp.asarray([K_REPORT_H_MPC]), z[:, None])[:, 0],
+        f=f,
+        dlnf_dz=(jnp.log(f_hi) - jnp.log(f_lo)) / (2 * h),
+        to_chi=conformal_hubble_h_mpc(cosmo, z) * (1 + z),
+    )
+
+
+def gradient_terms(env: EnvironmentIntegrals, z_mid, b_kappa_over_b, slope_dz):
     """(b_kappa G_b / b, b_kappa G_f / b) [n_bins] in h/Mpc (module docstring), from
     b_kappa / b and its slope in z: finite where b_kappa crosses zero, as their product
     with b_kappa is."""
-    z = jnp.asarray(z_mid)
-    f = growth_rate(cosmo, z)
-    h = 1e-3  # the growth rate is smooth in z: central differences to ~1e-6
-    dlnf_dz = (jnp.log(growth_rate(cosmo, z + h)) - jnp.log(growth_rate(cosmo, z - h))) / (2 * h)
-    to_chi = conformal_hubble_h_mpc(cosmo, z) * (1 + z)
-    dlnb_dz = f / (1 + z)
     ratio = jnp.asarray(b_kappa_over_b)
-    g_b = to_chi * jnp.asarray(slope_dz)
-    g_f = g_b + ratio * to_chi * (dlnb_dz - dlnf_dz)
+    g_b = env.to_chi * jnp.asarray(slope_dz)
+    g_f = g_b + ratio * env.to_chi * (env.f / (1 + z_mid) - env.dlnf_dz)  # d ln b/dz = f/(1+z)
     return g_b, g_f
 
 
@@ -117,20 +149,23 @@ def environment_terms(
 ) -> EnvironmentTerms:
     """The environment term's numbers per bin (module docstring) at the bin centres
     ``z_mid``, for the estimator's b_kappa / b and its slope in z."""
+    env = environment_integrals(kern, cosmo, z_mid)
+    return environment_terms_from(env, integ, numbers, z_mid, b_kappa_over_b, slope_dz, noise)
+
+
+def environment_terms_from(
+    env: EnvironmentIntegrals, integ, numbers, z_mid, b_kappa_over_b, slope_dz, noise: str
+) -> EnvironmentTerms:
+    """:func:`environment_terms` from the cosmology's :class:`EnvironmentIntegrals`: only
+    the survey's numbers enter here."""
     b, f = numbers.b, numbers.f
     b_kappa = b * jnp.asarray(b_kappa_over_b)
-    z_mid = jnp.asarray(z_mid)
-    x0, x2 = correlation_multipoles(kern)
-    g_b, g_f = gradient_terms(cosmo, z_mid, b_kappa_over_b, slope_dz)
-    xi_env = spurious_dipole(kern.d_mpc_h, b, f, b * g_b, b * g_f, x0, x2)
-    p_k = linear_power(cosmo, jnp.asarray([K_REPORT_H_MPC]), z_mid[:, None])[:, 0]
-    ratio = b_kappa**2 * p_k / kappa_noise_power(numbers, noise)
-    p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]
-    k, k_tail = kern.kgrid.k_h_mpc, kern.kgrid.k_tail_h_mpc
-    i_p = kk_integral(kern, k**2 * p, k_tail**2 * p_tail)
+    g_b, g_f = gradient_terms(env, jnp.asarray(z_mid), b_kappa_over_b, slope_dz)
+    xi_env = spurious_dipole(integ.d_mpc_h, b, f, b * g_b, b * g_f, env.x0, env.x2)
+    ratio = b_kappa**2 * env.p_report / kappa_noise_power(numbers, noise)
     vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
     pre = 9.0 / (2 * jnp.pi**2 * vol) * b_kappa**2 / (3 * numbers.nbar_h3_mpc3)
-    cov = pre[:, None, None] * i_p
+    cov = pre[:, None, None] * env.i_p
     if integ.depth == "slab":
         cov = cov * covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
     return EnvironmentTerms(b_kappa=b_kappa, power_ratio=ratio, xi_env=xi_env, cov_env=cov)

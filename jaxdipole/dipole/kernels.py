@@ -25,8 +25,9 @@ from jaxdipole.cosmology import (
 )
 from jaxdipole.dipole.depth import effective_separation
 from jaxdipole.dipole.lensing import lensing_amplitude
-from jaxdipole.dipole.quadrature import KGrid, j1_table, jl_table
+from jaxdipole.dipole.quadrature import KGrid, Separations, make_separations
 from jaxdipole.dipole.wide_angle import sky_coefficients
+from jaxdipole.errors import ConfigError
 from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import PowerTable, linear_power
 from jaxdipole.spectra import spectra_table
@@ -36,7 +37,8 @@ from jaxdipole.spectra import spectra_table
 class ForecastKernels:
     """Tables for one cosmology and binning. Shapes: n_bins, n_d separations, n_k nodes.
 
-    d_mpc_h [n_d]; kgrid (nodes, weights) [n_k]; j1, j3 [n_d, n_k]; p_mpc3_h3 [n_bins, n_k]
+    d_mpc_h [n_d]; kgrid (nodes, weights) [n_k]; j1, j3 [n_d, n_k] (j0, j2 too where the
+    :class:`~jaxdipole.dipole.quadrature.Separations` given carry them); p_mpc3_h3 [n_bins, n_k]
     (linear P_m at each bin centre); spectra_mpc3_h3 [n_bins, 3, n_k] (P_dd, P_dt, P_tt of
     spectra.py, all P_m for 'linear'); spectra_tail_mpc3_h3 [n_bins, 3, n_tail] (the same at
     the grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3
@@ -61,6 +63,8 @@ class ForecastKernels:
     lens_amp_h2_mpc2: jax.Array
     depth_mpc_h: jax.Array
     fog_sigma_v_mpc_h: jax.Array | float = 0.0
+    j0: jax.Array | None = None
+    j2: jax.Array | None = None
     sky_b: jax.Array | None = None
     sky_f1: jax.Array | None = None
     sky_f3: jax.Array | None = None
@@ -87,13 +91,26 @@ def make_kernels(
     """Evaluate the tables at the bin centres z_mid = (z_lo + z_hi) / 2.
 
     Pure and jittable in ``cosmo``, ``z_edges``, ``d_mpc_h``, ``kgrid``, the table and
-    ``fog_sigma_v_mpc_h``. ``depth``: 'slab' (the bins' pair-count window, depth.py) or
+    ``fog_sigma_v_mpc_h``. ``d_mpc_h``: the separations, or their
+    :class:`~jaxdipole.dipole.quadrature.Separations` (Bessel tables built once on this
+    ``kgrid`` with this shell width; without them the tables are built here, most of the
+    cost of a call). ``depth``: 'slab' (the bins' pair-count window, depth.py) or
     'infinite' (no window, the paper's and a periodic box's); ``sky``: 'full' (the
     wide-angle geometry of the estimator's line of sight, wide_angle.py) or 'flat'.
     """
     z_edges = jnp.asarray(z_edges, dtype=float)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
     k = kgrid.k_h_mpc
+    seps = d_mpc_h
+    if not isinstance(seps, Separations):
+        seps = make_separations(kgrid, d_mpc_h, shell_width_mpc_h, orders=(1, 3))
+    elif seps.shell_width_mpc_h != shell_width_mpc_h or seps.j1.shape[-1] != k.shape[0]:
+        raise ConfigError(
+            f"make_kernels: Separations built with shell width {seps.shell_width_mpc_h} on "
+            f"{seps.j1.shape[-1]} k nodes, used with shell width {shell_width_mpc_h} and "
+            f"{k.shape[0]} nodes"
+        )
+    d_mpc_h = seps.d_mpc_h
     # one call for the grid and its tail: the growth and halofit's nonlinear scale once
     spec = spectra_table(
         cosmo, jnp.concatenate([k, kgrid.k_tail_h_mpc]), z_mid, spectra, power_table
@@ -109,11 +126,18 @@ def make_kernels(
             cosmo, z_mid, r_mid, d_eff, depth_mpc_h, depth == "slab"
         )
     return ForecastKernels(
-        d_mpc_h=jnp.asarray(d_mpc_h, dtype=float),
+        d_mpc_h=d_mpc_h,
         kgrid=kgrid,
-        j1=j1_table(k, d_mpc_h, shell_width_mpc_h),
-        j3=jl_table(3, k, d_mpc_h, shell_width_mpc_h),
-        p_mpc3_h3=linear_power(cosmo, k[None, :], z_mid[:, None], power_table),
+        j1=seps.table(1),
+        j3=seps.table(3),
+        j0=seps.j0,
+        j2=seps.j2,
+        # linear spectra: P_m is the table's first row (one Eisenstein-Hu / emulator call)
+        p_mpc3_h3=(
+            spec[:, 0, : k.shape[0]]
+            if spectra == "linear"
+            else linear_power(cosmo, k[None, :], z_mid[:, None], power_table)
+        ),
         spectra_mpc3_h3=spec[..., : k.shape[0]],
         spectra_tail_mpc3_h3=spec[..., k.shape[0] :],
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),

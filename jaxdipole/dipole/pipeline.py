@@ -32,6 +32,7 @@ from jaxdipole.dipole.prepare import (
     as_tables,
     integrals,
     prepare,
+    prepared_integrals,
 )
 from jaxdipole.dipole.quadrature import KGrid
 from jaxdipole.dipole.signal import xi_dipole
@@ -162,6 +163,15 @@ class Forecast:
         )
 
 
+@partial(jax.jit, static_argnames=("noise", "kappa_shot", "lensing"))
+def _centre(numbers, integ, noise, kappa_shot, lensing):
+    """The bin-centre forecast and the lensing dipole's amplitude ratio, one compiled call."""
+    res = forecast_from_integrals(numbers, integ, noise, kappa_shot, lensing)
+    doppler = xi_dipole(numbers, integ)
+    lens = template_amplitude(doppler, numbers.b[:, None] * integ.i_lens, res.cov)
+    return res, lens
+
+
 def run_prepared(prep: Prepared) -> Forecast:
     """Signal, covariance and S/N of a :class:`Prepared` survey (bin-averaged over
     ``options.z_nodes`` sub-shells per bin when that is > 1)."""
@@ -169,11 +179,8 @@ def run_prepared(prep: Prepared) -> Forecast:
     run = partial(
         forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot, lensing=o.lensing
     )
-    centre = run(prep.numbers, prep.integ)
-    doppler = xi_dipole(prep.numbers, prep.integ)
-    lens = np.asarray(
-        template_amplitude(doppler, prep.numbers.b[:, None] * prep.integ.i_lens, centre.cov)
-    )
+    centre, lens = _centre(prep.numbers, prep.integ, o.noise, o.kappa_shot, o.lensing)
+    lens = np.asarray(lens)
     if o.z_nodes == 1:
         return Forecast(prep, centre, lensing_ratio=lens)
     from jaxdipole.dipole import zbins
@@ -206,34 +213,34 @@ def _environment(prep: Prepared, centre) -> dict | None:
     s = prep.survey
     if s.b_kappa_over_b is None:
         return None
-    doppler = xi_dipole(prep.numbers, prep.integ)
-    env = _environment_terms(
-        prep.cosmo,
-        prep.z_edges,
-        prep.integ.d_mpc_h,
-        prep.tables,
+    env_integ = prep.environment_integrals
+    if env_integ is None:
+        env_integ = prepared_integrals(
+            prep.cosmo, s.z_edges, s.separations_mpc_h, prep.tables, environment=True
+        )[1]
+    env, ratio, snr = _environment_terms(
+        env_integ,
         prep.integ,
         prep.numbers,
         jnp.asarray(s.z_mid),
         jnp.asarray(s.b_kappa_over_b),
         jnp.asarray(s.db_kappa_over_b_dz),
+        centre,
         prep.options.noise,
     )
-    return {
-        "terms": env,
-        "ratio": np.asarray(template_amplitude(doppler, env.xi_env, centre.cov)),
-        "snr": np.asarray(snr_total(centre.xi, centre.cov + env.cov_env)),
-    }
+    return {"terms": env, "ratio": np.asarray(ratio), "snr": np.asarray(snr)}
 
 
 @partial(jax.jit, static_argnames=("noise",))
-def _environment_terms(cosmo, z_edges, d_mpc_h, tables, integ, numbers, z_mid, bk, slope, noise):
-    """One compiled call: the kernels' tables and the environment terms (environment.py)."""
-    from jaxdipole.dipole.environment import environment_terms
-    from jaxdipole.dipole.prepare import kernels
+def _environment_terms(env_integ, integ, numbers, z_mid, bk, slope, centre, noise):
+    """One compiled call: the environment terms (environment.py), the spurious dipole's
+    amplitude ratio and the S/N with its power in the covariance."""
+    from jaxdipole.dipole.environment import environment_terms_from
 
-    kern = kernels(cosmo, z_edges, d_mpc_h, tables)
-    return environment_terms(kern, integ, numbers, cosmo, z_mid, bk, slope, noise)
+    env = environment_terms_from(env_integ, integ, numbers, z_mid, bk, slope, noise)
+    doppler = xi_dipole(numbers, integ)
+    ratio = template_amplitude(doppler, env.xi_env, centre.cov)
+    return env, ratio, snr_total(centre.xi, centre.cov + env.cov_env)
 
 
 def forecast(

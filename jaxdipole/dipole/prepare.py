@@ -11,22 +11,27 @@ cosmology or other bin edges it calls :func:`integrals` or :func:`kernels` with 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from jaxdipole._memo import Memo
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
+from jaxdipole.dipole.environment import EnvironmentIntegrals, environment_integrals
 from jaxdipole.dipole.kernels import (
     ForecastIntegrals,
     ForecastKernels,
     integrate_kernels,
     make_kernels,
 )
-from jaxdipole.dipole.quadrature import KGrid, make_kgrid
+from jaxdipole.dipole.quadrature import KGrid, Separations, make_kgrid, make_separations
 from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError, check_type
 from jaxdipole.fog import FOG_MODELS
@@ -192,8 +197,70 @@ def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKerne
 @jax.jit
 def integrals(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastIntegrals:
     """The k-integrals of the signal and covariance (:class:`ForecastIntegrals`) for a
-    cosmology and binning; pure and differentiable in ``cosmo`` and ``z_edges``."""
+    cosmology and binning; pure and differentiable in ``cosmo`` and ``z_edges``.
+    ``d_mpc_h``: the separations or, faster, their :func:`separations` (Bessel tables)."""
     return integrate_kernels(kernels(cosmo, z_edges, d_mpc_h, tables))
+
+
+@partial(jax.jit, static_argnames=("environment",))
+def _integrals_of(cosmo, z_edges, seps: Separations, tables: Tables, environment: bool):
+    kern = kernels(cosmo, z_edges, seps, tables)
+    env = None
+    if environment:
+        z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
+        env = environment_integrals(kern, cosmo, z_mid)
+    return integrate_kernels(kern), env
+
+
+@functools.lru_cache(maxsize=1)
+def default_kgrid() -> KGrid:
+    """:func:`~jaxdipole.dipole.quadrature.make_kgrid` with its defaults, built once."""
+    return make_kgrid()
+
+
+# What depends only on the separations, or only on the cosmology, binning and tables, is
+# built once per distinct value (_memo.py: keyed by value, nothing traced kept), so that a
+# new survey with the same binning skips it (benchmarks/bench_startup.py).
+_SEPARATIONS = Memo(
+    lambda kgrid, d, width: make_separations(kgrid, d, width, orders=(0, 1, 2, 3)), size=8
+)
+
+
+def separations(tables: Tables, d_mpc_h) -> Separations:
+    """The Bessel tables j_0..j_3 of ``d_mpc_h`` on the tables' k-grid and shells, built
+    once per distinct (k-grid, separations, shell width) in a process."""
+    d = np.asarray(d_mpc_h, dtype=float)
+    return _SEPARATIONS(tables.kgrid, d, tables.shell_width_mpc_h)
+
+
+def _build_integrals(cosmo, z_edges, d_mpc_h, tables, environment):
+    seps = separations(tables, d_mpc_h)
+    return _integrals_of(cosmo, jnp.asarray(z_edges), seps, tables, bool(environment))
+
+
+_INTEGRALS = Memo(_build_integrals, size=16)
+
+
+def prepared_integrals(
+    cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables, environment: bool = False
+) -> tuple[ForecastIntegrals, EnvironmentIntegrals | None]:
+    """The :class:`ForecastIntegrals` and, with ``environment``, the kappa estimator's
+    :class:`~jaxdipole.dipole.environment.EnvironmentIntegrals`, for concrete inputs: one
+    compiled call, made once per distinct (cosmology, z_edges, separations, tables) in a
+    process (the Bessel tables once per separations)."""
+    return _INTEGRALS(
+        cosmo,
+        np.asarray(z_edges, dtype=float),
+        np.asarray(d_mpc_h, dtype=float),
+        tables,
+        np.asarray(bool(environment)),
+    )
+
+
+def clear_caches() -> None:
+    """Forget the memoised Bessel tables and integrals (tests; memory)."""
+    _SEPARATIONS.clear()
+    _INTEGRALS.clear()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,6 +273,7 @@ class Prepared:
     tables: Tables
     numbers: SurveyNumbers
     integ: ForecastIntegrals
+    environment_integrals: EnvironmentIntegrals | None = None
 
     @property
     def z_edges(self) -> jax.Array:
@@ -235,7 +303,7 @@ def make_tables(
     if power_table is None and options.power == "camb-emu":
         power_table = load_power_emulator()
     return Tables(
-        kgrid=make_kgrid() if kgrid is None else kgrid,
+        kgrid=default_kgrid() if kgrid is None else kgrid,
         power_table=power_table,
         fog_sigma_v_mpc_h=options.fog_sigma_v_mpc_h,
         **{name: getattr(options, name) for name in _STATIC_CHOICES},
@@ -345,9 +413,19 @@ def prepare(
     if options.sky == "full":
         _check_wide_angles(cosmo, survey)
     numbers = survey_numbers(survey, cosmo)
-    integ = integrals(
-        cosmo, jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h), tables
+    integ, env = prepared_integrals(
+        cosmo,
+        survey.z_edges,
+        survey.separations_mpc_h,
+        tables,
+        environment=survey.b_kappa_over_b is not None,
     )
     return Prepared(
-        survey=survey, cosmo=cosmo, options=options, tables=tables, numbers=numbers, integ=integ
+        survey=survey,
+        cosmo=cosmo,
+        options=options,
+        tables=tables,
+        numbers=numbers,
+        integ=integ,
+        environment_integrals=env,
     )

@@ -19,11 +19,13 @@ quad to k = 60 h/Mpc.
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole._pytree import pytree_dataclass
+from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.errors import ConfigError
 
 
@@ -207,3 +209,50 @@ def spherical_jl(ell: int, x):
     small = jnp.abs(x) < cut
     xs = jnp.where(small, cut, x)
     return jnp.where(small, _jl_series(ell, jnp.where(small, x, 0.0)), _jl_closed(ell, xs))
+
+
+@pytree_dataclass
+class Separations:
+    """The separations and their Bessel kernels on one k-grid: ``d_mpc_h`` [n_d] and
+    j_ell(k d) [n_d, n_k] for ell = 0..3 (:func:`jl_table`; shell-averaged when the static
+    ``shell_width_mpc_h`` is given), None for an order not built.
+
+    They depend on neither the cosmology nor the survey numbers, and the shell averages
+    are most of the cost of the kernels (8 x 8 Gauss nodes per shell), so
+    :func:`make_separations` builds them once and the forecast takes them as an input in
+    place of a bare array of separations (dipole/prepare.py keeps them per separations).
+    """
+
+    d_mpc_h: jax.Array
+    j0: jax.Array | None = None
+    j1: jax.Array | None = None
+    j2: jax.Array | None = None
+    j3: jax.Array | None = None
+    shell_width_mpc_h: float | None = static_field(default=None)
+
+    def table(self, ell: int) -> jax.Array:
+        """j_ell [n_d, n_k]; a clear error where this order was not built."""
+        value = getattr(self, f"j{ell}")
+        if value is None:
+            raise ConfigError(
+                f"Separations: the j{ell} table was not built (make_separations(..., orders=...))"
+            )
+        return value
+
+
+@partial(jax.jit, static_argnames=("shell_width_mpc_h", "orders"))
+def make_separations(
+    kgrid: KGrid, d_mpc_h, shell_width_mpc_h: float | None = None, orders=(0, 1, 2, 3)
+) -> Separations:
+    """The :class:`Separations` of ``d_mpc_h`` on ``kgrid``: j_ell for ell in ``orders``."""
+    k = kgrid.k_h_mpc
+    d = jnp.asarray(d_mpc_h, dtype=float)
+    tables = {
+        f"j{ell}": (
+            j1_table(k, d, shell_width_mpc_h)
+            if ell == 1
+            else jl_table(ell, k, d, shell_width_mpc_h)
+        )
+        for ell in orders
+    }
+    return Separations(d_mpc_h=d, shell_width_mpc_h=shell_width_mpc_h, **tables)
