@@ -16,7 +16,7 @@ import tolerances as tol
 from jaxdipole.design.optimise import OptimiseConfig, make_problem, objective_at_design
 from jaxdipole.dipole.covariance import covariance_terms
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.dipole.prepare import ForecastOptions, prepare, resolve_shells
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.errors import ConfigError, FisherError
 from jaxdipole.fisher.matrix import (
@@ -191,11 +191,12 @@ def test_contiguous_shells_need_even_separations(preset, cosmo):
     sv = preset.replace(separations_mpc_h=(10.0, 20.0, 40.0))
     with pytest.raises(ConfigError, match="uneven.*--shells paper"):
         prepare(sv, cosmo)
-    assert prepare(sv, cosmo, ForecastOptions(shells="paper")).options.shell_width_mpc_h is None
+    # the width prepare() records (resolve_shells, what it calls first; no integrals built)
+    assert resolve_shells(ForecastOptions(shells="paper"), sv).shell_width_mpc_h is None
     wide = preset.replace(separations_mpc_h=(10.0, 40.0, 70.0))
     with pytest.raises(ConfigError, match=r"\[l_p, 2 d_min\]"):
         prepare(wide, cosmo)
-    assert prepare(preset, cosmo).options.shell_width_mpc_h == 10.0
+    assert resolve_shells(ForecastOptions(), preset).shell_width_mpc_h == 10.0
 
 
 @pytest.mark.parametrize("probe", ["dipole", pytest.param("clustering", marks=pytest.mark.slow)])
