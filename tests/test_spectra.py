@@ -113,6 +113,7 @@ def test_every_option_is_linear_on_large_scales(cosmo):
         np.testing.assert_allclose(np.asarray(r), 1.0, atol=1e-3, err_msg=s)
 
 
+@pytest.mark.slow  # 13 s of compilation (three sigma_v)
 def test_fog_moments_and_the_sigma_v_limit(short, preps, cosmo):
     """The mu nodes integrate polynomials exactly and the Gaussian damping's moments
     analytically (incomplete gamma); sigma_v = 0 is linear theory to rounding and sigma_v
@@ -139,6 +140,7 @@ def test_fog_moments_and_the_sigma_v_limit(short, preps, cosmo):
             np.testing.assert_allclose(np.asarray(got), base, rtol=rtol)
 
 
+@pytest.mark.slow  # 10 s of compilation
 def test_bel2019_lowers_the_snr_in_every_bin(preps):
     lin = run_prepared(preps("linear")).snr_bins
     assert np.all(run_prepared(preps("bel2019")).snr_bins < lin)

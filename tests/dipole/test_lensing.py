@@ -62,6 +62,7 @@ def test_lensing_integral_against_quad(preset, cosmo):
         assert float(integ.i_lens[0, j]) == pytest.approx(amp * val, rel=1e-4)
 
 
+@pytest.mark.slow  # 12 s of compilation; the lensing integral itself is checked above
 def test_lensing_option_and_size(preset, cosmo):
     """--lensing adds b i_lens to the signal; the lensing dipole has the Doppler dipole's
     opposite sign at z < 0.5 and grows with z (0.3% to 2.5% of it on the preset)."""

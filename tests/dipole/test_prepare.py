@@ -72,7 +72,13 @@ def test_options_change_the_forecast(prepared):
 
 
 @pytest.mark.parametrize(
-    "name", ["default", "shell", "camb", pytest.param("bel", marks=pytest.mark.slow)]
+    "name",
+    [
+        "default",
+        pytest.param("shell", marks=pytest.mark.slow),
+        pytest.param("camb", marks=pytest.mark.slow),
+        pytest.param("bel", marks=pytest.mark.slow),
+    ],
 )
 def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, name):
     prep = prepared[name]

@@ -86,6 +86,7 @@ def test_fisher_and_optimiser_refuse_z_nodes(short, cosmo):
         jd.ForecastOptions(z_nodes=65)
 
 
+@pytest.mark.slow  # 15 s of compilation; the sub-shell forecasts use the same weights
 def test_edge_weights(short, cosmo):
     """The slab's pair-level weights: one sub-shell keeps wbar(x) of its pairs (depth.py's
     closed form; 512 Gauss-Legendre nodes on a kinked integrand: 1e-6); a sub-shell deep
