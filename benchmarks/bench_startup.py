@@ -86,10 +86,13 @@ def run(code_root: Path, argv: list[str], env_extra: dict, cwd: Path) -> tuple[f
 def cli_times(code_root: Path, name: str, repeats: int, work: Path) -> dict:
     """Median wall seconds of ``repeats`` cold and then ``repeats`` warm processes, and
     whether every run printed the same table."""
-    cache = work / f"cache-{name}-{code_root.name}"
+    # output folders per tree: compare resumes from a folder that already holds results
+    work = work / code_root.name
+    work.mkdir(exist_ok=True)
+    cache = work / f"cache-{name}"
     cold, warm, outputs = [], [], set()
     for i in range(repeats):
-        fresh = work / f"cache-{name}-{code_root.name}-cold{i}"
+        fresh = work / f"cache-{name}-cold{i}"
         t, text = run(
             code_root,
             ["-c", CLI, *COMMANDS[name], "--out", str(work / f"{name}-c{i}")],
