@@ -65,6 +65,7 @@ def test_recorded_checks_are_within_the_tolerances():
     assert data["params"] == list(EMULATOR_PARAMS)
 
 
+@pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)
 def test_gradient_matches_finite_differences(cosmo):
     """d P / d theta for theta = (Omega_c, Omega_b, h, n_s, sigma8) in one jacfwd."""
     emu = load_power_emulator()

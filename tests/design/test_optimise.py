@@ -227,6 +227,7 @@ def test_free_edges_refuses_a_survey_without_a_redshift_law(small):
         make_problem(prep.with_survey(other), OptimiseConfig(free_edges=True))
 
 
+@pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)
 def test_limit_for_counts_compiles_once_for_every_problem(small):
     """The Newton solve for the area bound takes the galaxy model, cosmology and edges as
     traced arguments: a second problem with another bound reuses the compiled step."""

@@ -74,6 +74,7 @@ def test_spherical_bessel(ell):
 
 
 # quad flags round-off on the j_4 integrals whose value is small; they still agree at 1e-4
+@pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)
 @pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 def test_kaiser_multipoles(setup, cosmo):
     """The Kaiser coefficients (Hamilton 1992) and I_l against an independent quad."""

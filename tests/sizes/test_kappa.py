@@ -77,6 +77,7 @@ def test_kappa_separates_hidden_halves(mock_halves, tmp_path, capsys):
     assert "n_boot: 40 on disk, 10 now" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)
 def test_a_killed_run_resumes_to_the_same_result(mock_halves, tmp_path):
     """Blocks of a finished run removed (as a kill mid-run leaves them) are recomputed,
     the others read: the result is the uninterrupted run's, byte for byte."""
