@@ -89,34 +89,22 @@ def cli_times(code_root: Path, name: str, repeats: int, work: Path) -> dict:
     # output folders per tree: compare resumes from a folder that already holds results
     work = work / code_root.name
     work.mkdir(exist_ok=True)
-    cache = work / f"cache-{name}"
-    cold, warm, outputs = [], [], set()
-    for i in range(repeats):
-        fresh = work / f"cache-{name}-cold{i}"
+    outputs = set()
+
+    def once(out: str, cache: Path) -> float:
         t, text = run(
             code_root,
-            ["-c", CLI, *COMMANDS[name], "--out", str(work / f"{name}-c{i}")],
-            {"JAXDIPOLE_CACHE_DIR": str(fresh)},
-            work,
-        )
-        cold.append(t)
-        outputs.add(_numbers_only(text))
-    # fill the warm cache once, then time processes that find it
-    run(
-        code_root,
-        ["-c", CLI, *COMMANDS[name], "--out", str(work / f"{name}-fill")],
-        {"JAXDIPOLE_CACHE_DIR": str(cache)},
-        work,
-    )
-    for i in range(repeats):
-        t, text = run(
-            code_root,
-            ["-c", CLI, *COMMANDS[name], "--out", str(work / f"{name}-w{i}")],
+            ["-c", CLI, *COMMANDS[name], "--out", str(work / out)],
             {"JAXDIPOLE_CACHE_DIR": str(cache)},
             work,
         )
-        warm.append(t)
         outputs.add(_numbers_only(text))
+        return t
+
+    cold = [once(f"{name}-c{i}", work / f"cache-{name}-cold{i}") for i in range(repeats)]
+    # fill the warm cache once, then time processes that find it
+    once(f"{name}-fill", work / f"cache-{name}")
+    warm = [once(f"{name}-w{i}", work / f"cache-{name}") for i in range(repeats)]
     return {
         "cold_s": statistics.median(cold),
         "warm_s": statistics.median(warm),

@@ -64,6 +64,11 @@ class _CacheWarnings(warnings.catch_warnings):
     def __init__(self):
         super().__init__(record=True)
 
+    def __enter__(self):
+        self._records = super().__enter__()
+        warnings.simplefilter("default")
+        return self._records
+
     def __exit__(self, *exc):
         super().__exit__(*exc)
         bad = [str(w.message) for w in self._records if _jaxconfig.UNREADABLE in str(w.message)]
@@ -77,11 +82,6 @@ class _CacheWarnings(warnings.catch_warnings):
                 f"were recompiled; {removed} deleted (written afresh on the next run)",
                 file=sys.stderr,
             )
-
-    def __enter__(self):
-        self._records = super().__enter__()
-        warnings.simplefilter("default")
-        return self._records
 
 
 class Terminated(Exception):

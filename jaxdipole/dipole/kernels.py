@@ -104,10 +104,10 @@ def make_kernels(
     seps = d_mpc_h
     if not isinstance(seps, Separations):
         seps = make_separations(kgrid, d_mpc_h, shell_width_mpc_h, orders=(1, 3))
-    elif seps.shell_width_mpc_h != shell_width_mpc_h or seps.j1.shape[-1] != k.shape[0]:
+    elif seps.shell_width_mpc_h != shell_width_mpc_h or seps.table(1).shape[-1] != k.shape[0]:
         raise ConfigError(
             f"make_kernels: Separations built with shell width {seps.shell_width_mpc_h} on "
-            f"{seps.j1.shape[-1]} k nodes, used with shell width {shell_width_mpc_h} and "
+            f"{seps.table(1).shape[-1]} k nodes, used with shell width {shell_width_mpc_h} and "
             f"{k.shape[0]} nodes"
         )
     d_mpc_h = seps.d_mpc_h

@@ -235,7 +235,7 @@ def separations(tables: Tables, d_mpc_h) -> Separations:
 
 def _build_integrals(cosmo, z_edges, d_mpc_h, tables, environment):
     seps = separations(tables, d_mpc_h)
-    return _integrals_of(cosmo, jnp.asarray(z_edges), seps, tables, bool(environment))
+    return _integrals_of(cosmo, jnp.asarray(z_edges), seps, tables, environment)
 
 
 _INTEGRALS = Memo(_build_integrals, size=16)
@@ -253,7 +253,7 @@ def prepared_integrals(
         np.asarray(z_edges, dtype=float),
         np.asarray(d_mpc_h, dtype=float),
         tables,
-        np.asarray(bool(environment)),
+        bool(environment),
     )
 
 
