@@ -70,7 +70,13 @@ def baseline_tree(rev: str) -> Path:
 
 
 def run(code_root: Path, argv: list[str], env_extra: dict, cwd: Path) -> tuple[float, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "JAXDIPOLE_"))}
+    # bytecode written and read as in a user's install (this machine sets
+    # PYTHONDONTWRITEBYTECODE, which makes every process recompile every module)
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("JAX_", "JAXDIPOLE_")) and k != "PYTHONDONTWRITEBYTECODE"
+    }
     env["PYTHONPATH"] = str(code_root)
     env.update(env_extra)
     t = time.perf_counter()

@@ -107,10 +107,15 @@ def _apply(settings: dict) -> None:
             os.environ[name.upper()] = "" if value is None else str(value)
 
 
+# the folder configure() gave JAX (None: the cache is off or the folder is the user's own)
+_OWN: list[Path | None] = [None]
+
+
 def configure() -> None:
     """float64 and, unless turned off, the compilation cache (called on ``import jaxdipole``)."""
     settings = {"jax_enable_x64": True}
     folder = cache_dir()
+    _OWN[0] = folder
     if folder is not None:
         settings |= _CACHE_SETTINGS
         settings["jax_compilation_cache_dir"] = str(folder)
@@ -123,6 +128,15 @@ def disable_cache() -> None:
     os.environ["JAXDIPOLE_NO_CACHE"] = "1"
     if cache_dir_in_use() is not None:
         _apply({"jax_compilation_cache_dir": None})
+
+
+def own_cache_dir() -> Path | None:
+    """The folder :func:`configure` gave JAX, while JAX still uses it (None: the cache is
+    off, or the folder is one the user chose; jaxdipole then keeps nothing of its own)."""
+    folder = _OWN[0]
+    if folder is None or os.environ.get("JAXDIPOLE_NO_CACHE", "") not in ("", "0"):
+        return None
+    return folder if cache_dir_in_use() == str(folder) else None
 
 
 def cache_dir_in_use() -> str | None:

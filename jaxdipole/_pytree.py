@@ -22,3 +22,15 @@ def pytree_dataclass(cls):
     data = [f.name for f in fields if not f.metadata.get("static", False)]
     meta = [f.name for f in fields if f.metadata.get("static", False)]
     return jax.tree_util.register_dataclass(cls, data_fields=data, meta_fields=meta)
+
+
+def as_array(x, dtype=None) -> jax.Array:
+    """``jnp.asarray`` without its compilation: JAX 0.10 stages ``jnp.asarray`` of a
+    concrete value through a jitted copy, one compilation per shape (~20 ms each, a tenth
+    of a warm CLI run); ``jax.device_put`` of a NumPy array compiles nothing. A tracer is
+    returned through ``jnp.asarray``."""
+    import numpy as np
+
+    if isinstance(x, jax.core.Tracer):
+        return jax.numpy.asarray(x, dtype=dtype)
+    return jax.device_put(np.asarray(x, dtype=dtype))

@@ -10,6 +10,7 @@ its traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import warnings
@@ -96,9 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.no_cache:
         _jaxconfig.disable_cache()
-    import matplotlib
-
-    matplotlib.use("Agg")  # figures go to files; set here, never on import of the package
+    # figures go to files; set here, never on import of the package, and without
+    # importing matplotlib (0.1 s) in a run that draws nothing
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         with _CacheWarnings():

@@ -22,14 +22,20 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole._stored import stored_jit
 from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
 from jaxdipole.errors import ConfigError
 
-with warnings.catch_warnings():
-    # jax_cosmo/__init__.py imports the deprecated pkg_resources.
-    warnings.simplefilter("ignore")
-    import jax_cosmo
-    from jax_cosmo.transfer import Eisenstein_Hu
+
+def _jax_cosmo_module():
+    """jax-cosmo, imported when a transfer function is first traced (0.1 s, and a warm
+    process that loads its stored executables never traces one)."""
+    with warnings.catch_warnings():
+        # jax_cosmo/__init__.py imports the deprecated pkg_resources.
+        warnings.simplefilter("ignore")
+        import jax_cosmo
+        import jax_cosmo.transfer
+    return jax_cosmo
 
 
 # Photon density today for T_cmb = 2.7255 K: Omega_gamma h^2 (Fixsen 2009 temperature).
@@ -99,13 +105,13 @@ def efunc(cosmo: Cosmology, z):
     return jnp.sqrt(om * zp1**3 + orad * zp1**4 + (1.0 - om - orad))
 
 
-@jax.jit
+@stored_jit
 def conformal_hubble_h_mpc(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """calH(z) = a H(z) / c in h/Mpc."""
     return efunc(cosmo, z) / ((1.0 + jnp.asarray(z)) * HUBBLE_DISTANCE_MPC_H)
 
 
-@jax.jit
+@stored_jit
 def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     """r(z) = (c/H0) int_0^z dz'/E(z') in Mpc/h, by 64-node Gauss-Legendre.
 
@@ -119,7 +125,7 @@ def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
     return HUBBLE_DISTANCE_MPC_H * integral
 
 
-@jax.jit
+@stored_jit
 def shell_volume_mpc3_h3(
     cosmo: Cosmology, z_lo: ArrayLike, z_hi: ArrayLike, area_deg2: ArrayLike
 ) -> jax.Array:
@@ -167,7 +173,7 @@ def _integrate_growth(cosmo, lna_end, lna_start, steps):
     return y
 
 
-@jax.jit
+@stored_jit
 def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Linear growth D(z) normalised to D(0) = 1, and f(z) = dlnD/dlna.
 
@@ -195,7 +201,7 @@ def growth_rate(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
 
 
 def _jax_cosmo(cosmo: Cosmology):
-    return jax_cosmo.Cosmology(
+    return _jax_cosmo_module().Cosmology(
         Omega_c=cosmo.Omega_c,
         Omega_b=cosmo.Omega_b,
         h=cosmo.h,
@@ -209,7 +215,8 @@ def _jax_cosmo(cosmo: Cosmology):
 
 def eisenstein_hu_transfer(cosmo: Cosmology, k_h_mpc):
     """Eisenstein & Hu (1998) transfer function with BAO wiggles, from jax-cosmo."""
-    return Eisenstein_Hu(_jax_cosmo(cosmo), jnp.asarray(k_h_mpc, dtype=float))
+    transfer = _jax_cosmo_module().transfer
+    return transfer.Eisenstein_Hu(_jax_cosmo(cosmo), jnp.asarray(k_h_mpc, dtype=float))
 
 
 # sigma_8 integral: 1024 Gauss-Legendre nodes in ln k over [1e-5, 1e2] h/Mpc. The

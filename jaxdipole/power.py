@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import functools
 
-import interpax
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole._pytree import as_array, pytree_dataclass, static_field
+from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import Cosmology, growth_factor, linear_power_eh
 from jaxdipole.errors import ConfigError, MissingDependencyError
 
@@ -72,8 +72,10 @@ def basis_terms(u: ArrayLike) -> jax.Array:
     return jnp.stack([jnp.ones(u.shape[:-1]), *[u[..., i] for i in range(n)], *quad], axis=-1)
 
 
-@jax.jit
+@stored_jit
 def _spline_slopes(ln_k, values):
+    import interpax  # here and below: only when traced (0.3 s to import, with equinox)
+
     return interpax.approx_df(ln_k, values, method="cubic2", axis=0)
 
 
@@ -85,15 +87,15 @@ def load_power_emulator() -> PowerEmulator:
     from importlib import resources
 
     data = json.loads(resources.files("jaxdipole").joinpath(EMULATOR_FILE).read_text())
-    ln_k, coefficients = jnp.asarray(data["ln_k_h_mpc"]), jnp.asarray(data["coefficients"])
+    ln_k, coefficients = as_array(data["ln_k_h_mpc"], float), as_array(data["coefficients"], float)
     return PowerEmulator(
         ln_k=ln_k,
         coefficients=coefficients,
         # the spline is linear in its values, so the slopes of every basis term's column
         # are solved for once here, not (as a tridiagonal system) in every traced call
         slopes=_spline_slopes(ln_k, coefficients),
-        centre=jnp.asarray(data["centre"]),
-        half_width=jnp.asarray(data["half_width"]),
+        centre=as_array(data["centre"], float),
+        half_width=as_array(data["half_width"], float),
         N_eff=float(data["N_eff"]),
         T_cmb_K=float(data["T_cmb_K"]),
     )
@@ -128,6 +130,8 @@ def emulator_log_correction(cosmo: Cosmology, emu: PowerEmulator, lnk) -> jax.Ar
     """ln(P_CAMB / P_EH) at ln k (h/Mpc), held at its end values outside the nodes."""
     theta = jnp.stack([jnp.asarray(getattr(cosmo, p), dtype=float) for p in EMULATOR_PARAMS])
     phi = basis_terms((theta - emu.centre) / emu.half_width)
+    import interpax
+
     x = jnp.clip(lnk.ravel(), emu.ln_k[0], emu.ln_k[-1])
     return interpax.interp1d(
         x, emu.ln_k, emu.coefficients @ phi, method="cubic2", fx=emu.slopes @ phi
@@ -186,6 +190,8 @@ def linear_power_z0(
         lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
         return p_eh * jnp.exp(emulator_log_correction(cosmo, table, lnk))
     lnk = jnp.log(jnp.asarray(k_h_mpc, dtype=float))
+    import interpax
+
     # interpax takes 1-D query points; k may be a broadcast table such as k[None, :].
     ln_p = interpax.interp1d(
         lnk.ravel(), table.ln_k, table.ln_p, method="cubic2", extrap=False

@@ -29,6 +29,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole._gauss import gauss_legendre
 from jaxdipole.cosmology import Cosmology, efunc, growth_factor
 from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable, linear_power_z0
@@ -38,7 +39,7 @@ SPECTRA = ("linear", "halofit", "bel2019", "jennings2012")
 # sigma^2(R) for halofit: Gauss-Legendre in ln k over [1e-4, 1e3] h/Mpc. The Gaussian
 # filter kills k > 5 / R; the nonlinear scale of z <= 3 has R > 0.05 Mpc/h, so the
 # range is complete there; below 1e-4 h/Mpc Delta^2 < 1e-7.
-_HF_X, _HF_W = np.polynomial.legendre.leggauss(512)
+_HF_NODES = 512
 _HF_LNK_LO, _HF_LNK_HI = np.log(1e-4), np.log(1e3)
 # ln R grid on which sigma(R) = 1 is bracketed before Newton refines it.
 _HF_LNR_GRID = np.linspace(np.log(1e-3), np.log(50.0), 120)
@@ -59,8 +60,9 @@ def check_spectra(spectra: str) -> None:
 
 
 def _hf_nodes():
-    lnk = 0.5 * (_HF_LNK_HI - _HF_LNK_LO) * (_HF_X + 1.0) + _HF_LNK_LO
-    return jnp.exp(lnk), 0.5 * (_HF_LNK_HI - _HF_LNK_LO) * _HF_W
+    x, w = gauss_legendre(_HF_NODES)
+    lnk = 0.5 * (_HF_LNK_HI - _HF_LNK_LO) * (x + 1.0) + _HF_LNK_LO
+    return jnp.exp(lnk), 0.5 * (_HF_LNK_HI - _HF_LNK_LO) * w
 
 
 def _ln_sigma2_and_slopes(delta2_lin, w, k, ln_r):

@@ -17,7 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole._pytree import pytree_dataclass
+from jaxdipole._pytree import as_array, pytree_dataclass
+from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import MAX_SEPARATIONS, check_number, check_numbers
@@ -222,17 +223,19 @@ class SurveyNumbers:
 
 def survey_numbers(survey: Survey, cosmo: Cosmology) -> SurveyNumbers:
     """The survey's numbers as arrays, with f(z) at each bin centre from ``cosmo``."""
-    _, f = growth(cosmo, jnp.asarray(survey.z_mid))
-    nbar = jnp.asarray(survey.nbar_h3_mpc3)
-    nbar_k = nbar if survey.nbar_kappa_h3_mpc3 is None else jnp.asarray(survey.nbar_kappa_h3_mpc3)
+    _, f = growth(cosmo, np.asarray(survey.z_mid, dtype=float))
+    nbar = as_array(survey.nbar_h3_mpc3, float)
+    nbar_k = (
+        nbar if survey.nbar_kappa_h3_mpc3 is None else as_array(survey.nbar_kappa_h3_mpc3, float)
+    )
     return SurveyNumbers(
-        b=jnp.asarray(survey.b),
+        b=as_array(survey.b, float),
         f=f,
-        sigma_kappa=jnp.asarray(survey.sigma_kappa),
+        sigma_kappa=as_array(survey.sigma_kappa, float),
         nbar_h3_mpc3=nbar,
         nbar_kappa_h3_mpc3=nbar_k,
-        area_deg2=jnp.asarray(survey.area_deg2),
-        l_p_mpc_h=jnp.asarray(survey.l_p_mpc_h),
+        area_deg2=as_array(survey.area_deg2, float),
+        l_p_mpc_h=as_array(survey.l_p_mpc_h, float),
     )
 
 
@@ -289,7 +292,7 @@ def _separations(value):
     return value
 
 
-@jax.jit
+@stored_jit
 def dndz_counts_per_deg2(z_edges, dndz_z_edges, dndz_per_deg2):
     """Counts per deg^2 in each bin of a dN/dz given as constant in slices: the integral of
     the piecewise-constant dN/dz over each bin. Pure JAX, so differentiable in z_edges."""
@@ -322,8 +325,8 @@ def nbar_from_dndz(cosmo: Cosmology, z_edges, dndz_z_edges, dndz_per_deg2) -> np
     zb = np.asarray(z_edges, dtype=float)
     if zb[0] < ze[0] - 1e-12 or zb[-1] > ze[-1] + 1e-12:
         raise _bad("dndz.z_edges", list(ze), f"must cover the survey bins {list(zb)}")
-    counts = np.asarray(dndz_counts_per_deg2(jnp.asarray(zb), ze, dn))
-    vol = np.asarray(shell_volume_mpc3_h3(cosmo, jnp.asarray(zb[:-1]), jnp.asarray(zb[1:]), 1.0))
+    counts = np.asarray(dndz_counts_per_deg2(zb, ze, dn))
+    vol = np.asarray(shell_volume_mpc3_h3(cosmo, zb[:-1], zb[1:], 1.0))
     nbar = counts / vol
     if np.any(nbar <= 0):
         raise _bad("dndz.per_deg2", list(dn), "gives zero galaxies in a survey bin")
@@ -381,8 +384,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
     if "bias_b0" in config:
         b0 = check_number("bias_b0", config["bias_b0"], source)
         zb = _edges_or_raise(z_edges)
-        d, _ = growth(cosmo, jnp.asarray(0.5 * (zb[1:] + zb[:-1])))
-        bias = list(np.asarray(b0 / d))
+        d, _ = growth(cosmo, 0.5 * (zb[1:] + zb[:-1]))
+        bias = list(b0 / np.asarray(d))
         laws["bias_b0"] = b0
     else:
         bias = config["bias"]

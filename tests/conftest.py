@@ -1,7 +1,7 @@
+import os
 import sys
 from pathlib import Path
 
-import jax
 import matplotlib
 import pytest
 
@@ -9,12 +9,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 # Figures go to files in the tests (the package itself never sets a backend).
 matplotlib.use("Agg")
-# XLA compilations are shared by the test workers (pytest -n 2) through an on-disk cache
-# in the checkout (git-ignored); a later run on the same checkout starts warm.
-jax.config.update(
-    "jax_compilation_cache_dir", str(Path(__file__).resolve().parents[1] / ".jax_cache")
-)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+# Compilations are shared by the test workers (pytest -n 2) through the package's own
+# caches (JAX's compilation cache and the stored executables, jaxdipole/_stored.py) in a
+# folder of the checkout (git-ignored): the suite runs the path a user's process takes,
+# and a later run on the same checkout starts warm.
+os.environ["JAXDIPOLE_CACHE_DIR"] = str(Path(__file__).resolve().parents[1] / ".jax_cache")
+os.environ.pop("JAXDIPOLE_NO_CACHE", None)
 
 import jaxdipole as jd  # noqa: E402
 from jaxdipole.dipole.pipeline import forecast  # noqa: E402

@@ -103,9 +103,12 @@ def test_the_cache_is_configured_before_jax_loads(tmp_path):
     assert out.stdout.strip() == "/tmp/theirs", out.stderr
 
 
+# under an outer jax.jit: JAX's own cache holds it (a bare call of the public function
+# is a stored executable, tests/test_stored.py, which JAX's cache never sees)
 GROWTH = (
-    "import jaxdipole as jd, jax.numpy as jnp\n"
-    "print(repr(float(jd.growth_rate(jd.PLANCK18_PAPER, jnp.linspace(0.1, 0.5, 7))[3])))"
+    "import jax, jaxdipole as jd, jax.numpy as jnp\n"
+    "f = jax.jit(lambda z: jd.growth_rate(jd.PLANCK18_PAPER, z))\n"
+    "print(repr(float(f(jnp.linspace(0.1, 0.5, 7))[3])))"
 )
 
 
@@ -141,18 +144,22 @@ CLI = "import sys; from jaxdipole.cli import main; sys.exit(main())"
 @pytest.mark.slow
 def test_a_second_cli_run_finds_every_compilation_in_the_cache(tmp_path):
     """Two `jaxdipole forecast` processes on one cache: the same table, and the second
-    writes nothing new (every compilation worth caching was found); --no-cache writes none.
+    writes nothing new (every compilation worth keeping was found); --no-cache writes none.
     (How much faster the second is: benchmarks/bench_startup.py.)"""
     cache = tmp_path / "cache"
     env = {"JAXDIPOLE_CACHE_DIR": str(cache)}
     argv = f"import sys; sys.argv = ['jaxdipole', 'forecast', '--no-figures', '--out', '{tmp_path}/o']\n"
     first = run_python(argv + CLI, env)
     assert first.returncode == 0, first.stderr
-    written = sorted(p.name for p in cache.rglob("*-cache"))
-    assert len(written) >= 5
+
+    def entries():  # JAX's cache and the stored executables (tests/test_stored.py)
+        return sorted(p.name for p in cache.rglob("*") if p.name.endswith(("-cache", ".exe")))
+
+    written = entries()
+    assert len([n for n in written if n.endswith(".exe")]) >= 5
     second = run_python(argv + CLI, env)
     assert second.returncode == 0 and second.stdout == first.stdout
-    assert sorted(p.name for p in cache.rglob("*-cache")) == written
+    assert entries() == written
     off = tmp_path / "off"
     none = run_python(
         argv.replace("'--no-figures'", "'--no-figures', '--no-cache'") + CLI,

@@ -22,6 +22,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from jaxdipole._pytree import pytree_dataclass
+from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth_rate
 from jaxdipole.dipole.covariance import CovarianceTerms, covariance_terms
 from jaxdipole.dipole.kernels import ForecastIntegrals
@@ -59,7 +60,7 @@ class ForecastResult:
     snr_all: jax.Array
 
 
-@partial(jax.jit, static_argnames=("noise", "kappa_shot", "lensing"))
+@stored_jit(static_argnames=("noise", "kappa_shot", "lensing"))
 def forecast_from_integrals(
     numbers: SurveyNumbers,
     integ: ForecastIntegrals,
@@ -89,7 +90,7 @@ def result_of(xi, terms: CovarianceTerms, kappa_shot: bool) -> ForecastResult:
     )
 
 
-@partial(jax.jit, static_argnames=("noise", "kappa_shot", "f_from_cosmology"))
+@stored_jit(static_argnames=("noise", "kappa_shot", "f_from_cosmology"))
 def forecast_from_cosmology(
     cosmo: Cosmology,
     numbers: SurveyNumbers,
@@ -163,7 +164,7 @@ class Forecast:
         )
 
 
-@partial(jax.jit, static_argnames=("noise", "kappa_shot", "lensing"))
+@stored_jit(static_argnames=("noise", "kappa_shot", "lensing"))
 def _centre(numbers, integ, noise, kappa_shot, lensing):
     """The bin-centre forecast and the lensing dipole's amplitude ratio, one compiled call."""
     res = forecast_from_integrals(numbers, integ, noise, kappa_shot, lensing)
@@ -222,16 +223,16 @@ def _environment(prep: Prepared, centre) -> dict | None:
         env_integ,
         prep.integ,
         prep.numbers,
-        jnp.asarray(s.z_mid),
-        jnp.asarray(s.b_kappa_over_b),
-        jnp.asarray(s.db_kappa_over_b_dz),
+        np.asarray(s.z_mid, dtype=float),
+        np.asarray(s.b_kappa_over_b, dtype=float),
+        np.asarray(s.db_kappa_over_b_dz, dtype=float),
         centre,
         prep.options.noise,
     )
     return {"terms": env, "ratio": np.asarray(ratio), "snr": np.asarray(snr)}
 
 
-@partial(jax.jit, static_argnames=("noise",))
+@stored_jit(static_argnames=("noise",))
 def _environment_terms(env_integ, integ, numbers, z_mid, bk, slope, centre, noise):
     """One compiled call: the environment terms (environment.py), the spurious dipole's
     amplitude ratio and the S/N with its power in the covariance."""

@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -21,6 +20,7 @@ import numpy as np
 
 from jaxdipole._memo import Memo
 from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
@@ -194,7 +194,7 @@ def kernels(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastKerne
     )
 
 
-@jax.jit
+@stored_jit
 def integrals(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastIntegrals:
     """The k-integrals of the signal and covariance (:class:`ForecastIntegrals`) for a
     cosmology and binning; pure and differentiable in ``cosmo`` and ``z_edges``.
@@ -202,7 +202,7 @@ def integrals(cosmo: Cosmology, z_edges, d_mpc_h, tables: Tables) -> ForecastInt
     return integrate_kernels(kernels(cosmo, z_edges, d_mpc_h, tables))
 
 
-@partial(jax.jit, static_argnames=("environment",))
+@stored_jit(static_argnames=("environment",))
 def _integrals_of(cosmo, z_edges, seps: Separations, tables: Tables, environment: bool):
     kern = kernels(cosmo, z_edges, seps, tables)
     env = None
@@ -235,7 +235,7 @@ def separations(tables: Tables, d_mpc_h) -> Separations:
 
 def _build_integrals(cosmo, z_edges, d_mpc_h, tables, environment):
     seps = separations(tables, d_mpc_h)
-    return _integrals_of(cosmo, jnp.asarray(z_edges), seps, tables, environment)
+    return _integrals_of(cosmo, np.asarray(z_edges, dtype=float), seps, tables, environment)
 
 
 _INTEGRALS = Memo(_build_integrals, size=16)

@@ -19,13 +19,12 @@ quad to k = 60 h/Mpc.
 
 from __future__ import annotations
 
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole._pytree import as_array, pytree_dataclass, static_field
+from jaxdipole._stored import stored_jit
 from jaxdipole.errors import ConfigError
 
 
@@ -73,10 +72,10 @@ def make_kgrid(
     lo, hi = np.log(k_max_h_mpc), np.log(k_tail_max_h_mpc)
     k_tail = np.exp(0.5 * (hi - lo) * (xt + 1) + lo)
     return KGrid(
-        k_h_mpc=jnp.asarray(np.concatenate(ks)),
-        w=jnp.asarray(np.concatenate(ws)),
-        k_tail_h_mpc=jnp.asarray(k_tail),
-        w_tail=jnp.asarray(0.5 * (hi - lo) * wt * k_tail),
+        k_h_mpc=as_array(np.concatenate(ks)),
+        w=as_array(np.concatenate(ws)),
+        k_tail_h_mpc=as_array(k_tail),
+        w_tail=as_array(0.5 * (hi - lo) * wt * k_tail),
     )
 
 
@@ -240,7 +239,7 @@ class Separations:
         return value
 
 
-@partial(jax.jit, static_argnames=("shell_width_mpc_h", "orders"))
+@stored_jit(static_argnames=("shell_width_mpc_h", "orders"))
 def make_separations(
     kgrid: KGrid, d_mpc_h, shell_width_mpc_h: float | None = None, orders=(0, 1, 2, 3)
 ) -> Separations:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import jax
 import numpy as np
 
 from jaxdipole._io import write_atomic, write_text_atomic
@@ -16,7 +17,9 @@ PAPER_SNR = {"ye2025": (12.98, 12.97, 12.66, 10.41)}
 
 def summary_rows(fc: Forecast) -> list[dict]:
     """One dict per redshift bin: the survey numbers and the S/N of forecast ``fc``."""
-    survey, numbers, integ, result = fc.prepared.survey, fc.numbers, fc.integ, fc.result
+    # one copy to NumPy: indexing a JAX array eagerly compiles a slice per call
+    survey = fc.prepared.survey
+    numbers, integ, result = jax.tree.map(np.asarray, (fc.numbers, fc.integ, fc.result))
     d = np.asarray(integ.d_mpc_h)
     snr_d = np.asarray(result.snr_d)
     vol = np.asarray(integ.vol_per_deg2_mpc3_h3) * survey.area_deg2

@@ -47,6 +47,7 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole._gauss import gauss_legendre
 from jaxdipole.cosmology import comoving_distance_mpc_h, growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.depth import aligned_pair_factor
 from jaxdipole.dipole.prepare import Prepared, prepare
@@ -104,22 +105,20 @@ def combine_cov(c_sub, weights):
     return combine_mean(c_sub, jnp.asarray(weights) ** 2)
 
 
-_MU, _W_MU = np.polynomial.legendre.leggauss(512)
-
-
 def pair_counts(r_edges_mpc_h, d_mpc_h, nbar_kappa) -> np.ndarray:
     """P_jj'(d) / N_j (module docstring): [n_bins, n_z, n_z, n_d] for sub-shell comoving
     edges [n_bins, n_z + 1] and nbar_kappa [n_bins, n_z]. 512 Gauss-Legendre nodes in mu
     for the piecewise-linear overlap (kinks where a sub-shell edge meets another): 1e-6."""
+    mu, w_mu = gauss_legendre(512)
     r = np.asarray(r_edges_mpc_h, dtype=float)
     a, b = r[:, :-1], r[:, 1:]
-    shift = np.asarray(d_mpc_h, dtype=float)[None, :] * _MU[:, None]  # [n_mu, n_d]
+    shift = np.asarray(d_mpc_h, dtype=float)[None, :] * mu[:, None]  # [n_mu, n_d]
     out = []
     for ab, bb, nk in zip(a, b, np.asarray(nbar_kappa, dtype=float)):
         lo = np.maximum(ab[:, None, None, None], ab[None, :, None, None] - shift)
         hi = np.minimum(bb[:, None, None, None], bb[None, :, None, None] - shift)
         frac = np.clip(hi - lo, 0.0, None) / (bb - ab)[:, None, None, None]
-        m2 = 1.5 * np.einsum("m,jkmd->jkd", _W_MU * _MU**2, frac)
+        m2 = 1.5 * np.einsum("m,jkmd->jkd", w_mu * mu**2, frac)
         out.append(m2 * nk[None, :, None])
     return np.stack(out)
 

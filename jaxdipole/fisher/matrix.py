@@ -29,13 +29,13 @@ f_i and gamma exclude each other. A Gaussian prior of width sigma on any paramet
 from __future__ import annotations
 
 import dataclasses
-from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from jaxdipole._stored import stored_jit
 from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, efunc, growth_rate
 from jaxdipole.dipole.covariance import covariance_terms
@@ -109,6 +109,7 @@ def check_names(names, n_bins: int) -> None:
 
 def fiducial_values(names, cosmo: Cosmology, numbers: SurveyNumbers, z_mid) -> np.ndarray:
     vals = []
+    numbers = jax.tree.map(np.asarray, numbers)  # eager indexing of a JAX array compiles
     for n in names:
         if n == "gamma":
             vals.append(GAMMA_FIDUCIAL)
@@ -238,7 +239,7 @@ def model(
     return jnp.concatenate(parts, axis=1), blocks
 
 
-@partial(jax.jit, static_argnames=("setup",))
+@stored_jit(static_argnames=("setup",))
 def fisher_per_bin(
     theta: ArrayLike,
     setup: FisherSetup,
@@ -342,9 +343,10 @@ def clustering_integrals(cosmo, z_edges, d_mpc_h, tables):
     :class:`~jaxdipole.dipole.prepare.Tables` of the dipole's integrals, or a k-grid)."""
     tables = as_tables(tables)
     jl = jl_tables(tables.kgrid.k_h_mpc, d_mpc_h, tables.shell_width_mpc_h)
-    return _clustering(cosmo, jnp.asarray(z_edges), jnp.asarray(d_mpc_h), tables, jl), jl
+    z_edges, d = np.asarray(z_edges, dtype=float), np.asarray(d_mpc_h, dtype=float)
+    return _clustering(cosmo, z_edges, d, tables, jl), jl
 
 
-@jax.jit
+@stored_jit
 def _clustering(cosmo, z_edges, d_mpc_h, tables, jl):
     return integrate_clustering(kernels(cosmo, z_edges, d_mpc_h, tables), jl)

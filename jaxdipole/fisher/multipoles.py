@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass, static_field
+from jaxdipole._stored import stored_jit
 from jaxdipole.dipole.kernels import ForecastKernels
 from jaxdipole.dipole.quadrature import jl_table, shell_measure
 from jaxdipole.fog import MU_NODES, mu_weights
@@ -85,6 +86,7 @@ class ClusteringIntegrals:
     shell_width_mpc_h: float | None = static_field(default=None)
 
 
+@stored_jit(static_argnames=("shell_width_mpc_h",))
 def jl_tables(k_h_mpc, d_mpc_h, shell_width_mpc_h=None):
     """j_l(k d) for l = 0, 2, 4: [3, n_d, n_k] (an explicit input, cosmology-free); with
     ``shell_width_mpc_h``, averaged over the separation shells as j1 is (quadrature.py)."""

@@ -3,7 +3,6 @@ multipoles and both, from one :class:`~jaxdipole.dipole.prepare.Prepared` survey
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole.constants import PRIOR_FRAC_MIN
@@ -67,7 +66,7 @@ def run_fisher(
     ci, jl = None, None
     if any(p != "dipole" for p in probes):
         ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
-    z_edges, z_mid = jnp.asarray(survey.z_edges), np.asarray(survey.z_mid)
+    z_edges, z_mid = np.asarray(survey.z_edges, dtype=float), np.asarray(survey.z_mid)
     n = survey.n_bins
     frac = survey.response_error_frac if response_calibration else None
     resp_bins = () if frac is None else tuple(i for i in range(n) if frac[i] > 0)
@@ -119,11 +118,19 @@ def run_fisher(
             )
             per_bin = np.asarray(
                 fisher_per_bin(
-                    jnp.asarray(theta), setup, cosmo, numbers, z_edges, integ, ci, tables, jl
+                    np.asarray(theta, dtype=float),
+                    setup,
+                    cosmo,
+                    numbers,
+                    z_edges,
+                    integ,
+                    ci,
+                    tables,
+                    jl,
                 )
             )
             priors = (
-                {f"b_{i}": b_prior_frac * float(numbers.b[i]) for i in range(n)}
+                {f"b_{i}": b_prior_frac * float(b) for i, b in enumerate(np.asarray(numbers.b))}
                 if probe == "dipole"
                 else {}
             )

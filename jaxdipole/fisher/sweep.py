@@ -8,13 +8,12 @@ depend on the survey numbers (kernels.py), so one set serves the whole batch.
 
 from __future__ import annotations
 
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from jaxdipole._stored import stored_jit
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.pipeline import forecast_from_integrals
 from jaxdipole.errors import ConfigError
@@ -47,7 +46,7 @@ def stack_numbers(numbers: SurveyNumbers, n_configs: int, **varied) -> SurveyNum
     return SurveyNumbers(**leaves)
 
 
-@partial(jax.jit, static_argnames=("noise",))
+@stored_jit(static_argnames=("noise",))
 def snr_sweep(batch: SurveyNumbers, integ: ForecastIntegrals, noise: str = "galaxy"):
     """Combined and per-bin S/N for every configuration: ([n], [n, n_bins])."""
     res = jax.vmap(lambda n: forecast_from_integrals(n, integ, noise=noise))(batch)
