@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
+from jaxdipole._stored import stored_jit
 from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
 from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h, efunc, shell_volume_mpc3_h3
 from jaxdipole.errors import ConfigError
@@ -270,7 +270,7 @@ def _gl(z_edges, n_per_bin):
     return 0.5 * (hi - lo) * x + 0.5 * (hi + lo), 0.5 * (hi - lo) * w  # [n_bins, n_per_bin]
 
 
-@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u"))
+@stored_jit(static_argnames=("n_per_bin", "n_m", "n_u"))
 def bin_statistics(
     p, cosmo: Cosmology, z_edges, m_lim, n_per_bin: int = 8, n_m: int = 1600, n_u: int = 24
 ):

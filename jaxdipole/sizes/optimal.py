@@ -24,12 +24,12 @@ these observables, not what a simpler estimator delivers.
 from __future__ import annotations
 
 import math
-from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
@@ -172,7 +172,7 @@ def _plane_mean(p, cosmo, z, m_r, colour, ln_r_kpc):
     return sel.log10_sigma_v_mean(p.velocity_dispersion, r_kpc, mu)
 
 
-@partial(jax.jit, static_argnames=("n_per_bin", "n_m", "n_u", "n_v", "with_sigma_v", "with_sizes"))
+@stored_jit(static_argnames=("n_per_bin", "n_m", "n_u", "n_v", "with_sigma_v", "with_sizes"))
 def information_per_bin(
     p: GalaxyModel,
     cosmo: Cosmology,
