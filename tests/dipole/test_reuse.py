@@ -11,7 +11,6 @@ import jaxdipole as jd
 from jaxdipole._memo import Memo, Traced, digest
 from jaxdipole.dipole import pipeline
 from jaxdipole.dipole import prepare as prep_mod
-from jaxdipole.dipole.kernels import integrate_kernels
 from jaxdipole.dipole.quadrature import make_separations
 from jaxdipole.errors import ConfigError
 
@@ -67,8 +66,9 @@ def test_separations_equal_the_tables_built_inside_the_kernels(preset):
     tables, z = fc.prepared.tables, jnp.asarray(preset.z_edges)
     d = jnp.asarray(preset.separations_mpc_h)
     seps = prep_mod.separations(tables, preset.separations_mpc_h)
-    built = integrate_kernels(prep_mod.kernels(jd.PLANCK18_PAPER, z, d, tables))
-    given = integrate_kernels(prep_mod.kernels(jd.PLANCK18_PAPER, z, seps, tables))
+    # the public jitted integrals, once with bare separations, once with their tables
+    built = prep_mod.integrals(jd.PLANCK18_PAPER, z, d, tables)
+    given = prep_mod.integrals(jd.PLANCK18_PAPER, z, seps, tables)
     for name in ("i_nu", "i_pp", "i_k2p", "i_oct", "sky_b"):
         np.testing.assert_allclose(getattr(given, name), getattr(built, name), rtol=1e-13)
     np.testing.assert_allclose(given.i_pp, fc.integ.i_pp, rtol=1e-13)
