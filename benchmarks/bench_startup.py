@@ -142,20 +142,18 @@ def main(argv=None):
                 run(tree, ["-c", "import jaxdipole"], {"JAXDIPOLE_NO_CACHE": "1"}, work)[0]
                 for _ in range(max(5, args.repeats))
             )
-            ten = [
-                json.loads(
-                    run(
-                        tree,
-                        ["-c", TEN_SURVEYS],
-                        {"JAXDIPOLE_CACHE_DIR": str(work / f"ten-{label}")},
-                        work,
-                    )[1]
-                )
-                for _ in range(args.repeats)
-            ]
+
+            def ten_surveys(cache: str) -> dict:
+                env = {"JAXDIPOLE_CACHE_DIR": str(work / cache)}
+                return json.loads(run(tree, ["-c", TEN_SURVEYS], env, work)[1])
+
+            # each on an empty cache; then one more process on the first one's cache
+            ten = [ten_surveys(f"ten-{label}-{i}") for i in range(args.repeats)]
+            warm = ten_surveys(f"ten-{label}-0")
             assert all(t["file"].startswith(str(tree)) for t in ten), "wrong tree imported"
             r["ten_surveys"] = {
                 "first_s": statistics.median(t["times_s"][0] for t in ten),
+                "first_warm_cache_s": warm["times_s"][0],
                 "later_median_s": statistics.median(x for t in ten for x in t["times_s"][1:]),
                 "later_max_s": statistics.median(max(t["times_s"][1:]) for t in ten),
                 "snr": ten[0]["snr"],
@@ -170,7 +168,7 @@ def main(argv=None):
     Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
 
     print(f"2-core CPU, medians of {args.repeats} processes; previous release = {args.baseline}")
-    print(f"{'what':44s} {'this':>9s} {'previous':>9s} {'ratio':>7s}")
+    print(f"{'what':48s} {'this':>9s} {'previous':>9s} {'ratio':>7s}")
     rows = [("import jaxdipole", this["import_s"], prev["import_s"])]
     for name in args.commands.split(","):
         for kind in ("cold", "warm"):
@@ -183,12 +181,17 @@ def main(argv=None):
             )
     ts, tp = this["ten_surveys"], prev["ten_surveys"]
     rows += [
-        ("jd.forecast, first of ten surveys", ts["first_s"], tp["first_s"]),
+        ("jd.forecast, first of ten surveys (cold cache)", ts["first_s"], tp["first_s"]),
+        (
+            "jd.forecast, first of ten (warm cache)",
+            ts["first_warm_cache_s"],
+            tp["first_warm_cache_s"],
+        ),
         ("jd.forecast, the next nine (median)", ts["later_median_s"], tp["later_median_s"]),
         ("jd.forecast, the next nine (slowest)", ts["later_max_s"], tp["later_max_s"]),
     ]
     for what, a, b in rows:
-        print(f"{what:44s} {a:8.3f}s {b:8.3f}s {b / a:6.1f}x")
+        print(f"{what:48s} {a:8.3f}s {b:8.3f}s {b / a:6.1f}x")
     for name in args.commands.split(","):
         r = this[name]
         print(

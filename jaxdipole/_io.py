@@ -1,9 +1,13 @@
-"""Files of the resumable and long runs (validate, sizes, optimise): atomic writes, the
-manifest that keeps a folder to one configuration, and the indices already on disk."""
+"""Files of the resumable and long runs (validate, sizes, kappa, compare): atomic writes,
+the lock that keeps a folder to one process, the manifest that keeps it to one
+configuration, and the indices already on disk."""
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import hashlib
+import inspect
 import json
 import os
 import zipfile
@@ -18,20 +22,102 @@ def _partial(path: Path) -> Path:
     return path.with_name(f".partial_{path.name}")
 
 
+@contextlib.contextmanager
+def _replacing(path: Path):
+    """A temporary name beside ``path`` to write, renamed onto ``path`` at the end; a
+    failed write (a full disk, a file-size limit) removes it and leaves ``path`` as it
+    was, so a resume never reads half a file."""
+    tmp = _partial(Path(path))
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if isinstance(exc, OSError) and exc.filename is None:
+            # a full disk or a file-size limit fails a write() that names no file
+            raise OSError(exc.errno, f"{exc.strerror} while writing", str(path)) from None
+        raise
+
+
 def write_atomic(path: Path, arrays: dict) -> None:
     """np.savez to a temporary name, then rename: a kill leaves no half-written chunk
     under a name the run reads (the temporary starts with '.partial_')."""
-    tmp = _partial(Path(path))
-    with open(tmp, "wb") as fh:
+    with _replacing(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
-    os.replace(tmp, path)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
     """Text to a temporary name, then rename (see :func:`write_atomic`)."""
-    tmp = _partial(Path(path))
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with _replacing(path) as tmp:
+        tmp.write_text(text)
+
+
+def save_npy_atomic(path: Path, array) -> None:
+    """np.save to a temporary name, then rename (see :func:`write_atomic`)."""
+    with _replacing(path) as tmp, open(tmp, "wb") as fh:
+        np.save(fh, array)
+
+
+LOCK_NAME = ".jaxdipole.lock"
+
+
+@contextlib.contextmanager
+def run_lock(out, what: str = "run"):
+    """Hold folder ``out`` for this process: a second process (or a second call in this
+    one) on the same folder is refused at once, naming the holder, instead of writing
+    beside it. The lock is the operating system's (filelock: flock on POSIX), so a
+    killed holder, even by SIGKILL, frees the folder."""
+    from filelock import FileLock, Timeout
+
+    out = Path(out)
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(out / LOCK_NAME, timeout=0, is_singleton=False)
+    owner = out / f"{LOCK_NAME}.owner"
+    try:
+        lock.acquire()
+    except Timeout:
+        try:
+            holder = owner.read_text().strip()
+        except OSError:
+            holder = "another process"
+        raise RunStateError(
+            f"{out}: in use by {holder}; wait for it to finish (or stop it) and run the "
+            f"same command again, or use another --out"
+        ) from None
+    try:
+        owner.write_text(f"the jaxdipole {what} of process {os.getpid()}\n")
+        yield
+    except BaseException:
+        # refused input (nothing written yet) leaves no folder it did not find
+        if created and {p.name for p in out.iterdir()} <= {LOCK_NAME, owner.name}:
+            with contextlib.suppress(OSError):
+                owner.unlink()
+                (out / LOCK_NAME).unlink()
+            lock.release()
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
+    finally:
+        lock.release()
+
+
+def holds_run_folder(what: str, arg: str = "out"):
+    """Decorator: the call holds :func:`run_lock` on its argument ``arg`` throughout."""
+
+    def decorate(fn):
+        signature = inspect.signature(fn)
+
+        @functools.wraps(fn)
+        def wrapper(*args, **kwargs):
+            out = signature.bind(*args, **kwargs).arguments[arg]
+            with run_lock(out, what):
+                return fn(*args, **kwargs)
+
+        return wrapper
+
+    return decorate
 
 
 def write_manifest(

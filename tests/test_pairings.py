@@ -202,11 +202,11 @@ def test_bad_pairings_are_named():
     nosrc["regions"][0]["area_source"] = " "
     with pytest.raises(ConfigError, match=r"'area_deg2' has no source"):
         pairing_from_dict(nosrc, "t.toml")
-    with pytest.raises(ConfigError, match=r"unknown sample 'desi-elg'"):
+    with pytest.raises(ConfigError, match=r"t.toml: field 'sample' = 'desi-elg': not a built-in"):
         pairing_from_dict(_pairing(sample="desi-elg"), "t.toml")
     unknown = _pairing()
     unknown["regions"][0]["imaging"] = "sdss"
-    with pytest.raises(ConfigError, match=r"'--imaging' = 'sdss'"):
+    with pytest.raises(ConfigError, match=r"t.toml region 0: field 'imaging' = 'sdss'"):
         pairing_from_dict(unknown, "t.toml")
 
 

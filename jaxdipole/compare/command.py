@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from jaxdipole._cli_common import add_forecast_options, check_out_dir, forecast_options_of
@@ -79,10 +78,7 @@ def run(args) -> int:
 
     summary = run_compare(config, args.out, table, progress=progress)
     out = Path(args.out)
-    text = format_compare_table(summary)
-    (out / "compare.md").write_text(text + "\n")
-    (out / "noise_table.json").write_text(json.dumps(table, indent=1))
-    print(text)
+    print(format_compare_table(summary))
     written = [out / "compare.json", out / "compare.md"]
     if not args.no_figures:
         written.append(plot_compare(summary, out / "compare.png"))

@@ -19,15 +19,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from importlib import resources
 
 import numpy as np
 
-from jaxdipole.compare.samples import SAMPLE_ESTIMATORS, Sample, load_sample
+from jaxdipole.compare.samples import SAMPLE_ESTIMATORS, SAMPLES, Sample, load_sample
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number
-from jaxdipole.sizes.descriptions import load_imaging
+from jaxdipole.sizes.descriptions import IMAGING, load_imaging
 from jaxdipole.survey import Survey, read_builtin_or_file, survey_from_dict
 
 PAIRINGS = (
@@ -42,6 +43,7 @@ PAIRINGS = (
     "4most-lrg-x-lsst-y1",
 )
 NOISE_TABLE = "data/imaging_sigma_kappa.json"
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 # analysis choices every pairing shares (the paper's grid and separations)
 L_P_MPC_H = 4.0
 SEPARATIONS = {"start": 10.0, "stop": 310.0, "step": 10.0}
@@ -78,6 +80,20 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
     for key in ("name", "sample", "regions"):
         if key not in config:
             raise ConfigError(f"{where}: missing required key {key!r}")
+    for key in ("name", "description", "sample"):
+        if key in config and not isinstance(config[key], str):
+            raise ConfigError(f"{where}: field {key!r} = {config[key]!r}: must be a string")
+    if not _NAME.fullmatch(config["name"]):
+        # the name is a file of the run folder (pairings/NAME.json)
+        raise ConfigError(
+            f"{where}: field 'name' = {config['name']!r}: use letters, digits, '.', '_' and "
+            "'-' (at most 64, starting with a letter or digit)"
+        )
+    if config["sample"] not in SAMPLES:
+        raise ConfigError(
+            f"{where}: field 'sample' = {config['sample']!r}: not a built-in sample "
+            f"({', '.join(SAMPLES)})"
+        )
     sample = load_sample(config["sample"])
     regions = config["regions"]
     if not isinstance(regions, list) or not regions:
@@ -87,8 +103,15 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
         here = f"{where} region {i}"
         if not isinstance(reg, dict) or set(reg) != {"imaging", "area_deg2", "area_source"}:
             raise ConfigError(f"{here}: needs exactly the keys imaging, area_deg2, area_source")
+        if not isinstance(reg["imaging"], str):
+            raise ConfigError(f"{here}: field 'imaging' = {reg['imaging']!r}: must be a string")
         if not (isinstance(reg["area_source"], str) and reg["area_source"].strip()):
             raise ConfigError(f"{here}: field 'area_deg2' has no source ('area_source')")
+        if reg["imaging"] not in IMAGING and not reg["imaging"].endswith(".toml"):
+            raise ConfigError(
+                f"{here}: field 'imaging' = {reg['imaging']!r}: not a built-in description "
+                f"({', '.join(IMAGING)}) nor a .toml file"
+            )
         imaging = load_imaging(reg["imaging"])
         area = check_number("area_deg2", reg["area_deg2"], here)
         for what, footprint in (

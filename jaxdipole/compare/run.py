@@ -22,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole._io import write_manifest, write_text_atomic
+from jaxdipole._io import holds_run_folder, write_manifest, write_text_atomic
 from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
+from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.pipeline import run_prepared
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
@@ -117,9 +118,11 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
     }
 
 
+@holds_run_folder("compare run")
 def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     """Every pairing of ``config`` into folder ``out`` (resumable, module docstring);
-    returns the summary also written as ``out/compare.json``."""
+    returns the summary also written as ``out/compare.json`` (and its table as
+    ``compare.md``, the measured-noise table as ``noise_table.json``)."""
     out = Path(out)
     check_b_prior(config.b_prior_frac)  # all errors before any work
     pairings = [load_pairing(p) for p in config.pairings]
@@ -132,7 +135,7 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
         path = folder / f"{pairing.name}.json"
         # an edited pairing, sample or imaging file is recomputed, not read back
         definition = json.loads(json.dumps(dataclasses.asdict(pairing)))
-        res = json.loads(path.read_text()) if path.exists() else None
+        res = _read_result(path)
         if res is None or res.get("definition") != definition:
             res = compare_pairing(pairing, config, table)
             res["definition"] = definition
@@ -142,4 +145,18 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
             progress(res)
     summary = {"settings": identity, "pairings": results}
     write_text_atomic(out / "compare.json", json.dumps(summary, indent=1))
+    write_text_atomic(out / "compare.md", format_compare_table(summary) + "\n")
+    write_text_atomic(out / "noise_table.json", json.dumps(table, indent=1))
     return summary
+
+
+def _read_result(path: Path) -> dict | None:
+    """A finished pairing's file, or None where there is none or it cannot be read (the
+    run writes it whole or not at all; an edited or damaged one is computed again)."""
+    try:
+        res = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError):
+        return None
+    return res if isinstance(res, dict) else None

@@ -120,6 +120,9 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
     for key in ("name", "band", *_NUMBERS):
         if key not in config:
             raise ConfigError(f"{where}: missing required key {key!r}")
+    for key in ("name", "band", "description"):
+        if key in config and not isinstance(config[key], str):
+            raise ConfigError(f"{where}: field {key!r} = {config[key]!r}: must be a string")
     numbers = {k: check_number(k, config[k], where) for k in _NUMBERS}
     sky_adu = _sky_adu(config, numbers, where)
     psf = _table(config, "psf", _PSF, where)

@@ -18,14 +18,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from jaxdipole._io import (
-    _partial,
+    _replacing,
     file_sha256,
+    holds_run_folder,
     read_chunk,
     write_atomic,
     write_manifest,
@@ -223,6 +223,7 @@ def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarr
     return out
 
 
+@holds_run_folder("kappa run")
 def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None) -> dict:
     """Run (or resume) ``jaxdipole kappa`` into folder ``out``: writes ``kappa.csv`` and
     ``kappa.json`` (module docstring) and returns the latter's content. ``progress(total,
@@ -357,8 +358,7 @@ def _finite_or_none(x):
 
 
 def _write_csv(path: Path, kappa_hat, selected, bins) -> None:
-    tmp = _partial(path)
-    with open(tmp, "w") as fh:
+    with _replacing(path) as tmp, open(tmp, "w") as fh:
         fh.write("kappa_hat,selected,bin\n")
         np.savetxt(
             fh,
@@ -366,7 +366,6 @@ def _write_csv(path: Path, kappa_hat, selected, bins) -> None:
             fmt=("%.8g", "%d", "%d"),
             delimiter=",",
         )
-    os.replace(tmp, path)
 
 
 def format_kappa_table(summary: dict, out) -> str:

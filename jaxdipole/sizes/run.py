@@ -28,8 +28,10 @@ import numpy as np
 
 from jaxdipole._io import (
     file_sha256,
+    holds_run_folder,
     indices_on_disk,
     read_chunk,
+    save_npy_atomic,
     write_atomic,
     write_manifest,
     write_text_atomic,
@@ -319,6 +321,7 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
         client.close()
 
 
+@holds_run_folder("sizes run")
 def run_sizes(
     config: SizesConfig,
     out,
@@ -404,7 +407,7 @@ def run_sizes(
             if workers > 1:
                 pool.shutdown(cancel_futures=True)
     if config.keep_stamps and not (out / "psf.npy").exists():
-        np.save(out / "psf.npy", make_imaging(config.description()).psf_image)
+        save_npy_atomic(out / "psf.npy", make_imaging(config.description()).psf_image)
     res = load_results(out)
     summary = summarise(config, res, intrinsic, dropped, n_cut, len(sel))
     summary["config"] = identity  # with the catalogue's hash

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdipole._io import holds_run_folder
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
@@ -204,6 +205,7 @@ def _measurements(config):
     return ("signal",) + tuple(config.estimators)
 
 
+@holds_run_folder("validate run")
 def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=None) -> dict:
     """Run (or resume) every case into folder ``out`` (one file per chunk of realisations,
     realisation i depending only on (seed, case, i)), then fit the mean dipole of each

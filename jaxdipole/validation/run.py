@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._io import (
+    holds_run_folder,
     indices_on_disk,
     read_chunk,
     write_atomic,
@@ -284,6 +285,7 @@ def survey_of(config, cosmo):
     return survey
 
 
+@holds_run_folder("validate run")
 def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
     """Run (or resume) every case of ``config`` into folder ``out``, then compare with theory.
 
