@@ -70,7 +70,9 @@ class Cosmology:
         for name in ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"):
             value = getattr(self, name)
             # traced leaves (autodiff, vmap) are not checked; concrete ones always are
-            if isinstance(value, (int, float, np.floating, np.integer)) or name in (
+            if isinstance(
+                value, (int, float, np.floating, np.integer, str, bytes, list, tuple, dict)
+            ) or name in (
                 "N_eff",
                 "T_cmb_K",
             ):

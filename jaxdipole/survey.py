@@ -191,6 +191,12 @@ class Survey:
 
     def replace(self, **changes) -> Survey:
         """A copy with some fields changed (validated again)."""
+        known = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(known))
+        if unknown:
+            raise ConfigError(
+                f"Survey.replace: unknown field {unknown[0]!r} (fields: {', '.join(known)})"
+            )
         return dataclasses.replace(self, **changes)
 
     def bins(self, start: int, stop: int) -> Survey:

@@ -360,3 +360,24 @@ def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, 
     rc, err = _run(tmp_path, argv + ["--out", str(tmp_path / "o")], capsys)
     _assert_one_line_naming(rc, err, "coarse.toml")
     assert "psf.fwhm_arcsec" in err and "1.5 pixels" in err
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda p: p.replace(foo=1), r"Survey.replace: unknown field 'foo'"),
+        (lambda p: p.replace(area_deg2=math.nan), r"field 'area_deg2' = nan"),
+        (lambda p: p.replace(b=("x",) * 4), r"field 'b'"),
+        (lambda p: jd.Cosmology(h="0.7"), r"field 'h' = '0.7': must be a number"),
+        (lambda p: jd.Cosmology(sigma8=[0.8]), r"field 'sigma8' = \[0.8\]"),
+        (lambda p: jd.forecast(p, jd.Cosmology(h=math.inf)), r"field 'h' = inf"),
+        (lambda p: jd.forecast(p, nois="cell"), r"unknown option 'nois'"),
+        (lambda p: jd.load_preset(3), r"unknown preset 3"),
+    ],
+)
+def test_the_python_api_names_bad_values_before_any_tracing(call, match):
+    """Issue 25 item 2: wrong names, types, NaN and out-of-range values through the Python
+    API are a ConfigError naming the argument or field (no JAX traceback)."""
+    preset = jd.load_preset("desi-bgs-lsst-y1")
+    with pytest.raises(ConfigError, match=match):
+        call(preset)
