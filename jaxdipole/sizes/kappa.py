@@ -51,6 +51,7 @@ from jaxdipole.sizes.calibration import (
     response_from_kappa_hats,
 )
 from jaxdipole.sizes.response import magnify, selected_mask
+from jaxdipole.sizes.sigma_kappa_file import INFORMATIVE_SIGMA, is_informative
 
 ESTIMATOR_NOTES = {
     "learned": "likelihood estimator, population a truncated Gaussian mixture fitted to this "
@@ -64,9 +65,6 @@ KAPPA_ESTIMATORS = tuple(ESTIMATOR_NOTES)
 # galaxies per evaluation: every block is padded to this length, so a compiled score is
 # traced once whatever the catalogue's length (sizes/learned.py uses the same chunk)
 CHUNK = 65536
-# a bin whose |response| is below this many of its errors has no kappa information: its
-# kappa_hat is not divided by noise (NaN, and said so in kappa.json)
-INFORMATIVE_SIGMA = 3.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -262,8 +260,7 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
         t[0], t[1:], base.z, z_edges, config.steps, config.degree, config.n_boot, config.seed
     )
     scatter = bin_scatter(t[0], base.z, z_edges)
-    with np.errstate(invalid="ignore"):
-        informative = np.abs(eta) > INFORMATIVE_SIGMA * eta_err  # False where undefined
+    informative = is_informative(eta, eta_err)  # False where undefined
 
     b = np.clip(np.digitize(base.z, z_edges) - 1, 0, len(z_edges) - 2)
     kappa_hat = np.full(len(cat), np.nan)

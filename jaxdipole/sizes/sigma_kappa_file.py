@@ -6,11 +6,65 @@ file."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from jaxdipole.errors import ConfigError
+
+# A bin's response carries kappa information when it is measured away from zero at this
+# many standard errors: the rule of the files' writers (sizes/summary.py, sizes/kappa.py)
+# and of this reader's check of their 'informative' flags.
+INFORMATIVE_SIGMA = 3.0
+
+
+def is_informative(response, response_error):
+    """|response| > INFORMATIVE_SIGMA x its error (False where either is undefined)."""
+    with np.errstate(invalid="ignore"):
+        return np.abs(response) > INFORMATIVE_SIGMA * np.asarray(response_error)
+
+
+def _check_rows(rows, where: str) -> None:
+    """Each bin's response, its error, 'informative' and sigma_kappa_effective agree as the
+    writers make them. A bin flagged informative with a measured response needs a finite
+    nonzero response (negative is allowed: some estimators' responses change sign) with a
+    finite error >= 0, the flag by :func:`is_informative`, and effective = total /
+    |response| where both are given (1e-6: the files hold 17 digits). A bin flagged
+    uninformative carries no kappa information whatever its numbers; the flag must then
+    agree with them where both are finite."""
+    for i, r in enumerate(rows):
+        here = f"{where}: bin {i}"
+        flag = r.get("informative")
+        if not isinstance(flag, bool):
+            raise ConfigError(f"{here}: 'informative' = {flag!r} must be true or false")
+        e, de = r.get("response"), r.get("response_error")
+        numbers = [v for v in (e, de) if v is not None]
+        if any(not isinstance(v, (int, float)) or isinstance(v, bool) for v in numbers):
+            raise ConfigError(f"{here}: response {e!r} +- {de!r} must be numbers")
+        if de is not None and not (math.isfinite(de) and de >= 0):
+            raise ConfigError(f"{here}: response error {de!r} must be finite and >= 0")
+        if e is not None and not math.isfinite(e):
+            raise ConfigError(f"{here}: response {e!r} must be finite")
+        if e is None:
+            continue  # not measured: eta = 1 assumed
+        if de is not None and flag != bool(is_informative(e, de)):
+            ratio = abs(e) / de if de > 0 else math.inf
+            raise ConfigError(
+                f"{here}: 'informative' = {str(flag).lower()} but |response| / error = "
+                f"{ratio:.3g} (informative means > {INFORMATIVE_SIGMA:g})"
+            )
+        if not flag:
+            continue  # no kappa information, whatever the numbers
+        if de is None:
+            raise ConfigError(f"{here}: 'informative' = true with response {e!r} but no error")
+        total, eff = r.get("sigma_kappa_total"), r.get("sigma_kappa_effective")
+        if flag and isinstance(total, (int, float)) and isinstance(eff, (int, float)):
+            if not math.isclose(eff, total / abs(e), rel_tol=1e-6):
+                raise ConfigError(
+                    f"{here}: sigma_kappa_effective {eff!r} is not sigma_kappa_total / "
+                    f"|response| = {total / abs(e)!r}"
+                )
 
 
 def _fraction(rows, dead) -> np.ndarray | None:
@@ -66,6 +120,7 @@ def read_sigma_kappa(
                     f"estimator {name!r} only"
                 )
             rows = data["bins"]
+            _check_rows(rows, where)
             sig, dead, frac = _effective(rows)
             what = (
                 f"estimator {name!r}, sigma_kappa_effective (jaxdipole kappa on "
@@ -92,6 +147,7 @@ def read_sigma_kappa(
             rows = estimators[name]
             if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
                 raise ValueError(f"estimator {name!r}: {rows!r} is not a list of bins")
+            _check_rows(rows, f"{where}: estimator {name!r}")
             sig, dead, frac = _effective(rows)
             what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:

@@ -16,6 +16,7 @@ from jaxdipole.galaxies.catalogue import BGS_BRIGHT
 from jaxdipole.sizes.calibration import DEFAULT_STEPS as DATA_STEPS
 from jaxdipole.sizes.estimators import ESTIMATORS
 from jaxdipole.sizes.response import injection_response, model_response
+from jaxdipole.sizes.sigma_kappa_file import is_informative
 
 RESPONSE_METHODS = ("auto", "data", "model", "injection", "none")
 QUADRATURE_ERROR = (
@@ -232,7 +233,7 @@ def _rows(total, eta, err, how) -> list[dict]:
     rows = []
     for t, e, de in zip(np.asarray(total, float), np.asarray(eta, float), np.asarray(err, float)):
         measured = np.isfinite(e)
-        informative = (not measured) or abs(e) > 3 * de
+        informative = (not measured) or bool(is_informative(e, de))
         eff = (t / abs(e)) if measured and informative else (t if not measured else None)
         rows.append(
             {

@@ -186,3 +186,31 @@ def test_magnitudes_and_colours_alone_carry_less_information():
     assert not np.allclose(
         galaxy_scores(p, jd.PLANCK18_PAPER, cat), galaxy_scores(p, jd.PLANCK18_PAPER, twice)
     )
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"response": float("nan")}, r"bin 0: response nan must be finite"),
+        ({"response_error": -0.01}, r"bin 0: response error -0.01 must be finite and >= 0"),
+        ({"response": 0.0}, r"bin 0: 'informative' = true but \|response\| / error = 0"),
+        ({"informative": False}, r"bin 0: 'informative' = false but \|response\| / error = 30"),
+        ({"informative": "yes"}, r"bin 0: 'informative' = 'yes' must be true or false"),
+        ({"response_error": None}, r"bin 0: 'informative' = true with response 0.3 but no error"),
+        ({"sigma_kappa_effective": 0.5}, r"bin 0: sigma_kappa_effective 0.5 is not"),
+        ({"response": "0.3"}, r"bin 0: response '0.3' \+- 0.01 must be numbers"),
+    ],
+)
+def test_inconsistent_response_rows_are_refused_naming_the_bin(tmp_path, change, match):
+    """Issue 25 item 1: NaN, zero or negative responses and errors, and 'informative'
+    flags or effective values that disagree with them, are refused (the files' writers
+    make none of these); a negative response with a consistent row is read (the paper
+    estimator's response changes sign)."""
+    path = _file(tmp_path)
+    data = json.loads(path.read_text())
+    data["estimators"]["paper"][0].update(change)
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=match):
+        read_sigma_kappa(path, Z)
+    sig, _, dead, _ = read_sigma_kappa(_file(tmp_path), Z)  # the unchanged file: bin 2 < 0
+    assert dead == [1] and sig[2] == pytest.approx(0.5 / 0.2)
