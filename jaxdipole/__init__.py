@@ -20,6 +20,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 from jaxdipole import _jaxconfig
+from jaxdipole._version import __version__
 
 _jaxconfig.configure()
 
@@ -93,7 +94,7 @@ _MODULES = {
     "jaxdipole.validation.simulate": ("Box",),
 }
 _EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
-__all__ = sorted(_EXPORTS)
+__all__ = ["__version__", *sorted(_EXPORTS)]
 
 
 def __getattr__(name: str):

@@ -12,7 +12,7 @@ the function compiles to:
   never loads an old executable;
 - the versions of the libraries traced through (jax, jaxlib, jax-cosmo, interpax,
   equinox, numpy) and of Python, the JAX settings that change tracing (x64, matmul
-  precision, dtype promotion), the device;
+  precision, dtype promotion), ``XLA_FLAGS``, the device;
 - the arguments' pytree structure (static dataclass fields included), every leaf's shape,
   dtype and weak type, and the static arguments' values.
 
@@ -26,6 +26,14 @@ kept under :data:`MAX_BYTES` (oldest use evicted).
 Under a transformation (``jax.grad``, ``vmap``, an enclosing ``jit``: any argument a
 tracer) the call is plain ``jax.jit``; so is a static argument whose ``repr`` names a
 memory address (it has no stable key).
+
+Two things a fresh process needs that a reloaded executable does not bring, each found
+as a crash here (tests/test_stored.py's CLI test repeats both): jaxlib's LAPACK kernels,
+which JAX registers only when it lowers a linear-algebra operation (:func:`supported`
+registers them before any load; an executable calling any other custom-call target is
+not stored), and object code that an executable JAX itself loaded from its cache no
+longer carries when serialised again (what is stored is compiled with JAX's cache
+bypassed, :func:`_compile_fresh`, so JAX's folder holds none of these functions).
 """
 
 from __future__ import annotations
@@ -219,6 +227,7 @@ class StoredJit:
         """The digest naming this call's stored executable (module docstring)."""
         device = jax.devices()[0]
         settings = tuple(str(getattr(jax.config, s, None)) for s in _SETTINGS)
+        settings += (os.environ.get("XLA_FLAGS", ""),)
         text = repr(
             (self.name, package_fingerprint(), settings, device.platform, device.device_kind)
             + (str(treedef), avals, statics)

@@ -16,6 +16,7 @@ import sys
 import warnings
 
 from jaxdipole import _jaxconfig
+from jaxdipole._version import __version__
 from jaxdipole.compare import command as compare_command
 from jaxdipole.design import command as optimise_command
 from jaxdipole.dipole import command as forecast_command
@@ -45,6 +46,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="jaxdipole", description="Doppler magnification dipole forecasts")
+    p.add_argument("--version", action="version", version=f"jaxdipole {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     for name, module in COMMANDS.items():
         module.add_parser(sub)

@@ -34,7 +34,7 @@ def assert_outputs_finite(out):
     doc = json.loads((out / "forecast.json").read_text())
     assert all(math.isfinite(v) for v in _numbers(doc))
     with open(out / "forecast.csv") as fh:
-        for row in csv.DictReader(fh):
+        for row in csv.DictReader(line for line in fh if not line.startswith("#")):
             for key, text in row.items():
                 if text not in ("", "None"):
                     try:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import holds_run_folder, write_manifest, write_text_atomic
+from jaxdipole._version import __version__
 from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
 from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
@@ -139,11 +140,12 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
         if res is None or res.get("definition") != definition:
             res = compare_pairing(pairing, config, table)
             res["definition"] = definition
+            res["jaxdipole_version"] = __version__
             write_text_atomic(path, json.dumps(res, indent=1))
         results.append(res)
         if progress is not None:
             progress(res)
-    summary = {"settings": identity, "pairings": results}
+    summary = {"jaxdipole_version": __version__, "settings": identity, "pairings": results}
     write_text_atomic(out / "compare.json", json.dumps(summary, indent=1))
     write_text_atomic(out / "compare.md", format_compare_table(summary) + "\n")
     write_text_atomic(out / "noise_table.json", json.dumps(table, indent=1))

@@ -11,8 +11,8 @@ scaled from the mock's area to the preset's 5,900 deg^2 (the bootstrap error of 
 galaxies falls as 1 / sqrt(area)).
 
 ``--bound``: the known-model likelihood estimator (``optimal``) instead, sqrt(1/<F> +
-measured^2) from the galaxy model itself: the bound on this mock, and the preset before
-issue 22.
+measured^2) from the galaxy model itself: the bound on this mock, and the default preset
+before the learned estimator existed.
 
 Prints the lines of desi-bgs-lsst-y1.toml that it makes; tests/test_survey.py checks that
 the preset still holds them.

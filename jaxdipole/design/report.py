@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import write_text_atomic
+from jaxdipole._version import __version__
 from jaxdipole.design.optimise import History
 
 
@@ -17,6 +18,7 @@ def write_optimise_outputs(out, summary: dict, hist: History, figures: bool = Tr
     """optimise.json, history.csv and (``figures``) convergence.png, each written atomically."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "optimise.json", json.dumps(summary, indent=1))
     buf = io.StringIO()
     w = csv.writer(buf)

@@ -9,6 +9,7 @@ import jax
 import numpy as np
 
 from jaxdipole._io import write_atomic, write_text_atomic
+from jaxdipole._version import __version__
 from jaxdipole.dipole.pipeline import Forecast
 
 # Ye et al. (2025) Sec. 4: total S/N per bin for the desi-bgs-lsst-y1 set-up (cell model).
@@ -155,6 +156,7 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     meta = {
+        "jaxdipole_version": __version__,
         "survey": survey.name,
         "survey_description": survey.description,
         "kappa_estimator": survey.kappa_estimator,
@@ -178,13 +180,14 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     write_text_atomic(paths[0], json.dumps(meta, indent=1))
     keys = list(rows[0])
     opts = " ".join(f"{k}={v}" for k, v in prep.options.as_dict().items())
-    csv = [f"# forecast options: {opts}", ",".join(keys)]
+    csv = [f"# jaxdipole {__version__}, forecast options: {opts}", ",".join(keys)]
     csv += [",".join("" if r[k] is None else repr(r[k]) for k in keys) for r in rows]
     write_text_atomic(paths[1], "\n".join(csv) + "\n")
     t = result.terms
     write_atomic(
         paths[2],
         dict(
+            jaxdipole_version=np.asarray(__version__),
             options=np.asarray(json.dumps(prep.options.as_dict())),
             d_mpc_h=np.asarray(integ.d_mpc_h),
             z_edges=np.asarray(survey.z_edges),

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import write_atomic, write_text_atomic
+from jaxdipole._version import __version__
 from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.fisher.matrix import PROBES
 
@@ -48,8 +49,8 @@ def write_fisher_outputs(outdir, res) -> list[Path]:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "fisher.json", out / "fisher.npz"]
-    write_text_atomic(paths[0], json.dumps(res, indent=1))
-    arrays = {}
+    write_text_atomic(paths[0], json.dumps({"jaxdipole_version": __version__, **res}, indent=1))
+    arrays = {"jaxdipole_version": np.asarray(__version__)}
     for key, s in res["sets"].items():
         arrays[f"{key}_fisher"] = np.asarray(s["fisher"])
         arrays[f"{key}_fisher_per_bin"] = np.asarray(s["fisher_per_bin"])

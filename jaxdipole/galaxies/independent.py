@@ -1,7 +1,7 @@
 """A second BGS-like population, built from other published ingredients than the
 built-in mock (``data/independent_mock.toml``; docs/sizes.md, "The independent mock"), so
 that the kappa estimators and their calibration are tested on galaxies they were not
-built from (issue 22, item 3).
+built from.
 
 Ingredients: the Blanton et al. (2003) 0.1r luminosity function; the GAMA colour moments
 with a skew-normal blue cloud (shape ``blue_skew``) and an optionally shifted red sequence;

@@ -256,7 +256,7 @@ class ScoreEstimator:
     """kappa_hat = (s - <s>_slice) / <s^2>_bin for a per-galaxy score s = d ln p / d kappa
     of a population model: ``fit(base, z_edges) -> model`` and ``score(model, cat) -> [n]``.
     The normaliser is the score's variance on the observed sample (the model's own <F> is
-    what an over-confident model inflates, issue 22), so the response is 1 only where the
+    what an over-confident model inflates), so the response is 1 only where the
     model is the population; the data response measures what it is."""
 
     name: str

@@ -31,6 +31,7 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import (
@@ -321,6 +322,7 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
         "bin (0-based; -1 where not selected)",
     }
     summary["environment"] = _environment(base, kappa_hat[base_rows], z_edges)
+    summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "kappa.json", json.dumps(summary, indent=1))
     return summary
 

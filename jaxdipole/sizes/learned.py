@@ -1,5 +1,5 @@
 """The likelihood kappa estimator with its population learned from the observed catalogue
-(issue 22, item 2; docs/sizes.md, "The learned estimator").
+(docs/sizes.md, "The learned estimator").
 
 The population model is a Gaussian mixture in y = (z, ln R_kpc, M0, g - r), with
 M0 = m_r - DM(z) (no K-correction: any smooth function of m_r and z at fixed z would do)
@@ -15,7 +15,7 @@ conditional width of component k given z: for a mixture the truncated normalisat
 analytic, which is why a mixture and not a normalizing flow (whose N(z) would need a
 Monte Carlo integral inside every likelihood evaluation). A fit without the truncation
 learns a density that ends at the limit, and its score loses the selection term and
-nearly all the response (issue 22). Widths are floored (``WIDTH_FLOOR``), so no
+nearly all the response (docs/sizes.md). Widths are floored (``WIDTH_FLOOR``), so no
 component can collapse onto a few galaxies and give the score outliers a learned density
 is prone to, and the number of components is chosen by the likelihood of held-out
 galaxies (:func:`fit_population`).

@@ -36,6 +36,7 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import clean, cuts_applied, dropped_summary, read_catalogue
@@ -413,6 +414,7 @@ def run_sizes(
     summary["config"] = identity  # with the catalogue's hash
     summary["cuts_applied"] = cuts
     summary.update(_estimators(config, summary, loaded[0]))
+    summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "sigma_kappa.json", json.dumps(summary, indent=1))
     if figures:
         from jaxdipole.sizes.plots import write_sizes_figures

@@ -141,6 +141,12 @@ def read_sigma_kappa(
             if name not in estimators:
                 if estimator is None:
                     raise ValueError(f"its default_estimator {name!r} is not among its estimators")
+                not_measured = data.get("not_measured")
+                if isinstance(not_measured, dict) and name in not_measured:
+                    raise ConfigError(
+                        f"option '--estimator' = {name!r}: {path} did not measure it "
+                        f"({not_measured[name]}); it has {', '.join(map(str, estimators))}"
+                    )
                 raise ConfigError(
                     f"option '--estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}"
                 )

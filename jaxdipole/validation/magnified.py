@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._io import holds_run_folder
+from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
@@ -306,7 +307,12 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
                 "fits": fits,
             }
         )
-    summary = {"config": config.as_dict(), "d_mpc_h": vc.separations_mpc_h.tolist(), "cases": rows}
+    summary = {
+        "jaxdipole_version": __version__,
+        "config": config.as_dict(),
+        "d_mpc_h": vc.separations_mpc_h.tolist(),
+        "cases": rows,
+    }
     write_text_atomic(out / "magnified.json", json.dumps(summary, indent=1))
     return summary
 

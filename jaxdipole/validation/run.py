@@ -37,6 +37,7 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
@@ -341,6 +342,7 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
             }
         )
     summary = {
+        "jaxdipole_version": __version__,
         "config": config.as_dict(),
         "d_mpc_h": config.separations_mpc_h.tolist(),
         "cases": rows,

@@ -214,3 +214,12 @@ def test_inconsistent_response_rows_are_refused_naming_the_bin(tmp_path, change,
         read_sigma_kappa(path, Z)
     sig, _, dead, _ = read_sigma_kappa(_file(tmp_path), Z)  # the unchanged file: bin 2 < 0
     assert dead == [1] and sig[2] == pytest.approx(0.5 / 0.2)
+
+
+def test_an_estimator_the_file_did_not_measure_is_named_with_why(tmp_path):
+    path = _file(tmp_path)
+    data = json.loads(path.read_text())
+    data["not_measured"] = {"fundamental-plane": "the catalogue has no sigma_v_km_s column"}
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=r"did not measure it \(the catalogue has no sigma_v"):
+        read_sigma_kappa(path, Z, "fundamental-plane")

@@ -1,0 +1,94 @@
+"""The package as a user installs it: one version (jaxdipole/_version.py) that the CLI
+prints, the metadata, CITATION.cff and every output file carry; the license as an SPDX
+string; and a wheel built from the repository that installs in a fresh venv with its data
+files and forecasts the same numbers as the editable install (slow)."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxdipole as jd
+from jaxdipole.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_cli_prints_the_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"jaxdipole {jd.__version__}"
+    assert re.fullmatch(r"\d+\.\d+\.\d+", jd.__version__)
+
+
+def test_one_version_and_an_spdx_license():
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    project = meta["project"]
+    assert "version" in project["dynamic"]
+    attr = meta["tool"]["setuptools"]["dynamic"]["version"]["attr"]
+    assert attr == "jaxdipole._version.__version__"
+    assert project["license"] == "MIT" and (ROOT / "LICENSE").exists()
+    cff = (ROOT / "CITATION.cff").read_text()
+    assert re.search(r'^version: "([^"]+)"$', cff, re.M).group(1) == jd.__version__
+
+
+def test_forecast_outputs_record_the_version(tmp_path):
+    out = tmp_path / "f"
+    assert main(["forecast", "--no-figures", "--out", str(out)]) == 0
+    assert json.loads((out / "forecast.json").read_text())["jaxdipole_version"] == jd.__version__
+    assert (out / "forecast.csv").read_text().startswith(f"# jaxdipole {jd.__version__},")
+    with np.load(out / "forecast.npz") as f:
+        assert str(f["jaxdipole_version"]) == jd.__version__
+
+
+def _snr_lines(text: str) -> list[str]:
+    return [line for line in text.splitlines() if "S/N" in line or line[:2] == " 0"]
+
+
+@pytest.mark.slow
+def test_a_wheel_installs_in_a_fresh_venv_and_forecasts_the_same(tmp_path):
+    """`pip wheel` (PEP 517, the build backend in its own environment, as `python -m build`
+    does) then `pip install` of that wheel, with its dependencies, in a new venv; its
+    `jaxdipole forecast` (run outside the checkout, so only the wheel's files are found)
+    prints the table the editable install prints."""
+    dist = tmp_path / "dist"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
+        check=True,
+        timeout=600,
+    )
+    (wheel,) = dist.glob("jaxdipole-*.whl")
+    assert wheel.name.startswith(f"jaxdipole-{jd.__version__}-")
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    subprocess.run([python, "-m", "pip", "install", "-q", str(wheel)], check=True, timeout=1800)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "PYTHONPATH"))}
+    env["JAXDIPOLE_CACHE_DIR"] = str(tmp_path / "cache")
+    work = tmp_path / "work"
+    work.mkdir()
+    argv = ["forecast", "--no-figures", "--out", "o"]
+    got = subprocess.run(
+        [venv / "bin" / "jaxdipole", *argv], capture_output=True, text=True, cwd=work, env=env
+    )
+    assert got.returncode == 0, got.stderr
+    where = subprocess.run(
+        [python, "-c", "import jaxdipole; print(jaxdipole.__file__)"],
+        capture_output=True,
+        text=True,
+        cwd=work,
+        env=env,
+    ).stdout
+    assert str(venv) in where  # the wheel's copy, not the checkout
+    mine = subprocess.run(
+        [sys.executable, "-m", "jaxdipole.cli", *argv], capture_output=True, text=True, cwd=work
+    )
+    assert mine.returncode == 0, mine.stderr
+    assert _snr_lines(got.stdout) == _snr_lines(mine.stdout) and _snr_lines(got.stdout)
