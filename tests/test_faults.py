@@ -101,6 +101,9 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+# slow: a forecast process (11 s on a fresh clone); the in-process full-disk test above
+# covers the same code path in the default run
+@pytest.mark.slow
 def test_a_file_size_limit_is_one_line_and_leaves_no_partial_file(tmp_path):
     """`ulimit -f`: Python ignores SIGXFSZ, so the write fails with EFBIG; the npz of a
     forecast is larger than 4 KiB."""

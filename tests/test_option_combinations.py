@@ -64,7 +64,8 @@ def run_forecast(tmp_path, capsys, options):
     "options",
     [
         ["--d-min", "1000"],  # above the largest separation: refused
-        ["--fog", "lorentzian", "--fog-sigma-v", "0"],
+        # a new fingers-of-god model compiles the forecast again (8 s)
+        pytest.param(["--fog", "lorentzian", "--fog-sigma-v", "0"], marks=pytest.mark.slow),
         ["--shells", "paper", "--shell-width", "8"],
     ],
 )
