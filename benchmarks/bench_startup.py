@@ -4,7 +4,7 @@ ten surveys in a row, each beside the previous release in the same run.
     python benchmarks/bench_startup.py [--baseline 21e01e2] [--repeats 3]
 
 The previous release is a git worktree of ``--baseline`` (default: the last commit before
-the start-up work of issue 24) run with the same interpreter (PYTHONPATH first on the
+the start-up work: lazy imports, the caches, the stored executables) run with the same interpreter (PYTHONPATH first on the
 path). Every figure is the median of ``--repeats`` whole processes. "cold": an empty
 compilation cache (a new JAXDIPOLE_CACHE_DIR per process); "warm": the cache the cold runs
 of the same command filled. The baseline has no cache, so its two columns measure the same

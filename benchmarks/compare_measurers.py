@@ -7,7 +7,7 @@
 
 Compares the galaxies both runs hold (a run still in progress covers a subset). Prints,
 per bin: galaxies, failures of each, sigma_kappa,measured of each and their ratio
-(the issue's check: within 20%); and over all galaxies measured by both, the rms and the
+(the required check: within 20%); and over all galaxies measured by both, the rms and the
 largest |R_a - R_b| / R_true.
 """
 

@@ -1,5 +1,5 @@
 """Blending and PSF-model errors for BGS Bright galaxies under LSST Y1 and the Legacy
-Surveys (docs/sizes.md, "Blending and PSF-model errors"; issue 22 item 6).
+Surveys (docs/sizes.md, "Blending and PSF-model errors").
 
     python examples/blending_psf.py [--n 300] [--seed 0] [--out blending_out]
 

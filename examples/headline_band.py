@@ -1,4 +1,4 @@
-"""The headline S/N as a band over plausible galaxy populations (README, issue 22 (d)).
+"""The headline S/N as a band over plausible galaxy populations (README).
 
     python examples/headline_band.py [--area 300] [--seed 3] [--workdir DIR]
 

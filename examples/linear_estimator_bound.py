@@ -1,5 +1,5 @@
 """A linear kappa estimator that seemed to beat the Cramer-Rao bound, and why it does not
-(docs/sizes.md, "A linear estimator against the bound"; issue 22).
+(docs/sizes.md, "A linear estimator against the bound").
 
     python examples/linear_estimator_bound.py [--seed 1] [--n-boot 20]
 

@@ -1,5 +1,5 @@
 """How much of the likelihood estimator's information is in the sizes (docs/physics.md
-section 5, "What the sizes add"; issue 22).
+section 5, "What the sizes add").
 
     python examples/magnitudes_alone.py
 

@@ -1,5 +1,5 @@
-"""Generated malformed imaging descriptions and pairing files (hypothesis; issue 25, item
-4): each mutation of a shipped file that makes it invalid (a number outside its range or
+"""Generated malformed imaging descriptions and pairing files (hypothesis): each mutation
+of a shipped file that makes it invalid (a number outside its range or
 of the wrong type, NaN/inf, a string where a number belongs and back, an unknown or a
 missing key, an unknown choice, a missing source, an empty or duplicated region, an area
 beyond a footprint, a name that is not a file name) must end `jaxdipole sizes --imaging

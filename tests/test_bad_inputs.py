@@ -318,7 +318,7 @@ def test_generated_truncated_catalogues(tmp_path, capsys, cut, junk):
 )
 @pytest.mark.parametrize("command", ["sizes", "kappa"])
 def test_empty_and_all_dropped_catalogues_say_why(tmp_path, capsys, content, words, command):
-    """Issue 25's two cases: an empty file, or one with a header only, is one line naming
+    """The two catalogue cases: an empty file, or one with a header only, is one line naming
     it; a catalogue whose every row is dropped says which rows were dropped and why."""
     pytest.importorskip("galsim")
     path = tmp_path / "cat.csv"
@@ -330,7 +330,7 @@ def test_empty_and_all_dropped_catalogues_say_why(tmp_path, capsys, content, wor
 
 
 def test_the_python_api_names_a_wrong_argument_type_before_any_tracing():
-    """Issue 25 item 2, in part: jd.forecast / jd.prepare / jd.run_fisher given the wrong
+    """jd.forecast / jd.prepare / jd.run_fisher given the wrong
     kind of object raise a ConfigError naming the argument (not an AttributeError from
     deep inside)."""
     preset = jd.load_preset("desi-bgs-lsst-y1")
@@ -346,7 +346,7 @@ def test_the_python_api_names_a_wrong_argument_type_before_any_tracing():
 
 
 def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, capsys):
-    """Issue 25 item 1, in part: a description with 2 arcsec pixels under a 0.73 arcsec PSF
+    """A description with 2 arcsec pixels under a 0.73 arcsec PSF
     was a RuntimeError from HSM; it is one line naming the file and the field."""
     pytest.importorskip("galsim")
     from pathlib import Path
@@ -376,7 +376,7 @@ def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, 
     ],
 )
 def test_the_python_api_names_bad_values_before_any_tracing(call, match):
-    """Issue 25 item 2: wrong names, types, NaN and out-of-range values through the Python
+    """Wrong names, types, NaN and out-of-range values through the Python
     API are a ConfigError naming the argument or field (no JAX traceback)."""
     preset = jd.load_preset("desi-bgs-lsst-y1")
     with pytest.raises(ConfigError, match=match):

@@ -34,7 +34,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "depth": "slab",
         "sky": "full",
     }
-    assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default, issue 5
+    assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default
     # the preset's environment term is reported per bin (tests/dipole/test_environment.py
     # checks its numbers, slow): b_kappa = b x b_kappa/b, an S/N with its power no higher
     preset = jd.load_preset("desi-bgs-lsst-y1")

@@ -1,4 +1,4 @@
-"""Runs under faults (issue 25, item 3): a run folder is one process's (jaxdipole/_io.py
+"""Runs under faults: a run folder is one process's (jaxdipole/_io.py
 run_lock), a write that fails (a file-size limit, a full disk: the same EFBIG/ENOSPC
 path) is one line naming the file and leaves nothing half-written, and `compare` killed
 at any point (SIGKILL, SIGINT, SIGTERM) then run again equals an uninterrupted run to

@@ -1,5 +1,5 @@
 """Every forecast option combination the CLI accepts either refuses in one line or writes
-finite numbers (issue 25, item 1): generated combinations of the forecast's options, run
+finite numbers: generated combinations of the forecast's options, run
 through `jaxdipole forecast`; every number in forecast.json, forecast.csv and
 forecast.npz must be finite (None where a quantity is not defined). Each new set of
 static options compiles the forecast again (~10 s), so the generated run is slow; the

@@ -1,4 +1,4 @@
-"""Survey pairings (issue 14): imaging descriptions, spectroscopic samples, pairings, and
+"""Survey pairings: imaging descriptions, spectroscopic samples, pairings, and
 `jaxdipole compare`."""
 
 import copy
@@ -113,7 +113,7 @@ def test_samples_and_pairings_load():
         for r in p.regions:
             meas, _ = measured_noise(table, r.imaging, p.sample.z_edges)
             assert np.all(np.isfinite(meas)) and np.all(meas > 0)
-    # the issue's six pairings are all there
+    # the required six pairings are all there
     for need in (
         "desi-bgs-x-lsst-y1",
         "desi-bgs-x-lsst-y10",

@@ -21,7 +21,7 @@ import jaxdipole as jd
 from jaxdipole.errors import ConfigError
 from jaxdipole.power import EMULATOR_PARAMS, check_emulator_range, linear_power, load_power_emulator
 
-K_BAND = np.geomspace(1e-3, 1.0, 400)  # the issue's band, h/Mpc
+K_BAND = np.geomspace(1e-3, 1.0, 400)  # the required band, h/Mpc
 
 
 @jax.jit
@@ -47,7 +47,7 @@ def test_fiducial_within_half_a_percent_of_camb(cosmo):
 @pytest.mark.parametrize("name", EMULATOR_PARAMS)
 @pytest.mark.parametrize("n_sigma", [-5.0, 5.0])
 def test_shifted_cosmologies_against_camb(cosmo, name, n_sigma):
-    """+-5 sigma (Planck 2018) in each parameter: within 1% (the issue's requirement)."""
+    """+-5 sigma (Planck 2018) in each parameter: within 1% (the requirement)."""
     from jaxdipole.data.make_power_emulator import PLANCK18_SIGMA
 
     shifted = dataclasses.replace(

@@ -1,4 +1,4 @@
-"""Nonlinear spectra and fingers of god (issue 13 item 1): the fitting functions' own
+"""Nonlinear spectra and fingers of god: the fitting functions' own
 numbers, halofit against CAMB's, the linear limits, and gradients against finite
 differences for every spectra option."""
 

@@ -25,7 +25,7 @@ GRAD_VS_FD = 1e-5
 # FFT dipole estimator vs the direct pair loop on a 10^3 box: same sums, FFT rounding only.
 FFT_VS_PAIRS = 1e-10
 # Autodiff Fisher vs central finite differences of the same model (step 1e-4 relative):
-# the issue's 1e-4, in units of sqrt(F_ii F_jj).
+# the required 1e-4, in units of sqrt(F_ii F_jj).
 FISHER_VS_FD = 1e-4
 # halofit (Takahashi et al. 2012) vs CAMB 2.0.5's, same linear P(k): same formulae, the
 # difference is sigma(R)'s quadrature and CAMB's interpolation; measured 5.2e-5 at 0.01 <= k <= 5.
@@ -39,11 +39,11 @@ HALOFIT_VS_CAMB = 1e-4
 DEPTH_VS_PUBLISHED_MAG = 0.25
 # The one-sided data response (sizes/calibration.py) of the power-law population against its
 # analytic 1 - 2 alpha, and each one-sided difference against the analytic curve: the
-# issue's 1e-3; measured 1e-4 to 8e-4 (Sobol sampling with 2^19 galaxies, quadratic in k).
+# required 1e-3; measured 1e-4 to 8e-4 (Sobol sampling with 2^19 galaxies, quadratic in k).
 ANALYTIC_RESPONSE = 1e-3
 # The data response against two-sided injection into the deep truth, and a calibrated
 # estimator's response against the injected truth: pulls in units of the errors combined in
-# quadrature (both bootstrap errors), the issue's 3 sigma.
+# quadrature (both bootstrap errors), the required 3 sigma.
 RESPONSE_VS_INJECTION_SIGMA = 3.0
 # The full-sky tensor algebra (wide_angle.pair_terms with J1, J3 on the package's k-grid) vs
 # a brute-force plane-wave integral over k directions (96 x 96) and the same k nodes, for a
@@ -65,8 +65,8 @@ EMULATOR_VS_CAMB_BOX = 1.5e-2
 # Against COFFE 3.0.1 (tests/dipole/test_coffe.py, slow): the l = 1 coefficient at
 # z = 0.15, 0.35 and d = 10-300 Mpc/h. Same P(k) table, flat sky: COFFE's growth ODE leaves
 # out radiation (1e-4 in f and D); the issue asks 5e-4. Full sky in COFFE's coordinates:
-# the issue's 1e-3; the octupole to 1e-3 of the dipole. End to end (camb-emu vs COFFE's
-# CLASS, full sky): the issue's 0.5% (CAMB vs CLASS differ by ~0.1-0.2% in P(k)).
+# the required 1e-3; the octupole to 1e-3 of the dipole. End to end (camb-emu vs COFFE's
+# CLASS, full sky): the required 0.5% (CAMB vs CLASS differ by ~0.1-0.2% in P(k)).
 COFFE_FLAT = 5e-4
 COFFE_FULL = 1e-3
 COFFE_OCTUPOLE = 1e-3

@@ -1,4 +1,4 @@
-"""The lensing contamination of the dipole (issue 13 item 6): the two identities its
+"""The lensing contamination of the dipole: the two identities its
 derivation rests on, the k-integral against scipy quad, and its size."""
 
 import jax.numpy as jnp

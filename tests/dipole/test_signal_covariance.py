@@ -160,7 +160,7 @@ def test_covariance_symmetric_positive(preset_forecast):
 
 
 def test_paper_snr(cosmo):
-    """Cell model on the paper's set-up (preset ye2025): its figures within the issue's 20%."""
+    """Cell model on the paper's set-up (preset ye2025): its figures within the required 20%."""
     fc = jd.forecast(
         jd.load_preset("ye2025", cosmo), cosmo, noise="cell", shells="paper", depth="infinite"
     )
@@ -176,7 +176,7 @@ def test_paper_snr(cosmo):
 # S/N per bin of the release before contiguous shells and nonlinear spectra existed
 # (commit a5b23cd, its only convention): --shells paper --depth infinite must reproduce
 # them to rounding. That release's default preset is desi-bgs-lsst-y1-bound now (the
-# known-model bound on sigma_kappa; the default holds the learned estimator's since issue 22).
+# known-model bound on sigma_kappa; the default holds the learned estimator's).
 PAPER_SHELLS_RELEASE = {
     ("desi-bgs-lsst-y1-bound", "galaxy"): [
         11.135218876076435,

@@ -1,4 +1,4 @@
-"""Redshift-integrated bins (issue 13 item 3): the thin-bin limit, convergence in the
+"""Redshift-integrated bins: the thin-bin limit, convergence in the
 number of sub-shells, and the amplitude ratio against an independent quadrature in z."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Fisher forecasts (issue 4): multipoles, cross-covariance, autodiff vs finite differences."""
+"""Fisher forecasts: multipoles, cross-covariance, autodiff vs finite differences."""
 
 import dataclasses
 

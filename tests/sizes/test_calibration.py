@@ -128,7 +128,7 @@ def test_calibrated_estimators_on_both_families(fam):
     """examples/kappa_calibration.py on one population: for every estimator the response
     from the data agrees with two-sided injection into the deep truth (3 sigma); the learned
     estimator's sigma_kappa,effective is within 25% of the population's bound in the two
-    lowest bins (issue 22) and, within errors, not below it."""
+    lowest bins and, within errors, not below it."""
     import importlib.util
     from pathlib import Path
 

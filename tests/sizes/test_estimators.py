@@ -202,7 +202,7 @@ def test_magnitudes_and_colours_alone_carry_less_information():
     ],
 )
 def test_inconsistent_response_rows_are_refused_naming_the_bin(tmp_path, change, match):
-    """Issue 25 item 1: NaN, zero or negative responses and errors, and 'informative'
+    """NaN, zero or negative responses and errors, and 'informative'
     flags or effective values that disagree with them, are refused (the files' writers
     make none of these); a negative response with a consistent row is read (the paper
     estimator's response changes sign)."""

@@ -1,4 +1,4 @@
-"""Size-noise stage (issue 3): GalSim LSST Y1 stamps and the size measurers."""
+"""Size-noise stage: GalSim LSST Y1 stamps and the size measurers."""
 
 import math
 

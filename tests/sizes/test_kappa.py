@@ -100,7 +100,7 @@ def test_a_killed_run_resumes_to_the_same_result(mock_halves, tmp_path):
 
 @pytest.mark.slow
 def test_learned_estimator_on_a_population_it_has_never_seen(tmp_path):
-    """The issue's acceptance, by examples/kappa_measurement.py: on the independent mock
+    """The required acceptance, by examples/kappa_measurement.py: on the independent mock
     (not the package's generator), the learned estimator's reported response matches the
     true one from the hidden halves within 3 times the combined error plus 0.02 in every
     informative bin, and its sigma_kappa_effective is within 25% of that population's

@@ -1,4 +1,4 @@
-"""Size-noise stage (issue 3): catalogue reading and cleaning, BGS cut, intrinsic and measured scatter."""
+"""Size-noise stage: catalogue reading and cleaning, BGS cut, intrinsic and measured scatter."""
 
 import math
 
@@ -178,7 +178,7 @@ def test_mock_counts_follow_its_luminosity_function(mock):
 # slow: 7 s cold
 @pytest.mark.slow
 def test_mock_counts_within_20pct_of_fdr_and_the_stored_calibration_is_the_fit():
-    """The issue's check: r < 19.5 counts within 20% of the DESI FDR dN/dz in each paper
+    """The required check: r < 19.5 counts within 20% of the DESI FDR dN/dz in each paper
     bin. With Loveday et al.'s own phi* and Q the model misses it above z = 0.3; the data
     file's (phi*, Q) must be what fit_to_fdr() returns (to the 4 decimals stored)."""
     from jaxdipole.galaxies.mock import (

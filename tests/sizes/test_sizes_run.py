@@ -1,4 +1,4 @@
-"""`jaxdipole sizes` (issue 3): the stage end to end on a small catalogue; kill and resume."""
+"""`jaxdipole sizes`: the stage end to end on a small catalogue; kill and resume."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""Simulation check (issue 5): estimator, sampler, lattice theory, runner, resume."""
+"""Simulation check: estimator, sampler, lattice theory, runner, resume."""
 
 import jax
 import jax.numpy as jnp
