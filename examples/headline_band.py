@@ -1,4 +1,4 @@
-"""The headline S/N as a band over plausible galaxy populations (README).
+"""The headline S/N as a band over plausible galaxy populations (docs/results.md, "The headline").
 
     python examples/headline_band.py [--area 300] [--seed 3] [--workdir DIR]
 

@@ -1,5 +1,5 @@
 """S/N and sigma(f)/f of the default preset against the smallest separation used, for
-linear and nonlinear spectra: the README's "Nonlinear scales and scale cuts" tables.
+linear and nonlinear spectra: the "Nonlinear scales, scale cuts and thick bins" tables of docs/results.md.
 
     python examples/scale_cuts.py [--d-min 10,20,30,40] [--out scale_cuts.json]
 

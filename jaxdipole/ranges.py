@@ -1,5 +1,5 @@
-"""The physical ranges every input is checked against, in one place (the README's
-"Configuration" section lists them; tests/test_ranges.py checks it does).
+"""The physical ranges every input is checked against, in one place (docs/usage.md,
+"Enforced ranges", lists them; tests/test_ranges.py checks it does).
 
 Each entry: (low, high, why). Both bounds are inclusive; a value outside, NaN, inf, a
 boolean or a string is refused with the field, the value and the range named. The ranges
@@ -132,7 +132,7 @@ def check_numbers(field: str, values, source: str = "") -> tuple[float, ...]:
 
 
 def table_markdown() -> str:
-    """The README's table of ranges."""
+    """The table of ranges docs/usage.md lists."""
     rows = ["| field | allowed | what |", "|---|---|---|"]
     rows += [f"| `{k}` | {lo:g} to {hi:g} | {why} |" for k, (lo, hi, why) in RANGES.items()]
     return "\n".join(rows)

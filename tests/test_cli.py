@@ -317,7 +317,7 @@ def test_d_min_is_the_sub_block_of_the_full_forecast(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_scale_cut_example_is_the_commands():
-    """examples/scale_cuts.py (the README's table): its row is `forecast --d-min 30` and
+    """examples/scale_cuts.py (docs/results.md's table): its row is `forecast --d-min 30` and
     `run_fisher` with both probes cut at 30 Mpc/h."""
     mod = runpy.run_path(str(ROOT / "examples" / "scale_cuts.py"))
     (row,) = mod["run"]([30.0], setups=mod["SETUPS"][:1])

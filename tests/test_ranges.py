@@ -1,4 +1,4 @@
-"""The ranges table (jaxdipole/ranges.py) is the one the README lists, and its checks."""
+"""The ranges table (jaxdipole/ranges.py) is the one docs/usage.md lists, and its checks."""
 
 import math
 from pathlib import Path
@@ -10,9 +10,9 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import RANGES, check_number, check_numbers, table_markdown
 
 
-def test_readme_lists_the_enforced_ranges():
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert table_markdown() in readme
+def test_the_usage_page_lists_the_enforced_ranges():
+    page = (Path(__file__).resolve().parents[1] / "docs" / "usage.md").read_text()
+    assert table_markdown() in page
 
 
 @pytest.mark.parametrize("field", list(RANGES))

@@ -144,7 +144,7 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
         )
     if any(r["paper_total_snr"] is not None for r in rows):
         lines.append(
-            "paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see README)"
+            "paper: Ye et al. 2025, cell model, b and nbar from Andrianomena et al. 2019 (see docs/results.md)"
         )
     return "\n".join(lines)
 

@@ -7,7 +7,7 @@ full sky) against COFFE with its own CLASS.
 COFFE needs numpy < 2, so it runs in a venv of its own, made once at $JAXDIPOLE_COFFE_VENV
 (default: jaxdipole-coffe-venv in the temp directory) with `pip install coffe==3.0.1`.
 
-`python tests/dipole/test_coffe.py` prints the accuracy table of README.md and docs/validation.md
+`python tests/dipole/test_coffe.py` prints the accuracy table of docs/results.md and docs/validation.md
 (the same comparisons, and EH and a CAMB table against COFFE's CLASS).
 """
 
