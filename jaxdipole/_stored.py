@@ -250,9 +250,7 @@ def _load(path: Path, key: str):
     try:
         with open(path, "rb") as fh:
             entry = pickle.load(fh)
-    except FileNotFoundError:
-        return None
-    except Exception:  # truncated or foreign: rewritten after the compile
+    except Exception:  # absent, truncated or foreign: (re)written after the compile
         return None
     try:
         if entry["key"] != key or not storable(entry["custom_calls"]):
