@@ -86,21 +86,22 @@ def run_lock(out, what: str = "run"):
             f"{out}: in use by {holder}; wait for it to finish (or stop it) and run the "
             f"same command again, or use another --out"
         ) from None
+    remove = False
     try:
         owner.write_text(f"the jaxdipole {what} of process {os.getpid()}\n")
         yield
     except BaseException:
         # refused input (nothing written yet) leaves no folder it did not find
-        if created and {p.name for p in out.iterdir()} <= {LOCK_NAME, owner.name}:
-            with contextlib.suppress(OSError):
-                owner.unlink()
-                (out / LOCK_NAME).unlink()
-            lock.release()
-            with contextlib.suppress(OSError):
-                out.rmdir()
+        remove = created and {p.name for p in out.iterdir()} <= {LOCK_NAME, owner.name}
         raise
     finally:
         lock.release()
+        if remove:
+            for path in (owner, out / LOCK_NAME):
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            with contextlib.suppress(OSError):
+                out.rmdir()
 
 
 def holds_run_folder(what: str, arg: str = "out"):

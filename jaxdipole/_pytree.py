@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import jax
+import numpy as np
 
 
 def static_field(**kwargs):
@@ -29,8 +30,6 @@ def as_array(x, dtype=None) -> jax.Array:
     concrete value through a jitted copy, one compilation per shape (~20 ms each, a tenth
     of a warm CLI run); ``jax.device_put`` of a NumPy array compiles nothing. A tracer is
     returned through ``jnp.asarray``."""
-    import numpy as np
-
     if isinstance(x, jax.core.Tracer):
         return jax.numpy.asarray(x, dtype=dtype)
     return jax.device_put(np.asarray(x, dtype=dtype))

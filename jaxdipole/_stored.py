@@ -133,14 +133,13 @@ def _prune(folder: Path, max_bytes: int) -> None:
     for _, size, path in sorted(entries):
         if total <= max_bytes:
             break
-        try:
-            path.unlink()
-        except OSError:
-            pass
+        _unlink(path)
         total -= size
 
 
 def _write(folder: Path, path: Path, entry: dict) -> None:
+    # a unique temporary (not _io's fixed '.partial_' name): two processes, such as the
+    # test workers, may write the same entry at once
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
     try:

@@ -100,6 +100,14 @@ def check_number(field: str, value, source: str = "") -> float:
     return v
 
 
+def check_strings(config: dict, keys, source: str) -> None:
+    """Each of ``keys`` present in ``config`` is a string; ConfigError naming the field,
+    its value and ``source`` otherwise (TOML gives numbers, booleans and lists as such)."""
+    for key in keys:
+        if key in config and not isinstance(config[key], str):
+            raise ConfigError(f"{source}: field {key!r} = {config[key]!r}: must be a string")
+
+
 def check_numbers(field: str, values, source: str = "") -> tuple[float, ...]:
     """A non-empty list of numbers, each within RANGES[field]."""
     where = f"{source}: " if source else ""

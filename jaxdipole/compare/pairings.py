@@ -27,7 +27,7 @@ import numpy as np
 from jaxdipole.compare.samples import SAMPLE_ESTIMATORS, SAMPLES, Sample, load_sample
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
-from jaxdipole.ranges import check_number
+from jaxdipole.ranges import check_number, check_strings
 from jaxdipole.sizes.descriptions import IMAGING, load_imaging
 from jaxdipole.survey import Survey, read_builtin_or_file, survey_from_dict
 
@@ -80,9 +80,7 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
     for key in ("name", "sample", "regions"):
         if key not in config:
             raise ConfigError(f"{where}: missing required key {key!r}")
-    for key in ("name", "description", "sample"):
-        if key in config and not isinstance(config[key], str):
-            raise ConfigError(f"{where}: field {key!r} = {config[key]!r}: must be a string")
+    check_strings(config, ("name", "description", "sample"), where)
     if not _NAME.fullmatch(config["name"]):
         # the name is a file of the run folder (pairings/NAME.json)
         raise ConfigError(
@@ -103,8 +101,7 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
         here = f"{where} region {i}"
         if not isinstance(reg, dict) or set(reg) != {"imaging", "area_deg2", "area_source"}:
             raise ConfigError(f"{here}: needs exactly the keys imaging, area_deg2, area_source")
-        if not isinstance(reg["imaging"], str):
-            raise ConfigError(f"{here}: field 'imaging' = {reg['imaging']!r}: must be a string")
+        check_strings(reg, ("imaging",), here)
         if not (isinstance(reg["area_source"], str) and reg["area_source"].strip()):
             raise ConfigError(f"{here}: field 'area_deg2' has no source ('area_source')")
         if reg["imaging"] not in IMAGING and not reg["imaging"].endswith(".toml"):

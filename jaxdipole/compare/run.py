@@ -157,8 +157,6 @@ def _read_result(path: Path) -> dict | None:
     run writes it whole or not at all; an edited or damaged one is computed again)."""
     try:
         res = json.loads(path.read_text())
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError):
+    except (OSError, ValueError):  # absent, unreadable or not JSON
         return None
     return res if isinstance(res, dict) else None

@@ -177,15 +177,15 @@ def run_prepared(prep: Prepared) -> Forecast:
     """Signal, covariance and S/N of a :class:`Prepared` survey (bin-averaged over
     ``options.z_nodes`` sub-shells per bin when that is > 1)."""
     o = prep.options
-    run = partial(
-        forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot, lensing=o.lensing
-    )
     centre, lens = _centre(prep.numbers, prep.integ, o.noise, o.kappa_shot, o.lensing)
     lens = np.asarray(lens)
     if o.z_nodes == 1:
         return Forecast(prep, centre, lensing_ratio=lens)
     from jaxdipole.dipole import zbins
 
+    run = partial(
+        forecast_from_integrals, noise=o.noise, kappa_shot=o.kappa_shot, lensing=o.lensing
+    )
     sub, w = zbins.prepare_sub_shells(prep, o.z_nodes)
     if o.depth == "slab":
         u, v, m = zbins.edge_weights(prep, sub, o.z_nodes)

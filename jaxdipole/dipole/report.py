@@ -21,9 +21,8 @@ def summary_rows(fc: Forecast) -> list[dict]:
     # one copy to NumPy: indexing a JAX array eagerly compiles a slice per call
     survey = fc.prepared.survey
     numbers, integ, result = jax.tree.map(np.asarray, (fc.numbers, fc.integ, fc.result))
-    d = np.asarray(integ.d_mpc_h)
-    snr_d = np.asarray(result.snr_d)
-    vol = np.asarray(integ.vol_per_deg2_mpc3_h3) * survey.area_deg2
+    d, snr_d = integ.d_mpc_h, result.snr_d
+    vol = integ.vol_per_deg2_mpc3_h3 * survey.area_deg2
     paper = PAPER_SNR.get(survey.name)
     rows = []
     for i in range(survey.n_bins):

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.ranges import check_number
+from jaxdipole.ranges import check_number, check_strings
 from jaxdipole.sizes.imaging import OPTICS, PSF_MODELS, ImagingDescription, check_psf_sampling
 from jaxdipole.sizes.photometry import PHOTOMETRY
 
@@ -120,9 +120,7 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
     for key in ("name", "band", *_NUMBERS):
         if key not in config:
             raise ConfigError(f"{where}: missing required key {key!r}")
-    for key in ("name", "band", "description"):
-        if key in config and not isinstance(config[key], str):
-            raise ConfigError(f"{where}: field {key!r} = {config[key]!r}: must be a string")
+    check_strings(config, ("name", "band", "description"), where)
     numbers = {k: check_number(k, config[k], where) for k in _NUMBERS}
     sky_adu = _sky_adu(config, numbers, where)
     psf = _table(config, "psf", _PSF, where)

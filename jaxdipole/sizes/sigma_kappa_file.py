@@ -59,7 +59,7 @@ def _check_rows(rows, where: str) -> None:
         if de is None:
             raise ConfigError(f"{here}: 'informative' = true with response {e!r} but no error")
         total, eff = r.get("sigma_kappa_total"), r.get("sigma_kappa_effective")
-        if flag and isinstance(total, (int, float)) and isinstance(eff, (int, float)):
+        if isinstance(total, (int, float)) and isinstance(eff, (int, float)):
             if not math.isclose(eff, total / abs(e), rel_tol=1e-6):
                 raise ConfigError(
                     f"{here}: sigma_kappa_effective {eff!r} is not sigma_kappa_total / "
