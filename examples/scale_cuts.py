@@ -18,7 +18,7 @@ import json
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole._cli_common import cut_separations
+from jaxdipole.survey import cut_separations
 
 # (label, ForecastOptions fields). sigma_v = 3 Mpc/h: a one-dimensional galaxy velocity
 # dispersion of ~250 km/s at z ~ 0.15, u = v (1 + z) / (100 E(z)) Mpc/h; an assumption

@@ -13,7 +13,7 @@ from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
 from jaxdipole.spectra import SPECTRA
-from jaxdipole.survey import ESTIMATOR_FIELDS, PRESETS
+from jaxdipole.survey import ESTIMATOR_FIELDS, PRESETS, cut_separations
 
 NO_INFORMATION_SIGMA = 1e6  # a bin whose estimator does not respond to kappa: S/N ~ 0 there
 
@@ -221,25 +221,6 @@ def pairing_survey(name: str, estimator: str):
         pairing, pairing.regions[0], estimator, PLANCK18_PAPER, shipped_noise_table()
     )
     return survey
-
-
-def cut_separations(survey, d_min, flag: str = "--d-min", keep_below: bool = False):
-    """The survey with separations below ``d_min`` dropped (None: unchanged); refused if
-    fewer than two would be left. ``keep_below``: only check, drop nothing (a caller that
-    masks instead, as the Fisher matrix does for its two probes)."""
-    if d_min is None:
-        return survey
-    from jaxdipole.ranges import check_number
-
-    d_min = check_number("d_min_mpc_h", d_min, f"option '{flag}'")
-    kept = tuple(d for d in survey.separations_mpc_h if d >= d_min - 1e-9)
-    if len(kept) < 2:
-        raise ConfigError(
-            f"option '{flag}' = {d_min:g}: leaves {len(kept)} of the survey's separations "
-            f"({survey.separations_mpc_h[0]:g} to {survey.separations_mpc_h[-1]:g} Mpc/h); "
-            "need at least two"
-        )
-    return survey if keep_below else survey.replace(separations_mpc_h=kept)
 
 
 def forecast_options_of(args) -> ForecastOptions:

@@ -499,3 +499,20 @@ def load_config(path: str | Path) -> tuple[Survey, Cosmology]:
     config = read_toml(path)
     cosmo = cosmology_from_dict(config, source=str(path))
     return survey_from_dict(config, cosmo, source=str(path)), cosmo
+
+
+def cut_separations(survey, d_min, flag: str = "--d-min", keep_below: bool = False):
+    """The survey with separations below ``d_min`` dropped (None: unchanged); refused if
+    fewer than two would be left. ``keep_below``: only check, drop nothing (a caller that
+    masks instead, as the Fisher matrix does for its two probes)."""
+    if d_min is None:
+        return survey
+    d_min = check_number("d_min_mpc_h", d_min, f"option '{flag}'")
+    kept = tuple(d for d in survey.separations_mpc_h if d >= d_min - 1e-9)
+    if len(kept) < 2:
+        raise ConfigError(
+            f"option '{flag}' = {d_min:g}: leaves {len(kept)} of the survey's separations "
+            f"({survey.separations_mpc_h[0]:g} to {survey.separations_mpc_h[-1]:g} Mpc/h); "
+            "need at least two"
+        )
+    return survey if keep_below else survey.replace(separations_mpc_h=kept)

@@ -31,6 +31,7 @@ from jaxdipole.dipole.pipeline import run_prepared
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
 from jaxdipole.fisher.matrix import add_priors, invert_fisher
 from jaxdipole.fisher.run import check_b_prior, run_fisher
+from jaxdipole.survey import cut_separations
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,12 +55,6 @@ class CompareConfig:
         }
 
 
-def _cut(survey, d_min):
-    from jaxdipole._cli_common import cut_separations
-
-    return cut_separations(survey, d_min)
-
-
 def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=PLANCK18_PAPER):
     """The result of one pairing (module docstring) as a JSON-ready dict."""
     regions, snr2, fisher = [], None, {}
@@ -67,7 +62,7 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
     for region in pairing.regions:
         survey, record = region_survey(pairing, region, config.estimator, cosmo, table, intrinsic)
         intrinsic = np.asarray(record["sigma_kappa_intrinsic"])  # the sample's, once
-        prep = prepare(_cut(survey, config.d_min_mpc_h), cosmo, config.options)
+        prep = prepare(cut_separations(survey, config.d_min_mpc_h), cosmo, config.options)
         fc = run_prepared(prep)
         fi = run_fisher(prep, b_prior_frac=config.b_prior_frac, probes=("dipole",))
         snr_bins = np.asarray(fc.snr_bins)
