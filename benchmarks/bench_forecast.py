@@ -33,7 +33,7 @@ from scipy import integrate, interpolate, special
 import jaxdipole as jd
 from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
 from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
-from jaxdipole.dipole.quadrature import make_kgrid
+from jaxdipole.dipole.quadrature import make_kgrid, on_grid
 from jaxdipole.survey import load_preset
 
 
@@ -51,7 +51,8 @@ def numpy_forecast(numbers, kern):
     """The same signal, Xi_1..Xi_3 and S/N in vectorised NumPy (cell model)."""
     k, w = np.asarray(kern.kgrid.k_h_mpc), np.asarray(kern.kgrid.w)
     kt, wt = np.asarray(kern.kgrid.k_tail_h_mpc), np.asarray(kern.kgrid.w_tail)
-    p, pt = np.asarray(kern.p_mpc3_h3), np.asarray(kern.spectra_tail_mpc3_h3[:, 0])
+    p = np.asarray(on_grid(kern.kgrid, kern.p_mpc3_h3))
+    pt = np.asarray(kern.spectra_tail_mpc3_h3[:, 0])
     j1, d = np.asarray(kern.j1), np.asarray(kern.d_mpc_h)
     b, f, sk = (np.asarray(x) for x in (numbers.b, numbers.f, numbers.sigma_kappa))
     nbar, area, lp = (

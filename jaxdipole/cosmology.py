@@ -153,43 +153,55 @@ def _growth_rhs(cosmo, lna, y):
     return jnp.stack([dp, -(2.0 + dlnh) * dp + 1.5 * om_a * d])
 
 
-def _integrate_growth(cosmo, lna_end, lna_start, steps):
-    """Fixed-step RK4 from matter-era initial conditions D = a, D' = a.
+def _rk4_step(cosmo, t, y, h):
+    """One classical Runge-Kutta step of _growth_rhs from ln a = t, y [2, ...], step h."""
+    k1 = _growth_rhs(cosmo, t, y)
+    k2 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = _growth_rhs(cosmo, t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+_LNA_START = float(np.log(1e-3))
+
+
+def _growth_trajectory(cosmo, steps):
+    """y = (D, dD/dln a) [steps + 1, 2] at ln a_i = ln 1e-3 + i h, h = -ln 1e-3 / steps, by
+    fixed-step RK4 from matter-era initial conditions D = D' = a.
 
     Starting at a = 1e-3 puts a decaying-mode admixture into the solution; it falls as
     a^(-5/2) relative to the growing mode, i.e. below 1e-7 by z = 5, so D(z)/D(0) and
     f(z) at late times do not depend on the start.
     """
-    h = (lna_end - lna_start) / steps
-    y0 = jnp.stack([jnp.exp(lna_start), jnp.exp(lna_start)])
+    h = -_LNA_START / steps
+    y0 = jnp.full(2, 1e-3)
 
     def step(y, i):
-        t = lna_start + i * h
-        k1 = _growth_rhs(cosmo, t, y)
-        k2 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k1)
-        k3 = _growth_rhs(cosmo, t + 0.5 * h, y + 0.5 * h * k2)
-        k4 = _growth_rhs(cosmo, t + h, y + h * k3)
-        return y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4), None
+        y = _rk4_step(cosmo, _LNA_START + i * h, y, h)
+        return y, y
 
-    y, _ = jax.lax.scan(step, y0, jnp.arange(steps, dtype=float))
-    return y
+    _, ys = jax.lax.scan(step, y0, jnp.arange(steps, dtype=float))
+    return jnp.concatenate([y0[None], ys])
 
 
 @stored_jit
 def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Linear growth D(z) normalised to D(0) = 1, and f(z) = dlnD/dlna.
 
-    Returns a pair of arrays shaped like ``z``.
+    One trajectory of ``cosmo.growth_steps`` RK4 steps from a = 1e-3 to a = 1, then one
+    step from the node below each ln a(z) to it: every z costs one step, not a whole
+    integration, and the result is continuous in z. Returns a pair of arrays shaped like
+    ``z``.
     """
     z = jnp.asarray(z, dtype=float)
-    lna_start = jnp.log(1e-3)
-    flat = jnp.concatenate([jnp.ravel(z), jnp.zeros(1)])
-    ys = jax.vmap(
-        lambda zz: _integrate_growth(cosmo, -jnp.log1p(zz), lna_start, cosmo.growth_steps)
-    )(flat)
-    d = ys[:, 0] / ys[-1, 0]
-    f = ys[:, 1] / ys[:, 0]
-    return d[:-1].reshape(z.shape), f[:-1].reshape(z.shape)
+    steps = cosmo.growth_steps
+    h = -_LNA_START / steps
+    ys = _growth_trajectory(cosmo, steps)
+    lna = -jnp.log1p(z)
+    i = jnp.clip(jnp.floor((lna - _LNA_START) / h).astype(int), 0, steps - 1)
+    t = _LNA_START + i * h
+    y = _rk4_step(cosmo, t, jnp.moveaxis(ys[i], -1, 0), lna - t)
+    return y[0] / ys[-1, 0], y[1] / y[0]
 
 
 def growth_factor(cosmo: Cosmology, z: ArrayLike) -> jax.Array:

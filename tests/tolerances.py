@@ -18,6 +18,12 @@ SIGMA8 = 1e-6
 SIGNAL_VS_QUAD = 1e-4
 COV_VS_QUAD = 1e-4
 FLOOR_CORR = 0.1
+# The forecast's k-integrals with the smooth factor interpolated from the smooth nodes
+# (quadrature.py) against the direct rule on all 4192 nodes, per integral relative to its
+# largest element: measured <= 5e-6 (1e-5 for the octupole under the Jennings fit, whose
+# switch at 0.01 h/Mpc the segments hold one-sidedly); 2e-5 keeps the forecast at the 1e-4
+# the reference checks hold, and a wrong stencil or a missing weight is >= 1e-3.
+SMOOTH_VS_DIRECT = 2e-5
 # Scaling laws hold to rounding.
 EXACT = 1e-10
 # Autodiff vs central finite differences (step 1e-4 relative, error ~ h^2 ~ 1e-8 plus rounding).

@@ -53,7 +53,7 @@ from jaxdipole.cosmology import conformal_hubble_h_mpc, growth_rate
 from jaxdipole.dipole.covariance import kappa_noise_power
 from jaxdipole.dipole.depth import covariance_factor
 from jaxdipole.dipole.kernels import ForecastKernels, kk_integral
-from jaxdipole.dipole.quadrature import jl_table
+from jaxdipole.dipole.quadrature import jl_table, on_grid
 from jaxdipole.power import linear_power
 
 K_REPORT_H_MPC = 0.1  # where the extra power is compared with the white kappa noise
@@ -74,7 +74,7 @@ def correlation_multipoles(kern: ForecastKernels):
     """(X0, X2) [n_bins, n_d]: (1/2 pi^2) int dk k^2 P_m j_l(kd), l = 0, 2, linear P_m at
     the bin centres, j_l averaged over the separation shells where the forecast's are."""
     k = kern.kgrid.k_h_mpc
-    w = kern.kgrid.w * k**2 * kern.p_mpc3_h3 / (2 * jnp.pi**2)
+    w = kern.kgrid.w * k**2 * on_grid(kern.kgrid, kern.p_mpc3_h3) / (2 * jnp.pi**2)
     j0, j2 = (
         jl_table(ell, k, kern.d_mpc_h, kern.shell_width_mpc_h) if table is None else table
         for ell, table in ((0, kern.j0), (2, kern.j2))
@@ -115,7 +115,7 @@ def environment_integrals(kern: ForecastKernels, cosmo, z_mid) -> EnvironmentInt
     f_lo, f, f_hi = growth_rate(cosmo, jnp.stack([z - h, z, z + h]))  # one ODE solve
     x0, x2 = correlation_multipoles(kern)
     p, p_tail = kern.p_mpc3_h3, kern.spectra_tail_mpc3_h3[:, 0]
-    k, k_tail = kern.kgrid.k_h_mpc, kern.kgrid.k_tail_h_mpc
+    k, k_tail = kern.kgrid.k_smooth_h_mpc, kern.kgrid.k_tail_h_mpc
     return EnvironmentIntegrals(
         x0=x0,
         x2=x2,

@@ -38,10 +38,12 @@ class ForecastKernels:
     """Tables for one cosmology and binning. Shapes: n_bins, n_d separations, n_k nodes.
 
     d_mpc_h [n_d]; kgrid (nodes, weights) [n_k]; j1, j3 [n_d, n_k] (j0, j2 too where the
-    :class:`~jaxdipole.dipole.quadrature.Separations` given carry them); p_mpc3_h3 [n_bins, n_k]
-    (linear P_m at each bin centre); spectra_mpc3_h3 [n_bins, 3, n_k] (P_dd, P_dt, P_tt of
-    spectra.py, all P_m for 'linear'); spectra_tail_mpc3_h3 [n_bins, 3, n_tail] (the same at
-    the grid's tail nodes, see quadrature.py); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3
+    :class:`~jaxdipole.dipole.quadrature.Separations` given carry them) and their folds onto
+    the smooth nodes, jj1 [n_s, n_d, n_d], kj1, kj3 [n_s, n_d] (quadrature.py); p_mpc3_h3
+    [n_bins, n_s] (linear P_m at each bin centre) and spectra_mpc3_h3 [n_bins, 3, n_s]
+    (P_dd, P_dt, P_tt of spectra.py, all P_m for 'linear'), both on the n_s smooth nodes
+    kgrid.k_smooth_h_mpc (quadrature.on_grid takes them to the n_k nodes);
+    spectra_tail_mpc3_h3 [n_bins, 3, n_tail] (the same at the grid's tail nodes); calH_h_mpc, r_mpc_h, vol_per_deg2_mpc3_h3
     [n_bins]; depth_mpc_h [n_bins] the bins' radial extent r(z_hi) - r(z_lo) (depth.py);
     fog_sigma_v_mpc_h (a leaf) with the static ``fog`` model (fog.py); sky_b, sky_f1,
     sky_f3 [n_bins, n_d] the full-sky coefficients of wide_angle.py (None for sky 'flat').
@@ -62,6 +64,9 @@ class ForecastKernels:
     vol_per_deg2_mpc3_h3: jax.Array
     lens_amp_h2_mpc2: jax.Array
     depth_mpc_h: jax.Array
+    jj1: jax.Array
+    kj1: jax.Array
+    kj3: jax.Array
     fog_sigma_v_mpc_h: jax.Array | float = 0.0
     j0: jax.Array | None = None
     j2: jax.Array | None = None
@@ -101,6 +106,7 @@ def make_kernels(
     z_edges = jnp.asarray(z_edges, dtype=float)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
     k = kgrid.k_h_mpc
+    ks = kgrid.k_smooth_h_mpc
     seps = d_mpc_h
     if not isinstance(seps, Separations):
         seps = make_separations(kgrid, d_mpc_h, shell_width_mpc_h, orders=(1, 3))
@@ -113,7 +119,7 @@ def make_kernels(
     d_mpc_h = seps.d_mpc_h
     # one call for the grid and its tail: the growth and halofit's nonlinear scale once
     spec = spectra_table(
-        cosmo, jnp.concatenate([k, kgrid.k_tail_h_mpc]), z_mid, spectra, power_table
+        cosmo, jnp.concatenate([ks, kgrid.k_tail_h_mpc]), z_mid, spectra, power_table
     )
     r_mid = comoving_distance_mpc_h(cosmo, z_mid)
     depth_mpc_h = comoving_distance_mpc_h(cosmo, z_edges[1:]) - comoving_distance_mpc_h(
@@ -130,16 +136,19 @@ def make_kernels(
         kgrid=kgrid,
         j1=seps.table(1),
         j3=seps.table(3),
+        jj1=seps.jj1,
+        kj1=seps.kj1,
+        kj3=seps.kj3,
         j0=seps.j0,
         j2=seps.j2,
         # linear spectra: P_m is the table's first row (one Eisenstein-Hu / emulator call)
         p_mpc3_h3=(
-            spec[:, 0, : k.shape[0]]
+            spec[:, 0, : ks.shape[0]]
             if spectra == "linear"
-            else linear_power(cosmo, k[None, :], z_mid[:, None], power_table)
+            else linear_power(cosmo, ks[None, :], z_mid[:, None], power_table)
         ),
-        spectra_mpc3_h3=spec[..., : k.shape[0]],
-        spectra_tail_mpc3_h3=spec[..., k.shape[0] :],
+        spectra_mpc3_h3=spec[..., : ks.shape[0]],
+        spectra_tail_mpc3_h3=spec[..., ks.shape[0] :],
         calH_h_mpc=conformal_hubble_h_mpc(cosmo, z_mid),
         r_mpc_h=r_mid,
         vol_per_deg2_mpc3_h3=shell_volume_mpc3_h3(cosmo, z_edges[:-1], z_edges[1:], 1.0),
@@ -202,21 +211,21 @@ class ForecastIntegrals:
     sky: str = static_field(default="flat")
 
 
-def velocity_integral(kern: ForecastKernels, g, jl=None):
-    """int dk g(k) k j1(k d) for g [..., n_k]: [..., n_d], in (Mpc/h)^2 x units of g / Mpc/h^3
-    (j3 for ``jl`` = kern.j3)."""
-    return (kern.kgrid.w * kern.kgrid.k_h_mpc * g) @ (kern.j1 if jl is None else jl).T
+def velocity_integral(kern: ForecastKernels, g, order: int = 1):
+    """int dk g(k) k j_order(k d) for g on the smooth nodes [..., n_s]: [..., n_d], in
+    (Mpc/h)^2 x units of g / Mpc/h^3; ``order`` 1 or 3 (quadrature.py's folded tables)."""
+    return g @ (kern.kj1 if order == 1 else kern.kj3)
 
 
 def kk_integral(kern: ForecastKernels, g, g_tail):
-    """int dk g(k) j1(k d) j1(k d') -> [..., n_d, n_d], for g on the grid [..., n_k]
-    and on its tail nodes [..., n_tail].
+    """int dk g(k) j1(k d) j1(k d') -> [..., n_d, n_d], for g on the smooth nodes
+    [..., n_s] and on the grid's tail nodes [..., n_tail].
 
     Past k_max the product j1 j1 is replaced by its oscillation average
     delta_dd' / (2 k^2 d^2) (quadrature.py); with shell-averaged kernels it falls as
     k^-4 instead and the tail is dropped.
     """
-    body = (kern.j1 * (kern.kgrid.w * g)[..., None, :]) @ kern.j1.T
+    body = jnp.tensordot(g, kern.jj1, axes=1)
     if kern.shell_width_mpc_h is not None:
         return body
     tail = jnp.sum(kern.kgrid.w_tail * g_tail / kern.kgrid.k_tail_h_mpc**2, axis=-1)
@@ -247,7 +256,8 @@ def _dipole_integrands(kern: ForecastKernels, k, s):
 
 def integrate_kernels(kern: ForecastKernels) -> ForecastIntegrals:
     """Do the k-integrals of the signal and of Xi_1, Xi_2, Xi_4 (Xi_3 is analytic)."""
-    sig, xi1, xi2, xi4, oct_ = _dipole_integrands(kern, kern.kgrid.k_h_mpc, kern.spectra_mpc3_h3)
+    ks = kern.kgrid.k_smooth_h_mpc
+    sig, xi1, xi2, xi4, oct_ = _dipole_integrands(kern, ks, kern.spectra_mpc3_h3)
     _, xi1_t, xi2_t, xi4_t, _ = _dipole_integrands(
         kern, kern.kgrid.k_tail_h_mpc, kern.spectra_tail_mpc3_h3
     )
@@ -259,8 +269,8 @@ def integrate_kernels(kern: ForecastKernels) -> ForecastIntegrals:
         i_p=kk_integral(kern, xi4, xi4_t),
         i_lens=kern.lens_amp_h2_mpc2[:, None]
         * (3.0 / (4.0 * jnp.pi))
-        * velocity_integral(kern, kern.spectra_mpc3_h3[:, 0] / kern.kgrid.k_h_mpc),
-        i_oct=velocity_integral(kern, oct_, kern.j3),
+        * velocity_integral(kern, kern.spectra_mpc3_h3[:, 0] / ks),
+        i_oct=velocity_integral(kern, oct_, order=3),
         calH_h_mpc=kern.calH_h_mpc,
         r_mpc_h=kern.r_mpc_h,
         vol_per_deg2_mpc3_h3=kern.vol_per_deg2_mpc3_h3,

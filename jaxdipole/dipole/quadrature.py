@@ -15,6 +15,22 @@ whose integrand tends to P(k)/(2 d^2) (j1^2 -> cos^2(kd)/(kd)^2 averages to
 is replaced by that oscillation average delta_dd' / (2 k^2 d^2); the off-diagonal
 remainder oscillates as cos(k (d - d')) and is below 1e-5. Tested against scipy
 quad to k = 60 h/Mpc.
+
+The smooth factor g is not evaluated on those 4192 nodes. It is interpolated from a few
+hundred ``smooth`` nodes (:func:`smooth_nodes`, segments ``SMOOTH_SEGMENTS``: uniform in
+ln k to 0.04 h/Mpc, uniform in k across the baryon wiggles to 0.7 h/Mpc, uniform in ln k
+above; 330 nodes) by local Lagrange polynomials of ``smooth_order`` points, each inside
+its segment:
+g(k_i) = sum_m A_im g(kappa_m). Every integral is linear in g, so the Bessel factors and
+the weights fold into tables on the smooth nodes once per separations
+(:func:`make_separations`), e.g. int dk g j1 j1' = sum_m g(kappa_m) T_m(d, d') with
+T_m = sum_i A_im w_i j1(k_i d) j1(k_i d'): a Filon-type rule (the oscillating kernel
+integrated exactly on the fine nodes, the smooth factor interpolated). With 6 points the
+default segments hold every k-integral of the forecast to < 1e-5 of the direct rule
+(measured 5e-6; BAO, fingers of god and every spectrum model included;
+tests/dipole/test_smooth_quadrature.py) and P(k) itself to 3e-5 (1.2e-4 for camb-emu,
+whose CAMB correction is a cubic spline on knots 0.067 apart in ln k), at a cost of
+[n_smooth] x [n_smooth, n_d^2] instead of [n_k] x [n_k, n_d^2] per integral.
 """
 
 from __future__ import annotations
@@ -27,15 +43,26 @@ from jaxdipole._pytree import as_array, pytree_dataclass, static_field
 from jaxdipole._stored import stored_jit
 from jaxdipole.errors import ConfigError
 
+# (scale, upper edge in h/Mpc (None: k_max), largest spacing): power laws below
+# 0.01 h/Mpc, the turnover in ln k, the baryon wiggles (period ~0.06 h/Mpc) at 12 nodes a
+# period while their amplitude matters, the falling tail in ln k
+SMOOTH_SEGMENTS = (("ln", 0.01, 0.1), ("ln", 0.04, 0.04), ("lin", 0.7, 0.005), ("ln", None, 0.03))
+
 
 @pytree_dataclass
 class KGrid:
-    """Quadrature nodes ``k_h_mpc`` and weights ``w`` for int dk (weights in h/Mpc)."""
+    """Quadrature nodes ``k_h_mpc`` and weights ``w`` for int dk (weights in h/Mpc) [n_k],
+    the tail's [n_tail], and the smooth nodes ``k_smooth_h_mpc`` [n_smooth] with the
+    interpolation from them to the nodes (module docstring): g(k_i) = sum_s
+    smooth_weight[i, s] g(k_smooth[smooth_index[i, s]]), [n_k, smooth_order] each."""
 
     k_h_mpc: jax.Array
     w: jax.Array
     k_tail_h_mpc: jax.Array
     w_tail: jax.Array
+    k_smooth_h_mpc: jax.Array
+    smooth_index: jax.Array
+    smooth_weight: jax.Array
 
 
 def make_kgrid(
@@ -47,8 +74,12 @@ def make_kgrid(
     nodes_per_panel: int = 8,
     k_tail_max_h_mpc: float = 1e3,
     n_tail: int = 48,
+    smooth_segments: tuple = SMOOTH_SEGMENTS,
+    smooth_order: int = 6,
 ) -> KGrid:
-    """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk (see module docstring)."""
+    """Composite Gauss-Legendre rule for int_{k_min}^{k_max} dk and its smooth nodes (see
+    module docstring; ``smooth_segments``: (scale 'ln' or 'lin', upper edge in h/Mpc or
+    None for k_max, the largest spacing in ln k or in k) from k_min upwards)."""
     if not 0 < k_min_h_mpc < k_lin_h_mpc < k_max_h_mpc:
         raise ConfigError(
             f"k-grid: need 0 < k_min ({k_min_h_mpc}) < k_lin ({k_lin_h_mpc}) < k_max ({k_max_h_mpc})"
@@ -71,12 +102,95 @@ def make_kgrid(
     xt, wt = np.polynomial.legendre.leggauss(n_tail)
     lo, hi = np.log(k_max_h_mpc), np.log(k_tail_max_h_mpc)
     k_tail = np.exp(0.5 * (hi - lo) * (xt + 1) + lo)
+    k = np.concatenate(ks)
+    edges = [k_min_h_mpc] + [k_max_h_mpc if hi is None else hi for _, hi, _ in smooth_segments]
+    if not (np.all(np.diff(edges) > 0) and edges[-1] == k_max_h_mpc):
+        raise ConfigError(
+            f"k-grid: smooth segment edges {edges[1:]} must increase from k_min ({k_min_h_mpc}) "
+            f"and end at k_max ({k_max_h_mpc})"
+        )
+    segments = smooth_nodes(
+        edges,
+        [step for *_, step in smooth_segments],
+        [sc for sc, *_ in smooth_segments],
+        smooth_order,
+    )
+    index, weight = lagrange_weights(k, segments, smooth_order)
     return KGrid(
-        k_h_mpc=as_array(np.concatenate(ks)),
+        k_h_mpc=as_array(k),
         w=as_array(np.concatenate(ws)),
         k_tail_h_mpc=as_array(k_tail),
         w_tail=as_array(0.5 * (hi - lo) * wt * k_tail),
+        k_smooth_h_mpc=as_array(np.concatenate([seg for seg, _ in segments])),
+        smooth_index=jax.device_put(index),
+        smooth_weight=as_array(weight),
     )
+
+
+def smooth_nodes(edges, spacings, scales, order: int):
+    """The smooth nodes: for each segment [edges[j], edges[j + 1]] its nodes (uniform in
+    ln k for scale 'ln', in k for 'lin', at most ``spacings[j]`` apart, at least ``order``
+    of them, both ends included) and its scale, as a list of (k [n_j], scale).
+
+    A segment's upper node sits just below its edge (the next float down), so that a
+    spectrum switched on at an edge (spectra.py's Jennings fit at 0.01 h/Mpc) is held by
+    each segment as its one-sided limit."""
+    out = []
+    last = len(edges) - 2
+    for j, (lo, hi, step, scale) in enumerate(zip(edges[:-1], edges[1:], spacings, scales)):
+        hi = hi if j == last else np.nextafter(hi, 0.0)
+        a, b = (np.log(lo), np.log(hi)) if scale == "ln" else (lo, hi)
+        n = max(order, int(np.ceil((b - a) / step)) + 1)
+        x = np.linspace(a, b, n)
+        out.append((np.exp(x) if scale == "ln" else x, scale))
+    return out
+
+
+def lagrange_weights(k, segments, order: int):
+    """(index [n_k, order] int, weight [n_k, order]): the ``order``-point Lagrange
+    interpolation at each k from the nodes of the segment holding it (in that segment's
+    coordinate), the stencil centred on k and shifted inwards at the segment's ends;
+    indices into the concatenated nodes of ``segments``."""
+    index = np.zeros((k.shape[0], order), dtype=np.int32)
+    weight = np.zeros((k.shape[0], order))
+    offset = 0
+    hi_edges = np.array([seg[-1] for seg, _ in segments])
+    which = np.minimum(np.searchsorted(hi_edges, k), len(segments) - 1)
+    for j, (nodes, scale) in enumerate(segments):
+        sel = which == j
+        to_x = np.log if scale == "ln" else (lambda v: v)
+        x, xn = to_x(k[sel]), to_x(nodes)
+        h = (xn[-1] - xn[0]) / (xn.shape[0] - 1)
+        start = np.clip(
+            np.floor((x - xn[0]) / h).astype(int) - (order // 2 - 1), 0, xn.shape[0] - order
+        )
+        stencil = start[:, None] + np.arange(order)[None, :]  # [n_sel, order]
+        xs = xn[stencil]
+        w = np.ones_like(xs)
+        for a in range(order):
+            for b in range(order):
+                if a != b:
+                    w[:, a] *= (x - xs[:, b]) / (xs[:, a] - xs[:, b])
+        index[sel] = stencil + offset
+        weight[sel] = w
+        offset += nodes.shape[0]
+    return index, weight
+
+
+def on_grid(kgrid: KGrid, g_smooth):
+    """g [..., n_smooth] on the smooth nodes -> [..., n_k] on the quadrature nodes."""
+    return jnp.sum(g_smooth[..., kgrid.smooth_index] * kgrid.smooth_weight, axis=-1)
+
+
+def smooth_projection(kgrid: KGrid, kernel):
+    """sum_i A_im kernel[..., i] for kernel [..., n_k]: the kernel's weight on each smooth
+    node, [..., n_smooth], so that sum_i g(k_i) kernel[..., i] = sum_m g(kappa_m) result[..., m]
+    (module docstring)."""
+    n_smooth = kgrid.k_smooth_h_mpc.shape[0]
+    dense = jnp.zeros((kgrid.k_h_mpc.shape[0], n_smooth))
+    rows = jnp.arange(kgrid.k_h_mpc.shape[0])[:, None]
+    dense = dense.at[rows, kgrid.smooth_index].add(kgrid.smooth_weight)  # A [n_k, n_smooth]
+    return kernel @ dense
 
 
 def spherical_j1(x):
@@ -220,6 +334,10 @@ class Separations:
     are most of the cost of the kernels (8 x 8 Gauss nodes per shell), so
     :func:`make_separations` builds them once and the forecast takes them as an input in
     place of a bare array of separations (dipole/prepare.py keeps them per separations).
+
+    With j1 (j3) built, the forecast's integrals folded onto the smooth nodes (module
+    docstring), for g on ``kgrid.k_smooth_h_mpc``: ``jj1`` [n_smooth, n_d, n_d] with
+    int dk g j1 j1' = g @ jj1, ``kj1`` (``kj3``) [n_smooth, n_d] with int dk g k j1 = g @ kj1.
     """
 
     d_mpc_h: jax.Array
@@ -227,6 +345,9 @@ class Separations:
     j1: jax.Array | None = None
     j2: jax.Array | None = None
     j3: jax.Array | None = None
+    jj1: jax.Array | None = None
+    kj1: jax.Array | None = None
+    kj3: jax.Array | None = None
     shell_width_mpc_h: float | None = static_field(default=None)
 
     def table(self, ell: int) -> jax.Array:
@@ -254,4 +375,13 @@ def make_separations(
         )
         for ell in orders
     }
+    w = kgrid.w
+    if 1 in orders:
+        j1 = tables["j1"]
+        n_d, n_k = j1.shape
+        jj = (j1[:, None, :] * (w * j1)[None, :, :]).reshape(n_d * n_d, n_k)
+        tables["jj1"] = smooth_projection(kgrid, jj).T.reshape(-1, n_d, n_d)
+        tables["kj1"] = smooth_projection(kgrid, w * k * j1).T
+    if 3 in orders:
+        tables["kj3"] = smooth_projection(kgrid, w * k * tables["j3"]).T
     return Separations(d_mpc_h=d, shell_width_mpc_h=shell_width_mpc_h, **tables)

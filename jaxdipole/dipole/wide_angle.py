@@ -183,30 +183,36 @@ def sky_coefficients(cosmo: Cosmology, z_mid, r_mpc_h, d_eff_mpc_h, depth_mpc_h,
 
 N_CHEB = 32
 _CHEB_T = np.cos((2 * np.arange(N_CHEB) + 1) * np.pi / (2 * N_CHEB))
-_CHEB_W = (-1.0) ** np.arange(N_CHEB) * np.sin((2 * np.arange(N_CHEB) + 1) * np.pi / (2 * N_CHEB))
+# c_n = (2 / N) sum_j q(t_j) T_n(t_j), c_0 halved: the series through the N nodes
+_CHEB_COEF = (2.0 / N_CHEB) * np.cos(np.outer(np.arange(N_CHEB), np.arccos(_CHEB_T)))
+_CHEB_COEF[0] *= 0.5
+
+
+def chebyshev_series(coef, x):
+    """sum_n coef[..., n] T_n(x) by Clenshaw's recurrence, for x [..., m] and coef
+    [..., N] (broadcast over the leading axes): stable for |x| <= 1."""
+    b1 = b2 = jnp.zeros_like(x)
+    for n in range(coef.shape[-1] - 1, 0, -1):
+        b1, b2 = coef[..., n : n + 1] + 2.0 * x * b1 - b2, b1
+    return coef[..., :1] + x * b1 - b2
 
 
 def kappa_factor_interpolated(cosmo: Cosmology, z_mid, r_mpc_h, d_max_mpc_h, r2_mpc_h):
-    """Q = A f calH D of :func:`kappa_factor` at the distances r2 [n_bins, ...], by barycentric
-    interpolation between N_CHEB Chebyshev nodes in r over [r - d_max, r + d_max] per bin
-    (r [n_bins] the bin centres): the growth ODE and Newton's method then run at
+    """Q = A f calH D of :func:`kappa_factor` at the distances r2 [n_bins, ...], by the
+    Chebyshev interpolant through N_CHEB Chebyshev nodes in r over [r - d_max, r + d_max]
+    per bin (r [n_bins] the bin centres): the growth ODE and Newton's method then run at
     n_bins x 32 points instead of at every (d, mu) node. Q is smooth there (its nearest
     singularity is A's pole at r = 0, at least 0.1 d_max below the interval for
-    d_max <= 0.9 r), so 32 nodes hold it to 1e-10 (tests/dipole/test_wide_angle.py)."""
+    d_max <= 0.9 r), so 32 nodes hold it to 1e-10 (tests/dipole/test_wide_angle.py).
+    The series (Clenshaw) rather than the barycentric form of the same polynomial: no
+    division per (node, query), a quarter of the cost."""
     r = jnp.asarray(r_mpc_h)[:, None]
     nodes = r + d_max_mpc_h * _CHEB_T[None, :]
     z_nodes = redshift_at_distance(cosmo, nodes, jnp.asarray(z_mid)[:, None])
     q_nodes = kappa_factor(cosmo, z_nodes, nodes)  # [n_bins, N_CHEB]
     shape = r2_mpc_h.shape
-    x = ((r2_mpc_h.reshape(shape[0], -1) - r) / d_max_mpc_h)[..., None]  # [n_bins, m, 1]
-    diff = x - _CHEB_T
-    # the barycentric formula; a query on a node (diff = 0) takes the node's value
-    on_node = jnp.abs(diff) < 1e-14
-    safe = jnp.where(on_node, 1.0, diff)
-    terms = _CHEB_W / safe
-    q = jnp.sum(terms * q_nodes[:, None, :], -1) / jnp.sum(terms, -1)
-    exact = jnp.sum(jnp.where(on_node, q_nodes[:, None, :], 0.0), -1)
-    return jnp.where(jnp.any(on_node, -1), exact, q).reshape(shape)
+    x = (r2_mpc_h.reshape(shape[0], -1) - r) / d_max_mpc_h  # [n_bins, m]
+    return chebyshev_series(q_nodes @ _CHEB_COEF.T, x).reshape(shape)
 
 
 def with_depth(cosmo: Cosmology, z_mid, integ, depth_mpc_h):

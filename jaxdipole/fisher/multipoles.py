@@ -39,7 +39,7 @@ import numpy as np
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole._stored import stored_jit
 from jaxdipole.dipole.kernels import ForecastKernels
-from jaxdipole.dipole.quadrature import jl_table, shell_measure
+from jaxdipole.dipole.quadrature import jl_table, on_grid, shell_measure
 from jaxdipole.fog import MU_NODES, mu_weights
 
 ELLS = (0, 2, 4)
@@ -149,7 +149,7 @@ def integrate_clustering(kern: ForecastKernels, jl) -> ClusteringIntegrals:
     """
     k, w = kern.kgrid.k_h_mpc, kern.kgrid.w
     d = kern.d_mpc_h
-    xi, pp, p, xpp, xp = _clustering_integrands(kern, k, kern.spectra_mpc3_h3)
+    xi, pp, p, xpp, xp = _clustering_integrands(kern, k, on_grid(kern.kgrid, kern.spectra_mpc3_h3))
     i_xi = jnp.einsum("k,...lk,ldk->...ld", w * k**2, xi, jl) / (2 * np.pi**2)
     sign = jnp.asarray(np.outer(_PHASE, _PHASE))  # (-1)^((l - l')/2) = i^l i^l' for even l
 

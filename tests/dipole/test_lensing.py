@@ -49,7 +49,7 @@ def test_lensing_integral_against_quad(preset, cosmo):
         jd.ForecastOptions(shells="paper", power="eh"),  # the P(k) of make_kernels below
     ).integ
     kern = make_kernels(cosmo, jnp.asarray(preset.z_edges), jnp.asarray(d), kg)
-    spl = interpolate.CubicSpline(np.log(kg.k_h_mpc), np.log(np.asarray(kern.p_mpc3_h3[0])))
+    spl = interpolate.CubicSpline(np.log(kg.k_smooth_h_mpc), np.log(np.asarray(kern.p_mpc3_h3[0])))
     amp = 3 / (4 * np.pi) * float(lensing_amplitude(cosmo, preset.z_mid[0]))
     for j, dj in enumerate(d):
         val = integrate.quad(

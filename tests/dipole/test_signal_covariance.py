@@ -175,8 +175,11 @@ def test_paper_snr(cosmo):
 
 # S/N per bin of the release before contiguous shells and nonlinear spectra existed
 # (commit a5b23cd, its only convention): --shells paper --depth infinite must reproduce
-# them to rounding. That release's default preset is desi-bgs-lsst-y1-bound now (the
-# known-model bound on sigma_kappa; the default holds the learned estimator's).
+# them. That release's default preset is desi-bgs-lsst-y1-bound now (the known-model
+# bound on sigma_kappa; the default holds the learned estimator's). Its k-integrals took
+# P(k) at all 4192 nodes; interpolating it from the smooth nodes (dipole/quadrature.py)
+# moves these S/N by 8e-7 (measured), so they are held to 2e-6 instead of rounding.
+PAPER_SHELLS_RTOL = 2e-6
 PAPER_SHELLS_RELEASE = {
     ("desi-bgs-lsst-y1-bound", "galaxy"): [
         11.135218876076435,
@@ -216,7 +219,7 @@ def test_paper_shells_reproduce_the_previous_release(cosmo, key):
         power="eh",
         sky="flat",
     )
-    np.testing.assert_allclose(fc.snr_bins, PAPER_SHELLS_RELEASE[key], rtol=1e-12)
+    np.testing.assert_allclose(fc.snr_bins, PAPER_SHELLS_RELEASE[key], rtol=PAPER_SHELLS_RTOL)
 
 
 def test_total_matches_dense_solve(preset_forecast):

@@ -96,7 +96,7 @@ def test_kaiser_multipoles(setup, cosmo):
     from jaxdipole.dipole.kernels import make_kernels
 
     kern = make_kernels(cosmo, jnp.asarray(sv.z_edges), jnp.asarray(sv.separations_mpc_h), kg)
-    lnk, lnp = np.log(np.asarray(kg.k_h_mpc)), np.log(np.asarray(kern.p_mpc3_h3[0]))
+    lnk, lnp = np.log(np.asarray(kg.k_smooth_h_mpc)), np.log(np.asarray(kern.p_mpc3_h3[0]))
     spl = interpolate.CubicSpline(lnk, lnp)
     for j, d in ((j, sv.separations_mpc_h[j]) for j in (0, 3)):  # 10 and 100 Mpc/h
         for li, ell in enumerate((0, 2, 4)):
