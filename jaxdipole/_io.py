@@ -42,9 +42,17 @@ def _replacing(path: Path):
 
 def write_atomic(path: Path, arrays: dict) -> None:
     """np.savez to a temporary name, then rename: a kill leaves no half-written chunk
-    under a name the run reads (the temporary starts with '.partial_')."""
+    under a name the run reads (the temporary starts with '.partial_'). Every file records
+    the version that wrote it (array ``jaxdipole_version``); readers take arrays by name."""
+    arrays = {"jaxdipole_version": np.asarray(_version()), **arrays}
     with _replacing(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
+
+
+def _version() -> str:
+    from jaxdipole._version import __version__
+
+    return __version__
 
 
 def write_text_atomic(path: Path, text: str) -> None:

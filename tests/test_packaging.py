@@ -92,3 +92,32 @@ def test_a_wheel_installs_in_a_fresh_venv_and_forecasts_the_same(tmp_path):
     )
     assert mine.returncode == 0, mine.stderr
     assert _snr_lines(got.stdout) == _snr_lines(mine.stdout) and _snr_lines(got.stdout)
+
+
+def test_chunk_and_table_files_record_the_version(tmp_path):
+    """The resumable runs' chunk files (_io.write_atomic) carry the version as an array, and
+    the per-galaxy kappa.csv and the optimiser's history.csv start with it as a comment."""
+    from jaxdipole._io import read_chunk, write_atomic
+    from jaxdipole.design.optimise import History
+    from jaxdipole.design.report import write_optimise_outputs
+    from jaxdipole.sizes.kappa import _write_csv
+
+    write_atomic(tmp_path / "c.npz", {"index": np.arange(3)})
+    got = read_chunk(tmp_path / "c.npz", ("index", "jaxdipole_version"), "test")
+    assert str(got["jaxdipole_version"]) == jd.__version__
+    _write_csv(tmp_path / "kappa.csv", np.zeros(2), np.ones(2, int), np.zeros(2, int))
+    lines = (tmp_path / "kappa.csv").read_text().splitlines()
+    assert lines[0] == f"# jaxdipole {jd.__version__}" and lines[1] == "kappa_hat,selected,bin"
+    hist = History(
+        step=np.arange(2),
+        objective=np.zeros(2),
+        m_lim=np.full(2, 19.5),
+        area_deg2=np.full(2, 5900.0),
+        l_p_mpc_h=np.full(2, 4.0),
+        z_edges=np.zeros((2, 5)),
+    )
+    summary = {"config": {"objective": "snr"}}
+    write_optimise_outputs(tmp_path / "o", summary, hist, figures=False)
+    assert (
+        (tmp_path / "o" / "history.csv").read_text().startswith(f"# jaxdipole {jd.__version__}\n")
+    )

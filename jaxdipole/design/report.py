@@ -21,6 +21,7 @@ def write_optimise_outputs(out, summary: dict, hist: History, figures: bool = Tr
     summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "optimise.json", json.dumps(summary, indent=1))
     buf = io.StringIO()
+    buf.write(f"# jaxdipole {__version__}\n")
     w = csv.writer(buf)
     w.writerow(
         ["step", "objective_minimised", "m_lim", "area_deg2", "l_p_mpc_h"]
