@@ -47,20 +47,25 @@ WHAT = (
 )
 
 
+def sizes_config(name: str, n_galaxies: int):
+    """The SizesConfig of :func:`command` (the CLI's defaults for everything else;
+    tests/sizes/test_imaging_noise_table.py holds the two equal)."""
+    from jaxdipole.sizes.run import SizesConfig
+
+    return SizesConfig(imaging=name, n_galaxies=n_galaxies, seed=0, keep_stamps=False)
+
+
 def measure_table(names, n_galaxies: int, work) -> dict:
-    """{name: row} for the imaging descriptions ``names``: each a ``jaxdipole sizes`` run in
-    ``work/NAME`` (resumed if there) and the sigma_kappa,measured it found per bin."""
-    from jaxdipole.cli import main as cli
+    """{name: row} for the imaging descriptions ``names``: each the run of ``jaxdipole
+    sizes`` that :func:`command` records, in ``work/NAME`` (resumed if there), and the
+    sigma_kappa,measured it found per bin."""
+    from jaxdipole.sizes.run import run_sizes
 
     table = {}
     for name in names:
         out = str(Path(work) / name)
         cmd = command(name, n_galaxies, out)
-        if cli(cmd) != 0:
-            from jaxdipole.errors import RunStateError
-
-            raise RunStateError(f"jaxdipole {' '.join(cmd)} failed (its error is above)")
-        summary = json.loads((Path(out) / "sigma_kappa.json").read_text())
+        summary = run_sizes(sizes_config(name, n_galaxies), out)
         table[name] = {
             "command": "jaxdipole " + " ".join(c for c in cmd if c != "--no-progress"),
             "z_edges": summary["z_edges"],

@@ -107,11 +107,9 @@ def add_parser(sub) -> None:
     sz.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def run(args) -> int:
-    check_out_dir(args.out)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
-    config = SizesConfig(
+def config_from_args(args) -> SizesConfig:
+    """The stage's SizesConfig from the parsed options."""
+    return SizesConfig(
         catalogue=args.catalogue,
         columns=args.columns,
         n_galaxies=args.n_galaxies,
@@ -127,6 +125,13 @@ def run(args) -> int:
         response=args.response,
         imaging=args.imaging,
     )
+
+
+def run(args) -> int:
+    check_out_dir(args.out)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
+    config = config_from_args(args)
     factory, bars = progress_bars(not args.no_progress, "galaxy")
     try:
         summary = run_sizes(
