@@ -1,15 +1,14 @@
 """The lensing contamination of the dipole: the two identities its
 derivation rests on, the k-integral against scipy quad, and its size."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 from scipy import integrate, interpolate, special
 
 import jaxdipole as jd
-from jaxdipole.dipole.kernels import make_kernels
 from jaxdipole.dipole.lensing import lensing_amplitude
 from jaxdipole.dipole.quadrature import make_kgrid
+from jaxdipole.power import linear_power
 
 
 @pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
@@ -48,8 +47,9 @@ def test_lensing_integral_against_quad(preset, cosmo):
         cosmo,
         jd.ForecastOptions(shells="paper", power="eh"),  # the P(k) of make_kernels below
     ).integ
-    kern = make_kernels(cosmo, jnp.asarray(preset.z_edges), jnp.asarray(d), kg)
-    spl = interpolate.CubicSpline(np.log(kg.k_smooth_h_mpc), np.log(np.asarray(kern.p_mpc3_h3[0])))
+    # P(k) evaluated on the quadrature nodes, not taken from the kernels' smooth nodes
+    p = linear_power(cosmo, kg.k_h_mpc, float(preset.z_mid[0]))
+    spl = interpolate.CubicSpline(np.log(kg.k_h_mpc), np.log(np.asarray(p)))
     amp = 3 / (4 * np.pi) * float(lensing_amplitude(cosmo, preset.z_mid[0]))
     for j, dj in enumerate(d):
         val = integrate.quad(

@@ -93,10 +93,12 @@ def test_kaiser_multipoles(setup, cosmo):
     )
     np.testing.assert_allclose(xi[:, 2], (8 * f**2 / 35)[:, None] * i_xi[:, 2], rtol=tol.EXACT)
     # I_l(d) for bin 0 by adaptive quad on a spline of the same P(k), to k = 10 h/Mpc
-    from jaxdipole.dipole.kernels import make_kernels
 
-    kern = make_kernels(cosmo, jnp.asarray(sv.z_edges), jnp.asarray(sv.separations_mpc_h), kg)
-    lnk, lnp = np.log(np.asarray(kg.k_smooth_h_mpc)), np.log(np.asarray(kern.p_mpc3_h3[0]))
+    # P(k) evaluated on the quadrature nodes, not taken from the kernels' smooth nodes
+    from jaxdipole.power import linear_power
+
+    p = linear_power(cosmo, kg.k_h_mpc, float(sv.z_mid[0]))
+    lnk, lnp = np.log(np.asarray(kg.k_h_mpc)), np.log(np.asarray(p))
     spl = interpolate.CubicSpline(lnk, lnp)
     for j, d in ((j, sv.separations_mpc_h[j]) for j in (0, 3)):  # 10 and 100 Mpc/h
         for li, ell in enumerate((0, 2, 4)):
