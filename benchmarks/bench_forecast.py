@@ -4,7 +4,8 @@
 
 Timings are medians of warm calls (block_until_ready). Reported as ratios against the
 baselines measured in the same run:
-- jit full forecast from the cosmology (EH P(k), growth ODE, distances, signal, covariance, S/N);
+- jit full forecast from the cosmology (EH P(k), growth ODE, distances, signal, covariance, S/N;
+  the Bessel tables passed in, as ``jd.prepare`` does);
 - jit forecast from the tables (k-grid, j1 table, P(k) table): the k-integrals, signal,
   covariance and S/N, i.e. the same work as the NumPy baseline;
 - jit re-evaluation at fixed cosmology (k-integrals held as explicit inputs, new survey numbers);
@@ -18,6 +19,7 @@ baselines measured in the same run:
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import platform
 import statistics
@@ -33,7 +35,7 @@ from scipy import integrate, interpolate, special
 import jaxdipole as jd
 from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
 from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
-from jaxdipole.dipole.quadrature import make_kgrid, on_grid
+from jaxdipole.dipole.quadrature import make_kgrid, make_separations, on_grid
 from jaxdipole.survey import load_preset
 
 
@@ -122,9 +124,12 @@ def main(argv=None):
     _fc = forecast(survey, cosmo, noise="cell", shells="paper", power="eh", sky="flat")
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
-    kern = jax.jit(make_kernels)(cosmo, z, d, kg)
+    # no depth window, as the NumPy copy (the window is depth.py's, checked in tests/)
+    kern = jax.jit(functools.partial(make_kernels, depth="infinite"))(cosmo, z, d, kg)
+    # the Bessel tables passed in, as jd.prepare does
+    seps = make_separations(kg, d, None, orders=(1, 3))
 
-    full = jax.jit(lambda c, n: forecast_from_cosmology(c, n, z, d, kg, noise="cell"))
+    full = jax.jit(lambda c, n: forecast_from_cosmology(c, n, z, seps, kg, noise="cell"))
     t0 = time.perf_counter()
     jax.block_until_ready(full(cosmo, numbers))
     compile_full = time.perf_counter() - t0
