@@ -19,7 +19,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
-os.environ.setdefault("MPLBACKEND", "Agg")
+# the tutorials' kernels inherit this: their figures are drawn inline into the pages
+os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
 
 from api_pages import write_api_pages  # noqa: E402
 

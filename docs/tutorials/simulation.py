@@ -46,7 +46,8 @@ print("\n".join(out["verdict"]))
 # The mean estimator over the realisations with its error (the scatter over sqrt(N)),
 # beside the theory for the box (`xi_lat`, `cov_lat_galaxy`: the forecast's expressions
 # summed over the box's own lattice of modes, so that a finite box is no excuse), and the
-# measured standard deviation beside the galaxy noise model's.
+# measured standard deviation beside the galaxy noise model's (a standard deviation from
+# 48 realisations scatters by about 10%; the real check's 200 to 1000 hold it to 2-5%).
 
 # %%
 case = out["cases"][0]
