@@ -2,6 +2,7 @@
 from the smooth nodes and folding the Bessel factors onto them gives the same integrals as
 the direct composite Gauss-Legendre rule on every node, for each spectrum model."""
 
+import jax
 import numpy as np
 import pytest
 import tolerances as tol
@@ -38,11 +39,14 @@ def _direct(kern, cosmo, z_edges, power_table):
     kg = kern.kgrid
     k, w = np.asarray(kg.k_h_mpc), np.asarray(kg.w)
     z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
-    spec = spectra_table(cosmo, kg.k_h_mpc, z_mid, kern.spectra, power_table)
-    sig, xi1, xi2, xi4, oct_ = (np.asarray(x) for x in K._dipole_integrands(kern, kg.k_h_mpc, spec))
+    spec = jax.jit(spectra_table, static_argnums=3)(
+        cosmo, kg.k_h_mpc, z_mid, kern.spectra, power_table
+    )
+    parts = jax.jit(K._dipole_integrands)(kern, kg.k_h_mpc, spec)
+    sig, xi1, xi2, xi4, oct_ = (np.asarray(x) for x in parts)
     j1, j3 = np.asarray(kern.j1), np.asarray(kern.j3)
-    vel = lambda g, j: np.einsum("...k,dk->...d", w * k * g, j)  # noqa: E731
-    kk = lambda g: np.einsum("dk,...k,ek->...de", j1, w * g, j1)  # noqa: E731
+    vel = lambda g, j: (w * k * g) @ j.T  # noqa: E731
+    kk = lambda g: (j1 * (w * g)[..., None, :]) @ j1.T  # noqa: E731
     lens = vel(np.asarray(spec)[:, 0] / k, j1)
     return dict(
         i_nu=vel(sig, j1), i_pp=kk(xi1), i_k2p=kk(xi2), i_p=kk(xi4), i_oct=vel(oct_, j3), lens=lens
@@ -65,11 +69,12 @@ def _smooth(kern):
 
 
 def _check(options):
-    survey = jd.load_preset("desi-bgs-lsst-y1")
-    prep = jd.prepare(survey, options=jd.ForecastOptions(**options))
+    survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), jd.PLANCK18_PAPER
+    tables = P.make_tables(cosmo, P.resolve_shells(jd.ForecastOptions(**options), survey))
     z = np.asarray(survey.z_edges, dtype=float)
-    kern = P.kernels(prep.cosmo, z, np.asarray(survey.separations_mpc_h), prep.tables)
-    ref, got = _direct(kern, prep.cosmo, z, prep.tables.power_table), _smooth(kern)
+    seps = P.separations(tables, survey.separations_mpc_h)
+    kern = jax.jit(P.kernels)(cosmo, z, seps, tables)
+    ref, got = _direct(kern, cosmo, z, tables.power_table), jax.jit(_smooth)(kern)
     for name, r in ref.items():
         err = np.max(np.abs(np.asarray(got[name]) - r)) / np.max(np.abs(r))
         assert err < tol.SMOOTH_VS_DIRECT, (options, name, err)
@@ -101,10 +106,10 @@ def test_on_grid_follows_the_spectrum():
     (measured 1.2e-4, near 0.007 h/Mpc: its CAMB correction is a cubic spline on knots 0.067
     apart in ln k, with kinks in the third derivative the 6-point stencils see)."""
     kg = make_kgrid()
-    prep = jd.prepare(jd.load_preset("desi-bgs-lsst-y1"))
     z = np.asarray([0.15])
-    for table, bound in ((None, 1e-4), (prep.tables.power_table, 3e-4)):
-        coarse = spectra_table(prep.cosmo, kg.k_smooth_h_mpc, z, "linear", table)
-        fine = spectra_table(prep.cosmo, kg.k_h_mpc, z, "linear", table)
+    spectra = jax.jit(spectra_table, static_argnums=3)
+    for table, bound in ((None, 1e-4), (jd.load_power_emulator(), 3e-4)):
+        coarse = spectra(jd.PLANCK18_PAPER, kg.k_smooth_h_mpc, z, "linear", table)
+        fine = spectra(jd.PLANCK18_PAPER, kg.k_h_mpc, z, "linear", table)
         err = np.abs(np.asarray(on_grid(kg, coarse[0, 0])) / np.asarray(fine[0, 0]) - 1)
         assert err.max() < bound, (table is None, err.max())
