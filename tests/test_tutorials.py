@@ -45,6 +45,8 @@ def test_api_pages_cover_the_public_names(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.stem for p in TUTORIALS])
 def test_tutorial_runs(path, tmp_path):
+    if path.stem == "fisher":
+        pytest.importorskip("getdist")  # the docs extra's, for the triangle plot
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.run(
         [sys.executable, str(path)],
