@@ -94,9 +94,11 @@ def test_a_wheel_installs_in_a_fresh_venv_and_forecasts_the_same(tmp_path):
     assert _snr_lines(got.stdout) == _snr_lines(mine.stdout) and _snr_lines(got.stdout)
 
 
-def test_chunk_and_table_files_record_the_version(tmp_path):
-    """The resumable runs' chunk files (_io.write_atomic) carry the version as an array, and
-    the per-galaxy kappa.csv and the optimiser's history.csv start with it as a comment."""
+def test_chunk_files_record_the_version_and_tables_stay_plain(tmp_path):
+    """The resumable runs' chunk files (_io.write_atomic) carry the version as an array; the
+    per-galaxy kappa.csv and the optimiser's history.csv keep a plain header, so that
+    np.genfromtxt(names=True) and pandas read them as they are (their versions are in the
+    kappa.json and optimise.json written beside them)."""
     from jaxdipole._io import read_chunk, write_atomic
     from jaxdipole.design.optimise import History
     from jaxdipole.design.report import write_optimise_outputs
@@ -106,8 +108,8 @@ def test_chunk_and_table_files_record_the_version(tmp_path):
     got = read_chunk(tmp_path / "c.npz", ("index", "jaxdipole_version"), "test")
     assert str(got["jaxdipole_version"]) == jd.__version__
     _write_csv(tmp_path / "kappa.csv", np.zeros(2), np.ones(2, int), np.zeros(2, int))
-    lines = (tmp_path / "kappa.csv").read_text().splitlines()
-    assert lines[0] == f"# jaxdipole {jd.__version__}" and lines[1] == "kappa_hat,selected,bin"
+    table = np.genfromtxt(tmp_path / "kappa.csv", delimiter=",", names=True)
+    assert table.dtype.names == ("kappa_hat", "selected", "bin") and table.shape == (2,)
     hist = History(
         step=np.arange(2),
         objective=np.zeros(2),
@@ -116,8 +118,8 @@ def test_chunk_and_table_files_record_the_version(tmp_path):
         l_p_mpc_h=np.full(2, 4.0),
         z_edges=np.zeros((2, 5)),
     )
-    summary = {"config": {"objective": "snr"}}
-    write_optimise_outputs(tmp_path / "o", summary, hist, figures=False)
-    assert (
-        (tmp_path / "o" / "history.csv").read_text().startswith(f"# jaxdipole {jd.__version__}\n")
-    )
+    write_optimise_outputs(tmp_path / "o", {"config": {"objective": "snr"}}, hist, figures=False)
+    names = np.genfromtxt(tmp_path / "o" / "history.csv", delimiter=",", names=True).dtype.names
+    assert names[0] == "step"
+    summary = json.loads((tmp_path / "o" / "optimise.json").read_text())
+    assert summary["jaxdipole_version"] == jd.__version__

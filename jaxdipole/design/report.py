@@ -21,7 +21,8 @@ def write_optimise_outputs(out, summary: dict, hist: History, figures: bool = Tr
     summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "optimise.json", json.dumps(summary, indent=1))
     buf = io.StringIO()
-    buf.write(f"# jaxdipole {__version__}\n")
+    # a plain header (genfromtxt(names=True) reads a comment line as the names); the
+    # version is in optimise.json beside it
     w = csv.writer(buf)
     w.writerow(
         ["step", "objective_minimised", "m_lim", "area_deg2", "l_p_mpc_h"]

@@ -358,7 +358,9 @@ def _finite_or_none(x):
 
 def _write_csv(path: Path, kappa_hat, selected, bins) -> None:
     with _replacing(path) as tmp, open(tmp, "w") as fh:
-        fh.write(f"# jaxdipole {__version__}\nkappa_hat,selected,bin\n")
+        # a plain header: genfromtxt(names=True) would take a comment line for the names;
+        # the version is in kappa.json, which describes this file
+        fh.write("kappa_hat,selected,bin\n")
         np.savetxt(
             fh,
             np.column_stack([kappa_hat, selected, bins]),

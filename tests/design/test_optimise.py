@@ -176,9 +176,7 @@ def test_cli_optimise_runs_and_reports_errors(tmp_path, capsys):
         )
         == 0
     )
-    assert (out / "optimise.json").exists() and (out / "history.csv").read_text().count(
-        "\n"
-    ) == 6  # version, header, 4 steps
+    assert (out / "optimise.json").exists() and (out / "history.csv").read_text().count("\n") == 5
     assert (
         main(["optimise", "--config", str(cfg), "--noise", "cell", "--free-lp", "--out", str(out)])
         == 2
