@@ -12,7 +12,6 @@ rendered by autodoc from the docstrings. The furo theme.
 
 from __future__ import annotations
 
-import inspect
 import os
 import sys
 from pathlib import Path
@@ -55,4 +54,4 @@ html_theme = "furo"
 html_title = f"jaxdipole {release}"
 html_static_path: list[str] = []
 
-write_api_pages(HERE / "api", jaxdipole, inspect)
+write_api_pages(HERE / "api", jaxdipole)

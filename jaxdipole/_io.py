@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdipole._version import __version__
 from jaxdipole.errors import RunStateError
 
 
@@ -44,15 +45,9 @@ def write_atomic(path: Path, arrays: dict) -> None:
     """np.savez to a temporary name, then rename: a kill leaves no half-written chunk
     under a name the run reads (the temporary starts with '.partial_'). Every file records
     the version that wrote it (array ``jaxdipole_version``); readers take arrays by name."""
-    arrays = {"jaxdipole_version": np.asarray(_version()), **arrays}
+    arrays = {"jaxdipole_version": np.asarray(__version__), **arrays}
     with _replacing(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
-
-
-def _version() -> str:
-    from jaxdipole._version import __version__
-
-    return __version__
 
 
 def write_text_atomic(path: Path, text: str) -> None:

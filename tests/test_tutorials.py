@@ -25,13 +25,11 @@ def test_every_tutorial_is_on_the_tutorials_page():
 def test_api_pages_cover_the_public_names(tmp_path):
     sys.path.insert(0, str(ROOT / "docs" / "_ext"))
     try:
-        import inspect
-
         from api_pages import write_api_pages
 
         import jaxdipole
 
-        names = write_api_pages(tmp_path / "api", jaxdipole, inspect)
+        names = write_api_pages(tmp_path / "api", jaxdipole)
     finally:
         sys.path.pop(0)
     assert set(names) == set(jaxdipole.__all__) - {"__version__"}

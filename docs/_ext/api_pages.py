@@ -5,6 +5,7 @@ and a name removed loses it."""
 
 from __future__ import annotations
 
+import inspect
 import shutil
 from pathlib import Path
 
@@ -15,7 +16,7 @@ KINDS = (
 )
 
 
-def kind_of(obj, inspect) -> str:
+def kind_of(obj) -> str:
     if inspect.isclass(obj):
         return "class"
     if callable(obj):
@@ -31,7 +32,7 @@ def directive(name: str, kind: str) -> str:
     return f"```{{eval-rst}}\n.. autodata:: jaxdipole.{name}\n   :annotation:\n```\n"
 
 
-def write_api_pages(folder: Path, package, inspect) -> list[str]:
+def write_api_pages(folder: Path, package) -> list[str]:
     """Write folder/index.md and folder/NAME.md for every public name; returns the names."""
     if folder.exists():
         shutil.rmtree(folder)
@@ -39,7 +40,7 @@ def write_api_pages(folder: Path, package, inspect) -> list[str]:
     names = [n for n in package.__all__ if n != "__version__"]
     groups: dict[str, list[str]] = {k: [] for k, _ in KINDS}
     for name in names:
-        kind = kind_of(getattr(package, name), inspect)
+        kind = kind_of(getattr(package, name))
         groups[kind].append(name)
         module = getattr(getattr(package, name), "__module__", None) or "jaxdipole"
         where = f"Defined in `{module}`.\n\n" if kind != "data" else ""

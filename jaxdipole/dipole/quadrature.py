@@ -182,15 +182,13 @@ def on_grid(kgrid: KGrid, g_smooth):
     return jnp.sum(g_smooth[..., kgrid.smooth_index] * kgrid.smooth_weight, axis=-1)
 
 
-def smooth_projection(kgrid: KGrid, kernel):
-    """sum_i A_im kernel[..., i] for kernel [..., n_k]: the kernel's weight on each smooth
-    node, [..., n_smooth], so that sum_i g(k_i) kernel[..., i] = sum_m g(kappa_m) result[..., m]
-    (module docstring)."""
-    n_smooth = kgrid.k_smooth_h_mpc.shape[0]
-    dense = jnp.zeros((kgrid.k_h_mpc.shape[0], n_smooth))
+def interpolation_matrix(kgrid: KGrid):
+    """A [n_k, n_smooth] with g(k_i) = sum_m A_im g(kappa_m) (module docstring), dense: for
+    a kernel [..., n_k], kernel @ A is its weight on each smooth node, so that
+    sum_i g(k_i) kernel[..., i] = sum_m g(kappa_m) (kernel @ A)[..., m]."""
+    dense = jnp.zeros((kgrid.k_h_mpc.shape[0], kgrid.k_smooth_h_mpc.shape[0]))
     rows = jnp.arange(kgrid.k_h_mpc.shape[0])[:, None]
-    dense = dense.at[rows, kgrid.smooth_index].add(kgrid.smooth_weight)  # A [n_k, n_smooth]
-    return kernel @ dense
+    return dense.at[rows, kgrid.smooth_index].add(kgrid.smooth_weight)
 
 
 def spherical_j1(x):
@@ -376,12 +374,13 @@ def make_separations(
         for ell in orders
     }
     w = kgrid.w
+    a = interpolation_matrix(kgrid) if 1 in orders or 3 in orders else None
     if 1 in orders:
         j1 = tables["j1"]
         n_d, n_k = j1.shape
         jj = (j1[:, None, :] * (w * j1)[None, :, :]).reshape(n_d * n_d, n_k)
-        tables["jj1"] = smooth_projection(kgrid, jj).T.reshape(-1, n_d, n_d)
-        tables["kj1"] = smooth_projection(kgrid, w * k * j1).T
+        tables["jj1"] = (jj @ a).T.reshape(-1, n_d, n_d)
+        tables["kj1"] = (w * k * j1 @ a).T
     if 3 in orders:
-        tables["kj3"] = smooth_projection(kgrid, w * k * tables["j3"]).T
+        tables["kj3"] = (w * k * tables["j3"] @ a).T
     return Separations(d_mpc_h=d, shell_width_mpc_h=shell_width_mpc_h, **tables)

@@ -186,7 +186,6 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     write_atomic(
         paths[2],
         dict(
-            jaxdipole_version=np.asarray(__version__),
             options=np.asarray(json.dumps(prep.options.as_dict())),
             d_mpc_h=np.asarray(integ.d_mpc_h),
             z_edges=np.asarray(survey.z_edges),

@@ -50,7 +50,7 @@ def write_fisher_outputs(outdir, res) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "fisher.json", out / "fisher.npz"]
     write_text_atomic(paths[0], json.dumps({"jaxdipole_version": __version__, **res}, indent=1))
-    arrays = {"jaxdipole_version": np.asarray(__version__)}
+    arrays = {}
     for key, s in res["sets"].items():
         arrays[f"{key}_fisher"] = np.asarray(s["fisher"])
         arrays[f"{key}_fisher_per_bin"] = np.asarray(s["fisher_per_bin"])
