@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import os
 import platform
@@ -78,7 +79,8 @@ def main(argv=None):
     _fc = forecast(survey, cosmo, noise="cell", shells="paper", power="eh", sky="flat")
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
     z, d = jnp.asarray(survey.z_edges), jnp.asarray(survey.separations_mpc_h)
-    kern = jax.jit(make_kernels)(cosmo, z, d, kg)
+    # no depth window, as the NumPy copy (bench_forecast.py)
+    kern = jax.jit(functools.partial(make_kernels, depth="infinite"))(cosmo, z, d, kg)
     ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, kg)
     names = parameter_names(4, "f")
     theta = jnp.asarray(fiducial_values(names, cosmo, numbers, np.asarray(survey.z_mid)))
