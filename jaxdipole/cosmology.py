@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from jaxdipole._gauss import gauss_legendre
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole._stored import stored_jit
 from jaxdipole.constants import HUBBLE_DISTANCE_MPC_H
@@ -237,7 +238,7 @@ def eisenstein_hu_transfer(cosmo: Cosmology, k_h_mpc):
 # top-hat integrand falls as k^(n_s - 4) W^2 k^3 ~ k^-5 beyond k ~ 1, so the tail past
 # 100 h/Mpc is below 1e-9; jax-cosmo's own normalisation integrates between log10 bounds
 # used as ln bounds (its issue #109), which is why it is not used here.
-_S8_X, _S8_W = np.polynomial.legendre.leggauss(1024)
+_S8_NODES = 1024
 _S8_LNK_LO, _S8_LNK_HI = np.log(1e-5), np.log(1e2)
 
 
@@ -250,12 +251,13 @@ def _tophat(x):
 
 def sigma_r_unnormalised(cosmo: Cosmology, r_mpc_h, transfer=eisenstein_hu_transfer):
     """sigma(R) of the un-normalised spectrum k^n_s T(k)^2 (the normalisation constant)."""
-    lnk = 0.5 * (_S8_LNK_HI - _S8_LNK_LO) * (_S8_X + 1.0) + _S8_LNK_LO
+    s8_x, s8_w = gauss_legendre(_S8_NODES)
+    lnk = 0.5 * (_S8_LNK_HI - _S8_LNK_LO) * (s8_x + 1.0) + _S8_LNK_LO
     k = jnp.exp(lnk)
     integrand = (
         k**3 * k**cosmo.n_s * transfer(cosmo, k) ** 2 * _tophat(k * r_mpc_h) ** 2 / (2 * np.pi**2)
     )
-    return jnp.sqrt(0.5 * (_S8_LNK_HI - _S8_LNK_LO) * jnp.sum(_S8_W * integrand))
+    return jnp.sqrt(0.5 * (_S8_LNK_HI - _S8_LNK_LO) * jnp.sum(s8_w * integrand))
 
 
 def linear_power_eh(cosmo: Cosmology, k_h_mpc, z, with_growth: bool = True):

@@ -42,7 +42,6 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL, PRIOR_FRAC_MIN
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
@@ -526,6 +525,8 @@ def optimise(prob: Problem, theta0=None, on_step=None) -> tuple[np.ndarray, Hist
     def loss(theta):
         m, lp, z = design_from_theta(theta, prob)
         return objective_at_design(m, lp, prob, z, with_area=True)
+
+    import optax  # 0.13 s; imported by the run that optimises, not by every CLI start
 
     value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
     # b2 = 0.9: a short memory of squared gradients, so Adam keeps its step size when the

@@ -61,7 +61,10 @@ def _environment_row(fc: Forecast, i: int) -> dict:
     """The environment term of bin i (dipole/environment.py), where the survey gives it."""
     if fc.environment is None:
         return {}
-    env, ratio, snr = (fc.environment[k] for k in ("terms", "ratio", "snr"))
+    # NumPy first: each eager index of a JAX array compiles a slice (0.1 s a forecast)
+    env, ratio, snr = jax.tree.map(
+        np.asarray, tuple(fc.environment[k] for k in ("terms", "ratio", "snr"))
+    )
     return {
         # the kappa estimator's environment bias, its power over the white kappa noise at
         # k = 0.1 h/Mpc, the spurious dipole's best-fit amplitude in units of the Doppler

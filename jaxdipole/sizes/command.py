@@ -3,13 +3,16 @@ imaging description (``--imaging``, default lsst-y1)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from jaxdipole._cli_common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, IMAGING
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
-from jaxdipole.sizes.report import format_sizes_table
-from jaxdipole.sizes.run import SizesConfig, run_sizes
 from jaxdipole.sizes.summary import RESPONSE_METHODS
+
+if TYPE_CHECKING:
+    from jaxdipole.sizes.run import SizesConfig
 
 
 def add_catalogue_arguments(p, default: str | None) -> None:
@@ -109,6 +112,9 @@ def add_parser(sub) -> None:
 
 def config_from_args(args) -> SizesConfig:
     """The stage's SizesConfig from the parsed options."""
+    # the stage's modules (0.03 s) load when it runs, not at every CLI start
+    from jaxdipole.sizes.run import SizesConfig
+
     return SizesConfig(
         catalogue=args.catalogue,
         columns=args.columns,
@@ -132,6 +138,9 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
     config = config_from_args(args)
+    from jaxdipole.sizes.report import format_sizes_table
+    from jaxdipole.sizes.run import run_sizes
+
     factory, bars = progress_bars(not args.no_progress, "galaxy")
     try:
         summary = run_sizes(
