@@ -1,5 +1,5 @@
 """Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``,
-``sizes`` and ``kappa``.
+``sizes``, ``kappa`` and ``measure``.
 
 Parser assembly and dispatch only; each command lives in its stage's ``command`` module.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
@@ -22,6 +22,7 @@ from jaxdipole.design import command as optimise_command
 from jaxdipole.dipole import command as forecast_command
 from jaxdipole.errors import JaxdipoleError
 from jaxdipole.fisher import command as fisher_command
+from jaxdipole.measure import command as measure_command
 from jaxdipole.sizes import command as sizes_command
 from jaxdipole.sizes import kappa_command
 from jaxdipole.validation import command as validate_command
@@ -34,6 +35,7 @@ COMMANDS = {
     "sizes": sizes_command,
     "validate": validate_command,
     "kappa": kappa_command,
+    "measure": measure_command,
 }
 
 

@@ -77,3 +77,13 @@ COFFE_FLAT = 5e-4
 COFFE_FULL = 1e-3
 COFFE_OCTUPOLE = 1e-3
 COFFE_END_TO_END = 5e-3
+# The catalogue estimator's grid (FFT) pair sums against the k-d tree pair count with every
+# object at a cell centre: the same pairs and the same mu, FFT rounding only (sums of
+# ~1e5 terms of either sign, relative to the largest |sum|).
+GRID_VS_PAIRS = 1e-10
+# The catalogue estimator's pair sums against the periodic-box estimator on a zero-padded
+# box seen from 1e9 Mpc/h: the lines of sight differ from the box axis by < 3e-7 rad.
+CATALOGUE_VS_BOX = 1e-6
+# comoving distance by the measurement's interpolated table against the direct integral,
+# Mpc/h: the interpolation error bound is 2e-5 Mpc/h (measure/geometry.py).
+DISTANCE_TABLE_MPC_H = 1e-4

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdipole._tables import read_columns
 from jaxdipole.errors import ConfigError
 
 COLUMNS = ("z", "mag_g", "mag_r", "mag_z", "r_half_arcsec")
@@ -81,78 +82,6 @@ class Catalogue:
         )
 
 
-def _is_blank(path: Path, chunk: int = 65536) -> bool:
-    """Whether the file holds only whitespace; reads no further than its first non-blank
-    byte (a large catalogue is not read twice)."""
-    with open(path, "rb") as f:
-        while block := f.read(chunk):
-            if block.strip():
-                return False
-    return True
-
-
-def _read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        if _is_blank(path):
-            raise ConfigError(f"catalogue {path}: empty file (no header line, no rows)")
-        try:
-            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise ConfigError(
-                f"catalogue {path}: not UTF-8 text (byte {exc.start}: {exc.reason})"
-            ) from None
-        except (IndexError, ValueError) as exc:  # numpy's own words for a malformed table
-            raise ConfigError(f"catalogue {path}: not a CSV table numpy can read ({exc})") from None
-        available = list(data.dtype.names or ())
-        get = lambda n: np.atleast_1d(data[n])  # noqa: E731
-    elif suffix in (".fits", ".fit"):
-        try:
-            from astropy.io import fits
-        except ImportError:
-            raise ConfigError(
-                f"catalogue {path}: reading FITS needs astropy (pip install astropy)"
-            ) from None
-        with fits.open(path) as hdul:
-            table = next((h.data for h in hdul if getattr(h, "columns", None) is not None), None)
-            if table is None:
-                raise ConfigError(f"catalogue {path}: no table HDU")
-            available = list(table.columns.names)
-            cols = {n: np.asarray(table[n], dtype=float) for n in names if n in available}
-        get = cols.__getitem__
-    elif suffix in (".h5", ".hdf5"):
-        try:
-            import h5py
-        except ImportError:
-            raise ConfigError(
-                f"catalogue {path}: reading HDF5 needs h5py (pip install h5py)"
-            ) from None
-        with h5py.File(path, "r") as f:
-            available = list(f.keys())
-            cols = {n: np.asarray(f[n], dtype=float) for n in names if n in available}
-        get = cols.__getitem__
-    elif suffix == ".parquet":
-        try:
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise ConfigError(
-                f"catalogue {path}: reading Parquet needs pyarrow (pip install pyarrow)"
-            ) from None
-        table = pq.read_table(path)
-        available = list(table.column_names)
-        get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=float)  # noqa: E731
-    else:
-        raise ConfigError(
-            f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)"
-        )
-    missing = [n for n in names if n not in available]
-    if missing:
-        raise ConfigError(
-            f"catalogue {path}: column(s) {missing} not found; it has {available[:20]}"
-        )
-    return {n: get(n) for n in names}
-
-
 def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogue:
     """Read ``path`` with a column ``mapping`` (ours -> the file's, or a name in MAPPINGS)."""
     path = Path(path)
@@ -167,11 +96,11 @@ def read_catalogue(path, mapping: dict[str, str] | str = "identity") -> Catalogu
         raise ConfigError(f"catalogue column mapping: no entry for {bad}")
     if not path.exists():
         raise ConfigError(f"catalogue {path}: no such file")
-    cols = _read_columns(path, [mapping[c] for c in COLUMNS])
+    cols = read_columns(path, [mapping[c] for c in COLUMNS])
     extra = {}
     for c in OPTIONAL:
         try:
-            extra[c] = _read_columns(path, [mapping.get(c, c)])[mapping.get(c, c)]
+            extra[c] = read_columns(path, [mapping.get(c, c)])[mapping.get(c, c)]
         except ConfigError:
             pass  # the optional column is absent
     cat = Catalogue(**{c: cols[mapping[c]] for c in COLUMNS}, **extra, source=str(path))

@@ -1,0 +1,90 @@
+"""Tables on disk: the float columns of a catalogue in CSV, FITS, HDF5 or Parquet.
+
+Formats by suffix: .csv (NumPy, a header line of names), .fits/.fit (astropy, the first
+table HDU), .h5/.hdf5 (h5py, datasets at the top level), .parquet (pyarrow). The three
+binary readers are optional imports with a clear error. Shared by the size stage
+(galaxies/catalogue.py) and the measurement (measure/catalogues.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole.errors import ConfigError
+
+
+def is_blank(path: Path, chunk: int = 65536) -> bool:
+    """Whether the file holds only whitespace; reads no further than its first non-blank
+    byte (a large catalogue is not read twice)."""
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            if block.strip():
+                return False
+    return True
+
+
+def read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
+    """The float columns ``names`` of the table at ``path`` (format by suffix, module
+    docstring); a missing column, an unknown format or an unreadable file is a one-line
+    :class:`~jaxdipole.errors.ConfigError` naming the file."""
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        if is_blank(path):
+            raise ConfigError(f"catalogue {path}: empty file (no header line, no rows)")
+        try:
+            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                f"catalogue {path}: not UTF-8 text (byte {exc.start}: {exc.reason})"
+            ) from None
+        except (IndexError, ValueError) as exc:  # numpy's own words for a malformed table
+            raise ConfigError(f"catalogue {path}: not a CSV table numpy can read ({exc})") from None
+        available = list(data.dtype.names or ())
+        get = lambda n: np.atleast_1d(data[n])  # noqa: E731
+    elif suffix in (".fits", ".fit"):
+        try:
+            from astropy.io import fits
+        except ImportError:
+            raise ConfigError(
+                f"catalogue {path}: reading FITS needs astropy (pip install astropy)"
+            ) from None
+        with fits.open(path) as hdul:
+            table = next((h.data for h in hdul if getattr(h, "columns", None) is not None), None)
+            if table is None:
+                raise ConfigError(f"catalogue {path}: no table HDU")
+            available = list(table.columns.names)
+            cols = {n: np.asarray(table[n], dtype=float) for n in names if n in available}
+        get = cols.__getitem__
+    elif suffix in (".h5", ".hdf5"):
+        try:
+            import h5py
+        except ImportError:
+            raise ConfigError(
+                f"catalogue {path}: reading HDF5 needs h5py (pip install h5py)"
+            ) from None
+        with h5py.File(path, "r") as f:
+            available = list(f.keys())
+            cols = {n: np.asarray(f[n], dtype=float) for n in names if n in available}
+        get = cols.__getitem__
+    elif suffix == ".parquet":
+        try:
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ConfigError(
+                f"catalogue {path}: reading Parquet needs pyarrow (pip install pyarrow)"
+            ) from None
+        table = pq.read_table(path)
+        available = list(table.column_names)
+        get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=float)  # noqa: E731
+    else:
+        raise ConfigError(
+            f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)"
+        )
+    missing = [n for n in names if n not in available]
+    if missing:
+        raise ConfigError(
+            f"catalogue {path}: column(s) {missing} not found; it has {available[:20]}"
+        )
+    return {n: get(n) for n in names}

@@ -1,0 +1,1 @@
+"""The measurement: the dipole estimator on sky catalogues with randoms (``jaxdipole measure``)."""

@@ -1,0 +1,151 @@
+"""Sky catalogues for the measurement: number counts, their randoms, and kappa_hat.
+
+Three catalogues, each a table with these columns (a column mapping renames them):
+
+    numbers  : ra_deg, dec_deg, z, weight            (the spectroscopic sample)
+    randoms  : ra_deg, dec_deg, z, weight            (its footprint and n(z), no clustering)
+    kappa    : ra_deg, dec_deg, z, kappa_hat, weight (the size sample: kappa per galaxy)
+
+``weight`` may be absent (every weight 1). Read from CSV, FITS, HDF5 or Parquet
+(:func:`jaxdipole._tables.read_columns`). Every check raises a one-line
+:class:`~jaxdipole.errors.ConfigError` naming the catalogue, the column and how many rows
+fail, before any pair is counted: a NaN or infinite value, a weight <= 0, RA outside
+[0, 360) or Dec outside [-90, 90], z outside the bins, and (:mod:`.footprint`) galaxies
+outside the randoms' footprint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole._tables import read_columns
+from jaxdipole.errors import ConfigError
+
+KINDS = ("numbers", "randoms", "kappa")
+COLUMNS = {
+    "numbers": ("ra_deg", "dec_deg", "z"),
+    "randoms": ("ra_deg", "dec_deg", "z"),
+    "kappa": ("ra_deg", "dec_deg", "z", "kappa_hat"),
+}
+WEIGHT = "weight"
+
+
+@dataclasses.dataclass(frozen=True)
+class SkyCatalogue:
+    """One catalogue as NumPy arrays of equal length; ``kappa_hat`` only for a kappa
+    catalogue (None otherwise). ``name`` (e.g. "numbers catalogue FILE") starts its error messages."""
+
+    ra_deg: np.ndarray
+    dec_deg: np.ndarray
+    z: np.ndarray
+    weight: np.ndarray
+    kappa_hat: np.ndarray | None = None
+    name: str = "catalogue"
+
+    def __post_init__(self):
+        cols = {c: getattr(self, c) for c in ("ra_deg", "dec_deg", "z", "weight", "kappa_hat")}
+        cols = {c: np.asarray(v, dtype=float) for c, v in cols.items() if v is not None}
+        for c, v in cols.items():
+            object.__setattr__(self, c, v)
+        shapes = {c: v.shape for c, v in cols.items()}
+        if len(set(shapes.values())) != 1 or len(next(iter(shapes.values()))) != 1:
+            raise ConfigError(f"{self.name}: columns must be 1-d and of equal length, got {shapes}")
+        if len(self) == 0:
+            raise ConfigError(f"{self.name}: no rows")
+        for c, v in cols.items():
+            bad = int(np.count_nonzero(~np.isfinite(v)))
+            if bad:
+                raise ConfigError(f"{self.name}: column {c!r} has {bad} NaN/inf rows")
+        _count_bad(self.name, "weight", self.weight <= 0, "a weight <= 0")
+        _count_bad(
+            self.name, "ra_deg", (self.ra_deg < 0) | (self.ra_deg >= 360), "RA outside [0, 360)"
+        )
+        _count_bad(self.name, "dec_deg", np.abs(self.dec_deg) > 90, "Dec outside [-90, 90]")
+        _count_bad(self.name, "z", self.z <= 0, "z <= 0")
+
+    def __len__(self) -> int:
+        return int(self.z.shape[0])
+
+    def take(self, mask) -> SkyCatalogue:
+        """The rows ``mask`` selects (a boolean array or indices)."""
+        return SkyCatalogue(
+            ra_deg=self.ra_deg[mask],
+            dec_deg=self.dec_deg[mask],
+            z=self.z[mask],
+            weight=self.weight[mask],
+            kappa_hat=None if self.kappa_hat is None else self.kappa_hat[mask],
+            name=self.name,
+        )
+
+    @property
+    def total_weight(self) -> float:
+        return float(self.weight.sum())
+
+
+def _count_bad(name: str, column: str, bad: np.ndarray, what: str) -> None:
+    n = int(np.count_nonzero(bad))
+    if n:
+        first = int(np.flatnonzero(bad)[0])
+        raise ConfigError(f"{name}: column {column!r}: {n} rows with {what} (first: row {first})")
+
+
+def check_redshifts(cat: SkyCatalogue, z_edges) -> None:
+    """Refuse rows outside [z_edges[0], z_edges[-1]): a catalogue cut to the bins is the
+    user's choice to make, not one made silently here."""
+    lo, hi = float(z_edges[0]), float(z_edges[-1])
+    _count_bad(cat.name, "z", (cat.z < lo) | (cat.z >= hi), f"z outside the bins [{lo:g}, {hi:g})")
+
+
+def read_sky_catalogue(path, kind: str, mapping: dict[str, str] | None = None) -> SkyCatalogue:
+    """Read the ``kind`` catalogue (numbers, randoms, kappa) at ``path``; ``mapping`` renames
+    our column names to the file's (``{"ra_deg": "RA", ...}``). A file without a weight
+    column gives every row weight 1."""
+    if kind not in KINDS:
+        raise ConfigError(f"catalogue kind {kind!r}: must be one of {', '.join(KINDS)}")
+    mapping = dict(mapping or {})
+    known = set(COLUMNS[kind]) | {WEIGHT}
+    unknown = sorted(set(mapping) - known)
+    if unknown:
+        raise ConfigError(
+            f"{kind} catalogue column mapping: unknown column(s) {unknown} "
+            f"(known: {', '.join(sorted(known))})"
+        )
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{kind} catalogue {path}: no such file")
+    names = [mapping.get(c, c) for c in COLUMNS[kind]]
+    cols = _read(path, names, kind)
+    weight_name = mapping.get(WEIGHT, WEIGHT)
+    try:
+        weight = _read(path, [weight_name], kind)[weight_name]
+    except ConfigError:
+        if WEIGHT in mapping:  # asked for by name: its absence is an error
+            raise
+        weight = np.ones_like(cols[names[0]])
+    values = {c: cols[mapping.get(c, c)] for c in COLUMNS[kind]}
+    return SkyCatalogue(**values, weight=weight, name=f"{kind} catalogue {path}")
+
+
+def _read(path: Path, names, kind: str) -> dict[str, np.ndarray]:
+    try:
+        return read_columns(path, names)
+    except ConfigError as exc:
+        raise ConfigError(f"{kind} {exc}") from None
+
+
+def parse_mapping(text: str | None) -> dict[str, str]:
+    """``"ra_deg=RA,dec_deg=DEC"`` -> {"ra_deg": "RA", "dec_deg": "DEC"} (the CLI's form)."""
+    if not text:
+        return {}
+    out = {}
+    for part in text.split(","):
+        ours, sep, theirs = part.partition("=")
+        if not sep or not ours.strip() or not theirs.strip():
+            raise ConfigError(
+                f"column mapping {text!r}: each entry must be ours=theirs, e.g. ra_deg=RA"
+            )
+        out[ours.strip()] = theirs.strip()
+    return out

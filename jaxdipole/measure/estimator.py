@@ -1,0 +1,154 @@
+"""The dipole estimator on sky catalogues with randoms (docs/physics.md section 12).
+
+Per redshift bin [z_lo, z_hi) (number-count, random and kappa objects all in the bin, as
+the forecast's bins), with alpha = sum_D w / sum_R w:
+
+    xi_hat(d) = [ S_1(D, K kappa) - alpha S_1(R, K kappa) ] / [ alpha S_2(R, K) ],
+
+S_m the pair sums of :mod:`jaxdipole.measure.pairs` (number-count side first: its line of
+sight, the end-point one, is the paper's and the forecast's ``--sky full``). The numerator
+is the pair sum of Delta kappa mu with Delta = D / (alpha R) - 1 estimated by D - alpha R;
+the denominator counts the same pairs with the randoms in place of the galaxies and mu^2,
+so that a correlation xi(d, mu) = xi_dip(d) mu is returned as xi_dip for any footprint,
+weights and n(z), as the box estimator's 'counted' normalisation is for the periodic box.
+The kappa catalogue's own positions serve as its randoms in the denominator: its
+clustering is uncorrelated with the randoms, so sum_R sum_K averages to the unclustered
+count.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology
+from jaxdipole.errors import ConfigError
+from jaxdipole.measure.catalogues import SkyCatalogue, check_redshifts
+from jaxdipole.measure.footprint import check_inside, occupied_pixels
+from jaxdipole.measure.geometry import distance_table, positions_mpc_h
+from jaxdipole.measure.grid import grid_pair_sums
+from jaxdipole.measure.pairs import pair_sums
+
+METHODS = ("grid", "pairs")
+LINES_OF_SIGHT = ("end-point",)
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasureConfig:
+    """What a measurement depends on besides its catalogues and cosmology.
+
+    z_edges: redshift bin edges; d_mpc_h: separation-bin centres in Mpc/h; width_mpc_h:
+    the bins' width ([d - w/2, d + w/2), non-overlapping); method: 'grid' (FFT, for any
+    size) or 'pairs' (k-d tree pair count, exact, for small catalogues); cell_mpc_h: the
+    grid's cell (grid only); line_of_sight: 'end-point' (at the number-count galaxy).
+    """
+
+    z_edges: tuple[float, ...]
+    d_mpc_h: tuple[float, ...]
+    width_mpc_h: float
+    method: str = "grid"
+    cell_mpc_h: float = 4.0
+    line_of_sight: str = "end-point"
+
+    def __post_init__(self):
+        z = np.asarray(self.z_edges, dtype=float)
+        d = np.asarray(self.d_mpc_h, dtype=float)
+        object.__setattr__(self, "z_edges", tuple(float(v) for v in z))
+        object.__setattr__(self, "d_mpc_h", tuple(float(v) for v in d))
+        if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] <= 0:
+            raise ConfigError(f"z_edges {z.tolist()}: must be increasing, > 0, at least two")
+        if not (np.isfinite(self.width_mpc_h) and self.width_mpc_h > 0):
+            raise ConfigError(f"width_mpc_h = {self.width_mpc_h}: must be a positive number")
+        if d.ndim != 1 or len(d) == 0 or not np.all(np.diff(d) >= self.width_mpc_h * (1 - 1e-9)):
+            raise ConfigError(
+                f"d_mpc_h {d.tolist()}: must be increasing and at least width_mpc_h = "
+                f"{self.width_mpc_h:g} apart (bins [d - w/2, d + w/2) must not overlap)"
+            )
+        if d[0] - 0.5 * self.width_mpc_h <= 0:
+            raise ConfigError(f"d_mpc_h[0] = {d[0]:g}: the bin must start above 0 (d - w/2 > 0)")
+        if self.method not in METHODS:
+            raise ConfigError(f"method {self.method!r}: must be one of {', '.join(METHODS)}")
+        if not (np.isfinite(self.cell_mpc_h) and self.cell_mpc_h > 0):
+            raise ConfigError(f"cell_mpc_h = {self.cell_mpc_h}: must be a positive number")
+        if self.line_of_sight not in LINES_OF_SIGHT:
+            raise ConfigError(
+                f"line_of_sight {self.line_of_sight!r}: must be one of {', '.join(LINES_OF_SIGHT)}"
+            )
+
+    @property
+    def n_bins(self) -> int:
+        return len(self.z_edges) - 1
+
+
+def check_catalogues(numbers: SkyCatalogue, randoms: SkyCatalogue, kappa: SkyCatalogue, config):
+    """Every refusal before any pair is counted (module docstrings of catalogues and
+    footprint): z inside the bins, kappa values present, galaxies inside the randoms."""
+    if kappa.kappa_hat is None:
+        raise ConfigError(f"{kappa.name}: no kappa_hat column")
+    for cat in (numbers, randoms, kappa):
+        check_redshifts(cat, config.z_edges)
+    occupied = occupied_pixels(randoms)
+    check_inside(numbers, randoms, occupied)
+    check_inside(kappa, randoms, occupied)
+
+
+def measure_bin(numbers, randoms, kappa, table, config: MeasureConfig, i: int) -> dict:
+    """xi_hat [n_d] of redshift bin ``i`` and its parts (module docstring), NumPy arrays."""
+    lo, hi = config.z_edges[i], config.z_edges[i + 1]
+    parts = []
+    for cat in (numbers, randoms, kappa):
+        sel = cat.take((cat.z >= lo) & (cat.z < hi))
+        if len(sel.z) == 0:
+            raise ConfigError(f"{cat.name}: no rows in z bin {i} [{lo:g}, {hi:g})")
+        parts.append(sel)
+    d_cat, r_cat, k_cat = parts
+    (xd, nd), (xr, nr), (xk, _) = (positions_mpc_h(c, table) for c in (d_cat, r_cat, k_cat))
+    alpha = d_cat.total_weight / r_cat.total_weight
+    d, w = config.d_mpc_h, config.width_mpc_h
+
+    def sums(x, n, weight, value, order):
+        if config.method == "pairs":
+            return pair_sums(x, n, weight, xk, value, d, w, order)
+        return grid_pair_sums(x, n, weight, xk, value, d, w, order, config.cell_mpc_h)
+
+    # D - alpha R in one pass: the sums are linear in the number-count weights
+    x_dr, n_dr = np.concatenate([xd, xr]), np.concatenate([nd, nr])
+    w_dr = np.concatenate([d_cat.weight, -alpha * r_cat.weight])
+    signal = sums(x_dr, n_dr, w_dr, k_cat.weight * k_cat.kappa_hat, 1)
+    norm = alpha * sums(xr, nr, r_cat.weight, k_cat.weight, 2)
+    empty = np.flatnonzero(norm <= 0)
+    if len(empty):
+        raise ConfigError(
+            f"z bin {i} [{lo:g}, {hi:g}): no random-kappa pairs at d = "
+            f"{[d[j] for j in empty]} Mpc/h (the footprint is smaller than the separation)"
+        )
+    return {
+        "xi": signal / norm,
+        "signal_sum": signal,
+        "norm_sum": norm,
+        "alpha": np.float64(alpha),
+        "n_objects": np.array([len(d_cat.z), len(r_cat.z), len(k_cat.z)]),
+    }
+
+
+def measure_dipole(
+    numbers: SkyCatalogue,
+    randoms: SkyCatalogue,
+    kappa: SkyCatalogue,
+    cosmo: Cosmology,
+    config: MeasureConfig,
+    bins=None,
+    on_bin=None,
+) -> list[dict]:
+    """:func:`measure_bin` for every redshift bin (or those in ``bins``), after
+    :func:`check_catalogues`; ``on_bin(i, result)`` is called as each bin finishes."""
+    check_catalogues(numbers, randoms, kappa, config)
+    table = distance_table(cosmo, config.z_edges[-1])
+    out = []
+    for i in range(config.n_bins) if bins is None else bins:
+        result = measure_bin(numbers, randoms, kappa, table, config, i)
+        if on_bin is not None:
+            on_bin(i, result)
+        out.append(result)
+    return out

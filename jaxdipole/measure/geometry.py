@@ -1,0 +1,43 @@
+"""Comoving positions of sky catalogues for the survey cosmology.
+
+A galaxy at (RA, Dec, z) sits at x = r(z) n, with n = (cos Dec cos RA, cos Dec sin RA,
+sin Dec) the unit vector from the observer (docs/physics.md section 1: n points away from
+us) and r(z) the comoving distance of :func:`jaxdipole.cosmology.comoving_distance_mpc_h`.
+r(z) is evaluated once on a table of :data:`TABLE_NODES` redshifts and interpolated
+linearly: with r'' ~ 1.5e3 Mpc/h at z < 1 and steps dz <= 2.5e-4 the interpolation error,
+|r''| dz^2 / 8, is below 2e-5 Mpc/h (tests/measure/test_geometry.py holds it to 1e-4 Mpc/h
+against the direct integral), and one compiled call serves a catalogue of any length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h
+from jaxdipole.measure.catalogues import SkyCatalogue
+
+TABLE_NODES = 4097
+
+
+def distance_table(cosmo: Cosmology, z_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(z, r(z) in Mpc/h) on TABLE_NODES redshifts from 0 to at least ``z_max``."""
+    top = max(1.0, float(z_max) * 1.001)
+    z = np.linspace(0.0, top, TABLE_NODES)
+    return z, np.asarray(comoving_distance_mpc_h(cosmo, z))
+
+
+def unit_vectors(ra_deg, dec_deg) -> np.ndarray:
+    """n [n_gal, 3] from RA and Dec in degrees."""
+    ra, dec = np.radians(ra_deg), np.radians(dec_deg)
+    cd = np.cos(dec)
+    return np.column_stack([cd * np.cos(ra), cd * np.sin(ra), np.sin(dec)])
+
+
+def positions_mpc_h(cat: SkyCatalogue, table) -> tuple[np.ndarray, np.ndarray]:
+    """(x [n_gal, 3] in Mpc/h, n [n_gal, 3]) for ``cat`` with a :func:`distance_table`."""
+    z_nodes, r_nodes = table
+    if cat.z.max() > z_nodes[-1]:
+        raise ValueError(f"distance table ends at z = {z_nodes[-1]}, below {cat.z.max()}")
+    n = unit_vectors(cat.ra_deg, cat.dec_deg)
+    r = np.interp(cat.z, z_nodes, r_nodes)
+    return r[:, None] * n, n
