@@ -15,37 +15,11 @@ polygon is not published in a repository at hand); tests/test_pairings.py (slow)
 from __future__ import annotations
 
 import argparse
-from importlib import resources
 
 import numpy as np
 
 from jaxdipole.constants import FULL_SKY_DEG2
-
-
-def read_polygons(name: str) -> list[np.ndarray]:
-    """The polygons of data/footprints/NAME: (RA, Dec) rows, a third column numbering the
-    polygon where a file holds several."""
-    text = resources.files("jaxdipole").joinpath(f"data/footprints/{name}").read_text()
-    polys: dict[int, list] = {}
-    for line in text.splitlines():
-        cols = line.split()
-        if not cols or cols[0].startswith("#"):
-            continue
-        key = int(cols[2]) if len(cols) > 2 else 0
-        polys.setdefault(key, []).append((float(cols[0]), float(cols[1])))
-    return [np.asarray(p) for p in polys.values()]
-
-
-def inside(polygons, ra_deg, dec_deg) -> np.ndarray:
-    from matplotlib.path import Path
-
-    pts = np.column_stack([ra_deg, dec_deg])
-    hit = np.zeros(len(pts), bool)
-    for poly in polygons:
-        path = Path(poly)
-        for shift in (0.0, 360.0, -360.0):
-            hit |= path.contains_points(pts + [shift, 0.0])
-    return hit
+from jaxdipole.measure.footprint import inside, read_polygons
 
 
 def overlaps(n_points: int = 4_000_000, seed: int = 0) -> dict:

@@ -89,14 +89,17 @@ def pair_terms(mu1, mu2, cos_theta):
     return mu2, common, common - mu1**2 * mu2
 
 
-def pair_correlation(cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j):
+def pair_correlation(cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j, z2=None):
     """xi(x1, x2) of the module docstring (dimensionless) for a number-count galaxy at
     comoving distance r1 (redshift z1, bias b1) and a kappa galaxy at r2, cos_theta apart,
     d = |x2 - x1|; j1, j3 are 2 pi^2 J_l at d with P at redshift z_j (Mpc/h)^2. f at both
-    ends from the cosmology. The independent full-sky form the tests check against COFFE."""
+    ends from the cosmology; the kappa galaxy's redshift ``z2`` from r2 by Newton's method
+    unless given (a catalogue knows it). The independent full-sky form the tests check
+    against COFFE."""
     mu1 = (r2 * cos_theta - r1) / d
     mu2 = (r2 - r1 * cos_theta) / d
-    z2 = redshift_at_distance(cosmo, r2, z1)
+    if z2 is None:
+        z2 = redshift_at_distance(cosmo, r2, z1)
     q2 = kappa_factor(cosmo, z2, r2)
     d1, f1 = growth(cosmo, z1)
     dj = growth(cosmo, z_j)[0]

@@ -6,11 +6,15 @@ the finest (n_dec a power of two, from 2048 down) at which the randoms number at
 :data:`MIN_PER_PIXEL` per occupied pixel on average, so that a pixel inside the footprint
 is empty of randoms by chance with probability about exp(-20) = 2e-9: a galaxy in an
 empty pixel is outside the footprint, not a Poisson hole. Pixels the footprint's edge
-cuts are occupied, so no galaxy inside the footprint is refused; a galaxy up to one pixel
-outside the edge is not caught.
+cuts may hold no random by chance, so a galaxy is refused only where its pixel and its
+eight neighbours hold none: no galaxy inside the footprint is refused, and a galaxy up to
+one pixel outside the edge is not caught.
 """
 
 from __future__ import annotations
+
+import functools
+from importlib import resources
 
 import numpy as np
 
@@ -20,6 +24,12 @@ from jaxdipole.measure.catalogues import SkyCatalogue
 MIN_PER_PIXEL = 20
 N_DEC_MAX = 2048
 FULL_SKY_DEG2 = 4 * np.pi * (180 / np.pi) ** 2
+# footprint polygons shipped in data/footprints/ (their sources in each file's first line)
+POLYGON_FILES = {
+    "des": ("des-round19-poly.txt",),
+    "decals": ("decals-poly.txt",),
+    "des-decals": ("des-round19-poly.txt", "decals-poly.txt"),
+}
 
 
 def pixel_index(ra_deg, dec_deg, n_dec: int) -> np.ndarray:
@@ -47,16 +57,30 @@ def pixel_area_deg2(n_dec: int) -> float:
     return FULL_SKY_DEG2 / (2 * n_dec**2)
 
 
+def dilated(pixels: np.ndarray, n_dec: int) -> np.ndarray:
+    """``pixels`` and their eight neighbours (RA wraps; bands stop at the poles)."""
+    band, col = np.divmod(pixels, 2 * n_dec)
+    out = []
+    for db in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            b = band + db
+            ok = (b >= 0) & (b < n_dec)
+            out.append(b[ok] * (2 * n_dec) + (col[ok] + dc) % (2 * n_dec))
+    return np.unique(np.concatenate(out))
+
+
 def check_inside(cat: SkyCatalogue, randoms: SkyCatalogue, occupied=None) -> None:
-    """Refuse ``cat`` if any of its rows lies in a pixel that holds no random."""
+    """Refuse ``cat`` if any of its rows lies in a pixel that neither holds a random nor
+    touches one that does: a pixel the footprint's edge cuts may hold no random by chance
+    while a galaxy falls in its covered part, so the occupied set is grown by one pixel."""
     pix, n_dec = occupied_pixels(randoms) if occupied is None else occupied
-    out = ~np.isin(pixel_index(cat.ra_deg, cat.dec_deg, n_dec), pix)
+    out = ~np.isin(pixel_index(cat.ra_deg, cat.dec_deg, n_dec), dilated(pix, n_dec))
     n = int(np.count_nonzero(out))
     if n:
         raise ConfigError(
             f"{cat.name}: {n} of {len(cat)} rows lie outside the randoms' footprint "
-            f"(sky pixels of {pixel_area_deg2(n_dec):.3g} deg^2 that hold no random; first: "
-            f"row {int(np.flatnonzero(out)[0])})"
+            f"(sky pixels of {pixel_area_deg2(n_dec):.3g} deg^2 that hold no random and touch "
+            f"none; first: row {int(np.flatnonzero(out)[0])})"
         )
 
 
@@ -64,3 +88,61 @@ def footprint_area_deg2(randoms: SkyCatalogue) -> float:
     """The occupied pixels' area: the footprint's area to within its edge pixels."""
     pix, n_dec = occupied_pixels(randoms)
     return len(pix) * pixel_area_deg2(n_dec)
+
+
+def read_polygons(name: str) -> list[np.ndarray]:
+    """The polygons of data/footprints/NAME: (RA, Dec) rows, a third column numbering the
+    polygon where a file holds several."""
+    text = resources.files("jaxdipole").joinpath(f"data/footprints/{name}").read_text()
+    polys: dict[int, list] = {}
+    for line in text.splitlines():
+        cols = line.split()
+        if not cols or cols[0].startswith("#"):
+            continue
+        key = int(cols[2]) if len(cols) > 2 else 0
+        polys.setdefault(key, []).append((float(cols[0]), float(cols[1])))
+    return [np.asarray(p) for p in polys.values()]
+
+
+def inside(polygons, ra_deg, dec_deg) -> np.ndarray:
+    """Whether each (RA, Dec) lies in one of ``polygons`` (edges straight in RA and Dec, as
+    the files are drawn; RA tried at +-360 deg for polygons written across RA = 0)."""
+    from matplotlib.path import Path
+
+    pts = np.column_stack([ra_deg, dec_deg])
+    hit = np.zeros(len(pts), bool)
+    for poly in polygons:
+        path = Path(poly)
+        for shift in (0.0, 360.0, -360.0):
+            hit |= path.contains_points(pts + [shift, 0.0])
+    return hit
+
+
+def in_named_footprint(name: str, ra_deg, dec_deg) -> np.ndarray:
+    """Whether each (RA, Dec) lies in the footprint ``name`` of POLYGON_FILES (the
+    intersection of its files' footprints: 'des-decals' is DES n DECaLS, the DESI x DES
+    overlap of data/make_overlaps.py)."""
+    if name not in POLYGON_FILES:
+        raise ConfigError(f"footprint {name!r}: must be one of {', '.join(POLYGON_FILES)}")
+    hit = np.ones(np.shape(ra_deg), bool)
+    for file in POLYGON_FILES[name]:
+        hit &= inside(read_polygons(file), ra_deg, dec_deg)
+    return hit
+
+
+@functools.lru_cache(maxsize=8)
+def footprint_pixels(name: str, n_dec: int = 512) -> np.ndarray:
+    """Whether each equal-area pixel's centre lies in the footprint ``name``: the polygon
+    footprint on pixels (n_dec = 512: 0.079 deg^2), for drawing mocks fast (a polygon test
+    per object costs seconds per million objects)."""
+    band, col = np.divmod(np.arange(2 * n_dec * n_dec), 2 * n_dec)
+    dec = np.degrees(np.arcsin((band + 0.5) / n_dec * 2.0 - 1.0))
+    ra = (col + 0.5) / (2 * n_dec) * 360.0
+    hit = in_named_footprint(name, ra, dec)
+    hit.flags.writeable = False
+    return hit
+
+
+def in_pixel_footprint(name: str, ra_deg, dec_deg, n_dec: int = 512) -> np.ndarray:
+    """Whether each (RA, Dec) falls in a pixel of :func:`footprint_pixels`."""
+    return footprint_pixels(name, n_dec)[pixel_index(ra_deg, dec_deg, n_dec)]

@@ -13,7 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h
+from jaxdipole.cosmology import (
+    Cosmology,
+    comoving_distance_mpc_h,
+    conformal_hubble_h_mpc,
+    growth,
+)
 from jaxdipole.measure.catalogues import SkyCatalogue
 
 TABLE_NODES = 4097
@@ -41,3 +46,18 @@ def positions_mpc_h(cat: SkyCatalogue, table) -> tuple[np.ndarray, np.ndarray]:
     n = unit_vectors(cat.ra_deg, cat.dec_deg)
     r = np.interp(cat.z, z_nodes, r_nodes)
     return r[:, None] * n, n
+
+
+def background_table(cosmo: Cosmology, z_max: float) -> dict[str, np.ndarray]:
+    """z, r (Mpc/h), D, f and calH (h/Mpc) on the TABLE_NODES redshifts of
+    :func:`distance_table`: one compiled call of each function whatever the number of
+    objects (a stored executable per catalogue length would fill the cache)."""
+    z, r = distance_table(cosmo, z_max)
+    d, f = (np.asarray(v) for v in growth(cosmo, z))
+    return {"z": z, "r": r, "D": d, "f": f, "calH": np.asarray(conformal_hubble_h_mpc(cosmo, z))}
+
+
+def at_redshift(table: dict, name: str, z) -> np.ndarray:
+    """``table[name]`` interpolated linearly to ``z`` (any shape)."""
+    z = np.asarray(z, dtype=float)
+    return np.interp(z.ravel(), table["z"], table[name]).reshape(z.shape)
