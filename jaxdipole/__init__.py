@@ -6,7 +6,7 @@
 Stages (subpackages): ``dipole`` (signal, covariance, S/N), ``fisher``, ``design``
 (survey optimisation), ``galaxies`` (the galaxy model and mock), ``sizes`` (the
 size-noise stage and imaging descriptions), ``compare`` (survey pairings),
-``validation`` (the simulation check).
+``validation`` (the simulation check), ``measure`` (the estimator on sky catalogues).
 
 Importing the package is cheap: it sets float64 and the persistent compilation cache
 (_jaxconfig.py; before JAX is loaded, through JAX's environment variables) and imports
@@ -65,6 +65,10 @@ _MODULES = {
     ),
     "jaxdipole.fisher.run": ("run_fisher",),
     "jaxdipole.fog": ("FOG_MODELS",),
+    "jaxdipole.measure.catalogues": ("SkyCatalogue", "read_sky_catalogue"),
+    "jaxdipole.measure.estimator": ("MeasureConfig", "measure_dipole"),
+    "jaxdipole.measure.expectation": ("footprint_expectation",),
+    "jaxdipole.measure.run": ("run_measure",),
     "jaxdipole.power": (
         "PowerEmulator",
         "PowerTable",
@@ -145,6 +149,10 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names
     from jaxdipole.fisher.run import run_fisher
     from jaxdipole.fog import FOG_MODELS
+    from jaxdipole.measure.catalogues import SkyCatalogue, read_sky_catalogue
+    from jaxdipole.measure.estimator import MeasureConfig, measure_dipole
+    from jaxdipole.measure.expectation import footprint_expectation
+    from jaxdipole.measure.run import run_measure
     from jaxdipole.power import (
         PowerEmulator,
         PowerTable,
