@@ -24,11 +24,17 @@ from jaxdipole.measure.catalogues import SkyCatalogue
 MIN_PER_PIXEL = 20
 N_DEC_MAX = 2048
 FULL_SKY_DEG2 = 4 * np.pi * (180 / np.pi) ** 2
-# footprint polygons shipped in data/footprints/ (their sources in each file's first line)
-POLYGON_FILES = {
-    "des": ("des-round19-poly.txt",),
-    "decals": ("decals-poly.txt",),
-    "des-decals": ("des-round19-poly.txt", "decals-poly.txt"),
+# footprint polygons shipped in data/footprints/ (their sources in each file's first line),
+# intersected, and an optional upper Dec limit
+FOOTPRINTS = {
+    "des": (("des-round19-poly.txt",), None),
+    "decals": (("decals-poly.txt",), None),
+    # DES n DECaLS: the DESI x DES overlap of data/make_overlaps.py (1,171 deg^2)
+    "des-decals": (("des-round19-poly.txt", "decals-poly.txt"), None),
+    # DECaLS below Dec = +10 deg (5,824 +- 23 deg^2): a stand-in for DESI x LSST,
+    # whose footprint polygon is not in the repository (LSST's wide survey reaches Dec ~ +10
+    # to +12; Olsen et al. 2018 give the overlap as 5,900 deg^2)
+    "desi-lsst-proxy": (("decals-poly.txt",), 10.0),
 }
 
 
@@ -119,13 +125,13 @@ def inside(polygons, ra_deg, dec_deg) -> np.ndarray:
 
 
 def in_named_footprint(name: str, ra_deg, dec_deg) -> np.ndarray:
-    """Whether each (RA, Dec) lies in the footprint ``name`` of POLYGON_FILES (the
-    intersection of its files' footprints: 'des-decals' is DES n DECaLS, the DESI x DES
-    overlap of data/make_overlaps.py)."""
-    if name not in POLYGON_FILES:
-        raise ConfigError(f"footprint {name!r}: must be one of {', '.join(POLYGON_FILES)}")
-    hit = np.ones(np.shape(ra_deg), bool)
-    for file in POLYGON_FILES[name]:
+    """Whether each (RA, Dec) lies in the footprint ``name`` of FOOTPRINTS (the
+    intersection of its files' footprints, below its Dec limit if it has one)."""
+    if name not in FOOTPRINTS:
+        raise ConfigError(f"footprint {name!r}: must be one of {', '.join(FOOTPRINTS)}")
+    files, dec_max = FOOTPRINTS[name]
+    hit = np.ones(np.shape(ra_deg), bool) if dec_max is None else np.asarray(dec_deg) < dec_max
+    for file in files:
         hit &= inside(read_polygons(file), ra_deg, dec_deg)
     return hit
 

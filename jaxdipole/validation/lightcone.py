@@ -52,7 +52,7 @@ MAX_CELLS = 320**3
 
 @dataclasses.dataclass(frozen=True)
 class LightconeConfig:
-    """footprint: a name of measure.footprint.POLYGON_FILES; z range of the mock (within the
+    """footprint: a name of measure.footprint.FOOTPRINTS; z range of the mock (within the
     survey's bins); cell and smoothing in Mpc/h; randoms per galaxy; seed."""
 
     footprint: str = "des-decals"

@@ -46,9 +46,12 @@ def test_dilation_wraps_in_ra():
     assert pixel_index(np.array([359.9]), np.array([0.0]), n_dec)[0] in grown
 
 
-@pytest.mark.parametrize("name, area", [("des", 5049.0), ("des-decals", 1171.0)])
+@pytest.mark.parametrize(
+    "name, area", [("des", 5049.0), ("des-decals", 1171.0), ("desi-lsst-proxy", 5824.0)]
+)
 def test_shipped_footprints_on_pixels(name, area):
-    """Against the polygons' Monte Carlo areas (data/make_overlaps.py with 4e5 points
-    here: 5049 and 1171 deg^2): the pixel map's edge pixels move it by < 1%."""
+    """Against the polygons' Monte Carlo areas (4e5 points uniform on the sphere through
+    in_named_footprint, seed 0: 5049, 1171 and 5824 +- 23 deg^2): the pixel map's edge
+    pixels move it by < 1%."""
     pixels = footprint_pixels(name)
     assert abs(pixels.sum() * pixel_area_deg2(512) / area - 1) < 0.01
