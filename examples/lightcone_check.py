@@ -107,7 +107,9 @@ def main(argv=None):
         write_atomic(exp_path, {"expectation": expectation, "r_eff_mpc_h": np.float64(r_eff)})
     xis, clips = np.asarray(xis), np.asarray(clips)
     n = len(xis)
-    mean, err = xis.mean(axis=0), xis.std(axis=0, ddof=1) / np.sqrt(n)
+    mean = xis.mean(axis=0)
+    # one mock has no scatter: its errors (and pulls, chi^2) are NaN
+    err = xis.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full_like(mean, np.nan)
     model = expectation * clips.mean(axis=0)[:, None]
     pull = (mean - model) / err
     lines = [f"{n} mocks of the {args.footprint} footprint; xi_dip x 1e4"]

@@ -65,14 +65,17 @@ def grid_geometry(points, r_max_mpc_h: float, cell_mpc_h: float):
     return lo - 0.5 * cell_mpc_h, shape
 
 
-def _assign(x_mpc_h, weights, origin, shape, cell_mpc_h):
-    """Nearest-grid-point sums of ``weights`` ([n] or [k, n]) on the grid, [k, *shape]."""
+def _cell_index(x_mpc_h, origin, shape, cell_mpc_h) -> np.ndarray:
+    """The flat index of each point's nearest-grid-point cell."""
     idx = np.floor((x_mpc_h - origin) / cell_mpc_h).astype(np.int64)
     idx = np.clip(idx, 0, np.asarray(shape) - 1)
-    flat = np.ravel_multi_index(idx.T, shape)
+    return np.ravel_multi_index(idx.T, shape)
+
+
+def _assign(flat, weights, shape):
+    """Sums of ``weights`` [n] per cell (``flat`` from :func:`_cell_index`), [*shape]."""
     size = int(np.prod(shape, dtype=np.int64))
-    w = np.atleast_2d(weights)
-    return np.stack([np.bincount(flat, weights=wk, minlength=size).reshape(shape) for wk in w])
+    return np.bincount(flat, weights=weights, minlength=size).reshape(shape)
 
 
 def _lag_block(shape, cell_mpc_h, d, width_mpc_h):
@@ -103,7 +106,9 @@ def grid_pair_sums(
     r_max = float(d.max() + 0.5 * width_mpc_h)
     origin, shape = grid_geometry([x_mpc_h, y_mpc_h], r_max, cell_mpc_h)
     block, b, u, sel = _lag_block(shape, cell_mpc_h, d, width_mpc_h)
-    v_hat = fft.rfftn(_assign(y_mpc_h, value, origin, shape, cell_mpc_h)[0], workers=-1)
+    flat_x = _cell_index(x_mpc_h, origin, shape, cell_mpc_h)
+    flat_y = _cell_index(y_mpc_h, origin, shape, cell_mpc_h)
+    v_hat = fft.rfftn(_assign(flat_y, value, shape), workers=-1)
     if order == 1:
         comps = [((a,), los[:, a]) for a in range(3)]
     elif order == 2:
@@ -112,7 +117,7 @@ def grid_pair_sums(
         raise ValueError(f"order {order}: must be 1 or 2")
     out = np.zeros(len(d))
     for axes_ab, n_prod in comps:
-        field = _assign(x_mpc_h, weight * n_prod, origin, shape, cell_mpc_h)[0]
+        field = _assign(flat_x, weight * n_prod, shape)
         corr = fft.irfftn(np.conj(fft.rfftn(field, workers=-1)) * v_hat, s=shape, workers=-1)
         lag_w = np.prod(u[list(axes_ab)], axis=0)
         if len(axes_ab) == 2 and axes_ab[0] != axes_ab[1]:
