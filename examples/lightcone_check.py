@@ -9,7 +9,9 @@ run resumes; the expectation (measure/expectation.py: the full-sky correlation a
 over the randoms' pairs, with the mock's smoothing and its cells' jitter) is computed once
 from mock 0's randoms and multiplied by each bin's clipping factor (the mean over the
 mocks). Prints, per redshift bin and separation, the mean of the mocks with its error, the
-expectation and the pull, and chi^2 over all (bin, d) with the errors of the mean.
+expectation and the pull, chi^2 over all (bin, d) with the errors of the mean, and per bin
+the mocks' amplitude relative to the expectation (one least-squares amplitude per mock; its
+error from their scatter, which holds the separations' correlations).
 """
 
 from __future__ import annotations
@@ -124,6 +126,15 @@ def main(argv=None):
             )
     chi2 = float(np.sum(pull**2))
     lines.append(f"chi^2 = {chi2:.1f} for {pull.size} points (errors of the mean, diagonal)")
+    # one amplitude per mock and bin against the expectation: its scatter over the mocks
+    # carries the separations' correlations, which the diagonal chi^2 ignores
+    amp = (xis * model[None]).sum(axis=-1) / (model**2).sum(axis=-1)
+    amp_mean = amp.mean(axis=0)
+    amp_err = amp.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full_like(amp_mean, np.nan)
+    lines.append(
+        "amplitude mocks / expected per bin: "
+        + ", ".join(f"{a:.3f} +- {e:.3f}" for a, e in zip(amp_mean, amp_err))
+    )
     text = "\n".join(lines)
     print(text)
     write_text_atomic(out / "summary.txt", text + "\n")
@@ -135,6 +146,8 @@ def main(argv=None):
         "expected": model.tolist(),
         "chi2": chi2,
         "points": int(pull.size),
+        "amplitude": amp_mean.tolist(),
+        "amplitude_error": amp_err.tolist(),
     }
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=1))
     return summary

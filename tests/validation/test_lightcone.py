@@ -42,17 +42,24 @@ def test_small_mock_counts_and_seed():
 
 @pytest.mark.slow
 def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
-    """Eight mocks of the DES x DECaLS footprint (z = 0.1-0.3, 4.5 min on 2 cores): the mean
-    of the estimator against the expectation for the randoms' pairs, chi^2 (diagonal, the
-    errors of the mean) below 40 for 16 points (p = 7e-4 for 16 independent points; the
-    separations are correlated, which widens chi^2's spread but not its mean)."""
+    """Sixteen mocks of the DES x DECaLS footprint (z = 0.1-0.3, 10 min on 2 cores): per bin,
+    the mocks' mean amplitude relative to the expectation for the randoms' pairs
+    (A = sum xi E / sum E^2 per mock, its error from the mocks' scatter, which holds the
+    separations' correlations) is 1 within 3 errors, and chi^2 (diagonal, errors of the
+    mean) is below 40 for the 16 points. Measured: A = 0.99 +- 0.07 and 0.88 +- 0.08,
+    chi^2 11.6 (docs/validation.md). Eight mocks are too few: the first eight fields alone
+    give A = 0.85 +- 0.06 in the lowest bin, the next eight 1.13 +- 0.11 (on 1,171 deg^2 the
+    field's sample variance makes the per-mock amplitude scatter by 0.3, and eight draws
+    underestimate it)."""
     import runpy
     from pathlib import Path
 
     script = Path(__file__).resolve().parents[2] / "examples" / "lightcone_check.py"
     main = runpy.run_path(str(script))["main"]
-    summary = main(["--mocks", "8", "--out", str(tmp_path)])
-    assert summary["mocks"] == 8 and summary["points"] == 16
+    summary = main(["--mocks", "16", "--out", str(tmp_path)])
+    assert summary["mocks"] == 16 and summary["points"] == 16
+    amplitude, error = np.asarray(summary["amplitude"]), np.asarray(summary["amplitude_error"])
+    assert np.all(np.abs(amplitude - 1) < 3 * error), (amplitude, error)
     assert summary["chi2"] < 40.0
     # resumes: a second call reads every mock and the expectation back
-    assert main(["--mocks", "8", "--out", str(tmp_path)])["chi2"] == summary["chi2"]
+    assert main(["--mocks", "16", "--out", str(tmp_path)])["chi2"] == summary["chi2"]
