@@ -30,7 +30,9 @@ measured dipole is c = P(Delta > -1) / E[max(1 + Delta, 0)] times the one of the
 field (c from the mock's own cells, per bin); the smoothing enters the expectation as W(k)
 on P(k) (measure/expectation.py). The cell adds no smoothing to the pairs beyond that: each
 galaxy carries its cell's Delta and kappa_v, so pairs see the fields at cell centres, and
-separations well above the cell (>= 3 cells) are what the mock checks.
+separations well above the cell (>= 3 cells) are what the mock checks. The grid is a cube
+as wide as the cone's longest side: the Gaussian field is periodic on it, and a grid thin
+along one axis makes a pair's periodic images correlate at a few hundred Mpc/h.
 """
 
 from __future__ import annotations
@@ -73,7 +75,15 @@ def _grid_for_cone(config: LightconeConfig, r_min: float, r_max: float, margin: 
     n = _unit(ra[keep], dec[keep])
     pts = np.concatenate([r_min * n, r_max * n])
     lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
-    shape = tuple(int(np.ceil((top - bottom) / config.cell_mpc_h)) for bottom, top in zip(lo, hi))
+    # a cube as wide as the cone's longest side: the field is periodic on the grid, and a
+    # thin axis (the cone over 1,171 deg^2 is 400 Mpc/h deep along z but 1,340 wide) would
+    # correlate each pair with its periodic images at separations of a few hundred Mpc/h,
+    # which the velocity field (kappa) feels most
+    side = float(np.max(hi - lo))
+    centre = 0.5 * (lo + hi)
+    lo = centre - 0.5 * side
+    n_side = int(np.ceil(side / config.cell_mpc_h))
+    shape = (n_side, n_side, n_side)
     if int(np.prod(shape, dtype=np.int64)) > MAX_CELLS:
         raise ConfigError(
             f"light cone of {shape} cells of {config.cell_mpc_h:g} Mpc/h: above {MAX_CELLS:.3g}; "
