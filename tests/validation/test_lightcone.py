@@ -42,15 +42,15 @@ def test_small_mock_counts_and_seed():
 
 @pytest.mark.slow
 def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
-    """Sixteen mocks of the DES x DECaLS footprint (z = 0.1-0.3, 10 min on 2 cores): per bin,
+    """Sixteen mocks of the DES x DECaLS footprint (z = 0.1-0.3, 30 min on 2 cores): per bin,
     the mocks' mean amplitude relative to the expectation for the randoms' pairs
     (A = sum xi E / sum E^2 per mock, its error from the mocks' scatter, which holds the
     separations' correlations) is 1 within 3 errors, and chi^2 (diagonal, errors of the
-    mean) is below 40 for the 16 points. Measured: A = 0.99 +- 0.07 and 0.88 +- 0.08,
-    chi^2 11.6 (docs/validation.md). Eight mocks are too few: the first eight fields alone
-    give A = 0.85 +- 0.06 in the lowest bin, the next eight 1.13 +- 0.11 (on 1,171 deg^2 the
-    field's sample variance makes the per-mock amplitude scatter by 0.3, and eight draws
-    underestimate it)."""
+    mean) is below 40 for the 16 points. Measured: A = 1.038 +- 0.062 and 0.948 +- 0.073,
+    chi^2 9.4 (docs/validation.md). Eight mocks are too few: on 1,171 deg^2 the field's
+    sample variance makes the per-mock amplitude scatter by 0.25-0.3, and eight draws
+    underestimate it (on the earlier, thin grid the first eight gave 0.85 +- 0.06, the next
+    eight 1.13 +- 0.11)."""
     import runpy
     from pathlib import Path
 
