@@ -2,6 +2,7 @@
 sub-shell model, for a full-sky shell."""
 
 import numpy as np
+import pytest
 
 import jaxdipole as jd
 from jaxdipole.cosmology import PLANCK18_PAPER
@@ -17,6 +18,7 @@ def _power(k):
     return np.asarray(linear_power_z0(PLANCK18_PAPER, np.asarray(k), load_power_emulator()))
 
 
+@pytest.mark.slow
 def test_expectation_of_a_full_sky_shell_is_the_bin_averaged_forecast():
     """Randoms over the full sky with the preset's dN/dz in z = 0.1-0.2: the pair average of
     the full-sky correlation equals the forecast's bin average over 16 sub-shells (its
@@ -24,7 +26,8 @@ def test_expectation_of_a_full_sky_shell_is_the_bin_averaged_forecast():
     these pairs; 0.998 at 40 Mpc/h, and below the forecast beyond: docs/validation.md,
     "Light-cone mocks with a footprint"; 1%: three times the pair sample's noise; both carry the evolution across the bin, +11% over the bin centre,
     docs/physics.md section 7). An independent route: a Monte Carlo over pairs against
-    the forecast's analytic window and pair weights."""
+    the forecast's analytic window and pair weights. Slow (20 s in the suite: the forecast
+    compiles for --z-nodes 16)."""
     rng = np.random.default_rng(0)
     n = 200_000
     z = rng.uniform(0.1, 0.2, n)  # dN/dz is constant in the 0.1-wide slice

@@ -18,6 +18,7 @@ def _power(k):
     return np.asarray(linear_power_z0(PLANCK18_PAPER, np.asarray(k), load_power_emulator()))
 
 
+@pytest.mark.slow
 def test_small_mock_counts_and_seed():
     """Randoms number randoms_per_galaxy x the integral of nbar(z) dV over the footprint
     (5 sigma of Poisson plus 2% for the cells cut at the footprint's and the range's edges);
