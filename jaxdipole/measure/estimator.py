@@ -83,7 +83,8 @@ class MeasureConfig:
 
 def check_catalogues(numbers: SkyCatalogue, randoms: SkyCatalogue, kappa: SkyCatalogue, config):
     """Every refusal before any pair is counted (module docstrings of catalogues and
-    footprint): z inside the bins, kappa values present, galaxies inside the randoms."""
+    footprint): z inside the bins, kappa values present, galaxies inside the randoms.
+    Returns the randoms' :func:`~jaxdipole.measure.footprint.occupied_pixels`."""
     if kappa.kappa_hat is None:
         raise ConfigError(f"{kappa.name}: no kappa_hat column")
     for cat in (numbers, randoms, kappa):
@@ -91,6 +92,7 @@ def check_catalogues(numbers: SkyCatalogue, randoms: SkyCatalogue, kappa: SkyCat
     occupied = occupied_pixels(randoms)
     check_inside(numbers, randoms, occupied)
     check_inside(kappa, randoms, occupied)
+    return occupied
 
 
 def measure_bin(numbers, randoms, kappa, table, config: MeasureConfig, i: int) -> dict:

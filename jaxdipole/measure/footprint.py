@@ -18,12 +18,12 @@ from importlib import resources
 
 import numpy as np
 
+from jaxdipole.constants import FULL_SKY_DEG2
 from jaxdipole.errors import ConfigError
 from jaxdipole.measure.catalogues import SkyCatalogue
 
 MIN_PER_PIXEL = 20
 N_DEC_MAX = 2048
-FULL_SKY_DEG2 = 4 * np.pi * (180 / np.pi) ** 2
 # footprint polygons shipped in data/footprints/ (their sources in each file's first line),
 # intersected, and an optional upper Dec limit
 FOOTPRINTS = {
@@ -90,9 +90,10 @@ def check_inside(cat: SkyCatalogue, randoms: SkyCatalogue, occupied=None) -> Non
         )
 
 
-def footprint_area_deg2(randoms: SkyCatalogue) -> float:
-    """The occupied pixels' area: the footprint's area to within its edge pixels."""
-    pix, n_dec = occupied_pixels(randoms)
+def footprint_area_deg2(randoms: SkyCatalogue, occupied=None) -> float:
+    """The occupied pixels' area: the footprint's area to within its edge pixels
+    (``occupied``: :func:`occupied_pixels` of the randoms, if already at hand)."""
+    pix, n_dec = occupied_pixels(randoms) if occupied is None else occupied
     return len(pix) * pixel_area_deg2(n_dec)
 
 

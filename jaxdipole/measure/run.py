@@ -57,7 +57,7 @@ def run_measure(
     cats = {
         k: read_sky_catalogue(paths[k], k, mappings.get(k)) for k in ("numbers", "randoms", "kappa")
     }
-    check_catalogues(cats["numbers"], cats["randoms"], cats["kappa"], config)
+    occupied = check_catalogues(cats["numbers"], cats["randoms"], cats["kappa"], config)
     identity = _identity(paths, mappings, cosmo, config)
     write_manifest(out / "manifest.json", identity, what="measurement")
     table = distance_table(cosmo, config.z_edges[-1])
@@ -76,7 +76,7 @@ def run_measure(
     summary = {
         "jaxdipole_version": __version__,
         **identity,
-        "footprint_area_deg2": footprint_area_deg2(cats["randoms"]),
+        "footprint_area_deg2": footprint_area_deg2(cats["randoms"], occupied),
         "estimator": "xi = [S1(D, K kappa) - alpha S1(R, K kappa)] / [alpha S2(R, K)], "
         "end-point line of sight at the number-count galaxy (docs/physics.md section 12)",
         "bins": [

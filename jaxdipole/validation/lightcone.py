@@ -46,7 +46,7 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.expectation import tabulated_power
 from jaxdipole.measure.footprint import in_pixel_footprint
-from jaxdipole.measure.geometry import at_redshift, background_table
+from jaxdipole.measure.geometry import at_redshift, background_table, unit_vectors
 from jaxdipole.survey import Survey
 
 MAX_CELLS = 320**3
@@ -72,7 +72,7 @@ def _grid_for_cone(config: LightconeConfig, r_min: float, r_max: float, margin: 
     ra = rng.uniform(0.0, 360.0, 400_000)
     dec = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, 400_000)))
     keep = in_pixel_footprint(config.footprint, ra, dec)
-    n = _unit(ra[keep], dec[keep])
+    n = unit_vectors(ra[keep], dec[keep])
     pts = np.concatenate([r_min * n, r_max * n])
     lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
     # a cube as wide as the cone's longest side: the field is periodic on the grid, and a
@@ -90,11 +90,6 @@ def _grid_for_cone(config: LightconeConfig, r_min: float, r_max: float, margin: 
             "use a larger cell, a smaller footprint or a lower z_max"
         )
     return lo, shape
-
-
-def _unit(ra_deg, dec_deg):
-    ra, dec = np.radians(ra_deg), np.radians(dec_deg)
-    return np.column_stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)])
 
 
 def _fields(config: LightconeConfig, cosmo: Cosmology, origin, shape, power_z0):
