@@ -1,6 +1,7 @@
 """Autodiff against central finite differences, vmap, and trace counts."""
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -32,31 +33,44 @@ def _with(numbers, field, value):
     return dataclasses.replace(numbers, **{field: value})
 
 
+@functools.cache
+def _compiled(noise, what):
+    """One jit per noise model and output for every field (the derivative with respect to
+    all six fields at once): the per-field tests below share one compilation, where eager
+    autodiff paid about 1.4 s per field."""
+
+    def out(fields, numbers, kern):
+        res = forecast_from_integrals(dataclasses.replace(numbers, **fields), kern, noise=noise)
+        # one bin's covariance keeps the Jacobian small; per-bin fields enter bin 1 only
+        return res.snr_all if what == "snr" else res.cov[1]
+
+    deriv = jax.grad(out) if what == "snr" else jax.jacfwd(out)
+    return jax.jit(out), jax.jit(deriv)
+
+
+def _derivative_and_fd(preset_forecast, field, noise, what):
+    _, numbers, kern = preset_forecast
+    value, deriv = _compiled(noise, what)
+    fields = {name: getattr(numbers, name) for name in FIELDS}
+    got = np.asarray(deriv(fields, numbers, kern)[field])
+    fun = lambda v: value({**fields, field: v}, numbers, kern)  # noqa: E731
+    return got, _central_fd(fun, fields[field])
+
+
 @pytest.mark.parametrize("noise", NOISES)
 @pytest.mark.parametrize("field", FIELDS)
 def test_grad_total_snr_matches_fd(preset_forecast, field, noise):
-    _, numbers, kern = preset_forecast
-    fun = lambda v: forecast_from_integrals(_with(numbers, field, v), kern, noise=noise).snr_all  # noqa: E731
-    x = getattr(numbers, field)
-    g = np.asarray(jax.grad(fun)(x))
+    g, fd = _derivative_and_fd(preset_forecast, field, noise, "snr")
     assert np.all(np.isfinite(g))
-    np.testing.assert_allclose(
-        g, _central_fd(fun, x), rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max()
-    )
+    np.testing.assert_allclose(g, fd, rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(g).max())
 
 
 @pytest.mark.parametrize("noise", NOISES)
 @pytest.mark.parametrize("field", FIELDS)
 def test_jacfwd_covariance_matches_fd(preset_forecast, field, noise):
-    _, numbers, kern = preset_forecast
-    # One bin's covariance keeps the Jacobian small; per-bin fields enter bin 1 only.
-    fun = lambda v: forecast_from_integrals(_with(numbers, field, v), kern, noise=noise).cov[1]  # noqa: E731
-    x = getattr(numbers, field)
-    jac = np.asarray(jax.jacfwd(fun)(x))
+    jac, fd = _derivative_and_fd(preset_forecast, field, noise, "cov")
     assert np.all(np.isfinite(jac))
-    fd = _central_fd(fun, x)
-    scale = np.abs(fd).max()
-    np.testing.assert_allclose(jac, fd, rtol=GRAD_VS_FD, atol=GRAD_VS_FD * scale)
+    np.testing.assert_allclose(jac, fd, rtol=GRAD_VS_FD, atol=GRAD_VS_FD * np.abs(fd).max())
 
 
 # slow: finite differences of the full forecast in cosmology (40 s cold); jacfwd vs FD in every survey number stays in the default run

@@ -87,7 +87,16 @@ def test_optimiser_objective_is_the_forecast_with_the_same_options(prepared, nam
     np.testing.assert_allclose(got, run_prepared(prep).snr_all, rtol=tol.EXACT)
 
 
-@pytest.mark.parametrize("name", ["shell", "camb", pytest.param("bel", marks=pytest.mark.slow)])
+# shell slow (10 s): the CAMB table exercises the same path by default, and the shells'
+# width reaches the Fisher model's rebuilt integrals in the next test's default case
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param("shell", marks=pytest.mark.slow),
+        "camb",
+        pytest.param("bel", marks=pytest.mark.slow),
+    ],
+)
 def test_fisher_is_built_on_the_forecast_with_the_same_options(prepared, name):
     """F_f,b of the dipole equals J^T C^-1 J from the forecast's own xi and covariance of
     the same prepared survey (J by autodiff of xi_dipole), and differs from the default's."""

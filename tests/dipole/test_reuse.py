@@ -62,7 +62,7 @@ def test_ten_surveys_reuse_the_compiled_forecast_and_match_fresh_calls(preset):
 
 
 def test_separations_equal_the_tables_built_inside_the_kernels(preset):
-    fc = jd.forecast(preset, power="eh")
+    fc = jd.forecast(preset)  # the default options: compiled by the test above
     tables, z = fc.prepared.tables, jnp.asarray(preset.z_edges)
     d = jnp.asarray(preset.separations_mpc_h)
     seps = prep_mod.separations(tables, preset.separations_mpc_h)

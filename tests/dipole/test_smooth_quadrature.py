@@ -108,8 +108,11 @@ def test_on_grid_follows_the_spectrum():
     kg = make_kgrid()
     z = np.asarray([0.15])
     spectra = jax.jit(spectra_table, static_argnums=3)
+    # P is pointwise in k: both node sets in one call (one compilation per table)
+    k = np.concatenate([kg.k_smooth_h_mpc, kg.k_h_mpc])
+    n_smooth = len(kg.k_smooth_h_mpc)
     for table, bound in ((None, 1e-4), (jd.load_power_emulator(), 3e-4)):
-        coarse = spectra(jd.PLANCK18_PAPER, kg.k_smooth_h_mpc, z, "linear", table)
-        fine = spectra(jd.PLANCK18_PAPER, kg.k_h_mpc, z, "linear", table)
+        both = spectra(jd.PLANCK18_PAPER, k, z, "linear", table)
+        coarse, fine = both[..., :n_smooth], both[..., n_smooth:]
         err = np.abs(np.asarray(on_grid(kg, coarse[0, 0])) / np.asarray(fine[0, 0]) - 1)
         assert err.max() < bound, (table is None, err.max())
