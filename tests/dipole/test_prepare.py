@@ -54,8 +54,9 @@ class _Lazy(dict):
 
 @pytest.fixture(scope="module")
 def prepared(preset, cosmo):
-    sv = preset.replace(separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0)))
-    return _Lazy(lambda name: prepare(sv, cosmo, OPTIONS[name]))
+    # the preset's own separations: its default preparation is the one the CLI and
+    # jd.forecast tests compile, loaded here from the store when they ran first
+    return _Lazy(lambda name: prepare(preset, cosmo, OPTIONS[name]))
 
 
 # slow: 14 s (three forecasts); the same prepared options meet the optimiser and the Fisher

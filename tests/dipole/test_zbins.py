@@ -20,10 +20,18 @@ def _fc(survey, cosmo, n, depth="slab", sky="full"):
     return jd.forecast(survey, cosmo, z_nodes=n, depth=depth, sky=sky)
 
 
-def test_one_node_is_the_bin_centre(short, cosmo):
-    a, b = _fc(short, cosmo, 1), jd.forecast(short, cosmo)
-    np.testing.assert_allclose(a.snr_bins, b.snr_bins, rtol=1e-14)
-    assert a.amplitude_ratio is None
+def test_one_node_is_the_bin_centre(preset, cosmo):
+    """One sub-shell per bin is the survey itself: the same edges, b0/D(z) and dN/dz give
+    the preset's own b and nbar, every other field unchanged, weight 1; and the forecast
+    takes the bin-centre path (no amplitude ratio). The preset's default forecast, so the
+    compiled code is the one other tests load (tests of n > 1 compile their own)."""
+    sub, w = sub_shells(preset, cosmo, 1)
+    np.testing.assert_array_equal(w, np.ones((preset.n_bins, 1)))
+    np.testing.assert_array_equal(sub.z_edges, preset.z_edges)
+    np.testing.assert_allclose(sub.b, preset.b, rtol=1e-13)
+    np.testing.assert_allclose(sub.nbar_h3_mpc3, preset.nbar_h3_mpc3, rtol=1e-13)
+    assert sub.sigma_kappa == preset.sigma_kappa and sub.area_deg2 == preset.area_deg2
+    assert jd.forecast(preset, cosmo, z_nodes=1).amplitude_ratio is None
 
 
 def test_weights_and_laws(short, cosmo):
@@ -74,10 +82,14 @@ def test_converges_and_matches_an_independent_z_quadrature(short, cosmo):
     assert r16.amplitude_ratio[0] > 1.1  # the prefactor halves across z = 0.1-0.2
 
 
-def test_fisher_and_optimiser_refuse_z_nodes(short, cosmo):
+def test_fisher_and_optimiser_refuse_z_nodes(preset, cosmo):
+    import dataclasses
+
     from jaxdipole.design.optimise import OptimiseConfig, make_problem
 
-    prep = jd.prepare(short, cosmo, jd.ForecastOptions(z_nodes=4))
+    # the refusal reads the options only: the preset's default preparation (compiled by
+    # other tests) with z_nodes = 4 in place of 1
+    prep = dataclasses.replace(jd.prepare(preset, cosmo), options=jd.ForecastOptions(z_nodes=4))
     with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):
         jd.run_fisher(prep)
     with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):

@@ -239,7 +239,8 @@ def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
 
 def test_measure_chunk_traces_once(small):
     box, lp, bins = small
-    keys = jax.vmap(lambda i: case_key(0, 0, i))(jnp.arange(2))
+    # chunks of 3, as the resume test's run_case calls: the same compiled body
+    keys = jax.vmap(lambda i: case_key(0, 0, i))(jnp.arange(3))
     _measure_chunk(keys, box, lp, _params(1e-3), bins, "unclustered")
     after_first = _measure_chunk._cache_size()
     _measure_chunk(keys + 1, box, lp, _params(2e-3, sigma=0.3), bins, "unclustered")
