@@ -21,11 +21,10 @@ from jaxdipole.survey import load_preset
 
 @pytest.fixture(scope="module")
 def small():
-    """The preset with 8 separations (20 Mpc/h apart) to keep CI fast."""
+    """The preset as it is: its default preparation is the one the forecast tests compile
+    (loaded from the store when they ran first)."""
     cosmo = jd.PLANCK18_PAPER
-    survey = load_preset("desi-bgs-lsst-y1", cosmo).replace(
-        separations_mpc_h=tuple(np.arange(10.0, 170.0, 20.0))
-    )
+    survey = load_preset("desi-bgs-lsst-y1", cosmo)
     prep = prepare(survey, cosmo)
     return prep, survey, cosmo, prep.numbers, prep.integ, run_prepared(prep).snr_all
 
@@ -80,7 +79,7 @@ def test_objective_gradient_matches_finite_differences(small, objective):
     _, survey, cosmo, _, _, _ = small
     prep = prepare(survey, cosmo, ForecastOptions(shells="paper"))  # l_p is Xi_3's width there
     prob = make_problem(
-        prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 20.0))
+        prep, OptimiseConfig(objective=objective, free_lp=True, lp_bounds_mpc_h=(2.0, 10.0))
     )
     g = jax.grad(lambda x: objective_at_design(x[0], x[1], prob))(np.array([19.3, 5.0]))
     h = np.array([1e-3, 1e-3])

@@ -42,9 +42,10 @@ from jaxdipole.validation.simulate import (
 
 @pytest.fixture(scope="module")
 def setup(preset, cosmo):
-    """The preset on a coarser separation grid (fast), its integrals and tables."""
-    d = tuple(np.arange(10.0, 311.0, 30.0))
-    sv = preset.replace(separations_mpc_h=d)
+    """The preset with the paper's shells, its integrals and tables (the preparation
+    tests/dipole/test_prepare.py makes too: compiled once, loaded from the store after)."""
+    d = tuple(preset.separations_mpc_h)
+    sv = preset
     kg = make_kgrid()
     _fc = forecast(sv, cosmo, shells="paper")
     _, numbers, integ = _fc.result, _fc.numbers, _fc.integ
