@@ -221,10 +221,16 @@ def measure_realisation(key, box, lp, params, bins, counts="unclustered"):
 
 
 @partial(jax.jit, static_argnames=("box", "counts"))
+def _measure_one(key, box, lp, params, bins, counts):
+    return measure_realisation(key, box, lp, params, bins, counts)
+
+
 def _measure_chunk(keys, box, lp, params, bins, counts):
-    # lax.map, not vmap: one box in memory at a time, and each realisation is computed by
-    # the same compiled body whatever the chunk length, so chunking cannot change a result.
-    return jax.lax.map(lambda k: measure_realisation(k, box, lp, params, bins, counts), keys)
+    """The realisations of ``keys`` [n, 2], one compiled call each: one box in memory at a
+    time, and one executable whatever the chunk's length (a run's last, shorter chunk
+    compiles nothing new), so chunking cannot change a result."""
+    outs = [_measure_one(k, box, lp, params, bins, counts) for k in keys]
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *outs)
 
 
 def case_key(seed: int, case: int, index):

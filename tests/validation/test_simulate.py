@@ -14,7 +14,14 @@ from jaxdipole.validation.estimator import (
     make_separation_bins,
 )
 from jaxdipole.validation.lattice import lattice_covariance, lattice_mean, lattice_spectra
-from jaxdipole.validation.run import ValidationConfig, _measure_chunk, case_key, load_case, run_case
+from jaxdipole.validation.run import (
+    ValidationConfig,
+    _measure_chunk,
+    _measure_one,
+    case_key,
+    load_case,
+    run_case,
+)
 from jaxdipole.validation.simulate import (
     Box,
     FieldParams,
@@ -212,8 +219,8 @@ def _case(small, folder, n, chunk, stop_after=None):
 
 
 def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
-    # 12 and 15 realisations in chunks of 3 (and 12 in chunks of 4): two chunk shapes, so
-    # two compilations
+    # 12 and 15 realisations in chunks of 3 (and 12 in chunks of 4): one compilation, each
+    # realisation its own call
     with pytest.raises(KeyboardInterrupt):
         _case(small, tmp_path / "killed", n=12, chunk=3, stop_after=2)
     (tmp_path / "killed" / ".partial_real_000006_000008.npz").write_bytes(
@@ -239,12 +246,12 @@ def test_resume_after_kill_finds_every_realisation_once(small, tmp_path):
 
 def test_measure_chunk_traces_once(small):
     box, lp, bins = small
-    # chunks of 3, as the resume test's run_case calls: the same compiled body
     keys = jax.vmap(lambda i: case_key(0, 0, i))(jnp.arange(3))
     _measure_chunk(keys, box, lp, _params(1e-3), bins, "unclustered")
-    after_first = _measure_chunk._cache_size()
-    _measure_chunk(keys + 1, box, lp, _params(2e-3, sigma=0.3), bins, "unclustered")
-    assert _measure_chunk._cache_size() == after_first  # new keys and numbers: no retrace
+    after_first = _measure_one._cache_size()
+    # new keys, numbers and chunk length: no retrace
+    _measure_chunk(keys[:2] + 1, box, lp, _params(2e-3, sigma=0.3), bins, "unclustered")
+    assert _measure_one._cache_size() == after_first
 
 
 def test_chi2_p_value_is_hotellings():
