@@ -90,6 +90,15 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
         "radial extent (docs/physics.md section 9); infinite: no such loss (the paper's)",
     )
     p.add_argument(
+        "--footprint",
+        default=None,
+        metavar="NAME|FILE",
+        help="the bins seen through a footprint: its pair-count window in the covariance, its "
+        "area as the survey's (docs/physics.md section 13); NAME one of des, decals, des-decals, "
+        "desi-lsst-proxy, or a file of RA Dec [polygon] rows in degrees (default: none, a "
+        "footprint much wider than the separations)",
+    )
+    p.add_argument(
         "--shell-width",
         type=float,
         default=None,
@@ -237,6 +246,7 @@ def forecast_options_of(args) -> ForecastOptions:
         lensing=args.lensing,
         depth=args.depth,
         sky=args.sky,
+        footprint=args.footprint,
     )
 
 

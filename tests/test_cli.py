@@ -33,6 +33,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "lensing": False,
         "depth": "slab",
         "sky": "full",
+        "footprint": None,
     }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default
     # the preset's environment term is reported per bin (tests/dipole/test_environment.py

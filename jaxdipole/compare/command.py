@@ -52,6 +52,12 @@ def run(args) -> int:
     check_out_dir(args.out)
     options = forecast_options_of(args)
     options.refuse_forecast_only("compare (it runs the Fisher matrices)")
+    if options.footprint is not None:
+        raise ConfigError(
+            f"compare --footprint {options.footprint}: one footprint for every pairing is not "
+            "theirs; compare uses each pairing's own area (its footprint window is not yet "
+            "modelled): use `jaxdipole forecast --footprint` for one survey"
+        )
     names = tuple(args.pairings) or PAIRINGS
     if len(set(names)) != len(names):
         raise ConfigError(f"pairings {list(names)}: a pairing is named twice")

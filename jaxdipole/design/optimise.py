@@ -188,6 +188,11 @@ def make_problem(
             "S/N grows without bound as l_p -> 0 (a modelling artefact, docs/fisher.md); use noise 'galaxy'"
         )
     prep.options.refuse_forecast_only("the optimiser and its objectives")
+    if prep.options.footprint is not None:
+        raise ConfigError(
+            f"optimise with footprint {prep.options.footprint!r}: the optimiser trades the "
+            "area against depth, and a footprint fixes the area and its window; drop --footprint"
+        )
     if config.free_lp and prep.options.shell_width_mpc_h is not None:
         raise ConfigError(
             "optimise free_lp (--free-lp) with contiguous separation shells: l_p then enters "

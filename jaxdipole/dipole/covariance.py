@@ -28,7 +28,9 @@ They agree when nbar_kappa l_p^3 = 1.
 
 With depth 'slab' (the default) every term is multiplied by the pair-count window factor
 wbar(max(x, x')) / (wbar(x) wbar(x')), x = d / L (depth.py, docs/physics.md section 9):
-exact for Xi_3, the aligned-pair approximation for the others.
+exact for Xi_3, the aligned-pair approximation for the others. With a footprint (option
+``footprint``) the same factor is built from the footprint's measured pair-count window K(d)
+in place of wbar (measure/window.py, docs/physics.md section 13).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ import jax
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
-from jaxdipole.dipole.depth import covariance_factor
+from jaxdipole.dipole.depth import covariance_window
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.quadrature import shell_measure
 from jaxdipole.dipole.signal import doppler_prefactor
@@ -96,7 +98,7 @@ def covariance_terms(
     diag = 3.0 / (4.0 * np.pi * shell_measure(d, width, not paper))  # [n_d]
     xi3 = bcol(n_kappa / (vol * numbers.nbar_h3_mpc3)) * (diag[:, None] * np.eye(d.shape[0]))[None]
     xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * integ.i_p
-    if integ.depth == "slab":
-        win = covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
+    win = covariance_window(integ)
+    if win is not None:
         xi1, xi2, xi3, xi4 = (win * t for t in (xi1, xi2, xi3, xi4))
     return CovarianceTerms(xi1=xi1, xi2=xi2, xi3=xi3, xi4=xi4)

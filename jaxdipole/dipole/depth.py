@@ -77,3 +77,15 @@ def covariance_factor(x):
     """wbar(max(x_i, x_j)) / (wbar(x_i) wbar(x_j)) for x [..., n_d] increasing along the
     last axis (the separations are): [..., n_d, n_d]."""
     return aligned_pair_factor(pair_window(x))
+
+
+def covariance_window(integ):
+    """The window factor [n_bins, n_d, n_d] every covariance term is multiplied by, or None:
+    the aligned-pair factor of the footprint's measured pair-count window where the
+    integrals carry one (``integ.pair_window``, option footprint: measure/window.py), else
+    the slab's for depth 'slab'; None for depth 'infinite'."""
+    if integ.pair_window is not None:
+        return aligned_pair_factor(integ.pair_window)
+    if integ.depth == "slab":
+        return covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
+    return None

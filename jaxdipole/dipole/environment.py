@@ -51,7 +51,7 @@ import jax.numpy as jnp
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import conformal_hubble_h_mpc, growth_rate
 from jaxdipole.dipole.covariance import kappa_noise_power
-from jaxdipole.dipole.depth import covariance_factor
+from jaxdipole.dipole.depth import covariance_window
 from jaxdipole.dipole.kernels import ForecastKernels, kk_integral
 from jaxdipole.dipole.quadrature import jl_table, on_grid
 from jaxdipole.power import linear_power
@@ -166,6 +166,7 @@ def environment_terms_from(
     vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
     pre = 9.0 / (2 * jnp.pi**2 * vol) * b_kappa**2 / (3 * numbers.nbar_h3_mpc3)
     cov = pre[:, None, None] * env.i_p
-    if integ.depth == "slab":
-        cov = cov * covariance_factor(integ.d_eff_mpc_h[None, :] / integ.depth_mpc_h[:, None])
+    win = covariance_window(integ)
+    if win is not None:
+        cov = cov * win
     return EnvironmentTerms(b_kappa=b_kappa, power_ratio=ratio, xi_env=xi_env, cov_env=cov)

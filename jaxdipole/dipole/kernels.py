@@ -189,6 +189,8 @@ class ForecastIntegrals:
           pair-weighted <s^3>/<s^2>, for the pair-count window (static ``depth``, depth.py)
     sky_b, sky_f1, sky_f3 [n_bins, n_d]: the full-sky coefficients of i_nu[:, 0], i_nu[:, 1]
           and i_oct[:, 1] (wide_angle.py, with the window), None for static ``sky`` 'flat'
+    pair_window [n_bins, n_d]: the footprint's pair-count window K(d) (measure/window.py)
+          that the covariance uses in place of the slab's, None without a footprint
     """
 
     d_mpc_h: jax.Array
@@ -206,6 +208,7 @@ class ForecastIntegrals:
     sky_b: jax.Array | None = None
     sky_f1: jax.Array | None = None
     sky_f3: jax.Array | None = None
+    pair_window: jax.Array | None = None
     shell_width_mpc_h: float | None = static_field(default=None)
     depth: str = static_field(default="slab")
     sky: str = static_field(default="flat")

@@ -71,7 +71,11 @@ class ForecastOptions:
     'slab' (default: the pair-count window of each bin's radial extent, dipole/depth.py)
     or 'infinite' (no window: the paper's, and a periodic box's); sky: 'full' (default: the
     wide-angle geometry of the estimator's line of sight at the number-count galaxy,
-    dipole/wide_angle.py) or 'flat' (plane-parallel, the paper's and a periodic box's).
+    dipole/wide_angle.py) or 'flat' (plane-parallel, the paper's and a periodic box's);
+    footprint: None (default: transverse extent much wider than the separations) or a
+    footprint (a name of measure/footprint.FOOTPRINTS or a polygon file) whose pair-count
+    window replaces the slab's in the covariance and whose area replaces the survey's
+    (measure/window.py; depth 'slab' and z_nodes 1 only).
     """
 
     noise: str = "galaxy"
@@ -86,6 +90,7 @@ class ForecastOptions:
     lensing: bool = False
     depth: str = "slab"
     sky: str = "full"
+    footprint: str | None = None
 
     def __post_init__(self):
         for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
@@ -112,6 +117,19 @@ class ForecastOptions:
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
                     f"of {', '.join(allowed)}"
                 )
+        if self.footprint is not None:
+            from jaxdipole.measure.window import check_footprint
+
+            check_footprint(self.footprint)
+            for bad, why in (
+                (self.depth != "slab", f"depth {self.depth!r}: the window holds the bins' depth"),
+                (self.z_nodes != 1, f"z_nodes {self.z_nodes}: the window is the whole bin's"),
+            ):
+                if bad:
+                    raise ConfigError(
+                        f"forecast option 'footprint' (--footprint) = {self.footprint!r} with "
+                        f"{why}; use depth 'slab' and z_nodes 1"
+                    )
         sv = check_number(
             "fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option (--fog-sigma-v)"
         )
@@ -412,6 +430,10 @@ def prepare(
     _check_power(cosmo, options, tables)
     if options.sky == "full":
         _check_wide_angles(cosmo, survey)
+    if options.footprint is not None:
+        from jaxdipole.measure.window import footprint_area_deg2
+
+        survey = survey.replace(area_deg2=footprint_area_deg2(options.footprint))
     numbers = survey_numbers(survey, cosmo)
     integ, env = prepared_integrals(
         cosmo,
@@ -420,6 +442,13 @@ def prepare(
         tables,
         environment=survey.b_kappa_over_b is not None,
     )
+    if options.footprint is not None:
+        from jaxdipole.measure.window import footprint_windows
+
+        window = footprint_windows(
+            options.footprint, cosmo, survey.z_edges, np.asarray(integ.d_eff_mpc_h)
+        )
+        integ = dataclasses.replace(integ, pair_window=jnp.asarray(window))
     return Prepared(
         survey=survey,
         cosmo=cosmo,

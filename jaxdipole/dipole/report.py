@@ -96,7 +96,13 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
     lines = [
         f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
         f"spectra {options.spectra}{fog}, separation shells {shells}, depth {options.depth}, "
-        f"sky {options.sky}" + (", with Xi_4" if options.kappa_shot else ""),
+        f"sky {options.sky}"
+        + (
+            f", footprint {options.footprint} (its area and pair-count window)"
+            if options.footprint is not None
+            else ""
+        )
+        + (", with Xi_4" if options.kappa_shot else ""),
         "sig_k: "
         + (
             "sigma_kappa with the estimator's response assumed to be 1 (the paper's assumption)"

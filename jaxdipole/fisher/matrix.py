@@ -206,7 +206,11 @@ def model(
                 f"cosmological parameters {[n for n in setup.names if n in COSMO_PARAMS]} free with a "
                 "tabulated P(k): the table does not follow the cosmology; use power 'eh'"
             )
-        integ = integrals(cosmo, z_edges, integ.d_mpc_h, tables)
+        # the footprint's window is geometry at the fiducial distances: held fixed
+        window = integ.pair_window
+        integ = dataclasses.replace(
+            integrals(cosmo, z_edges, integ.d_mpc_h, tables), pair_window=window
+        )
         if setup.probe != "dipole":
             ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
     n_bins, n_d = integ.i_nu.shape[0], integ.i_nu.shape[-1]

@@ -98,16 +98,39 @@ def footprint_area_deg2(randoms: SkyCatalogue, occupied=None) -> float:
 
 
 def read_polygons(name: str) -> list[np.ndarray]:
-    """The polygons of data/footprints/NAME: (RA, Dec) rows, a third column numbering the
-    polygon where a file holds several."""
+    """The polygons of data/footprints/NAME (:func:`parse_polygons`)."""
     text = resources.files("jaxdipole").joinpath(f"data/footprints/{name}").read_text()
+    return parse_polygons(text, f"data/footprints/{name}")
+
+
+def parse_polygons(text: str, source: str) -> list[np.ndarray]:
+    """Polygons from text: (RA, Dec) rows in degrees, a third column numbering the polygon
+    where a file holds several, '#' comments; ``source`` names the file in errors."""
     polys: dict[int, list] = {}
-    for line in text.splitlines():
+    for number, line in enumerate(text.splitlines(), 1):
         cols = line.split()
         if not cols or cols[0].startswith("#"):
             continue
-        key = int(cols[2]) if len(cols) > 2 else 0
-        polys.setdefault(key, []).append((float(cols[0]), float(cols[1])))
+        try:
+            ra, dec = float(cols[0]), float(cols[1])
+            key = int(cols[2]) if len(cols) > 2 else 0
+        except (ValueError, IndexError):
+            raise ConfigError(
+                f"footprint file {source}, line {number}: {line.strip()!r} is not 'RA Dec "
+                "[polygon]' (degrees, an integer polygon number)"
+            ) from None
+        if not (np.isfinite(ra) and -90.0 <= dec <= 90.0):
+            raise ConfigError(
+                f"footprint file {source}, line {number}: RA {ra}, Dec {dec} (Dec must be in "
+                "[-90, 90] degrees)"
+            )
+        polys.setdefault(key, []).append((ra, dec))
+    small = [k for k, p in polys.items() if len(p) < 3]
+    if not polys or small:
+        raise ConfigError(
+            f"footprint file {source}: "
+            + ("no polygon" if not polys else f"polygon {small[0]} has fewer than 3 vertices")
+        )
     return [np.asarray(p) for p in polys.values()]
 
 
