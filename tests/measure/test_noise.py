@@ -65,3 +65,32 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
     np.testing.assert_allclose(mean_var / xi3["footprint"], 1.0, atol=0.02)
     assert np.all(mean_var / xi3["slab"] > 1.1)
     np.testing.assert_allclose(var / xi3["footprint"], 1.0, atol=0.25)
+
+
+def _lightcone_example():
+    path = Path(__file__).resolve().parents[2] / "examples" / "lightcone_noise_check.py"
+    spec = importlib.util.spec_from_file_location("lightcone_noise_check", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+# slow: four light-cone mocks of DES x DECaLS (50 s each) and two forecasts
+@pytest.mark.slow
+def test_footprint_noise_covariance_bounds_the_mocks():
+    """examples/lightcone_noise_check.py with 4 mocks: the mocks' exact kappa-noise variance
+    (Xi_2 + Xi_3 for their positions) against the forecast with the footprint. Where the
+    window keeps most pairs (d = 20 Mpc/h, K ~ 0.9) they agree within the mocks' errors
+    (measured 1.00 +- 0.08 and 0.95 +- 0.06); beyond, the aligned-pair factor overstates
+    Xi_2's excess (measured 0.71 and 0.50 at d = 160): the footprint forecast's noise
+    variance is an upper bound, within 3 errors, at every separation (docs/physics.md
+    section 13)."""
+    mod = _lightcone_example()
+    runs = [mod.mock_noise_variances(s, "des-decals", 8.0, 12.0, 8.0) for s in range(4)]
+    var = np.array([r[0] for r in runs])
+    alpha = np.mean([r[1] for r in runs], axis=0)
+    mean, err = var.mean(0), var.std(0, ddof=1) / np.sqrt(len(var))
+    x2, x3 = mod.forecast_terms("des-decals", 12.0, 8.0)["footprint"]
+    model = x2 + (1 + alpha[:, None]) * x3
+    assert np.all(mean < model + 3 * err)
+    assert np.all(np.abs(mean[:, 0] - model[:, 0]) < 3 * err[:, 0] + 0.05 * model[:, 0])
