@@ -433,7 +433,12 @@ def prepare(
     if options.footprint is not None:
         from jaxdipole.measure.window import footprint_area_deg2
 
-        survey = survey.replace(area_deg2=footprint_area_deg2(options.footprint))
+        area = footprint_area_deg2(options.footprint)
+        seen = f"through footprint {options.footprint} ({area:,.0f} deg^2)"
+        text = survey.description
+        if seen not in text:  # a survey prepared again (Prepared.with_survey) keeps one
+            text = f"{text}; {seen}" if text else seen
+        survey = survey.replace(area_deg2=area, description=text)
     numbers = survey_numbers(survey, cosmo)
     integ, env = prepared_integrals(
         cosmo,

@@ -113,3 +113,6 @@ def test_forecast_with_a_footprint(preset, cosmo):
     np.testing.assert_allclose(np.asarray(fc.result.xi), np.asarray(slab.result.xi), rtol=1e-13)
     assert fc.snr_all < slab.snr_all
     assert prep.options.as_dict()["footprint"] == "des-decals"
+    assert prep.survey.description.count("through footprint des-decals (1,172 deg^2)") == 1
+    again = prep.with_survey(prep.survey)
+    assert again.survey == prep.survey
