@@ -57,6 +57,12 @@ def add_parser(sub) -> None:
         "count (small catalogues)",
     )
     m.add_argument("--cell", type=float, default=4.0, help="grid cell [Mpc/h] (default 4)")
+    m.add_argument(
+        "--noise-errors",
+        action="store_true",
+        help="also the exact kappa-noise covariance of xi per bin (xi_noise_err; the noise "
+        "variance per object from kappa_hat's scatter; docs/physics.md section 13)",
+    )
     m.add_argument("--out", default="measure_out", help="output folder; rerunning resumes")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -84,6 +90,7 @@ def run(args) -> int:
         width_mpc_h=survey.l_p_mpc_h if args.width is None else args.width,
         method=args.method,
         cell_mpc_h=args.cell,
+        noise_errors=args.noise_errors,
     )
     mappings = {}
     for kind in KINDS:

@@ -28,6 +28,7 @@ from jaxdipole.measure.catalogues import SkyCatalogue, check_redshifts
 from jaxdipole.measure.footprint import check_inside, occupied_pixels
 from jaxdipole.measure.geometry import distance_table, positions_mpc_h
 from jaxdipole.measure.grid import grid_pair_sums
+from jaxdipole.measure.noise import noise_covariance
 from jaxdipole.measure.pairs import pair_sums
 
 METHODS = ("grid", "pairs")
@@ -41,7 +42,11 @@ class MeasureConfig:
     z_edges: redshift bin edges; d_mpc_h: separation-bin centres in Mpc/h; width_mpc_h:
     the bins' width ([d - w/2, d + w/2), non-overlapping); method: 'grid' (FFT, for any
     size) or 'pairs' (k-d tree pair count, exact, for small catalogues); cell_mpc_h: the
-    grid's cell (grid only); line_of_sight: 'end-point' (at the number-count galaxy).
+    grid's cell (grid only); line_of_sight: 'end-point' (at the number-count galaxy);
+    noise_errors: also the exact kappa-noise covariance of xi_hat per bin (noise.py, on the
+    grid of ``cell_mpc_h`` whatever the method), with every kappa object's noise variance
+    the variance of kappa_hat in the bin (noise-dominated: the Doppler convergence is ~1e-3
+    against a size noise of ~0.3).
     """
 
     z_edges: tuple[float, ...]
@@ -50,6 +55,7 @@ class MeasureConfig:
     method: str = "grid"
     cell_mpc_h: float = 4.0
     line_of_sight: str = "end-point"
+    noise_errors: bool = False
 
     def __post_init__(self):
         z = np.asarray(self.z_edges, dtype=float)
@@ -71,6 +77,8 @@ class MeasureConfig:
             raise ConfigError(f"method {self.method!r}: must be one of {', '.join(METHODS)}")
         if not (np.isfinite(self.cell_mpc_h) and self.cell_mpc_h > 0):
             raise ConfigError(f"cell_mpc_h = {self.cell_mpc_h}: must be a positive number")
+        if not isinstance(self.noise_errors, bool):
+            raise ConfigError(f"noise_errors = {self.noise_errors!r}: must be true or false")
         if self.line_of_sight not in LINES_OF_SIGHT:
             raise ConfigError(
                 f"line_of_sight {self.line_of_sight!r}: must be one of {', '.join(LINES_OF_SIGHT)}"
@@ -125,13 +133,20 @@ def measure_bin(numbers, randoms, kappa, table, config: MeasureConfig, i: int) -
             f"z bin {i} [{lo:g}, {hi:g}): no random-kappa pairs at d = "
             f"{[d[j] for j in empty]} Mpc/h (the footprint is smaller than the separation)"
         )
-    return {
+    out = {
         "xi": signal / norm,
         "signal_sum": signal,
         "norm_sum": norm,
         "alpha": np.float64(alpha),
         "n_objects": np.array([len(d_cat.z), len(r_cat.z), len(k_cat.z)]),
     }
+    if config.noise_errors:
+        var = float(np.var(k_cat.kappa_hat))
+        out["kappa_hat_variance"] = np.float64(var)
+        out["noise_cov"] = noise_covariance(
+            x_dr, n_dr, w_dr, xk, k_cat.weight**2 * var, norm, d, w, config.cell_mpc_h
+        )
+    return out
 
 
 def measure_dipole(

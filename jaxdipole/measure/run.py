@@ -31,6 +31,7 @@ from jaxdipole.measure.footprint import footprint_area_deg2
 from jaxdipole.measure.geometry import distance_table
 
 BIN_KEYS = ("xi", "signal_sum", "norm_sum", "alpha", "n_objects")
+NOISE_KEYS = ("noise_cov", "kappa_hat_variance")
 COSMOLOGY_FIELDS = ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K")
 
 
@@ -65,7 +66,8 @@ def run_measure(
     for i in range(config.n_bins):
         path = out / "bins" / f"bin_{i:02d}.npz"
         if path.exists():
-            results.append(read_chunk(path, BIN_KEYS, "measurement"))
+            keys = BIN_KEYS + (NOISE_KEYS if config.noise_errors else ())
+            results.append(read_chunk(path, keys, "measurement"))
         else:
             res = measure_bin(cats["numbers"], cats["randoms"], cats["kappa"], table, config, i)
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -90,6 +92,15 @@ def run_measure(
                 "xi": [float(v) for v in r["xi"]],
                 "signal_sum": [float(v) for v in r["signal_sum"]],
                 "norm_sum": [float(v) for v in r["norm_sum"]],
+                **(
+                    {
+                        "xi_noise_err": [float(v) for v in np.sqrt(np.diag(r["noise_cov"]))],
+                        "noise_cov": np.asarray(r["noise_cov"]).tolist(),
+                        "kappa_hat_variance": float(r["kappa_hat_variance"]),
+                    }
+                    if config.noise_errors
+                    else {}
+                ),
             }
             for i, r in enumerate(results)
         ],
@@ -102,12 +113,15 @@ def run_measure(
 def _csv(config: MeasureConfig, results) -> str:
     """One row per (z bin, d); the options are in measure.json beside it (a comment line
     would break np.genfromtxt(names=True))."""
-    lines = ["z_lo,z_hi,d_mpc_h,xi,signal_sum,norm_sum"]
+    noise = config.noise_errors
+    lines = ["z_lo,z_hi,d_mpc_h,xi,signal_sum,norm_sum" + (",xi_noise_err" if noise else "")]
     for i, r in enumerate(results):
+        err = np.sqrt(np.diag(r["noise_cov"])) if noise else None
         for j, d in enumerate(config.d_mpc_h):
             lines.append(
                 f"{config.z_edges[i]:.6g},{config.z_edges[i + 1]:.6g},{d:.6g},"
                 f"{r['xi'][j]:.10g},{r['signal_sum'][j]:.10g},{r['norm_sum'][j]:.10g}"
+                + (f",{err[j]:.10g}" if noise else "")
             )
     return "\n".join(lines) + "\n"
 

@@ -1,11 +1,14 @@
 """The catalogue estimator (jaxdipole/measure): grid against pair count, against the box
 estimator, the distance table, randoms of two densities."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from tolerances import CATALOGUE_VS_BOX, DISTANCE_TABLE_MPC_H, GRID_VS_PAIRS
 
 from jaxdipole.cosmology import PLANCK18_PAPER, comoving_distance_mpc_h
+from jaxdipole.errors import ConfigError
 from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.estimator import MeasureConfig, measure_dipole
 from jaxdipole.measure.geometry import distance_table, positions_mpc_h
@@ -124,3 +127,26 @@ def test_randoms_of_two_densities_agree_within_their_noise():
     spread = sparse.std(axis=0, ddof=1)
     assert np.all(np.abs(dense - sparse.mean(axis=0)) < 4 * spread)
     assert np.all(spread > 0)
+
+
+def test_noise_errors_are_the_estimator_s_linear_map():
+    """xi_hat is linear in kappa_hat: one-hot kappa catalogues give the map L [n_d, n_kappa]
+    column by column, and the reported noise covariance is var(kappa_hat) L L^T to rounding."""
+    rng = np.random.default_rng(9)
+    numbers, randoms = _patch(rng, 1500), _patch(rng, 6000)
+    kappa = _patch(rng, 30, kappa=rng.normal(scale=0.3, size=30))
+    config = MeasureConfig(
+        z_edges=(0.1, 0.2), d_mpc_h=(20.0, 40.0), width_mpc_h=20.0, noise_errors=True
+    )
+    res = measure_dipole(numbers, randoms, kappa, PLANCK18_PAPER, config)[0]
+    columns = []
+    for j in range(len(kappa.z)):
+        one = dataclasses.replace(kappa, kappa_hat=np.eye(len(kappa.z))[j])
+        columns.append(measure_dipole(numbers, randoms, one, PLANCK18_PAPER, config)[0]["xi"])
+    lin = np.array(columns).T
+    var = np.var(kappa.kappa_hat)
+    np.testing.assert_allclose(res["noise_cov"], var * lin @ lin.T, rtol=1e-9)
+    assert float(res["kappa_hat_variance"]) == pytest.approx(var)
+    np.testing.assert_allclose(res["xi"], lin @ kappa.kappa_hat, rtol=1e-9)
+    with pytest.raises(ConfigError, match="noise_errors = 'yes'"):
+        MeasureConfig(z_edges=(0.1, 0.2), d_mpc_h=(20.0,), width_mpc_h=20.0, noise_errors="yes")

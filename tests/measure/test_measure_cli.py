@@ -85,6 +85,20 @@ def test_measure_writes_and_resumes(catalogues, tmp_path, capsys):
     assert "method" in capsys.readouterr().err
 
 
+def test_measure_noise_errors_are_written_and_resumed(catalogues, tmp_path, capsys):
+    out = tmp_path / "n"
+    assert main(_argv(catalogues, out, "--noise-errors")) == 0
+    summary = json.loads((out / "measure.json").read_text())
+    assert summary["config"]["noise_errors"] is True
+    table = np.genfromtxt(out / "measure.csv", delimiter=",", names=True)
+    err = np.ravel([b["xi_noise_err"] for b in summary["bins"]])
+    assert np.all(err > 0) and np.allclose(table["xi_noise_err"], err, rtol=1e-9)
+    for b in summary["bins"]:
+        np.testing.assert_allclose(np.sqrt(np.diag(b["noise_cov"])), b["xi_noise_err"])
+    assert main(_argv(catalogues, out, "--noise-errors")) == 0  # resumed from the bins
+    assert json.loads((out / "measure.json").read_text())["bins"] == summary["bins"]
+
+
 def test_measure_help():
     with pytest.raises(SystemExit) as exc:
         main(["measure", "--help"])
