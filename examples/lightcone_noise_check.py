@@ -8,8 +8,8 @@ noise part of the covariance, Xi_2 (kappa noise x Delta's clustering) + (1 + alp
 (kappa noise x shot noise, alpha the randoms' share). Printed per bin and separation: that
 mean over the forecast's Xi_2 + (1 + alpha) Xi_3 with ``--footprint`` and with the slab
 window at the footprint's area, the forecast taking the mocks' Delta: P(k) exp(-k^2 R_eff^2)
-(R_eff^2 = R^2 + c^2/6, the smoothing and each galaxy's jitter within its mock cell, as
-examples/lightcone_check.py's expectation) and the preset's per-bin nbar, b, f and
+(R_eff^2 = R^2 + c^2/12: the smoothing, squared in an auto-power, and each galaxy's jitter
+within its mock cell at both ends) and the preset's per-bin nbar, b, f and
 sigma_kappa (the mocks' nbar falls as 1/r^2 within each bin; the forecast's is constant).
 About 50 s per mock on 2 cores.
 
@@ -73,7 +73,9 @@ def forecast_terms(footprint, smoothing, mock_cell):
     cosmo = PLANCK18_PAPER
     emu = load_power_emulator()
     k = np.geomspace(1e-5, 50.0, 4000)
-    r_eff2 = smoothing**2 + mock_cell**2 / 6.0
+    # Delta's auto-power: the smoothing's W^2 = exp(-k^2 R^2), and each end's uniform jitter
+    # in its mock cell (their difference has variance c^2/6 per axis): exp(-k^2 c^2/12)
+    r_eff2 = smoothing**2 + mock_cell**2 / 12.0
     p = np.asarray(linear_power_z0(cosmo, k, emu)) * np.exp(-(k**2) * r_eff2)
     table = make_power_table(k, np.maximum(p, 1e-300))
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(separations_mpc_h=tuple(D_MPC_H))

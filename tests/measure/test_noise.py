@@ -81,8 +81,8 @@ def test_footprint_noise_covariance_bounds_the_mocks():
     """examples/lightcone_noise_check.py with 4 mocks: the mocks' exact kappa-noise variance
     (Xi_2 + Xi_3 for their positions) against the forecast with the footprint. Where the
     window keeps most pairs (d = 20 Mpc/h, K ~ 0.9) they agree within the mocks' errors
-    (measured 1.00 +- 0.08 and 0.95 +- 0.06); beyond, the aligned-pair factor overstates
-    Xi_2's excess (measured 0.71 and 0.50 at d = 160): the footprint forecast's noise
+    (measured with 8 mocks 0.96 +- 0.06 and 0.95 +- 0.03); beyond, the aligned-pair factor overstates
+    Xi_2's excess (0.63 and 0.51 at d = 160): the footprint forecast's noise
     variance is an upper bound, within 3 errors, at every separation (docs/physics.md
     section 13)."""
     mod = _lightcone_example()
