@@ -24,7 +24,7 @@ import numpy as np
 import jaxdipole as jd
 from jaxdipole.measure.footprint import pixel_index
 from jaxdipole.measure.noise import noise_covariance
-from jaxdipole.measure.window import N_DEC, footprint_area_deg2, footprint_mask
+from jaxdipole.measure.window import N_DEC, footprint_mask, footprint_mask_area_deg2
 
 
 def uniform_points(rng, n_mean, pixels, r_lo, r_hi, area_deg2):
@@ -45,7 +45,7 @@ def run(footprint="des-decals", nbar=3e-3, sigma=0.3, alpha=1 / 3, z=(0.1, 0.2),
     d = np.arange(20.0, 161.0, 20.0)
     width, cell = 20.0, 4.0
     r_lo, r_hi = (float(x) for x in np.asarray(jd.comoving_distance_mpc_h(cosmo, np.array(z))))
-    pixels, area = footprint_mask(footprint), footprint_area_deg2(footprint)
+    pixels, area = footprint_mask(footprint), footprint_mask_area_deg2(footprint)
     vol = area / jd.constants.FULL_SKY_DEG2 * 4 * np.pi / 3 * (r_hi**3 - r_lo**3)
     rng = np.random.default_rng(seed)
     xd, nd = uniform_points(rng, nbar * vol, pixels, r_lo, r_hi, area)

@@ -79,12 +79,12 @@ def forecast_terms(footprint, smoothing, mock_cell):
     p = np.asarray(linear_power_z0(cosmo, k, emu)) * np.exp(-(k**2) * r_eff2)
     table = make_power_table(k, np.maximum(p, 1e-300))
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(separations_mpc_h=tuple(D_MPC_H))
-    from jaxdipole.measure.window import footprint_area_deg2
+    from jaxdipole.measure.window import footprint_mask_area_deg2
 
     out = {}
     for name, fp in (("footprint", footprint), ("slab", None)):
         # the slab at the footprint's area: the two differ in the window only
-        sv = survey.replace(area_deg2=footprint_area_deg2(footprint))
+        sv = survey.replace(area_deg2=footprint_mask_area_deg2(footprint))
         fc = jd.forecast(sv, cosmo, footprint=fp, power_table=table)
         t = fc.result.terms
         out[name] = tuple(np.einsum("bii->bi", np.asarray(x))[:2] for x in (t.xi2, t.xi3))

@@ -431,9 +431,9 @@ def prepare(
     if options.sky == "full":
         _check_wide_angles(cosmo, survey)
     if options.footprint is not None:
-        from jaxdipole.measure.window import footprint_area_deg2
+        from jaxdipole.measure.window import footprint_mask_area_deg2
 
-        area = footprint_area_deg2(options.footprint)
+        area = footprint_mask_area_deg2(options.footprint)
         seen = f"through footprint {options.footprint} ({area:,.0f} deg^2)"
         text = survey.description
         if seen not in text:  # a survey prepared again (Prepared.with_survey) keeps one

@@ -59,6 +59,13 @@ def occupied_pixels(randoms: SkyCatalogue) -> tuple[np.ndarray, int]:
         n_dec //= 2
 
 
+def pixel_centres(n_dec: int) -> tuple[np.ndarray, np.ndarray]:
+    """(RA, Dec) in degrees of every equal-area pixel's centre, in pixel order."""
+    band, col = np.divmod(np.arange(2 * n_dec * n_dec), 2 * n_dec)
+    dec = np.degrees(np.arcsin((band + 0.5) / n_dec * 2.0 - 1.0))
+    return (col + 0.5) / (2 * n_dec) * 360.0, dec
+
+
 def pixel_area_deg2(n_dec: int) -> float:
     return FULL_SKY_DEG2 / (2 * n_dec**2)
 
@@ -165,10 +172,7 @@ def footprint_pixels(name: str, n_dec: int = 512) -> np.ndarray:
     """Whether each equal-area pixel's centre lies in the footprint ``name``: the polygon
     footprint on pixels (n_dec = 512: 0.079 deg^2), for drawing mocks fast (a polygon test
     per object costs seconds per million objects)."""
-    band, col = np.divmod(np.arange(2 * n_dec * n_dec), 2 * n_dec)
-    dec = np.degrees(np.arcsin((band + 0.5) / n_dec * 2.0 - 1.0))
-    ra = (col + 0.5) / (2 * n_dec) * 360.0
-    hit = in_named_footprint(name, ra, dec)
+    hit = in_named_footprint(name, *pixel_centres(n_dec))
     hit.flags.writeable = False
     return hit
 

@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdipole.measure.grid import _assign, _cell_index, grid_geometry
-from jaxdipole.validation.estimator import bin_membership
+from jaxdipole.measure.grid import _assign, _cell_index, _lag_block, grid_geometry
 
 
 def _shell_fields(x_mpc_h, los, weight, y_mpc_h, d, width_mpc_h, cell_mpc_h):
@@ -33,18 +32,19 @@ def _shell_fields(x_mpc_h, los, weight, y_mpc_h, d, width_mpc_h, cell_mpc_h):
     flat_x = _cell_index(x_mpc_h, origin, shape, cell_mpc_h)
     flat_y = _cell_index(y_mpc_h, origin, shape, cell_mpc_h)
     e_hat = [fft.rfftn(_assign(flat_x, weight * los[:, a], shape), workers=-1) for a in range(3)]
-    lags = np.meshgrid(
-        *[np.fft.fftfreq(n, d=1.0 / n) * cell_mpc_h for n in shape], indexing="ij", sparse=True
-    )
-    r = np.sqrt(lags[0] ** 2 + lags[1] ** 2 + lags[2] ** 2)
-    b = bin_membership(r.ravel(), d, width_mpc_h).reshape(r.shape)
-    safe = np.where(r > 0, r, 1.0)
+    # the lags that fall in a shell: the block |r_a| <= r_max of the lag grid, as the pair
+    # sums take them
+    block, b, u, sel = _lag_block(shape, cell_mpc_h, d, width_mpc_h)
+    block_shape = tuple(len(ix.ravel()) for ix in block)
     out = np.empty((len(d), len(y_mpc_h)))
     for k in range(len(d)):
-        shell = (b == k) & (r > 0)
+        in_k = b == k
         acc = 0.0
         for a in range(3):
-            kernel = np.where(shell, lags[a] / safe, 0.0)
+            sub = np.zeros(block_shape)
+            sub.ravel()[sel[in_k]] = u[a][in_k]
+            kernel = np.zeros(shape)
+            kernel[block] = sub
             acc = acc + e_hat[a] * fft.rfftn(kernel, workers=-1)
         out[k] = fft.irfftn(acc, s=shape, workers=-1).ravel()[flat_y]
     return out

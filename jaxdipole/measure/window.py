@@ -26,6 +26,7 @@ extent plus the largest separation over :data:`CELLS_PER_SIDE`.
 from __future__ import annotations
 
 import functools
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -37,17 +38,14 @@ from jaxdipole.measure.footprint import (
     inside,
     parse_polygons,
     pixel_area_deg2,
+    pixel_centres,
     pixel_index,
 )
+from jaxdipole.measure.geometry import unit_vectors
 from jaxdipole.measure.grid import _lag_block, grid_pair_sums
 
 CELLS_PER_SIDE = 160
 N_DEC = 512  # the footprint on equal-area pixels of 0.079 deg^2
-
-
-def _unit(ra_deg, dec_deg):
-    ra, dec = np.radians(ra_deg), np.radians(dec_deg)
-    return np.stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)], axis=-1)
 
 
 def _bounding_box(pixels: np.ndarray, n_dec: int, r_lo: float, r_hi: float):
@@ -58,7 +56,7 @@ def _bounding_box(pixels: np.ndarray, n_dec: int, r_lo: float, r_hi: float):
     for db in (0.0, 1.0):
         for dc in (0.0, 1.0):
             dec = np.degrees(np.arcsin(np.clip((band + db) / n_dec * 2.0 - 1.0, -1, 1)))
-            corners.append(_unit((col + dc) / (2 * n_dec) * 360.0, dec))
+            corners.append(unit_vectors((col + dc) / (2 * n_dec) * 360.0, dec))
     n = np.concatenate(corners)
     pts = np.concatenate([r_lo * n, r_hi * n])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -152,33 +150,36 @@ def check_footprint(footprint: str) -> None:
         )
 
 
-@functools.lru_cache(maxsize=8)
 def footprint_mask(footprint: str) -> np.ndarray:
     """The footprint (a name of FOOTPRINTS or a polygon file, :func:`parse_polygons`'s
     format) on the equal-area pixels of n_dec = :data:`N_DEC`: bool [2 N_DEC^2]."""
     check_footprint(footprint)
     if footprint in FOOTPRINTS:
         return footprint_pixels(footprint, N_DEC)
-    polys = parse_polygons(Path(footprint).read_text(), footprint)
-    band, col = np.divmod(np.arange(2 * N_DEC * N_DEC), 2 * N_DEC)
-    dec = np.degrees(np.arcsin((band + 0.5) / N_DEC * 2.0 - 1.0))
-    hit = inside(polys, (col + 0.5) / (2 * N_DEC) * 360.0, dec)
+    return _polygon_mask(Path(footprint).read_text(), footprint)
+
+
+@functools.lru_cache(maxsize=8)
+def _polygon_mask(text: str, source: str) -> np.ndarray:
+    # keyed by the file's text: an edited file is read afresh
+    hit = inside(parse_polygons(text, source), *pixel_centres(N_DEC))
     if not hit.any():
         raise ConfigError(
-            f"footprint file {footprint}: its polygons hold no pixel centre of "
+            f"footprint file {source}: its polygons hold no pixel centre of "
             f"{pixel_area_deg2(N_DEC):.3g} deg^2"
         )
     hit.flags.writeable = False
     return hit
 
 
-def footprint_area_deg2(footprint: str) -> float:
+def footprint_mask_area_deg2(footprint: str) -> float:
     """The footprint's area on the pixels of :func:`footprint_mask` (deg^2)."""
     return float(np.count_nonzero(footprint_mask(footprint)) * pixel_area_deg2(N_DEC))
 
 
 @functools.lru_cache(maxsize=16)
-def _windows(footprint: str, r_edges: tuple, d_eff: tuple) -> np.ndarray:
+def _windows(footprint: str, mask_digest: str, r_edges: tuple, d_eff: tuple) -> np.ndarray:
+    # mask_digest keys the cache on the footprint's pixels, not on its name or path
     pixels = footprint_mask(footprint)
     return np.stack(
         [
@@ -195,6 +196,10 @@ def footprint_windows(footprint: str, cosmo, z_edges, d_eff_mpc_h) -> np.ndarray
     from jaxdipole.cosmology import comoving_distance_mpc_h
 
     r = np.asarray(comoving_distance_mpc_h(cosmo, np.asarray(z_edges, dtype=float)))
+    digest = hashlib.sha256(footprint_mask(footprint).tobytes()).hexdigest()
     return _windows(
-        footprint, tuple(float(x) for x in r), tuple(float(x) for x in np.asarray(d_eff_mpc_h))
+        footprint,
+        digest,
+        tuple(float(x) for x in r),
+        tuple(float(x) for x in np.asarray(d_eff_mpc_h)),
     ).copy()

@@ -40,9 +40,10 @@ def test_noise_covariance_is_the_explicit_sum_over_objects():
     np.testing.assert_allclose(got, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
 
 
-def _example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "footprint_noise_check.py"
-    spec = importlib.util.spec_from_file_location("footprint_noise_check", path)
+def _example(name):
+    """examples/NAME.py as a module (the examples double as the slow tests)."""
+    path = Path(__file__).resolve().parents[2] / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -57,7 +58,7 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
     (measured 0.2-0.9% with 4 catalogues: the window's lattice, 1%; the pair counts'
     Poisson scatter), and 1.15-2.5x the slab's; the realised variance within 25% (measured
     1-3% over 4 catalogues; one catalogue scatters by up to 23% at d = 160, two by ~15%)."""
-    mod = _example()
+    mod = _example("footprint_noise_check")
     runs = [mod.run(seed=s) for s in (1, 2)]
     xi3 = runs[0][3]
     mean_var = np.mean([r[2] for r in runs], axis=0)
@@ -65,14 +66,6 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
     np.testing.assert_allclose(mean_var / xi3["footprint"], 1.0, atol=0.02)
     assert np.all(mean_var / xi3["slab"] > 1.1)
     np.testing.assert_allclose(var / xi3["footprint"], 1.0, atol=0.25)
-
-
-def _lightcone_example():
-    path = Path(__file__).resolve().parents[2] / "examples" / "lightcone_noise_check.py"
-    spec = importlib.util.spec_from_file_location("lightcone_noise_check", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 # slow: four light-cone mocks of DES x DECaLS (50 s each) and two forecasts
@@ -85,7 +78,7 @@ def test_footprint_noise_covariance_bounds_the_mocks():
     Xi_2's excess (0.63 and 0.51 at d = 160): the footprint forecast's noise
     variance is an upper bound, within 3 errors, at every separation (docs/physics.md
     section 13)."""
-    mod = _lightcone_example()
+    mod = _example("lightcone_noise_check")
     runs = [mod.mock_noise_variances(s, "des-decals", 8.0, 12.0, 8.0) for s in range(4)]
     var = np.array([r[0] for r in runs])
     alpha = np.mean([r[1] for r in runs], axis=0)

@@ -8,7 +8,7 @@ import jaxdipole as jd
 from jaxdipole.dipole.depth import pair_window
 from jaxdipole.errors import ConfigError
 from jaxdipole.measure.footprint import pixel_index
-from jaxdipole.measure.window import footprint_area_deg2, volume_cells, window_profile
+from jaxdipole.measure.window import footprint_mask_area_deg2, volume_cells, window_profile
 
 # The full sky's shell against the slab: the lattice mask resolves the depth to a cell
 # (20 Mpc/h here, 8% of L): measured 0.2-0.6% off (0.6-1.3% at 25 Mpc/h)
@@ -76,11 +76,11 @@ def test_footprint_refusals(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("# RA Dec\n10 20\n10 north\n")
     with pytest.raises(ConfigError, match=r"bad.txt, line 3: '10 north'"):
-        footprint_area_deg2(str(bad))
+        footprint_mask_area_deg2(str(bad))
     few = tmp_path / "few.txt"
     few.write_text("10 20\n11 21\n")
     with pytest.raises(ConfigError, match="fewer than 3 vertices"):
-        footprint_area_deg2(str(few))
+        footprint_mask_area_deg2(str(few))
 
 
 def test_polygon_file_area(tmp_path):
@@ -88,7 +88,11 @@ def test_polygon_file_area(tmp_path):
     f = tmp_path / "square.txt"
     f.write_text("0 0\n20 0\n20 20\n0 20\n")
     exact = np.degrees(1) ** 2 * np.radians(20) * np.sin(np.radians(20))
-    assert abs(footprint_area_deg2(str(f)) / exact - 1) < 0.01
+    assert abs(footprint_mask_area_deg2(str(f)) / exact - 1) < 0.01
+    # the same path edited: read afresh, not the cached mask (a 20 x 10 deg rectangle)
+    f.write_text("0 0\n20 0\n20 10\n0 10\n")
+    half = np.degrees(1) ** 2 * np.radians(20) * np.sin(np.radians(10))
+    assert abs(footprint_mask_area_deg2(str(f)) / half - 1) < 0.01
 
 
 # slow: a forecast compiled with the window and four bins' windows (25 s on 2 cores)
@@ -98,7 +102,7 @@ def test_forecast_with_a_footprint(preset, cosmo):
     inverse of the mu^2-weighted pair count); the option is recorded."""
     fc = jd.forecast(preset, cosmo, footprint="des-decals")
     prep = fc.prepared
-    assert prep.survey.area_deg2 == pytest.approx(footprint_area_deg2("des-decals"))
+    assert prep.survey.area_deg2 == pytest.approx(footprint_mask_area_deg2("des-decals"))
     assert abs(prep.survey.area_deg2 - 1171) < 5  # data/make_overlaps.py's polygon area
     k = np.asarray(prep.integ.pair_window)
     assert k.shape == (preset.n_bins, len(preset.separations_mpc_h))
