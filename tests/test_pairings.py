@@ -208,6 +208,14 @@ def test_bad_pairings_are_named():
     unknown["regions"][0]["imaging"] = "sdss"
     with pytest.raises(ConfigError, match=r"t.toml region 0: field 'imaging' = 'sdss'"):
         pairing_from_dict(unknown, "t.toml")
+    nowhere = _pairing()
+    nowhere["regions"][0]["footprint"] = "decals-north"
+    with pytest.raises(ConfigError, match=r"region 0: field 'footprint' = 'decals-north': neither"):
+        pairing_from_dict(nowhere, "t.toml")
+    extra = _pairing()
+    extra["regions"][1]["mask"] = "bass.txt"
+    with pytest.raises(ConfigError, match=r"region 1: needs exactly the keys .* optionally footpr"):
+        pairing_from_dict(extra, "t.toml")
 
 
 def test_imaging_from_a_file_and_bad_imaging_option(tmp_path, capsys):
@@ -237,6 +245,17 @@ def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
     assert "has 2 regions" in capsys.readouterr().err
     assert main(["compare", "--z-nodes", "4", "--out", str(tmp_path / "z")]) == 2
     assert "compare" in capsys.readouterr().err
+    # compare's --footprint is each region's own, never one for all
+    assert main(["compare", "--footprint", "des-decals", "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert "--footprint own" in err and "Traceback" not in err
+    # refused before any pairing is computed (the window needs the slab's depth)
+    out = tmp_path / "own"
+    assert main(["compare", "--footprint", "own", "--depth", "infinite", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "pairing 'desi-bgs-x-lsst-y1' region 'lsst-y1'" in err and "Traceback" not in err
+    assert "'desi-lsst-proxy' with depth 'infinite'" in err
+    assert not (out / "pairings").exists()
     assert main(["optimise", "--pairing", "desi-lrg-x-lsst-y1", "--out", str(tmp_path / "o")]) == 2
     assert "galaxy model" in capsys.readouterr().err
 
@@ -290,6 +309,40 @@ def test_compare_equals_the_forecasts_one_by_one(tmp_path, monkeypatch):
     assert main(["compare", str(edited), "--out", str(out), "--no-figures"]) == 0
     half = json.loads((out / "pairings" / f"{names[0]}.json").read_text())
     assert half["snr_total"] == pytest.approx(got[names[0]]["snr_total"] / np.sqrt(2), rel=1e-10)
+
+
+# slow: four region forecasts with Fisher matrices, two through a footprint (50 s)
+@pytest.mark.slow
+def test_compare_own_footprint_is_the_regions_forecast_through_it(tmp_path):
+    """`compare --footprint own`: a region whose file names a footprint is the forecast of
+    its survey with that footprint (its area, its window), to 1e-10; a pairing whose regions
+    name none is the slab's, unchanged; both recorded."""
+    from jaxdipole.compare.pairings import region_survey
+    from jaxdipole.cosmology import PLANCK18_PAPER
+    from jaxdipole.dipole.pipeline import forecast
+
+    names = ["desi-bgs-x-des", "desi-bgs-x-legacy"]
+    runs = {}
+    for mode in ("own", None):
+        out = tmp_path / str(mode)
+        extra = ["--footprint", mode] if mode else []
+        assert main(["compare", *names, *extra, "--out", str(out), "--no-figures"]) == 0
+        summary = json.loads((out / "compare.json").read_text())
+        assert summary["settings"]["footprint"] == mode
+        runs[mode] = {r["pairing"]: r for r in summary["pairings"]}
+    des = runs["own"]["desi-bgs-x-des"]
+    p = load_pairing("desi-bgs-x-des")
+    survey, _ = region_survey(p, p.regions[0], "optimal", PLANCK18_PAPER, shipped_noise_table())
+    fc = forecast(survey, footprint="des-decals")
+    np.testing.assert_allclose(des["snr_bins"], fc.snr_bins, rtol=1e-10)
+    assert des["regions"][0]["footprint"] == "des-decals"
+    assert des["area_deg2"] == pytest.approx(1171.76, abs=0.01)  # the footprint's, not 1176
+    assert des["snr_total"] < runs[None]["desi-bgs-x-des"]["snr_total"]
+    legacy = runs["own"]["desi-bgs-x-legacy"]
+    assert [r["footprint"] for r in legacy["regions"]] == [None, None]
+    np.testing.assert_allclose(
+        legacy["snr_bins"], runs[None]["desi-bgs-x-legacy"]["snr_bins"], rtol=1e-12
+    )
 
 
 @pytest.mark.slow

@@ -29,6 +29,15 @@ def add_parser(sub) -> None:
         help="kappa estimator: optimal (sizes, magnitude, colour; default) or optimal-sigma-v",
     )
     add_forecast_options(co)
+    for action in co._actions:  # compare's --footprint takes 'own' only
+        if action.dest == "footprint":
+            action.metavar = "own"
+            action.help = (
+                "'own': each pairing region through its own footprint where its file names "
+                "one (desi-bgs-x-des: des-decals; the DESI x LSST pairings: the stand-in "
+                "desi-lsst-proxy), with that footprint's area; the others keep the slab "
+                "(default: none, every region a slab of its area)"
+            )
     co.add_argument(
         "--b-prior", type=float, default=0.1, help="fractional prior on b (default 0.1)"
     )
@@ -50,13 +59,16 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     check_out_dir(args.out)
+    # compare's --footprint: 'own' (each region's own footprint), not one for every pairing
+    footprint, args.footprint = args.footprint, None
     options = forecast_options_of(args)
     options.refuse_forecast_only("compare (it runs the Fisher matrices)")
-    if options.footprint is not None:
+    if footprint is not None and footprint != "own":
         raise ConfigError(
-            f"compare --footprint {options.footprint}: one footprint for every pairing is not "
-            "theirs; compare uses each pairing's own area (its footprint window is not yet "
-            "modelled): use `jaxdipole forecast --footprint` for one survey"
+            f"compare --footprint {footprint}: one footprint for every pairing is not "
+            "theirs; `compare --footprint own` sees each pairing region through its own "
+            "footprint (where its file names one): use `jaxdipole forecast --footprint` for "
+            "one survey"
         )
     names = tuple(args.pairings) or PAIRINGS
     if len(set(names)) != len(names):
@@ -75,6 +87,7 @@ def run(args) -> int:
         d_min_mpc_h=args.d_min,
         b_prior_frac=args.b_prior,
         options=options,
+        footprint=footprint,
     )
 
     def progress(res):

@@ -51,9 +51,14 @@ SEPARATIONS = {"start": 10.0, "stop": 310.0, "step": 10.0}
 
 @dataclasses.dataclass(frozen=True)
 class Region:
+    """One imaged patch of a pairing. ``footprint``: the overlap's polygons where the
+    repository has them (a name of measure/footprint.FOOTPRINTS or a polygon file), which
+    `compare --footprint own` sees the region through (docs/physics.md section 13)."""
+
     imaging: str
     area_deg2: float
     area_source: str
+    footprint: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,8 +104,15 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
     out, seen = [], set()
     for i, reg in enumerate(regions):
         here = f"{where} region {i}"
-        if not isinstance(reg, dict) or set(reg) != {"imaging", "area_deg2", "area_source"}:
-            raise ConfigError(f"{here}: needs exactly the keys imaging, area_deg2, area_source")
+        required = {"imaging", "area_deg2", "area_source"}
+        if not isinstance(reg, dict) or not required <= set(reg) <= required | {"footprint"}:
+            raise ConfigError(
+                f"{here}: needs exactly the keys imaging, area_deg2, area_source (and "
+                "optionally footprint)"
+            )
+        polygons = reg.get("footprint")
+        if polygons is not None:
+            _check_region_footprint(polygons, here)
         check_strings(reg, ("imaging",), here)
         if not (isinstance(reg["area_source"], str) and reg["area_source"].strip()):
             raise ConfigError(f"{here}: field 'area_deg2' has no source ('area_source')")
@@ -124,7 +136,12 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
             raise ConfigError(f"{here}: imaging {reg['imaging']!r} appears in two regions")
         seen.add(reg["imaging"])
         out.append(
-            Region(imaging=str(reg["imaging"]), area_deg2=area, area_source=reg["area_source"])
+            Region(
+                imaging=str(reg["imaging"]),
+                area_deg2=area,
+                area_source=reg["area_source"],
+                footprint=polygons,
+            )
         )
     total = sum(r.area_deg2 for r in out)
     if total > sample.footprint_area_deg2 * (1 + 1e-12):
@@ -138,6 +155,20 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
         sample=sample,
         regions=tuple(out),
     )
+
+
+def _check_region_footprint(footprint, here: str) -> None:
+    from pathlib import Path
+
+    from jaxdipole.measure.footprint import FOOTPRINTS
+
+    if not (isinstance(footprint, str) and footprint) or (
+        footprint not in FOOTPRINTS and not Path(footprint).is_file()
+    ):
+        raise ConfigError(
+            f"{here}: field 'footprint' = {footprint!r}: neither one of "
+            f"{', '.join(FOOTPRINTS)} nor a polygon file"
+        )
 
 
 def load_pairing(name_or_path: str) -> Pairing:

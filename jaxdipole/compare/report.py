@@ -17,7 +17,9 @@ def format_compare_table(summary: dict) -> str:
     opts = s["forecast_options"]
     head = (
         f"kappa estimator {s['estimator']}, noise {opts['noise']}, spectra {opts['spectra']}, "
-        f"shells {opts['shells']}, depth {opts['depth']}, d_min "
+        f"shells {opts['shells']}, depth {opts['depth']}, "
+        + ("each region's own footprint, " if s.get("footprint") == "own" else "")
+        + "d_min "
         f"{s['d_min_mpc_h'] if s['d_min_mpc_h'] is not None else 'survey first'}, "
         f"dipole Fisher with a {s['b_prior_frac']:g} b prior"
     )
@@ -29,11 +31,17 @@ def format_compare_table(summary: dict) -> str:
     ]
     for r in sorted(summary["pairings"], key=lambda r: -r["snr_total"]):
         rows.append(
-            f"| {r['pairing']} | {' + '.join(r['imaging'])} | {r['area_deg2']:,.0f} | "
+            f"| {r['pairing']} | {' + '.join(_imaging(reg) for reg in r['regions'])} | "
+            f"{r['area_deg2']:,.0f} | "
             f"{r['snr_total']:.2f} | {_bins(r['snr_bins'], '{:.2f}')} | "
             f"{_bins(r['sigma_f_over_f'], '{:.2f}')} | {r['sigma_gamma']:.2f} |"
         )
     return "\n".join(rows)
+
+
+def _imaging(region: dict) -> str:
+    fp = region.get("footprint")
+    return region["imaging"] + (f" ({fp})" if fp else "")
 
 
 def plot_compare(summary: dict, path) -> Path:

@@ -7,7 +7,10 @@ Per pairing, each region (compare/pairings.py) is prepared and forecast like any
 
 and the Fisher matrices of the 'f' set (f_i, b_i) and the 'gamma' set (gamma, b_i) of the
 dipole alone are summed before the b prior (width b_prior_frac b_i, once) is added and
-inverted. Each finished pairing is written to ``out/pairings/NAME.json`` at once, with its
+inverted. With ``footprint="own"`` (`compare --footprint own`) each region that names its
+overlap's polygons (``footprint`` in its pairing file) is forecast through them, as
+`forecast --footprint` does: their pair-count window in the covariance and their area in
+place of the region's ``area_deg2``; regions without one keep the slab. Each finished pairing is written to ``out/pairings/NAME.json`` at once, with its
 definition (sample, regions, areas); a rerun with the same settings
 (``out/compare_config.json``) skips those whose definition is unchanged, so a killed run
 loses at most the pairing in flight and never computes one twice.
@@ -29,6 +32,7 @@ from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.pipeline import run_prepared
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import add_priors, invert_fisher
 from jaxdipole.fisher.run import check_b_prior, run_fisher
 from jaxdipole.survey import cut_separations
@@ -41,6 +45,20 @@ class CompareConfig:
     d_min_mpc_h: float | None = None
     b_prior_frac: float = 0.1
     options: ForecastOptions = ForecastOptions()
+    footprint: str | None = None
+
+    def __post_init__(self):
+        if self.footprint not in (None, "own"):
+            raise ConfigError(
+                f"compare option 'footprint' (--footprint) = {self.footprint!r}: compare takes "
+                "only 'own' (each pairing region's own footprint, where its file names one); "
+                "use `jaxdipole forecast --footprint` to see one survey through a footprint"
+            )
+        if self.footprint is not None and self.options.footprint is not None:
+            raise ConfigError(
+                f"compare: forecast option 'footprint' = {self.options.footprint!r}: one "
+                "footprint for every pairing is not theirs; use footprint='own'"
+            )
 
     def identity(self, table: dict) -> dict:
         """What a resumed run must share with the one on disk: every setting (not the
@@ -50,9 +68,25 @@ class CompareConfig:
             "estimator": self.estimator,
             "d_min_mpc_h": self.d_min_mpc_h,
             "b_prior_frac": self.b_prior_frac,
+            "footprint": self.footprint,
             "forecast_options": self.options.as_dict(),
             "noise_table_sha256": hashlib.sha256(text).hexdigest(),
         }
+
+
+def region_options(config: CompareConfig, pairing: Pairing, region) -> ForecastOptions:
+    """The forecast options of one region: the run's, with the region's footprint under
+    ``footprint="own"`` (refused, as for `forecast --footprint`, with depth 'infinite' or
+    more than one z node)."""
+    if config.footprint == "own" and region.footprint is not None:
+        try:
+            return dataclasses.replace(config.options, footprint=region.footprint)
+        except ConfigError as err:
+            raise ConfigError(
+                f"compare --footprint own: pairing {pairing.name!r} region {region.imaging!r}: "
+                f"{err}"
+            ) from None
+    return config.options
 
 
 def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=PLANCK18_PAPER):
@@ -62,7 +96,8 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
     for region in pairing.regions:
         survey, record = region_survey(pairing, region, config.estimator, cosmo, table, intrinsic)
         intrinsic = np.asarray(record["sigma_kappa_intrinsic"])  # the sample's, once
-        prep = prepare(cut_separations(survey, config.d_min_mpc_h), cosmo, config.options)
+        options = region_options(config, pairing, region)
+        prep = prepare(cut_separations(survey, config.d_min_mpc_h), cosmo, options)
         fc = run_prepared(prep)
         fi = run_fisher(prep, b_prior_frac=config.b_prior_frac, probes=("dipole",))
         snr_bins = np.asarray(fc.snr_bins)
@@ -79,6 +114,8 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
                     "priors": st["priors"],
                 }
         record.update(
+            footprint=options.footprint,
+            area_deg2=float(prep.survey.area_deg2),  # the footprint's where one is used
             snr_bins=snr_bins.tolist(),
             snr_total=float(np.sqrt(np.sum(snr_bins**2))),
             nbar_h3_mpc3=list(survey.nbar_h3_mpc3),
@@ -99,7 +136,7 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
         "description": pairing.description,
         "sample": s.name,
         "imaging": [r.imaging for r in pairing.regions],
-        "area_deg2": pairing.area_deg2,
+        "area_deg2": float(sum(r["area_deg2"] for r in regions)),
         "z_edges": list(s.z_edges),
         "snr_bins": np.sqrt(snr2).tolist(),
         "snr_total": float(np.sqrt(np.sum(snr2))),
@@ -108,6 +145,7 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
         "regions": regions,
         "estimator": config.estimator,
         "forecast_options": config.options.as_dict(),
+        "footprint": config.footprint,
         "d_min_mpc_h": config.d_min_mpc_h,
         "b_prior_frac": config.b_prior_frac,
         "probe": "dipole (b prior on each b_i, once over the regions)",
@@ -122,6 +160,9 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     out = Path(out)
     check_b_prior(config.b_prior_frac)  # all errors before any work
     pairings = [load_pairing(p) for p in config.pairings]
+    for pairing in pairings:
+        for region in pairing.regions:
+            region_options(config, pairing, region)
     identity = config.identity(table)
     write_manifest(out / "compare_config.json", identity, what="compare run")
     folder = out / "pairings"

@@ -168,7 +168,8 @@ def _sample(rng, rate, origin, shape, cell, footprint, r_lo, r_hi, table):
 def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, power_z0):
     """(numbers, randoms, kappa, info) for one seed (module docstring). ``power_z0(k)``:
     P_m(k, z = 0) in (Mpc/h)^3 for k in h/Mpc. ``info`` holds per redshift bin the clipping
-    factor c, the fraction of cells clipped, and the catalogue sizes."""
+    factor c, the fraction of cells clipped, and the catalogue sizes; ``info["kappa_v"]`` is
+    kappa_v of each kappa object (kappa_hat less its noise)."""
     edges = np.asarray(survey.z_edges)
     if config.z_min < edges[0] - 1e-12 or config.z_max > edges[-1] + 1e-12:
         raise ConfigError(
@@ -209,7 +210,13 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
     kappa = SkyCatalogue(
         ra_d, dec_d, z_d, np.ones(len(z_d)), kappa_hat, name="mock kappa catalogue"
     )
-    info = {"shape": shape, "clipping_factor": [], "clipped_fraction": []}
+    info = {
+        "shape": shape,
+        "clipping_factor": [],
+        "clipped_fraction": [],
+        # the kappa catalogue's noise-free part, for checks that split the covariance
+        "kappa_v": kappa_v.ravel()[c_d],
+    }
     in_range = (r_cell >= r_lo) & (r_cell < r_hi)
     for i in range(survey.n_bins):
         sel = in_range & (z_cell >= edges[i]) & (z_cell < edges[i + 1])
