@@ -14,7 +14,8 @@ noise at the galaxies with the preset's sigma_kappa), per redshift bin:
   independently of everything else, so the two add exactly: the measured xi's variance is
   their sum (also printed, from xi itself, with its larger scatter).
 
-Each is over the forecast's term with ``--footprint`` and with the slab window at the
+Each is over the forecast's term with ``--footprint`` (its Xi_2 window from the kept
+shells), with ``--footprint-window aligned-pair`` and with the slab window at the
 footprint's area (the preset's per-bin nbar, b, f and sigma_kappa; the mocks' nbar falls as
 1/r^2 within each bin, the forecast's is constant). The forecast takes the mocks' spectra:
 Delta is smoothed by W = exp(-k^2 R^2 / 2), kappa_v is not, and both ends of a pair are
@@ -94,8 +95,10 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell) -> dict:
 
 
 def forecast_terms(footprint, smoothing, mock_cell) -> dict:
-    """{'footprint' | 'slab': {'xi1'..'xi4': diagonals [2, n_d]}} for the mocks' spectra
-    (module docstring: W^2 J P in Xi_2 and Xi_3, W J P in Xi_1 and Xi_4)."""
+    """{'footprint' | 'aligned-pair' | 'slab': {'xi1'..'xi4': diagonals [2, n_d]}} for the
+    mocks' spectra (module docstring: W^2 J P in Xi_2 and Xi_3, W J P in Xi_1 and Xi_4):
+    the footprint with its Xi_2 window from the kept shells (the default), with the
+    aligned-pair factor on every term, and the slab at the footprint's area."""
     from jaxdipole.measure.window import footprint_mask_area_deg2
 
     cosmo = PLANCK18_PAPER
@@ -108,11 +111,16 @@ def forecast_terms(footprint, smoothing, mock_cell) -> dict:
         separations_mpc_h=tuple(D_MPC_H), area_deg2=footprint_mask_area_deg2(footprint)
     )
     out = {}
-    for name, fp in (("footprint", footprint), ("slab", None)):
+    models = (
+        ("footprint", dict(footprint=footprint)),
+        ("aligned-pair", dict(footprint=footprint, footprint_window="aligned-pair")),
+        ("slab", {}),
+    )
+    for name, opts in models:
         out[name] = {}
         for keys, pk in ((("xi2", "xi3"), w**2 * jitter * p), (("xi1", "xi4"), w * jitter * p)):
             table = make_power_table(k, np.maximum(pk, 1e-300))
-            t = jd.forecast(survey, cosmo, footprint=fp, power_table=table).result.terms
+            t = jd.forecast(survey, cosmo, power_table=table, **opts).result.terms
             for key in keys:
                 out[name][key] = np.einsum("bii->bi", np.asarray(getattr(t, key)))[:2]
     return out
@@ -186,7 +194,7 @@ def main():
     print(f"{args.mocks} mocks of {args.footprint}: variance, mocks / forecast (+- error)")
     for i in range(2):
         print(f"z {Z_EDGES[i]}-{Z_EDGES[i + 1]} (alpha {runs['alpha'].mean(0)[i]:.3f})")
-        for name in ("footprint", "slab"):
+        for name in ("footprint", "aligned-pair", "slab"):
             r = ratios[name]
             print(f"  {name}: noise share of the forecast " + _row(r["noise_share"][i]))
             for key in ("noise", "kappa_v", "sum", "xi"):

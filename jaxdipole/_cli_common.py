@@ -8,7 +8,7 @@ import sys
 
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
-from jaxdipole.dipole.prepare import SHELLS, ForecastOptions, Prepared, prepare
+from jaxdipole.dipole.prepare import FOOTPRINT_WINDOWS, SHELLS, ForecastOptions, Prepared, prepare
 from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
@@ -97,6 +97,14 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
         "area as the survey's (docs/physics.md section 13); NAME one of des, decals, des-decals, "
         "desi-lsst-proxy, or a file of RA Dec [polygon] rows in degrees (default: none, a "
         "footprint much wider than the separations)",
+    )
+    p.add_argument(
+        "--footprint-window",
+        default="shells",
+        choices=FOOTPRINT_WINDOWS,
+        help="with --footprint, its window of Xi_2: shells (default: from each kappa "
+        "object's kept shell) or aligned-pair (the pair-count window, as the other terms: an "
+        "upper bound, faster) (docs/physics.md section 13)",
     )
     p.add_argument(
         "--shell-width",
@@ -247,6 +255,7 @@ def forecast_options_of(args) -> ForecastOptions:
         depth=args.depth,
         sky=args.sky,
         footprint=args.footprint,
+        footprint_window=args.footprint_window,
     )
 
 

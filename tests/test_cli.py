@@ -34,6 +34,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "depth": "slab",
         "sky": "full",
         "footprint": None,
+        "footprint_window": "shells",
     }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default
     # the preset's environment term is reported per bin (tests/dipole/test_environment.py

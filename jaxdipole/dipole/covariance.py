@@ -36,6 +36,7 @@ in place of wbar (measure/window.py, docs/physics.md section 13).
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole._pytree import pytree_dataclass
@@ -100,5 +101,10 @@ def covariance_terms(
     xi4 = bcol(9.0 / (2 * np.pi**2 * vol) * amp2 / (5.0 * numbers.nbar_h3_mpc3)) * integ.i_p
     win = covariance_window(integ)
     if win is not None:
+        xi2_inf = jnp.diagonal(xi2, axis1=-2, axis2=-1)
         xi1, xi2, xi3, xi4 = (win * t for t in (xi1, xi2, xi3, xi4))
+        if integ.xi2_window_correction is not None:
+            # the footprint's Xi_2 from each kappa object's kept shell (shell_window.py)
+            scale = jnp.sqrt(xi2_inf[..., :, None] * xi2_inf[..., None, :])
+            xi2 = xi2 + scale * integ.xi2_window_correction
     return CovarianceTerms(xi1=xi1, xi2=xi2, xi3=xi3, xi4=xi4)

@@ -191,6 +191,9 @@ class ForecastIntegrals:
           and i_oct[:, 1] (wide_angle.py, with the window), None for static ``sky`` 'flat'
     pair_window [n_bins, n_d]: the footprint's pair-count window K(d) (measure/window.py)
           that the covariance uses in place of the slab's, None without a footprint
+    xi2_window_correction [n_bins, n_d, n_d]: the footprint's Xi_2 beyond the aligned-pair
+          factor, in units of the unbounded Xi_2's diagonal (measure/shell_window.py), None
+          without a footprint or with footprint_window 'aligned-pair'
     """
 
     d_mpc_h: jax.Array
@@ -209,6 +212,7 @@ class ForecastIntegrals:
     sky_f1: jax.Array | None = None
     sky_f3: jax.Array | None = None
     pair_window: jax.Array | None = None
+    xi2_window_correction: jax.Array | None = None
     shell_width_mpc_h: float | None = static_field(default=None)
     depth: str = static_field(default="slab")
     sky: str = static_field(default="flat")

@@ -75,7 +75,10 @@ class ForecastOptions:
     footprint: None (default: transverse extent much wider than the separations) or a
     footprint (a name of measure/footprint.FOOTPRINTS or a polygon file) whose pair-count
     window replaces the slab's in the covariance and whose area replaces the survey's
-    (measure/window.py; depth 'slab' and z_nodes 1 only).
+    (measure/window.py; depth 'slab' and z_nodes 1 only); footprint_window: the footprint's
+    window of Xi_2, 'shells' (default: from each kappa object's kept shell,
+    measure/shell_window.py) or 'aligned-pair' (the pair-count window's K(max) / (K K), as
+    for the other terms: an upper bound on Xi_2, seconds faster); with a footprint only.
     """
 
     noise: str = "galaxy"
@@ -91,6 +94,7 @@ class ForecastOptions:
     depth: str = "slab"
     sky: str = "full"
     footprint: str | None = None
+    footprint_window: str = "shells"
 
     def __post_init__(self):
         for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
@@ -111,12 +115,19 @@ class ForecastOptions:
             ("fog", "--fog", FOG_MODELS),
             ("depth", "--depth", DEPTHS),
             ("sky", "--sky", SKIES),
+            ("footprint_window", "--footprint-window", FOOTPRINT_WINDOWS),
         ):
             if getattr(self, field) not in allowed:
                 raise ConfigError(
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
                     f"of {', '.join(allowed)}"
                 )
+        if self.footprint is None and self.footprint_window != "shells":
+            raise ConfigError(
+                f"forecast option 'footprint_window' (--footprint-window) = "
+                f"{self.footprint_window!r} without a footprint: it is the footprint's window "
+                "of Xi_2; name one with 'footprint' (--footprint)"
+            )
         if self.footprint is not None:
             from jaxdipole.measure.window import check_footprint
 
@@ -187,6 +198,7 @@ class Tables:
 
 
 # the options the Tables carry as static fields, under the same names
+FOOTPRINT_WINDOWS = ("shells", "aligned-pair")
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
@@ -454,6 +466,21 @@ def prepare(
             options.footprint, cosmo, survey.z_edges, np.asarray(integ.d_eff_mpc_h)
         )
         integ = dataclasses.replace(integ, pair_window=jnp.asarray(window))
+        if options.footprint_window == "shells":
+            from jaxdipole.measure.shell_window import footprint_xi2_corrections
+
+            corr = footprint_xi2_corrections(
+                options.footprint,
+                cosmo,
+                survey.z_edges,
+                np.asarray(integ.d_mpc_h),
+                np.asarray(integ.d_eff_mpc_h),
+                integ.shell_width_mpc_h,
+                np.asarray(numbers.b),
+                np.asarray(numbers.f),
+                tables.power_table,
+            )
+            integ = dataclasses.replace(integ, xi2_window_correction=jnp.asarray(corr))
     return Prepared(
         survey=survey,
         cosmo=cosmo,

@@ -207,10 +207,11 @@ def model(
                 "tabulated P(k): the table does not follow the cosmology; use power 'eh'"
             )
         # the footprint's window is geometry at the fiducial distances: held fixed
-        window = integ.pair_window
-        integ = dataclasses.replace(
-            integrals(cosmo, z_edges, integ.d_mpc_h, tables), pair_window=window
-        )
+        windows = {
+            "pair_window": integ.pair_window,
+            "xi2_window_correction": integ.xi2_window_correction,
+        }
+        integ = dataclasses.replace(integrals(cosmo, z_edges, integ.d_mpc_h, tables), **windows)
         if setup.probe != "dipole":
             ci = integrate_clustering(kernels(cosmo, z_edges, integ.d_mpc_h, tables), jl)
     n_bins, n_d = integ.i_nu.shape[0], integ.i_nu.shape[-1]

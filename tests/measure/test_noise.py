@@ -68,22 +68,19 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
     np.testing.assert_allclose(var / xi3["footprint"], 1.0, atol=0.25)
 
 
-# slow: four light-cone mocks of DES x DECaLS (50 s each) and two forecasts
+# slow: four light-cone mocks of DES x DECaLS (35 s each) and six forecasts
 @pytest.mark.slow
-def test_footprint_noise_covariance_bounds_the_mocks():
-    """examples/lightcone_noise_check.py with 4 mocks: the mocks' exact kappa-noise variance
-    (Xi_2 + Xi_3 for their positions) against the forecast with the footprint. Where the
-    window keeps most pairs (d = 20 Mpc/h, K ~ 0.9) they agree within the mocks' errors
-    (measured with 8 mocks 0.96 +- 0.06 and 0.95 +- 0.03); beyond, the aligned-pair factor overstates
-    Xi_2's excess (0.63 and 0.51 at d = 160): the footprint forecast's noise
-    variance is an upper bound, within 3 errors, at every separation (docs/physics.md
-    section 13)."""
-    mod = _example("lightcone_noise_check")
-    runs = [mod.mock_noise_variances(s, "des-decals", 8.0, 12.0, 8.0) for s in range(4)]
-    var = np.array([r[0] for r in runs])
-    alpha = np.mean([r[1] for r in runs], axis=0)
-    mean, err = var.mean(0), var.std(0, ddof=1) / np.sqrt(len(var))
-    x2, x3 = mod.forecast_terms("des-decals", 12.0, 8.0)["footprint"]
-    model = x2 + (1 + alpha[:, None]) * x3
-    assert np.all(mean < model + 3 * err)
-    assert np.all(np.abs(mean[:, 0] - model[:, 0]) < 3 * err[:, 0] + 0.05 * model[:, 0])
+def test_footprint_noise_covariance_describes_the_mocks():
+    """examples/lightcone_covariance_check.py with 4 mocks: the mocks' exact kappa-noise
+    variance (Xi_2 + Xi_3 for their positions) against the forecast with the footprint.
+    With Xi_2's window from the kept shells (the default) they agree within 3 errors and
+    20% at every separation (64 mocks: 0.81-1.07 in the lowest bin, 0.81-0.99 in the next,
+    errors 1.5-5%); the aligned-pair window's Xi_2 is an upper bound (64 mocks: 0.60 and
+    0.65 at d = 160 Mpc/h; docs/physics.md section 13)."""
+    mod = _example("lightcone_covariance_check")
+    runs = mod.run_mocks(4, "des-decals", 8.0, 12.0, 8.0)
+    ratios = mod.compare(runs, mod.forecast_terms("des-decals", 12.0, 8.0))
+    ratio, err = ratios["footprint"]["noise"]
+    assert np.all(np.abs(ratio - 1) < 3 * err + 0.2)
+    ratio, err = ratios["aligned-pair"]["noise"]
+    assert np.all(ratio < 1 + 3 * err)
