@@ -12,7 +12,8 @@ noise at the galaxies with the preset's sigma_kappa), per redshift bin:
   over the mocks is the rest: Xi_1 (cosmic variance) + (1 + alpha) Xi_4 (the counts' and
   randoms' shot noise x kappa_v's correlation). kappa_hat is kappa_v plus noise drawn
   independently of everything else, so the two add exactly: the measured xi's variance is
-  their sum (also printed, from xi itself, with its larger scatter).
+  their sum (also printed, from xi itself, with its larger scatter). Last, the S/N of the
+forecast's signal per bin with each model's full covariance and with the mocks' own.
 
 Each is over the forecast's term with ``--footprint`` (its Xi_2 window from the kept
 shells), with ``--footprint-window aligned-pair`` and with the slab window at the
@@ -95,7 +96,7 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell) -> dict:
 
 
 def forecast_terms(footprint, smoothing, mock_cell) -> dict:
-    """{'footprint' | 'aligned-pair' | 'slab': {'xi1'..'xi4': diagonals [2, n_d]}} for the
+    """{'footprint' | 'aligned-pair' | 'slab': {'xi1'..'xi4': [2, n_d, n_d]}} for the
     mocks' spectra (module docstring: W^2 J P in Xi_2 and Xi_3, W J P in Xi_1 and Xi_4):
     the footprint with its Xi_2 window from the kept shells (the default), with the
     aligned-pair factor on every term, and the slab at the footprint's area."""
@@ -122,7 +123,11 @@ def forecast_terms(footprint, smoothing, mock_cell) -> dict:
             table = make_power_table(k, np.maximum(pk, 1e-300))
             t = jd.forecast(survey, cosmo, power_table=table, **opts).result.terms
             for key in keys:
-                out[name][key] = np.einsum("bii->bi", np.asarray(getattr(t, key)))[:2]
+                out[name][key] = np.asarray(getattr(t, key))[:2]
+        # the signal, as the mocks' (their mean agrees with it within errors): W J P
+        out[name]["signal"] = np.asarray(jd.forecast(survey, cosmo, power_table=table).result.xi)[
+            :2
+        ]
     return out
 
 
@@ -163,7 +168,8 @@ def compare(runs: dict, terms: dict) -> dict:
     var_xi = runs["xi"].var(0, ddof=1)
     rel = np.sqrt(2.0 / (n - 1))
     out = {}
-    for name, t in terms.items():
+    for name, full in terms.items():
+        t = {key: np.einsum("bii->bi", full[key]) for key in ("xi1", "xi2", "xi3", "xi4")}
         noise = t["xi2"] + (1 + alpha) * t["xi3"]
         signal = t["xi1"] + (1 + alpha) * t["xi4"]
         total = noise + signal
@@ -174,6 +180,26 @@ def compare(runs: dict, terms: dict) -> dict:
             "xi": (var_xi / total, rel * var_xi / total),
             "noise_share": noise / total,
         }
+    return out
+
+
+def snr_with(runs: dict, terms: dict) -> dict:
+    """S/N per bin of the forecast's signal (noise-free: the mocks' mean scatters, and its
+    scatter adds to a quadratic form) with each model's covariance (the four terms, the
+    randoms' share in Xi_3 and Xi_4) and with the mocks' own sample covariance ('mocks',
+    inverse scaled by Hartlap et al. 2007's (N - p - 2) / (N - 1))."""
+    n, p = runs["xi"].shape[0], runs["xi"].shape[-1]
+    alpha = runs["alpha"].mean(0)
+    mean = terms["footprint"]["signal"]
+    out = {}
+    for name, t in terms.items():
+        cov = t["xi1"] + t["xi2"] + (1 + alpha[:, None, None]) * (t["xi3"] + t["xi4"])
+        out[name] = [float(np.sqrt(m @ np.linalg.solve(c, m))) for m, c in zip(mean, cov)]
+    hartlap = (n - p - 2) / (n - 1)
+    out["mocks"] = [
+        float(np.sqrt(hartlap * m @ np.linalg.solve(np.cov(x.T), m)))
+        for m, x in zip(mean, runs["xi"].transpose(1, 0, 2))
+    ]
     return out
 
 
@@ -201,6 +227,10 @@ def main():
                 val, err = r[key]
                 print(f"    {key:>8}: " + _row(val[i], err[i]))
     print(f"d (Mpc/h): {' '.join(f'{d:.0f}' for d in D_MPC_H)}")
+    snr = snr_with(runs, terms)
+    print("S/N of the forecast's xi over these separations, per bin, with the covariance of")
+    for name, vals in snr.items():
+        print(f"  {name:>12}: " + " ".join(f"{v:.3f}" for v in vals))
 
 
 def _row(val, err=None):

@@ -98,7 +98,8 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
         f"spectra {options.spectra}{fog}, separation shells {shells}, depth {options.depth}, "
         f"sky {options.sky}"
         + (
-            f", footprint {options.footprint} (its area and pair-count window)"
+            f", footprint {options.footprint} (its area and pair-count window; Xi_2's window "
+            f"{options.footprint_window})"
             if options.footprint is not None
             else ""
         )

@@ -240,12 +240,24 @@ def xi2_window_correction(
 
 @functools.lru_cache(maxsize=16)
 def _corrections(footprint, mask_digest, r_edges, d, d_eff, width, b, f, p_bytes):
-    # mask_digest and p_bytes key the cache on the pixels and the spectrum
+    # mask_digest and p_bytes key the caches on the pixels and the spectrum; the windows
+    # are also kept on disk beside JAX's cache (a few kB per footprint), keyed by the
+    # package's digest too, since they cost ~10 s per bin
+    from jaxdipole._io import save_npy_atomic
     from jaxdipole.measure.window import N_DEC, footprint_mask
 
+    key = repr((mask_digest, r_edges, d, d_eff, width, b, f, LMAX, N_Y, N_RADIAL)).encode()
+    path = _disk_path(key + p_bytes)
+    if path is not None and path.is_file():
+        try:
+            got = np.load(path)
+            if got.shape == (len(b), len(d), len(d)):
+                return got
+        except (OSError, ValueError):  # unreadable: made again below
+            pass
     mask = footprint_mask(footprint)
     p_k = np.frombuffer(p_bytes)
-    return np.stack(
+    out = np.stack(
         [
             xi2_window_correction(
                 mask, N_DEC, r_edges[i], r_edges[i + 1], d, d_eff, width, b[i], f[i], p_k
@@ -253,6 +265,35 @@ def _corrections(footprint, mask_digest, r_edges, d, d_eff, width, b, f, p_bytes
             for i in range(len(b))
         ]
     )
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            save_npy_atomic(path, out)
+        except OSError:  # a read-only cache folder: kept in memory only
+            pass
+    return out
+
+
+def _windows_folder():
+    """Where the windows are kept: beside the package's JAX cache, or None where it keeps
+    none (the cache off, or a folder the user chose for JAX)."""
+    from jaxdipole import _jaxconfig
+
+    folder = _jaxconfig.own_cache_dir()
+    return None if folder is None else folder.parent / "windows"
+
+
+def _disk_path(key: bytes):
+    """The window's file, or None where no folder is kept."""
+    import hashlib
+
+    from jaxdipole._stored import package_fingerprint
+
+    folder = _windows_folder()
+    if folder is None:
+        return None
+    digest = hashlib.sha256(package_fingerprint().encode() + key).hexdigest()
+    return folder / f"xi2_{digest[:32]}.npy"
 
 
 def footprint_xi2_corrections(
@@ -261,7 +302,8 @@ def footprint_xi2_corrections(
     """D [n_bins, n_d, n_d] of :func:`xi2_window_correction` for each bin of ``z_edges``
     through ``footprint`` (the forecast's b, f per bin and its linear P(k), from
     ``power_table`` as :func:`jaxdipole.power.linear_power_z0` takes it); built once per
-    distinct input in a process (about 10 s per bin of 30 separations)."""
+    distinct input and kept on disk beside JAX's cache (about 10 s per bin of 30
+    separations when made)."""
     import hashlib
 
     from jaxdipole.cosmology import comoving_distance_mpc_h

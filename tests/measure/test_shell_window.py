@@ -9,6 +9,7 @@ from scipy.special import eval_legendre, spherical_jn
 import jaxdipole as jd
 from jaxdipole.errors import ConfigError
 from jaxdipole.measure import shell_window as sw
+from jaxdipole.power import linear_power_z0
 
 # the harmonic sum against the same integrand summed directly over the grid's pairs: equal
 # but for the harmonics above LMAX, which a spectrum cut at k R ~ 1 (R = 15 Mpc/h, shells
@@ -75,7 +76,7 @@ def test_a_shell_inside_the_volume_is_the_unbounded_one():
     the l = 1, m = 0 harmonic alone), to rounding."""
     d = np.array([10.0, 40.0, 80.0])
     k = sw.K_GRID
-    p = np.asarray(jd.power.linear_power_z0(jd.PLANCK18_PAPER, k))
+    p = np.asarray(linear_power_z0(jd.PLANCK18_PAPER, k))
     kern = sw._kernel(
         sw.LMAX, k, sw.kaiser_multipoles(p, 1.5, 0.6), sw.shell_bessel(sw.LMAX, k, d, 10.0)
     )
@@ -121,3 +122,31 @@ def test_forecast_takes_the_kept_shell_window_for_xi2():
     assert np.all(ratio[k < 0.7] < 1.0) and np.all(ratio > 0.4)
     assert aligned.snr_all < shells.snr_all < slab.snr_all
     assert shells.prepared.options.as_dict()["footprint_window"] == "shells"
+
+
+def test_windows_are_kept_on_disk_and_remade_when_damaged(monkeypatch, tmp_path):
+    """The corrections are read back from the cache folder by a later process (here: with
+    the in-memory cache cleared and the computation refused), and a damaged file is made
+    again, not trusted."""
+    monkeypatch.setattr(sw, "_windows_folder", lambda: tmp_path / "windows")
+    monkeypatch.setattr(sw, "N_Y", 32)  # a small window: what is tested is the file
+    p = np.asarray(linear_power_z0(jd.PLANCK18_PAPER, sw.K_GRID))
+    args = ("des-decals", "digest-for-this-test", (400.0, 430.0), (20.0, 40.0), (21.0, 41.0), 20.0)
+    args = (*args, (1.5,), (0.6,), p.tobytes())
+    sw._corrections.cache_clear()
+    first = sw._corrections(*args)
+    path = sw._disk_path(repr((*args[1:8], sw.LMAX, sw.N_Y, sw.N_RADIAL)).encode() + args[8])
+    assert path.is_file()
+    sw._corrections.cache_clear()
+
+    def refuse(*a, **k):
+        raise AssertionError("recomputed")
+
+    xi2_window_correction = sw.xi2_window_correction
+    monkeypatch.setattr(sw, "xi2_window_correction", refuse)
+    np.testing.assert_array_equal(sw._corrections(*args), first)
+    path.write_bytes(b"not an array")
+    sw._corrections.cache_clear()
+    monkeypatch.setattr(sw, "xi2_window_correction", xi2_window_correction)
+    np.testing.assert_array_equal(sw._corrections(*args), first)
+    sw._corrections.cache_clear()
