@@ -57,10 +57,12 @@ D_MPC_H = np.arange(20.0, 161.0, 20.0)
 WIDTH, Z_EDGES = 20.0, (0.1, 0.2, 0.3)
 
 
-def mock_measurement(seed, footprint, cell, smoothing, mock_cell) -> dict:
+def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=False) -> dict:
     """One mock, per redshift bin [n_bins, n_d]: 'noise_var' (the exact kappa-noise
     variance for its positions), 'xi' (the estimator on kappa_hat), 'xi_v' (on kappa_v),
-    and 'alpha' [n_bins]."""
+    and 'alpha' [n_bins]; with ``unclustered``, 'xi_v_unclustered' too: kappa_v at as many
+    randoms as galaxies, chosen at random (an unclustered kappa sample on the same
+    fields)."""
     survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), PLANCK18_PAPER
     emu = load_power_emulator()
     cfg = LightconeConfig(
@@ -88,6 +90,13 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell) -> dict:
         for key, kap in (("xi", k_c.kappa_hat), ("xi_v", info["kappa_v"][in_bin[2]])):
             s1 = grid_pair_sums(x_dr, n_dr, w_dr, xk, kap, D_MPC_H, WIDTH, 1, cell)
             out[key].append(s1 / norm)
+        if unclustered:
+            m = len(xk)  # a seeded random choice of the randoms (they come in cell order)
+            pick = np.random.default_rng([seed, 7, i]).choice(len(xr), m, replace=False)
+            xu, ku = xr[pick], info["kappa_v_randoms"][in_bin[1]][pick]
+            n_u = a * grid_pair_sums(xr, nr, ones_r, xu, np.ones(m), D_MPC_H, WIDTH, 2, cell)
+            s1 = grid_pair_sums(x_dr, n_dr, w_dr, xu, ku, D_MPC_H, WIDTH, 1, cell)
+            out.setdefault("xi_v_unclustered", []).append(s1 / n_u)
         sigma2 = np.full(len(xk), float(survey.sigma_kappa[i]) ** 2)
         cov = noise_covariance(x_dr, n_dr, w_dr, xk, sigma2, norm, D_MPC_H, WIDTH, cell)
         out["noise_var"].append(np.diag(cov))
@@ -131,13 +140,14 @@ def forecast_terms(footprint, smoothing, mock_cell) -> dict:
     return out
 
 
-def run_mocks(n_mocks, footprint, cell, smoothing, mock_cell, out=None) -> dict:
+def run_mocks(n_mocks, footprint, cell, smoothing, mock_cell, out=None, unclustered=False):
     """Every mock's :func:`mock_measurement` stacked [n_mocks, ...]; with ``out`` each
     is read from or written to out/mock_NNN.npz (refused if made with other settings)."""
-    settings = json.dumps(
-        dict(footprint=footprint, cell=cell, smoothing=smoothing, mock_cell=mock_cell),
-        sort_keys=True,
-    )
+    setting = dict(footprint=footprint, cell=cell, smoothing=smoothing, mock_cell=mock_cell)
+    if unclustered:
+        setting["unclustered"] = True
+    settings = json.dumps(setting, sort_keys=True)
+    keys = ("noise_var", "xi", "xi_v", "alpha") + (("xi_v_unclustered",) if unclustered else ())
     runs = []
     for seed in range(n_mocks):
         path = None if out is None else Path(out) / f"mock_{seed:03d}.npz"
@@ -145,9 +155,9 @@ def run_mocks(n_mocks, footprint, cell, smoothing, mock_cell, out=None) -> dict:
             with np.load(path) as f:
                 if str(f["settings"]) != settings:
                     raise SystemExit(f"{path}: made with other settings; use another --out")
-                runs.append({key: f[key] for key in ("noise_var", "xi", "xi_v", "alpha")})
+                runs.append({key: f[key] for key in keys})
             continue
-        res = mock_measurement(seed, footprint, cell, smoothing, mock_cell)
+        res = mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered)
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(path, {**res, "settings": np.asarray(settings)})
@@ -180,6 +190,9 @@ def compare(runs: dict, terms: dict) -> dict:
             "xi": (var_xi / total, rel * var_xi / total),
             "noise_share": noise / total,
         }
+        if "xi_v_unclustered" in runs:
+            var_u = runs["xi_v_unclustered"].var(0, ddof=1)
+            out[name]["kappa_v_unclustered"] = (var_u / signal, rel * var_u / signal)
     return out
 
 
@@ -211,9 +224,20 @@ def main():
     p.add_argument("--smoothing", type=float, default=12.0)
     p.add_argument("--mock-cell", type=float, default=8.0)
     p.add_argument("--out", default="lightcone_covariance_out")
+    p.add_argument(
+        "--unclustered",
+        action="store_true",
+        help="also measure kappa_v at randoms (an unclustered kappa sample, same fields)",
+    )
     args = p.parse_args()
     runs = run_mocks(
-        args.mocks, args.footprint, args.cell, args.smoothing, args.mock_cell, args.out
+        args.mocks,
+        args.footprint,
+        args.cell,
+        args.smoothing,
+        args.mock_cell,
+        args.out,
+        args.unclustered,
     )
     terms = forecast_terms(args.footprint, args.smoothing, args.mock_cell)
     ratios = compare(runs, terms)
@@ -223,9 +247,10 @@ def main():
         for name in ("footprint", "aligned-pair", "slab"):
             r = ratios[name]
             print(f"  {name}: noise share of the forecast " + _row(r["noise_share"][i]))
-            for key in ("noise", "kappa_v", "sum", "xi"):
-                val, err = r[key]
-                print(f"    {key:>8}: " + _row(val[i], err[i]))
+            for key in ("noise", "kappa_v", "kappa_v_unclustered", "sum", "xi"):
+                if key in r:
+                    val, err = r[key]
+                    print(f"    {key:>8}: " + _row(val[i], err[i]))
     print(f"d (Mpc/h): {' '.join(f'{d:.0f}' for d in D_MPC_H)}")
     snr = snr_with(runs, terms)
     print("S/N of the forecast's xi over these separations, per bin, with the covariance of")

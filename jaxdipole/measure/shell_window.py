@@ -32,8 +32,8 @@ paper's shells), P_L the Kaiser multipoles of the bin's galaxies, P_0 = (b^2 + 2
 P, P_2 = (4bf/3 + 4f^2/7) P, P_4 = 8f^2/35 P (linear P of the forecast's cosmology: the
 ratio e needs only its shape). The unbounded shell has g = cos theta: X_inf = (4 pi / 3)
 (2 / pi) sum_L T^L_011 I^L_bb'11. Harmonics to :data:`LMAX` by Gauss-Legendre nodes in
-cos theta and an FFT in phi; y the first :data:`N_Y` points of a scrambled Sobol sequence
-in V (seed 0: the same points for every forecast).
+cos theta and an FFT in phi; y :data:`N_Y` points of a scrambled Sobol sequence in V
+(seed 0: the same points for every forecast; seeds differ by up to ~1% in F).
 
 F is ill-defined where X_inf_bb' crosses zero (shells far apart), so the forecast takes the
 footprint's Xi_2 as the aligned-pair one plus the rest, in units of the unbounded
@@ -124,22 +124,22 @@ def _kernel(lmax, k, p_ell, bessel):
     return out * phase[None, None, :, None, None]
 
 
-def sample_volume(mask, n_dec: int, r_lo: float, r_hi: float, n_min: int, seed: int):
+def sample_volume(mask, n_dec: int, r_lo: float, r_hi: float, n: int, seed: int):
     """Points [n, 3] uniform in V (mask pixels x [r_lo, r_hi)): a scrambled Sobol sequence
-    in (RA, sin Dec, r^3), its first ``n_min`` inside the footprint."""
+    in (occupied pixel, RA and sin Dec within it, r^3); the pixels have equal areas, so no
+    point is rejected whatever the footprint's size."""
     from scipy.stats import qmc
 
-    frac = max(np.count_nonzero(mask) / mask.size, 1e-6)
-    m = int(np.ceil(np.log2(2.0 * n_min / frac)))
-    u = qmc.Sobol(3, scramble=True, seed=seed).random_base2(m)
-    ra = 360.0 * u[:, 0]
-    dec = np.degrees(np.arcsin(2.0 * u[:, 1] - 1.0))
-    keep = mask[pixel_index(ra, dec, n_dec)]
-    keep = np.flatnonzero(keep)[:n_min]
-    r = np.cbrt(r_lo**3 + u[keep, 2] * (r_hi**3 - r_lo**3))
-    ra, dec = np.radians(ra[keep]), np.radians(dec[keep])
-    cd = np.cos(dec)
-    return np.stack([r * cd * np.cos(ra), r * cd * np.sin(ra), r * np.sin(dec)], axis=-1)
+    pixels = np.flatnonzero(mask)
+    u = qmc.Sobol(4, scramble=True, seed=seed).random(n)
+    band, col = np.divmod(
+        pixels[np.minimum((u[:, 0] * len(pixels)).astype(np.int64), len(pixels) - 1)], 2 * n_dec
+    )
+    ra = np.radians((col + u[:, 1]) / (2 * n_dec) * 360.0)
+    sin_dec = np.clip((band + u[:, 2]) / n_dec * 2.0 - 1.0, -1.0, 1.0)
+    r = np.cbrt(r_lo**3 + u[:, 3] * (r_hi**3 - r_lo**3))
+    cd = np.sqrt(1.0 - sin_dec**2)
+    return np.stack([r * cd * np.cos(ra), r * cd * np.sin(ra), r * sin_dec], axis=-1)
 
 
 def in_volume(p, mask, n_dec: int, r_lo: float, r_hi: float):

@@ -169,7 +169,8 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
     """(numbers, randoms, kappa, info) for one seed (module docstring). ``power_z0(k)``:
     P_m(k, z = 0) in (Mpc/h)^3 for k in h/Mpc. ``info`` holds per redshift bin the clipping
     factor c, the fraction of cells clipped, and the catalogue sizes; ``info["kappa_v"]`` is
-    kappa_v of each kappa object (kappa_hat less its noise)."""
+    kappa_v of each kappa object (kappa_hat less its noise), ``info["kappa_v_randoms"]`` at
+    each random."""
     edges = np.asarray(survey.z_edges)
     if config.z_min < edges[0] - 1e-12 or config.z_max > edges[-1] + 1e-12:
         raise ConfigError(
@@ -200,7 +201,7 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
         rng, rate_d, origin, shape, cell, config.footprint, r_lo, r_hi, table
     )
     rate_r = config.randoms_per_galaxy * nbar * cell**3
-    _, ra_r, dec_r, z_r, _ = _sample(
+    _, ra_r, dec_r, z_r, c_r = _sample(
         rng, rate_r, origin, shape, cell, config.footprint, r_lo, r_hi, table
     )
     sigma = _bin_values(survey, z_d, survey.sigma_kappa)
@@ -214,8 +215,10 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
         "shape": shape,
         "clipping_factor": [],
         "clipped_fraction": [],
-        # the kappa catalogue's noise-free part, for checks that split the covariance
+        # the kappa catalogue's noise-free part, for checks that split the covariance, and
+        # kappa_v at the randoms (an unclustered kappa sample on the same fields)
         "kappa_v": kappa_v.ravel()[c_d],
+        "kappa_v_randoms": kappa_v.ravel()[c_r],
     }
     in_range = (r_cell >= r_lo) & (r_cell < r_hi)
     for i in range(survey.n_bins):
