@@ -371,6 +371,33 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
     return dataclasses.replace(options, shell_width_mpc_h=w)
 
 
+def _footprint_windows(options, cosmo, survey, numbers, integ, tables):
+    """The integrals with the footprint's pair-count window (measure/window.py) and, for
+    footprint_window 'shells', Xi_2's kept-shell correction (measure/shell_window.py) at
+    the survey's b and f: geometry, held fixed by everything downstream."""
+    from jaxdipole.measure.window import footprint_windows
+
+    d_eff = np.asarray(integ.d_eff_mpc_h)
+    window = footprint_windows(options.footprint, cosmo, survey.z_edges, d_eff)
+    integ = dataclasses.replace(integ, pair_window=jnp.asarray(window))
+    if options.footprint_window != "shells":
+        return integ
+    from jaxdipole.measure.shell_window import footprint_xi2_corrections
+
+    corr = footprint_xi2_corrections(
+        options.footprint,
+        cosmo,
+        survey.z_edges,
+        np.asarray(integ.d_mpc_h),
+        d_eff,
+        integ.shell_width_mpc_h,
+        np.asarray(numbers.b),
+        np.asarray(numbers.f),
+        tables.power_table,
+    )
+    return dataclasses.replace(integ, xi2_window_correction=jnp.asarray(corr))
+
+
 def _check_power(cosmo: Cosmology, options: ForecastOptions, tables: Tables) -> None:
     """The P(k) the tables carry is the one the options name (and, for the emulator, the
     cosmology is inside the box it was fitted in)."""
@@ -460,27 +487,7 @@ def prepare(
         environment=survey.b_kappa_over_b is not None,
     )
     if options.footprint is not None:
-        from jaxdipole.measure.window import footprint_windows
-
-        window = footprint_windows(
-            options.footprint, cosmo, survey.z_edges, np.asarray(integ.d_eff_mpc_h)
-        )
-        integ = dataclasses.replace(integ, pair_window=jnp.asarray(window))
-        if options.footprint_window == "shells":
-            from jaxdipole.measure.shell_window import footprint_xi2_corrections
-
-            corr = footprint_xi2_corrections(
-                options.footprint,
-                cosmo,
-                survey.z_edges,
-                np.asarray(integ.d_mpc_h),
-                np.asarray(integ.d_eff_mpc_h),
-                integ.shell_width_mpc_h,
-                np.asarray(numbers.b),
-                np.asarray(numbers.f),
-                tables.power_table,
-            )
-            integ = dataclasses.replace(integ, xi2_window_correction=jnp.asarray(corr))
+        integ = _footprint_windows(options, cosmo, survey, numbers, integ, tables)
     return Prepared(
         survey=survey,
         cosmo=cosmo,
