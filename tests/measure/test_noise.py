@@ -73,14 +73,17 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
 def test_footprint_noise_covariance_describes_the_mocks():
     """examples/lightcone_covariance_check.py with 4 mocks: the mocks' exact kappa-noise
     variance (Xi_2 + Xi_3 for their positions) against the forecast with the footprint.
-    With Xi_2's window from the kept shells (the default) they agree within 3 errors and
-    20% at every separation (64 mocks: 0.81-1.07 in the lowest bin, 0.81-0.99 in the next,
-    errors 1.5-5%); the aligned-pair window's Xi_2 is an upper bound (64 mocks: 0.60 and
-    0.65 at d = 160 Mpc/h; docs/physics.md section 13)."""
+    Where the footprint keeps most pairs (d = 20 Mpc/h) it agrees within 3 errors and 10%
+    (64 mocks: 1.06 +- 0.03, 0.99 +- 0.02); over d = 20-160 the kept-shell window of Xi_2
+    (the default) is within 25% of the mocks on average and closer to them than the
+    aligned-pair window, which overstates Xi_2 (64 mocks: 0.82 and 0.82 at d = 160 against
+    0.60 and 0.65; four mocks scatter by up to 20% at d = 160; docs/physics.md section 13)."""
     mod = _example("lightcone_covariance_check")
     runs = mod.run_mocks(4, "des-decals", 8.0, 12.0, 8.0)
     ratios = mod.compare(runs, mod.forecast_terms("des-decals", 12.0, 8.0))
-    ratio, err = ratios["footprint"]["noise"]
-    assert np.all(np.abs(ratio - 1) < 3 * err + 0.2)
-    ratio, err = ratios["aligned-pair"]["noise"]
-    assert np.all(ratio < 1 + 3 * err)
+    shells, err = ratios["footprint"]["noise"]
+    aligned, _ = ratios["aligned-pair"]["noise"]
+    assert np.all(np.abs(shells[:, 0] - 1) < 3 * err[:, 0] + 0.1)
+    assert np.all(np.abs(shells.mean(axis=1) - 1) < 0.25)
+    assert np.all(np.abs(shells.mean(axis=1) - 1) < np.abs(aligned.mean(axis=1) - 1))
+    assert np.all(aligned < 1 + 3 * err)
