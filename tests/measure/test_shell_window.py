@@ -77,11 +77,10 @@ def test_a_shell_inside_the_volume_is_the_unbounded_one():
     d = np.array([10.0, 40.0, 80.0])
     k = sw.K_GRID
     p = np.asarray(linear_power_z0(jd.PLANCK18_PAPER, k))
-    kern = sw._kernel(
-        sw.LMAX, k, sw.kaiser_multipoles(p, 1.5, 0.6), sw.shell_bessel(sw.LMAX, k, d, 10.0)
-    )
+    lmax = 12  # g = cos theta is exact at any lmax >= 1
+    kern = sw._kernel(lmax, k, sw.kaiser_multipoles(p, 1.5, 0.6), sw.shell_bessel(lmax, k, d, 10.0))
     y = np.array([[100.0, 200.0, 300.0], [-400.0, 50.0, 10.0]])
-    x_sum, k_sum = sw.kept_shell_sums(y, lambda q: np.ones(q.shape[:-1], bool), d, kern)
+    x_sum, k_sum = sw.kept_shell_sums(y, lambda q: np.ones(q.shape[:-1], bool), d, kern, lmax)
     np.testing.assert_allclose(x_sum / 2, sw.unbounded_x(kern), rtol=1e-10)
     np.testing.assert_allclose(k_sum / 2, 1.0, rtol=1e-12)
 
