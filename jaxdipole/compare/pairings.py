@@ -112,7 +112,9 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
             )
         polygons = reg.get("footprint")
         if polygons is not None:
-            _check_region_footprint(polygons, here)
+            from jaxdipole.measure.window import check_footprint
+
+            check_footprint(polygons, f"{here}: field 'footprint'")
         check_strings(reg, ("imaging",), here)
         if not (isinstance(reg["area_source"], str) and reg["area_source"].strip()):
             raise ConfigError(f"{here}: field 'area_deg2' has no source ('area_source')")
@@ -155,20 +157,6 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
         sample=sample,
         regions=tuple(out),
     )
-
-
-def _check_region_footprint(footprint, here: str) -> None:
-    from pathlib import Path
-
-    from jaxdipole.measure.footprint import FOOTPRINTS
-
-    if not (isinstance(footprint, str) and footprint) or (
-        footprint not in FOOTPRINTS and not Path(footprint).is_file()
-    ):
-        raise ConfigError(
-            f"{here}: field 'footprint' = {footprint!r}: neither one of "
-            f"{', '.join(FOOTPRINTS)} nor a polygon file"
-        )
 
 
 def load_pairing(name_or_path: str) -> Pairing:

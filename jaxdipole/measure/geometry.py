@@ -38,6 +38,17 @@ def unit_vectors(ra_deg, dec_deg) -> np.ndarray:
     return np.column_stack([cd * np.cos(ra), cd * np.sin(ra), np.sin(dec)])
 
 
+def sky_coordinates(p_mpc_h):
+    """(r, RA, Dec) of points [..., 3] (Mpc/h, degrees): the inverse of
+    :func:`unit_vectors` times r, RA in [0, 360)."""
+    p = np.asarray(p_mpc_h, dtype=float)
+    r = np.linalg.norm(p, axis=-1)
+    ra = np.degrees(np.arctan2(p[..., 1], p[..., 0])) % 360.0
+    ra = np.where(ra >= 360.0, 0.0, ra)  # -1e-15 % 360 rounds to 360
+    dec = np.degrees(np.arcsin(np.clip(p[..., 2] / r, -1.0, 1.0)))
+    return r, ra, dec
+
+
 def positions_mpc_h(cat: SkyCatalogue, table) -> tuple[np.ndarray, np.ndarray]:
     """(x [n_gal, 3] in Mpc/h, n [n_gal, 3]) for ``cat`` with a :func:`distance_table`."""
     z_nodes, r_nodes = table

@@ -48,6 +48,7 @@ import numpy as np
 from scipy.special import eval_legendre, roots_legendre, sph_harm_y, spherical_jn
 
 from jaxdipole.measure.footprint import pixel_index
+from jaxdipole.measure.geometry import sky_coordinates, unit_vectors
 
 LMAX = 40
 N_Y = 512
@@ -135,17 +136,15 @@ def sample_volume(mask, n_dec: int, r_lo: float, r_hi: float, n: int, seed: int)
     band, col = np.divmod(
         pixels[np.minimum((u[:, 0] * len(pixels)).astype(np.int64), len(pixels) - 1)], 2 * n_dec
     )
-    ra = np.radians((col + u[:, 1]) / (2 * n_dec) * 360.0)
-    sin_dec = np.clip((band + u[:, 2]) / n_dec * 2.0 - 1.0, -1.0, 1.0)
+    ra = (col + u[:, 1]) / (2 * n_dec) * 360.0
+    dec = np.degrees(np.arcsin(np.clip((band + u[:, 2]) / n_dec * 2.0 - 1.0, -1.0, 1.0)))
     r = np.cbrt(r_lo**3 + u[:, 3] * (r_hi**3 - r_lo**3))
-    cd = np.sqrt(1.0 - sin_dec**2)
-    return np.stack([r * cd * np.cos(ra), r * cd * np.sin(ra), r * sin_dec], axis=-1)
+    return r[:, None] * unit_vectors(ra, dec)
 
 
 def in_volume(p, mask, n_dec: int, r_lo: float, r_hi: float):
-    r = np.sqrt(np.einsum("...i,...i->...", p, p))
-    ra = np.degrees(np.arctan2(p[..., 1], p[..., 0])) % 360.0
-    dec = np.degrees(np.arcsin(np.clip(p[..., 2] / r, -1.0, 1.0)))
+    """Whether points p [..., 3] (Mpc/h) lie in V: r in [r_lo, r_hi), their pixel in the mask."""
+    r, ra, dec = sky_coordinates(p)
     return (r >= r_lo) & (r < r_hi) & mask[pixel_index(ra, dec, n_dec)]
 
 
@@ -304,15 +303,13 @@ def footprint_xi2_corrections(
     ``power_table`` as :func:`jaxdipole.power.linear_power_z0` takes it); built once per
     distinct input and kept on disk beside JAX's cache (about 10 s per bin of 30
     separations when made)."""
-    import hashlib
-
     from jaxdipole.cosmology import comoving_distance_mpc_h
-    from jaxdipole.measure.window import footprint_mask
+    from jaxdipole.measure.window import footprint_digest
     from jaxdipole.power import linear_power_z0
 
     r = np.asarray(comoving_distance_mpc_h(cosmo, np.asarray(z_edges, dtype=float)))
     p_k = np.asarray(linear_power_z0(cosmo, K_GRID, power_table, extrapolate=True), dtype=float)
-    digest = hashlib.sha256(footprint_mask(footprint).tobytes()).hexdigest()
+    digest = footprint_digest(footprint)
     as_tuple = lambda v: tuple(float(x) for x in np.asarray(v, dtype=float).ravel())  # noqa: E731
     return _corrections(
         footprint,

@@ -41,7 +41,7 @@ from jaxdipole.measure.footprint import (
     pixel_centres,
     pixel_index,
 )
-from jaxdipole.measure.geometry import unit_vectors
+from jaxdipole.measure.geometry import sky_coordinates, unit_vectors
 from jaxdipole.measure.grid import _lag_block, grid_pair_sums
 
 CELLS_PER_SIDE = 160
@@ -74,11 +74,9 @@ def volume_cells(pixels: np.ndarray, n_dec: int, r_lo: float, r_hi: float, cell_
     for x in axes[0]:  # one plane at a time: the box of the top bin holds ~10^7 cells
         y, z = np.meshgrid(axes[1], axes[2], indexing="ij")
         p = np.stack([np.full(y.size, x), y.ravel(), z.ravel()], axis=1)
-        r = np.sqrt(np.sum(p**2, axis=1))
+        r, ra, dec = sky_coordinates(p)
         keep = (r >= r_lo) & (r < r_hi)
-        p, r = p[keep], r[keep]
-        dec = np.degrees(np.arcsin(p[:, 2] / r))
-        ra = np.degrees(np.arctan2(p[:, 1], p[:, 0])) % 360.0
+        p, ra, dec = p[keep], ra[keep], dec[keep]
         out.append(p[pixels[pixel_index(ra, dec, n_dec)]])
     return np.concatenate(out)
 
@@ -136,17 +134,16 @@ def pair_count_window(
     return np.interp(d, s, k)
 
 
-def check_footprint(footprint: str) -> None:
-    """Refuse a footprint that is neither a name of FOOTPRINTS nor a readable file."""
+def check_footprint(footprint, what: str = "forecast option 'footprint' (--footprint)") -> None:
+    """Refuse a footprint that is neither a name of FOOTPRINTS nor a readable file;
+    ``what`` names the field in the error."""
     if not isinstance(footprint, str) or not footprint:
         raise ConfigError(
-            f"forecast option 'footprint' (--footprint) = {footprint!r}: must be one of "
-            f"{', '.join(FOOTPRINTS)} or a polygon file"
+            f"{what} = {footprint!r}: must be one of {', '.join(FOOTPRINTS)} or a polygon file"
         )
     if footprint not in FOOTPRINTS and not Path(footprint).is_file():
         raise ConfigError(
-            f"forecast option 'footprint' (--footprint) = {footprint!r}: neither one of "
-            f"{', '.join(FOOTPRINTS)} nor a file"
+            f"{what} = {footprint!r}: neither one of {', '.join(FOOTPRINTS)} nor a file"
         )
 
 
@@ -189,6 +186,12 @@ def _windows(footprint: str, mask_digest: str, r_edges: tuple, d_eff: tuple) -> 
     )
 
 
+def footprint_digest(footprint: str) -> str:
+    """SHA-256 of the footprint's pixels: what caches of its windows are keyed on (not its
+    name or path, so an edited file is never served stale)."""
+    return hashlib.sha256(footprint_mask(footprint).tobytes()).hexdigest()
+
+
 def footprint_windows(footprint: str, cosmo, z_edges, d_eff_mpc_h) -> np.ndarray:
     """K [n_bins, n_d] of each bin [z_lo, z_hi) of ``z_edges`` through ``footprint`` at the
     effective separations ``d_eff_mpc_h`` (comoving distances of ``cosmo``); built once per
@@ -196,10 +199,9 @@ def footprint_windows(footprint: str, cosmo, z_edges, d_eff_mpc_h) -> np.ndarray
     from jaxdipole.cosmology import comoving_distance_mpc_h
 
     r = np.asarray(comoving_distance_mpc_h(cosmo, np.asarray(z_edges, dtype=float)))
-    digest = hashlib.sha256(footprint_mask(footprint).tobytes()).hexdigest()
     return _windows(
         footprint,
-        digest,
+        footprint_digest(footprint),
         tuple(float(x) for x in r),
         tuple(float(x) for x in np.asarray(d_eff_mpc_h)),
     ).copy()

@@ -46,7 +46,12 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.expectation import tabulated_power
 from jaxdipole.measure.footprint import in_pixel_footprint
-from jaxdipole.measure.geometry import at_redshift, background_table, unit_vectors
+from jaxdipole.measure.geometry import (
+    at_redshift,
+    background_table,
+    sky_coordinates,
+    unit_vectors,
+)
 from jaxdipole.survey import Survey
 
 MAX_CELLS = 320**3
@@ -155,10 +160,7 @@ def _sample(rng, rate, origin, shape, cell, footprint, r_lo, r_hi, table):
     cells = np.repeat(np.arange(counts.size), counts)
     idx = np.column_stack(np.unravel_index(cells, shape))
     x = origin + cell * (idx + rng.uniform(size=idx.shape))
-    r = np.linalg.norm(x, axis=1)
-    ra = np.degrees(np.arctan2(x[:, 1], x[:, 0])) % 360.0
-    ra = np.where(ra >= 360.0, 0.0, ra)  # -1e-15 % 360 rounds to 360
-    dec = np.degrees(np.arcsin(np.clip(x[:, 2] / r, -1.0, 1.0)))
+    r, ra, dec = sky_coordinates(x)
     keep = (r >= r_lo) & (r < r_hi)
     keep[keep] = in_pixel_footprint(footprint, ra[keep], dec[keep])
     z = np.interp(r[keep], table[1], table[0])
