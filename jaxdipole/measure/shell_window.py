@@ -33,7 +33,8 @@ P, P_2 = (4bf/3 + 4f^2/7) P, P_4 = 8f^2/35 P (linear P of the forecast's cosmolo
 ratio e needs only its shape). The unbounded shell has g = cos theta: X_inf = (4 pi / 3)
 (2 / pi) sum_L T^L_011 I^L_bb'11. Harmonics to :data:`LMAX` by Gauss-Legendre nodes in
 cos theta and an FFT in phi; y :data:`N_Y` points of a scrambled Sobol sequence in V
-(seed 0: the same points for every forecast; seeds differ by up to ~1% in F).
+(seed 0: the same points for every forecast; seeds differ by up to 1.3% in F,
+examples/shell_window_convergence.py).
 
 F is ill-defined where X_inf_bb' crosses zero (shells far apart), so the forecast takes the
 footprint's Xi_2 as the aligned-pair one plus the rest, in units of the unbounded
