@@ -104,17 +104,19 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=Fa
     return {key: np.asarray(v) for key, v in out.items()}
 
 
-def forecast_terms(footprint, smoothing, mock_cell) -> dict:
+def forecast_terms(footprint, smoothing, mock_cell, k_min=0.0) -> dict:
     """{'footprint' | 'aligned-pair' | 'slab': {'xi1'..'xi4': [2, n_d, n_d]}} for the
     mocks' spectra (module docstring: W^2 J P in Xi_2 and Xi_3, W J P in Xi_1 and Xi_4):
     the footprint with its Xi_2 window from the kept shells (the default), with the
-    aligned-pair factor on every term, and the slab at the footprint's area."""
+    aligned-pair factor on every term, and the slab at the footprint's area; ``k_min``
+    (h/Mpc): P set to (nearly) zero below it, as the mocks' periodic cube lacks its modes
+    below 2 pi / side."""
     from jaxdipole.measure.window import footprint_mask_area_deg2
 
     cosmo = PLANCK18_PAPER
     emu = load_power_emulator()
     k = np.geomspace(1e-5, 50.0, 4000)
-    p = np.asarray(linear_power_z0(cosmo, k, emu))
+    p = np.asarray(linear_power_z0(cosmo, k, emu)) * np.where(k < k_min, 1e-6, 1.0)
     jitter = np.exp(-(k**2) * mock_cell**2 / 12.0)
     w = np.exp(-0.5 * k**2 * smoothing**2)
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(
@@ -223,6 +225,13 @@ def main():
     p.add_argument("--cell", type=float, default=8.0, help="the estimator's grid cell")
     p.add_argument("--smoothing", type=float, default=12.0)
     p.add_argument("--mock-cell", type=float, default=8.0)
+    p.add_argument(
+        "--k-min",
+        type=float,
+        default=0.0,
+        help="the forecast without the modes below this k [h/Mpc] (the mocks' cube lacks "
+        "those below 2 pi / its side; default 0: all)",
+    )
     p.add_argument("--out", default="lightcone_covariance_out")
     p.add_argument(
         "--unclustered",
@@ -239,7 +248,7 @@ def main():
         args.out,
         args.unclustered,
     )
-    terms = forecast_terms(args.footprint, args.smoothing, args.mock_cell)
+    terms = forecast_terms(args.footprint, args.smoothing, args.mock_cell, args.k_min)
     ratios = compare(runs, terms)
     print(f"{args.mocks} mocks of {args.footprint}: variance, mocks / forecast (+- error)")
     for i in range(2):
