@@ -97,8 +97,11 @@ def _grid_for_cone(config: LightconeConfig, r_min: float, r_max: float, margin: 
     return lo, shape
 
 
-def _fields(config: LightconeConfig, cosmo: Cosmology, origin, shape, power_z0):
-    """(delta_W, n n T, n . u) on the grid's cells (module docstring), NumPy [nx, ny, nz]."""
+def _fields(config: LightconeConfig, cosmo: Cosmology, origin, shape, power_z0, axis=None):
+    """(delta_W, n n T, n . u, r) on the grid's cells (module docstring), NumPy [nx, ny, nz];
+    with a unit vector ``axis``, also (a a T, a . u): the same fields with one line of sight
+    a for every cell (the plane-parallel limit, for checks that separate wide-angle
+    effects from the footprint's)."""
     from scipy import fft
 
     cell = config.cell_mpc_h
@@ -122,14 +125,23 @@ def _fields(config: LightconeConfig, cosmo: Cosmology, origin, shape, power_z0):
     irfft = lambda a: fft.irfftn(a, s=shape, workers=-1)  # noqa: E731
     delta_w = irfft(w * delta_k)
     nnt = np.zeros(shape)
+    aat = None if axis is None else np.zeros(shape)
     for a in range(3):
         for b in range(a, 3):
             t_ab = irfft(-k_vec[a] * k_vec[b] * inv_k2 * w * delta_k)
             nnt += (1.0 if a == b else 2.0) * n[a] * n[b] * t_ab
+            if axis is not None:
+                aat += (1.0 if a == b else 2.0) * axis[a] * axis[b] * t_ab
     nu = np.zeros(shape)
+    au = None if axis is None else np.zeros(shape)
     for a in range(3):
-        nu += n[a] * irfft(1j * k_vec[a] * inv_k2 * delta_k)
-    return delta_w, nnt, nu, r
+        u_a = irfft(1j * k_vec[a] * inv_k2 * delta_k)
+        nu += n[a] * u_a
+        if axis is not None:
+            au += axis[a] * u_a
+    if axis is None:
+        return delta_w, nnt, nu, r
+    return delta_w, nnt, nu, r, aat, au
 
 
 def nbar_at(survey: Survey, bg: dict, z) -> np.ndarray:
@@ -167,12 +179,16 @@ def _sample(rng, rate, origin, shape, cell, footprint, r_lo, r_hi, table):
     return x[keep], ra[keep], dec[keep], z, cells[keep]
 
 
-def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, power_z0):
-    """(numbers, randoms, kappa, info) for one seed (module docstring). ``power_z0(k)``:
-    P_m(k, z = 0) in (Mpc/h)^3 for k in h/Mpc. ``info`` holds per redshift bin the clipping
-    factor c, the fraction of cells clipped, and the catalogue sizes; ``info["kappa_v"]`` is
-    kappa_v of each kappa object (kappa_hat less its noise), ``info["kappa_v_randoms"]`` at
-    each random."""
+def lightcone_fields(
+    survey: Survey, cosmo: Cosmology, config: LightconeConfig, power_z0, axis=None
+) -> dict:
+    """The mock's fields on its grid's cells, before any galaxy is drawn (module
+    docstring): 'Delta' and 'kappa_v' (NumPy [nx, ny, nz]) with 'r', 'z', 'nbar' of each
+    cell centre, the grid's 'origin' and 'shape', the cone's comoving 'r_lo', 'r_hi', the
+    background table 'bg' and the (z, r) 'table'; and the linear pieces they are built
+    from, 'delta_w', 'nnt', 'nu' (and with a unit vector ``axis``, 'aat' and 'au', the
+    same with one line of sight a for every cell). ``power_z0(k)``: P_m(k, z = 0) in
+    (Mpc/h)^3 for k in h/Mpc."""
     edges = np.asarray(survey.z_edges)
     if config.z_min < edges[0] - 1e-12 or config.z_max > edges[-1] + 1e-12:
         raise ConfigError(
@@ -182,21 +198,50 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
     bg = background_table(cosmo, config.z_max)
     table = (bg["z"], bg["r"])
     r_lo, r_hi = (float(np.interp(z, *table)) for z in (config.z_min, config.z_max))
-    cell = config.cell_mpc_h
-    origin, shape = _grid_for_cone(config, r_lo, r_hi, margin=2 * cell)
-    delta_w, nnt, nu, r_cell = _fields(config, cosmo, origin, shape, power_z0)
+    origin, shape = _grid_for_cone(config, r_lo, r_hi, margin=2 * config.cell_mpc_h)
+    fields = _fields(config, cosmo, origin, shape, power_z0, axis)
+    delta_w, nnt, nu, r_cell = fields[:4]
     z_cell = np.interp(np.clip(r_cell, 0, table[1][-1]), table[1], table[0])
     d_cell, f_cell = at_redshift(bg, "D", z_cell), at_redshift(bg, "f", z_cell)
     if survey.bias_b0 is not None:
         b_cell = survey.bias_b0 / d_cell
     else:
         b_cell = _bin_values(survey, z_cell, survey.b)
-    big_delta = d_cell * (b_cell * delta_w - f_cell * nnt)
-    del delta_w, nnt
     calh = at_redshift(bg, "calH", z_cell)
-    kappa_v = -(1.0 - 1.0 / (calh * r_cell)) * f_cell * calh * d_cell * nu
-    del nu, calh
-    nbar = nbar_at(survey, bg, z_cell)
+    out = {
+        "Delta": d_cell * (b_cell * delta_w - f_cell * nnt),
+        "kappa_v": -(1.0 - 1.0 / (calh * r_cell)) * f_cell * calh * d_cell * nu,
+        "r": r_cell,
+        "z": z_cell,
+        "nbar": nbar_at(survey, bg, z_cell),
+        "origin": origin,
+        "shape": shape,
+        "r_lo": r_lo,
+        "r_hi": r_hi,
+        "bg": bg,
+        "table": table,
+        "delta_w": delta_w,
+        "nnt": nnt,
+        "nu": nu,
+    }
+    if axis is not None:
+        out["aat"], out["au"] = fields[4:]
+    return out
+
+
+def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, power_z0):
+    """(numbers, randoms, kappa, info) for one seed (module docstring). ``power_z0(k)``:
+    P_m(k, z = 0) in (Mpc/h)^3 for k in h/Mpc. ``info`` holds per redshift bin the clipping
+    factor c, the fraction of cells clipped, and the catalogue sizes; ``info["kappa_v"]`` is
+    kappa_v of each kappa object (kappa_hat less its noise), ``info["kappa_v_randoms"]`` at
+    each random."""
+    edges = np.asarray(survey.z_edges)
+    fields = lightcone_fields(survey, cosmo, config, power_z0)
+    big_delta, kappa_v, r_cell, z_cell = (fields[k] for k in ("Delta", "kappa_v", "r", "z"))
+    origin, shape, table = fields["origin"], fields["shape"], fields["table"]
+    r_lo, r_hi, nbar = fields["r_lo"], fields["r_hi"], fields["nbar"]
+    del fields
+    cell = config.cell_mpc_h
     rng = np.random.default_rng([config.seed, 1])
     rate_d = nbar * cell**3 * np.maximum(1.0 + big_delta, 0.0)
     xd, ra_d, dec_d, z_d, c_d = _sample(

@@ -9,13 +9,39 @@ from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.measure.footprint import footprint_pixels, pixel_area_deg2
 from jaxdipole.measure.geometry import background_table
 from jaxdipole.power import linear_power_z0, load_power_emulator
-from jaxdipole.validation.lightcone import LightconeConfig, lightcone_mock, nbar_at
+from jaxdipole.validation.lightcone import LightconeConfig, _fields, lightcone_mock, nbar_at
 
 SURVEY = jd.load_preset("desi-bgs-lsst-y1")
 
 
 def _power(k):
     return np.asarray(linear_power_z0(PLANCK18_PAPER, np.asarray(k), load_power_emulator()))
+
+
+def test_fields_with_one_line_of_sight_are_the_local_fields_projected():
+    """The plane-parallel pieces (a a T, a . u with one axis a for every cell) against the
+    local ones from the same draw, on a 20^3 grid of 25 Mpc/h cells 300 Mpc/h away: over
+    the three coordinate axes, sum_a (e_a e_a T) is the trace of T_ij = IFFT[-k_i k_j / k^2
+    W delta], i.e. -delta_W (the k = 0 mode is zero), and sum_a n_a (e_a . u) is n . u, to
+    rounding; with a = n of one cell, a a T and a . u equal n n T and n . u there."""
+    cfg = LightconeConfig(cell_mpc_h=25.0, smoothing_mpc_h=30.0, seed=4)
+    origin, shape = np.array([300.0, -250.0, -250.0]), (20, 20, 20)
+    power = lambda k: 2e4 * (k / 0.02) / (1 + (k / 0.02) ** 3)  # noqa: E731 (any shape)
+    runs = [_fields(cfg, PLANCK18_PAPER, origin, shape, power, axis=a) for a in np.eye(3)]
+    delta_w, nnt, nu, r = runs[0][:4]
+    for run in runs[1:]:
+        assert all(np.array_equal(a, b) for a, b in zip(run[:4], runs[0][:4]))
+    scale = np.abs(delta_w).max()
+    assert np.abs(sum(run[4] for run in runs) + delta_w).max() < 1e-12 * scale
+    centres = [origin[a] + cfg.cell_mpc_h * (np.arange(shape[a]) + 0.5) for a in range(3)]
+    x = np.stack(np.meshgrid(*centres, indexing="ij"), axis=-1)
+    n = x / r[..., None]
+    projected = sum(n[..., a] * run[5] for a, run in enumerate(runs))
+    assert np.abs(projected - nu).max() < 1e-12 * np.abs(nu).max()
+    cell = (3, 11, 17)
+    one = _fields(cfg, PLANCK18_PAPER, origin, shape, power, axis=n[cell])
+    assert np.isclose(one[4][cell], nnt[cell], rtol=1e-12, atol=1e-14 * scale)
+    assert np.isclose(one[5][cell], nu[cell], rtol=1e-12)
 
 
 @pytest.mark.slow
