@@ -1,11 +1,13 @@
 """The cosmic-variance part of the footprint covariance, on the light cone's own lattice,
 one assumption of the forecast at a time.
 
-The forecast's Xi_1 (Gaussian cosmic variance, docs/physics.md section 4) with
-``--footprint`` is the unbounded 1/V term times the footprint's aligned-pair factor 1/K(d)
-(measure/window.py). Against light-cone mocks (examples/lightcone_covariance_check.py) the
-kappa_v part of the variance disagrees with it: 1.6x above at d = 20 Mpc/h, 6x below at
-d = 160 in DES x DECaLS's lowest bin. This script finds out why. It draws the mocks' fields
+The forecast's Xi_1 (Gaussian cosmic variance, docs/physics.md section 2) with
+``--footprint --footprint-xi1-window aligned-pair`` is the unbounded 1/V term times the
+footprint's aligned-pair factor 1/K(d) (measure/window.py), as the slab's window is. Against
+light-cone mocks (examples/lightcone_covariance_check.py) the kappa_v part of the variance
+disagreed with it: 1.6x above at d = 20 Mpc/h, 6x below at d = 160 in DES x DECaLS's lowest
+bin. This script finds out why; what it found made 'volume' (no factor on Xi_1) the
+footprint's default. It draws the mocks' fields
 (validation/lightcone.lightcone_fields: the same seeds, grid and spectra) and evaluates
 the catalogue estimator (measure/estimator.py: D - alpha R against kappa, over alpha R K
 mu^2) on the lattice itself, each cell a point weighted by its expected count: no Poisson
@@ -159,9 +161,10 @@ def periodic_xi(delta, kappa, axis, cell: float) -> np.ndarray:
 
 
 def forecast_xi1(footprint: str, smoothing: float, cube_volume: float) -> dict:
-    """{'footprint' | 'slab' | 'slab z-nodes 8' | "unbounded at the cube's volume": diag
-    Xi_1 + Xi_4 [2, n_d]} with the lattice's spectrum W P (module docstring); the slab at
-    the footprint's area, the unbounded term (``--depth infinite``) scaled to the volume
+    """{'footprint' | 'footprint, aligned-pair Xi_1' | 'slab' | 'slab z-nodes 8' |
+    "unbounded at the cube's volume": diag Xi_1 + Xi_4 [2, n_d]} with the lattice's
+    spectrum W P (module docstring): with the footprint (its default Xi_1 window, 'volume',
+    and 'aligned-pair'), the slab at the footprint's area, the unbounded term (``--depth infinite``) scaled to the volume
     ``cube_volume`` ((Mpc/h)^3) of the periodic version."""
     from jaxdipole.measure.window import footprint_mask_area_deg2
 
@@ -176,6 +179,10 @@ def forecast_xi1(footprint: str, smoothing: float, cube_volume: float) -> dict:
     out = {}
     for name, opts in (
         ("footprint", dict(footprint=footprint)),
+        (
+            "footprint, aligned-pair Xi_1",
+            dict(footprint=footprint, footprint_xi1_window="aligned-pair"),
+        ),
         ("slab", {}),
         ("slab z-nodes 8", dict(z_nodes=8)),
         ("unbounded", dict(depth="infinite")),

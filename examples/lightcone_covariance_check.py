@@ -15,9 +15,10 @@ noise at the galaxies with the preset's sigma_kappa), per redshift bin:
   their sum (also printed, from xi itself, with its larger scatter). Last, the S/N of the
 forecast's signal per bin with each model's full covariance and with the mocks' own.
 
-Each is over the forecast's term with ``--footprint`` (its Xi_2 window from the kept
-shells), with ``--footprint-window aligned-pair`` and with the slab window at the
-footprint's area (the preset's per-bin nbar, b, f and sigma_kappa; the mocks' nbar falls as
+Each is over the forecast's term with ``--footprint`` (its defaults: Xi_2's window from
+the kept shells, none on Xi_1 beyond the footprint's volume), with ``--footprint-window
+aligned-pair --footprint-xi1-window aligned-pair`` (the pair-count factor on every term)
+and with the slab window at the footprint's area (the preset's per-bin nbar, b, f and sigma_kappa; the mocks' nbar falls as
 1/r^2 within each bin, the forecast's is constant). The forecast takes the mocks' spectra:
 Delta is smoothed by W = exp(-k^2 R^2 / 2), kappa_v is not, and both ends of a pair are
 jittered within their mock cells c (their difference has variance c^2 / 6 per axis: a factor
@@ -107,8 +108,8 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=Fa
 def forecast_terms(footprint, smoothing, mock_cell, k_min=0.0) -> dict:
     """{'footprint' | 'aligned-pair' | 'slab': {'xi1'..'xi4': [2, n_d, n_d]}} for the
     mocks' spectra (module docstring: W^2 J P in Xi_2 and Xi_3, W J P in Xi_1 and Xi_4):
-    the footprint with its Xi_2 window from the kept shells (the default), with the
-    aligned-pair factor on every term, and the slab at the footprint's area; ``k_min``
+    the footprint with its default windows (Xi_2 from the kept shells, none on Xi_1), with
+    the aligned-pair factor on every term, and the slab at the footprint's area; ``k_min``
     (h/Mpc): P set to (nearly) zero below it, as the mocks' periodic cube lacks its modes
     below 2 pi / side."""
     from jaxdipole.measure.window import footprint_mask_area_deg2
@@ -125,7 +126,14 @@ def forecast_terms(footprint, smoothing, mock_cell, k_min=0.0) -> dict:
     out = {}
     models = (
         ("footprint", dict(footprint=footprint)),
-        ("aligned-pair", dict(footprint=footprint, footprint_window="aligned-pair")),
+        (
+            "aligned-pair",
+            dict(
+                footprint=footprint,
+                footprint_window="aligned-pair",
+                footprint_xi1_window="aligned-pair",
+            ),
+        ),
         ("slab", {}),
     )
     for name, opts in models:

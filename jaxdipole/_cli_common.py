@@ -8,7 +8,14 @@ import sys
 
 from jaxdipole.dipole.covariance import NOISE_MODELS
 from jaxdipole.dipole.depth import DEPTHS
-from jaxdipole.dipole.prepare import FOOTPRINT_WINDOWS, SHELLS, ForecastOptions, Prepared, prepare
+from jaxdipole.dipole.prepare import (
+    FOOTPRINT_WINDOWS,
+    FOOTPRINT_XI1_WINDOWS,
+    SHELLS,
+    ForecastOptions,
+    Prepared,
+    prepare,
+)
 from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
@@ -105,6 +112,14 @@ def add_forecast_options(p: argparse.ArgumentParser) -> None:
         help="with --footprint, its window of Xi_2: shells (default: from each kappa "
         "object's kept shell) or aligned-pair (the pair-count window, as the other terms: an "
         "upper bound, faster) (docs/physics.md section 13)",
+    )
+    p.add_argument(
+        "--footprint-xi1-window",
+        default="volume",
+        choices=FOOTPRINT_XI1_WINDOWS,
+        help="with --footprint, its window of Xi_1 (cosmic variance): volume (default: none "
+        "beyond the footprint's volume) or aligned-pair (the pair-count window's factor, as "
+        "the slab's) (docs/physics.md section 13)",
     )
     p.add_argument(
         "--shell-width",
@@ -256,6 +271,7 @@ def forecast_options_of(args) -> ForecastOptions:
         sky=args.sky,
         footprint=args.footprint,
         footprint_window=args.footprint_window,
+        footprint_xi1_window=args.footprint_xi1_window,
     )
 
 

@@ -35,6 +35,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "sky": "full",
         "footprint": None,
         "footprint_window": "shells",
+        "footprint_xi1_window": "volume",
     }
     assert meta["noise_model"] == "galaxy" and len(meta["bins"]) == 4  # the default
     # the preset's environment term is reported per bin (tests/dipole/test_environment.py

@@ -258,6 +258,36 @@ def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
     assert not (out / "pairings").exists()
     assert main(["optimise", "--pairing", "desi-lrg-x-lsst-y1", "--out", str(tmp_path / "o")]) == 2
     assert "galaxy model" in capsys.readouterr().err
+    # the footprint's windows belong to the regions seen through their own footprint
+    xi1 = ["--footprint-xi1-window", "aligned-pair"]
+    assert main(["compare", *xi1, "--out", str(tmp_path / "w")]) == 2
+    err = capsys.readouterr().err
+    assert "'footprint_xi1_window' (--footprint-xi1-window)" in err and "own" in err
+
+
+def test_compare_own_hands_its_windows_to_the_regions_with_a_footprint():
+    """region_options: a region that names a footprint gets it with the run's windows of
+    Xi_2 and Xi_1; a region without one keeps the run's options (no footprint)."""
+    from jaxdipole.compare.run import CompareConfig, region_options
+
+    config = CompareConfig(
+        pairings=("desi-bgs-x-des",),
+        footprint="own",
+        footprint_window="aligned-pair",
+        footprint_xi1_window="aligned-pair",
+    )
+    des = load_pairing("desi-bgs-x-des")
+    opts = region_options(config, des, des.regions[0])
+    assert (opts.footprint, opts.footprint_window, opts.footprint_xi1_window) == (
+        "des-decals",
+        "aligned-pair",
+        "aligned-pair",
+    )
+    legacy = load_pairing("desi-bgs-x-legacy")
+    assert region_options(config, legacy, legacy.regions[0]) == config.options
+    assert config.identity({})["footprint_xi1_window"] == "aligned-pair"
+    with pytest.raises(ConfigError, match=r"'footprint_window' \(--footprint-window\) = 'x'"):
+        CompareConfig(pairings=("desi-bgs-x-des",), footprint="own", footprint_window="x")
 
 
 @pytest.mark.slow

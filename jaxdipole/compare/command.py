@@ -61,6 +61,10 @@ def run(args) -> int:
     check_out_dir(args.out)
     # compare's --footprint: 'own' (each region's own footprint), not one for every pairing
     footprint, args.footprint = args.footprint, None
+    # and its windows, which CompareConfig hands to the regions that have a footprint
+    windows = {"footprint_window": args.footprint_window}
+    windows["footprint_xi1_window"] = args.footprint_xi1_window
+    args.footprint_window, args.footprint_xi1_window = "shells", "volume"
     options = forecast_options_of(args)
     options.refuse_forecast_only("compare (it runs the Fisher matrices)")
     if footprint is not None and footprint != "own":
@@ -88,6 +92,7 @@ def run(args) -> int:
         b_prior_frac=args.b_prior,
         options=options,
         footprint=footprint,
+        **windows,
     )
 
     def progress(res):

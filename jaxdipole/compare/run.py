@@ -31,7 +31,12 @@ from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
 from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.dipole.prepare import (
+    FOOTPRINT_WINDOWS,
+    FOOTPRINT_XI1_WINDOWS,
+    ForecastOptions,
+    prepare,
+)
 from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import add_priors, invert_fisher
 from jaxdipole.fisher.run import check_b_prior, run_fisher
@@ -46,8 +51,27 @@ class CompareConfig:
     b_prior_frac: float = 0.1
     options: ForecastOptions = ForecastOptions()
     footprint: str | None = None
+    # the footprint's windows of Xi_2 and Xi_1 (ForecastOptions' fields of the same names)
+    # for the regions seen through their own footprint
+    footprint_window: str = "shells"
+    footprint_xi1_window: str = "volume"
 
     def __post_init__(self):
+        for field, flag, default, allowed in (
+            ("footprint_window", "--footprint-window", "shells", FOOTPRINT_WINDOWS),
+            ("footprint_xi1_window", "--footprint-xi1-window", "volume", FOOTPRINT_XI1_WINDOWS),
+        ):
+            value = getattr(self, field)
+            if value not in allowed:
+                raise ConfigError(
+                    f"compare option '{field}' ({flag}) = {value!r}: must be one of "
+                    f"{', '.join(allowed)}"
+                )
+            if value != default and self.footprint is None:
+                raise ConfigError(
+                    f"compare option '{field}' ({flag}) = {value!r} without --footprint own: "
+                    "it is the window of the regions seen through their own footprint"
+                )
         if self.footprint not in (None, "own"):
             raise ConfigError(
                 f"compare option 'footprint' (--footprint) = {self.footprint!r}: compare takes "
@@ -69,6 +93,8 @@ class CompareConfig:
             "d_min_mpc_h": self.d_min_mpc_h,
             "b_prior_frac": self.b_prior_frac,
             "footprint": self.footprint,
+            "footprint_window": self.footprint_window,
+            "footprint_xi1_window": self.footprint_xi1_window,
             "forecast_options": self.options.as_dict(),
             "noise_table_sha256": hashlib.sha256(text).hexdigest(),
         }
@@ -80,7 +106,12 @@ def region_options(config: CompareConfig, pairing: Pairing, region) -> ForecastO
     more than one z node)."""
     if config.footprint == "own" and region.footprint is not None:
         try:
-            return dataclasses.replace(config.options, footprint=region.footprint)
+            return dataclasses.replace(
+                config.options,
+                footprint=region.footprint,
+                footprint_window=config.footprint_window,
+                footprint_xi1_window=config.footprint_xi1_window,
+            )
         except ConfigError as err:
             raise ConfigError(
                 f"compare --footprint own: pairing {pairing.name!r} region {region.imaging!r}: "

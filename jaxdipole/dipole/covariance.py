@@ -30,7 +30,10 @@ With depth 'slab' (the default) every term is multiplied by the pair-count windo
 wbar(max(x, x')) / (wbar(x) wbar(x')), x = d / L (depth.py, docs/physics.md section 9):
 exact for Xi_3, the aligned-pair approximation for the others. With a footprint (option
 ``footprint``) the same factor is built from the footprint's measured pair-count window K(d)
-in place of wbar (measure/window.py, docs/physics.md section 13).
+in place of wbar (measure/window.py, docs/physics.md section 13), except on Xi_1 by default
+(footprint_xi1_window 'volume': its modes are coherent over the pairs an edge removes, so
+the lost pairs do not raise it; checked on the light cone's lattice, section 13) and with
+Xi_2's kept-shell correction added (footprint_window 'shells').
 """
 
 from __future__ import annotations
@@ -102,7 +105,9 @@ def covariance_terms(
     win = covariance_window(integ)
     if win is not None:
         xi2_inf = jnp.diagonal(xi2, axis1=-2, axis2=-1)
-        xi1, xi2, xi3, xi4 = (win * t for t in (xi1, xi2, xi3, xi4))
+        xi2, xi3, xi4 = (win * t for t in (xi2, xi3, xi4))
+        if integ.xi1_window == "aligned-pair":
+            xi1 = win * xi1
         if integ.xi2_window_correction is not None:
             # the footprint's Xi_2 from each kappa object's kept shell (shell_window.py)
             scale = jnp.sqrt(xi2_inf[..., :, None] * xi2_inf[..., None, :])

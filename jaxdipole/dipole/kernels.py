@@ -194,6 +194,9 @@ class ForecastIntegrals:
     xi2_window_correction [n_bins, n_d, n_d]: the footprint's Xi_2 beyond the aligned-pair
           factor, in units of the unbounded Xi_2's diagonal (measure/shell_window.py), None
           without a footprint or with footprint_window 'aligned-pair'
+    xi1_window (static): 'aligned-pair' (the window's factor on Xi_1 as on the other terms:
+          the slab's rule) or 'volume' (no factor on Xi_1: a footprint's default,
+          ForecastOptions.footprint_xi1_window)
     """
 
     d_mpc_h: jax.Array
@@ -216,6 +219,7 @@ class ForecastIntegrals:
     shell_width_mpc_h: float | None = static_field(default=None)
     depth: str = static_field(default="slab")
     sky: str = static_field(default="flat")
+    xi1_window: str = static_field(default="aligned-pair")
 
 
 def velocity_integral(kern: ForecastKernels, g, order: int = 1):

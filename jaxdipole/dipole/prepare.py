@@ -78,7 +78,11 @@ class ForecastOptions:
     (measure/window.py; depth 'slab' and z_nodes 1 only); footprint_window: the footprint's
     window of Xi_2, 'shells' (default: from each kappa object's kept shell,
     measure/shell_window.py) or 'aligned-pair' (the pair-count window's K(max) / (K K), as
-    for the other terms: an upper bound on Xi_2, seconds faster); with a footprint only.
+    for the other terms: an upper bound on Xi_2, seconds faster); with a footprint only;
+    footprint_xi1_window: the footprint's window of Xi_1 (cosmic variance), 'volume'
+    (default: none beyond the footprint's volume, the modes that carry Xi_1 being coherent
+    over the pairs an edge removes: docs/physics.md section 13) or 'aligned-pair' (the
+    pair-count window's factor, the slab's rule); with a footprint only.
     """
 
     noise: str = "galaxy"
@@ -95,6 +99,7 @@ class ForecastOptions:
     sky: str = "full"
     footprint: str | None = None
     footprint_window: str = "shells"
+    footprint_xi1_window: str = "volume"
 
     def __post_init__(self):
         for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
@@ -116,18 +121,23 @@ class ForecastOptions:
             ("depth", "--depth", DEPTHS),
             ("sky", "--sky", SKIES),
             ("footprint_window", "--footprint-window", FOOTPRINT_WINDOWS),
+            ("footprint_xi1_window", "--footprint-xi1-window", FOOTPRINT_XI1_WINDOWS),
         ):
             if getattr(self, field) not in allowed:
                 raise ConfigError(
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
                     f"of {', '.join(allowed)}"
                 )
-        if self.footprint is None and self.footprint_window != "shells":
-            raise ConfigError(
-                f"forecast option 'footprint_window' (--footprint-window) = "
-                f"{self.footprint_window!r} without a footprint: it is the footprint's window "
-                "of Xi_2; name one with 'footprint' (--footprint)"
-            )
+        for field, flag, default, term in (
+            ("footprint_window", "--footprint-window", "shells", "Xi_2"),
+            ("footprint_xi1_window", "--footprint-xi1-window", "volume", "Xi_1"),
+        ):
+            if self.footprint is None and getattr(self, field) != default:
+                raise ConfigError(
+                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r} without a "
+                    f"footprint: it is the footprint's window of {term}; name one with "
+                    "'footprint' (--footprint)"
+                )
         if self.footprint is not None:
             from jaxdipole.measure.window import check_footprint
 
@@ -199,6 +209,7 @@ class Tables:
 
 # the options the Tables carry as static fields, under the same names
 FOOTPRINT_WINDOWS = ("shells", "aligned-pair")
+FOOTPRINT_XI1_WINDOWS = ("volume", "aligned-pair")
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
@@ -372,14 +383,17 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
 
 
 def _footprint_windows(options, cosmo, survey, numbers, integ, tables):
-    """The integrals with the footprint's pair-count window (measure/window.py) and, for
+    """The integrals with the footprint's pair-count window (measure/window.py), the
+    choice of Xi_1's window (footprint_xi1_window) and, for
     footprint_window 'shells', Xi_2's kept-shell correction (measure/shell_window.py) at
     the survey's b and f: geometry, held fixed by everything downstream."""
     from jaxdipole.measure.window import footprint_windows
 
     d_eff = np.asarray(integ.d_eff_mpc_h)
     window = footprint_windows(options.footprint, cosmo, survey.z_edges, d_eff)
-    integ = dataclasses.replace(integ, pair_window=jnp.asarray(window))
+    integ = dataclasses.replace(
+        integ, pair_window=jnp.asarray(window), xi1_window=options.footprint_xi1_window
+    )
     if options.footprint_window != "shells":
         return integ
     from jaxdipole.measure.shell_window import footprint_xi2_corrections

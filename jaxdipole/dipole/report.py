@@ -99,7 +99,7 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
         f"sky {options.sky}"
         + (
             f", footprint {options.footprint} (its area and pair-count window; Xi_2's window "
-            f"{options.footprint_window})"
+            f"{options.footprint_window}, Xi_1's {options.footprint_xi1_window})"
             if options.footprint is not None
             else ""
         )

@@ -210,6 +210,7 @@ def model(
         windows = {
             "pair_window": integ.pair_window,
             "xi2_window_correction": integ.xi2_window_correction,
+            "xi1_window": integ.xi1_window,
         }
         integ = dataclasses.replace(integrals(cosmo, z_edges, integ.d_mpc_h, tables), **windows)
         if setup.probe != "dipole":

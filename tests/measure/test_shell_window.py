@@ -90,6 +90,10 @@ def test_footprint_window_option_is_checked():
         jd.ForecastOptions(footprint_window="aligned-pair")
     with pytest.raises(ConfigError, match=r"'footprint_window' \(--footprint-window\) = 'exact'"):
         jd.ForecastOptions(footprint="des", footprint_window="exact")
+    with pytest.raises(ConfigError, match=r"'footprint_xi1_window' .* without a footprint.*Xi_1"):
+        jd.ForecastOptions(footprint_xi1_window="aligned-pair")
+    with pytest.raises(ConfigError, match=r"\(--footprint-xi1-window\) = 'none': must be one of"):
+        jd.ForecastOptions(footprint="des", footprint_xi1_window="none")
 
 
 # slow: three forecasts of four bins through DES x DECaLS, the kept-shell windows of four

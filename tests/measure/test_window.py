@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import jaxdipole as jd
-from jaxdipole.dipole.depth import pair_window
+from jaxdipole.dipole.depth import aligned_pair_factor, pair_window
 from jaxdipole.errors import ConfigError
 from jaxdipole.measure.footprint import pixel_index
 from jaxdipole.measure.window import footprint_mask_area_deg2, volume_cells, window_profile
@@ -99,7 +99,9 @@ def test_polygon_file_area(tmp_path):
 @pytest.mark.slow
 def test_forecast_with_a_footprint(preset, cosmo):
     """The footprint's area becomes the survey's; Xi_3 grows by exactly 1/K (it is the
-    inverse of the mu^2-weighted pair count); the option is recorded."""
+    inverse of the mu^2-weighted pair count); Xi_1 is the unbounded one at the footprint's
+    volume, or that times the aligned-pair factor with footprint_xi1_window 'aligned-pair'
+    (the other terms unchanged by it, the S/N lower); the options are recorded."""
     fc = jd.forecast(preset, cosmo, footprint="des-decals")
     prep = fc.prepared
     assert prep.survey.area_deg2 == pytest.approx(footprint_mask_area_deg2("des-decals"))
@@ -115,7 +117,25 @@ def test_forecast_with_a_footprint(preset, cosmo):
     xi3_slab = np.einsum("bii->bi", np.asarray(slab.result.terms.xi3))
     np.testing.assert_allclose(xi3 / xi3_slab, wbar / k, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(fc.result.xi), np.asarray(slab.result.xi), rtol=1e-13)
-    assert fc.snr_all < slab.snr_all
+    # Xi_1 has no window by default (footprint_xi1_window 'volume'): the unbounded term at
+    # the footprint's volume; 'aligned-pair' puts the pair-count factor on it
+    unbounded = jd.forecast(
+        preset.replace(area_deg2=prep.survey.area_deg2), cosmo, depth="infinite"
+    )
+    xi1 = np.asarray(fc.result.terms.xi1)
+    np.testing.assert_allclose(xi1, np.asarray(unbounded.result.terms.xi1), rtol=1e-12)
+    aligned = jd.forecast(
+        preset, cosmo, footprint="des-decals", footprint_xi1_window="aligned-pair"
+    )
+    factor = np.asarray(aligned_pair_factor(prep.integ.pair_window))
+    np.testing.assert_allclose(np.asarray(aligned.result.terms.xi1), factor * xi1, rtol=1e-12)
+    for name in ("xi2", "xi3", "xi4"):
+        np.testing.assert_array_equal(
+            np.asarray(getattr(aligned.result.terms, name)),
+            np.asarray(getattr(fc.result.terms, name)),
+        )
+    assert aligned.snr_all < fc.snr_all
+    assert prep.options.as_dict()["footprint_xi1_window"] == "volume"
     assert prep.options.as_dict()["footprint"] == "des-decals"
     assert prep.survey.description.count("through footprint des-decals (1,172 deg^2)") == 1
     again = prep.with_survey(prep.survey)

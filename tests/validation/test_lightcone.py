@@ -90,3 +90,37 @@ def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
     assert summary["chi2"] < 40.0
     # resumes: a second call reads every mock and the expectation back
     assert main(["--mocks", "16", "--out", str(tmp_path)])["chi2"] == summary["chi2"]
+
+
+# slow: 16 light-cone lattices of DES x DECaLS (2 min on 2 cores) and five forecasts
+@pytest.mark.slow
+def test_lattice_cosmic_variance(tmp_path):
+    """examples/lightcone_cosmic_variance.py on 16 realisations (each variance +- 37%; the
+    separations' values are strongly correlated, so the means over d scatter nearly as
+    much): on the periodic cube the forecast's unbounded Xi_1 is the estimator's variance
+    (mean ratio within [0.6, 1.6]; 64 realisations: 0.82-1.17 at every d); through the
+    footprint, in the second bin, no window on Xi_1 (the default 'volume') is right (mean
+    within [0.55, 1.6]; 64: 0.96-1.06) and closer than the aligned-pair factor, which
+    overstates it (at d = 160 below 0.6; 64: 0.30), and far more in the lowest bin (below
+    0.4 at d >= 120; 64: 0.11-0.17); the bin's evolution raises the lowest bin's Xi_1 (mock /
+    uniform above 1.4 on average; 64: 1.67-2.14)."""
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "examples" / "lightcone_cosmic_variance.py"
+    mod = runpy.run_path(str(script))
+    xi, volume = mod["run"](16, "des-decals", 8.0, 12.0, tmp_path)
+    assert xi.shape == (16, len(mod["VARIANTS"]), 2, 8)
+    var = dict(zip(mod["VARIANTS"], xi.var(axis=0, ddof=1)))
+    models = mod["forecast_xi1"]("des-decals", 12.0, volume)
+    periodic = var["periodic"] / models["unbounded at the cube's volume"]
+    assert 0.6 < periodic.mean() < 1.6
+    volume_ratio = var["plane-parallel"] / models["footprint"]
+    aligned = var["plane-parallel"] / models["footprint, aligned-pair Xi_1"]
+    assert 0.55 < volume_ratio[1].mean() < 1.6
+    assert abs(volume_ratio[1].mean() - 1) < abs(aligned[1].mean() - 1)
+    assert aligned[1, -1] < 0.6 and np.all(aligned[0, -3:] < 0.4)
+    assert (var["mock"][0] / var["uniform"][0]).mean() > 1.4
+    # resumable: a second call reads the realisations back
+    again, _ = mod["run"](16, "des-decals", 8.0, 12.0, tmp_path)
+    np.testing.assert_array_equal(again, xi)
