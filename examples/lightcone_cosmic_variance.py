@@ -13,7 +13,7 @@ the catalogue estimator (measure/estimator.py: D - alpha R against kappa, over a
 mu^2) on the lattice itself, each cell a point weighted by its expected count: no Poisson
 sampling and no kappa noise, so the variance over the realisations is the estimator's
 cosmic variance alone (Xi_4, the counts' shot noise x kappa_v's correlation, is below 0.3%
-of Xi_1 for the preset, and absent here). Four versions, on the same fields:
+of Xi_1 for the preset, and absent here). Five versions, on the same fields:
 
 - ``mock``: as the mocks are: nbar(z) from the survey's dN/dz (about 1/r^2 within a bin),
   b, f, D, calH and A = 1 - 1/(calH r) at each cell's own z, the kappa sample clustered
@@ -29,14 +29,17 @@ of Xi_1 for the preset, and absent here). Four versions, on the same fields:
 
 So ``mock`` / ``uniform`` is the effect of the bin's evolution and n(z), ``uniform`` /
 ``plane-parallel`` the wide-angle one, ``plane-parallel`` / forecast the footprint's
-window, and ``fixed-alpha`` / ``plane-parallel`` the integral constraint, while ``periodic`` over
-the forecast's unbounded Xi_1 (``--depth infinite``) at the cube's volume checks that
-term itself on these fields. The forecast's Xi_1 is printed beside them with the lattice's spectrum (W P: Delta smoothed by
-W = exp(-k^2 R^2 / 2), kappa_v not, the fields read at cell centres): with the footprint,
-the slab at the footprint's area, and the slab with ``--z-nodes 8`` (the bin's evolution).
+window, and ``fixed-alpha`` / ``plane-parallel`` the integral constraint, while
+``periodic`` over the forecast's unbounded Xi_1 (``--depth infinite``) at the cube's volume
+checks that term itself on these fields. The forecast's Xi_1 is printed beside them with
+the lattice's spectrum (W P: Delta smoothed by W = exp(-k^2 R^2 / 2), kappa_v not, the
+fields read at cell centres): with the footprint (Xi_1 windows 'volume' and
+'aligned-pair'), the slab at the footprint's area, and the slab with ``--z-nodes 8`` (the
+bin's evolution).
 
 Each realisation's numbers go to OUT/real_NNN.npz as it finishes (atomically): a killed
-run resumes and a longer one reuses them. About 15 s per DES x DECaLS realisation.
+run resumes and a longer one reuses them. About 7 s per DES x DECaLS realisation, 20 s per
+DESI x LSST stand-in one, on 2 cores.
 
     python examples/lightcone_cosmic_variance.py [--realisations 64] [--footprint des-decals]
 
@@ -73,7 +76,7 @@ def footprint_axis(footprint: str) -> np.ndarray:
 
 
 def realisation(seed: int, footprint: str, cell: float, smoothing: float) -> dict:
-    """xi [n_variants, n_bins, n_d] of the four versions (module docstring) for one seed."""
+    """xi [n_variants, n_bins, n_d] of the five versions (module docstring) for one seed."""
     survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), PLANCK18_PAPER
     emu = load_power_emulator()
     cfg = LightconeConfig(
