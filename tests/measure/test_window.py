@@ -140,3 +140,30 @@ def test_forecast_with_a_footprint(preset, cosmo):
     assert prep.survey.description.count("through footprint des-decals (1,172 deg^2)") == 1
     again = prep.with_survey(prep.survey)
     assert again.survey == prep.survey
+
+
+# slow: two forecasts through DES x DECaLS and the Fisher model's eager rebuild (60 s)
+@pytest.mark.slow
+def test_fisher_rebuild_keeps_the_footprint_windows(preset, cosmo):
+    """With a cosmological parameter free the Fisher model rebuilds the k-integrals from the
+    cosmology; the footprint's windows are geometry and stay (K, Xi_2's correction and
+    Xi_1's window choice): at the fiducial point its covariance is the forecast's, for
+    either Xi_1 window."""
+    import jax.numpy as jnp
+
+    from jaxdipole.fisher.matrix import FisherSetup, fiducial_values, model
+
+    covs = {}
+    for xi1 in ("volume", "aligned-pair"):
+        fc = jd.forecast(preset, cosmo, footprint="des-decals", footprint_xi1_window=xi1)
+        prep = fc.prepared
+        names = ("Omega_c", "b_0")
+        th = fiducial_values(names, cosmo, prep.numbers, np.asarray(preset.z_mid))
+        setup = FisherSetup(names=names, probe="dipole", noise=prep.options.noise)
+        z = jnp.asarray(preset.z_edges)
+        _, cov = model(
+            jnp.asarray(th), setup, cosmo, prep.numbers, z, prep.integ, None, prep.tables, None
+        )
+        np.testing.assert_allclose(np.asarray(cov), np.asarray(fc.result.cov), rtol=1e-8)
+        covs[xi1] = np.asarray(cov)
+    assert np.all(np.einsum("bii->bi", covs["aligned-pair"] - covs["volume"]) > 0)
