@@ -54,6 +54,10 @@ from pathlib import Path
 
 import numpy as np
 
+# the same mocks, separations and bins as the covariance check beside this script (run
+# from examples/, or with it on sys.path)
+from lightcone_covariance_check import D_MPC_H, WIDTH, Z_EDGES, forecast_survey, mock_inputs
+
 import jaxdipole as jd
 from jaxdipole._io import write_atomic
 from jaxdipole.cosmology import PLANCK18_PAPER, shell_volume_mpc3_h3
@@ -61,10 +65,8 @@ from jaxdipole.measure.footprint import footprint_pixels, in_pixel_footprint, pi
 from jaxdipole.measure.geometry import at_redshift, sky_coordinates, unit_vectors
 from jaxdipole.measure.grid import grid_pair_sums
 from jaxdipole.power import linear_power_z0, load_power_emulator, make_power_table
-from jaxdipole.validation.lightcone import LightconeConfig, lightcone_fields
+from jaxdipole.validation.lightcone import lightcone_fields
 
-D_MPC_H = np.arange(20.0, 161.0, 20.0)
-WIDTH, Z_EDGES = 20.0, (0.1, 0.2, 0.3)
 VARIANTS = ("mock", "uniform", "plane-parallel", "fixed-alpha", "periodic")
 
 
@@ -77,24 +79,9 @@ def footprint_axis(footprint: str) -> np.ndarray:
 
 def realisation(seed: int, footprint: str, cell: float, smoothing: float) -> dict:
     """xi [n_variants, n_bins, n_d] of the five versions (module docstring) for one seed."""
-    survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), PLANCK18_PAPER
-    emu = load_power_emulator()
-    cfg = LightconeConfig(
-        footprint=footprint,
-        z_min=Z_EDGES[0],
-        z_max=Z_EDGES[-1],
-        cell_mpc_h=cell,
-        smoothing_mpc_h=smoothing,
-        seed=seed,
-    )
+    survey, cosmo, cfg, power_z0 = mock_inputs(seed, footprint, cell, smoothing)
     axis = footprint_axis(footprint)
-    f = lightcone_fields(
-        survey,
-        cosmo,
-        cfg,
-        lambda k: np.asarray(linear_power_z0(cosmo, np.asarray(k), emu)),
-        axis,
-    )
+    f = lightcone_fields(survey, cosmo, cfg, power_z0, axis)
     flat = {key: f[key].ravel() for key in ("Delta", "kappa_v", "r", "z", "nbar")}
     flat.update({key: f[key].ravel() for key in ("delta_w", "nnt", "nu", "aat", "au")})
     in_range = np.flatnonzero((flat["r"] >= f["r_lo"]) & (flat["r"] < f["r_hi"]))
@@ -169,16 +156,12 @@ def forecast_xi1(footprint: str, smoothing: float, cube_volume: float) -> dict:
     spectrum W P (module docstring): with the footprint (its default Xi_1 window, 'volume',
     and 'aligned-pair'), the slab at the footprint's area, the unbounded term (``--depth infinite``) scaled to the volume
     ``cube_volume`` ((Mpc/h)^3) of the periodic version."""
-    from jaxdipole.measure.window import footprint_mask_area_deg2
-
     cosmo = PLANCK18_PAPER
     emu = load_power_emulator()
     k = np.geomspace(1e-5, 50.0, 4000)
     p = np.asarray(linear_power_z0(cosmo, k, emu)) * np.exp(-0.5 * k**2 * smoothing**2)
     table = make_power_table(k, np.maximum(p, 1e-300))
-    survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(
-        separations_mpc_h=tuple(D_MPC_H), area_deg2=footprint_mask_area_deg2(footprint)
-    )
+    survey = forecast_survey(footprint, cosmo)
     out = {}
     for name, opts in (
         ("footprint", dict(footprint=footprint)),

@@ -58,12 +58,10 @@ D_MPC_H = np.arange(20.0, 161.0, 20.0)
 WIDTH, Z_EDGES = 20.0, (0.1, 0.2, 0.3)
 
 
-def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=False) -> dict:
-    """One mock, per redshift bin [n_bins, n_d]: 'noise_var' (the exact kappa-noise
-    variance for its positions), 'xi' (the estimator on kappa_hat), 'xi_v' (on kappa_v),
-    and 'alpha' [n_bins]; with ``unclustered``, 'xi_v_unclustered' too: kappa_v at as many
-    randoms as galaxies, chosen at random (an unclustered kappa sample on the same
-    fields)."""
+def mock_inputs(seed: int, footprint: str, mock_cell: float, smoothing: float):
+    """(survey, cosmo, config, power_z0) of one light-cone mock as these checks draw it:
+    the preset at PLANCK18_PAPER over Z_EDGES, ``power_z0`` its linear P(k, z = 0)
+    (examples/lightcone_cosmic_variance.py draws the same fields)."""
     survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), PLANCK18_PAPER
     emu = load_power_emulator()
     cfg = LightconeConfig(
@@ -74,9 +72,27 @@ def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=Fa
         smoothing_mpc_h=smoothing,
         seed=seed,
     )
-    numbers, randoms, kappa, info = lightcone_mock(
-        survey, cosmo, cfg, lambda k: np.asarray(linear_power_z0(cosmo, np.asarray(k), emu))
+    return survey, cosmo, cfg, lambda k: np.asarray(linear_power_z0(cosmo, np.asarray(k), emu))
+
+
+def forecast_survey(footprint: str, cosmo):
+    """The preset with these checks' separations and the footprint's area (for the slab
+    models at the same area)."""
+    from jaxdipole.measure.window import footprint_mask_area_deg2
+
+    return jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(
+        separations_mpc_h=tuple(D_MPC_H), area_deg2=footprint_mask_area_deg2(footprint)
     )
+
+
+def mock_measurement(seed, footprint, cell, smoothing, mock_cell, unclustered=False) -> dict:
+    """One mock, per redshift bin [n_bins, n_d]: 'noise_var' (the exact kappa-noise
+    variance for its positions), 'xi' (the estimator on kappa_hat), 'xi_v' (on kappa_v),
+    and 'alpha' [n_bins]; with ``unclustered``, 'xi_v_unclustered' too: kappa_v at as many
+    randoms as galaxies, chosen at random (an unclustered kappa sample on the same
+    fields)."""
+    survey, cosmo, cfg, power_z0 = mock_inputs(seed, footprint, mock_cell, smoothing)
+    numbers, randoms, kappa, info = lightcone_mock(survey, cosmo, cfg, power_z0)
     table = distance_table(cosmo, Z_EDGES[-1] + 0.01)
     out = {key: [] for key in ("noise_var", "xi", "xi_v", "alpha")}
     for i, (lo, hi) in enumerate(zip(Z_EDGES[:-1], Z_EDGES[1:])):
@@ -112,17 +128,13 @@ def forecast_terms(footprint, smoothing, mock_cell, k_min=0.0) -> dict:
     the aligned-pair factor on every term, and the slab at the footprint's area; ``k_min``
     (h/Mpc): P set to (nearly) zero below it, as the mocks' periodic cube lacks its modes
     below 2 pi / side."""
-    from jaxdipole.measure.window import footprint_mask_area_deg2
-
     cosmo = PLANCK18_PAPER
     emu = load_power_emulator()
     k = np.geomspace(1e-5, 50.0, 4000)
     p = np.asarray(linear_power_z0(cosmo, k, emu)) * np.where(k < k_min, 1e-6, 1.0)
     jitter = np.exp(-(k**2) * mock_cell**2 / 12.0)
     w = np.exp(-0.5 * k**2 * smoothing**2)
-    survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(
-        separations_mpc_h=tuple(D_MPC_H), area_deg2=footprint_mask_area_deg2(footprint)
-    )
+    survey = forecast_survey(footprint, cosmo)
     out = {}
     models = (
         ("footprint", dict(footprint=footprint)),

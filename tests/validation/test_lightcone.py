@@ -94,7 +94,7 @@ def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
 
 # slow: 16 light-cone lattices of DES x DECaLS (2 min on 2 cores) and five forecasts
 @pytest.mark.slow
-def test_lattice_cosmic_variance(tmp_path):
+def test_lattice_cosmic_variance(tmp_path, monkeypatch):
     """examples/lightcone_cosmic_variance.py on 16 realisations (each variance +- 37%; the
     separations' values are strongly correlated, so the means over d scatter nearly as
     much): on the periodic cube the forecast's unbounded Xi_1 is the estimator's variance
@@ -107,8 +107,9 @@ def test_lattice_cosmic_variance(tmp_path):
     import runpy
     from pathlib import Path
 
-    script = Path(__file__).resolve().parents[2] / "examples" / "lightcone_cosmic_variance.py"
-    mod = runpy.run_path(str(script))
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    monkeypatch.syspath_prepend(str(examples))  # it imports the covariance check beside it
+    mod = runpy.run_path(str(examples / "lightcone_cosmic_variance.py"))
     xi, volume = mod["run"](16, "des-decals", 8.0, 12.0, tmp_path)
     assert xi.shape == (16, len(mod["VARIANTS"]), 2, 8)
     var = dict(zip(mod["VARIANTS"], xi.var(axis=0, ddof=1)))
