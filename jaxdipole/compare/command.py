@@ -9,6 +9,7 @@ from jaxdipole.compare.pairings import PAIRINGS, shipped_noise_table
 from jaxdipole.compare.report import format_compare_table, plot_compare
 from jaxdipole.compare.run import CompareConfig, run_compare
 from jaxdipole.compare.samples import SAMPLE_ESTIMATORS
+from jaxdipole.dipole.prepare import FOOTPRINT_WINDOW_OPTIONS
 from jaxdipole.errors import ConfigError
 
 
@@ -62,9 +63,10 @@ def run(args) -> int:
     # compare's --footprint: 'own' (each region's own footprint), not one for every pairing
     footprint, args.footprint = args.footprint, None
     # and its windows, which CompareConfig hands to the regions that have a footprint
-    windows = {"footprint_window": args.footprint_window}
-    windows["footprint_xi1_window"] = args.footprint_xi1_window
-    args.footprint_window, args.footprint_xi1_window = "shells", "volume"
+    windows = {}
+    for field, _, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
+        windows[field] = getattr(args, field)
+        setattr(args, field, allowed[0])
     options = forecast_options_of(args)
     options.refuse_forecast_only("compare (it runs the Fisher matrices)")
     if footprint is not None and footprint != "own":

@@ -31,12 +31,7 @@ from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
 from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import (
-    FOOTPRINT_WINDOWS,
-    FOOTPRINT_XI1_WINDOWS,
-    ForecastOptions,
-    prepare,
-)
+from jaxdipole.dipole.prepare import FOOTPRINT_WINDOW_OPTIONS, ForecastOptions, prepare
 from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import add_priors, invert_fisher
 from jaxdipole.fisher.run import check_b_prior, run_fisher
@@ -57,17 +52,14 @@ class CompareConfig:
     footprint_xi1_window: str = "volume"
 
     def __post_init__(self):
-        for field, flag, default, allowed in (
-            ("footprint_window", "--footprint-window", "shells", FOOTPRINT_WINDOWS),
-            ("footprint_xi1_window", "--footprint-xi1-window", "volume", FOOTPRINT_XI1_WINDOWS),
-        ):
+        for field, flag, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
             value = getattr(self, field)
             if value not in allowed:
                 raise ConfigError(
                     f"compare option '{field}' ({flag}) = {value!r}: must be one of "
                     f"{', '.join(allowed)}"
                 )
-            if value != default and self.footprint is None:
+            if value != allowed[0] and self.footprint is None:
                 raise ConfigError(
                     f"compare option '{field}' ({flag}) = {value!r} without --footprint own: "
                     "it is the window of the regions seen through their own footprint"

@@ -128,11 +128,8 @@ class ForecastOptions:
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
                     f"of {', '.join(allowed)}"
                 )
-        for field, flag, default, term in (
-            ("footprint_window", "--footprint-window", "shells", "Xi_2"),
-            ("footprint_xi1_window", "--footprint-xi1-window", "volume", "Xi_1"),
-        ):
-            if self.footprint is None and getattr(self, field) != default:
+        for field, flag, allowed, term in FOOTPRINT_WINDOW_OPTIONS:
+            if self.footprint is None and getattr(self, field) != allowed[0]:
                 raise ConfigError(
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r} without a "
                     f"footprint: it is the footprint's window of {term}; name one with "
@@ -210,6 +207,12 @@ class Tables:
 # the options the Tables carry as static fields, under the same names
 FOOTPRINT_WINDOWS = ("shells", "aligned-pair")
 FOOTPRINT_XI1_WINDOWS = ("volume", "aligned-pair")
+# a footprint's window choices, for the checks that refuse them without one (here and in
+# compare): (field, flag, choices with the default first, the term they are the window of)
+FOOTPRINT_WINDOW_OPTIONS = (
+    ("footprint_window", "--footprint-window", FOOTPRINT_WINDOWS, "Xi_2"),
+    ("footprint_xi1_window", "--footprint-xi1-window", FOOTPRINT_XI1_WINDOWS, "Xi_1"),
+)
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
