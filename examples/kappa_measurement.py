@@ -30,15 +30,26 @@ KAPPA = 0.02
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
 
 
-def halves_catalogue(deep, path, seed, bad_rows=()):
-    """Write ``deep`` with a random half magnified by +KAPPA and the rest by -KAPPA to
-    ``path`` (CSV, identity columns); rows ``bad_rows`` get a negative radius. Returns the
-    mask of the +KAPPA half."""
-    plus = np.random.default_rng(seed).random(len(deep)) < 0.5
-    a, b = magnify(deep, KAPPA), magnify(deep, -KAPPA)
-    data = np.column_stack([np.where(plus, getattr(a, c), getattr(b, c)) for c in COLUMNS])
+def write_catalogue(columns, path, bad_rows=()):
+    """Write ``columns`` (a Catalogue, or [n, 5] values in COLUMNS order) to ``path`` (CSV,
+    identity columns); rows ``bad_rows`` get a negative radius."""
+    if not isinstance(columns, np.ndarray):
+        columns = np.column_stack([getattr(columns, c) for c in COLUMNS])
+    data = np.array(columns, dtype=float)
     data[list(bad_rows), COLUMNS.index("r_half_arcsec")] = -1.0
     np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
+
+
+def halves_catalogue(deep, path, seed, bad_rows=()):
+    """Write ``deep`` with a random half magnified by +KAPPA and the rest by -KAPPA to
+    ``path`` (:func:`write_catalogue`). Returns the mask of the +KAPPA half."""
+    plus = np.random.default_rng(seed).random(len(deep)) < 0.5
+    a, b = magnify(deep, KAPPA), magnify(deep, -KAPPA)
+    write_catalogue(
+        np.column_stack([np.where(plus, getattr(a, c), getattr(b, c)) for c in COLUMNS]),
+        path,
+        bad_rows,
+    )
     return plus
 
 

@@ -106,7 +106,8 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
         + (", with Xi_4" if options.kappa_shot else ""),
         "sig_k: "
         + (
-            "sigma_kappa with the estimator's response assumed to be 1 (the paper's assumption)"
+            "sigma_kappa as given, the noise per unit response (an effective sigma_kappa, or a "
+            "scatter with the response taken as 1, the paper's assumption)"
             if kappa_estimator == "eta1"
             else f"sigma_kappa,effective of the '{kappa_estimator}' kappa estimator (total / |response|)"
         ),

@@ -21,6 +21,7 @@ clear error. Rows with a missing or unphysical value are dropped and counted by 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,15 @@ class Catalogue:
     def has(self, column: str) -> bool:
         """False for a band the catalogue does not carry (every value NaN, as the mock's z)."""
         return not np.all(np.isnan(getattr(self, column)))
+
+    def digest(self) -> str:
+        """SHA-256 of the columns' values (float64, in order): what a run given the
+        catalogue in memory is keyed on, as a file's run is on its bytes."""
+        h = hashlib.sha256()
+        for c in COLUMNS + OPTIONAL:
+            h.update(c.encode())
+            h.update(np.ascontiguousarray(getattr(self, c), dtype=np.float64).tobytes())
+        return h.hexdigest()
 
     def take(self, mask) -> Catalogue:
         return Catalogue(
@@ -171,8 +181,9 @@ def bgs_bright(
     return mask
 
 
-def cuts_applied(cat: Catalogue) -> list[str]:
-    """Which BGS Bright cuts :func:`bgs_bright` applies to ``cat``."""
-    return ["r < 19.5"] + [
+def cuts_applied(cat: Catalogue, r_max: float = BGS_BRIGHT["r_max"]) -> list[str]:
+    """Which BGS Bright cuts :func:`bgs_bright` applies to ``cat`` with the flux limit
+    ``r_max``."""
+    return [f"r < {r_max:g}"] + [
         c for c, band in (("-1 < g-r < 4", "mag_g"), ("-1 < r-z < 4", "mag_z")) if cat.has(band)
     ]

@@ -35,6 +35,8 @@ replace with its own.
 
 from __future__ import annotations
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from jaxdipole.cosmology import PLANCK18_PAPER
@@ -104,28 +106,39 @@ def size_residual(cat: Catalogue, m_abs, colour) -> np.ndarray:
 
 def _weights(cat: Catalogue, red_over_blue, p, cosmo):
     """(b / b* without the size term, M, rest colour) of one chunk."""
-    from jaxdipole.sizes.optimal import rest_colour
-
-    colour = np.asarray(rest_colour(p, cat.z, cat.mag_g - cat.mag_r))
-    m_abs = (
-        cat.mag_r
-        - np.asarray(sel.distance_modulus(cosmo, cat.z))
-        - np.asarray(sel.k_correction(p.k_correction["r"], cat.z, colour))
-    )
-    lum = np.asarray(sel.l_over_lstar(p.luminosity_function, m_abs, cat.z))
-    w = p.bias["a"] + p.bias["b"] * lum
+    terms = _model_terms(p, cosmo, cat.z, cat.mag_g - cat.mag_r, cat.mag_r)
+    colour, m_abs, lum = (np.asarray(a) for a in terms[:3])
+    w = np.asarray(p.bias["a"] + p.bias["b"] * lum)
     if red_over_blue != 1.0:
-        w = w * (1.0 + (red_over_blue - 1.0) * red_probability(p, m_abs, cat.z, colour))
+        gaussians = (np.asarray(a) for a in terms[3])
+        w = w * (1.0 + (red_over_blue - 1.0) * _red_fraction(colour, *gaussians))
     return w, m_abs, colour
 
 
-def red_probability(p, m_abs, z, colour):
-    """P(red sequence | 0.1(g - r), M, z) in the galaxy model's two-Gaussian colour model."""
+@jax.jit
+def _model_terms(p, cosmo, z, g_minus_r, mag_r):
+    """Rest colour, M, L/L* and the two colour Gaussians' parameters per galaxy, compiled in
+    one piece (called op by op, its ~200 small XLA programs cost seconds per run)."""
+    from jaxdipole.sizes.optimal import rest_colour
+
+    colour = rest_colour(p, z, g_minus_r)
+    m_abs = (
+        mag_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, colour)
+    )
+    lum = sel.l_over_lstar(p.luminosity_function, m_abs, z)
+    return colour, m_abs, lum, _colour_gaussians(p, m_abs, z)
+
+
+def _colour_gaussians(p, m_abs, z):
+    mean_r, rms_r = sel.red_sequence(p.colours, m_abs, z)
+    mean_b, rms_b = sel.blue_cloud(p.colours, m_abs, z)
+    fb = jnp.clip(sel.fraction_blue(p.colours, m_abs, z), 1e-12, 1 - 1e-12)
+    return mean_r, rms_r, mean_b, rms_b, fb
+
+
+def _red_fraction(colour, mean_r, rms_r, mean_b, rms_b, fb):
     from scipy.stats import norm
 
-    mean_r, rms_r = (np.asarray(a) for a in sel.red_sequence(p.colours, m_abs, z))
-    mean_b, rms_b = (np.asarray(a) for a in sel.blue_cloud(p.colours, m_abs, z))
-    fb = np.clip(np.asarray(sel.fraction_blue(p.colours, m_abs, z)), 1e-12, 1 - 1e-12)
     red = (1 - fb) * norm.pdf(colour, mean_r, rms_r)
     blue = fb * norm.pdf(colour, mean_b, rms_b)
     return red / np.maximum(red + blue, 1e-300)

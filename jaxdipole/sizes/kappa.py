@@ -133,12 +133,15 @@ class KappaConfig:
                 f"kappa seed (--seed) = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
             )
 
-    def identity(self, file: bool = True) -> dict:
-        """What a resumed run must share with the run on disk; the catalogue by its bytes
-        (when ``file``: a catalogue read from ``catalogue``)."""
+    def identity(self, data: Catalogue | None = None) -> dict:
+        """What a resumed run must share with the run on disk; the catalogue by its file's
+        bytes, or, for a catalogue ``data`` given in memory, by its values
+        (:meth:`Catalogue.digest`: ``catalogue`` then only names it)."""
         d = dataclasses.asdict(self)
         d["z_edges"], d["steps"] = list(self.z_edges), list(self.steps)
-        if file and self.catalogue != "mock":
+        if data is not None:
+            d["catalogue_data_sha256"] = data.digest()
+        elif self.catalogue != "mock":
             d["catalogue_sha256"] = file_sha256(self.catalogue)
         return d
 
@@ -236,7 +239,7 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     cat = load(config) if catalogue is None else catalogue
     if len(cat) == 0:
         raise ConfigError(f"catalogue {config.catalogue}: no rows")
-    identity = config.identity(file=catalogue is None)
+    identity = config.identity(data=catalogue)
     write_manifest(out / "kappa_run.json", identity, what="kappa run")
     work.mkdir(parents=True, exist_ok=True)
     z_edges = np.asarray(config.z_edges, dtype=float)
@@ -283,7 +286,8 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
                 if len(r)
             },
             "selected": int(len(base)),
-            "selection": cuts_applied(good) + [f"{z_edges[0]:g} <= z < {z_edges[-1]:g}"],
+            "selection": cuts_applied(good, config.r_max)
+            + [f"{z_edges[0]:g} <= z < {z_edges[-1]:g}"],
         },
         "estimator": config.estimator,
         "estimator_description": ESTIMATOR_NOTES[config.estimator],

@@ -49,6 +49,7 @@ from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
 from jaxdipole.sizes.calibration import ScoreEstimator
 
 DIM = 4  # (z, ln R_kpc, M0, g - r)
+FEATURE_NAMES = ("z", "ln R_kpc (r_half_arcsec)", "m_r - DM(z) (mag_r)", "g - r (mag_g)")
 I_LNR, I_M = 1, 2
 # smallest width of a component along each coordinate: 0.01 in z, 0.03 in ln R (3%),
 # 0.03 mag, 0.01 mag of colour; well below the population's widths (0.1, 0.5, 1, 0.2)
@@ -143,6 +144,10 @@ def _loss(params, floor, y, t_std):
     return -jnp.mean(ln_joint - ln_pz - ln_n)
 
 
+# the held-out evaluation, compiled: called op by op it is ~100 small XLA programs per fit
+_held_out_loss = jax.jit(_loss)
+
+
 @jax.jit
 def _fit_steps(params, opt_state, floor, y, t_std, lr):
     opt = optax.adam(lr)
@@ -193,12 +198,24 @@ def fit_population(
     comps = tuple(components)
     if not comps or not all(isinstance(k, int) and k >= 1 for k in comps):
         raise ConfigError(f"learned population components = {comps!r}: positive integers")
+    if not cat.has("mag_g"):
+        raise ConfigError(
+            f"learned population: catalogue {cat.source!r} has no g-band magnitude (mag_g is "
+            "NaN in every row); the learned estimator models the g - r colour: give mag_g, or "
+            "use the paper estimator, which needs only r and the size"
+        )
     rng = np.random.default_rng(seed)
-    y = features(cat, cosmo)
+    with np.errstate(divide="ignore", invalid="ignore"):  # reported below, by column
+        y = features(cat, cosmo)
+    bad = ~np.isfinite(y)
+    if bad.any():
+        raise ConfigError(
+            f"learned population: {int(bad.any(axis=1).sum())} of {len(y)} galaxies have a "
+            f"non-finite {', '.join(n for n, b in zip(FEATURE_NAMES, bad.any(axis=0)) if b)} "
+            f"(first, 0-based: {np.flatnonzero(bad.any(axis=1))[:10].tolist()})"
+        )
     if len(y) > max_galaxies:
         y = y[rng.choice(len(y), size=max_galaxies, replace=False)]
-    if not np.all(np.isfinite(y)):
-        raise ConfigError("learned population: a galaxy has a non-finite z, size or magnitude")
     t = _truncation(y[:, 0], m_lim, cosmo)
     shift, scale = y.mean(axis=0), y.std(axis=0)
     y_std = (y - shift) / scale
@@ -211,7 +228,9 @@ def fit_population(
     for k in comps:
         params = _fit_one(jnp.asarray(y_std[tr]), jnp.asarray(t_std[tr]), k, rng, steps, floor)
         held[k] = -float(
-            _loss(params, jnp.asarray(floor), jnp.asarray(y_std[te]), jnp.asarray(t_std[te]))
+            _held_out_loss(
+                params, jnp.asarray(floor), jnp.asarray(y_std[te]), jnp.asarray(t_std[te])
+            )
         ) - float(np.sum(np.log(scale)))
     best = max(held, key=held.get)
     params = _fit_one(jnp.asarray(y_std), jnp.asarray(t_std), best, rng, steps, floor)

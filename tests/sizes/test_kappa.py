@@ -1,18 +1,33 @@
-"""``jaxdipole kappa`` (sizes/kappa.py): per-galaxy kappa_hat of a catalogue whose galaxies
-carry hidden injected convergences, its response measured from the catalogue alone.
+"""``jaxdipole kappa`` (sizes/kappa.py): per-galaxy kappa_hat of a catalogue, its estimator
+calibrated and its response measured from the catalogue alone.
 
-The catalogue is a deep draw (r < 19.8) of which a random half is seen through
-kappa = +0.02 and the other half through -0.02; the command is not told which. Divided by
-the response it reports, the mean kappa_hat of the two halves must differ by 0.04: the
-truth, measured from galaxies whose kappa the command did not know."""
+Default run: the learned estimator (the headline's) end to end on a few thousand galaxies
+of a deep draw of the package mock (r < 19.8, 10 deg^2): every row written, the selection
+it reports, its data response against two-sided injection into the same galaxies (the
+paired design of tests/paired.py), a refusal and a resumed run. Slow: the same paired check
+on 20 times the galaxies; hidden halves seen through kappa = +-0.02 (known-model estimator);
+the acceptance test on a population the package has not seen."""
 
+import contextlib
 import importlib.util
+import io
+import json
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
+from paired import paired_response
 
 from jaxdipole.cli import main
+from jaxdipole.errors import RunStateError
+from jaxdipole.galaxies.catalogue import read_catalogue
+from jaxdipole.sizes import learned
+from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
+from jaxdipole.sizes.kappa import KappaConfig, run_kappa
+from jaxdipole.sizes.learned import learned_estimator, load_population
+from jaxdipole.sizes.response import magnify, selected_mask
 from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
 _path = Path(__file__).resolve().parents[2] / "examples" / "kappa_measurement.py"
@@ -20,22 +35,229 @@ _spec = importlib.util.spec_from_file_location("kappa_measurement", _path)
 example = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(example)
 KAPPA = example.KAPPA
+Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+BAD_ROWS = (5, 17)
+# ~9,700 rows, ~5,700 selected: the two lowest bins informative (|response| > 3 errors) with
+# a margin (at 6 deg^2 the second is at the edge); the run's cost is its compilations
+SMALL_AREA_DEG2 = 10.0
+
+
+def deep_mock(area_deg2, seed=2):
+    """The package mock drawn to r < 19.8 (past the limit by more than a +-0.04
+    magnification moves it, 0.085 mag) over ``area_deg2``."""
+    from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+
+    params = load_mock_params()
+    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": area_deg2}
+    return bgs_mock(seed=seed, params=params)
+
+
+def run_quietly(argv):
+    """(exit status, what it printed) of one CLI call."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(argv + ["--no-progress"])
+    return code, out.getvalue()
+
+
+def learned_run(tmp_path_factory, area_deg2):
+    """A learned `jaxdipole kappa` run on the deep mock as written to a CSV with two bad rows:
+    (the catalogue as read back, its path, the output folder, what the run printed)."""
+    folder = tmp_path_factory.mktemp("kappa_learned")
+    path = folder / "deep.csv"
+    example.write_catalogue(deep_mock(area_deg2), path, bad_rows=BAD_ROWS)
+    out = folder / "out"
+    code, printed = run_quietly(["kappa", "--catalogue", str(path), "--out", str(out)])
+    assert code == 0
+    return read_catalogue(path), path, out, printed
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    return learned_run(tmp_path_factory, SMALL_AREA_DEG2)
+
+
+def test_learned_run_writes_every_row_and_its_selection(small_run):
+    """Every input row is in kappa.csv, in order; the bad rows are named; the selected rows
+    are the catalogue's r < 19.5 and z range; kappa.json says so and names the estimator."""
+    cat, _, out, printed = small_run
+    assert "r_half_arcsec <= 0 (first, 0-based: [5, 17])" in printed
+    d, s = example.read_output(out)
+    assert len(d) == len(cat) and 5000 < s["catalogue"]["selected"] < 6500
+    assert s["catalogue"]["bad_rows"] == {"r_half_arcsec <= 0": {"count": 2, "first_rows": [5, 17]}}
+    expect = (cat.mag_r < 19.5) & (cat.z >= 0.1) & (cat.z < 0.5)
+    expect[list(BAD_ROWS)] = False
+    np.testing.assert_array_equal(d["selected"] == 1, expect)
+    np.testing.assert_array_equal(d["bin"][expect], np.digitize(cat.z[expect], Z_EDGES) - 1)
+    assert np.all(d["bin"][~expect] == -1) and np.all(np.isnan(d["kappa_hat"][~expect]))
+    assert s["catalogue"]["selection"][0] == "r < 19.5"
+    assert s["estimator"] == "learned" and s["response_method"]["method"] == "data"
+    assert s["population_model"]["n_components"] in (4, 8)
+    # kappa_hat is the raw estimator over its bin's reported response: unit response
+    informative = [b["informative"] for b in s["bins"]]
+    assert informative[:2] == [True, True]
+    for i, b in enumerate(s["bins"]):
+        m = d["bin"] == i
+        assert np.all(np.isfinite(d["kappa_hat"][m]) == b["informative"])
+
+
+def fitted_population(run):
+    """(the run's fitted population, read back; the selected sample it was fitted to)."""
+    cat, _, out, _ = run
+    good = np.ones(len(cat), dtype=bool)
+    good[list(BAD_ROWS)] = False
+    deep = cat.take(good)
+    return (
+        load_population(out / "work" / "population.npz"),
+        deep,
+        deep.take(selected_mask(deep, Z_EDGES)),
+    )
+
+
+def test_learned_score_has_zero_mean_on_the_fitted_sample(small_run):
+    """A magnification shifts every component's mean along one direction with the flux
+    limit fixed: a direction of the mixture's own parameters, so the score's mean over the
+    fitted galaxies vanishes at the likelihood's maximum (within 2% of its rms: the fit's
+    convergence after its 600 Adam steps; measured 0.2%)."""
+    pop, _, base = fitted_population(small_run)
+    s = learned.learned_scores(pop, base)
+    assert np.all(np.isfinite(s))
+    assert abs(s.mean()) < 0.02 * s.std()
+    assert set(pop.held_out) == {4, 8}
+
+
+def test_learned_score_matches_finite_differences_of_the_likelihood(small_run):
+    """d/d kappa of ln p(x | z, sel, kappa) by central differences of the likelihood of the
+    magnified galaxies (the catalogue magnified, the truncation held at the limit) against
+    the autodiff score, on 200 galaxies."""
+    pop, _, base = fitted_population(small_run)
+    cat = base.take(np.arange(200))
+    s = learned.learned_scores(pop, cat)
+    h = 1e-4
+
+    def ln_like(kappa):
+        # the galaxies' unlensed features are the observed ones de-magnified by kappa; the
+        # density of the observed ones is the unlensed density there, truncation moved
+        y = learned.features(magnify(cat, -kappa), pop.cosmo)
+        t = learned._truncation(cat.z, pop.m_lim, pop.cosmo) + 2.5 * np.log10(1 + 2 * kappa)
+        y_std = (y - pop.shift) / pop.scale
+        t_std = (t - pop.shift[learned.I_M]) / pop.scale[learned.I_M]
+        params = {k: jnp.asarray(v) for k, v in pop.params.items()}
+        a, b, c = jax.jit(learned._log_terms)(
+            params,
+            jnp.asarray(learned.WIDTH_FLOOR / pop.scale),
+            jnp.asarray(y_std),
+            jnp.asarray(t_std),
+        )
+        # the Jacobian of the de-magnification, ln(1 / (1 + kappa)) in ln R: a constant per
+        # galaxy that the score's ln p0 does not carry either
+        return np.asarray(a - b - c)
+
+    fd = (ln_like(h) - ln_like(-h)) / (2 * h)
+    np.testing.assert_allclose(s, fd, rtol=1e-5, atol=1e-5)
+
+
+def check_paired_response(run, bins):
+    """The run's data response against two-sided injection (kappa = +-0.02) into the same
+    deep galaxies with the run's own calibration (its fitted population read back), within
+    RESPONSE_VS_INJECTION_SIGMA paired-bootstrap errors of the difference; the response
+    kappa.json reports is the data response recomputed here (the plumbing, to 1e-10)."""
+    s = json.loads((run[2] / "kappa.json").read_text())
+    pop, deep, base = fitted_population(run)
+    est = learned_estimator()
+    calib = est.calibrate(base, Z_EDGES, model=pop)
+    data, truth, err, truth_err = paired_response(
+        deep, est, calib, Z_EDGES, DEFAULT_STEPS, DEFAULT_DEGREE, 19.5
+    )
+    reported = np.array([b["response"] for b in s["bins"]])
+    np.testing.assert_allclose(reported, data, rtol=1e-10)
+    for i in bins:
+        assert abs(data[i] - truth[i]) < RESPONSE_VS_INJECTION_SIGMA * err[i], (
+            i,
+            data[i],
+            truth[i],
+            err[i],
+        )
+    return data, truth, err, truth_err
+
+
+def test_learned_data_response_against_paired_injection(small_run):
+    """On ~3,400 selected galaxies the paired error of the difference is 0.18 and 0.28 in
+    the two informative bins (measured): the check catches a response off by a factor of
+    two, e.g. a score without its selection term (response ~0)."""
+    _, _, err, _ = check_paired_response(small_run, bins=(0, 1))
+    assert np.all(err[:2] < 0.5), err
+
+
+@pytest.mark.slow  # about 1 min: the population fit and 5 x 120,000 scores
+def test_learned_data_response_against_paired_injection_large(tmp_path_factory):
+    """The same on 20 times the galaxies (120 deg^2, ~68,000 selected): the paired error
+    falls as 1/sqrt(N), to ~0.04-0.06 in the two lowest bins, and the three informative
+    bins are checked."""
+    run = learned_run(tmp_path_factory, 120.0)
+    _, _, err, _ = check_paired_response(run, bins=(0, 1, 2))
+    assert np.all(err[:2] < 0.1), err
+
+
+def test_a_refused_rerun_and_a_killed_run_resumed(small_run, tmp_path):
+    """Other settings in the same folder are refused, naming the setting; a folder with the
+    population and some blocks, as a kill mid-run leaves it (a half-written block among
+    them), is completed to the uninterrupted run's result, byte for byte."""
+    _, path, out, _ = small_run
+    argv = ["kappa", "--catalogue", str(path)]
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert run_quietly(argv + ["--n-boot", "10", "--out", str(out)])[0] == 2
+    assert "n_boot: 40 on disk, 10 now" in err.getvalue()
+    b = tmp_path / "b"
+    (b / "work").mkdir(parents=True)
+    (b / "kappa_run.json").write_text((out / "kappa_run.json").read_text())
+    (b / "work" / "population.npz").write_bytes((out / "work" / "population.npz").read_bytes())
+    blocks = sorted((out / "work").glob("step*.npz"))
+    assert len(blocks) == len(DEFAULT_STEPS) + 1
+    for p in blocks[::2]:
+        (b / "work" / p.name).write_bytes(p.read_bytes())
+    (b / "work" / ".partial_step1_rows000000000.npz").write_bytes(b"half-written")
+    assert run_quietly(argv + ["--out", str(b)])[0] == 0
+    assert (out / "kappa.csv").read_bytes() == (b / "kappa.csv").read_bytes()
+    assert (out / "kappa.json").read_text() == (b / "kappa.json").read_text()
+
+
+def test_the_flux_limit_given_is_the_selection_applied_and_recorded(small_run, tmp_path):
+    """--r-max 19.2: the selected rows are r < 19.2 and kappa.json's selection says so."""
+    cat, path, _, _ = small_run
+    out = tmp_path / "r192"
+    argv = ["kappa", "--catalogue", str(path), "--estimator", "paper", "--r-max", "19.2"]
+    assert run_quietly(argv + ["--out", str(out)])[0] == 0
+    d, s = example.read_output(out)
+    expect = (cat.mag_r < 19.2) & (cat.z >= 0.1) & (cat.z < 0.5)
+    expect[list(BAD_ROWS)] = False
+    np.testing.assert_array_equal(d["selected"] == 1, expect)
+    assert s["catalogue"]["selection"][0] == "r < 19.2"
+
+
+def test_a_catalogue_in_memory_is_keyed_on_its_values(small_run, tmp_path):
+    """run_kappa given a catalogue in memory resumes only for the same values: another
+    catalogue under the same name is refused, naming the data digest."""
+    cat, _, _, _ = small_run
+    config = KappaConfig(catalogue="in memory", estimator="paper", n_boot=2)
+    run_kappa(config, tmp_path, catalogue=cat)
+    run_kappa(config, tmp_path, catalogue=cat)  # the same values: resumed
+    other = cat.take(np.arange(len(cat) - 1))
+    with pytest.raises(RunStateError, match="catalogue_data_sha256"):
+        run_kappa(config, tmp_path, catalogue=other)
 
 
 @pytest.fixture(scope="module")
 def mock_halves(tmp_path_factory):
-    from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
-
-    params = load_mock_params()
-    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": 60.0}
-    deep = bgs_mock(seed=2, params=params)
+    deep = deep_mock(60.0)
     path = tmp_path_factory.mktemp("kappa") / "halves.csv"
-    plus = example.halves_catalogue(deep, path, seed=102, bad_rows=(5, 17))
+    plus = example.halves_catalogue(deep, path, seed=102, bad_rows=BAD_ROWS)
     return path, plus, len(deep)
 
 
-# slow: 18 s (a full kappa run and its checks); the resume test keeps the kappa CLI in the
-# default run
+# slow: 18 s (a full kappa run and its checks, 60 deg^2); the default run's kappa CLI tests
+# are the learned run above
 @pytest.mark.slow
 def test_kappa_separates_hidden_halves(mock_halves, tmp_path, capsys):
     """The known-model estimator on the package mock (fast; the learned one on a population
@@ -75,27 +297,6 @@ def test_kappa_separates_hidden_halves(mock_halves, tmp_path, capsys):
     capsys.readouterr()
     assert main(argv[:-2] + ["--n-boot", "10", "--out", str(out), "--no-progress"]) == 2
     assert "n_boot: 40 on disk, 10 now" in capsys.readouterr().err
-
-
-@pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)
-def test_a_killed_run_resumes_to_the_same_result(mock_halves, tmp_path):
-    """Blocks of a finished run removed (as a kill mid-run leaves them) are recomputed,
-    the others read: the result is the uninterrupted run's, byte for byte."""
-    path, _, _ = mock_halves
-    a, b = tmp_path / "a", tmp_path / "b"
-    argv = ["kappa", "--catalogue", str(path), "--estimator", "paper", "--no-progress"]
-    assert main(argv + ["--out", str(a)]) == 0
-    b.mkdir()
-    (b / "kappa_run.json").write_text((a / "kappa_run.json").read_text())
-    (b / "work").mkdir()
-    blocks = sorted((a / "work").glob("step*.npz"))
-    assert len(blocks) == 5
-    for p in blocks[::2]:
-        (b / "work" / p.name).write_bytes(p.read_bytes())
-    (b / "work" / ".partial_step1_rows000000000.npz").write_bytes(b"half-written")
-    assert main(argv + ["--out", str(b)]) == 0
-    assert (a / "kappa.csv").read_bytes() == (b / "kappa.csv").read_bytes()
-    assert (a / "kappa.json").read_text() == (b / "kappa.json").read_text()
 
 
 @pytest.mark.slow
