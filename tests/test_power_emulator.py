@@ -57,12 +57,36 @@ def test_shifted_cosmologies_against_camb(cosmo, name, n_sigma):
     assert np.max(np.abs(got / camb_p(shifted) - 1)) < EMULATOR_VS_CAMB_5_SIGMA
 
 
-def test_recorded_checks_are_within_the_tolerances():
-    """The generator's own checks on cosmologies it did not fit (data/power_emulator.json)."""
+def test_the_file_describes_the_parameters_the_package_reads():
     data = json.loads(resources.files("jaxdipole").joinpath("data/power_emulator.json").read_text())
-    assert data["checks"]["half_box_5_sigma"]["max_rel_error_k_1e-3_1"] < EMULATOR_VS_CAMB_5_SIGMA
-    assert data["checks"]["box"]["max_rel_error_k_1e-3_1"] < EMULATOR_VS_CAMB_BOX
     assert data["params"] == list(EMULATOR_PARAMS)
+
+
+@pytest.mark.slow  # 12 CAMB runs, about 1 min
+@pytest.mark.parametrize(
+    "n_sigma, tolerance", [(5.0, EMULATOR_VS_CAMB_5_SIGMA), (10.0, EMULATOR_VS_CAMB_BOX)]
+)
+def test_fresh_camb_runs_at_cosmologies_the_fit_never_saw(cosmo, n_sigma, tolerance):
+    """Six cosmologies drawn uniformly (seed 2026; the generator's training and check sets
+    are Sobol sequences of seeds 0 and 1) within +-n_sigma of Planck 2018 in every
+    parameter at once, each against a CAMB run made here: the emulator is tested on new
+    CAMB output, not on the numbers its generator recorded."""
+    from jaxdipole.data.make_power_emulator import PLANCK18_SIGMA
+
+    rng = np.random.default_rng(2026)
+    emu = load_power_emulator()
+    worst = 0.0
+    for u in rng.uniform(-1.0, 1.0, size=(6, len(EMULATOR_PARAMS))):
+        shifted = dataclasses.replace(
+            cosmo,
+            **{
+                n: getattr(cosmo, n) + x * n_sigma * PLANCK18_SIGMA[n]
+                for n, x in zip(EMULATOR_PARAMS, u)
+            },
+        )
+        got = np.asarray(emulated(shifted, emu))
+        worst = max(worst, float(np.max(np.abs(got / camb_p(shifted) - 1))))
+    assert worst < tolerance, worst
 
 
 @pytest.mark.slow  # 10-30 s of compilation on 2 cores (default run <= 4 min)

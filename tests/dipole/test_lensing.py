@@ -36,7 +36,8 @@ def test_odd_part_of_the_lensing_integral_is_s_wp():
         assert f[0] - f[1] == pytest.approx(s * wp, rel=1e-8)
 
 
-# slow: scipy quad of oscillatory integrals (14 s); the option and its size stay in the default run
+# slow: scipy quad of oscillatory integrals (14 s); the default run keeps the mu-average identity
+# and the odd part s w_p (the option's forecast and its size are slow too, below)
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 def test_lensing_integral_against_quad(preset, cosmo):
@@ -62,7 +63,7 @@ def test_lensing_integral_against_quad(preset, cosmo):
         assert float(integ.i_lens[0, j]) == pytest.approx(amp * val, rel=1e-4)
 
 
-@pytest.mark.slow  # 12 s of compilation; the lensing integral itself is checked above
+@pytest.mark.slow  # 12 s of compilation; the lensing integral against quad is the slow test above
 def test_lensing_option_and_size(preset, cosmo):
     """--lensing adds b i_lens to the signal; the lensing dipole has the Doppler dipole's
     opposite sign at z < 0.5 and grows with z (0.3% to 2.5% of it on the preset)."""

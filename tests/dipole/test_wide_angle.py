@@ -128,7 +128,8 @@ def test_newton_redshift_inverts_the_distance(cosmo):
     )
 
 
-# slow: 21 s cold; the emulator's own gradient (test_power_emulator.py) stays in the default run
+# slow: 21 s cold; the default run has no gradient through the cosmology (the emulator's own,
+# test_power_emulator.py, and the forecast's, test_gradients.py, are slow too)
 @pytest.mark.slow
 def test_full_sky_signal_gradient_matches_finite_differences(preset, cosmo):
     """d xi / d(Omega_c, h, n_s) through the emulated P(k), the Newton redshift of the kappa

@@ -1,0 +1,107 @@
+"""The claims registry (docs/claims.toml): every registered number is quoted on its page as
+the registry writes it, and its command, rerun, prints it (within the printed rounding).
+A claim with run = "default" is rerun in the default run, the others with -m slow."""
+
+import re
+import shlex
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from jaxdipole.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+CLAIMS = tomllib.loads((ROOT / "docs" / "claims.toml").read_text())["claim"]
+FIELDS = {"id", "page", "quote", "command", "kind", "run"}
+
+
+def spaces(text: str) -> str:
+    """Runs of whitespace (line breaks included) as one space, ends stripped."""
+    return " ".join(text.split())
+
+
+def values(claim) -> list[str]:
+    v = claim["value"]
+    return [v] if isinstance(v, str) else list(v)
+
+
+def found(claim, output: str) -> list[str]:
+    """The numbers the claim's patterns find in ``output``, pattern by pattern, line by
+    line."""
+    patterns = claim["pattern"]
+    patterns = [patterns] if isinstance(patterns, str) else patterns
+    return [m for p in patterns for m in re.findall(p, output, flags=re.MULTILINE)]
+
+
+def test_the_registry_is_well_formed():
+    ids = [c["id"] for c in CLAIMS]
+    assert len(ids) == len(set(ids)), "claim ids must be unique"
+    for c in CLAIMS:
+        assert FIELDS <= set(c), (c["id"], FIELDS - set(c))
+        assert c["kind"] in ("text", "number") and c["run"] in ("default", "slow"), c["id"]
+        assert c["command"].startswith("jaxdipole "), c["id"]
+        if c["kind"] == "number":
+            assert {"pattern", "value", "tolerance"} <= set(c), c["id"]
+            for p in [c["pattern"]] if isinstance(c["pattern"], str) else c["pattern"]:
+                assert re.compile(p).groups == 1, (c["id"], p)
+
+
+@pytest.mark.parametrize("claim", CLAIMS, ids=[c["id"] for c in CLAIMS])
+def test_each_claim_is_quoted_on_its_page(claim):
+    """The page holds the quote, and the quote writes each registered value in order."""
+    page = spaces((ROOT / claim["page"]).read_text())
+    quote = spaces(claim["quote"])
+    assert quote in page, f"{claim['page']} does not quote {quote!r}"
+    if claim["kind"] == "number":
+        rest = quote
+        for v in values(claim):
+            assert v in rest, (claim["id"], v, quote)
+            rest = rest[rest.index(v) + len(v) :]
+
+
+# one run per command in a worker: several claims quote the same run
+_OUTPUTS: dict[str, str] = {}
+
+
+def rerun(claim, tmp_path, monkeypatch, capsys) -> str:
+    command = claim["command"]
+    if command not in _OUTPUTS:
+        monkeypatch.chdir(tmp_path)
+        capsys.readouterr()
+        assert main(shlex.split(command)[1:]) == 0, command
+        _OUTPUTS[command] = capsys.readouterr().out
+    return _OUTPUTS[command]
+
+
+def check_reproduced(claim, output: str) -> None:
+    if claim["kind"] == "text":
+        assert spaces(claim["quote"]) in spaces(output), (claim["id"], output)
+        return
+    got, want = found(claim, output), values(claim)
+    assert len(got) == len(want), (claim["id"], got, want)
+    for g, w in zip(got, want):
+        assert abs(float(g) - float(w)) <= claim["tolerance"], (claim["id"], g, w)
+
+
+@pytest.mark.parametrize(
+    "claim",
+    [
+        pytest.param(c, id=c["id"], marks=() if c["run"] == "default" else pytest.mark.slow)
+        for c in CLAIMS
+    ],
+)
+def test_each_claim_is_reproduced_by_its_command(claim, tmp_path, monkeypatch, capsys):
+    check_reproduced(claim, rerun(claim, tmp_path, monkeypatch, capsys))
+
+
+def test_a_changed_number_fails_the_check():
+    """The check itself: a value off by more than its tolerance, or a table row that
+    differs, is caught."""
+    number = next(c for c in CLAIMS if c["id"] == "headline-snr")
+    check_reproduced(number, "all bins combined: S/N = 12.914\n")
+    with pytest.raises(AssertionError):
+        check_reproduced(number, "all bins combined: S/N = 12.93\n")
+    table = next(c for c in CLAIMS if c["id"] == "headline-table")
+    with pytest.raises(AssertionError):
+        check_reproduced(table, table["quote"].replace("9.04", "9.05"))
