@@ -6,8 +6,9 @@ The kappa noise per galaxy depends on the population the survey observes, not on
 estimator. For each population the package holds (the built-in mock; the independent
 mock's variants, galaxies/independent.py), `jaxdipole kappa` runs the default learned
 estimator on its flux-limited r < 19.5 sample over ``--area`` deg^2 and its
-sigma_kappa,effective per bin (with the preset's LSST Y1 measurement noise in quadrature)
-replaces the default preset's; the survey (counts, bias, area, shells) stays the same. The
+sigma_kappa,effective per bin, sqrt(scatter^2 + measured^2) / |response| with the preset's
+LSST Y1 measurement noise (the preset's own formula, data/make_kappa_noise.py), replaces the
+default preset's; the survey (counts, bias, area, shells) stays the same. The
 true-model bound of each population (its exact score's 1/sqrt(<s^2>)) gives the best any
 estimator could do there. ~6 min on the 2 cores; a rerun with the same ``--workdir``
 resumes each `jaxdipole kappa` run.
@@ -23,6 +24,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 import jaxdipole as jd  # noqa: E402
+from jaxdipole.data.make_kappa_noise import total_sigma_kappa  # noqa: E402
 from jaxdipole.galaxies.independent import VARIANTS, independent_mock, true_scores  # noqa: E402
 from jaxdipole.galaxies.mock import bgs_mock  # noqa: E402
 from jaxdipole.sizes.kappa import KappaConfig, run_kappa  # noqa: E402
@@ -56,8 +58,9 @@ def main(area=300.0, seed=3, workdir=None):
         )
         out = workdir / name.replace(" ", "-")
         s = run_kappa(config, out, catalogue=cat)
-        sig = np.array([b["sigma_kappa_effective"] for b in s["bins"]], dtype=float)
-        learned = np.sqrt(sig**2 + measured**2)
+        scatter = np.array([b["scatter"] for b in s["bins"]], dtype=float)
+        response = np.array([b["response"] for b in s["bins"]], dtype=float)
+        learned = total_sigma_kappa(scatter, response, measured)
         base = cat.take(selected_mask(cat, z_edges))
         if variant is None:
             from jaxdipole.galaxies import selection as sel
@@ -68,7 +71,7 @@ def main(area=300.0, seed=3, workdir=None):
             )
         else:
             f, _, _ = _bin_means(true_scores(variant, base) ** 2, base.z, z_edges)
-        bound = np.sqrt(1.0 / np.asarray(f) + measured**2)
+        bound = total_sigma_kappa(1.0 / np.sqrt(np.asarray(f)), 1.0, measured)
         rows.append(
             (name, learned, _snr(preset, learned, cosmo), bound, _snr(preset, bound, cosmo))
         )

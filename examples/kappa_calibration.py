@@ -7,7 +7,8 @@ independent mock (docs/sizes.md, "The response from the data").
 For each population a deep draw (r < 19.8) is the truth; the survey sees its r < 19.5
 selection only. Per estimator and bin: the response from the data alone (one-sided
 de-magnification, sizes/calibration.py), the true response (two-sided injection of
-kappa = +-0.02 into the deep draw with the same calibration), the pull between them, the
+kappa = +-0.02 into the deep draw with the same calibration), the pull between them (in the
+error of their difference from one paired bootstrap, sizes/calibration.paired_response), the
 scatter of kappa_hat and sigma_kappa,effective = scatter / |data response|; and the bound:
 1/sqrt(<s^2>) of the population's own exact score (the independent mock's
 ``true_scores``; the galaxy model's score on the built-in mock).
@@ -26,6 +27,7 @@ from jaxdipole.sizes.calibration import (
     data_response,
     injection_response_fixed,
     known_model_estimator,
+    paired_response,
 )
 from jaxdipole.sizes.estimators import ESTIMATORS
 from jaxdipole.sizes.learned import learned_estimator
@@ -62,7 +64,11 @@ def main(families, n_boot=40, seed=1, out=None):
             calib = est.calibrate(base, Z_EDGES)
             data = data_response(base, Z_EDGES, est, calib=calib, n_boot=n_boot, seed=seed)
             truth = injection_response_fixed(deep, Z_EDGES, est, calib, n_boot=n_boot, seed=seed)
-            pull = (data.eta - truth.eta) / np.hypot(data.eta_error, truth.eta_error)
+            # the pull in the error of the difference from one paired bootstrap: the two
+            # responses share the selected galaxies
+            pull = paired_response(
+                deep, Z_EDGES, est, calib, n_boot=max(n_boot, 50), seed=seed
+            ).pull
             rows[est.name] = {
                 "data_response": data.eta.tolist(),
                 "data_response_error": data.eta_error.tolist(),

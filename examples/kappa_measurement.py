@@ -8,9 +8,12 @@ from a catalogue").
 A deep draw (r < 19.8) of the independent mock is written as a CSV in which a random half
 of the galaxies is seen through kappa = +0.02 and the rest through -0.02. The command is
 not told which: it fits its population to the catalogue's selected sample, measures the
-response from the same sample and writes kappa_hat / response per galaxy. The truth is the
-difference of the two halves' mean kappa_hat (times the reported response) over 0.04; the
-bound is 1 / sqrt(<s^2>) of the population's exact score on the unlensed selection.
+response from the same sample and writes kappa_hat / response per galaxy. The truth is
+two-sided injection of +-0.02 into the unlensed deep draw with the run's own calibration
+(the same galaxies magnified both ways: the intrinsic scatter cancels, an error of 1-4%);
+the hidden halves' mean kappa_hat difference over 0.04 (times the reported response) is
+printed beside it, with the halves' own noise (7-24%). The bound is 1 / sqrt(<s^2>) of the
+population's exact score on the unlensed selection.
 """
 
 import argparse
@@ -24,6 +27,7 @@ import numpy as np
 from jaxdipole.cli import main as cli
 from jaxdipole.galaxies.catalogue import COLUMNS
 from jaxdipole.galaxies.independent import independent_mock, true_scores
+from jaxdipole.sizes.calibration import injection_response_fixed
 from jaxdipole.sizes.response import _bin_means, magnify, selected_mask
 
 KAPPA = 0.02
@@ -70,6 +74,28 @@ def halves_truth(d, summary, plus, i):
     return ratio * rep, err * abs(rep)
 
 
+def injected_truth(path, out, deep, estimator, n_boot=100):
+    """The true response of the run's own calibration: two-sided injection of +-KAPPA into
+    the unlensed deep draw (the same galaxies magnified both ways, so their intrinsic
+    scatter cancels; sizes/calibration.injection_response_fixed), with the calibration the
+    run made on the catalogue it was given (its fitted population read back)."""
+    from jaxdipole.galaxies.catalogue import bad_rows, read_catalogue
+    from jaxdipole.sizes.kappa import KappaConfig, estimator_of
+    from jaxdipole.sizes.learned import load_population
+
+    seen = read_catalogue(path)
+    seen = seen.take(~bad_rows(seen)[0])
+    base = seen.take(selected_mask(seen, Z_EDGES))
+    est = estimator_of(KappaConfig(catalogue=str(path), estimator=estimator))
+    if estimator == "learned":
+        calib = est.calibrate(
+            base, Z_EDGES, model=load_population(Path(out) / "work" / "population.npz")
+        )
+    else:
+        calib = est.calibrate(base, Z_EDGES)
+    return injection_response_fixed(deep, Z_EDGES, est, calib, kappa=KAPPA, n_boot=n_boot)
+
+
 def main(variant="blanton-shen", area=300.0, seed=3, estimator="learned", workdir=None):
     workdir = Path(workdir or tempfile.mkdtemp(prefix="kappa_measurement_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -85,20 +111,24 @@ def main(variant="blanton-shen", area=300.0, seed=3, estimator="learned", workdi
     d, s = read_output(out)
     base = deep.take(selected_mask(deep, Z_EDGES))
     info, _, _ = _bin_means(true_scores(variant, base) ** 2, base.z, Z_EDGES)
+    truth = injected_truth(path, out, deep, estimator)
     rows = []
     print(f"\n{variant}, {area:g} deg^2, {len(deep)} rows, jaxdipole kappa in {seconds:.0f} s")
     print(
-        "z bin      reported response  true (hidden halves)  |diff|/(3 sig+0.02)  sigma_eff  bound"
+        "z bin      reported response  true (injection)  |diff|/3 sig  true (hidden halves)"
+        "  sigma_eff  bound"
     )
     for i, b in enumerate(s["bins"]):
-        true, dt = halves_truth(d, s, plus, i) if b["informative"] else (np.nan, np.nan)
-        slack = 3 * np.hypot(dt, b["response_error"]) + 0.02
+        halves, dh = halves_truth(d, s, plus, i) if b["informative"] else (np.nan, np.nan)
         row = {
             "response": b["response"],
             "response_error": b["response_error"],
-            "true_response": true,
-            "true_response_error": dt,
-            "diff_over_allowance": abs(true - b["response"]) / slack,
+            "true_response": float(truth.eta[i]),
+            "true_response_error": float(truth.eta_error[i]),
+            "diff_over_allowance": abs(truth.eta[i] - b["response"])
+            / (3 * np.hypot(truth.eta_error[i], b["response_error"])),
+            "halves_response": halves,
+            "halves_response_error": dh,
             "sigma_kappa_effective": b["sigma_kappa_effective"],
             "bound": 1.0 / np.sqrt(info[i]),
         }
@@ -106,8 +136,9 @@ def main(variant="blanton-shen", area=300.0, seed=3, estimator="learned", workdi
         eff = "-" if row["sigma_kappa_effective"] is None else f"{row['sigma_kappa_effective']:.3f}"
         print(
             f"{b['z_min']:.1f}-{b['z_max']:.1f}    {b['response']:.3f} +- {b['response_error']:.3f}"
-            f"      {true:.3f} +- {dt:.3f}         {row['diff_over_allowance']:.2f}"
-            f"              {eff}      {row['bound']:.3f}"
+            f"      {row['true_response']:.3f} +- {row['true_response_error']:.3f}"
+            f"    {row['diff_over_allowance']:.2f}        {halves:.3f} +- {dh:.3f}"
+            f"      {eff}      {row['bound']:.3f}"
         )
     return {"summary": s, "rows": rows, "seconds": seconds}
 

@@ -47,9 +47,10 @@ DEPTH_VS_PUBLISHED_MAG = 0.25
 # analytic 1 - 2 alpha, and each one-sided difference against the analytic curve: the
 # required 1e-3; measured 1e-4 to 8e-4 (Sobol sampling with 2^19 galaxies, quadratic in k).
 ANALYTIC_RESPONSE = 1e-3
-# The data response against two-sided injection into the deep truth, and a calibrated
-# estimator's response against the injected truth: pulls in units of the errors combined in
-# quadrature (both bootstrap errors), the required 3 sigma.
+# The data response against two-sided injection into the deep truth: pulls in units of the
+# paired bootstrap error of their difference (tests/paired.py), the required 3 sigma; where a
+# check still combines two bootstrap errors in quadrature (examples/kappa_calibration.py,
+# the hidden halves), the same 3 of that, which counts shared galaxies twice.
 RESPONSE_VS_INJECTION_SIGMA = 3.0
 # The full-sky tensor algebra (wide_angle.pair_terms with J1, J3 on the package's k-grid) vs
 # a brute-force plane-wave integral over k directions (96 x 96) and the same k nodes, for a

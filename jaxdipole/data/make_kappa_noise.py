@@ -51,6 +51,13 @@ def preset_sigma_kappa(estimator: str = "optimal") -> np.ndarray:
     )
 
 
+def total_sigma_kappa(scatter, response, measured=MEASURED) -> np.ndarray:
+    """sigma_kappa,effective per bin with the measurement noise: sqrt(scatter^2 +
+    measured^2) / abs(response). The measurement noise adds to kappa_hat before the response
+    divides it out, so it is divided too (the preset, examples/headline_band.py)."""
+    return np.sqrt(np.square(scatter) + np.square(measured)) / np.abs(response)
+
+
 def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
     """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
     content) of the learned estimator on the built-in mock over ``area_deg2``; kappa.json's
@@ -71,7 +78,7 @@ def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=
     eta = np.array([b["response"] for b in bins])
     scatter = np.array([b["scatter"] for b in bins])
     err = np.array([b["response_error"] for b in bins])
-    sigma = np.sqrt(scatter**2 + np.square(MEASURED)) / np.abs(eta)
+    sigma = total_sigma_kappa(scatter, eta)
     frac = err / np.abs(eta) * math.sqrt(area_deg2 / PRESET_AREA_DEG2)
     return sigma, frac, summary
 

@@ -235,6 +235,78 @@ def injection_response_fixed(
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class PairedResponse:
+    """A data response and its injected truth on the same galaxies, per bin: the data
+    response (one-sided, :func:`data_response`'s with the calibration fixed), the injected
+    one (:func:`injection_response_fixed`'s), the bootstrap error of each, and the error of
+    their difference from the one bootstrap that resamples both together."""
+
+    data: np.ndarray
+    truth: np.ndarray
+    data_error: np.ndarray
+    truth_error: np.ndarray
+    difference_error: np.ndarray
+
+    @property
+    def pull(self) -> np.ndarray:
+        return (self.data - self.truth) / self.difference_error
+
+
+def paired_response(
+    deep: Catalogue,
+    z_edges,
+    estimator,
+    calib,
+    steps=DEFAULT_STEPS,
+    degree: int = DEFAULT_DEGREE,
+    kappa: float = 0.02,
+    r_max: float = BGS_BRIGHT["r_max"],
+    n_boot: int = 200,
+    seed: int = 1,
+) -> PairedResponse:
+    """The data response of the observed sample (``deep`` cut at ``r_max``) against
+    two-sided injection of +-``kappa`` into the same galaxies of ``deep`` (which reaches
+    past the limit), the calibration ``calib`` of the observed sample held fixed in both.
+
+    Every galaxy's kappa_hat is computed once unlensed, de-magnified by each step and
+    magnified by +-kappa (NaN outside the selection), so both responses are functions of
+    which galaxies are drawn: one bootstrap over ``deep`` resamples them together, and the
+    scatter of their difference counts the galaxies they share once (two independent
+    bootstraps combined in quadrature count them twice; measured 0.022 against 0.047 in the
+    lowest bin for the paper estimator on the package mock, tests/sizes/test_calibration.py).
+    """
+    steps = _check_steps(steps)
+    z_edges = np.asarray(z_edges, dtype=float)
+
+    def select(c):
+        return selected_mask(c, z_edges, r_max)
+
+    def at(k):
+        return _kappa_hat_lensed(deep, k, estimator, calib, select)
+
+    t0, lensed, plus, minus = at(0.0), [at(-k) for k in steps], at(kappa), at(-kappa)
+
+    def measure(idx):
+        d, _, _ = _differences(t0, lensed, deep.z, z_edges, steps, idx)
+        zz = deep.z[idx]
+        truth = (_bin_means(plus[idx], zz, z_edges)[0] - _bin_means(minus[idx], zz, z_edges)[0]) / (
+            2 * kappa
+        )
+        return extrapolate_to_zero(steps, d, degree), truth
+
+    data, truth = measure(np.arange(len(deep)))
+    rng = np.random.default_rng(seed)
+    boot = np.array([measure(rng.integers(0, len(deep), len(deep))) for _ in range(n_boot)])
+    return PairedResponse(
+        data=data,
+        truth=truth,
+        data_error=np.std(boot[:, 0], axis=0, ddof=1),
+        truth_error=np.std(boot[:, 1], axis=0, ddof=1),
+        difference_error=np.std(boot[:, 0] - boot[:, 1], axis=0, ddof=1),
+    )
+
+
 # ------------------------------------------------------------------ score estimators
 
 

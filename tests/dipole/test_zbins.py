@@ -133,3 +133,20 @@ def test_edge_weighted_average_converges(short, cosmo):
     np.testing.assert_allclose(r8.amplitude_ratio, r16.amplitude_ratio, atol=1e-3)
     ratio = np.asarray(r16.result.xi / r16.centre.xi)
     assert np.all(np.diff(ratio[0, :6]) < 0) and ratio[0, 0] > 1.1
+
+
+def test_replaced_numbers_are_not_overridden_by_the_laws(preset, cosmo):
+    """Survey.replace with a new nbar or b (and not its law) drops the law it came from:
+    the sub-shells then hold the new values, where they used to follow the preset's dN/dz
+    and b0/D and ignore them (S/N 12.9 for a survey with nbar / 100). The laws survive a
+    slice of bins, which keeps them consistent."""
+    assert preset.dndz_z_edges is not None and preset.bias_b0 is not None
+    nbar = tuple(x / 100 for x in preset.nbar_h3_mpc3)
+    b = tuple(x + 0.5 for x in preset.b)
+    sub, _ = sub_shells(preset.replace(nbar_h3_mpc3=nbar, b=b), cosmo, 4)
+    np.testing.assert_allclose(sub.nbar_h3_mpc3, np.repeat(nbar, 4), rtol=1e-14)
+    np.testing.assert_allclose(sub.b, np.repeat(b, 4), rtol=1e-14)
+    law, _ = sub_shells(preset, cosmo, 4)
+    assert np.ptp(np.asarray(law.nbar_h3_mpc3)[:4]) > 0  # the law varies within a bin
+    part = preset.bins(1, 3)
+    assert (part.bias_b0, part.dndz_per_deg2) == (preset.bias_b0, preset.dndz_per_deg2)

@@ -12,9 +12,10 @@ from jaxdipole.sizes.calibration import (
     data_response,
     extrapolate_to_zero,
     one_sided_differences,
+    paired_response,
 )
 from jaxdipole.sizes.estimators import ESTIMATORS
-from jaxdipole.sizes.response import injection_response, selected_mask
+from jaxdipole.sizes.response import selected_mask
 from tests.tolerances import ANALYTIC_RESPONSE, RESPONSE_VS_INJECTION_SIGMA
 
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
@@ -73,6 +74,26 @@ def test_one_sided_response_matches_the_analytic_one(alpha):
     )
 
 
+def test_paired_check_on_the_power_law_population():
+    """paired_response on a population whose responses are analytic: the data response is
+    1 - 2 alpha, the two-sided injection ((1 + k)(1 + 2k)^-alpha - (1 - k)(1 - 2k)^-alpha)
+    / 2k (both to ANALYTIC_RESPONSE plus 3 of their bootstrap errors: the Sobol points are
+    resampled as random ones), and the paired error of the difference is below the two
+    errors combined in quadrature (the galaxies both see are counted once)."""
+    alpha, k = 0.3, 0.02
+    deep = power_law_population(alpha, n=2**17)
+    z_edges = np.array([0.1, 0.3, 0.5])
+    est = ESTIMATORS["redshift"]
+    # the population stops at r = 19.5: the survey's limit at 19.4 leaves 0.1 mag past it
+    # for the injection (a magnification of 0.02 moves galaxies by 0.043 mag)
+    base = deep.take(selected_mask(deep, z_edges, 19.4))
+    res = paired_response(deep, z_edges, est, est.calibrate(base, z_edges), n_boot=50, r_max=19.4)
+    exact_truth = ((1 + k) * (1 + 2 * k) ** -alpha - (1 - k) * (1 - 2 * k) ** -alpha) / (2 * k)
+    assert np.all(np.abs(res.data - (1 - 2 * alpha)) < ANALYTIC_RESPONSE + 3 * res.data_error)
+    assert np.all(np.abs(res.truth - exact_truth) < ANALYTIC_RESPONSE + 3 * res.truth_error)
+    assert np.all(res.difference_error < np.hypot(res.data_error, res.truth_error))
+
+
 def test_extrapolation_is_exact_for_polynomials():
     k = (0.01, 0.02, 0.03)
     vals = [0.4 - 0.7 * x + 2.0 * x**2 for x in k]
@@ -105,21 +126,26 @@ def deep_mock():
     return bgs_mock_past_limit(seed=1)
 
 
-def _pulls(data, inj):
-    return np.abs(data.eta - inj.eta) / np.hypot(data.eta_error, inj.eta_error)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "invariant"])
 def test_data_response_matches_injection_on_the_package_mock(deep_mock, name):
     """The observed sample is the deep draw cut at r < 19.5: the data response sees only
-    that; the injection sees the galaxies past the limit too. The two errors are combined
-    in quadrature (they share galaxies, so this is conservative)."""
+    that; two-sided injection (kappa = +-0.02) into the same galaxies sees the ones past the
+    limit too. Both with the calibration of the observed sample held fixed, and one paired
+    bootstrap over the deep galaxies for the error of their difference (paired_response:
+    0.018-0.035 in the three lowest bins, where the two bootstraps combined in quadrature,
+    which count the shared galaxies twice, gave up to 0.051)."""
     est = ESTIMATORS[name]
-    data = data_response(deep_mock, Z_EDGES, est, n_boot=12)
-    inj = injection_response(deep_mock, Z_EDGES, estimator=est, n_boot=12)
-    pulls = _pulls(data, inj)
-    assert np.all(pulls < RESPONSE_VS_INJECTION_SIGMA), (data.eta, inj.eta, pulls)
+    base = deep_mock.take(selected_mask(deep_mock, Z_EDGES))
+    res = paired_response(deep_mock, Z_EDGES, est, est.calibrate(base, Z_EDGES))
+    data, truth, err = res.data, res.truth, res.difference_error
+    # the library's data response is the one computed here
+    np.testing.assert_allclose(
+        data_response(deep_mock, Z_EDGES, est, n_boot=2).eta, data, rtol=1e-10
+    )
+    pulls = np.abs(data - truth) / err
+    assert np.all(pulls < RESPONSE_VS_INJECTION_SIGMA), (data, truth, err)
+    assert np.all(err[:3] < 0.1), err
 
 
 @pytest.mark.slow

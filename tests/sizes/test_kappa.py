@@ -4,7 +4,7 @@ calibrated and its response measured from the catalogue alone.
 Default run: the learned estimator (the headline's) end to end on a few thousand galaxies
 of a deep draw of the package mock (r < 19.8, 10 deg^2): every row written, the selection
 it reports, its data response against two-sided injection into the same galaxies (the
-paired design of tests/paired.py), a refusal and a resumed run. Slow: the same paired check
+paired design of sizes/calibration.paired_response), a refusal and a resumed run. Slow: the same paired check
 on 20 times the galaxies; hidden halves seen through kappa = +-0.02 (known-model estimator);
 the acceptance test on a population the package has not seen."""
 
@@ -18,13 +18,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from paired import paired_response
 
 from jaxdipole.cli import main
 from jaxdipole.errors import RunStateError
 from jaxdipole.galaxies.catalogue import read_catalogue
 from jaxdipole.sizes import learned
-from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
+from jaxdipole.sizes.calibration import DEFAULT_STEPS, paired_response
 from jaxdipole.sizes.kappa import KappaConfig, run_kappa
 from jaxdipole.sizes.learned import learned_estimator, load_population
 from jaxdipole.sizes.response import magnify, selected_mask
@@ -166,9 +165,8 @@ def check_paired_response(run, bins):
     pop, deep, base = fitted_population(run)
     est = learned_estimator()
     calib = est.calibrate(base, Z_EDGES, model=pop)
-    data, truth, err, truth_err = paired_response(
-        deep, est, calib, Z_EDGES, DEFAULT_STEPS, DEFAULT_DEGREE, 19.5
-    )
+    res = paired_response(deep, Z_EDGES, est, calib)
+    data, truth, err = res.data, res.truth, res.difference_error
     reported = np.array([b["response"] for b in s["bins"]])
     np.testing.assert_allclose(reported, data, rtol=1e-10)
     for i in bins:
@@ -178,7 +176,7 @@ def check_paired_response(run, bins):
             truth[i],
             err[i],
         )
-    return data, truth, err, truth_err
+    return data, truth, err, res.truth_error
 
 
 def test_learned_data_response_against_paired_injection(small_run):
@@ -303,9 +301,11 @@ def test_kappa_separates_hidden_halves(mock_halves, tmp_path, capsys):
 def test_learned_estimator_on_a_population_it_has_never_seen(tmp_path):
     """The required acceptance, by examples/kappa_measurement.py: on the independent mock
     (not the package's generator), the learned estimator's reported response matches the
-    true one from the hidden halves within 3 times the combined error plus 0.02 in every
-    informative bin, and its sigma_kappa_effective is within 25% of that population's
-    true-model bound (its exact score) in the two lowest bins."""
+    true one of its own calibration, two-sided injection into the same unlensed galaxies,
+    within 3 times the two errors combined in every informative bin (no allowance added:
+    the truth's error is a few per cent, not the hidden halves' 7-24%), and its
+    sigma_kappa_effective is within 25% of that population's true-model bound (its exact
+    score) in the two lowest bins."""
     result = example.main("blanton-shen", area=300.0, seed=3, workdir=tmp_path)
     s, rows = result["summary"], result["rows"]
     assert s["estimator"] == "learned" and s["population_model"]["n_components"] >= 1
