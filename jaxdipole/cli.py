@@ -20,7 +20,7 @@ from jaxdipole._version import __version__
 from jaxdipole.compare import command as compare_command
 from jaxdipole.design import command as optimise_command
 from jaxdipole.dipole import command as forecast_command
-from jaxdipole.errors import JaxdipoleError
+from jaxdipole.errors import ConfigError, JaxdipoleError
 from jaxdipole.fisher import command as fisher_command
 from jaxdipole.measure import command as measure_command
 from jaxdipole.sizes import command as sizes_command
@@ -58,7 +58,21 @@ def _parser() -> argparse.ArgumentParser:
             help="do not read or write the compilation cache (JAXDIPOLE_NO_CACHE=1 does the "
             "same; JAXDIPOLE_CACHE_DIR moves it)",
         )
+    p.commands = sub.choices
     return p
+
+
+def _refuse_empty_values(parser, args) -> None:
+    """An option given an explicit empty value (``--config ""``) is refused, naming it:
+    argparse takes it, and a later ``if args.config`` would read it as not given."""
+    for action in parser.commands[args.command]._actions:
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if action.default != "" and any(isinstance(v, str) and not v.strip() for v in values):
+            name = action.option_strings[-1] if action.option_strings else action.dest
+            raise ConfigError(
+                f"option '{name}' = {value!r}: an empty value; give one, or leave the option out"
+            )
 
 
 class _CacheWarnings(warnings.catch_warnings):
@@ -98,7 +112,8 @@ def _on_sigterm(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     if args.no_cache:
         _jaxconfig.disable_cache()
     # figures go to files; set here, never on import of the package, and without
@@ -109,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["MPLBACKEND"] = "Agg"
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
+        _refuse_empty_values(parser, args)
         with _CacheWarnings():
             return COMMANDS[args.command].run(args)
     except Terminated:

@@ -30,7 +30,11 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "sigma8": (0.1, 2.0, "rms linear fluctuation in 8 Mpc/h spheres"),
     "n_s": (0.5, 1.5, "scalar spectral index"),
     "N_eff": (0.0, 10.0, "effective number of massless neutrinos"),
-    "T_cmb_K": (0.0, 5.0, "CMB temperature today [K]; near 0 turns radiation off"),
+    "T_cmb_K": (
+        0.01,
+        5.0,
+        "CMB temperature today [K]; 0.01 turns radiation off (CAMB divides by it)",
+    ),
     # survey
     "z_edges": (0.0, 5.0, "redshift bin edges (beyond z = 5 this linear theory is untested)"),
     "b": (0.1, 20.0, "linear galaxy bias"),
@@ -83,6 +87,13 @@ RANGES: dict[str, tuple[float, float, str]] = {
 MAX_SEPARATIONS = 2000  # entries in a separation table: each costs a j1 table row per k
 
 
+def bound_text(x: float) -> str:
+    """A range bound as printed: short where that is exact, else every digit (41253 for
+    the full sky's 41252.96 deg^2 would make a refused 41253 read as inside)."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(float(x))
+
+
 def check_number(field: str, value, source: str = "") -> float:
     """``value`` as a float within RANGES[field]; ConfigError naming field, value, range
     and ``source`` (a file) otherwise."""
@@ -90,12 +101,14 @@ def check_number(field: str, value, source: str = "") -> float:
     where = f"{source}: " if source else ""
     if not _is_number(value):
         raise ConfigError(
-            f"{where}field '{field}' = {value!r}: must be a number in [{lo:g}, {hi:g}] ({why})"
+            f"{where}field '{field}' = {value!r}: must be a number in "
+            f"[{bound_text(lo)}, {bound_text(hi)}] ({why})"
         )
     v = float(value)
     if not (math.isfinite(v) and lo <= v <= hi):
         raise ConfigError(
-            f"{where}field '{field}' = {value!r}: must be in [{lo:g}, {hi:g}] ({why})"
+            f"{where}field '{field}' = {value!r}: must be in [{bound_text(lo)}, {bound_text(hi)}] "
+            f"({why})"
         )
     return v
 
@@ -128,13 +141,14 @@ def check_numbers(field: str, values, source: str = "") -> tuple[float, ...]:
         if not _is_number(v):
             raise ConfigError(
                 f"{where}field '{field}' = {list(values)!r}: entry {v!r} is not a number "
-                f"(each must be in [{lo:g}, {hi:g}], {why})"
+                f"(each must be in [{bound_text(lo)}, {bound_text(hi)}], {why})"
             )
         out.append(float(v))
     bad = [v for v in out if not (math.isfinite(v) and lo <= v <= hi)]
     if bad:
         raise ConfigError(
-            f"{where}field '{field}' = {list(values)!r}: {bad[0]!r} is outside [{lo:g}, {hi:g}] ({why})"
+            f"{where}field '{field}' = {list(values)!r}: {bad[0]!r} is outside "
+            f"[{bound_text(lo)}, {bound_text(hi)}] ({why})"
         )
     return tuple(out)
 

@@ -35,6 +35,28 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable, linear_power_z0
 
 SPECTRA = ("linear", "halofit", "bel2019", "jennings2012")
+# sigma_8(z) the velocity fits were made at (docs/physics.md section 6, "Limits and where
+# the fits stop"): outside it Bel et al.'s damping exponent turns negative (P_tt grows
+# without bound: S/N ~ 2e4 at z = 3-5) and Jennings' sqrt(P) term dominates
+VELOCITY_FIT_SIGMA8_Z = (0.4, 0.9)
+
+
+def check_velocity_fit_range(spectra: str, cosmo: Cosmology, z_edges) -> None:
+    """Refuse the velocity fits ('bel2019', 'jennings2012') on bins whose sigma_8(z) leaves
+    VELOCITY_FIT_SIGMA8_Z, naming the option, the redshift and sigma_8 there."""
+    if spectra not in ("bel2019", "jennings2012"):
+        return
+    z = np.asarray([max(z_edges), min(z_edges)], dtype=float)  # sigma_8(z) falls with z
+    s8 = float(cosmo.sigma8) * np.asarray(growth_factor(cosmo, z))
+    lo, hi = VELOCITY_FIT_SIGMA8_Z
+    for zz, s in zip(z, s8):
+        if not lo <= s <= hi:
+            raise ConfigError(
+                f"option '--spectra' = {spectra!r}: its velocity fits hold for sigma_8(z) in "
+                f"[{lo:g}, {hi:g}]; the survey's bins reach z = {zz:g}, where sigma_8(z) = "
+                f"{s:.3f} (use --spectra halofit or linear there)"
+            )
+
 
 # sigma^2(R) for halofit: Gauss-Legendre in ln k over [1e-4, 1e3] h/Mpc. The Gaussian
 # filter kills k > 5 / R; the nonlinear scale of z <= 3 has R > 0.05 Mpc/h, so the

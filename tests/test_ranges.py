@@ -25,3 +25,11 @@ def test_each_range_refuses_its_edges_out_and_accepts_inside(field):
     assert check_numbers(field, np.array([lo, hi])) == (lo, hi)
     with pytest.raises(ConfigError, match=f"{field}.*entry True"):
         check_numbers(field, [lo, True])
+
+
+def test_a_bound_is_printed_with_the_digits_that_decide():
+    """The full sky is 41252.96 deg^2: a refused 41253 must not read as inside [.., 41253]."""
+    with pytest.raises(ConfigError, match=r"\[0\.0001, 41252\.96\d*\]"):
+        check_number("area_deg2", 41253.0)
+    with pytest.raises(ConfigError, match=r"T_cmb_K.*\[0\.01, 5\]"):
+        check_number("T_cmb_K", 0.0)

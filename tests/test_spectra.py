@@ -13,6 +13,7 @@ import tolerances as tol
 import jaxdipole as jd
 from jaxdipole.dipole.pipeline import forecast_from_integrals, run_prepared
 from jaxdipole.dipole.prepare import ForecastOptions, integrals, prepare
+from jaxdipole.errors import ConfigError
 from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import linear_power
 from jaxdipole.spectra import SPECTRA, bel2019_suppression, halofit_power, spectra_table
@@ -219,3 +220,12 @@ def test_snr_gradient_in_sigma8_through_halofit(short, preps, cosmo, spectra):
 
 def test_jd_exports_the_options():
     assert {"linear", "bel2019", "jennings2012"} <= set(jd.SPECTRA)
+
+
+@pytest.mark.parametrize("spectra", ["bel2019", "jennings2012"])
+def test_velocity_fits_are_refused_outside_their_sigma8(cosmo, spectra):
+    """Bins at z = 3-5 (sigma_8(z) ~ 0.2) are refused before any work, naming the option;
+    Bel et al.'s exponent there has a negative slope and gave S/N ~ 2e4."""
+    survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(z_edges=(3.0, 3.5, 4.0, 4.5, 5.0))
+    with pytest.raises(ConfigError, match=rf"'--spectra' = '{spectra}'.*z = 5, where sigma_8"):
+        jd.prepare(survey, cosmo, jd.ForecastOptions(spectra=spectra))

@@ -43,7 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL, PRIOR_FRAC_MIN
+from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL, PRIOR_FRAC_MAX, PRIOR_FRAC_MIN
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.pipeline import forecast_from_integrals
@@ -107,9 +107,13 @@ class OptimiseConfig:
             raise ConfigError(
                 f"optimise min_width (--min-width) = {self.min_width!r}: must be in (0, 1)"
             )
-        if not (math.isfinite(self.b_prior_frac) and self.b_prior_frac >= PRIOR_FRAC_MIN):
+        if not (
+            math.isfinite(self.b_prior_frac)
+            and PRIOR_FRAC_MIN <= self.b_prior_frac <= PRIOR_FRAC_MAX
+        ):
             raise ConfigError(
-                f"optimise b_prior_frac (--b-prior) = {self.b_prior_frac!r}: must be finite and >= {PRIOR_FRAC_MIN:g}"
+                f"optimise b_prior_frac (--b-prior) = {self.b_prior_frac!r}: must be a finite "
+                f"fraction in [{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)"
             )
         if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
             raise ConfigError(

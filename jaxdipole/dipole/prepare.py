@@ -42,7 +42,7 @@ from jaxdipole.power import (
     load_power_emulator,
 )
 from jaxdipole.ranges import check_number
-from jaxdipole.spectra import SPECTRA
+from jaxdipole.spectra import SPECTRA, check_velocity_fit_range
 from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
 
 # "camb-emu": Eisenstein-Hu corrected to CAMB, following the cosmology (power.py);
@@ -484,6 +484,7 @@ def prepare(
             f"match the options {options}"
         )
     _check_power(cosmo, options, tables)
+    check_velocity_fit_range(options.spectra, cosmo, survey.z_edges)
     if options.sky == "full":
         _check_wide_angles(cosmo, survey)
     if options.footprint is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdipole.constants import PRIOR_FRAC_MIN
+from jaxdipole.constants import PRIOR_FRAC_MAX, PRIOR_FRAC_MIN
 from jaxdipole.dipole.prepare import Prepared
 from jaxdipole.errors import ConfigError, check_type
 from jaxdipole.fisher.matrix import (
@@ -21,10 +21,11 @@ from jaxdipole.fisher.matrix import (
 
 
 def check_b_prior(b_prior_frac: float) -> None:
-    """The fractional prior on b must be a finite number >= PRIOR_FRAC_MIN."""
-    if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac):
+    """The fractional prior on b must be a finite number in [PRIOR_FRAC_MIN, PRIOR_FRAC_MAX]."""
+    if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac <= PRIOR_FRAC_MAX):
         raise ConfigError(
-            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction >= {PRIOR_FRAC_MIN:g}"
+            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction in "
+            f"[{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)"
         )
 
 
