@@ -149,6 +149,9 @@ def cache_dir_in_use() -> str | None:
 
 
 UNREADABLE = "Error reading persistent compilation cache entry for '"
+# JAX's warning when an entry cannot be written (a second process writing or evicting in the
+# same folder holds its lock): the run is unaffected, the entry is compiled again next time
+UNWRITABLE = "Error writing persistent compilation cache entry for '"
 
 
 def discard_unreadable(messages) -> int:

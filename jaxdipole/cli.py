@@ -90,15 +90,26 @@ class _CacheWarnings(warnings.catch_warnings):
 
     def __exit__(self, *exc):
         super().__exit__(*exc)
-        bad = [str(w.message) for w in self._records if _jaxconfig.UNREADABLE in str(w.message)]
-        for w in self._records:
-            if _jaxconfig.UNREADABLE not in str(w.message):
+        texts = [str(w.message) for w in self._records]
+        bad = [t for t in texts if _jaxconfig.UNREADABLE in t]
+        unwritten = [t for t in texts if _jaxconfig.UNWRITABLE in t]
+        for w, text in zip(self._records, texts):
+            if _jaxconfig.UNREADABLE not in text and _jaxconfig.UNWRITABLE not in text:
                 warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         removed = _jaxconfig.discard_unreadable(bad)
         if bad:
             print(
                 f"jaxdipole: note: {len(bad)} compilation-cache entries could not be read and "
                 f"were recompiled; {removed} deleted (written afresh on the next run)",
+                file=sys.stderr,
+            )
+        if unwritten:
+            # one line for what JAX repeats per entry, with its first reason
+            reason = unwritten[0].split(": ", 1)[-1]
+            print(
+                f"jaxdipole: note: {len(unwritten)} compilation-cache entries could not be "
+                f"written ({reason}; another process using the same cache folder?); the "
+                "results are unaffected, the next run compiles them again",
                 file=sys.stderr,
             )
 

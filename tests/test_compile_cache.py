@@ -138,6 +138,23 @@ def test_discard_unreadable_deletes_the_named_entries(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["jit_other-ccc-cache"]
 
 
+def test_unwritable_entries_are_one_note_not_a_warning_each(capsys, recwarn):
+    """Two processes sharing a cache make JAX warn once per entry it could not write; the
+    CLI prints one note with the count and the first reason, and other warnings pass."""
+    import warnings
+
+    from jaxdipole.cli import _CacheWarnings
+
+    with _CacheWarnings():
+        for name in ("jit_a", "jit_b", "jit_c"):
+            warnings.warn(f"{_jaxconfig.UNWRITABLE}{name}': Timeout: lock held", UserWarning)
+        warnings.warn("an unrelated warning", UserWarning)
+    err = capsys.readouterr().err
+    assert err.count("jaxdipole: note:") == 1 and "3 compilation-cache entries" in err
+    assert "Timeout: lock held" in err and _jaxconfig.UNWRITABLE not in err
+    assert [str(w.message) for w in recwarn] == ["an unrelated warning"]
+
+
 CLI = "import sys; from jaxdipole.cli import main; sys.exit(main())"
 
 
