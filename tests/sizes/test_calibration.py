@@ -169,4 +169,8 @@ def test_calibrated_estimators_on_both_families(fam):
     learned = np.array(rows["learned"]["sigma_kappa_effective"][:2])
     ratio = learned / np.array(bound["sigma_kappa_effective"][:2])
     assert np.all(ratio < 1.25), ratio
-    assert np.all(ratio > 0.9), ratio  # a response error of ~5% allows 0.95
+    # not below the bound (Cramer-Rao) by more than 3 of the ratio's error, the data
+    # response's fractional error
+    eta = np.abs(np.array(rows["learned"]["data_response"][:2]))
+    floor = 1.0 - 3.0 * np.array(rows["learned"]["data_response_error"][:2]) / eta
+    assert np.all(ratio > floor), (ratio, floor)

@@ -304,8 +304,8 @@ def test_learned_estimator_on_a_population_it_has_never_seen(tmp_path):
     true one of its own calibration, two-sided injection into the same unlensed galaxies,
     within 3 times the two errors combined in every informative bin (no allowance added:
     the truth's error is a few per cent, not the hidden halves' 7-24%), and its
-    sigma_kappa_effective is within 25% of that population's true-model bound (its exact
-    score) in the two lowest bins."""
+    sigma_kappa_effective is within 25% above that population's true-model bound (its exact
+    score) in the two lowest bins, and below it by no more than its own error allows."""
     result = example.main("blanton-shen", area=300.0, seed=3, workdir=tmp_path)
     s, rows = result["summary"], result["rows"]
     assert s["estimator"] == "learned" and s["population_model"]["n_components"] >= 1
@@ -315,4 +315,7 @@ def test_learned_estimator_on_a_population_it_has_never_seen(tmp_path):
         assert rows[i]["diff_over_allowance"] < 1.0, (i, rows[i])
     for i in (0, 1):
         ratio = rows[i]["sigma_kappa_effective"] / rows[i]["bound"]
-        assert 1.0 / 1.25 < ratio < 1.25, (i, ratio)
+        # not below the bound (Cramer-Rao) by more than 3 of the ratio's own error, which is
+        # the response's fractional error (the scatter's is ~1/sqrt(2N), far smaller)
+        floor = 1.0 - 3.0 * rows[i]["response_error"] / abs(rows[i]["response"])
+        assert floor < ratio < 1.25, (i, ratio, floor)
