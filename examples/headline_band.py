@@ -10,7 +10,9 @@ sigma_kappa,effective per bin, sqrt(scatter^2 + measured^2) / |response| with th
 LSST Y1 measurement noise (the preset's own formula, data/make_kappa_noise.py), replaces the
 default preset's; the survey (counts, bias, area, shells) stays the same. The
 true-model bound of each population (its exact score's 1/sqrt(<s^2>)) gives the best any
-estimator could do there. ~6 min on the 2 cores; a rerun with the same ``--workdir``
+estimator could do there. The band holds the headline itself, the preset's own draw of the
+package mock (2,000 deg^2, seed 11), beside the 300 deg^2 one, which differs from it by the
+draws' noise. ~6 min on the 2 cores; a rerun with the same ``--workdir``
 resumes each `jaxdipole kappa` run.
 """
 
@@ -84,8 +86,15 @@ def main(area=300.0, seed=3, workdir=None):
             f"{name:20s}  {', '.join(f'{x:.3f}' for x in learned)}   {snr_l:6.2f}     "
             f"{', '.join(f'{x:.3f}' for x in bound)}   {snr_b:6.2f}"
         )
-    lo = min(r[2][1] for r in rows)
-    hi = max(r[2][1] for r in rows)
+    # the headline itself: the preset's sigma_kappa, made the same way on another draw of
+    # the package mock (2,000 deg^2, seed 11: data/make_kappa_noise.py), so the band holds it
+    headline = _snr(preset, preset.sigma_kappa, cosmo)[1]
+    print(
+        f"default preset (its shipped sigma_kappa: the package mock, 2,000 deg^2, seed 11)"
+        f"   {headline:6.2f}"
+    )
+    lo = min([r[2][1] for r in rows] + [headline])
+    hi = max([r[2][1] for r in rows] + [headline])
     print(f"headline band (learned estimator): {lo:.2f} - {hi:.2f}")
     return rows
 

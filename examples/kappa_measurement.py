@@ -10,7 +10,7 @@ of the galaxies is seen through kappa = +0.02 and the rest through -0.02. The co
 not told which: it fits its population to the catalogue's selected sample, measures the
 response from the same sample and writes kappa_hat / response per galaxy. The truth is
 two-sided injection of +-0.02 into the unlensed deep draw with the run's own calibration
-(the same galaxies magnified both ways: the intrinsic scatter cancels, an error of 1-4%);
+(the same galaxies magnified both ways: the intrinsic scatter cancels, an error of 1-6%);
 the hidden halves' mean kappa_hat difference over 0.04 (times the reported response) is
 printed beside it, with the halves' own noise (7-24%). The bound is 1 / sqrt(<s^2>) of the
 population's exact score on the unlensed selection.

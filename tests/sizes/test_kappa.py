@@ -5,7 +5,7 @@ Default run: the learned estimator (the headline's) end to end on a few thousand
 of a deep draw of the package mock (r < 19.8, 10 deg^2): every row written, the selection
 it reports, its data response against two-sided injection into the same galaxies (the
 paired design of sizes/calibration.paired_response), a refusal and a resumed run. Slow: the same paired check
-on 20 times the galaxies; hidden halves seen through kappa = +-0.02 (known-model estimator);
+on 12 times the galaxies; hidden halves seen through kappa = +-0.02 (known-model estimator);
 the acceptance test on a population the package has not seen."""
 
 import contextlib
@@ -180,18 +180,17 @@ def check_paired_response(run, bins):
 
 
 def test_learned_data_response_against_paired_injection(small_run):
-    """On ~3,400 selected galaxies the paired error of the difference is 0.18 and 0.28 in
-    the two informative bins (measured): the check catches a response off by a factor of
-    two, e.g. a score without its selection term (response ~0)."""
+    """On ~5,700 selected galaxies the paired error of the difference is 0.15 and 0.20 in
+    the two lowest bins (measured): the check catches a response off by a factor of two,
+    e.g. a score without its selection term (response ~0)."""
     _, _, err, _ = check_paired_response(small_run, bins=(0, 1))
     assert np.all(err[:2] < 0.5), err
 
 
 @pytest.mark.slow  # about 1 min: the population fit and 5 x 120,000 scores
 def test_learned_data_response_against_paired_injection_large(tmp_path_factory):
-    """The same on 20 times the galaxies (120 deg^2, ~68,000 selected): the paired error
-    falls as 1/sqrt(N), to ~0.04-0.06 in the two lowest bins, and the three informative
-    bins are checked."""
+    """The same on 12 times the galaxies (120 deg^2): the paired error falls as 1/sqrt(N)
+    (asserted below 0.1 in the two lowest bins), and three bins are checked."""
     run = learned_run(tmp_path_factory, 120.0)
     _, _, err, _ = check_paired_response(run, bins=(0, 1, 2))
     assert np.all(err[:2] < 0.1), err
