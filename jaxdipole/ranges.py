@@ -22,6 +22,11 @@ def _is_number(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
 
 
+def is_integer(v) -> bool:
+    """An int or a NumPy integer (what a loop over np.arange gives), not a bool."""
+    return isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
+
+
 RANGES: dict[str, tuple[float, float, str]] = {
     # cosmology
     "Omega_c": (0.01, 0.99, "cold dark matter density today (Omega_c + Omega_b <= 1)"),

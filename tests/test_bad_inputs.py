@@ -390,3 +390,25 @@ def test_the_python_api_names_bad_values_before_any_tracing(call, match):
     preset = jd.load_preset("desi-bgs-lsst-y1")
     with pytest.raises(ConfigError, match=match):
         call(preset)
+
+
+def test_numpy_integers_are_taken_as_the_integers_they_are():
+    """A count or seed from NumPy (np.int64 from an arange, np.int32) is accepted and kept as
+    an int (manifests are JSON); a bool is still refused."""
+    import json
+
+    import numpy as np
+
+    from jaxdipole.design.optimise import OptimiseConfig
+    from jaxdipole.dipole.prepare import ForecastOptions
+    from jaxdipole.errors import ConfigError
+    from jaxdipole.sizes.kappa import KappaConfig
+
+    k = KappaConfig(catalogue="mock", n_boot=np.int64(5), seed=np.int32(3), degree=np.int64(1))
+    assert (k.n_boot, k.seed, k.degree) == (5, 3, 1) and type(k.seed) is int
+    json.dumps(k.identity())
+    o = ForecastOptions(z_nodes=np.int64(2))
+    assert o.z_nodes == 2 and type(o.z_nodes) is int
+    assert OptimiseConfig(steps=np.int64(3)).steps == 3
+    with pytest.raises(ConfigError, match="z_nodes"):
+        ForecastOptions(z_nodes=True)

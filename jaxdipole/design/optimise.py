@@ -53,6 +53,7 @@ from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, parameter_names
 from jaxdipole.fisher.multipoles import ClusteringIntegrals, integrate_clustering, jl_tables
 from jaxdipole.galaxies import selection
 from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
+from jaxdipole.ranges import is_integer
 from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
@@ -101,8 +102,9 @@ class OptimiseConfig:
             )
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
-        if not (isinstance(self.f_bin, int) and self.f_bin >= 0):
+        if not (is_integer(self.f_bin) and self.f_bin >= 0):
             raise ConfigError(f"optimise f_bin (--f-bin) = {self.f_bin!r}: must be an integer >= 0")
+        object.__setattr__(self, "f_bin", int(self.f_bin))
         if not (math.isfinite(self.min_width) and 0 < self.min_width < 1):
             raise ConfigError(
                 f"optimise min_width (--min-width) = {self.min_width!r}: must be in (0, 1)"
@@ -129,8 +131,9 @@ class OptimiseConfig:
             raise ConfigError(
                 f"optimise m_max (--m-max) = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)"
             )
-        if not (isinstance(self.steps, int) and self.steps >= 1):
+        if not (is_integer(self.steps) and self.steps >= 1):
             raise ConfigError(f"optimise steps (--steps) = {self.steps!r}: must be an integer >= 1")
+        object.__setattr__(self, "steps", int(self.steps))
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ConfigError(
                 f"optimise learning_rate (--lr) = {self.learning_rate!r}: must be finite and > 0"

@@ -41,7 +41,7 @@ from jaxdipole.power import (
     check_emulator_range,
     load_power_emulator,
 )
-from jaxdipole.ranges import check_number
+from jaxdipole.ranges import check_number, is_integer
 from jaxdipole.spectra import SPECTRA, check_velocity_fit_range
 from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
 
@@ -108,10 +108,11 @@ class ForecastOptions:
                     f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be true or false"
                 )
         n = self.z_nodes
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
+        if not is_integer(n) or not 1 <= n <= 64:
             raise ConfigError(
                 f"forecast option 'z_nodes' (--z-nodes) = {n!r}: must be an integer in [1, 64]"
             )
+        object.__setattr__(self, "z_nodes", int(n))
         for field, flag, allowed in (
             ("noise", "--noise", NOISE_MODELS),
             ("power", "--power", POWER_SPECTRA),

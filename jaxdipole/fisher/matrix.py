@@ -51,6 +51,7 @@ from jaxdipole.fisher.multipoles import (
     multipole_covariance,
     multipoles,
 )
+from jaxdipole.ranges import is_integer
 from jaxdipole.survey import SurveyNumbers
 
 COSMO_PARAMS = ("sigma8", "Omega_c", "Omega_b", "h", "n_s")
@@ -76,10 +77,10 @@ def parameter_names(
     names = [f"f_{i}" for i in range(n_bins)] if growth == "f" else ["gamma"]
     if bias:
         names += [f"b_{i}" for i in range(n_bins)]
-    bad = [i for i in response if not (isinstance(i, int) and 0 <= i < n_bins)]
+    bad = [i for i in response if not (is_integer(i) and 0 <= i < n_bins)]
     if bad:
         raise FisherError(f"response amplitudes for bins {bad}: bins are 0..{n_bins - 1}")
-    names += [f"A_{i}" for i in response]
+    names += [f"A_{int(i)}" for i in response]
     return tuple(names) + tuple(cosmology)
 
 

@@ -34,6 +34,7 @@ import numpy as np
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
+from jaxdipole.ranges import is_integer
 from jaxdipole.sizes.response import Response, _bin_means, magnify, selected_mask
 
 # one-sided steps and a straight line in k through them: the line's O(k^2) residual is
@@ -130,13 +131,14 @@ def data_response(
     sample (implies ``recalibrate`` False). The Response's ``scatter`` is that of kappa_hat
     on the selected sample with the full sample's calibration."""
     steps = _check_steps(steps)
-    if not (isinstance(degree, int) and 1 <= degree < len(steps)):
+    if not (is_integer(degree) and 1 <= degree < len(steps)):
         raise ConfigError(
             f"response degree = {degree!r}: must be an integer in [1, {len(steps) - 1}]"
         )
     z_edges = np.asarray(z_edges, dtype=float)
-    if not (isinstance(n_boot, int) and n_boot >= 2):
+    if not (is_integer(n_boot) and n_boot >= 2):
         raise ConfigError(f"response n_boot = {n_boot!r}: must be an integer >= 2")
+    degree, n_boot = int(degree), int(n_boot)
     if select is None:
         select = lambda c: selected_mask(c, z_edges, r_max)  # noqa: E731
     base = cat.take(select(cat))

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.ranges import check_number, check_strings
+from jaxdipole.ranges import check_number, check_strings, is_integer
 from jaxdipole.sizes.imaging import OPTICS, PSF_MODELS, ImagingDescription, check_psf_sampling
 from jaxdipole.sizes.photometry import PHOTOMETRY
 
@@ -157,7 +157,7 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
         else check_number("depth.galaxy_r_half_arcsec", r_half, where),
     )
     n_exp = config.get("exposures_per_visit", 1)
-    if isinstance(n_exp, bool) or not isinstance(n_exp, int) or not 1 <= n_exp <= 100:
+    if not is_integer(n_exp) or not 1 <= n_exp <= 100:
         raise ConfigError(
             f"{where}: field 'exposures_per_visit' = {n_exp!r}: must be an integer in [1, 100]"
         )

@@ -42,6 +42,7 @@ import math
 import numpy as np
 
 from jaxdipole.errors import ConfigError, MissingDependencyError
+from jaxdipole.ranges import is_integer
 
 
 def require_galsim():
@@ -144,11 +145,12 @@ class ImagingDescription:
             raise ConfigError(
                 f"imaging {self.name!r}: read_noise_e = {self.read_noise_e!r}: must be >= 0"
             )
-        if not (isinstance(self.exposures_per_visit, int) and self.exposures_per_visit >= 1):
+        if not (is_integer(self.exposures_per_visit) and self.exposures_per_visit >= 1):
             raise ConfigError(
                 f"imaging {self.name!r}: exposures_per_visit = {self.exposures_per_visit!r}: "
                 "must be an integer >= 1"
             )
+        object.__setattr__(self, "exposures_per_visit", int(self.exposures_per_visit))
         if self.psf_model not in PSF_MODELS:
             raise ConfigError(
                 f"imaging {self.name!r}: psf model = {self.psf_model!r}: must be one of "

@@ -43,6 +43,7 @@ from jaxdipole.galaxies.catalogue import (
     dropped_summary,
     read_catalogue,
 )
+from jaxdipole.ranges import is_integer
 from jaxdipole.sizes.calibration import (
     DEFAULT_DEGREE,
     DEFAULT_STEPS,
@@ -111,27 +112,20 @@ class KappaConfig:
             _check_steps(self.steps)
         except ConfigError as exc:
             raise ConfigError(f"kappa --steps: {exc}") from None
-        if not (
-            isinstance(self.degree, int)
-            and not isinstance(self.degree, bool)
-            and 1 <= self.degree < len(self.steps)
-        ):
+        if not (is_integer(self.degree) and 1 <= self.degree < len(self.steps)):
             raise ConfigError(
                 f"kappa degree (--degree) = {self.degree!r}: must be an integer in "
                 f"[1, {len(self.steps) - 1}] (fewer than the steps)"
             )
-        if not (
-            isinstance(self.n_boot, int) and not isinstance(self.n_boot, bool) and self.n_boot >= 2
-        ):
+        if not (is_integer(self.n_boot) and self.n_boot >= 2):
             raise ConfigError(f"kappa n_boot (--n-boot) = {self.n_boot!r}: must be an integer >= 2")
-        if not (
-            isinstance(self.seed, int)
-            and not isinstance(self.seed, bool)
-            and 0 <= self.seed < SEED_MAX
-        ):
+        if not (is_integer(self.seed) and 0 <= self.seed < SEED_MAX):
             raise ConfigError(
                 f"kappa seed (--seed) = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
             )
+        # NumPy integers are taken as the ints they are (the manifest is JSON)
+        for name in ("degree", "n_boot", "seed"):
+            object.__setattr__(self, name, int(getattr(self, name)))
 
     def identity(self, data: Catalogue | None = None) -> dict:
         """What a resumed run must share with the run on disk; the catalogue by its file's

@@ -46,6 +46,7 @@ from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
+from jaxdipole.ranges import is_integer
 from jaxdipole.sizes.calibration import ScoreEstimator
 
 DIM = 4  # (z, ln R_kpc, M0, g - r)
@@ -196,8 +197,9 @@ def fit_population(
     if not len(cat) > 50 * DIM:
         raise ConfigError(f"learned population: {len(cat)} galaxies; needs more than {50 * DIM}")
     comps = tuple(components)
-    if not comps or not all(isinstance(k, int) and k >= 1 for k in comps):
+    if not comps or not all(is_integer(k) and k >= 1 for k in comps):
         raise ConfigError(f"learned population components = {comps!r}: positive integers")
+    comps = tuple(int(k) for k in comps)
     if not cat.has("mag_g"):
         raise ConfigError(
             f"learned population: catalogue {cat.source!r} has no g-band magnitude (mag_g is "

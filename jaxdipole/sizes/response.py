@@ -43,6 +43,7 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue, bgs_bright
 from jaxdipole.galaxies.selection import GalaxyModel
+from jaxdipole.ranges import is_integer
 from jaxdipole.sizes.estimators import PAPER, scatter_per_bin
 
 
@@ -132,8 +133,9 @@ def injection_response(
             f"injection: the catalogue stops at r = {float(np.max(cat.mag_r)):.3f}; it must reach "
             f"past r_max + {shift:.3f} = {r_max + shift:.3f} so that magnified galaxies can enter"
         )
-    if not (isinstance(n_boot, int) and n_boot >= 2):
+    if not (is_integer(n_boot) and n_boot >= 2):
         raise ConfigError(f"injection n_boot = {n_boot!r}: must be an integer >= 2")
+    n_boot = int(n_boot)
     base = cat.take(selected_mask(cat, z_edges, r_max))
     edges = estimator.calibrate(base, z_edges).edges if hasattr(estimator, "widths") else None
     eta, n, dropped, scatter = _eta(cat, z_edges, kappa, r_max, estimator, edges)
