@@ -381,14 +381,20 @@ def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, 
         (lambda p: jd.Cosmology(sigma8=[0.8]), r"field 'sigma8' = \[0.8\]"),
         (lambda p: jd.forecast(p, jd.Cosmology(h=math.inf)), r"field 'h' = inf"),
         (lambda p: jd.forecast(p, nois="cell"), r"unknown option 'nois'"),
+        (lambda p: jd.forecast(p, options="paper"), r"argument 'options' = 'paper'"),
+        (lambda p: _load_pairing(None), r"pairing None: must be a built-in pairing's name"),
+        (lambda p: _invert_fisher(np.ones((2, 3)), ("a", "b")), r"shape \(2, 3\): must be square"),
         (lambda p: jd.load_preset(3), r"unknown preset 3"),
     ],
 )
 def test_the_python_api_names_bad_values_before_any_tracing(call, match):
-    """Wrong names, types, NaN and out-of-range values through the Python
-    API are a ConfigError naming the argument or field (no JAX traceback)."""
+    """Wrong names, types, shapes, NaN and out-of-range values through the Python API are
+    the package's own error (ConfigError, FisherError) naming the argument or field (no
+    JAX, NumPy or os traceback)."""
+    from jaxdipole.errors import JaxdipoleError
+
     preset = jd.load_preset("desi-bgs-lsst-y1")
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(JaxdipoleError, match=match):
         call(preset)
 
 
@@ -412,3 +418,15 @@ def test_numpy_integers_are_taken_as_the_integers_they_are():
     assert OptimiseConfig(steps=np.int64(3)).steps == 3
     with pytest.raises(ConfigError, match="z_nodes"):
         ForecastOptions(z_nodes=True)
+
+
+def _load_pairing(name):
+    from jaxdipole.compare.pairings import load_pairing
+
+    return load_pairing(name)
+
+
+def _invert_fisher(f, names):
+    from jaxdipole.fisher.matrix import invert_fisher
+
+    return invert_fisher(f, names)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import re
 from importlib import resources
 
@@ -161,6 +162,11 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
 
 def load_pairing(name_or_path: str) -> Pairing:
     """A built-in pairing by name (PAIRINGS) or a TOML file by path."""
+    if not isinstance(name_or_path, (str, os.PathLike)) or not str(name_or_path).strip():
+        raise ConfigError(
+            f"pairing {name_or_path!r}: must be a built-in pairing's name ({', '.join(PAIRINGS)}) "
+            "or a TOML file's path"
+        )
     config, origin = read_builtin_or_file(
         name_or_path,
         PAIRINGS,

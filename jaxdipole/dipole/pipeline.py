@@ -43,7 +43,7 @@ from jaxdipole.dipole.snr import (
     snr_total,
     template_amplitude,
 )
-from jaxdipole.errors import ConfigError
+from jaxdipole.errors import ConfigError, check_type
 from jaxdipole.power import PowerTable
 from jaxdipole.survey import Survey, SurveyNumbers
 
@@ -259,6 +259,8 @@ def forecast(
     ``shells="paper"``, ``spectra="bel2019"``, ...); ``power_table`` supplies a P(k) table
     of your own (recorded as power 'table').
     """
+    if options is not None:
+        check_type("options", options, ForecastOptions, "or give its fields by keyword")
     try:
         options = dataclasses.replace(options or ForecastOptions(), **option_values)
     except TypeError:

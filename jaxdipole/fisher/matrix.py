@@ -314,6 +314,11 @@ def invert_fisher(
     largest means a direction F cannot see (to double-precision rounding, ~1e-16).
     """
     f = np.asarray(fisher, dtype=float)
+    if f.ndim != 2 or f.shape[0] != f.shape[1] or f.shape[0] != len(names):
+        raise FisherError(
+            f"Fisher matrix of shape {f.shape}: must be square, one row per parameter "
+            f"({len(names)} names)"
+        )
     f = 0.5 * (f + f.T)
     diag = np.diag(f)
     if np.any(~np.isfinite(f)):
