@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from jaxdipole._cli_common import add_forecast_options, add_survey_arguments, prepared_from_args
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.report import format_table, summary_rows, write_outputs
+from jaxdipole.dipole.report import format_table, kappa_shot_note, summary_rows, write_outputs
 
 
 def add_parser(sub) -> None:
@@ -21,6 +23,9 @@ def run(args) -> int:
     fc = run_prepared(prepared_from_args(args))
     rows = summary_rows(fc)
     print(format_table(rows, fc.snr_all, fc.prepared.options, fc.prepared.survey.kappa_estimator))
+    note = kappa_shot_note(fc)
+    if note:
+        print(f"jaxdipole: note: {note}", file=sys.stderr)
     paths = write_outputs(args.out, fc, rows)
     if not args.no_figures:
         from jaxdipole.dipole.plots import write_forecast_figures

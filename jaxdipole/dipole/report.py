@@ -211,3 +211,29 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
         ),
     )
     return paths
+
+
+# Xi_4 (the kappa galaxies' own velocity shot noise) left out by default: worth a note when
+# it would add more than this fraction of the covariance's diagonal somewhere
+KAPPA_SHOT_NOTE_FRACTION = 0.1
+
+
+def kappa_shot_note(fc) -> str | None:
+    """A note when the forecast leaves Xi_4 out (no --kappa-shot) and Xi_4 is more than
+    KAPPA_SHOT_NOTE_FRACTION of the covariance's diagonal in some bin: a survey with little
+    size noise (sigma_kappa -> 0) or few galaxies is then limited by it, and the S/N
+    without it is too high."""
+    if fc.prepared.options.kappa_shot:
+        return None
+    t = fc.result.terms
+    diag = lambda x: np.diagonal(np.asarray(x), axis1=-2, axis2=-1)  # noqa: E731
+    ratio = diag(t.xi4) / np.maximum(diag(t.xi1) + diag(t.xi2) + diag(t.xi3), 1e-300)
+    worst = float(np.max(ratio))
+    if not worst > KAPPA_SHOT_NOTE_FRACTION:
+        return None
+    b = int(np.unravel_index(np.argmax(ratio), ratio.shape)[0])
+    return (
+        f"the kappa shot noise Xi_4, left out by default, is {worst:.3g} times the rest of "
+        f"the covariance's diagonal in z bin {b}: this S/N leaves it out; --kappa-shot "
+        "includes it"
+    )

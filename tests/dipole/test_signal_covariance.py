@@ -237,3 +237,16 @@ def test_kappa_shot_option(preset, cosmo):
         np.asarray(with_x4.cov - without.cov), np.asarray(without.terms.xi4), rtol=1e-8
     )
     assert np.all(np.asarray(with_x4.snr_bins) < np.asarray(without.snr_bins))
+
+
+def test_a_survey_limited_by_kappa_shot_noise_is_told(preset, cosmo):
+    """Xi_4 is left out by default; where it would be more than a tenth of the rest of the
+    covariance's diagonal (no size noise: S/N 350 without it, 315 with it) the forecast
+    says so and names --kappa-shot; the preset, where it is < 1%, gets no note."""
+    from jaxdipole.dipole.report import kappa_shot_note
+
+    assert kappa_shot_note(jd.forecast(preset, cosmo)) is None
+    exact = preset.replace(sigma_kappa=(0.0,) * 4, sigma_kappa_measured=None)
+    note = kappa_shot_note(jd.forecast(exact, cosmo))
+    assert note and "--kappa-shot" in note and "Xi_4" in note
+    assert kappa_shot_note(jd.forecast(exact, cosmo, kappa_shot=True)) is None
