@@ -36,9 +36,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "n_s": (0.5, 1.5, "scalar spectral index"),
     "N_eff": (0.0, 10.0, "effective number of massless neutrinos"),
     "T_cmb_K": (
-        0.01,
+        1e-4,
         5.0,
-        "CMB temperature today [K]; 0.01 turns radiation off (CAMB divides by it)",
+        "CMB temperature today [K]; near 1e-4 turns radiation off (0: CAMB divides by it)",
     ),
     # survey
     "z_edges": (0.0, 5.0, "redshift bin edges (beyond z = 5 this linear theory is untested)"),

@@ -31,5 +31,5 @@ def test_a_bound_is_printed_with_the_digits_that_decide():
     """The full sky is 41252.96 deg^2: a refused 41253 must not read as inside [.., 41253]."""
     with pytest.raises(ConfigError, match=r"\[0\.0001, 41252\.96\d*\]"):
         check_number("area_deg2", 41253.0)
-    with pytest.raises(ConfigError, match=r"T_cmb_K.*\[0\.01, 5\]"):
+    with pytest.raises(ConfigError, match=r"T_cmb_K.*\[0\.0001, 5\]"):
         check_number("T_cmb_K", 0.0)
