@@ -190,22 +190,14 @@ class Survey:
         return 0.5 * (z[1:] + z[:-1])
 
     def replace(self, **changes) -> Survey:
-        """A copy with some fields changed (validated again). A per-bin b or nbar given
-        without its law (``bias_b0``, ``dndz_*``) drops that law: the sub-shells of
-        ``--z-nodes`` follow the law within each bin, and would otherwise ignore the new
-        values (the bin is then held at them, as for a survey given per bin)."""
+        """A copy with some fields changed (validated again)."""
         known = [f.name for f in dataclasses.fields(self)]
         unknown = sorted(set(changes) - set(known))
         if unknown:
             raise ConfigError(
                 f"Survey.replace: unknown field {unknown[0]!r} (fields: {', '.join(known)})"
             )
-        laws = {}
-        if "b" in changes and "bias_b0" not in changes:
-            laws["bias_b0"] = None
-        if "nbar_h3_mpc3" in changes and not {"dndz_z_edges", "dndz_per_deg2"} & set(changes):
-            laws.update(dndz_z_edges=None, dndz_per_deg2=None)
-        return dataclasses.replace(self, **{**laws, **changes})
+        return dataclasses.replace(self, **changes)
 
     def bins(self, start: int, stop: int) -> Survey:
         """The survey of redshift bins start..stop-1 alone: every per-bin field sliced."""
@@ -215,9 +207,7 @@ class Survey:
             name: None if getattr(self, name) is None else getattr(self, name)[start:stop]
             for name in PER_BIN_FIELDS
         }
-        # the laws cover every bin: they hold for the slice too
-        laws = {k: getattr(self, k) for k in ("bias_b0", "dndz_z_edges", "dndz_per_deg2")}
-        return self.replace(z_edges=self.z_edges[start : stop + 1], **per_bin, **laws)
+        return self.replace(z_edges=self.z_edges[start : stop + 1], **per_bin)
 
 
 @pytree_dataclass

@@ -13,7 +13,8 @@ is that of the sub-shell's own numbers, so it does not depend on how the bin is 
 long as b, f and nbar vary slowly over the separations. One sub-shell is the bin-centre
 forecast exactly. Within a bin b follows b0/D(z) and nbar the survey's dN/dz where the
 survey came from those laws (Survey.bias_b0, Survey.dndz_*); otherwise both are held at
-the bin's value, and sigma_kappa always is.
+the bin's value, and sigma_kappa always is. The laws set the shape within each bin, the
+survey's per-bin b and nbar its level (for a survey loaded from the laws the two agree).
 
 With depth 'slab' (the default) a pair counts only when both galaxies lie in the bin, so
 the weights depend on the separation (docs/physics.md section 9): with P_jj'(d) the
@@ -65,16 +66,22 @@ def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
     )
     z_mid = 0.5 * (edges[1:] + edges[:-1])
     rep = lambda x: None if x is None else tuple(np.repeat(np.asarray(x, float), n_z))  # noqa: E731
+    # the laws give each bin's shape in z; its level is the survey's own b and nbar (a survey
+    # whose numbers were changed after loading keeps them: they used to be overridden)
     b = rep(survey.b)
     if survey.bias_b0 is not None:
         d, _ = growth(cosmo, jnp.asarray(z_mid))
-        b = tuple(float(x) for x in survey.bias_b0 / np.asarray(d))
+        d_bin, _ = growth(cosmo, 0.5 * (ze[1:] + ze[:-1]))
+        level = np.asarray(survey.b) / (survey.bias_b0 / np.asarray(d_bin))
+        b = tuple(float(x) for x in survey.bias_b0 / np.asarray(d) * np.repeat(level, n_z))
     nbar = np.asarray(rep(survey.nbar_h3_mpc3))
     if survey.dndz_z_edges is not None:
         try:
-            nbar = nbar_from_dndz(cosmo, edges, survey.dndz_z_edges, survey.dndz_per_deg2)
+            law = nbar_from_dndz(cosmo, edges, survey.dndz_z_edges, survey.dndz_per_deg2)
         except ConfigError as exc:
             raise ConfigError(f"{exc} (sub-shells of --z-nodes {n_z}: use fewer)") from None
+        law_bin = nbar_from_dndz(cosmo, ze, survey.dndz_z_edges, survey.dndz_per_deg2)
+        nbar = np.asarray(law) * np.repeat(np.asarray(survey.nbar_h3_mpc3) / law_bin, n_z)
     scale = nbar / np.asarray(rep(survey.nbar_h3_mpc3))
     nbar_k = None
     if survey.nbar_kappa_h3_mpc3 is not None:

@@ -136,17 +136,22 @@ def test_edge_weighted_average_converges(short, cosmo):
 
 
 def test_replaced_numbers_are_not_overridden_by_the_laws(preset, cosmo):
-    """Survey.replace with a new nbar or b (and not its law) drops the law it came from:
-    the sub-shells then hold the new values, where they used to follow the preset's dN/dz
-    and b0/D and ignore them (S/N 12.9 for a survey with nbar / 100). The laws survive a
-    slice of bins, which keeps them consistent."""
+    """A survey whose nbar or b was changed after loading (Survey.replace) keeps them as each
+    bin's level, the laws giving only the shape within the bin: the sub-shells' counts add
+    up to the new nbar's and b D(z) is the new b's constant (they used to follow the
+    preset's dN/dz and b0/D and ignore the new values: S/N 12.9 for nbar / 100). For the
+    preset itself, whose numbers came from the laws, nothing changes."""
     assert preset.dndz_z_edges is not None and preset.bias_b0 is not None
     nbar = tuple(x / 100 for x in preset.nbar_h3_mpc3)
     b = tuple(x + 0.5 for x in preset.b)
     sub, _ = sub_shells(preset.replace(nbar_h3_mpc3=nbar, b=b), cosmo, 4)
-    np.testing.assert_allclose(sub.nbar_h3_mpc3, np.repeat(nbar, 4), rtol=1e-14)
-    np.testing.assert_allclose(sub.b, np.repeat(b, 4), rtol=1e-14)
     law, _ = sub_shells(preset, cosmo, 4)
     assert np.ptp(np.asarray(law.nbar_h3_mpc3)[:4]) > 0  # the law varies within a bin
-    part = preset.bins(1, 3)
-    assert (part.bias_b0, part.dndz_per_deg2) == (preset.bias_b0, preset.dndz_per_deg2)
+    np.testing.assert_allclose(sub.nbar_h3_mpc3, np.asarray(law.nbar_h3_mpc3) / 100, rtol=1e-13)
+    vol = np.asarray(jd.shell_volume_mpc3_h3(cosmo, sub.z_edges[:-1], sub.z_edges[1:], 1.0))
+    edges = np.asarray(preset.z_edges)
+    vol_bin = np.asarray(jd.shell_volume_mpc3_h3(cosmo, edges[:-1], edges[1:], 1.0))
+    counts = (np.asarray(sub.nbar_h3_mpc3) * vol).reshape(4, 4).sum(axis=1)
+    np.testing.assert_allclose(counts, np.asarray(nbar) * vol_bin, rtol=1e-12)
+    ratio = np.asarray(sub.b) / np.asarray(law.b)
+    np.testing.assert_allclose(ratio, np.repeat(np.divide(b, preset.b), 4), rtol=1e-13)
