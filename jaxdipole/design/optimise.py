@@ -43,7 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL, PRIOR_FRAC_MAX, PRIOR_FRAC_MIN
+from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.pipeline import forecast_from_integrals
@@ -51,6 +51,7 @@ from jaxdipole.dipole.prepare import Prepared, Tables, integrals, kernels
 from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, parameter_names
 from jaxdipole.fisher.multipoles import ClusteringIntegrals, integrate_clustering, jl_tables
+from jaxdipole.fisher.run import check_b_prior
 from jaxdipole.galaxies import selection
 from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
 from jaxdipole.ranges import is_integer
@@ -109,14 +110,7 @@ class OptimiseConfig:
             raise ConfigError(
                 f"optimise min_width (--min-width) = {self.min_width!r}: must be in (0, 1)"
             )
-        if not (
-            math.isfinite(self.b_prior_frac)
-            and PRIOR_FRAC_MIN <= self.b_prior_frac <= PRIOR_FRAC_MAX
-        ):
-            raise ConfigError(
-                f"optimise b_prior_frac (--b-prior) = {self.b_prior_frac!r}: must be a finite "
-                f"fraction in [{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)"
-            )
+        check_b_prior(self.b_prior_frac, "optimise b_prior_frac (--b-prior)")
         if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
             raise ConfigError(
                 f"optimise area_max_deg2 (--area-max) = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "

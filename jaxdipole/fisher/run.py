@@ -20,11 +20,12 @@ from jaxdipole.fisher.matrix import (
 )
 
 
-def check_b_prior(b_prior_frac: float) -> None:
-    """The fractional prior on b must be a finite number in [PRIOR_FRAC_MIN, PRIOR_FRAC_MAX]."""
+def check_b_prior(b_prior_frac: float, name: str = "option '--b-prior'") -> None:
+    """The fractional prior on b must be a finite number in [PRIOR_FRAC_MIN, PRIOR_FRAC_MAX]
+    (``name``: how the message calls it; the optimiser's config names its field)."""
     if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac <= PRIOR_FRAC_MAX):
         raise ConfigError(
-            f"option '--b-prior' = {b_prior_frac!r}: must be a finite fraction in "
+            f"{name} = {b_prior_frac!r}: must be a finite fraction in "
             f"[{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)"
         )
 
