@@ -125,12 +125,25 @@ def holds_run_folder(what: str, arg: str = "out"):
 
 
 def write_manifest(
-    path: Path, identity: dict, ignore: tuple[str, ...] = (), what: str = "run"
+    path: Path,
+    identity: dict,
+    ignore: tuple[str, ...] = (),
+    what: str = "run",
+    *,
+    results: tuple[str, ...],
 ) -> None:
     """Record a run's configuration at ``path``; if the folder already holds a run whose
-    configuration differs in any key outside ``ignore``, refuse with the keys that differ."""
+    configuration differs in any key outside ``ignore``, refuse with the keys that differ.
+
+    ``results``: glob patterns, relative to the manifest's folder, of the files a run of
+    this kind writes its results to. The manifest binds the folder only while one of them
+    exists: a manifest with no result beside it (left by a run refused or killed before
+    its first result) is replaced, so the corrected command is not refused; a folder that
+    holds results but no manifest is refused, since nothing says which settings made them
+    (reusing them could mix two runs)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    held = first_result(path.parent, results, exclude=path)
     if path.exists():
         try:
             theirs = json.loads(path.read_text())
@@ -143,7 +156,7 @@ def write_manifest(
             for k in set(identity) | set(theirs)
             if k not in ignore and theirs.get(k) != identity.get(k)
         )
-        if keys:
+        if keys and held is not None:
             diff = ", ".join(
                 f"{k}: {theirs.get(k)!r} on disk, {identity.get(k)!r} now" for k in keys
             )
@@ -151,7 +164,23 @@ def write_manifest(
                 f"{path.parent} holds a {what} with different settings ({diff}); "
                 "use another --out or the same settings"
             )
+    elif held is not None:
+        raise RunStateError(
+            f"{path.parent} holds results of a {what} ({held}) but no {path.name} saying "
+            "which settings made them; use another --out, or delete those results to start "
+            "again"
+        )
     write_text_atomic(path, json.dumps(identity, indent=1))
+
+
+def first_result(folder: Path, patterns: tuple[str, ...], exclude: Path | None = None):
+    """The first file under ``folder`` matching one of the glob ``patterns`` (not
+    ``exclude``, not a lock or temporary file), or None."""
+    for pattern in patterns:
+        for p in sorted(Path(folder).glob(pattern)):
+            if p.is_file() and p != exclude and not p.name.startswith("."):
+                return p
+    return None
 
 
 def read_chunk(path: Path, keys, what: str) -> dict[str, np.ndarray]:

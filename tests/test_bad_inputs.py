@@ -297,6 +297,62 @@ def test_generated_bad_sigma_kappa_files(tmp_path, capsys, doc):
     _assert_one_line_naming(rc, err, "--sigma-kappa")
 
 
+def _good_sigma_kappa_file() -> dict:
+    """A consistent sigma_kappa.json of two estimators over the preset's four bins."""
+    row = lambda e: {  # noqa: E731
+        "response": e,
+        "response_error": 0.01,
+        "sigma_kappa_total": 0.5,
+        "sigma_kappa_effective": 0.5 / e,
+        "informative": True,
+        "response_from": "test",
+    }
+    return {
+        "z_edges": [0.1, 0.2, 0.3, 0.4, 0.5],
+        "bins": [{"sigma_kappa_total": 0.5}] * 4,
+        "default_estimator": "paper",
+        "estimators": {"paper": [row(0.5)] * 4, "optimal": [row(1.0)] * 4},
+    }
+
+
+# each damage makes a consistent file contradict itself: a number as a string, a table a
+# bin short, a row made another way, an estimator given and listed as not measured
+_DAMAGE = st.one_of(
+    st.tuples(
+        st.just("string"),
+        st.sampled_from(["paper", "optimal"]),
+        st.integers(0, 3),
+        st.sampled_from(["response", "response_error", "sigma_kappa_total", "sigma_kappa_effective"]),
+        st.floats(0.01, 10).map(repr),
+    ),
+    st.tuples(st.just("short"), st.sampled_from(["paper", "optimal"]), st.integers(0, 3)),
+    st.tuples(st.just("made"), st.sampled_from(["paper", "optimal"]), st.integers(1, 3)),
+    st.tuples(st.just("both"), st.sampled_from(["paper", "optimal"])),
+)
+
+
+@SETTINGS
+@given(damage=_DAMAGE, asked=st.sampled_from([None, "paper", "optimal"]))
+def test_generated_self_contradicting_sigma_kappa_files(tmp_path, capsys, damage, asked):
+    doc = _good_sigma_kappa_file()
+    kind, name = damage[:2]
+    rows = [dict(r) for r in doc["estimators"][name]]
+    if kind == "string":
+        rows[damage[2]][damage[3]] = damage[4]
+    elif kind == "short":
+        del rows[damage[2]]
+    elif kind == "made":
+        rows[damage[2]]["response_from"] = "another estimator's"
+    else:
+        doc["not_measured"] = {name: "a reason"}
+    doc["estimators"][name] = rows
+    path = tmp_path / "sk.json"
+    path.write_text(json.dumps(doc))
+    argv = ["forecast", "--sigma-kappa", str(path), "--no-figures", "--out", str(tmp_path / "o")]
+    rc, err = _run(tmp_path, argv + (["--estimator", asked] if asked else []), capsys)
+    _assert_one_line_naming(rc, err, "--sigma-kappa")
+
+
 GOOD_CSV = b"z,mag_g,mag_r,mag_z,r_half_arcsec\n0.2,18.5,18.0,17.6,0.9\n0.3,19.0,18.4,18.0,0.7\n"
 
 

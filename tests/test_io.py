@@ -11,20 +11,46 @@ from jaxdipole.errors import RunStateError
 
 def test_manifest_refuses_another_configuration_and_names_the_keys(tmp_path):
     path = tmp_path / "run" / "config.json"
-    write_manifest(path, {"seed": 0, "n": 10, "chunk": 5})
+    res = ("chunk_*.npz",)
+    write_manifest(path, {"seed": 0, "n": 10, "chunk": 5}, results=res)
+    (path.parent / "chunk_0.npz").write_bytes(b"a result")
     write_manifest(
-        path, {"seed": 0, "n": 20, "chunk": 7}, ignore=("n", "chunk")
+        path, {"seed": 0, "n": 20, "chunk": 7}, ignore=("n", "chunk"), results=res
     )  # ignored keys may change
     assert json.loads(path.read_text()) == {"seed": 0, "n": 20, "chunk": 7}
     with pytest.raises(RunStateError, match=r"different settings \(seed: 0 on disk, 1 now\)"):
         write_manifest(
-            path, {"seed": 1, "n": 20, "chunk": 7}, ignore=("n", "chunk"), what="test run"
+            path,
+            {"seed": 1, "n": 20, "chunk": 7},
+            ignore=("n", "chunk"),
+            what="test run",
+            results=res,
         )
     with pytest.raises(RunStateError, match="extra: None on disk, 3 now"):
-        write_manifest(path, {"seed": 0, "n": 20, "chunk": 7, "extra": 3})
+        write_manifest(path, {"seed": 0, "n": 20, "chunk": 7, "extra": 3}, results=res)
     path.write_text("{not json")
     with pytest.raises(RunStateError, match="unreadable run manifest"):
-        write_manifest(path, {"seed": 0})
+        write_manifest(path, {"seed": 0}, results=res)
+
+
+def test_a_manifest_binds_its_folder_only_while_results_lie_beside_it(tmp_path):
+    """A run refused before its first result leaves a manifest that binds nothing (the
+    corrected command runs); results without their manifest are refused, not reused."""
+    path = tmp_path / "run" / "config.json"
+    res = ("bins/*.npz",)
+    write_manifest(path, {"seed": 0}, results=res)  # ... and the run was refused here
+    write_manifest(path, {"seed": 1}, results=res)
+    assert json.loads(path.read_text()) == {"seed": 1}
+    (path.parent / "bins").mkdir()
+    (path.parent / "bins" / ".partial_bin_00.npz").write_bytes(b"")  # a write in flight
+    write_manifest(path, {"seed": 2}, results=res)
+    (path.parent / "bins" / "bin_00.npz").write_bytes(b"a result")
+    with pytest.raises(RunStateError, match="different settings"):
+        write_manifest(path, {"seed": 3}, results=res)
+    path.unlink()
+    with pytest.raises(RunStateError, match=r"holds results of a run \(.*bin_00.npz\) but no config.json"):
+        write_manifest(path, {"seed": 2}, results=res)
+    assert not path.exists()
 
 
 def test_atomic_writes_leave_no_partial_file_and_duplicates_are_refused(tmp_path):

@@ -263,6 +263,15 @@ def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
     assert main(["compare", *xi1, "--out", str(tmp_path / "w")]) == 2
     err = capsys.readouterr().err
     assert "'footprint_xi1_window' (--footprint-xi1-window)" in err and "own" in err
+    # a user file named like a built-in (or two pairings named alike) would share one
+    # result file pairings/NAME.json: refused before the run folder is touched
+    mine = tmp_path / "mine.toml"
+    mine.write_text(resources.files("jaxdipole").joinpath("data/pairings/desi-bgs-x-des.toml").read_text())
+    out = tmp_path / "same"
+    assert main(["compare", "desi-bgs-x-des", str(mine), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "both named 'desi-bgs-x-des'" in err and str(mine) in err and "Traceback" not in err
+    assert not out.exists()
 
 
 def test_compare_own_hands_its_windows_to_the_regions_with_a_footprint():
@@ -339,6 +348,12 @@ def test_compare_equals_the_forecasts_one_by_one(tmp_path, monkeypatch):
     assert main(["compare", str(edited), "--out", str(out), "--no-figures"]) == 0
     half = json.loads((out / "pairings" / f"{names[0]}.json").read_text())
     assert half["snr_total"] == pytest.approx(got[names[0]]["snr_total"] / np.sqrt(2), rel=1e-10)
+    # a result file that lost a key (or had a value edited) is computed again, not a KeyError
+    damaged = out / "pairings" / f"{names[1]}.json"
+    whole = json.loads(damaged.read_text())
+    damaged.write_text(json.dumps({k: v for k, v in whole.items() if k != "snr_total"}))
+    assert main(["compare", *names, "--out", str(out), "--no-figures"]) == 0
+    assert json.loads(damaged.read_text()) == whole
 
 
 # slow: four region forecasts with Fisher matrices, two through a footprint (50 s)

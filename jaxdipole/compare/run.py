@@ -183,11 +183,17 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     out = Path(out)
     check_b_prior(config.b_prior_frac)  # all errors before any work
     pairings = [load_pairing(p) for p in config.pairings]
+    check_distinct_names(pairings, config.pairings)
     for pairing in pairings:
         for region in pairing.regions:
             region_options(config, pairing, region)
     identity = config.identity(table)
-    write_manifest(out / "compare_config.json", identity, what="compare run")
+    write_manifest(
+        out / "compare_config.json",
+        identity,
+        what="compare run",
+        results=("pairings/*.json", "compare.json"),
+    )
     folder = out / "pairings"
     folder.mkdir(parents=True, exist_ok=True)
     results = []
@@ -200,7 +206,7 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
             res = compare_pairing(pairing, config, table)
             res["definition"] = definition
             res["jaxdipole_version"] = __version__
-            write_text_atomic(path, json.dumps(res, indent=1))
+            write_text_atomic(path, json.dumps({**res, "sha256": _digest(res)}, indent=1))
         results.append(res)
         if progress is not None:
             progress(res)
@@ -211,11 +217,34 @@ def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
     return summary
 
 
+def check_distinct_names(pairings: list[Pairing], given) -> None:
+    """Refuse two pairings whose result files would be one (``pairings/NAME.json``): the
+    second would overwrite the first, and on a case-insensitive file system names that
+    differ only in case collide too."""
+    seen: dict[str, str] = {}
+    for pairing, source in zip(pairings, given):
+        key = pairing.name.casefold()
+        if key in seen:
+            raise ConfigError(
+                f"pairings {seen[key]!r} and {str(source)!r} are both named "
+                f"{pairing.name!r} (names are the result files pairings/NAME.json, compared "
+                "ignoring case): give one of them another 'name'"
+            )
+        seen[key] = str(source)
+
+
+def _digest(res: dict) -> str:
+    return hashlib.sha256(json.dumps(res, sort_keys=True).encode()).hexdigest()
+
+
 def _read_result(path: Path) -> dict | None:
-    """A finished pairing's file, or None where there is none or it cannot be read (the
-    run writes it whole or not at all; an edited or damaged one is computed again)."""
+    """A finished pairing's file, or None where there is none or it cannot be trusted: not
+    JSON, or its content no longer the one its recorded sha256 was taken of (a key lost or
+    a value edited). The run writes it whole or not at all; such a file is computed again."""
     try:
         res = json.loads(path.read_text())
     except (OSError, ValueError):  # absent, unreadable or not JSON
         return None
-    return res if isinstance(res, dict) else None
+    if not isinstance(res, dict) or res.pop("sha256", None) != _digest(res):
+        return None
+    return res

@@ -60,7 +60,12 @@ def run_measure(
     }
     occupied = check_catalogues(cats["numbers"], cats["randoms"], cats["kappa"], config)
     identity = _identity(paths, mappings, cosmo, config)
-    write_manifest(out / "manifest.json", identity, what="measurement")
+    write_manifest(
+        out / "manifest.json",
+        identity,
+        what="measurement",
+        results=("bins/*.npz", "measure.json", "measure.csv"),
+    )
     table = distance_table(cosmo, config.z_edges[-1])
     results = []
     for i in range(config.n_bins):

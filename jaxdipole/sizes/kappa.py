@@ -234,7 +234,12 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     if len(cat) == 0:
         raise ConfigError(f"catalogue {config.catalogue}: no rows")
     identity = config.identity(data=catalogue)
-    write_manifest(out / "kappa_run.json", identity, what="kappa run")
+    write_manifest(
+        out / "kappa_run.json",
+        identity,
+        what="kappa run",
+        results=("work/**/*", "kappa.csv", "kappa.json"),
+    )
     work.mkdir(parents=True, exist_ok=True)
     z_edges = np.asarray(config.z_edges, dtype=float)
     bad, why = bad_rows(cat)

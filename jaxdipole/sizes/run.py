@@ -347,7 +347,12 @@ def run_sizes(
     if config.catalogue != "mock":
         # the content, not only the path: an edited catalogue must not reuse old measurements
         identity["catalogue_sha256"] = file_sha256(config.catalogue)
-    write_manifest(out / "sizes_config.json", identity, what="sizes run")
+    write_manifest(
+        out / "sizes_config.json",
+        identity,
+        what="sizes run",
+        results=("galaxies_*.npz", "stamps_*.npz", "sigma_kappa.json"),
+    )
 
     mag_edges = np.arange(
         np.floor(sel.mag_r.min() / config.mag_cell) * config.mag_cell,

@@ -25,6 +25,36 @@ def is_informative(response, response_error):
         return np.abs(response) > INFORMATIVE_SIGMA * np.asarray(response_error)
 
 
+# the per-bin numbers of both files' rows: JSON numbers or null, never strings
+_NUMBERS = ("response", "response_error", "sigma_kappa_total", "sigma_kappa_effective")
+
+
+def _check_estimators(data: dict, where: str) -> None:
+    """A sigma_kappa.json's estimator tables agree with its own z_edges and with each other:
+    every estimator one row per bin, each row of a table made the same way
+    ('response_from'), and no estimator both given and listed as not measured."""
+    n = len(data["z_edges"]) - 1
+    for name, rows in data["estimators"].items():
+        here = f"{where}: estimator {name!r}"
+        if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+            raise ConfigError(f"{here}: {rows!r} is not a list of bins")
+        if len(rows) != n:
+            raise ConfigError(f"{here}: {len(rows)} bins for the file's {n} redshift bins")
+        made = {str(r.get("response_from")) for r in rows}
+        if len(made) > 1:
+            raise ConfigError(f"{here}: its bins' 'response_from' differ ({sorted(made)})")
+        _check_rows(rows, here)
+    not_measured = data.get("not_measured") or {}
+    if not isinstance(not_measured, dict):
+        raise ConfigError(f"{where}: 'not_measured' = {not_measured!r} is not a table")
+    both = sorted(set(not_measured) & set(data["estimators"]))
+    if both:
+        raise ConfigError(
+            f"{where}: estimator {both[0]!r} is listed as not measured "
+            f"({not_measured[both[0]]}) and given values"
+        )
+
+
 def _check_rows(rows, where: str) -> None:
     """Each bin's response, its error, 'informative' and sigma_kappa_effective agree as the
     writers make them. A bin flagged informative with a measured response needs a finite
@@ -38,10 +68,11 @@ def _check_rows(rows, where: str) -> None:
         flag = r.get("informative")
         if not isinstance(flag, bool):
             raise ConfigError(f"{here}: 'informative' = {flag!r} must be true or false")
+        for key in _NUMBERS:
+            v = r.get(key)
+            if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool)):
+                raise ConfigError(f"{here}: {key!r} = {v!r} must be a number or null")
         e, de = r.get("response"), r.get("response_error")
-        numbers = [v for v in (e, de) if v is not None]
-        if any(not isinstance(v, (int, float)) or isinstance(v, bool) for v in numbers):
-            raise ConfigError(f"{here}: response {e!r} +- {de!r} must be numbers")
         if de is not None and not (math.isfinite(de) and de >= 0):
             raise ConfigError(f"{here}: response error {de!r} must be finite and >= 0")
         if e is not None and not math.isfinite(e):
@@ -132,6 +163,12 @@ def read_sigma_kappa(
                     f"{where} has no per-estimator values (made before they existed); drop "
                     f"--estimator {estimator}"
                 )
+            for i, b in enumerate(data["bins"]):
+                v = b["sigma_kappa_total"]
+                if not isinstance(v, (int, float)) or isinstance(v, bool):
+                    raise ConfigError(
+                        f"{where}: bin {i}: 'sigma_kappa_total' = {v!r} must be a number"
+                    )
             sig = np.array([float(b["sigma_kappa_total"]) for b in data["bins"]])
             what, dead = "sigma_kappa_total (eta = 1 assumed)", []
         else:
@@ -150,10 +187,8 @@ def read_sigma_kappa(
                 raise ConfigError(
                     f"option '--estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}"
                 )
+            _check_estimators(data, where)
             rows = estimators[name]
-            if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
-                raise ValueError(f"estimator {name!r}: {rows!r} is not a list of bins")
-            _check_rows(rows, f"{where}: estimator {name!r}")
             sig, dead, frac = _effective(rows)
             what = f"estimator {name!r}, sigma_kappa_effective ({rows[0]['response_from']})"
     except FileNotFoundError:

@@ -239,6 +239,7 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
         config.as_dict(),
         ignore=("n_realisations", "chunk"),
         what="magnified validation run",
+        results=("case_*/real_*.npz", "magnified.json"),
     )
     vc = config.as_validation()
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in vc.separations_mpc_h))

@@ -309,6 +309,7 @@ def run_validation(config, out, cosmo=None, progress_factory=None) -> dict:
         config.as_dict(),
         ignore=("n_realisations", "chunk"),
         what="validation run",
+        results=("case_*/real_*.npz", "validation.json"),
     )
     sv = survey.replace(separations_mpc_h=tuple(float(x) for x in config.separations_mpc_h))
     # both noise models are compared; the integrals do not depend on it

@@ -2,6 +2,7 @@
 sigma_kappa_effective = total / abs(response) (sizes/summary.py), read by
 ``jaxdipole forecast --sigma-kappa FILE [--estimator NAME]``."""
 
+import copy
 import dataclasses
 import json
 
@@ -198,7 +199,9 @@ def test_magnitudes_and_colours_alone_carry_less_information():
         ({"informative": "yes"}, r"bin 0: 'informative' = 'yes' must be true or false"),
         ({"response_error": None}, r"bin 0: 'informative' = true with response 0.3 but no error"),
         ({"sigma_kappa_effective": 0.5}, r"bin 0: sigma_kappa_effective 0.5 is not"),
-        ({"response": "0.3"}, r"bin 0: response '0.3' \+- 0.01 must be numbers"),
+        ({"response": "0.3"}, r"bin 0: 'response' = '0.3' must be a number or null"),
+        ({"sigma_kappa_effective": "1.7"}, r"'sigma_kappa_effective' = '1.7' must be a number"),
+        ({"response_from": "other"}, r"estimator 'paper': its bins' 'response_from' differ"),
     ],
 )
 def test_inconsistent_response_rows_are_refused_naming_the_bin(tmp_path, change, match):
@@ -223,3 +226,26 @@ def test_an_estimator_the_file_did_not_measure_is_named_with_why(tmp_path):
     path.write_text(json.dumps(data))
     with pytest.raises(ConfigError, match=r"did not measure it \(the catalogue has no sigma_v"):
         read_sigma_kappa(path, Z, "fundamental-plane")
+
+
+def test_a_file_that_contradicts_itself_is_refused_naming_what(tmp_path):
+    """Another estimator's table a bin short, an estimator both given and listed as not
+    measured, and a number written as a string in a file of the old format: each refused
+    whichever estimator is asked for (the writers make none of these)."""
+    path = _file(tmp_path)
+    good = json.loads(path.read_text())
+    short = copy.deepcopy(good)
+    short["estimators"]["optimal"] = short["estimators"]["optimal"][:3]
+    both = copy.deepcopy(good)
+    both["not_measured"] = {"optimal": "no reason"}
+    for data, match in [
+        (short, r"estimator 'optimal': 3 bins for the file's 4 redshift bins"),
+        (both, r"estimator 'optimal' is listed as not measured \(no reason\) and given values"),
+    ]:
+        path.write_text(json.dumps(data))
+        with pytest.raises(ConfigError, match=match):
+            read_sigma_kappa(path, Z, "paper")
+    old = {"z_edges": list(Z), "bins": [{"sigma_kappa_total": "0.5"}] + [{"sigma_kappa_total": 0.5}] * 3}
+    path.write_text(json.dumps(old))
+    with pytest.raises(ConfigError, match=r"bin 0: 'sigma_kappa_total' = '0.5' must be a number"):
+        read_sigma_kappa(path, Z)

@@ -220,6 +220,25 @@ def test_a_refused_rerun_and_a_killed_run_resumed(small_run, tmp_path):
     assert (out / "kappa.json").read_text() == (b / "kappa.json").read_text()
 
 
+def test_a_refused_run_binds_nothing_and_results_without_settings_are_refused(small_run, tmp_path):
+    """A run refused at its selection leaves no settings that refuse the corrected command;
+    a finished folder whose kappa_run.json was deleted is refused, not resumed with
+    whatever settings come next (its blocks may come from others)."""
+    _, path, out, _ = small_run
+    argv = ["kappa", "--catalogue", str(path), "--estimator", "paper", "--n-boot", "2"]
+    c = tmp_path / "c"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert run_quietly(argv + ["--r-max", "11", "--out", str(c)])[0] == 2
+    assert "no galaxy passes the selection (r < 11" in err.getvalue()
+    assert run_quietly(argv + ["--out", str(c)])[0] == 0
+    (c / "kappa_run.json").unlink()
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert run_quietly(argv + ["--n-boot", "3", "--out", str(c)])[0] == 2
+    assert "but no kappa_run.json" in err.getvalue() and "Traceback" not in err.getvalue()
+
+
 def test_the_flux_limit_given_is_the_selection_applied_and_recorded(small_run, tmp_path):
     """--r-max 19.2: the selected rows are r < 19.2 and kappa.json's selection says so."""
     cat, path, _, _ = small_run
