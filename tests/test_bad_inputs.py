@@ -322,7 +322,9 @@ _DAMAGE = st.one_of(
         st.just("string"),
         st.sampled_from(["paper", "optimal"]),
         st.integers(0, 3),
-        st.sampled_from(["response", "response_error", "sigma_kappa_total", "sigma_kappa_effective"]),
+        st.sampled_from(
+            ["response", "response_error", "sigma_kappa_total", "sigma_kappa_effective"]
+        ),
         st.floats(0.01, 10).map(repr),
     ),
     st.tuples(st.just("short"), st.sampled_from(["paper", "optimal"]), st.integers(0, 3)),
@@ -427,6 +429,26 @@ def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, 
     assert "psf.fwhm_arcsec" in err and "1.5 pixels" in err
 
 
+def test_pixels_so_fine_that_the_stamps_cut_the_psf_are_refused(tmp_path, capsys):
+    """0.01 arcsec pixels under a 5 arcsec PSF, both in range: the 41 px stamps hold a
+    point source's core only and HSM's calibration renders failed with a RuntimeError. One
+    line naming the file and the fields, before the depth check (whose PSF image would be
+    12,000 px wide)."""
+    pytest.importorskip("galsim")
+    from pathlib import Path
+
+    import jaxdipole
+
+    text = (Path(jaxdipole.__file__).parent / "data" / "imaging" / "lsst-y1.toml").read_text()
+    text = text.replace("pixel_scale_arcsec = 0.2", "pixel_scale_arcsec = 0.01")
+    path = tmp_path / "fine.toml"
+    path.write_text(text.replace("fwhm_arcsec = 0.73", "fwhm_arcsec = 5.0"))
+    argv = ["sizes", "--imaging", str(path), "--n-galaxies", "2", "--no-stamps"]
+    rc, err = _run(tmp_path, argv + ["--out", str(tmp_path / "o")], capsys)
+    _assert_one_line_naming(rc, err, "fine.toml")
+    assert "smallest stamp (41 px of pixel_scale_arcsec = 0.01" in err and "fwhm 5.0" in err
+
+
 @pytest.mark.parametrize(
     "call, match",
     [
@@ -474,6 +496,21 @@ def test_numpy_integers_are_taken_as_the_integers_they_are():
     assert OptimiseConfig(steps=np.int64(3)).steps == 3
     with pytest.raises(ConfigError, match="z_nodes"):
         ForecastOptions(z_nodes=True)
+    from jaxdipole.sizes.run import SizesConfig
+    from jaxdipole.validation.run import ValidationConfig
+    from jaxdipole.validation.simulate import Box
+
+    sz = SizesConfig(n_galaxies=np.int64(20), chunk=np.int32(5), seed=np.int64(7))
+    assert all(type(v) is int for v in (sz.n_galaxies, sz.chunk, sz.seed))
+    json.dumps(sz.identity())
+    v = ValidationConfig(
+        bins=(np.int64(0),), seed=np.int64(1), n_realisations=np.int64(4), chunk=np.int32(2)
+    )
+    assert all(type(x) is int for x in (*v.bins, v.seed, v.n_realisations, v.chunk, v.n_side))
+    json.dumps(v.as_dict())
+    assert type(Box(n_side=np.int64(8), l_p_mpc_h=4.0).n_side) is int
+    with pytest.raises(ConfigError, match="validation seed"):
+        ValidationConfig(seed=True)
 
 
 def _load_pairing(name):

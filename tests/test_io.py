@@ -48,7 +48,9 @@ def test_a_manifest_binds_its_folder_only_while_results_lie_beside_it(tmp_path):
     with pytest.raises(RunStateError, match="different settings"):
         write_manifest(path, {"seed": 3}, results=res)
     path.unlink()
-    with pytest.raises(RunStateError, match=r"holds results of a run \(.*bin_00.npz\) but no config.json"):
+    with pytest.raises(
+        RunStateError, match=r"holds results of a run \(.*bin_00.npz\) but no config.json"
+    ):
         write_manifest(path, {"seed": 2}, results=res)
     assert not path.exists()
 

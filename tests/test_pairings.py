@@ -235,6 +235,13 @@ def test_imaging_from_a_file_and_bad_imaging_option(tmp_path, capsys):
     path.write_text(src.replace("[psf]", "[psf]\nfwhm = 0.7"))
     assert main(["sizes", "--imaging", str(path), "--out", str(tmp_path / "s")]) == 2
     assert "unknown key 'psf.fwhm'" in capsys.readouterr().err
+    # a published depth the description's own numbers do not give (here 10 mag off)
+    depth = src.split("[depth]")[1].split("mag = ")[1].split("\n")[0]
+    path.write_text(src.replace(f"mag = {depth}", f"mag = {float(depth) + 10}", 1))
+    assert main(["sizes", "--imaging", str(path), "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert f"field 'depth.mag' = {float(depth) + 10!r}" in err and "mag away" in err, err
+    assert "Traceback" not in err and not (tmp_path / "d" / "sizes_config.json").exists()
 
 
 def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
@@ -266,7 +273,9 @@ def test_cli_pairing_errors_are_one_line(capsys, tmp_path):
     # a user file named like a built-in (or two pairings named alike) would share one
     # result file pairings/NAME.json: refused before the run folder is touched
     mine = tmp_path / "mine.toml"
-    mine.write_text(resources.files("jaxdipole").joinpath("data/pairings/desi-bgs-x-des.toml").read_text())
+    mine.write_text(
+        resources.files("jaxdipole").joinpath("data/pairings/desi-bgs-x-des.toml").read_text()
+    )
     out = tmp_path / "same"
     assert main(["compare", "desi-bgs-x-des", str(mine), "--out", str(out)]) == 2
     err = capsys.readouterr().err

@@ -14,6 +14,7 @@ Runs resume (each is a ``jaxdipole sizes`` folder under DIR); the table is rewri
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from importlib import resources
 from pathlib import Path
@@ -55,6 +56,17 @@ def sizes_config(name: str, n_galaxies: int):
     return SizesConfig(imaging=name, n_galaxies=n_galaxies, seed=0, keep_stamps=False)
 
 
+def work_name(imaging: str) -> str:
+    """The folder under ``work`` of one description's run: a built-in's name, or for a file
+    its stem and a digest of its absolute path (an absolute or nested path joined to the
+    work folder would name the file itself or a folder elsewhere; two files of one stem in
+    different folders would share a run)."""
+    if imaging in IMAGING:
+        return imaging
+    where = str(Path(imaging).expanduser().resolve())
+    return f"{Path(imaging).stem}-{hashlib.sha256(where.encode()).hexdigest()[:10]}"
+
+
 def measure_table(names, n_galaxies: int, work) -> dict:
     """{name: row} for the imaging descriptions ``names``: each the run of ``jaxdipole
     sizes`` that :func:`command` records, in ``work/NAME`` (resumed if there), and the
@@ -63,7 +75,7 @@ def measure_table(names, n_galaxies: int, work) -> dict:
 
     table = {}
     for name in names:
-        out = str(Path(work) / name)
+        out = str(Path(work) / work_name(name))
         cmd = command(name, n_galaxies, out)
         summary = run_sizes(sizes_config(name, n_galaxies), out)
         table[name] = {

@@ -434,16 +434,24 @@ def _check_power(cosmo: Cosmology, options: ForecastOptions, tables: Tables) -> 
 MAX_D_OVER_R_FULL_SKY = 0.9
 
 
-def _check_wide_angles(cosmo: Cosmology, survey: Survey) -> None:
-    z = survey.z_edges
-    r = float(comoving_distance_mpc_h(cosmo, 0.5 * (z[0] + z[1])))
+def _check_wide_angles(cosmo: Cosmology, survey: Survey, z_nodes: int) -> None:
+    """The largest separation against MAX_D_OVER_R_FULL_SKY r at the nearest centre the
+    forecast evaluates: the first bin's, or with ``z_nodes`` > 1 its lowest sub-shell's."""
+    z0, z1 = survey.z_edges[0], survey.z_edges[1]
+    z = z0 + 0.5 * (z1 - z0) / z_nodes
+    r = float(comoving_distance_mpc_h(cosmo, z))
     d = max(survey.separations_mpc_h)
     if d > MAX_D_OVER_R_FULL_SKY * r:
+        where = (
+            "the first bin's centre"
+            if z_nodes == 1
+            else f"the centre of the first bin's lowest sub-shell (--z-nodes {z_nodes}: z = {z:.4g})"
+        )
         raise ConfigError(
             f"survey field 'separations_mpc_h': the largest, {d:g} Mpc/h, exceeds "
-            f"{MAX_D_OVER_R_FULL_SKY} r = {MAX_D_OVER_R_FULL_SKY * r:.0f} Mpc/h at the first bin's "
-            "centre, where the full-sky kappa galaxy would reach the observer; use smaller "
-            "separations or --sky flat"
+            f"{MAX_D_OVER_R_FULL_SKY} r = {MAX_D_OVER_R_FULL_SKY * r:.0f} Mpc/h at {where}, "
+            "where the full-sky kappa galaxy would reach the observer; use smaller "
+            "separations" + (", fewer --z-nodes" if z_nodes > 1 else "") + " or --sky flat"
         )
 
 
@@ -487,7 +495,7 @@ def prepare(
     _check_power(cosmo, options, tables)
     check_velocity_fit_range(options.spectra, cosmo, survey.z_edges)
     if options.sky == "full":
-        _check_wide_angles(cosmo, survey)
+        _check_wide_angles(cosmo, survey, options.z_nodes)
     if options.footprint is not None:
         from jaxdipole.measure.window import footprint_mask_area_deg2
 

@@ -170,8 +170,11 @@ def prepare_sub_shells(prep: Prepared, n_z: int) -> tuple[Prepared, np.ndarray]:
     The sub-shells keep their bin's depth: an estimator over the bin loses the pairs that
     leave the bin, not those that cross from one sub-shell into the next."""
     sub, w = sub_shells(prep.survey, prep.cosmo, n_z)
-    sp = prepare(sub, prep.cosmo, prep.options, tables=prep.tables)
+    # the sub-shells are the bins of this prepare: its checks (the full sky's d / r) already
+    # ran on them from the parent's, which knows they are sub-shells
+    one = dataclasses.replace(prep.options, z_nodes=1)
+    sp = prepare(sub, prep.cosmo, one, tables=prep.tables)
     depth = jnp.repeat(prep.integ.depth_mpc_h, n_z)
     z = jnp.asarray(sub.z_edges)
     integ = with_depth(prep.cosmo, 0.5 * (z[1:] + z[:-1]), sp.integ, depth)
-    return dataclasses.replace(sp, integ=integ), w
+    return dataclasses.replace(sp, integ=integ, options=prep.options), w

@@ -204,6 +204,40 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
     )
 
 
+# How far a description's own numbers may put its depth from the depth its source
+# publishes. Published depths differ from one another by convention (aperture, sky
+# estimate, coadd weighting) at the 0.2-0.3 mag level, and the built-ins reproduce theirs
+# within 0.25 mag (tests/test_pairings.py); 0.5 mag, a factor 1.6 in flux noise, means the
+# numbers and the published depth describe different images (Euclid VIS, not built in for
+# this reason, misses by 0.52).
+DEPTH_CONSISTENCY_MAG = 0.5
+
+
+def check_published_depth(f: ImagingFile) -> float:
+    """The depth the description's numbers give (sizes/photometry.limiting_magnitude, with
+    the published depth's own S/N, visits and photometry), refused when it is more than
+    DEPTH_CONSISTENCY_MAG from the published one; needs GalSim (the PSF's pixels)."""
+    from jaxdipole.sizes.photometry import limiting_magnitude
+
+    d = f.depth
+    m = limiting_magnitude(
+        f.imaging,
+        d.n_sigma,
+        d.n_visits,
+        d.photometry,
+        d.aperture_diameter_arcsec,
+        d.galaxy_r_half_arcsec,
+    )
+    if not abs(m - d.mag) <= DEPTH_CONSISTENCY_MAG:
+        raise ConfigError(
+            f"imaging {f.origin}: field 'depth.mag' = {d.mag!r}: the description's own numbers give "
+            f"{m:.2f} ({d.n_sigma:g} sigma, {d.photometry} photometry, {d.n_visits:g} visits), "
+            f"{m - d.mag:+.2f} mag away (at most {DEPTH_CONSISTENCY_MAG} allowed): check the "
+            "zero point, sky, exposure and PSF against the source"
+        )
+    return m
+
+
 def load_imaging(name_or_path: str) -> ImagingFile:
     """A built-in description by name (IMAGING) or a TOML file by path."""
     from jaxdipole.survey import read_builtin_or_file

@@ -244,6 +244,32 @@ def galaxy_flux_adu(mag, config: ImagingDescription):
     )
 
 
+# The smallest stamp must hold this much of a point source's flux through the PSF: the
+# built-ins' 41 px hold 99.26% (decals-dr10) to 99.63% (bass-mzls); a stamp that cuts
+# more of the PSF away leaves the smallest galaxies' moments to the stamp's edge (HSM
+# fails on the noiseless renders of its calibration table: pixels of 0.01 arcsec under a
+# 5 arcsec PSF give stamps of 0.41 arcsec).
+MIN_STAMP_PSF_FLUX = 0.99
+
+
+def check_stamps_hold_psf(config: ImagingDescription, where: str) -> float:
+    """The fraction of a point source's flux in the smallest stamp (``min_stamp_px`` of
+    ``pixel_scale_arcsec``), refused below MIN_STAMP_PSF_FLUX, naming the fields."""
+    psf = make_psf(config)
+    n = config.min_stamp_px
+    img = psf.drawImage(nx=n, ny=n, scale=config.pixel_scale_arcsec, dtype=np.float64)
+    frac = float(img.array.sum() / psf.flux)
+    if not frac >= MIN_STAMP_PSF_FLUX:
+        raise ConfigError(
+            f"{where}: the smallest stamp ({n} px of pixel_scale_arcsec = "
+            f"{config.pixel_scale_arcsec!r}, {n * config.pixel_scale_arcsec:.3g} arcsec) holds "
+            f"{frac:.1%} of a point source's flux through the PSF (fwhm "
+            f"{config.seeing_fwhm_arcsec!r} arcsec; at least {MIN_STAMP_PSF_FLUX:.0%} needed): "
+            "use coarser pixels for this PSF"
+        )
+    return frac
+
+
 def stamp_size_px(r_half_arcsec: float, config: ImagingDescription) -> int:
     """25 R / pixel scale, odd, within [min_stamp_px, max_stamp_px] (module docstring)."""
     n = int(math.ceil(config.stamp_factor * r_half_arcsec / config.pixel_scale_arcsec))

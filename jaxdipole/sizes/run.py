@@ -40,8 +40,15 @@ from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import clean, cuts_applied, dropped_summary, read_catalogue
-from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, load_imaging
-from jaxdipole.sizes.imaging import ImagingDescription, make_imaging, require_galsim, simulate_stamp
+from jaxdipole.ranges import is_integer
+from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, check_published_depth, load_imaging
+from jaxdipole.sizes.imaging import (
+    ImagingDescription,
+    check_stamps_hold_psf,
+    make_imaging,
+    require_galsim,
+    simulate_stamp,
+)
 from jaxdipole.sizes.measure import (
     GALIGHT_MODES,
     MEASURERS,
@@ -87,9 +94,9 @@ class SizesConfig:
             raise ConfigError(
                 f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}"
             )
-        if not (isinstance(self.n_galaxies, (int, np.integer)) and self.n_galaxies >= 1):
+        if not (is_integer(self.n_galaxies) and self.n_galaxies >= 1):
             raise ConfigError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
-        if not (isinstance(self.chunk, (int, np.integer)) and self.chunk >= 1):
+        if not (is_integer(self.chunk) and self.chunk >= 1):
             raise ConfigError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
         if not 0 < self.galight_cutout <= 1:
             raise ConfigError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
@@ -97,16 +104,14 @@ class SizesConfig:
             raise ConfigError(
                 f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}"
             )
-        if (
-            isinstance(self.seed, bool)
-            or not isinstance(self.seed, (int, np.integer))
-            or not (
-                0 <= self.seed < SEED_MAX  # the response's second mock draw uses seed + 1
-            )
-        ):
+        # the response's second mock draw uses seed + 1
+        if not is_integer(self.seed) or not 0 <= self.seed < SEED_MAX:
             raise ConfigError(
                 f"sizes seed = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
             )
+        # NumPy integers as the ints they are: the manifest and summary are JSON
+        for field in ("n_galaxies", "chunk", "seed"):
+            object.__setattr__(self, field, int(getattr(self, field)))
         if self.response not in RESPONSE_METHODS:
             raise ConfigError(
                 f"sizes response {self.response!r}: must be one of {', '.join(RESPONSE_METHODS)}"
@@ -337,6 +342,9 @@ def run_sizes(
     (an address such as tcp://host:8786) for catalogues too big for one machine.
     """
     require_galsim()  # before any work, and before workers are spawned
+    # the stamps first: they bound the PSF in pixels, and so the depth's PSF image
+    check_stamps_hold_psf(config.description(), f"imaging {config.imaging}")
+    check_published_depth(load_imaging(config.imaging))
     loaded = load_clean(config)
     sel, dropped, n_cut, rows, cuts = select(
         config, loaded

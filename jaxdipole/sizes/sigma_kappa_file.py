@@ -80,10 +80,13 @@ def _check_rows(rows, where: str) -> None:
         if e is None:
             continue  # not measured: eta = 1 assumed
         if de is not None and flag != bool(is_informative(e, de)):
-            ratio = abs(e) / de if de > 0 else math.inf
+            if de > 0:
+                ratio = f"|response| / error = {abs(e) / de:.3g}"
+            else:  # 0 / 0 has no ratio to print
+                ratio = f"response {e!r} +- 0 (|response| / error is {'undefined' if e == 0 else 'infinite'})"
             raise ConfigError(
-                f"{here}: 'informative' = {str(flag).lower()} but |response| / error = "
-                f"{ratio:.3g} (informative means > {INFORMATIVE_SIGMA:g})"
+                f"{here}: 'informative' = {str(flag).lower()} but {ratio} (informative means "
+                f"|response| / error > {INFORMATIVE_SIGMA:g})"
             )
         if not flag:
             continue  # no kappa information, whatever the numbers

@@ -36,6 +36,7 @@ from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue, bgs_bright
+from jaxdipole.ranges import is_integer
 
 MAGNIFIED_ESTIMATORS = ("paper", "optimal")
 R_MAX = 19.5
@@ -169,15 +170,12 @@ class MagnifiedConfig:
                 f"of {', '.join(MAGNIFIED_ESTIMATORS)}"
             )
         self.as_validation()  # the shared checks: bins, seed, box, separations
-        if (
-            isinstance(self.pool_seed, bool)
-            or not isinstance(self.pool_seed, (int, np.integer))
-            or not 0 <= self.pool_seed < SEED_MAX
-        ):
+        if not is_integer(self.pool_seed) or not 0 <= self.pool_seed < SEED_MAX:
             raise ConfigError(
                 f"magnified validation pool_seed = {self.pool_seed!r}: must be an integer in "
                 f"[0, {SEED_MAX}) (the pool's mock draw)"
             )
+        object.__setattr__(self, "pool_seed", int(self.pool_seed))  # JSON: an int
 
     def as_validation(self):
         from jaxdipole.validation.run import ValidationConfig

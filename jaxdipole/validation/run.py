@@ -42,6 +42,7 @@ from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.dipole.prepare import ForecastOptions, prepare
 from jaxdipole.errors import ConfigError, RunStateError
+from jaxdipole.ranges import is_integer
 from jaxdipole.survey import load_preset
 from jaxdipole.validation.estimator import bin_pair_sums, make_separation_bins
 from jaxdipole.validation.simulate import (
@@ -101,20 +102,14 @@ class ValidationConfig:
             flag = f" ({flags[field]})" if field in flags else ""
             raise ConfigError(f"validation {field}{flag} = {getattr(self, field)!r}: {why}")
 
-        if not self.bins or any((not isinstance(b, (int, np.integer))) or b < 0 for b in self.bins):
+        if not self.bins or any((not is_integer(b)) or b < 0 for b in self.bins):
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")
         if len(set(self.bins)) != len(self.bins):
             bad("bins", "repeats a bin")
-        if (
-            isinstance(self.seed, bool)
-            or not isinstance(self.seed, (int, np.integer))
-            or not (0 <= self.seed <= SEED_MAX)
-        ):
+        if not is_integer(self.seed) or not (0 <= self.seed <= SEED_MAX):
             bad("seed", f"must be an integer in [0, {SEED_MAX}]")
         for field in ("n_realisations", "chunk"):
-            if not (
-                isinstance(getattr(self, field), (int, np.integer)) and getattr(self, field) >= 1
-            ):
+            if not (is_integer(getattr(self, field)) and getattr(self, field) >= 1):
                 bad(field, "must be an integer >= 1")
         if self.n_realisations < 3:
             bad("n_realisations", "must be >= 3 to estimate a covariance")
@@ -126,10 +121,12 @@ class ValidationConfig:
             bad("d_step_mpc_h", "must be > 0")
         if not self.d_max_mpc_h >= self.d_min_mpc_h:
             bad("d_max_mpc_h", f"must be >= d_min_mpc_h = {self.d_min_mpc_h}")
-        if not (
-            isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0
-        ):
+        if not (is_integer(self.n_side) and self.n_side >= 4 and self.n_side % 2 == 0):
             bad("n_side", "must be an even integer >= 4")
+        # NumPy integers as the ints they are: the manifest and outputs are JSON
+        for field in ("seed", "n_realisations", "chunk", "n_side"):
+            object.__setattr__(self, field, int(getattr(self, field)))
+        object.__setattr__(self, "bins", tuple(int(b) for b in self.bins))
         half = 0.5 * self.n_side * self.l_p_mpc_h
         if not self.d_max_mpc_h < half:
             bad("d_max_mpc_h", f"must be below half the box, {half:g} Mpc/h (n_side x l_p / 2)")

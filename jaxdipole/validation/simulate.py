@@ -33,6 +33,7 @@ from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.power import PowerTable, linear_power
+from jaxdipole.ranges import is_integer
 
 COUNTS = ("unclustered", "clustered")
 KAPPA_GRIDDING = ("sum", "mean")
@@ -46,10 +47,9 @@ class Box:
     l_p_mpc_h: float = static_field()
 
     def __post_init__(self):
-        if not (
-            isinstance(self.n_side, (int, np.integer)) and self.n_side >= 4 and self.n_side % 2 == 0
-        ):
+        if not (is_integer(self.n_side) and self.n_side >= 4 and self.n_side % 2 == 0):
             raise ConfigError(f"box n_side = {self.n_side!r}: must be an even integer >= 4")
+        object.__setattr__(self, "n_side", int(self.n_side))  # static: hashed as an int
         if not self.l_p_mpc_h > 0:
             raise ConfigError(f"box l_p_mpc_h = {self.l_p_mpc_h!r}: must be > 0")
 

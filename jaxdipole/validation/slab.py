@@ -35,6 +35,7 @@ import numpy as np
 from jaxdipole._pytree import pytree_dataclass
 from jaxdipole.cosmology import comoving_distance_mpc_h, conformal_hubble_h_mpc, growth
 from jaxdipole.errors import ConfigError
+from jaxdipole.ranges import is_integer
 from jaxdipole.validation.estimator import SeparationBins, _sum_per_bin, lag_sums, lattice_lags
 from jaxdipole.validation.simulate import Box, FieldParams, LatticePower, doppler_amplitude
 
@@ -56,7 +57,7 @@ class SlabProfile:
 
 
 def _check_slab(box: Box, depth_cells: int):
-    if not (isinstance(depth_cells, (int, np.integer)) and 1 <= depth_cells < box.n_side):
+    if not (is_integer(depth_cells) and 1 <= depth_cells < box.n_side):
         raise ConfigError(
             f"slab depth_cells = {depth_cells!r}: must be an integer in [1, n_side = {box.n_side})"
         )

@@ -155,3 +155,18 @@ def test_replaced_numbers_are_not_overridden_by_the_laws(preset, cosmo):
     np.testing.assert_allclose(counts, np.asarray(nbar) * vol_bin, rtol=1e-12)
     ratio = np.asarray(sub.b) / np.asarray(law.b)
     np.testing.assert_allclose(ratio, np.repeat(np.divide(b, preset.b), 4), rtol=1e-13)
+
+
+def test_the_full_sky_distance_check_names_the_sub_shell_it_fails_at(preset, cosmo):
+    """With --z-nodes the nearest centre the forecast evaluates is the first bin's lowest
+    sub-shell's: separations that pass at the bin's centre (0.9 r = 394 Mpc/h at z = 0.15)
+    but not at the sub-shell's (298 Mpc/h at z = 0.1125, four nodes) are refused naming
+    --z-nodes and the sub-shell's redshift, before any integral."""
+    from jaxdipole.dipole.prepare import ForecastOptions, prepare
+
+    s = preset.replace(separations_mpc_h=tuple(np.arange(20.0, 361.0, 20.0)))
+    prepare(s, cosmo, ForecastOptions(z_nodes=1))
+    with pytest.raises(
+        ConfigError, match=r"first bin's lowest sub-shell \(--z-nodes 4: z = 0\.1125\)"
+    ):
+        prepare(s, cosmo, ForecastOptions(z_nodes=4))

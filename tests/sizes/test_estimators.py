@@ -194,7 +194,11 @@ def test_magnitudes_and_colours_alone_carry_less_information():
     [
         ({"response": float("nan")}, r"bin 0: response nan must be finite"),
         ({"response_error": -0.01}, r"bin 0: response error -0.01 must be finite and >= 0"),
-        ({"response": 0.0}, r"bin 0: 'informative' = true but \|response\| / error = 0"),
+        ({"response": 0.0}, r"bin 0: 'informative' = true but \|response\| / error = 0 "),
+        (
+            {"response": 0.0, "response_error": 0.0},
+            r"'informative' = true but response 0.0 \+- 0 \(\|response\| / error is undefined\)",
+        ),
         ({"informative": False}, r"bin 0: 'informative' = false but \|response\| / error = 30"),
         ({"informative": "yes"}, r"bin 0: 'informative' = 'yes' must be true or false"),
         ({"response_error": None}, r"bin 0: 'informative' = true with response 0.3 but no error"),
@@ -245,7 +249,10 @@ def test_a_file_that_contradicts_itself_is_refused_naming_what(tmp_path):
         path.write_text(json.dumps(data))
         with pytest.raises(ConfigError, match=match):
             read_sigma_kappa(path, Z, "paper")
-    old = {"z_edges": list(Z), "bins": [{"sigma_kappa_total": "0.5"}] + [{"sigma_kappa_total": 0.5}] * 3}
+    old = {
+        "z_edges": list(Z),
+        "bins": [{"sigma_kappa_total": "0.5"}] + [{"sigma_kappa_total": 0.5}] * 3,
+    }
     path.write_text(json.dumps(old))
     with pytest.raises(ConfigError, match=r"bin 0: 'sigma_kappa_total' = '0.5' must be a number"):
         read_sigma_kappa(path, Z)
