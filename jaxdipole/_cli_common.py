@@ -213,7 +213,7 @@ def load_survey(args):
             f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE or --pairing"
         )
     if getattr(args, "sigma_kappa", None):
-        from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
+        from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa, validated_floor
 
         sig, what, dead, frac = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
         for i in dead:
@@ -225,9 +225,15 @@ def load_survey(args):
         sig = [NO_INFORMATION_SIGMA if i in dead else float(s) for i, s in enumerate(sig)]
         # the file's estimator is not the preset's: none of what the preset says of its own
         own = {name: None for name in ESTIMATOR_FIELDS}
+        estimator = kappa_estimator_of(what)
         own.update(
-            kappa_estimator=kappa_estimator_of(what),
+            kappa_estimator=estimator,
+            # the file's own error is its catalogue's, so the survey's area; the method's
+            # verified floor is added where the checks cover the estimator and the bins
             response_error_frac=None if frac is None else tuple(frac),
+            response_floor_frac=None
+            if frac is None
+            else validated_floor(estimator, survey.z_edges),
         )
         survey = survey.replace(
             sigma_kappa=tuple(sig),

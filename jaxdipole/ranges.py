@@ -58,6 +58,16 @@ RANGES: dict[str, tuple[float, float, str]] = {
         0.9,
         "fractional 1-sigma error of the kappa estimator's calibrated response",
     ),
+    "response_floor_frac": (
+        0.0,
+        0.9,
+        "fractional floor of the response's calibration that checks of the method verify",
+    ),
+    "response_area_deg2": (
+        1e-4,
+        FULL_SKY_DEG2,
+        "area the response error was measured over [deg^2]",
+    ),
     "l_p_mpc_h": (0.5, 50.0, "grid cell size [Mpc/h]"),
     "area_deg2": (1e-4, FULL_SKY_DEG2, "survey overlap [deg^2], at most the full sky"),
     "separations_mpc_h": (0.5, 2000.0, "dipole separations [Mpc/h]; at least l_p"),

@@ -47,6 +47,7 @@ PER_BIN_FIELDS = (
     "nbar_kappa_h3_mpc3",
     "sigma_kappa_measured",
     "response_error_frac",
+    "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
 )
@@ -58,9 +59,29 @@ ESTIMATOR_FIELDS = (
     "kappa_estimator",
     "sigma_kappa_measured",
     "response_error_frac",
+    "response_area_deg2",
+    "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
 )
+
+
+def response_prior_frac(error_frac, error_area_deg2, floor_frac, area_deg2):
+    """The fractional width of the kappa response's prior per bin for a survey of
+    ``area_deg2``: the calibration's statistical error ``error_frac``, measured over
+    ``error_area_deg2``, falls as 1 / sqrt(area) (a spread of means over galaxies), and the
+    floor ``floor_frac`` (None: none) that checks of the method verify does not:
+
+        sigma_A = sqrt((error_frac sqrt(error_area_deg2 / area_deg2))^2 + floor_frac^2).
+
+    Pure jnp arithmetic, so the optimiser differentiates it through the area
+    (docs/fisher.md, "The kappa response's calibration")."""
+    import jax.numpy as jnp
+
+    stat = jnp.asarray(error_frac) * jnp.sqrt(error_area_deg2 / area_deg2)
+    if floor_frac is None:
+        return stat
+    return jnp.sqrt(stat**2 + jnp.asarray(floor_frac) ** 2)
 
 
 def _bad(field, value, why):
@@ -77,8 +98,11 @@ class Survey:
     number density of the galaxies whose sizes give kappa (None: the same galaxies as
     the Delta tracer). ``kappa_estimator`` says what ``sigma_kappa`` is (KAPPA_ESTIMATORS);
     ``sigma_kappa_measured`` is its image-measurement part, per bin (None: not given).
-    ``response_error_frac`` is the fractional 1-sigma error of the estimator's response as
-    the survey calibrates it, per bin (None: taken as exact): kappa_hat is divided by the
+    ``response_error_frac`` is the fractional 1-sigma statistical error of the estimator's
+    response as the survey calibrates it, per bin (None: taken as exact), measured over
+    ``response_area_deg2`` (None: over this survey's own area) and added in quadrature to
+    the floor ``response_floor_frac`` (None: none) that checks of the method verify; the
+    prior at the survey's area is :func:`response_prior_frac`. kappa_hat is divided by the
     measured response, so the error is a multiplicative error on the dipole, a nuisance
     amplitude in the Fisher matrices (fisher/matrix.py). ``b_kappa_over_b`` and
     ``db_kappa_over_b_dz`` (both or neither, per bin) are the estimator's environment
@@ -99,6 +123,8 @@ class Survey:
     kappa_estimator: str = "eta1"
     sigma_kappa_measured: tuple[float, ...] | None = None
     response_error_frac: tuple[float, ...] | None = None
+    response_area_deg2: float | None = None
+    response_floor_frac: tuple[float, ...] | None = None
     b_kappa_over_b: tuple[float, ...] | None = None
     db_kappa_over_b_dz: tuple[float, ...] | None = None
     # the laws b and nbar came from, where they did (config keys bias_b0 and [dndz]): the
@@ -123,6 +149,7 @@ class Survey:
             "nbar_kappa_h3_mpc3",
             "sigma_kappa_measured",
             "response_error_frac",
+            "response_floor_frac",
             "b_kappa_over_b",
             "db_kappa_over_b_dz",
         ):
@@ -130,6 +157,16 @@ class Survey:
             if value is None:
                 continue
             object.__setattr__(self, name, check_numbers(name, value, "survey"))
+        if self.response_area_deg2 is not None:
+            area = check_number("response_area_deg2", self.response_area_deg2, "survey")
+            object.__setattr__(self, "response_area_deg2", area)
+        for name in ("response_area_deg2", "response_floor_frac"):
+            if getattr(self, name) is not None and self.response_error_frac is None:
+                raise _bad(
+                    name,
+                    getattr(self, name),
+                    "belongs to a response error: give response_error_frac too",
+                )
         if len(self.separations_mpc_h) > MAX_SEPARATIONS:
             raise _bad(
                 "separations_mpc_h",
@@ -183,6 +220,37 @@ class Survey:
     @property
     def n_bins(self) -> int:
         return len(self.z_edges) - 1
+
+    @property
+    def response_prior(self) -> np.ndarray | None:
+        """The fractional width of the response prior per bin at this survey's area
+        (:func:`response_prior_frac`), or None where the response is taken as exact."""
+        if self.response_error_frac is None:
+            return None
+        return np.asarray(
+            response_prior_frac(
+                np.asarray(self.response_error_frac),
+                self.area_deg2 if self.response_area_deg2 is None else self.response_area_deg2,
+                None if self.response_floor_frac is None else np.asarray(self.response_floor_frac),
+                self.area_deg2,
+            )
+        )
+
+    def response_prior_record(self) -> dict | None:
+        """What the response prior is made of, for every output that uses it."""
+        if self.response_error_frac is None:
+            return None
+        return {
+            "response_error_frac": list(self.response_error_frac),
+            "response_area_deg2": self.response_area_deg2,
+            "response_floor_frac": None
+            if self.response_floor_frac is None
+            else list(self.response_floor_frac),
+            "area_deg2": self.area_deg2,
+            "prior_frac": [float(x) for x in self.response_prior],
+            "law": "sqrt((response_error_frac * sqrt(response_area_deg2 / area_deg2))^2 + "
+            "response_floor_frac^2) (survey.response_prior_frac)",
+        }
 
     @property
     def z_mid(self) -> np.ndarray:
@@ -265,6 +333,8 @@ _SURVEY_KEYS = {
     "kappa_estimator",
     "sigma_kappa_measured",
     "response_error_frac",
+    "response_area_deg2",
+    "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
 }
@@ -417,6 +487,8 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         kappa_estimator=config.get("kappa_estimator", "eta1"),
         sigma_kappa_measured=config.get("sigma_kappa_measured"),
         response_error_frac=config.get("response_error_frac"),
+        response_area_deg2=config.get("response_area_deg2"),
+        response_floor_frac=config.get("response_floor_frac"),
         b_kappa_over_b=config.get("b_kappa_over_b"),
         db_kappa_over_b_dz=config.get("db_kappa_over_b_dz"),
         area_deg2=config["area_deg2"],

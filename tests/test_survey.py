@@ -53,7 +53,6 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
     assert preset.kappa_estimator == "learned" and paper.kappa_estimator == "eta1"
     sigma, frac, summary = learned_kappa_noise(workdir=tmp_path)
     np.testing.assert_allclose(preset.sigma_kappa, sigma, atol=2e-3)
-    np.testing.assert_allclose(preset.response_error_frac, frac, atol=2e-3)
     env = summary["environment"]
     np.testing.assert_allclose(preset.b_kappa_over_b, env["b_kappa_over_b"], atol=2e-3)
     np.testing.assert_allclose(preset.db_kappa_over_b_dz, env["db_kappa_over_b_dz"], atol=2e-2)
@@ -68,6 +67,8 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
             sigma_kappa=preset.sigma_kappa,
             kappa_estimator="learned",
             response_error_frac=preset.response_error_frac,
+            response_area_deg2=preset.response_area_deg2,
+            response_floor_frac=preset.response_floor_frac,
             b_kappa_over_b=preset.b_kappa_over_b,
             db_kappa_over_b_dz=preset.db_kappa_over_b_dz,
         )
@@ -80,9 +81,49 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
         sigma_kappa=paper.sigma_kappa,
         kappa_estimator="eta1",
         response_error_frac=None,
+        response_area_deg2=None,
+        response_floor_frac=None,
         b_kappa_over_b=None,
         db_kappa_over_b_dz=None,
     ) == paper.replace(name=preset.name, description=preset.description)
+
+
+def test_preset_response_prior_is_the_tables():
+    """desi-bgs-lsst-y1's response prior is data/response_prior.json's: the whole
+    calibration's spread at the area it was measured over, and the floor the planted
+    checks verify (the larger of the two mock families' in each bin)."""
+    from jaxdipole.data.make_response_prior import stored_table
+
+    preset, t = load_preset("desi-bgs-lsst-y1"), stored_table()
+    assert preset.response_area_deg2 == t["spread"]["area_deg2"]
+    assert list(preset.response_error_frac) == t["spread"]["response_error_frac"]
+    assert list(preset.response_floor_frac) == t["response_floor_frac"]
+    r = np.asarray(t["spread"]["responses"])
+    np.testing.assert_allclose(
+        t["spread"]["response_error_frac"],
+        r.std(axis=0, ddof=1) / np.abs(r.mean(axis=0)),
+        atol=5e-5,
+    )
+    floors = np.array([c["floor_frac"] for c in t["checks"]])
+    assert {c["family"] for c in t["checks"]} == {"bgs-mock", "independent-blanton-shen"}
+    np.testing.assert_allclose(t["response_floor_frac"], floors.max(axis=0), atol=5e-5)
+
+
+# slow: one of the table's draws and one family's planted check, rerun (3-5 min)
+@pytest.mark.slow
+def test_the_response_prior_table_is_reproduced(tmp_path):
+    """data/make_response_prior.py reproduces its table: the first draw's responses and the
+    independent mock's planted check (to 2e-3: a fit of 600 Adam steps whose last digits
+    follow the machine's floating-point reductions)."""
+    from jaxdipole.data import make_response_prior as m
+
+    t = m.stored_table()
+    first = m.spread_draw(t["spread"]["seeds"][0], t["spread"]["area_deg2"], tmp_path)
+    np.testing.assert_allclose(first, t["spread"]["responses"][0], atol=2e-3)
+    stored = next(c for c in t["checks"] if c["family"] == "independent-blanton-shen")
+    got = m.planted_check(stored["family"], stored["seed"], stored["area_deg2"])
+    for key in ("data_response", "injected_response", "difference_error", "floor_frac"):
+        np.testing.assert_allclose(got[key], stored[key], atol=2e-3, err_msg=key)
 
 
 def test_nbar_from_dndz_partial_overlap(cosmo):

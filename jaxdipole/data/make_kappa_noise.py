@@ -6,9 +6,10 @@ Default: the ``learned`` estimator (sizes/learned.py), as a survey would run it:
 ``jaxdipole kappa`` (sizes/kappa.py) on the built-in mock (data/bgs_mock.toml, r < 19.5)
 drawn over ``--area`` deg^2, its population and its response learned from that catalogue
 alone. Per bin, sigma_kappa,effective = sqrt(scatter^2 + measured^2) / abs(response), with
-the paper's LSST Y1 measurement noise (its Table 2), and the fractional response error
-scaled from the mock's area to the preset's 5,900 deg^2 (the bootstrap error of a mean over
-galaxies falls as 1 / sqrt(area)).
+the paper's LSST Y1 measurement noise (its Table 2). The run's own bootstrap error of the
+response (its calibration held fixed) is printed, scaled to the preset's 5,900 deg^2, for
+comparison only: the preset's response prior is the whole calibration's spread over
+independent draws and the floor the planted checks verify (data/make_response_prior.py).
 
 ``--bound``: the known-model likelihood estimator (``optimal``) instead, sqrt(1/<F> +
 measured^2) from the galaxy model itself: the bound on this mock, and the default preset
@@ -97,7 +98,10 @@ if __name__ == "__main__":
         sig, frac, s = learned_kappa_noise(a.area, a.seed, a.workdir)
         print('kappa_estimator = "learned"')
         print("sigma_kappa = [" + ", ".join(f"{x:.4f}" for x in sig) + "]")
-        print("response_error_frac = [" + ", ".join(f"{x:.4f}" for x in frac) + "]")
+        print(
+            "# the run's bootstrap response error (calibration fixed), at 5,900 deg^2: "
+            + ", ".join(f"{x:.4f}" for x in frac)
+        )
         print("# responses " + ", ".join(f"{b['response']:.4f}" for b in s["bins"]))
         env = s["environment"]
         print("b_kappa_over_b = [" + ", ".join(f"{x:.4f}" for x in env["b_kappa_over_b"]) + "]")

@@ -55,7 +55,7 @@ from jaxdipole.fisher.run import check_b_prior
 from jaxdipole.galaxies import selection
 from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
 from jaxdipole.ranges import is_integer
-from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
+from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2, response_prior_frac
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 # the kappa estimators whose noise the galaxy model gives as a function of m_lim
@@ -95,6 +95,10 @@ class OptimiseConfig:
     # objective uses the survey's separations, which --d-min cuts before this
     d_min_dipole_mpc_h: float | None = None
     d_min_clustering_mpc_h: float | None = None
+    # the sigma objectives free the kappa response's amplitude A_i per bin where the survey
+    # gives its calibration error, with the prior the design's own area implies
+    # (survey.response_prior_frac), as `jaxdipole fisher` does at the survey's area
+    response_calibration: bool = True
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -448,16 +452,16 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
             nums, integ, noise=opts.noise, kappa_shot=opts.kappa_shot
         ).snr_all
     n_bins = len(prob.survey.b)
-    if cfg.objective == "sigma_gamma":
-        names, theta = (
-            parameter_names(n_bins, growth="gamma", bias=True),
-            jnp.concatenate([jnp.array([GAMMA_FIDUCIAL]), nums.b]),
-        )
-    else:
-        names, theta = (
-            parameter_names(n_bins, growth="f", bias=True),
-            jnp.concatenate([nums.f, nums.b]),
-        )
+    resp_bins, resp_prior = response_prior_at_design(prob, nums)
+    growth = "gamma" if cfg.objective == "sigma_gamma" else "f"
+    names = parameter_names(n_bins, growth=growth, bias=True, response=resp_bins)
+    theta = jnp.concatenate(
+        [
+            jnp.array([GAMMA_FIDUCIAL]) if growth == "gamma" else nums.f,
+            nums.b,
+            jnp.ones(len(resp_bins)),
+        ]
+    )
     setup = FisherSetup(
         names=names,
         probe=cfg.probe,
@@ -467,12 +471,30 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
         d_min_clustering_mpc_h=cfg.d_min_clustering_mpc_h,
     )
     fisher = jnp.sum(fisher_per_bin(theta, setup, prob.cosmo, nums, z_edges, integ, ci), axis=0)
-    n_growth = len(names) - n_bins
-    prior = jnp.concatenate([jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2])
+    n_growth = len(names) - n_bins - len(resp_bins)
+    prior = jnp.concatenate(
+        [jnp.zeros(n_growth), 1.0 / (cfg.b_prior_frac * nums.b) ** 2, 1.0 / resp_prior**2]
+    )
     cov = jnp.linalg.inv(fisher + jnp.diag(prior))
     if cfg.objective == "sigma_gamma":
         return jnp.sqrt(cov[0, 0])
     return jnp.sqrt(cov[cfg.f_bin, cfg.f_bin]) / nums.f[cfg.f_bin]
+
+
+def response_prior_at_design(prob: Problem, nums: SurveyNumbers):
+    """(bins with a response amplitude A_i, their prior widths at the design's area): the
+    survey's calibration error, measured over its response_area_deg2 (or its own area),
+    scaled to ``nums.area_deg2`` with the floor in quadrature (survey.response_prior_frac,
+    the law `jaxdipole fisher` uses). None where the objective or the survey has none."""
+    s = prob.survey
+    if not prob.config.response_calibration or s.response_error_frac is None:
+        return (), jnp.zeros(0)
+    err = np.asarray(s.response_error_frac)
+    floor = None if s.response_floor_frac is None else np.asarray(s.response_floor_frac)
+    bins = tuple(int(i) for i in np.flatnonzero((err > 0) | (floor is not None and floor > 0)))
+    floor = None if floor is None else floor[list(bins)]
+    ref = s.area_deg2 if s.response_area_deg2 is None else s.response_area_deg2
+    return bins, response_prior_frac(err[list(bins)], ref, floor, nums.area_deg2)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -14,6 +14,7 @@ from jaxdipole.design.optimise import (
     numbers_for_design,
     objective_at_design,
     optimise,
+    response_prior_at_design,
 )
 from jaxdipole.design.report import write_optimise_outputs
 from jaxdipole.dipole.prepare import Prepared
@@ -33,7 +34,21 @@ def _design_row(prob, m_lim, l_p, z_edges=None):
         "nbar_h3_mpc3": [float(x) for x in nums.nbar_h3_mpc3],
         "b": [float(x) for x in nums.b],
         "sigma_kappa": [float(x) for x in nums.sigma_kappa],
+        # the response amplitudes' prior at this design's area (None: not in the objective)
+        "response_prior_frac": _response_prior_row(prob, nums),
     }
+
+
+def _response_prior_row(prob, nums):
+    if prob.config.objective == "snr":
+        return None
+    bins, widths = response_prior_at_design(prob, nums)
+    if not bins:
+        return None
+    out = [None] * prob.survey.n_bins
+    for i, w in zip(bins, np.asarray(widths)):
+        out[i] = float(w)
+    return out
 
 
 def run_optimise(
@@ -101,6 +116,9 @@ def run_optimise(
         if survey.kappa_estimator == "learned"
         else None,
         "forecast_options": prep.options.as_dict(),
+        "response_prior": survey.response_prior_record()
+        if config.objective != "snr" and config.response_calibration
+        else None,
         "cost": {
             "n_spectra": prob.n_spec,
             "note": "area x counts per deg^2 (r < m_lim, survey z range) held at the preset's",

@@ -171,6 +171,8 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
         "survey_description": survey.description,
         "kappa_estimator": survey.kappa_estimator,
         "sigma_kappa": list(survey.sigma_kappa),
+        # not in the S/N (the response taken as known); the prior `fisher` marginalises
+        "response_prior": survey.response_prior_record(),
         "noise_model": prep.options.noise,
         "forecast_options": prep.options.as_dict(),
         "cosmology": {

@@ -33,10 +33,19 @@ def format_fisher_table(res, survey) -> str:
     lines.append(f"{'sigma(gamma)':>11} {GAMMA_FIDUCIAL:6.2f} {g}")
     rc = res["response_calibration"]
     if rc["included"]:
-        widths = ", ".join(f"{x:.3f}" for x in rc["response_error_frac"])
+        widths = ", ".join(f"{x:.4f}" for x in rc["response_error_frac"])
+        rp = rc["response_prior"]
+        made = (
+            f"the calibration's error over {rp['response_area_deg2']:g} deg^2 scaled to "
+            f"{rp['area_deg2']:g} deg^2"
+            if rp["response_area_deg2"] is not None
+            else "the calibration's error as given"
+        )
+        if rp["response_floor_frac"] is not None:
+            made += ", the verified floor in quadrature"
         lines.append(
             "the dipole's errors include the kappa response's calibration: an amplitude A_i per "
-            f"bin, marginalised with a prior of the measured fractional response error ({widths})"
+            f"bin, marginalised with a prior of fractional width {widths} ({made})"
         )
     else:
         lines.append(f"kappa response calibration not included: {rc['why_not']}")

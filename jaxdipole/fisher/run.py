@@ -51,7 +51,8 @@ def run_fisher(
 
     With ``response_calibration`` and a survey that carries its kappa response's error
     (``Survey.response_error_frac``), every set with the dipole frees an amplitude A_i per
-    bin whose error is non-zero, with a Gaussian prior of that width (fisher/matrix.py):
+    bin whose error is non-zero, with a Gaussian prior of the width
+    ``Survey.response_prior`` gives at the survey's area (fisher/matrix.py):
     sigma(f) then includes the calibration.
     """
     check_type("prep", prep, Prepared, "jd.prepare(survey, cosmo, options)")
@@ -70,7 +71,8 @@ def run_fisher(
         ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
     z_edges, z_mid = np.asarray(survey.z_edges, dtype=float), np.asarray(survey.z_mid)
     n = survey.n_bins
-    frac = survey.response_error_frac if response_calibration else None
+    # the prior at this survey's area: a footprint's area, a config's, a pairing region's
+    frac = survey.response_prior if response_calibration else None
     resp_bins = () if frac is None else tuple(i for i in range(n) if frac[i] > 0)
     out = {
         "survey": survey.name,
@@ -85,9 +87,11 @@ def run_fisher(
         "d_min_clustering_mpc_h": d_min_clustering_mpc_h,
         "response_calibration": {
             "included": bool(resp_bins),
+            # the prior's width per bin at this survey's area, and what it is made of
             "response_error_frac": None
-            if survey.response_error_frac is None
-            else list(survey.response_error_frac),
+            if survey.response_prior is None
+            else [float(x) for x in survey.response_prior],
+            "response_prior": survey.response_prior_record(),
             "why_not": None
             if resp_bins
             else (

@@ -216,3 +216,20 @@ def read_sigma_kappa(
             f"{where}: response errors {frac.tolist()} (fractional) must be finite and < 0.9"
         )
     return sig, what, dead, frac
+
+
+def validated_floor(estimator: str, z_edges) -> tuple[float, ...] | None:
+    """The response floor the planted-kappa checks verify for ``estimator`` in the bins
+    ``z_edges`` (data/response_prior.json, made by data/make_response_prior.py), or None
+    where none was verified: another estimator, or bins other than the checks' own."""
+    from importlib import resources
+
+    if estimator != "learned":
+        return None
+    table = json.loads(
+        resources.files("jaxdipole").joinpath("data/response_prior.json").read_text()
+    )
+    edges = table["z_edges"]
+    if len(edges) != len(z_edges) or not np.allclose(edges, z_edges):
+        return None
+    return tuple(float(x) for x in table["response_floor_frac"])

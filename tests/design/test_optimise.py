@@ -63,10 +63,28 @@ def test_fiducial_design_is_the_preset_forecast(small):
     errs = invert_fisher(
         add_priors(f, names, {f"b_{i}": 0.1 * float(nums.b[i]) for i in range(4)}), names
     )
+    # without the response's amplitudes: the explicit matrix above
+    prob = make_problem(
+        prep, OptimiseConfig(objective="sigma_f", f_bin=1, response_calibration=False)
+    )
     np.testing.assert_allclose(
         float(objective_at_design(19.5, survey.l_p_mpc_h, prob)),
         errs.marginal[1] / float(nums.f[1]),
         rtol=1e-8,
+    )
+    # with them (the default): `jaxdipole fisher`'s dipole set, A_i and their priors included
+    from jaxdipole.fisher.run import run_fisher
+
+    got = run_fisher(prep, probes=("dipole",), growths=("f",))["sets"]["f_dipole"]
+    assert "A_1" in got["names"]
+    prob = make_problem(prep, OptimiseConfig(objective="sigma_f", f_bin=1))
+    np.testing.assert_allclose(
+        float(objective_at_design(19.5, survey.l_p_mpc_h, prob)),
+        got["marginal"][1] / float(nums.f[1]),
+        rtol=1e-8,
+    )
+    assert float(objective_at_design(19.5, survey.l_p_mpc_h, prob)) > errs.marginal[1] / float(
+        nums.f[1]
     )
 
 

@@ -239,6 +239,33 @@ def test_a_refused_run_binds_nothing_and_results_without_settings_are_refused(sm
     assert "but no kappa_run.json" in err.getvalue() and "Traceback" not in err.getvalue()
 
 
+def test_a_learned_kappa_json_carries_its_error_and_the_verified_floor(small_run):
+    """`--sigma-kappa kappa.json` of the learned estimator: the survey's response error is the
+    file's own (its catalogue's, so not rescaled) and its floor the one the planted checks
+    verify in these bins (data/response_prior.json); the prior is the two in quadrature."""
+    import argparse
+
+    from jaxdipole._cli_common import load_survey
+    from jaxdipole.data.make_response_prior import stored_table
+
+    _, _, out, _ = small_run
+    s = json.loads((out / "kappa.json").read_text())
+    args = argparse.Namespace(
+        pairing=None, config=None, preset=None, estimator=None, sigma_kappa=str(out / "kappa.json")
+    )
+    survey, _ = load_survey(args)
+    # a bin without kappa information carries no calibration (sizes/sigma_kappa_file.py)
+    frac = [
+        abs(b["response_error"] / b["response"]) if b["informative"] else 0.0 for b in s["bins"]
+    ]
+    np.testing.assert_allclose(survey.response_error_frac, frac, rtol=1e-12)
+    assert survey.response_area_deg2 is None
+    assert list(survey.response_floor_frac) == stored_table()["response_floor_frac"]
+    np.testing.assert_allclose(
+        survey.response_prior, np.hypot(frac, survey.response_floor_frac), rtol=1e-12
+    )
+
+
 def test_the_flux_limit_given_is_the_selection_applied_and_recorded(small_run, tmp_path):
     """--r-max 19.2: the selected rows are r < 19.2 and kappa.json's selection says so."""
     cat, path, _, _ = small_run
