@@ -94,6 +94,23 @@ def _figure(out, summary, hist, sign):
     return path
 
 
+def _response_lines(summary) -> list[str]:
+    """The response amplitudes' prior at the preset and at the optimum, where the
+    objective frees them."""
+    f, o = summary["fiducial"], summary["optimum"]
+    if f.get("response_prior_frac") is None:
+        return []
+
+    def widths(row):
+        return ", ".join("-" if w is None else f"{w:.4f}" for w in row["response_prior_frac"])
+
+    return [
+        "the kappa response's amplitude A_i per bin is marginalised with the prior its "
+        f"design's area gives (survey.response_prior_frac): {widths(f)} at the preset, "
+        f"{widths(o)} at the optimum"
+    ]
+
+
 def format_summary(summary) -> str:
     cfg = summary["config"]
     name = {
@@ -113,6 +130,7 @@ def format_summary(summary) -> str:
         f"{'grid best':10} {g['best']['m_lim']:6.2f} {'':8} {g['best']['l_p_mpc_h']:5.2f} {g['best']['objective']:8.4g}",
         f"gain {summary['gain']:.3f}x; optimiser within one grid spacing ({g['m_spacing']:.3f} mag) of the grid best: "
         f"{'yes' if g['optimum_within_spacing'] else 'NO'}",
+        *_response_lines(summary),
     ]
     if cfg["free_edges"]:
         lines.append(
