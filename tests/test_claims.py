@@ -64,12 +64,19 @@ def test_each_claim_is_quoted_on_its_page(claim):
 _OUTPUTS: dict[str, str] = {}
 
 
+def rooted(argv: list[str]) -> list[str]:
+    """The command's arguments with the repository's files (a config under examples/) as
+    absolute paths: the command runs in a scratch folder."""
+    return [str(ROOT / a) if (ROOT / a).is_file() else a for a in argv]
+
+
 def rerun(claim, tmp_path, monkeypatch, capsys) -> str:
     command = claim["command"]
     if command not in _OUTPUTS:
+        argv = rooted(shlex.split(command)[1:])
         monkeypatch.chdir(tmp_path)
         capsys.readouterr()
-        assert main(shlex.split(command)[1:]) == 0, command
+        assert main(argv) == 0, command
         _OUTPUTS[command] = capsys.readouterr().out
     return _OUTPUTS[command]
 
@@ -105,3 +112,15 @@ def test_a_changed_number_fails_the_check():
     table = next(c for c in CLAIMS if c["id"] == "headline-table")
     with pytest.raises(AssertionError):
         check_reproduced(table, table["quote"].replace("9.04", "9.05"))
+
+
+@pytest.mark.parametrize("footprint", ["desi-lsst-proxy", "des-decals"])
+def test_the_slab_at_a_footprints_area_config_holds_that_area(footprint):
+    """The configs the 'slab at the footprint's area' claims run are the preset at exactly
+    the footprint's measured area (and nothing else changed)."""
+    from jaxdipole.measure.window import footprint_mask_area_deg2
+
+    cfg = tomllib.loads(
+        (ROOT / "examples" / "configs" / f"slab-at-{footprint}-area.toml").read_text()
+    )
+    assert cfg == {"preset": "desi-bgs-lsst-y1", "area_deg2": footprint_mask_area_deg2(footprint)}

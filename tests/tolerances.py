@@ -88,3 +88,15 @@ CATALOGUE_VS_BOX = 1e-6
 # comoving distance by the measurement's interpolated table against the direct integral,
 # Mpc/h: the interpolation error bound is 2e-5 Mpc/h (measure/geometry.py).
 DISTANCE_TABLE_MPC_H = 1e-4
+
+
+def variance_ratio_window(n_realisations: int, p: float = 1e-3) -> tuple[float, float]:
+    """The interval that a variance estimated from ``n_realisations`` Gaussian draws, over
+    the true one, leaves with probability ``p`` (two-sided): chi^2_{n-1} / (n - 1) between
+    its p/2 and 1 - p/2 quantiles (0.52-1.69 for 64 realisations at p = 1e-3). A mean of
+    such ratios over correlated separations is no wider, so the window holds for it too.
+    A model the window excludes is wrong at that probability."""
+    from scipy.stats import chi2
+
+    dof = n_realisations - 1
+    return float(chi2.ppf(p / 2, dof) / dof), float(chi2.ppf(1 - p / 2, dof) / dof)

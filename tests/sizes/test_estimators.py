@@ -145,21 +145,37 @@ def test_forecast_reads_the_effective_values_and_flags_bins_without_information(
 
 @pytest.mark.slow
 def test_data_response_summary_fits_the_learned_estimator():
-    """`jaxdipole sizes --response data` on a mock catalogue: the learned estimator is fitted
-    to its selection and its response measured from it (0.9-1 on this mock, docs/sizes.md),
-    informative in the two lowest bins, within 30% of 1 there (a mixture fitted to 40,000
-    galaxies is not the population: 0.9-1 on 300 deg^2), and it is the default (the most
-    kappa information of the estimators every galaxy allows)."""
-    from jaxdipole.galaxies.mock import bgs_mock
+    """`jaxdipole sizes --response data` on a deep mock catalogue (r < 19.8, cut to 19.5 by
+    the stage): the learned estimator is fitted to its selection and its response measured
+    from it, informative in the two lowest bins, and it is the default (the most kappa
+    information of the estimators every galaxy allows). The response is the one its own
+    calibration has: against two-sided injection of +-0.02 into the same deep galaxies with
+    that calibration (sizes/calibration.paired_response), within RESPONSE_VS_INJECTION_SIGMA
+    errors of the paired bootstrap of their difference (measured: errors 0.053 and 0.075,
+    pulls 0.28 and 1.50 in the two lowest bins at 60 deg^2),
+    and equal to the paired design's data response (the plumbing, 1e-8)."""
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.sizes.calibration import paired_response
+    from jaxdipole.sizes.learned import learned_estimator
+    from jaxdipole.sizes.response import selected_mask
+    from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
-    cat = bgs_mock(seed=5, area_deg2=60.0)
+    params = load_mock_params()
+    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": 60.0}
+    deep = bgs_mock(seed=5, params=params)
     est = estimator_summary(
-        Z, [1.0] * 4, [0.0] * 4, "data", is_mock=True, deep_catalogue=cat, n_boot=5
+        Z, [1.0] * 4, [0.0] * 4, "data", is_mock=True, deep_catalogue=deep, n_boot=5
     )
     rows = est["estimators"]["learned"]
     assert est["default_estimator"] == "learned"
-    for r in rows[:2]:
-        assert r["informative"] and abs(r["response"] - 1) < 0.3, r
+    assert all(r["informative"] for r in rows[:2]), rows
+    base = deep.take(selected_mask(deep, np.asarray(Z), 19.5))
+    learned = learned_estimator(m_lim=19.5, seed=0)
+    res = paired_response(deep, Z, learned, learned.calibrate(base, np.asarray(Z)))
+    reported = np.array([r["response"] for r in rows])
+    np.testing.assert_allclose(reported, res.data, rtol=1e-8)
+    pull = (res.data - res.truth)[:2] / res.difference_error[:2]
+    assert np.all(np.abs(pull) < RESPONSE_VS_INJECTION_SIGMA), (pull, res.difference_error)
 
 
 # slow: 45 s cold (two compiles of the information quadrature and one of the scores)

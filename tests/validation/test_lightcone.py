@@ -92,36 +92,40 @@ def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
     assert main(["--mocks", "16", "--out", str(tmp_path)])["chi2"] == summary["chi2"]
 
 
-# slow: 16 light-cone lattices of DES x DECaLS (2 min on 2 cores) and five forecasts
+# slow: 64 light-cone lattices of DES x DECaLS (8 min on 2 cores) and five forecasts
 @pytest.mark.slow
 def test_lattice_cosmic_variance(tmp_path, monkeypatch):
-    """examples/lightcone_cosmic_variance.py on 16 realisations (each variance +- 37%; the
-    separations' values are strongly correlated, so the means over d scatter nearly as
-    much): on the periodic cube the forecast's unbounded Xi_1 is the estimator's variance
-    (mean ratio within [0.6, 1.6]; 64 realisations: 0.82-1.17 at every d); through the
-    footprint, in the second bin, no window on Xi_1 (the default 'volume') is right (mean
-    within [0.55, 1.6]; 64: 0.96-1.06) and closer than the aligned-pair factor, which
-    overstates it (at d = 160 below 0.6; 64: 0.30), and far more in the lowest bin (below
-    0.4 at d >= 120; 64: 0.11-0.17); the bin's evolution raises the lowest bin's Xi_1 (mock /
-    uniform above 1.4 on average; 64: 1.67-2.14)."""
+    """examples/lightcone_cosmic_variance.py on 64 realisations, each variance ratio tested
+    against the window a right model leaves with probability 1e-3 (tests/tolerances.py,
+    variance_ratio_window: 0.52-1.69 for 64): on the periodic cube the forecast's unbounded
+    Xi_1 is the estimator's variance (measured 0.82-1.17 at every d); through the
+    footprint, in the second bin, no window on Xi_1 (the default 'volume') is right
+    (0.96-1.06) and closer than the aligned-pair factor, which the window excludes at
+    d = 160 (0.30) and in the lowest bin at d >= 120 (0.11-0.17); the bin's evolution
+    raises the lowest bin's Xi_1 beyond the window of a uniform bin (mock / uniform
+    1.67-2.14)."""
     import runpy
     from pathlib import Path
 
+    from tests.tolerances import variance_ratio_window
+
+    n = 64
+    lo, hi = variance_ratio_window(n)
     examples = Path(__file__).resolve().parents[2] / "examples"
     monkeypatch.syspath_prepend(str(examples))  # it imports the covariance check beside it
     mod = runpy.run_path(str(examples / "lightcone_cosmic_variance.py"))
-    xi, volume = mod["run"](16, "des-decals", 8.0, 12.0, tmp_path)
-    assert xi.shape == (16, len(mod["VARIANTS"]), 2, 8)
+    xi, volume = mod["run"](n, "des-decals", 8.0, 12.0, tmp_path)
+    assert xi.shape == (n, len(mod["VARIANTS"]), 2, 8)
     var = dict(zip(mod["VARIANTS"], xi.var(axis=0, ddof=1)))
     models = mod["forecast_xi1"]("des-decals", 12.0, volume)
     periodic = var["periodic"] / models["unbounded at the cube's volume"]
-    assert 0.6 < periodic.mean() < 1.6
+    assert lo < periodic.mean() < hi, periodic
     volume_ratio = var["plane-parallel"] / models["footprint"]
     aligned = var["plane-parallel"] / models["footprint, aligned-pair Xi_1"]
-    assert 0.55 < volume_ratio[1].mean() < 1.6
+    assert lo < volume_ratio[1].mean() < hi, volume_ratio
     assert abs(volume_ratio[1].mean() - 1) < abs(aligned[1].mean() - 1)
-    assert aligned[1, -1] < 0.6 and np.all(aligned[0, -3:] < 0.4)
-    assert (var["mock"][0] / var["uniform"][0]).mean() > 1.4
+    assert aligned[1, -1] < lo and np.all(aligned[0, -3:] < lo), aligned
+    assert (var["mock"][0] / var["uniform"][0]).mean() > hi
     # resumable: a second call reads the realisations back
-    again, _ = mod["run"](16, "des-decals", 8.0, 12.0, tmp_path)
+    again, _ = mod["run"](n, "des-decals", 8.0, 12.0, tmp_path)
     np.testing.assert_array_equal(again, xi)
