@@ -412,19 +412,29 @@ def test_the_python_api_names_a_wrong_argument_type_before_any_tracing():
             call()
 
 
-def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, capsys):
-    """A description with 2 arcsec pixels under a 0.73 arcsec PSF
-    was a RuntimeError from HSM; it is one line naming the file and the field."""
-    pytest.importorskip("galsim")
+def _sizes_with_lsst_changed(tmp_path, capsys, name, changes):
+    """(exit status, stderr) of `jaxdipole sizes` on lsst-y1's description with its lines
+    ``changes`` replaced, written as NAME.toml."""
     from pathlib import Path
 
     import jaxdipole
 
     text = (Path(jaxdipole.__file__).parent / "data" / "imaging" / "lsst-y1.toml").read_text()
-    path = tmp_path / "coarse.toml"
-    path.write_text(text.replace("pixel_scale_arcsec = 0.2", "pixel_scale_arcsec = 2.0"))
+    for old, new in changes.items():
+        text = text.replace(old, new)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
     argv = ["sizes", "--imaging", str(path), "--n-galaxies", "2", "--no-stamps"]
-    rc, err = _run(tmp_path, argv + ["--out", str(tmp_path / "o")], capsys)
+    return _run(tmp_path, argv + ["--out", str(tmp_path / "o")], capsys)
+
+
+def test_an_imaging_file_whose_pixels_under_sample_its_psf_is_refused(tmp_path, capsys):
+    """A description with 2 arcsec pixels under a 0.73 arcsec PSF
+    was a RuntimeError from HSM; it is one line naming the file and the field."""
+    pytest.importorskip("galsim")
+    rc, err = _sizes_with_lsst_changed(
+        tmp_path, capsys, "coarse", {"pixel_scale_arcsec = 0.2": "pixel_scale_arcsec = 2.0"}
+    )
     _assert_one_line_naming(rc, err, "coarse.toml")
     assert "psf.fwhm_arcsec" in err and "1.5 pixels" in err
 
@@ -435,16 +445,9 @@ def test_pixels_so_fine_that_the_stamps_cut_the_psf_are_refused(tmp_path, capsys
     line naming the file and the fields, before the depth check (whose PSF image would be
     12,000 px wide)."""
     pytest.importorskip("galsim")
-    from pathlib import Path
-
-    import jaxdipole
-
-    text = (Path(jaxdipole.__file__).parent / "data" / "imaging" / "lsst-y1.toml").read_text()
-    text = text.replace("pixel_scale_arcsec = 0.2", "pixel_scale_arcsec = 0.01")
-    path = tmp_path / "fine.toml"
-    path.write_text(text.replace("fwhm_arcsec = 0.73", "fwhm_arcsec = 5.0"))
-    argv = ["sizes", "--imaging", str(path), "--n-galaxies", "2", "--no-stamps"]
-    rc, err = _run(tmp_path, argv + ["--out", str(tmp_path / "o")], capsys)
+    changes = {"pixel_scale_arcsec = 0.2": "pixel_scale_arcsec = 0.01"}
+    changes["fwhm_arcsec = 0.73"] = "fwhm_arcsec = 5.0"
+    rc, err = _sizes_with_lsst_changed(tmp_path, capsys, "fine", changes)
     _assert_one_line_naming(rc, err, "fine.toml")
     assert "smallest stamp (41 px of pixel_scale_arcsec = 0.01" in err and "fwhm 5.0" in err
 

@@ -31,20 +31,12 @@ def _toml(path):
 
 @pytest.mark.parametrize("name", IMAGING)
 def test_description_reproduces_its_published_depth(name):
-    from jaxdipole.sizes.photometry import limiting_magnitude
+    from jaxdipole.sizes.descriptions import check_published_depth
 
     f = load_imaging(name)
     assert f.imaging.name == name
-    d = f.depth
-    m = limiting_magnitude(
-        f.imaging,
-        d.n_sigma,
-        d.n_visits,
-        d.photometry,
-        d.aperture_diameter_arcsec,
-        d.galaxy_r_half_arcsec,
-    )
-    assert abs(m - d.mag) < DEPTH_VS_PUBLISHED_MAG, (name, m, d.mag)
+    m = check_published_depth(f)  # the stage's own check (0.5 mag), and tighter here
+    assert abs(m - f.depth.mag) < DEPTH_VS_PUBLISHED_MAG, (name, m, f.depth.mag)
 
 
 def test_depth_formula_limits():

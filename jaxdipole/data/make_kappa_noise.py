@@ -59,22 +59,32 @@ def total_sigma_kappa(scatter, response, measured=MEASURED) -> np.ndarray:
     return np.sqrt(np.square(scatter) + np.square(measured)) / np.abs(response)
 
 
-def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
-    """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
-    content) of the learned estimator on the built-in mock over ``area_deg2``; kappa.json's
-    ``environment`` holds b_kappa / b and its slope (sizes/environment.py)."""
+def learned_mock_run(seed: int, area_deg2: float, out, n_boot: int | None = None) -> dict:
+    """kappa.json's content of `jaxdipole kappa` with the learned estimator on a draw of
+    the built-in mock (r < 19.5) over ``area_deg2``, run through its library entry point as
+    a survey would run it: its population fitted and its response measured from that
+    catalogue alone. ``n_boot``: the response's bootstraps (None: the command's default)."""
     from jaxdipole.galaxies.mock import bgs_mock
     from jaxdipole.sizes.kappa import KappaConfig, run_kappa
 
     cat = bgs_mock(seed=seed, area_deg2=area_deg2)
+    extra = {} if n_boot is None else {"n_boot": n_boot}
     config = KappaConfig(
         catalogue=f"built-in mock, seed {seed}, {area_deg2:g} deg^2",
         estimator="learned",
         z_edges=Z_EDGES,
         seed=seed,
+        **extra,
     )
+    return run_kappa(config, out, catalogue=cat)
+
+
+def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
+    """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
+    content) of the learned estimator on the built-in mock over ``area_deg2``; kappa.json's
+    ``environment`` holds b_kappa / b and its slope (sizes/environment.py)."""
     out = workdir or tempfile.mkdtemp(prefix="make_kappa_noise_")
-    summary = run_kappa(config, out, catalogue=cat)
+    summary = learned_mock_run(seed, area_deg2, out)
     bins = summary["bins"]
     eta = np.array([b["response"] for b in bins])
     scatter = np.array([b["scatter"] for b in bins])

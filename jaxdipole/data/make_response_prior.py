@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.data.make_kappa_noise import Z_EDGES
+from jaxdipole.data.make_kappa_noise import Z_EDGES, learned_mock_run
 
 TABLE = "data/response_prior.json"
 DRAWS = 8
@@ -51,20 +51,10 @@ FAMILIES = ("bgs-mock", "independent-blanton-shen")
 
 
 def spread_draw(seed: int, area_deg2: float, workdir) -> list[float]:
-    """The learned estimator's reported response per bin on one draw of the built-in mock,
-    from `jaxdipole kappa`'s library entry point (its own population fit, its own data)."""
-    from jaxdipole.galaxies.mock import bgs_mock
-    from jaxdipole.sizes.kappa import KappaConfig, run_kappa
-
-    cat = bgs_mock(seed=seed, area_deg2=area_deg2)
-    config = KappaConfig(
-        catalogue=f"built-in mock, seed {seed}, {area_deg2:g} deg^2",
-        estimator="learned",
-        z_edges=Z_EDGES,
-        seed=seed,
-        n_boot=2,  # the draws' spread is the error; the run's own bootstrap is not used
-    )
-    summary = run_kappa(config, Path(workdir) / f"draw_{seed}", catalogue=cat)
+    """The learned estimator's reported response per bin on one draw of the built-in mock
+    (data/make_kappa_noise.learned_mock_run: its own population fit, its own data)."""
+    # the draws' spread is the error; the run's own bootstrap is not used
+    summary = learned_mock_run(seed, area_deg2, Path(workdir) / f"draw_{seed}", n_boot=2)
     return [float(b["response"]) for b in summary["bins"]]
 
 
