@@ -76,6 +76,12 @@ def add_parser(sub) -> None:
     op.add_argument(
         "--m-max", type=float, default=21.0, help="faintest r limit allowed (default 21)"
     )
+    op.add_argument(
+        "--no-response-calibration",
+        action="store_true",
+        help="for sigma_f/sigma_gamma: take the kappa response as exact (default: an amplitude "
+        "per bin with the prior the design's own area gives, where the survey has one)",
+    )
     op.add_argument("--steps", type=int, default=150, help="optax Adam steps (default 150)")
     op.add_argument("--lr", type=float, default=0.1, help="Adam learning rate (default 0.1)")
     op.add_argument(
@@ -112,6 +118,7 @@ def run(args) -> int:
         f_bin=args.f_bin,
         probe=args.probe,
         b_prior_frac=args.b_prior,
+        response_calibration=not args.no_response_calibration,
         free_lp=args.free_lp,
         free_edges=args.free_edges,
         min_width=args.min_width,

@@ -320,3 +320,27 @@ def test_coarse_kappa_noise_ratios_match_the_default_quadrature():
     for m in (19.0, 20.0, 21.0):
         err = np.abs(ratio(m, **SIGMA_QUADRATURE) / ratio(m) - 1)
         assert np.all(err < [1e-2, 3e-3, 4e-3, 2e-2]), (m, err)
+
+
+def test_no_response_calibration_reaches_the_optimiser(monkeypatch, tmp_path):
+    """`optimise --no-response-calibration` takes the response as exact in the sigma
+    objectives (OptimiseConfig.response_calibration), as `fisher`'s flag does; by default
+    the amplitudes are freed."""
+    import jaxdipole.design.command as cmd
+    from jaxdipole.cli import main
+
+    class Reached(Exception):
+        pass
+
+    seen = []
+
+    def capture(prep, config, out, **kw):
+        seen.append(config.response_calibration)
+        raise Reached  # the configuration is what this test is about, not the run
+
+    monkeypatch.setattr(cmd, "run_optimise", capture)
+    argv = ["optimise", "--objective", "sigma_f", "--out", str(tmp_path), "--no-figures"]
+    for extra in ([], ["--no-response-calibration"]):
+        with pytest.raises(Reached):
+            main(argv + extra)
+    assert seen == [True, False]
