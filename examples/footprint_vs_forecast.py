@@ -22,8 +22,10 @@ from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.estimator import MeasureConfig
 from jaxdipole.measure.expectation import b0_bias, footprint_expectation
 from jaxdipole.power import linear_power_z0, load_power_emulator
+from jaxdipole.survey import ESTIMATOR_FIELDS
 
-DROP = ("b_kappa_over_b", "db_kappa_over_b_dz", "response_error_frac", "sigma_kappa_measured")
+# what the estimator says per bin of the preset (one bin is kept); the estimator stays
+DROP = tuple(f for f in ESTIMATOR_FIELDS if f != "kappa_estimator")
 
 
 def _numbers(text):

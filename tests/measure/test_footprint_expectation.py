@@ -10,6 +10,7 @@ from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.estimator import MeasureConfig
 from jaxdipole.measure.expectation import b0_bias, footprint_expectation
 from jaxdipole.power import linear_power_z0, load_power_emulator
+from jaxdipole.survey import ESTIMATOR_FIELDS
 
 SURVEY = jd.load_preset("desi-bgs-lsst-y1")
 
@@ -39,7 +40,8 @@ def test_expectation_of_a_full_sky_shell_is_the_bin_averaged_forecast():
     got = footprint_expectation(
         randoms, PLANCK18_PAPER, mc, bias, _power, n_numbers=20000, n_kappa=n
     )
-    drop = ("b_kappa_over_b", "db_kappa_over_b_dz", "response_error_frac", "sigma_kappa_measured")
+    # what the estimator says per bin of the preset (one bin is kept); the estimator stays
+    drop = tuple(f for f in ESTIMATOR_FIELDS if f != "kappa_estimator")
     one_bin = SURVEY.replace(
         z_edges=(0.1, 0.2),
         b=SURVEY.b[:1],
