@@ -2,6 +2,7 @@
 the registry writes it, and its command, rerun, prints it (within the printed rounding).
 A claim with run = "default" is rerun in the default run, the others with -m slow."""
 
+import json
 import re
 import shlex
 import tomllib
@@ -34,12 +35,28 @@ def found(claim, output: str) -> list[str]:
     return [m for p in patterns for m in re.findall(p, output, flags=re.MULTILINE)]
 
 
+def stored(claim) -> list:
+    """The values a "stored" claim reads: key ``key`` (dotted, list indices as numbers) of
+    the JSON file ``file`` that its command writes beside the script."""
+    value = json.loads((ROOT / claim["file"]).read_text())
+    for part in claim["key"].split("."):
+        value = value[int(part)] if part.isdigit() else value[part]
+    return value if isinstance(value, list) else [value]
+
+
 def test_the_registry_is_well_formed():
     ids = [c["id"] for c in CLAIMS]
     assert len(ids) == len(set(ids)), "claim ids must be unique"
     for c in CLAIMS:
         assert FIELDS <= set(c), (c["id"], FIELDS - set(c))
-        assert c["kind"] in ("text", "number") and c["run"] in ("default", "slow"), c["id"]
+        assert c["kind"] in ("text", "number", "stored"), c["id"]
+        assert c["run"] in ("default", "slow"), c["id"]
+        if c["kind"] == "stored":
+            # a script's numbers: its command writes ``file``, which a test of its own
+            # regenerates (in part) and compares; here the page is checked against the file
+            assert c["command"].startswith("python -m jaxdipole.data."), c["id"]
+            assert {"file", "key", "value", "tolerance"} <= set(c), c["id"]
+            continue
         assert c["command"].startswith("jaxdipole "), c["id"]
         if c["kind"] == "number":
             assert {"pattern", "value", "tolerance"} <= set(c), c["id"]
@@ -53,7 +70,7 @@ def test_each_claim_is_quoted_on_its_page(claim):
     page = spaces((ROOT / claim["page"]).read_text())
     quote = spaces(claim["quote"])
     assert quote in page, f"{claim['page']} does not quote {quote!r}"
-    if claim["kind"] == "number":
+    if claim["kind"] in ("number", "stored"):
         rest = quote
         for v in values(claim):
             assert v in rest, (claim["id"], v, quote)
@@ -81,6 +98,17 @@ def rerun(claim, tmp_path, monkeypatch, capsys) -> str:
     return _OUTPUTS[command]
 
 
+@pytest.mark.parametrize(
+    "claim", [c for c in CLAIMS if c["kind"] == "stored"], ids=lambda c: c["id"]
+)
+def test_each_stored_claim_is_its_files(claim):
+    """The page quotes what the script's file holds, to the digits it prints."""
+    got, want = stored(claim), values(claim)
+    assert len(got) == len(want), (claim["id"], got, want)
+    for g, w in zip(got, want):
+        assert abs(float(g) - float(w)) <= claim["tolerance"], (claim["id"], g, w)
+
+
 def check_reproduced(claim, output: str) -> None:
     if claim["kind"] == "text":
         assert spaces(claim["quote"]) in spaces(output), (claim["id"], output)
@@ -96,6 +124,7 @@ def check_reproduced(claim, output: str) -> None:
     [
         pytest.param(c, id=c["id"], marks=() if c["run"] == "default" else pytest.mark.slow)
         for c in CLAIMS
+        if c["kind"] != "stored"
     ],
 )
 def test_each_claim_is_reproduced_by_its_command(claim, tmp_path, monkeypatch, capsys):
@@ -112,6 +141,10 @@ def test_a_changed_number_fails_the_check():
     table = next(c for c in CLAIMS if c["id"] == "headline-table")
     with pytest.raises(AssertionError):
         check_reproduced(table, table["quote"].replace("9.04", "9.05"))
+    kept = next(c for c in CLAIMS if c["id"] == "response-prior-floor")
+    wrong = {**kept, "value": ["0.0296", *kept["value"][1:]]}
+    with pytest.raises(AssertionError):
+        test_each_stored_claim_is_its_files(wrong)
 
 
 @pytest.mark.parametrize("footprint", ["desi-lsst-proxy", "des-decals"])
