@@ -192,7 +192,7 @@ def independent_mock(
 
 
 def _observables(p, cosmo, z, mag_r, g_r, r_arcsec):
-    from jaxdipole.sizes.optimal import rest_colour
+    from jaxdipole.galaxies.selection import rest_colour
 
     c = rest_colour(p, z, g_r)
     m_abs = mag_r - sel.distance_modulus(cosmo, z) - sel.k_correction(p.k_correction["r"], z, c)

@@ -106,6 +106,15 @@ def k_correction(table, z, colour):
     return jnp.where(z <= 0.5, poly(jnp.minimum(z, 0.5)), poly(0.48) + slope * (z - 0.48))
 
 
+def rest_colour(p: GalaxyModel, z, g_minus_r, n_grid: int = 400):
+    """Rest-frame 0.1(g - r) from observed g - r at z, inverting c + K_g(z, c) - K_r(z, c)
+    (monotonic in c over the model's colours) on a grid."""
+    c = jnp.linspace(-0.3, 1.5, n_grid)
+    z = jnp.asarray(z)[:, None]
+    obs = c + k_correction(p.k_correction["g"], z, c) - k_correction(p.k_correction["r"], z, c)
+    return jax.vmap(jnp.interp)(jnp.asarray(g_minus_r), obs, jnp.broadcast_to(c, obs.shape))
+
+
 def distance_modulus(cosmo: Cosmology, z):
     """5 log10(D_L / (Mpc/h)) + 25, so that m - DM = M - 5 log10 h."""
     chi = comoving_distance_mpc_h(cosmo, z)

@@ -119,7 +119,7 @@ def _weights(cat: Catalogue, red_over_blue, p, cosmo):
 def _model_terms(p, cosmo, z, g_minus_r, mag_r):
     """Rest colour, M, L/L* and the two colour Gaussians' parameters per galaxy, compiled in
     one piece (called op by op, its ~200 small XLA programs cost seconds per run)."""
-    from jaxdipole.sizes.optimal import rest_colour
+    from jaxdipole.galaxies.selection import rest_colour
 
     colour = rest_colour(p, z, g_minus_r)
     m_abs = (

@@ -33,7 +33,7 @@ from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import Cosmology, comoving_distance_mpc_h
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
-from jaxdipole.galaxies.selection import GalaxyModel
+from jaxdipole.galaxies.selection import GalaxyModel, rest_colour
 
 _POPS = ((sel.red_sequence, "bulge", False), (sel.blue_cloud, "disk", True))
 _ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
@@ -220,19 +220,6 @@ def normalisation_slope(
     return jax.lax.map(
         lambda zz: _at_z(p, cosmo, zz, m_lim, n_m, n_u, n_v)[3], jnp.asarray(z, dtype=float)
     )
-
-
-def rest_colour(p: GalaxyModel, z, g_minus_r, n_grid: int = 400):
-    """Rest-frame 0.1(g - r) from observed g - r at z, inverting c + K_g(z, c) - K_r(z, c)
-    (monotonic in c over the model's colours) on a grid."""
-    c = jnp.linspace(-0.3, 1.5, n_grid)
-    z = jnp.asarray(z)[:, None]
-    obs = (
-        c
-        + sel.k_correction(p.k_correction["g"], z, c)
-        - sel.k_correction(p.k_correction["r"], z, c)
-    )
-    return jax.vmap(jnp.interp)(jnp.asarray(g_minus_r), obs, jnp.broadcast_to(c, obs.shape))
 
 
 def galaxy_kinds(cat: Catalogue, use_sigma_v: bool = False, use_sizes: bool = True) -> np.ndarray:
