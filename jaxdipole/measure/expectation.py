@@ -31,7 +31,7 @@ from jaxdipole.measure.geometry import (
     distance_table,
     positions_mpc_h,
 )
-from jaxdipole.validation.estimator import bin_membership
+from jaxdipole.separations import bin_membership
 
 CHUNK = 1 << 20  # pairs per compiled call (one shape: one compilation)
 # P(k) is evaluated once on these nodes and interpolated (log-log, linear): one array shape

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.validation.estimator import bin_membership
+from jaxdipole.separations import bin_membership
 
 MAX_CELLS = 512**3  # 1 GiB per float64 grid: refuse before allocating
 

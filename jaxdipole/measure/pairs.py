@@ -9,7 +9,7 @@ m = 1 for the signal (v = w_K kappa_hat) and m = 2 for the normalisation (v = w_
 end-point line of sight at the number-count galaxy, the paper's (docs/physics.md section
 12). Pairs within the largest bin's outer edge come from scipy's cKDTree
 (``sparse_distance_matrix``), in chunks of number-count objects; the binning is
-:func:`jaxdipole.validation.estimator.bin_membership`, the box estimator's. Exact for any
+:func:`jaxdipole.separations.bin_membership`, the box estimator's. Exact for any
 catalogue and O(pairs): the check of the grid (FFT) implementation, and the method for
 small catalogues.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdipole.validation.estimator import bin_membership
+from jaxdipole.separations import bin_membership
 
 CHUNK = 4096
 
