@@ -221,20 +221,35 @@ class Survey:
     def n_bins(self) -> int:
         return len(self.z_edges) - 1
 
-    @property
-    def response_prior(self) -> np.ndarray | None:
-        """The fractional width of the response prior per bin at this survey's area
-        (:func:`response_prior_frac`), or None where the response is taken as exact."""
+    def response_prior_at(self, area_deg2):
+        """The fractional width of the response prior per bin for this survey's estimator
+        over ``area_deg2`` (:func:`response_prior_frac`; a traced area for the optimiser's
+        designs), or None where the response is taken as exact."""
         if self.response_error_frac is None:
             return None
-        return np.asarray(
-            response_prior_frac(
-                np.asarray(self.response_error_frac),
-                self.area_deg2 if self.response_area_deg2 is None else self.response_area_deg2,
-                None if self.response_floor_frac is None else np.asarray(self.response_floor_frac),
-                self.area_deg2,
-            )
+        return response_prior_frac(
+            np.asarray(self.response_error_frac),
+            self.area_deg2 if self.response_area_deg2 is None else self.response_area_deg2,
+            None if self.response_floor_frac is None else np.asarray(self.response_floor_frac),
+            area_deg2,
         )
+
+    @property
+    def response_prior_bins(self) -> tuple[int, ...]:
+        """The bins whose response prior is non-zero (an error or a floor there), which
+        free an amplitude A_i; computed in NumPy, so the optimiser can ask under a trace."""
+        if self.response_error_frac is None:
+            return ()
+        live = np.asarray(self.response_error_frac) > 0
+        if self.response_floor_frac is not None:
+            live |= np.asarray(self.response_floor_frac) > 0
+        return tuple(int(i) for i in np.flatnonzero(live))
+
+    @property
+    def response_prior(self) -> np.ndarray | None:
+        """:meth:`response_prior_at` this survey's own area."""
+        prior = self.response_prior_at(self.area_deg2)
+        return None if prior is None else np.asarray(prior)
 
     def response_prior_record(self) -> dict | None:
         """What the response prior is made of, for every output that uses it."""

@@ -5,7 +5,7 @@
 
 A survey divides kappa_hat by the response it measures from its own catalogue (docs/sizes.md,
 "The response from the data"); the Fisher matrices free an amplitude A_i per bin with a
-Gaussian prior (docs/fisher.md). Its width has two parts (fisher/matrix.response_prior_frac):
+Gaussian prior (docs/fisher.md). Its width has two parts (survey.response_prior_frac):
 
 - **statistical, the whole calibration**: ``--draws`` independent draws of the built-in mock
   (data/bgs_mock.toml, r < 19.5) over ``--area`` deg^2, each run through ``jaxdipole kappa``

@@ -55,7 +55,7 @@ from jaxdipole.fisher.run import check_b_prior
 from jaxdipole.galaxies import selection
 from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
 from jaxdipole.ranges import is_integer
-from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2, response_prior_frac
+from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
 # the kappa estimators whose noise the galaxy model gives as a function of m_lim
@@ -483,18 +483,14 @@ def _objective(nums: SurveyNumbers, prob: Problem, z_edges):
 
 def response_prior_at_design(prob: Problem, nums: SurveyNumbers):
     """(bins with a response amplitude A_i, their prior widths at the design's area): the
-    survey's calibration error, measured over its response_area_deg2 (or its own area),
-    scaled to ``nums.area_deg2`` with the floor in quadrature (survey.response_prior_frac,
-    the law `jaxdipole fisher` uses). None where the objective or the survey has none."""
+    survey's prior (Survey.response_prior_at, the law `jaxdipole fisher` uses) at
+    ``nums.area_deg2``, in the bins where it is non-zero, as fisher's. None where the
+    objective or the survey has none."""
     s = prob.survey
-    if not prob.config.response_calibration or s.response_error_frac is None:
+    bins = s.response_prior_bins if prob.config.response_calibration else ()
+    if not bins:
         return (), jnp.zeros(0)
-    err = np.asarray(s.response_error_frac)
-    floor = None if s.response_floor_frac is None else np.asarray(s.response_floor_frac)
-    bins = tuple(int(i) for i in np.flatnonzero((err > 0) | (floor is not None and floor > 0)))
-    floor = None if floor is None else floor[list(bins)]
-    ref = s.area_deg2 if s.response_area_deg2 is None else s.response_area_deg2
-    return bins, response_prior_frac(err[list(bins)], ref, floor, nums.area_deg2)
+    return bins, s.response_prior_at(nums.area_deg2)[np.asarray(bins)]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -71,9 +71,9 @@ def run_fisher(
         ci, jl = clustering_integrals(cosmo, survey.z_edges, survey.separations_mpc_h, tables)
     z_edges, z_mid = np.asarray(survey.z_edges, dtype=float), np.asarray(survey.z_mid)
     n = survey.n_bins
-    # the prior at this survey's area: a footprint's area, a config's, a pairing region's
+    # the prior at this survey's area: a footprint's area or a config's
     frac = survey.response_prior if response_calibration else None
-    resp_bins = () if frac is None else tuple(i for i in range(n) if frac[i] > 0)
+    resp_bins = survey.response_prior_bins if response_calibration else ()
     out = {
         "survey": survey.name,
         "kappa_estimator": survey.kappa_estimator,

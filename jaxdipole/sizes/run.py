@@ -343,8 +343,9 @@ def run_sizes(
     """
     require_galsim()  # before any work, and before workers are spawned
     # the stamps first: they bound the PSF in pixels, and so the depth's PSF image
-    check_stamps_hold_psf(config.description(), f"imaging {config.imaging}")
-    check_published_depth(load_imaging(config.imaging))
+    imaging = load_imaging(config.imaging)
+    check_stamps_hold_psf(imaging.imaging, f"imaging {config.imaging}")
+    check_published_depth(imaging)
     loaded = load_clean(config)
     sel, dropped, n_cut, rows, cuts = select(
         config, loaded

@@ -29,6 +29,11 @@ def is_informative(response, response_error):
 _NUMBERS = ("response", "response_error", "sigma_kappa_total", "sigma_kappa_effective")
 
 
+def _is_number(v) -> bool:
+    """A JSON number (not a bool, which Python counts as an int, nor a string)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _check_estimators(data: dict, where: str) -> None:
     """A sigma_kappa.json's estimator tables agree with its own z_edges and with each other:
     every estimator one row per bin, each row of a table made the same way
@@ -70,7 +75,7 @@ def _check_rows(rows, where: str) -> None:
             raise ConfigError(f"{here}: 'informative' = {flag!r} must be true or false")
         for key in _NUMBERS:
             v = r.get(key)
-            if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool)):
+            if v is not None and not _is_number(v):
                 raise ConfigError(f"{here}: {key!r} = {v!r} must be a number or null")
         e, de = r.get("response"), r.get("response_error")
         if de is not None and not (math.isfinite(de) and de >= 0):
@@ -168,7 +173,7 @@ def read_sigma_kappa(
                 )
             for i, b in enumerate(data["bins"]):
                 v = b["sigma_kappa_total"]
-                if not isinstance(v, (int, float)) or isinstance(v, bool):
+                if not _is_number(v):
                     raise ConfigError(
                         f"{where}: bin {i}: 'sigma_kappa_total' = {v!r} must be a number"
                     )

@@ -55,6 +55,13 @@ def test_the_survey_takes_the_prior_at_its_own_area_and_refuses_a_part_alone(pre
     )
     none = p.replace(response_error_frac=None, response_area_deg2=None, response_floor_frac=None)
     assert none.response_prior is None and none.response_prior_record() is None
+    # the bins that free an amplitude: an error or a floor there
+    assert p.response_prior_bins == (0, 1, 2, 3) and none.response_prior_bins == ()
+    some = p.replace(
+        response_error_frac=(0.0, 0.0, 0.1, 0.1), response_floor_frac=(0.0, 0.01, 0.0, 0.0)
+    )
+    assert some.response_prior_bins == (1, 2, 3)
+    assert list(np.flatnonzero(some.response_prior > 0)) == [1, 2, 3]
     with pytest.raises(ConfigError, match="'response_floor_frac'.*give response_error_frac too"):
         none.replace(response_floor_frac=(0.01,) * 4)
     with pytest.raises(ConfigError, match="'response_area_deg2' = 0.0"):

@@ -154,15 +154,13 @@ def test_data_response_summary_fits_the_learned_estimator():
     errors of the paired bootstrap of their difference (measured: errors 0.053 and 0.075,
     pulls 0.28 and 1.50 in the two lowest bins at 60 deg^2),
     and equal to the paired design's data response (the plumbing, 1e-8)."""
-    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.data.make_response_prior import deep_draw
     from jaxdipole.sizes.calibration import paired_response
     from jaxdipole.sizes.learned import learned_estimator
     from jaxdipole.sizes.response import selected_mask
     from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
-    params = load_mock_params()
-    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": 60.0}
-    deep = bgs_mock(seed=5, params=params)
+    deep = deep_draw("bgs-mock", 5, 60.0)
     est = estimator_summary(
         Z, [1.0] * 4, [0.0] * 4, "data", is_mock=True, deep_catalogue=deep, n_boot=5
     )

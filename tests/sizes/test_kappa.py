@@ -43,12 +43,10 @@ SMALL_AREA_DEG2 = 10.0
 
 def deep_mock(area_deg2, seed=2):
     """The package mock drawn to r < 19.8 (past the limit by more than a +-0.04
-    magnification moves it, 0.085 mag) over ``area_deg2``."""
-    from jaxdipole.galaxies.mock import bgs_mock, load_mock_params
+    magnification moves it, 0.085 mag) over ``area_deg2``: the planted checks' own draw."""
+    from jaxdipole.data.make_response_prior import deep_draw
 
-    params = load_mock_params()
-    params["sample"] = {**params["sample"], "r_max": 19.8, "area_deg2": area_deg2}
-    return bgs_mock(seed=seed, params=params)
+    return deep_draw("bgs-mock", seed, area_deg2)
 
 
 def run_quietly(argv):
