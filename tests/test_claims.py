@@ -1,10 +1,16 @@
 """The claims registry (docs/claims.toml): every registered number is quoted on its page as
 the registry writes it, and its command, rerun, prints it (within the printed rounding).
-A claim with run = "default" is rerun in the default run, the others with -m slow."""
+A claim with run = "default" is rerun in the default run, run = "slow" with -m slow; a
+claim of an example script is checked against the script's recorded transcript
+(examples/record.py) in the default run, and run = "recorded" says its script is too long
+to rerun in CI (the transcript's header gives its time)."""
 
+import importlib.util
 import json
 import re
 import shlex
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -15,6 +21,18 @@ from jaxdipole.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 CLAIMS = tomllib.loads((ROOT / "docs" / "claims.toml").read_text())["claim"]
 FIELDS = {"id", "page", "quote", "command", "kind", "run"}
+
+_spec = importlib.util.spec_from_file_location("record", ROOT / "examples" / "record.py")
+record = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(record)
+
+
+def is_script(claim) -> bool:
+    """A claim made by an example script, `python examples/NAME.py ...`."""
+    return claim["command"].startswith("python examples/")
+
+
+SCRIPT_CLAIMS = [c for c in CLAIMS if is_script(c)]
 
 
 def spaces(text: str) -> str:
@@ -27,12 +45,64 @@ def values(claim) -> list[str]:
     return [v] if isinstance(v, str) else list(v)
 
 
-def found(claim, output: str) -> list[str]:
-    """The numbers the claim's patterns find in ``output``, pattern by pattern, line by
-    line."""
+REDUCE = {
+    # a page that writes a span of a table's numbers ("1.15-2.5x"), or how far they come
+    # from one ("within 0.9%")
+    "range": lambda x: [min(x), max(x)],
+    "max-deviation": lambda x: [max(abs(v - 1.0) for v in x)],
+    "range-deviation": lambda x: [min(abs(v - 1.0) for v in x), max(abs(v - 1.0) for v in x)],
+    # x a fraction of the whole, the page saying how much the rest adds to it (1/x - 1)
+    "range-added": lambda x: [min(1.0 / v - 1.0 for v in x), max(1.0 / v - 1.0 for v in x)],
+}
+
+
+def reduced(claim, output: str) -> list:
+    """The numbers the claim reads in ``output``: each pattern's matches (:func:`found`),
+    or their ``reduce`` (a REDUCE name; "none" keeps the matches), times ``scale``; each
+    given once for every pattern or as a list of one per pattern."""
     patterns = claim["pattern"]
     patterns = [patterns] if isinstance(patterns, str) else patterns
-    return [m for p in patterns for m in re.findall(p, output, flags=re.MULTILINE)]
+    how = per_pattern(claim, "reduce", "none")
+    # the page may write the output's number in other units or sign ("below by 0.65%")
+    scale = per_pattern(claim, "scale", 1.0)
+    out = []
+    for p, h, k in zip(patterns, how, scale):
+        numbers = [float(v) for v in found({"pattern": p}, output)]
+        out.extend(k * v for v in (numbers if h == "none" else REDUCE[h](numbers)))
+    return out
+
+
+def per_pattern(claim, field: str, default) -> list:
+    """A field given once for every pattern or as a list of one per pattern."""
+    n = 1 if isinstance(claim["pattern"], str) else len(claim["pattern"])
+    v = claim.get(field, default)
+    v = [v] * n if not isinstance(v, list) else v
+    assert len(v) == n, (claim["id"], field, v)
+    return v
+
+
+def tolerance(claim, value: str) -> float:
+    """The claim's ``tolerance``, or else half a unit of the last digit ``value`` writes
+    (the page quotes a printed, rounded number; "11" is 10.5-11.5, "0.55" 0.545-0.555)."""
+    if "tolerance" in claim:
+        return claim["tolerance"]
+    mantissa = value.lower().split("e")[0]
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    exponent = int(value.lower().split("e")[1]) if "e" in value.lower() else 0
+    return 0.5 * 10.0 ** (exponent - decimals) * (1 + 1e-9)
+
+
+def found(claim, output: str) -> list[str]:
+    """The numbers the claim's patterns find in ``output``, pattern by pattern, match by
+    match, group by group (a group holding a row splits at its spaces)."""
+    patterns = claim["pattern"]
+    patterns = [patterns] if isinstance(patterns, str) else patterns
+    out = []
+    for p in patterns:
+        for m in re.findall(p, output, flags=re.MULTILINE):
+            for group in [m] if isinstance(m, str) else m:
+                out.extend(re.split(r"[,\s]+", group.strip(", ")))  # or a row of them
+    return out
 
 
 def stored(claim) -> list:
@@ -50,28 +120,46 @@ def test_the_registry_is_well_formed():
     for c in CLAIMS:
         assert FIELDS <= set(c), (c["id"], FIELDS - set(c))
         assert c["kind"] in ("text", "number", "stored"), c["id"]
-        assert c["run"] in ("default", "slow"), c["id"]
+        assert c["run"] in ("default", "slow", "recorded"), c["id"]
+        if is_script(c):
+            # its transcript is read in the default run; it is rerun with -m slow or, when
+            # the script is too long for CI, only recorded
+            assert c["kind"] in ("text", "number") and c["run"] in ("slow", "recorded"), c["id"]
+            assert record.transcript_path(c["command"]).is_file(), (c["id"], "no transcript")
+        else:
+            assert c["run"] != "recorded", c["id"]
         if c["kind"] == "stored":
             # a script's numbers: its command writes ``file``, which a test of its own
             # regenerates (in part) and compares; here the page is checked against the file
             assert c["command"].startswith("python -m jaxdipole.data."), c["id"]
-            assert {"file", "key", "value", "tolerance"} <= set(c), c["id"]
+            assert {"file", "key", "value"} <= set(c), c["id"]
             continue
-        assert c["command"].startswith("jaxdipole "), c["id"]
+        assert c["command"].startswith(("jaxdipole ", "python examples/")), c["id"]
         if c["kind"] == "number":
-            assert {"pattern", "value", "tolerance"} <= set(c), c["id"]
+            assert {"pattern", "value"} <= set(c), c["id"]
+            assert set(per_pattern(c, "reduce", "none")) <= {"none", *REDUCE}, c["id"]
+            per_pattern(c, "scale", 1.0)
             for p in [c["pattern"]] if isinstance(c["pattern"], str) else c["pattern"]:
-                assert re.compile(p).groups == 1, (c["id"], p)
+                assert re.compile(p).groups >= 1, (c["id"], p)
 
 
 @pytest.mark.parametrize("claim", CLAIMS, ids=[c["id"] for c in CLAIMS])
 def test_each_claim_is_quoted_on_its_page(claim):
-    """The page holds the quote, and the quote writes each registered value in order."""
+    """The page holds the quote, and the quote writes each registered value in order (or,
+    with order = "columns", each once)."""
     page = spaces((ROOT / claim["page"]).read_text())
     quote = spaces(claim["quote"])
     assert quote in page, f"{claim['page']} does not quote {quote!r}"
     if claim["kind"] in ("number", "stored"):
-        rest = quote
+        rest = re.sub(r"(?<=\d),(?=\d{3})", "", quote)  # 82,588 is the number 82588
+        if claim.get("order") == "columns":
+            # a table whose columns the output prints in another order: each value once,
+            # as a whole number of the quote (its sign aside: "+-0.06")
+            tokens = re.findall(r"\d[\d.]*(?:e[-+]?\d+)?", rest)
+            for v in values(claim):
+                assert v.lstrip("+-") in tokens, (claim["id"], v, quote)
+                tokens.remove(v.lstrip("+-"))
+            return
         for v in values(claim):
             assert v in rest, (claim["id"], v, quote)
             rest = rest[rest.index(v) + len(v) :]
@@ -106,17 +194,17 @@ def test_each_stored_claim_is_its_files(claim):
     got, want = stored(claim), values(claim)
     assert len(got) == len(want), (claim["id"], got, want)
     for g, w in zip(got, want):
-        assert abs(float(g) - float(w)) <= claim["tolerance"], (claim["id"], g, w)
+        assert abs(float(g) - float(w)) <= tolerance(claim, w), (claim["id"], g, w)
 
 
 def check_reproduced(claim, output: str) -> None:
     if claim["kind"] == "text":
         assert spaces(claim["quote"]) in spaces(output), (claim["id"], output)
         return
-    got, want = found(claim, output), values(claim)
+    got, want = reduced(claim, output), values(claim)
     assert len(got) == len(want), (claim["id"], got, want)
     for g, w in zip(got, want):
-        assert abs(float(g) - float(w)) <= claim["tolerance"], (claim["id"], g, w)
+        assert abs(g - float(w)) <= tolerance(claim, w), (claim["id"], g, w)
 
 
 @pytest.mark.parametrize(
@@ -124,11 +212,64 @@ def check_reproduced(claim, output: str) -> None:
     [
         pytest.param(c, id=c["id"], marks=() if c["run"] == "default" else pytest.mark.slow)
         for c in CLAIMS
-        if c["kind"] != "stored"
+        if c["kind"] != "stored" and not is_script(c)
     ],
 )
 def test_each_claim_is_reproduced_by_its_command(claim, tmp_path, monkeypatch, capsys):
     check_reproduced(claim, rerun(claim, tmp_path, monkeypatch, capsys))
+
+
+def transcript(claim) -> str:
+    """The recorded output of a script claim's command, refused when the transcript was
+    made by another command or another version of the script."""
+    text = record.transcript_path(claim["command"]).read_text()
+    head = record.header(text)
+    argv = shlex.split(claim["command"])
+    name = Path(argv[1]).stem
+    assert head["command"] == claim["command"], (claim["id"], head["command"])
+    assert head["script sha256"] == record.script_sha256(name), (
+        f"{claim['id']}: examples/{name}.py changed since its transcript was recorded; "
+        f"rerun `python examples/record.py {' '.join([name, *argv[2:]])}`"
+    )
+    return record.body(text)
+
+
+@pytest.mark.parametrize("claim", SCRIPT_CLAIMS, ids=[c["id"] for c in SCRIPT_CLAIMS])
+def test_each_script_claim_is_its_transcript(claim):
+    """The page quotes what the script printed when it was recorded, and the transcript is
+    the current script's."""
+    check_reproduced(claim, transcript(claim))
+
+
+def test_every_transcript_is_quoted():
+    """No transcript is kept that no claim reads (a stale run left behind)."""
+    used = {record.transcript_path(c["command"]) for c in SCRIPT_CLAIMS}
+    kept = set(record.OUTPUT.glob("*.txt"))
+    assert kept <= used, sorted(p.name for p in kept - used)
+
+
+_RERUNS: dict[str, str] = {}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "claim",
+    [c for c in SCRIPT_CLAIMS if c["run"] == "slow"],
+    ids=lambda c: c["id"],
+)
+def test_each_script_claim_is_reproduced_by_its_script(claim, tmp_path):
+    """The script, run again now (in a scratch folder), prints the quoted numbers: the
+    transcript's check above cannot see a library change that moves them."""
+    command = claim["command"]
+    if command not in _RERUNS:
+        argv = shlex.split(command)
+        run = subprocess.run(
+            [sys.executable, str(ROOT / argv[1]), *argv[2:]],
+            cwd=tmp_path, capture_output=True, text=True, check=False,
+        )
+        assert run.returncode == 0, (command, run.stderr[-2000:])
+        _RERUNS[command] = run.stdout
+    check_reproduced(claim, _RERUNS[command])
 
 
 def test_a_changed_number_fails_the_check():
