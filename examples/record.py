@@ -89,6 +89,7 @@ def record(name: str, args: list[str]) -> Path:
     work = OUTPUT / "work" / label(name, args)
     work.mkdir(parents=True, exist_ok=True)
     command = " ".join(["python", f"examples/{name}.py", *args])
+    commit = _commit()  # the code the run starts with (a commit made during it is not)
     t0 = time.time()
     run = subprocess.run(
         [sys.executable, str(script), *args], cwd=work, stdout=subprocess.PIPE, text=True
@@ -100,7 +101,7 @@ def record(name: str, args: list[str]) -> Path:
     head = {
         "command": command,
         "script sha256": script_sha256(name),
-        "commit": _commit(),
+        "commit": commit,
         "wall": f"{wall:.0f} s",
         "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
         "recorded": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
