@@ -30,7 +30,15 @@ author = "the jaxdipole developers"
 release = version = jaxdipole.__version__
 copyright = "2026, the jaxdipole developers (MIT license)"
 
-extensions = ["myst_nb", "sphinx.ext.autodoc", "sphinx.ext.mathjax", "sphinx.ext.viewcode"]
+extensions = [
+    "myst_nb",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+]
+# the docstrings are numpydoc (Parameters / Returns); tests/test_api_docs.py checks them
+napoleon_google_docstring = False
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
 nb_custom_formats = {".py": ["jupytext.reads", {"fmt": "py:percent"}]}
