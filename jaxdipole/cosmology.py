@@ -52,7 +52,27 @@ class Cosmology:
 
     Leaves (differentiable): Omega_c, Omega_b, h, sigma8, n_s.
     Static: N_eff and T_cmb_K, which set the radiation density, and the growth-ODE
-    step count.
+    step count. Concrete values are checked against the ranges table (jaxdipole/ranges.py)
+    at construction; traced ones (under autodiff or vmap) are not.
+
+    Parameters
+    ----------
+    Omega_c : float or jax.Array
+        Cold dark matter density today, in units of the critical density.
+    Omega_b : float or jax.Array
+        Baryon density today; Omega_c + Omega_b <= 1 (Omega_Lambda closes a flat budget).
+    h : float or jax.Array
+        H0 / (100 km/s/Mpc).
+    sigma8 : float or jax.Array
+        rms linear matter fluctuation in spheres of 8 Mpc/h at z = 0.
+    n_s : float or jax.Array
+        Primordial spectral index.
+    N_eff : float
+        Effective number of (massless) neutrino species; static.
+    T_cmb_K : float
+        CMB temperature today in K; static (with N_eff it sets Omega_r).
+    growth_steps : int
+        RK4 steps of the growth ODE from a = 1e-3 to 1; static.
     """
 
     Omega_c: float | jax.Array = 0.261
@@ -110,7 +130,19 @@ def efunc(cosmo: Cosmology, z):
 
 @stored_jit
 def conformal_hubble_h_mpc(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
-    """calH(z) = a H(z) / c in h/Mpc."""
+    """calH(z) = a H(z) / c in h/Mpc.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z : array_like
+        Redshift.
+
+    Returns
+    -------
+    jax.Array
+        calH(z) in h/Mpc, shaped like ``z``.
+    """
     return efunc(cosmo, z) / ((1.0 + jnp.asarray(z)) * HUBBLE_DISTANCE_MPC_H)
 
 
@@ -120,6 +152,17 @@ def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
 
     1/E(z) is analytic on [0, z] for the z < 3 this code is used at, so 64 nodes
     reach machine precision (tested against CAMB at 1e-4, limited by CAMB).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z : array_like
+        Redshift.
+
+    Returns
+    -------
+    jax.Array
+        Comoving distance in Mpc/h, shaped like ``z``.
     """
     z = jnp.asarray(z, dtype=float)
     x = 0.5 * (_GL_X + 1.0)  # nodes on [0, 1]
@@ -132,7 +175,21 @@ def comoving_distance_mpc_h(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
 def shell_volume_mpc3_h3(
     cosmo: Cosmology, z_lo: ArrayLike, z_hi: ArrayLike, area_deg2: ArrayLike
 ) -> jax.Array:
-    """Comoving volume of a redshift shell over ``area_deg2`` in (Mpc/h)^3."""
+    """Comoving volume of a redshift shell over ``area_deg2`` in (Mpc/h)^3.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z_lo, z_hi : array_like
+        The shell's redshift limits.
+    area_deg2 : array_like
+        Sky area in deg^2 (41,253 for the full sky).
+
+    Returns
+    -------
+    jax.Array
+        (area / full sky) (4 pi / 3) (r_hi^3 - r_lo^3) in (Mpc/h)^3.
+    """
     full_sky_deg2 = 4.0 * np.pi * (180.0 / np.pi) ** 2
     r_lo = comoving_distance_mpc_h(cosmo, z_lo)
     r_hi = comoving_distance_mpc_h(cosmo, z_hi)
@@ -191,8 +248,18 @@ def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
 
     One trajectory of ``cosmo.growth_steps`` RK4 steps from a = 1e-3 to a = 1, then one
     step from the node below each ln a(z) to it: every z costs one step, not a whole
-    integration, and the result is continuous in z. Returns a pair of arrays shaped like
-    ``z``.
+    integration, and the result is continuous in z.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z : array_like
+        Redshift.
+
+    Returns
+    -------
+    D, f : jax.Array
+        The growth factor (D(0) = 1) and the growth rate, each shaped like ``z``.
     """
     z = jnp.asarray(z, dtype=float)
     steps = cosmo.growth_steps
@@ -206,12 +273,36 @@ def growth(cosmo: Cosmology, z: ArrayLike) -> tuple[jax.Array, jax.Array]:
 
 
 def growth_factor(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
-    """D(z), D(0) = 1."""
+    """D(z), D(0) = 1 (:func:`growth`).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z : array_like
+        Redshift.
+
+    Returns
+    -------
+    jax.Array
+        The linear growth factor, shaped like ``z``.
+    """
     return growth(cosmo, z)[0]
 
 
 def growth_rate(cosmo: Cosmology, z: ArrayLike) -> jax.Array:
-    """f(z) = dlnD/dlna."""
+    """f(z) = dlnD/dlna (:func:`growth`).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    z : array_like
+        Redshift.
+
+    Returns
+    -------
+    jax.Array
+        The linear growth rate, shaped like ``z``.
+    """
     return growth(cosmo, z)[1]
 
 
