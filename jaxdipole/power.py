@@ -35,7 +35,15 @@ EMULATOR_FILE = "data/power_emulator.json"
 
 @pytree_dataclass
 class PowerTable:
-    """Tabulated linear P(k, z=0): ``ln_k`` (k in h/Mpc) and ``ln_p`` (P in (Mpc/h)^3)."""
+    """Tabulated linear P(k, z = 0), interpolated by a cubic spline in ln k.
+
+    Parameters
+    ----------
+    ln_k : jax.Array
+        ln of k in h/Mpc, [n_k], increasing.
+    ln_p : jax.Array
+        ln of P in (Mpc/h)^3, [n_k].
+    """
 
     ln_k: jax.Array
     ln_p: jax.Array
@@ -45,10 +53,25 @@ class PowerTable:
 
 @pytree_dataclass
 class PowerEmulator:
-    """The CAMB correction to Eisenstein-Hu (module docstring): ``ln_k`` [n_k] nodes (h/Mpc),
-    ``coefficients`` [n_k, n_terms] of :func:`basis_terms` and ``slopes``, their cubic
-    spline's d/dlnk at the nodes, ``centre`` and ``half_width`` [4] of (Omega_c, Omega_b, h,
-    n_s). Static: the N_eff and T_cmb it was fitted at."""
+    """The CAMB correction to Eisenstein-Hu (module docstring): ln(P_CAMB / P_EH) at z = 0
+    as a polynomial in the cosmology per k node, a cubic spline in ln k between nodes.
+
+    Parameters
+    ----------
+    ln_k : jax.Array
+        The nodes, ln of k in h/Mpc, [n_k].
+    coefficients : jax.Array
+        [n_k, n_terms] coefficients of :func:`basis_terms` at each node.
+    slopes : jax.Array
+        Their cubic spline's d/dln k at the nodes, [n_k, n_terms].
+    centre, half_width : jax.Array
+        The fit box of (Omega_c, Omega_b, h, n_s), [4] each: u = (theta - centre) /
+        half_width in [-1, 1].
+    N_eff : float
+        The N_eff it was fitted at (static; a cosmology with another is refused).
+    T_cmb_K : float
+        The CMB temperature in K it was fitted at (static).
+    """
 
     ln_k: jax.Array
     coefficients: jax.Array
@@ -82,7 +105,12 @@ def _spline_slopes(ln_k, values):
 @functools.lru_cache(maxsize=1)
 def load_power_emulator() -> PowerEmulator:
     """The fit shipped in data/power_emulator.json, read once per process (a pytree of
-    immutable concrete arrays, so the one copy is safe to share; nothing traced is kept)."""
+    immutable concrete arrays, so the one copy is safe to share; nothing traced is kept).
+
+    Returns
+    -------
+    PowerEmulator
+    """
     import json
     from importlib import resources
 
@@ -139,7 +167,19 @@ def emulator_log_correction(cosmo: Cosmology, emu: PowerEmulator, lnk) -> jax.Ar
 
 
 def make_power_table(k_h_mpc: ArrayLike, p_mpc3_h3: ArrayLike) -> PowerTable:
-    """Validate and wrap a z = 0 table. k must be positive and increasing, P positive."""
+    """Validate and wrap a z = 0 table. k must be positive and increasing, P positive.
+
+    Parameters
+    ----------
+    k_h_mpc : array_like
+        Wavenumbers in h/Mpc, [n_k].
+    p_mpc3_h3 : array_like
+        Linear P(k) at z = 0 in (Mpc/h)^3, [n_k].
+
+    Returns
+    -------
+    PowerTable
+    """
     k = np.asarray(k_h_mpc, dtype=float)
     p = np.asarray(p_mpc3_h3, dtype=float)
     if k.ndim != 1 or k.shape != p.shape or k.size < 8:
@@ -172,6 +212,23 @@ def linear_power(
     Outside its k range the result is NaN unless ``extrapolate``, which continues
     ln P linearly in ln k from the table's last decade at high k (first at low k); the
     forecast asks for that only at the ultraviolet tail nodes of Xi_2 (quadrature.py).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    k_h_mpc : array_like
+        Wavenumbers in h/Mpc.
+    z : array_like
+        Redshift, broadcast against ``k_h_mpc``; the growth factor D(z) of ``cosmo``.
+    table : PowerTable or PowerEmulator or None
+        The z = 0 spectrum's source (above).
+    extrapolate : bool
+        Continue a table beyond its k range as a power law (else NaN there).
+
+    Returns
+    -------
+    jax.Array
+        P_m(k, z) in (Mpc/h)^3, broadcast shape of ``k_h_mpc`` and ``z``.
     """
     return linear_power_z0(cosmo, k_h_mpc, table, extrapolate) * growth_factor(cosmo, z) ** 2
 
@@ -218,6 +275,19 @@ def camb_power_table(
     """Run CAMB (optional extra ``jaxdipole[camb]``) for the linear z = 0 matter power.
 
     Massless neutrinos with N_eff from ``cosmo``, A_s chosen so sigma_8 matches.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    k_min_h_mpc, k_max_h_mpc : float
+        The table's k range in h/Mpc.
+    n_k : int
+        Log-spaced nodes.
+
+    Returns
+    -------
+    PowerTable
+        P(k, z = 0) in (Mpc/h)^3 (not differentiable in ``cosmo``: CAMB runs outside JAX).
     """
     try:
         import camb

@@ -165,7 +165,20 @@ def _linear_parts(cosmo, k, z, table):
 def halofit_power(cosmo: Cosmology, k_h_mpc, z, table: PowerTable | None = None):
     """Nonlinear P_dd(k, z) in (Mpc/h)^3, Takahashi et al. 2012 Eqs. (A1)-(A13), w = -1.
 
-    k [n_k] (h/Mpc) and z [...] give [..., n_k].
+    Parameters
+    ----------
+    cosmo : Cosmology
+    k_h_mpc : array_like
+        Wavenumbers in h/Mpc, [n_k].
+    z : array_like
+        Redshifts, any shape [...].
+    table : PowerTable or None
+        The linear spectrum's table (None: Eisenstein-Hu).
+
+    Returns
+    -------
+    jax.Array
+        [..., n_k], in (Mpc/h)^3.
     """
     k = jnp.asarray(k_h_mpc, dtype=float)
     z = jnp.asarray(z, dtype=float)
@@ -209,6 +222,26 @@ def spectra_table(
     P_dt and P_tt are clipped at zero: the Jennings fit turns negative where P_0 < ~250
     (Mpc/h)^3 (k > ~0.6 h/Mpc at z = 0), beyond the k < 0.5-0.7 h/Mpc it was fitted on,
     and velocities there are incoherent; the clip keeps the covariance positive definite.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    k_h_mpc : array_like
+        Wavenumbers in h/Mpc, [n_k].
+    z : array_like
+        Redshifts, any shape [...].
+    spectra : str
+        One of ``SPECTRA`` (module docstring): "linear" (every P the linear P_m),
+        "halofit" (halofit P_dd, linear velocities), "bel2019" (Bel et al. 2019 velocity
+        spectra on halofit P_dd) or "jennings2012" (Jennings 2012's fits).
+    table : PowerTable or None
+        The linear spectrum's table (None: Eisenstein-Hu).
+
+    Returns
+    -------
+    jax.Array
+        [..., 3, n_k] in (Mpc/h)^3: density-density, density-velocity divergence and
+        velocity-velocity.
     """
     check_spectra(spectra)
     k = jnp.asarray(k_h_mpc, dtype=float)

@@ -94,20 +94,59 @@ def _bad(field, value, why):
 class Survey:
     """One survey: redshift bins and the per-bin tracer and noise numbers.
 
-    Units: nbar in (h/Mpc)^3, lengths in Mpc/h, area in deg^2. ``nbar_kappa`` is the
-    number density of the galaxies whose sizes give kappa (None: the same galaxies as
-    the Delta tracer). ``kappa_estimator`` says what ``sigma_kappa`` is (KAPPA_ESTIMATORS);
-    ``sigma_kappa_measured`` is its image-measurement part, per bin (None: not given).
-    ``response_error_frac`` is the fractional 1-sigma statistical error of the estimator's
-    response as the survey calibrates it, per bin (None: taken as exact), measured over
-    ``response_area_deg2`` (None: over this survey's own area) and added in quadrature to
-    the floor ``response_floor_frac`` (None: none) that checks of the method verify; the
-    prior at the survey's area is :func:`response_prior_frac`. kappa_hat is divided by the
-    measured response, so the error is a multiplicative error on the dipole, a nuisance
-    amplitude in the Fisher matrices (fisher/matrix.py). ``b_kappa_over_b`` and
-    ``db_kappa_over_b_dz`` (both or neither, per bin) are the estimator's environment
-    bias in units of the tracer's and its slope in z: the forecast reports the extra
-    kappa power and the spurious dipole they cause (dipole/environment.py).
+    Per-bin fields are tuples of one value per redshift bin; every field is checked at
+    construction against the ranges table (jaxdipole/ranges.py), an error naming it.
+    kappa_hat is divided by the measured response, so the response's error is a
+    multiplicative error on the dipole, a nuisance amplitude in the Fisher matrices
+    (fisher/matrix.py).
+
+    Parameters
+    ----------
+    name : str
+        The survey's name, recorded in every output.
+    z_edges : tuple of float
+        Redshift bin edges, [n_bins + 1], increasing.
+    b : tuple of float
+        Linear bias of the number-count tracer per bin.
+    nbar_h3_mpc3 : tuple of float
+        Number density of the number-count tracer per bin, in (h/Mpc)^3.
+    sigma_kappa : tuple of float
+        The kappa noise per galaxy per bin, what ``kappa_estimator`` says it is.
+    area_deg2 : float
+        The overlap's sky area in deg^2.
+    l_p_mpc_h : float
+        The paper's cell size in Mpc/h (the ``noise="cell"`` model, ``shells="paper"``).
+    separations_mpc_h : tuple of float
+        The separations d of the dipole in Mpc/h, increasing.
+    nbar_kappa_h3_mpc3 : tuple of float or None
+        Number density of the galaxies whose sizes give kappa, in (h/Mpc)^3 (None: the
+        same galaxies as the number-count tracer).
+    description : str
+        Free text, recorded.
+    kappa_estimator : str
+        What ``sigma_kappa`` is: one of KAPPA_ESTIMATORS ("eta1": the paper's, response
+        assumed 1; "learned", "optimal", ...: sigma_kappa,effective = scatter / response).
+    sigma_kappa_measured : tuple of float or None
+        The image-measurement part of ``sigma_kappa`` per bin (None: not given).
+    response_error_frac : tuple of float or None
+        Fractional 1-sigma statistical error of the estimator's response as the survey
+        calibrates it, per bin (None: the response taken as exact).
+    response_area_deg2 : float or None
+        The area in deg^2 over which ``response_error_frac`` was measured (None: this
+        survey's own); the error scales as 1/sqrt(area).
+    response_floor_frac : tuple of float or None
+        The floor per bin that checks of the method verify, added in quadrature (None:
+        none); the prior at an area is :func:`response_prior_frac`.
+    b_kappa_over_b, db_kappa_over_b_dz : tuple of float or None
+        The estimator's environment bias in units of the tracer's and its slope in z, per
+        bin (both or neither): the forecast reports the kappa power and the spurious dipole
+        they cause (dipole/environment.py).
+    bias_b0 : float or None
+        b(z) = b0 / D(z), where b came from that law (config key ``bias_b0``): the
+        redshift-integrated bins (dipole/zbins.py) follow it within each bin.
+    dndz_z_edges, dndz_per_deg2 : tuple of float or None
+        The step-function dN/dz (per deg^2 per unit z) nbar came from, where it did
+        (config table ``[dndz]``); followed within each bin in the same way.
     """
 
     name: str
@@ -295,10 +334,25 @@ class Survey:
 
 @pytree_dataclass
 class SurveyNumbers:
-    """The traced survey inputs of the forecast, per redshift bin (area and l_p shared).
+    """The traced survey inputs of the forecast, per redshift bin (area and l_p shared):
+    the leaves autodiff differentiates (Fisher matrices, survey design).
 
-    b, f, sigma_kappa, nbar_h3_mpc3, nbar_kappa_h3_mpc3: shape [n_bins].
-    area_deg2, l_p_mpc_h: scalars.
+    Parameters
+    ----------
+    b : jax.Array
+        Tracer bias, [n_bins].
+    f : jax.Array
+        Growth rate, [n_bins].
+    sigma_kappa : jax.Array
+        kappa noise per galaxy, [n_bins].
+    nbar_h3_mpc3 : jax.Array
+        Number-count density in (h/Mpc)^3, [n_bins].
+    nbar_kappa_h3_mpc3 : jax.Array
+        Density of the kappa galaxies in (h/Mpc)^3, [n_bins].
+    area_deg2 : jax.Array
+        Sky area in deg^2, scalar.
+    l_p_mpc_h : jax.Array
+        The paper's cell size in Mpc/h, scalar.
     """
 
     b: jax.Array
@@ -428,7 +482,21 @@ def survey_from_dict(
     config: dict, cosmo: Cosmology = PLANCK18_PAPER, source: str = "config"
 ) -> Survey:
     """Build a :class:`Survey` from a parsed config; ``preset`` names a base to override.
-    Every error names ``source`` (the file)."""
+
+    Parameters
+    ----------
+    config : dict
+        The config's keys (docs/conventions.md), e.g. from ``tomllib``; b may be given as
+        ``bias_b0`` and nbar as a ``[dndz]`` table, derived with ``cosmo``.
+    cosmo : Cosmology
+        The cosmology b(z) and nbar(z) are derived in.
+    source : str
+        What the config came from (a file name): every error names it.
+
+    Returns
+    -------
+    Survey
+    """
     try:
         return _survey_from_dict(config, cosmo, source)
     except ConfigError as exc:
@@ -528,7 +596,18 @@ def _preset_dict(name: str) -> dict:
 
 
 def load_preset(name: str, cosmo: Cosmology = PLANCK18_PAPER) -> Survey:
-    """A built-in survey; b(z) and nbar(z) are derived with ``cosmo``."""
+    """A built-in survey; b(z) and nbar(z) are derived with ``cosmo``.
+
+    Parameters
+    ----------
+    name : str
+        A name of ``PRESETS`` (e.g. "desi-bgs-lsst-y1", the default survey).
+    cosmo : Cosmology
+
+    Returns
+    -------
+    Survey
+    """
     return survey_from_dict(_preset_dict(name), cosmo, source=f"preset {name!r}")
 
 
@@ -582,7 +661,19 @@ def cosmology_from_dict(config: dict, source: str = "config") -> Cosmology:
 
 
 def load_config(path: str | Path) -> tuple[Survey, Cosmology]:
-    """Survey and cosmology from a TOML file (see docs/conventions.md for the keys)."""
+    """Survey and cosmology from a TOML file (see docs/conventions.md for the keys).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+
+    Returns
+    -------
+    survey : Survey
+    cosmo : Cosmology
+        The file's ``[cosmology]`` (the paper's where it gives none).
+    """
     config = read_toml(path)
     cosmo = cosmology_from_dict(config, source=str(path))
     return survey_from_dict(config, cosmo, source=str(path)), cosmo

@@ -50,7 +50,26 @@ from jaxdipole.survey import Survey, SurveyNumbers
 
 @pytree_dataclass
 class ForecastResult:
-    """Signal [n_bins, n_d], covariance terms and total [n_bins, n_d, n_d], S/N."""
+    """Signal, covariance and S/N of one forecast (all dimensionless).
+
+    Parameters
+    ----------
+    xi : jax.Array
+        The dipole xi_dip(d) per bin, [n_bins, n_d] (paper Eq. xi_dip; docs/physics.md
+        section 1).
+    terms : CovarianceTerms
+        The covariance's terms Xi_1 (cosmic variance), Xi_2 (kappa noise x clustering),
+        Xi_3 (shot noise x kappa noise) and Xi_4 (kappa shot noise), each
+        [n_bins, n_d, n_d] (paper Eqs. Xi_1-Xi_3; docs/physics.md section 2).
+    cov : jax.Array
+        Their total, Xi_1 + Xi_2 + Xi_3 (+ Xi_4 with ``kappa_shot``), [n_bins, n_d, n_d].
+    snr_d : jax.Array
+        S/N per separation, xi / sqrt(diag cov), [n_bins, n_d].
+    snr_bins : jax.Array
+        S/N per bin, sqrt(xi^T cov^-1 xi), [n_bins].
+    snr_all : jax.Array
+        The bins combined in quadrature (independent bins), scalar.
+    """
 
     xi: jax.Array
     terms: CovarianceTerms
@@ -68,8 +87,27 @@ def forecast_from_integrals(
     kappa_shot: bool = False,
     lensing: bool = False,
 ) -> ForecastResult:
-    """Signal, covariance and S/N for fixed k-integrals (fixed cosmology); ``lensing`` adds
-    the lensing dipole b i_lens to the signal (the covariance is the Doppler one)."""
+    """Signal, covariance and S/N for fixed k-integrals (fixed cosmology).
+
+    Parameters
+    ----------
+    numbers : SurveyNumbers
+        The survey's numbers per bin (b, f, sigma_kappa, densities, l_p, area).
+    integ : ForecastIntegrals
+        The k-integrals and geometry of each bin (dipole/kernels.py).
+    noise : {"galaxy", "cell"}
+        The kappa noise model: sigma_kappa^2 / nbar_kappa per galaxy, or the paper's
+        sigma_kappa^2 l_p^3 per cell (docs/physics.md section 2).
+    kappa_shot : bool
+        Add Xi_4, the kappa shot-noise term, to the covariance.
+    lensing : bool
+        Add the lensing dipole b i_lens to the signal (the covariance stays the Doppler
+        one).
+
+    Returns
+    -------
+    ForecastResult
+    """
     xi = xi_dipole(numbers, integ)
     if lensing:
         xi = xi + numbers.b[:, None] * integ.i_lens
@@ -101,8 +139,30 @@ def forecast_from_cosmology(
     kappa_shot: bool = False,
     f_from_cosmology: bool = True,
 ) -> ForecastResult:
-    """The full forecast from the cosmology (``tables``: a :class:`Tables`, or just a
-    k-grid); f(z) from ``cosmo`` unless ``f_from_cosmology`` is False."""
+    """The full forecast from the cosmology, differentiable in ``cosmo`` and ``numbers``.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    numbers : SurveyNumbers
+        The survey's numbers per bin.
+    z_edges : array_like
+        Redshift bin edges, [n_bins + 1].
+    d_mpc_h : array_like
+        Separations in Mpc/h, [n_d].
+    tables : Tables or KGrid
+        The k-grid and spectra options (a bare k-grid: linear spectra, no FoG).
+    noise : {"galaxy", "cell"}
+        The kappa noise model (:func:`forecast_from_integrals`).
+    kappa_shot : bool
+        Add Xi_4 to the covariance.
+    f_from_cosmology : bool
+        Take f(z) at the bin centres from ``cosmo`` (else ``numbers.f``).
+
+    Returns
+    -------
+    ForecastResult
+    """
     integ = integrals(cosmo, z_edges, d_mpc_h, as_tables(tables))
     if f_from_cosmology:
         z_mid = 0.5 * (z_edges[1:] + z_edges[:-1])
@@ -123,7 +183,21 @@ class Forecast:
     kappa estimator's environment bias, a dict of the terms of environment.py (``terms``,
     bin centres), ``ratio`` (the spurious dipole's best-fit amplitude in units of the
     Doppler one) and ``snr`` (the S/N per bin with its power added to the covariance);
-    None otherwise."""
+    None otherwise.
+
+    Parameters
+    ----------
+    prepared : Prepared
+        What the forecast was made from.
+    result : ForecastResult
+        Its signal, covariance and S/N (bin-averaged with ``z_nodes`` > 1).
+    centre : ForecastResult or None
+        The bin-centre forecast, with ``z_nodes`` > 1.
+    amplitude_ratio : numpy.ndarray or None
+        Per bin, the bin-centre template's best-fit amplitude to the averaged signal.
+    lensing_ratio : numpy.ndarray or None
+        Per bin, the lensing dipole's best-fit amplitude in units of the Doppler one.
+    """
 
     prepared: Prepared
     result: ForecastResult
@@ -175,7 +249,18 @@ def _centre(numbers, integ, noise, kappa_shot, lensing):
 
 def run_prepared(prep: Prepared) -> Forecast:
     """Signal, covariance and S/N of a :class:`Prepared` survey (bin-averaged over
-    ``options.z_nodes`` sub-shells per bin when that is > 1)."""
+    ``options.z_nodes`` sub-shells per bin when that is > 1; docs/physics.md sections 7
+    and 9).
+
+    Parameters
+    ----------
+    prep : Prepared
+        From :func:`prepare`: the survey, cosmology, options and their integrals.
+
+    Returns
+    -------
+    Forecast
+    """
     o = prep.options
     centre, lens = _centre(prep.numbers, prep.integ, o.noise, o.kappa_shot, o.lensing)
     lens = np.asarray(lens)
@@ -258,6 +343,26 @@ def forecast(
     Options come as a :class:`ForecastOptions` or as its fields by keyword (``noise="cell"``,
     ``shells="paper"``, ``spectra="bel2019"``, ...); ``power_table`` supplies a P(k) table
     of your own (recorded as power 'table').
+
+    Parameters
+    ----------
+    survey : Survey
+    cosmo : Cosmology
+        The paper's Planck 2018 cosmology by default.
+    options : ForecastOptions or None
+        The forecast's choices (noise model, P(k), shells, depth, sky, spectra, ...).
+    kgrid : KGrid or None
+        The k-grid of the integrals (prepare's default if None).
+    power_table : PowerTable or None
+        A linear P(k) table of your own in place of ``options.power``.
+    **option_values
+        Fields of :class:`ForecastOptions`, replacing those of ``options``.
+
+    Returns
+    -------
+    Forecast
+        ``snr_all``, ``snr_bins``, the signal and covariance (``result``) and what they
+        were made from (``prepared``).
     """
     if options is not None:
         check_type("options", options, ForecastOptions, "or give its fields by keyword")

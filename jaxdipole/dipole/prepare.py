@@ -55,34 +55,54 @@ SHELLS = ("contiguous", "paper")
 class ForecastOptions:
     """The modelling choices of a forecast, recorded in every output file.
 
-    noise: kappa noise power, 'galaxy' (sigma^2/nbar, default) or 'cell' (the paper's
-    sigma^2 l_p^3; docs/physics.md section 2); kappa_shot: add Xi_4; power: linear P(k),
-    'camb-emu' (default: Eisenstein-Hu times a CAMB correction fitted over the cosmology,
-    power.py), 'eh' (Eisenstein-Hu), 'camb' (a CAMB table of the cosmology, the ``camb``
-    extra) or 'table' (a table the caller passes to :func:`prepare`); shells: 'contiguous' (default:
-    separation shells that tile the separations, j1 and Xi_3 averaged over them) or 'paper'
-    (j1 at the bin centre, shells of width l_p in Xi_3, the paper's convention);
-    shell_width_mpc_h: the contiguous shells' width (None: the separation spacing; set by
-    :func:`prepare` to the width used); spectra: P_dd, P_dt, P_tt (spectra.py); fog and
-    fog_sigma_v_mpc_h: the fingers-of-god damping of Delta (fog.py; 0 = none); z_nodes:
-    sub-shells per redshift bin over which the forecast is pair-weighted (1: the bin
-    centre; dipole/zbins.py; the forecast only); lensing: add the lensing dipole (Delta in
-    front of the kappa galaxy, dipole/lensing.py) to the signal (the forecast only); depth:
-    'slab' (default: the pair-count window of each bin's radial extent, dipole/depth.py)
-    or 'infinite' (no window: the paper's, and a periodic box's); sky: 'full' (default: the
-    wide-angle geometry of the estimator's line of sight at the number-count galaxy,
-    dipole/wide_angle.py) or 'flat' (plane-parallel, the paper's and a periodic box's);
-    footprint: None (default: transverse extent much wider than the separations) or a
-    footprint (a name of measure/footprint.FOOTPRINTS or a polygon file) whose pair-count
-    window replaces the slab's in the covariance and whose area replaces the survey's
-    (measure/window.py; depth 'slab' and z_nodes 1 only); footprint_window: the footprint's
-    window of Xi_2, 'shells' (default: from each kappa object's kept shell,
-    measure/shell_window.py) or 'aligned-pair' (the pair-count window's K(max) / (K K), as
-    for the other terms: an upper bound on Xi_2, seconds faster); with a footprint only;
-    footprint_xi1_window: the footprint's window of Xi_1 (cosmic variance), 'volume'
-    (default: none beyond the footprint's volume, the modes that carry Xi_1 being coherent
-    over the pairs an edge removes: docs/physics.md section 13) or 'aligned-pair' (the
-    pair-count window's factor, the slab's rule); with a footprint only.
+    Parameters
+    ----------
+    noise : {"galaxy", "cell"}
+        The kappa noise power: sigma^2 / nbar (default) or the paper's sigma^2 l_p^3
+        (docs/physics.md section 2).
+    kappa_shot : bool
+        Add Xi_4, the kappa shot noise, to the covariance.
+    power : {"camb-emu", "eh", "camb", "table"}
+        The linear P(k): Eisenstein-Hu times a CAMB correction fitted over the cosmology
+        (default; power.py), Eisenstein-Hu, a CAMB table of the cosmology (the ``camb``
+        extra), or a table the caller passes to :func:`prepare`.
+    shell_width_mpc_h : float or None
+        The contiguous separation shells' width in Mpc/h (None: the separation spacing;
+        :func:`prepare` sets the width used).
+    shells : {"contiguous", "paper"}
+        Separation shells that tile the separations, j1 and Xi_3 averaged over them
+        (default), or j1 at the bin centre and shells of width l_p in Xi_3 (the paper's).
+    spectra : str
+        P_dd, P_dt, P_tt: "linear" or a nonlinear fit (spectra.py, ``SPECTRA``).
+    fog : {"gaussian", "lorentzian"}
+        The fingers-of-god damping of Delta (fog.py).
+    fog_sigma_v_mpc_h : float
+        Its one-dimensional velocity dispersion in Mpc/h (0: none).
+    z_nodes : int
+        Sub-shells per redshift bin over which the forecast is pair-weighted (1: the bin
+        centre; dipole/zbins.py; the forecast only).
+    lensing : bool
+        Add the lensing dipole (Delta in front of the kappa galaxy, dipole/lensing.py) to
+        the signal (the forecast only).
+    depth : {"slab", "infinite"}
+        The pair-count window of each bin's radial extent (default; dipole/depth.py), or
+        none (the paper's, and a periodic box's).
+    sky : {"full", "flat"}
+        The wide-angle geometry of the estimator's line of sight at the number-count
+        galaxy (default; dipole/wide_angle.py), or plane-parallel (the paper's).
+    footprint : str or None
+        None (transverse extent much wider than the separations) or a footprint (a name of
+        measure/footprint.FOOTPRINTS or a polygon file) whose pair-count window replaces
+        the slab's in the covariance and whose area replaces the survey's
+        (measure/window.py; depth "slab" and z_nodes 1 only).
+    footprint_window : {"shells", "aligned-pair"}
+        With a footprint, the window of Xi_2: from each kappa object's kept shell
+        (default; measure/shell_window.py) or the pair-count window's K(max) / (K K), as
+        for the other terms (an upper bound on Xi_2, seconds faster).
+    footprint_xi1_window : {"volume", "aligned-pair"}
+        With a footprint, the window of Xi_1: none beyond the footprint's volume (default:
+        the modes that carry Xi_1 are coherent over the pairs an edge removes,
+        docs/physics.md section 13) or the pair-count window's factor (the slab's rule).
     """
 
     noise: str = "galaxy"
@@ -190,10 +210,29 @@ class ForecastOptions:
 
 @pytree_dataclass
 class Tables:
-    """What the k-integrals are built from besides the cosmology and the binning:
-    the k-grid, an optional P(k) table, the separation-shell width (None: the paper's
-    convention), the spectra and fingers-of-god model (static) and sigma_v (a leaf, so
-    that the forecast is differentiable in it)."""
+    """What the k-integrals are built from besides the cosmology and the binning (an
+    explicit input, never module state).
+
+    Parameters
+    ----------
+    kgrid : KGrid
+        The k-grid of every integral (dipole/kgrid.py).
+    power_table : PowerTable or PowerEmulator or None
+        A linear P(k) table or the CAMB-correction emulator (None: Eisenstein-Hu).
+    fog_sigma_v_mpc_h : jax.Array or float
+        The fingers-of-god velocity dispersion in Mpc/h; a leaf, so the forecast is
+        differentiable in it.
+    shell_width_mpc_h : float or None
+        The separation shells' width in Mpc/h (None: the paper's convention); static.
+    spectra : str
+        The spectra P_dd, P_dt, P_tt (spectra.py); static.
+    fog : str
+        The fingers-of-god model (fog.py); static.
+    depth : {"slab", "infinite"}
+        The radial pair-count window; static.
+    sky : {"flat", "full"}
+        The line-of-sight geometry; static.
+    """
 
     kgrid: KGrid
     power_table: PowerTable | PowerEmulator | None = None
@@ -310,7 +349,23 @@ def clear_caches() -> None:
 
 @dataclasses.dataclass(frozen=True)
 class Prepared:
-    """A survey and cosmology made ready for every downstream stage (concrete, not traced)."""
+    """A survey and cosmology made ready for every downstream stage (concrete, not traced).
+
+    Parameters
+    ----------
+    survey : Survey
+    cosmo : Cosmology
+    options : ForecastOptions
+    tables : Tables
+        The k-grid and spectra the integrals were built from.
+    numbers : SurveyNumbers
+        The survey's numbers per bin in ``cosmo`` (f from the cosmology).
+    integ : ForecastIntegrals
+        The k-integrals and geometry per bin (dipole/kernels.py).
+    environment_integrals : EnvironmentIntegrals or None
+        The environment-bias integrals, where the survey gives b_kappa / b and they were
+        built (else computed on first use).
+    """
 
     survey: Survey
     cosmo: Cosmology
@@ -467,6 +522,24 @@ def prepare(
     """Survey numbers, tables and k-integrals for ``survey`` in ``cosmo``, built once.
 
     ``tables`` (or ``kgrid`` / ``power_table``) override the defaults the options imply.
+
+    Parameters
+    ----------
+    survey : Survey
+    cosmo : Cosmology
+    options : ForecastOptions or None
+        The forecast's choices (defaults if None).
+    tables : Tables or None
+        The k-grid and spectra (else made from the options).
+    kgrid : KGrid or None
+        The k-grid, when ``tables`` is not given.
+    power_table : PowerTable or None
+        A linear P(k) table of your own (options.power "table").
+
+    Returns
+    -------
+    Prepared
+        Ready for :func:`run_prepared`, ``run_fisher`` and ``run_optimise``.
     """
     check_type("survey", survey, Survey, "jd.load_preset(name) or jd.survey_from_dict(...)")
     check_type("cosmo", cosmo, Cosmology, "e.g. jd.PLANCK18_PAPER")

@@ -65,8 +65,26 @@ def parameter_names(
     cosmology: tuple[str, ...] = (),
     response: tuple[int, ...] = (),
 ) -> tuple[str, ...]:
-    """f_0.. (growth='f') or gamma (growth='gamma'), then b_0.. (if ``bias``), then A_i for
-    the bins ``response``, then ``cosmology``."""
+    """The free parameters' names, in the order the Fisher matrices use (module docstring).
+
+    Parameters
+    ----------
+    n_bins : int
+        Number of redshift bins.
+    growth : {"f", "gamma"}
+        f_0, f_1, ... (one growth rate per bin) or the growth index gamma.
+    bias : bool
+        Add b_0, b_1, ... (the tracer bias per bin).
+    cosmology : tuple of str
+        Cosmological parameters to free, among sigma8, Omega_c, Omega_b, h, n_s.
+    response : tuple of int
+        The bins whose kappa response amplitude A_i is free.
+
+    Returns
+    -------
+    tuple of str
+        f_i or gamma, then b_i, then A_i, then the cosmology.
+    """
     if growth not in ("f", "gamma"):
         raise FisherError(f"growth parameterisation {growth!r}: must be 'f' or 'gamma'")
     bad = [p for p in cosmology if p not in COSMO_PARAMS]
@@ -129,9 +147,22 @@ def fiducial_values(names, cosmo: Cosmology, numbers: SurveyNumbers, z_mid) -> n
 class FisherSetup:
     """What the Fisher matrix is of (all static under jit).
 
-    names: free parameters; probe: 'dipole', 'clustering' or 'both'; noise: kappa noise
-    model; kappa_shot: add Xi_4; cross: keep the clustering-dipole cross-covariance;
-    cov_term: add (1/2) Tr(C^-1 dC C^-1 dC) (see module docstring).
+    Parameters
+    ----------
+    names : tuple of str
+        The free parameters (:func:`parameter_names`).
+    probe : {"dipole", "clustering", "both"}
+        The data vector: the dipole, the Kaiser multipoles xi_0, xi_2, xi_4, or both.
+    noise : {"galaxy", "cell"}
+        The kappa noise model (ForecastOptions.noise).
+    kappa_shot : bool
+        Add Xi_4 to the dipole's covariance.
+    cross : bool
+        Keep the clustering-dipole cross-covariance (probe "both").
+    cov_term : bool
+        Add (1/2) Tr(C^-1 dC C^-1 dC) (off by default: see the module docstring).
+    d_min_dipole_mpc_h, d_min_clustering_mpc_h : float or None
+        Each probe's scale cut in Mpc/h: separations below it are dropped (None: all kept).
     """
 
     names: tuple[str, ...]
@@ -258,7 +289,36 @@ def fisher_per_bin(
     tables: Tables | None = None,
     jl: jax.Array | None = None,
 ) -> jax.Array:
-    """F per redshift bin, [n_bins, n_par, n_par], by jax.jacfwd of :func:`model`."""
+    """F per redshift bin, F_ij = d_i x^T C^-1 d_j x (+ the optional covariance term), by
+    jax.jacfwd of the jit-compiled model (module docstring).
+
+    Parameters
+    ----------
+    theta : array_like
+        The parameters' values, [n_par], in ``setup.names`` order (the fiducial).
+    setup : FisherSetup
+        What the matrix is of.
+    cosmo : Cosmology
+        The fiducial cosmology.
+    numbers : SurveyNumbers
+        The fiducial survey numbers.
+    z_edges : array_like
+        Redshift bin edges, [n_bins + 1].
+    integ : ForecastIntegrals
+        The dipole's k-integrals at the fiducial cosmology.
+    ci : ClusteringIntegrals or None
+        The multipoles' integrals (None for the dipole alone).
+    tables : Tables or None
+        The k-grid and spectra, to rebuild the integrals when a cosmological parameter is
+        free.
+    jl : jax.Array or None
+        The multipoles' spherical Bessel table, likewise.
+
+    Returns
+    -------
+    jax.Array
+        [n_bins, n_par, n_par]; sum over bins for independent bins. Priors are not in it.
+    """
     fun = lambda t: model(t, setup, cosmo, numbers, z_edges, integ, ci, tables, jl)  # noqa: E731
     x, cov = fun(theta)
     # scale cuts: the dropped entries get no derivative and a unit, uncorrelated variance,
@@ -312,6 +372,22 @@ def invert_fisher(
 
     F is scaled to unit diagonal first; an eigenvalue below ``degeneracy_tol`` times the
     largest means a direction F cannot see (to double-precision rounding, ~1e-16).
+
+    Parameters
+    ----------
+    fisher : array_like
+        The Fisher matrix, [n_par, n_par] (symmetrised here).
+    names : tuple of str
+        One name per row.
+    degeneracy_tol : float
+        The smallest eigenvalue of the unit-diagonal F, relative to the largest, taken as
+        information.
+
+    Returns
+    -------
+    FisherErrors
+        ``marginal`` (sqrt of diag F^-1) and ``conditional`` (1/sqrt(diag F)) 1-sigma errors,
+        the parameter ``covariance`` F^-1 and its ``correlation``, in ``names`` order.
     """
     f = np.asarray(fisher, dtype=float)
     if f.ndim != 2 or f.shape[0] != f.shape[1] or f.shape[0] != len(names):

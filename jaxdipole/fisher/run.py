@@ -54,6 +54,34 @@ def run_fisher(
     bin whose error is non-zero, with a Gaussian prior of the width
     ``Survey.response_prior`` gives at the survey's area (fisher/matrix.py):
     sigma(f) then includes the calibration.
+
+    Parameters
+    ----------
+    prep : Prepared
+        From :func:`prepare` (its options' z_nodes 1, no lensing).
+    b_prior_frac : float
+        The dipole's Gaussian prior on b_i, as a fraction of b_i.
+    cross : bool
+        Keep the clustering-dipole cross-covariance in "both".
+    cov_term : bool
+        Add the covariance's derivative term (fisher/matrix.py; off by default).
+    growths : tuple of str
+        Among "f" (f_i per bin) and "gamma".
+    probes : tuple of str
+        Among "dipole", "clustering" and "both".
+    d_min_dipole_mpc_h, d_min_clustering_mpc_h : float or None
+        Each probe's scale cut in Mpc/h (None: all separations).
+    response_calibration : bool
+        Free A_i with the survey's response prior (above).
+
+    Returns
+    -------
+    dict
+        The inputs and choices, and per set (``sets["f_dipole"]``, ``sets["gamma_both"]``,
+        ...): the parameter ``names``, ``fiducial`` values, ``priors`` (widths), the
+        summed Fisher matrix with the priors (``fisher``) and ``fisher_per_bin`` without,
+        ``marginal`` and ``conditional`` errors and the ``correlation`` (what ``jaxdipole
+        fisher`` writes as fisher.json).
     """
     check_type("prep", prep, Prepared, "jd.prepare(survey, cosmo, options)")
     check_b_prior(b_prior_frac)
