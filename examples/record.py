@@ -44,8 +44,10 @@ def transcript_path(command: str) -> Path:
     import shlex
 
     argv = shlex.split(command)
-    if argv[:1] != ["python"] or len(argv) < 2 or not re.fullmatch(
-        r"examples/[a-z_]+\.py", argv[1]
+    if (
+        argv[:1] != ["python"]
+        or len(argv) < 2
+        or not re.fullmatch(r"examples/[a-z_]+\.py", argv[1])
     ):
         raise ValueError(f"not a command of an example script: {command!r}")
     return OUTPUT / f"{label(Path(argv[1]).stem, argv[2:])}.txt"

@@ -265,7 +265,10 @@ def test_each_script_claim_is_reproduced_by_its_script(claim, tmp_path):
         argv = shlex.split(command)
         run = subprocess.run(
             [sys.executable, str(ROOT / argv[1]), *argv[2:]],
-            cwd=tmp_path, capture_output=True, text=True, check=False,
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            check=False,
         )
         assert run.returncode == 0, (command, run.stderr[-2000:])
         _RERUNS[command] = run.stdout

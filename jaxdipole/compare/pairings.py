@@ -161,7 +161,19 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
 
 
 def load_pairing(name_or_path: str) -> Pairing:
-    """A built-in pairing by name (PAIRINGS) or a TOML file by path."""
+    """A built-in pairing by name (PAIRINGS) or a TOML file by path (docs/pairings.md).
+
+    Parameters
+    ----------
+    name_or_path : str or os.PathLike
+        A name of ``PAIRINGS`` or a pairing TOML file.
+
+    Returns
+    -------
+    Pairing
+        Its name, description, spectroscopic sample and regions (each with its imaging,
+        area and the area's source), validated.
+    """
     if not isinstance(name_or_path, (str, os.PathLike)) or not str(name_or_path).strip():
         raise ConfigError(
             f"pairing {name_or_path!r}: must be a built-in pairing's name ({', '.join(PAIRINGS)}) "

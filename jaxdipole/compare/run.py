@@ -40,6 +40,29 @@ from jaxdipole.survey import cut_separations
 
 @dataclasses.dataclass(frozen=True)
 class CompareConfig:
+    """What `jaxdipole compare` runs (module docstring), checked at construction.
+
+    Parameters
+    ----------
+    pairings : tuple of str
+        Built-in pairing names (PAIRINGS) or TOML files; their names must differ.
+    estimator : {"optimal", "optimal-sigma-v"}
+        The likelihood estimator whose intrinsic kappa noise each pairing's sample takes
+        (compare/samples.py).
+    d_min_mpc_h : float or None
+        The dipole's scale cut in Mpc/h (None: every separation).
+    b_prior_frac : float
+        The Gaussian prior on each b_i, a fraction of b_i, added once to the summed
+        Fisher matrices.
+    options : ForecastOptions
+        The same forecast options for every pairing (without a footprint of its own).
+    footprint : {None, "own"}
+        "own": each region that names its overlap's polygons is forecast through them.
+    footprint_window, footprint_xi1_window : str
+        The windows of Xi_2 and Xi_1 of those regions (ForecastOptions' fields of the same
+        names); with footprint "own" only.
+    """
+
     pairings: tuple[str, ...]
     estimator: str = "optimal"
     d_min_mpc_h: float | None = None
@@ -177,9 +200,26 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
 
 @holds_run_folder("compare run")
 def run_compare(config: CompareConfig, out, table: dict, progress=None) -> dict:
-    """Every pairing of ``config`` into folder ``out`` (resumable, module docstring);
-    returns the summary also written as ``out/compare.json`` (and its table as
-    ``compare.md``, the measured-noise table as ``noise_table.json``)."""
+    """Every pairing of ``config`` into folder ``out`` (resumable, module docstring).
+
+    Parameters
+    ----------
+    config : CompareConfig
+    out : str or pathlib.Path
+        The output folder.
+    table : dict
+        The measured-noise table by imaging name (``compare.pairings.shipped_noise_table()``
+        or one made by ``compare --run-sizes``).
+    progress : callable or None
+        Called with each pairing's result as it finishes.
+
+    Returns
+    -------
+    dict
+        The summary also written as ``out/compare.json`` (its table as ``compare.md``, the
+        measured-noise table as ``noise_table.json``): per pairing the S/N per bin and
+        combined, the dipole's sigma(f)/f and sigma(gamma), and the regions' definitions.
+    """
     out = Path(out)
     check_b_prior(config.b_prior_frac)  # all errors before any work
     pairings = [load_pairing(p) for p in config.pairings]

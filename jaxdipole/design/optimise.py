@@ -69,35 +69,63 @@ SIGMA_QUADRATURE = {"n_per_bin": 3, "n_m": 200, "n_u": 6, "n_v": 6, "step_mag": 
 
 @dataclasses.dataclass(frozen=True)
 class OptimiseConfig:
-    """What to optimise and within which bounds (all checked here)."""
+    """What to optimise and within which bounds (all checked here).
 
-    objective: str = (
-        "snr"  # maximise the combined dipole S/N, or minimise sigma(f)/f in f_bin, or sigma(gamma)
-    )
-    probe: str = "dipole"  # for sigma_f / sigma_gamma: 'dipole' (with the b prior) or 'both'
-    b_prior_frac: float = 0.1  # Gaussian prior on each b_i, as a fraction of b_i
+    Parameters
+    ----------
+    objective : {"snr", "sigma_f", "sigma_gamma"}
+        Maximise the combined dipole S/N, or minimise sigma(f)/f in ``f_bin``, or
+        sigma(gamma).
+    probe : {"dipole", "both"}
+        For the sigma objectives: the dipole (with the b prior) or dipole and clustering.
+    b_prior_frac : float
+        Gaussian prior on each b_i, a fraction of b_i (the dipole alone).
+    free_lp : bool
+        Free the cell size l_p (refused under the ``cell`` noise model: module docstring).
+    f_bin : int
+        The redshift bin whose sigma(f)/f is minimised (objective sigma_f).
+    free_edges : bool
+        Move the inner redshift bin edges (the outer edges fixed).
+    min_width : float
+        The narrowest redshift bin allowed with ``free_edges``.
+    area_max_deg2 : float
+        The largest area in deg^2 (default LSST's wide footprint, 18,000: the most a
+        spectroscopic survey could overlap); it sets the brightest limit m_lo.
+    m_max : float
+        The faintest r-band limit allowed (mag).
+    lp_bounds_mpc_h : tuple of float
+        l_p's bounds in Mpc/h (up to the separation spacing: Xi_3's shells must not
+        overlap).
+    m_fiducial : float
+        The preset's r-band limit (mag), where the design's ratios are 1.
+    steps : int
+        optax steps.
+    learning_rate : float
+        optax's Adam learning rate.
+    d_min_dipole_mpc_h, d_min_clustering_mpc_h : float or None
+        Scale cuts of the Fisher objectives in Mpc/h (None: every separation); the S/N
+        objective uses the survey's separations, which ``--d-min`` cuts before this.
+    response_calibration : bool
+        The sigma objectives free the kappa response's amplitude A_i per bin where the
+        survey gives its calibration error, with the prior the design's own area implies
+        (survey.response_prior_frac), as `jaxdipole fisher` does at the survey's area.
+    """
+
+    objective: str = "snr"
+    probe: str = "dipole"
+    b_prior_frac: float = 0.1
     free_lp: bool = False
-    f_bin: int = 0  # the redshift bin whose sigma(f)/f is minimised (objective sigma_f)
-    free_edges: bool = False  # move the inner redshift bin edges (outer edges fixed)
-    min_width: float = 0.02  # narrowest redshift bin allowed with free_edges
-    area_max_deg2: float = (
-        18000.0  # LSST's wide footprint: the most a spectroscopic survey could overlap
-    )
+    f_bin: int = 0
+    free_edges: bool = False
+    min_width: float = 0.02
+    area_max_deg2: float = 18000.0
     m_max: float = 21.0
-    lp_bounds_mpc_h: tuple[float, float] = (
-        2.0,
-        10.0,
-    )  # up to the separation spacing: Xi_3's shells must not overlap
+    lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)
     m_fiducial: float = 19.5
     steps: int = 150
     learning_rate: float = 0.1
-    # scale cuts of the Fisher objectives (None: every separation of the survey); the S/N
-    # objective uses the survey's separations, which --d-min cuts before this
     d_min_dipole_mpc_h: float | None = None
     d_min_clustering_mpc_h: float | None = None
-    # the sigma objectives free the kappa response's amplitude A_i per bin where the survey
-    # gives its calibration error, with the prior the design's own area implies
-    # (survey.response_prior_frac), as `jaxdipole fisher` does at the survey's area
     response_calibration: bool = True
 
     def __post_init__(self):

@@ -59,8 +59,33 @@ def run_optimise(
     figures: bool = True,
     on_step: Callable | None = None,
 ) -> dict:
-    """Optimise, check against a vmap grid scan, write the outputs into ``out``; returns the
-    summary (with the written paths under 'paths')."""
+    """Optimise the design with optax, check it against a vmap grid scan over the magnitude
+    limit, and write the outputs into ``out`` (design/optimise.py has the cost model).
+
+    Parameters
+    ----------
+    prep : Prepared
+        The preset survey, prepared (its design is the starting point).
+    config : OptimiseConfig
+        The objective, the free design variables and their bounds.
+    out : str or pathlib.Path
+        The output folder (optimise.json, the trajectory, figures).
+    n_grid : int
+        Points of the grid scan.
+    figures : bool
+        Write the figures.
+    on_step : callable or None
+        Called at each optimiser step (progress).
+
+    Returns
+    -------
+    dict
+        The summary written to optimise.json: the config and forecast options, the cost
+        model and bounds, the ``fiducial`` (preset) and ``optimum`` designs with their
+        objective values and the ``gain``, the ``grid`` scan's best and whether the
+        optimum lies within its spacing, the response prior (sigma objectives); the
+        written paths under "paths".
+    """
     survey = prep.survey
     ci = None
     if config.objective != "snr" and config.probe == "both":

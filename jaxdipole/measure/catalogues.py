@@ -35,8 +35,22 @@ WEIGHT = "weight"
 
 @dataclasses.dataclass(frozen=True)
 class SkyCatalogue:
-    """One catalogue as NumPy arrays of equal length; ``kappa_hat`` only for a kappa
-    catalogue (None otherwise). ``name`` (e.g. "numbers catalogue FILE") starts its error messages."""
+    """One catalogue as NumPy arrays of equal length.
+
+    Parameters
+    ----------
+    ra_deg, dec_deg : numpy.ndarray
+        Sky position in degrees (ICRS).
+    z : numpy.ndarray
+        Observed redshift.
+    weight : numpy.ndarray
+        Per-object weight (1 where the file has none).
+    kappa_hat : numpy.ndarray or None
+        The per-object convergence estimate, for a kappa catalogue only (None otherwise).
+    name : str
+        What the catalogue is (e.g. "numbers catalogue FILE"): its error messages start
+        with it.
+    """
 
     ra_deg: np.ndarray
     dec_deg: np.ndarray
@@ -102,7 +116,21 @@ def check_redshifts(cat: SkyCatalogue, z_edges) -> None:
 def read_sky_catalogue(path, kind: str, mapping: dict[str, str] | None = None) -> SkyCatalogue:
     """Read the ``kind`` catalogue (numbers, randoms, kappa) at ``path``; ``mapping`` renames
     our column names to the file's (``{"ra_deg": "RA", ...}``). A file without a weight
-    column gives every row weight 1."""
+    column gives every row weight 1.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A CSV, FITS, HDF5 or Parquet file.
+    kind : {"numbers", "randoms", "kappa"}
+        Which catalogue (a kappa catalogue needs a kappa_hat column).
+    mapping : dict of str to str or None
+        Our column name -> the file's.
+
+    Returns
+    -------
+    SkyCatalogue
+    """
     if kind not in KINDS:
         raise ConfigError(f"catalogue kind {kind!r}: must be one of {', '.join(KINDS)}")
     mapping = dict(mapping or {})

@@ -39,14 +39,26 @@ LINES_OF_SIGHT = ("end-point",)
 class MeasureConfig:
     """What a measurement depends on besides its catalogues and cosmology.
 
-    z_edges: redshift bin edges; d_mpc_h: separation-bin centres in Mpc/h; width_mpc_h:
-    the bins' width ([d - w/2, d + w/2), non-overlapping); method: 'grid' (FFT, for any
-    size) or 'pairs' (k-d tree pair count, exact, for small catalogues); cell_mpc_h: the
-    grid's cell (grid only); line_of_sight: 'end-point' (at the number-count galaxy);
-    noise_errors: also the exact kappa-noise covariance of xi_hat per bin (noise.py, on the
-    grid of ``cell_mpc_h`` whatever the method), with every kappa object's noise variance
-    the variance of kappa_hat in the bin (noise-dominated: the Doppler convergence is ~1e-3
-    against a size noise of ~0.3).
+    Parameters
+    ----------
+    z_edges : tuple of float
+        Redshift bin edges.
+    d_mpc_h : tuple of float
+        Separation-bin centres in Mpc/h.
+    width_mpc_h : float
+        The separation bins' width in Mpc/h ([d - w/2, d + w/2), non-overlapping).
+    method : {"grid", "pairs"}
+        FFT on a grid (any size; smoothed by the cell at small d) or a k-d tree pair count
+        (exact, for small catalogues).
+    cell_mpc_h : float
+        The grid's cell in Mpc/h (grid only, and the noise covariance's).
+    line_of_sight : {"end-point"}
+        The line of sight at the number-count galaxy (the paper's estimator).
+    noise_errors : bool
+        Also the exact kappa-noise covariance of xi_hat per bin (noise.py, on the grid of
+        ``cell_mpc_h`` whatever the method), every kappa object's noise variance taken as
+        the variance of kappa_hat in the bin (noise-dominated: the Doppler convergence is
+        ~1e-3 against a size noise of ~0.3).
     """
 
     z_edges: tuple[float, ...]
@@ -159,7 +171,30 @@ def measure_dipole(
     on_bin=None,
 ) -> list[dict]:
     """:func:`measure_bin` for every redshift bin (or those in ``bins``), after
-    :func:`check_catalogues`; ``on_bin(i, result)`` is called as each bin finishes."""
+    :func:`check_catalogues`; ``on_bin(i, result)`` is called as each bin finishes.
+
+    xi_hat = [S1(D, K kappa) - alpha S1(R, K kappa)] / [alpha S2(R, K)], the end-point line
+    of sight at the number-count galaxy (docs/physics.md section 12).
+
+    Parameters
+    ----------
+    numbers, randoms, kappa : SkyCatalogue
+        The number-count catalogue, its randoms and the kappa catalogue.
+    cosmo : Cosmology
+        The cosmology of the redshift-distance relation.
+    config : MeasureConfig
+    bins : iterable of int or None
+        The redshift bins to measure (None: all).
+    on_bin : callable or None
+        ``on_bin(i, result)`` after each bin.
+
+    Returns
+    -------
+    list of dict
+        Per bin: ``xi`` [n_d], ``signal_sum``, ``norm_sum``, ``alpha`` (numbers over
+        randoms, by weight), ``n_objects`` and, with ``noise_errors``, ``noise_cov``
+        [n_d, n_d] and ``kappa_hat_variance``; NumPy arrays.
+    """
     check_catalogues(numbers, randoms, kappa, config)
     table = distance_table(cosmo, config.z_edges[-1])
     out = []

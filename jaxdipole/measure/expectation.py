@@ -84,8 +84,35 @@ def footprint_expectation(
     kappa_positions: SkyCatalogue | None = None,
 ):
     """<xi_hat(d)> [n_bins, n_d] for the footprint and n(z) of ``randoms`` (module
-    docstring); ``bias(z)`` the number counts' b; ``kappa_positions`` the kappa sample
-    (default: the randoms, for a kappa sample that is the number-count sample)."""
+    docstring).
+
+    Parameters
+    ----------
+    randoms : SkyCatalogue
+        The number counts' randoms: the footprint and n(z).
+    cosmo : Cosmology
+    config : MeasureConfig
+        The measurement's bins (its method is not used: the sums here are by pairs).
+    bias : callable
+        ``bias(z)``, the number counts' linear bias (NumPy in, NumPy out).
+    power_z0 : callable
+        ``power_z0(k_h_mpc)``, the linear P(k) at z = 0 in (Mpc/h)^3.
+    smoothing_mpc_h : float
+        The Gaussian smoothing R in Mpc/h of the number counts (0: none).
+    n_numbers, n_kappa : int
+        Random subsample sizes per bin of the number-count and kappa positions (the Monte
+        Carlo over pairs).
+    seed : int
+        The subsamples' seed.
+    kappa_positions : SkyCatalogue or None
+        The kappa sample (None: the randoms, for a kappa sample that is the number-count
+        sample).
+
+    Returns
+    -------
+    numpy.ndarray
+        [n_bins, n_d], the estimator's linear-theory mean.
+    """
     import jax
     from scipy.interpolate import CubicSpline
     from scipy.spatial import cKDTree

@@ -51,9 +51,29 @@ def _identity(paths: dict, mappings: dict, cosmo: Cosmology, config: MeasureConf
 def run_measure(
     paths: dict, mappings: dict, cosmo: Cosmology, config: MeasureConfig, out, on_bin=None
 ) -> dict:
-    """Measure xi_hat per bin for the catalogues ``paths`` (keys numbers, randoms, kappa)
-    with column ``mappings`` (same keys, optional); ``on_bin(i, done)`` after each bin.
-    Returns the summary written to measure.json."""
+    """Measure xi_hat per bin for the catalogues ``paths`` into ``out``, resumably (each
+    bin's result is written as it finishes; a rerun with the same inputs reuses them).
+
+    Parameters
+    ----------
+    paths : dict
+        Catalogue files, keys "numbers", "randoms", "kappa".
+    mappings : dict
+        Column mappings per catalogue (same keys, optional; :func:`read_sky_catalogue`).
+    cosmo : Cosmology
+    config : MeasureConfig
+    out : str or pathlib.Path
+        The output folder (measure.json, measure.csv, bins/).
+    on_bin : callable or None
+        ``on_bin(i, done)`` after each bin.
+
+    Returns
+    -------
+    dict
+        The summary written to measure.json: inputs, footprint area, the estimator, and per
+        bin xi, its sums, alpha, the counts (and the noise covariance with
+        ``noise_errors``).
+    """
     out = Path(out)
     cats = {
         k: read_sky_catalogue(paths[k], k, mappings.get(k)) for k in ("numbers", "randoms", "kappa")

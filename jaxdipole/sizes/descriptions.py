@@ -239,7 +239,19 @@ def check_published_depth(f: ImagingFile) -> float:
 
 
 def load_imaging(name_or_path: str) -> ImagingFile:
-    """A built-in description by name (IMAGING) or a TOML file by path."""
+    """A built-in description by name (IMAGING) or a TOML file by path (docs/sizes.md).
+
+    Parameters
+    ----------
+    name_or_path : str
+        A name of ``IMAGING`` or an imaging-description TOML file.
+
+    Returns
+    -------
+    ImagingFile
+        The set-up (``imaging``, an :class:`ImagingDescription`), its published depth,
+        description, every field's source and the file it came from.
+    """
     from jaxdipole.survey import read_builtin_or_file
 
     config, origin = read_builtin_or_file(

@@ -84,10 +84,58 @@ class ImagingDescription:
     paper's LSST Y1 set-up (Section 3.3, GalSim's examples/lsst.yaml), the built-in
     description ``lsst-y1-paper``; the others are TOML files (sizes/descriptions.py).
 
-    zero_point_mag: the AB magnitude that gives 1 e-/s; sky_adu_per_arcsec2: sky per visit;
-    read_noise_e: rms per exposure; seeing_fwhm_arcsec: FWHM of the ``psf_model`` profile,
-    convolved with the ``optics`` PSF. ``sersic_n`` and the stamp sizes are the simulated
-    galaxies', not the survey's.
+    ``sersic_n`` and the stamp sizes are the simulated galaxies', not the survey's.
+
+    Parameters
+    ----------
+    name : str
+        The description's name, recorded.
+    band : str
+        The band of the size measurement.
+    pixel_scale_arcsec : float
+        Pixel scale in arcsec.
+    zero_point_mag : float
+        The AB magnitude that gives 1 e-/s.
+    t_exp_s : float
+        Exposure time per visit in s.
+    gain_e_per_adu : float
+        Electrons per ADU.
+    sky_adu_per_arcsec2 : float
+        Sky level per visit in ADU per arcsec^2.
+    read_noise_e : float
+        Read noise rms per exposure in e-.
+    exposures_per_visit : int
+        Reads per visit (each adds read noise).
+    n_visits : float
+        Visits in the coadd (may be fractional: a mean over the footprint).
+    seeing_fwhm_arcsec : float
+        FWHM in arcsec of the ``psf_model`` profile.
+    psf_model : {"kolmogorov", "gaussian"}
+        The atmospheric PSF profile.
+    optics : {"galsim-lsst", "none"}
+        The GalSim LSST optical PSF of the paper (the parameters below), or none.
+    footprint_area_deg2 : float or None
+        The imaging survey's footprint in deg^2, where the description gives it.
+    lam_over_diam_arcsec : float
+        lambda / D of the optics in arcsec (galsim.OpticalPSF).
+    obscuration : float
+        Linear central obscuration, a fraction of the aperture.
+    nstruts : int
+        Number of support struts.
+    strut_thick : float
+        Strut thickness, a fraction of the aperture diameter.
+    strut_angle_deg : float
+        Strut angle in degrees.
+    defocus, astig1, astig2, coma1, coma2 : float
+        Aberrations in waves (galsim.OpticalPSF).
+    sersic_n : float
+        Sersic index of the simulated (round) galaxies.
+    stamp_factor : float
+        A galaxy's stamp is stamp_factor x its half-light radius, in pixels (odd).
+    min_stamp_px, max_stamp_px : int
+        The stamps' size bounds in pixels.
+    psf_stamp_px : int
+        The PSF image's size in pixels.
     """
 
     name: str = "lsst-y1-paper"

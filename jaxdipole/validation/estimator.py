@@ -34,12 +34,25 @@ NORMALISATIONS = ("counted", "paper")
 
 @pytree_dataclass
 class SeparationBins:
-    """The lattice lags in each separation bin, and their cos(beta).
+    """The lattice lags in each separation bin, and their cos(beta)
+    (:func:`make_separation_bins`).
 
-    lag_index [m]: flat indices (into the [n, n, n] lag grid) of the lags in any bin,
-    ordered by bin; lag_cos_beta [m]; bin_start [n_d + 1]: bin i holds
-    lag_index[bin_start[i]:bin_start[i + 1]]. d_mpc_h [n_d]; norm_counted and norm_paper
-    [n_d]: the factor multiplying sum_{r in bin} cos(beta) C(r).
+    Parameters
+    ----------
+    lag_index : jax.Array
+        [m] flat indices (into the [n, n, n] lag grid) of the lags in any bin, ordered by
+        bin.
+    lag_cos_beta : jax.Array
+        [m] their cos(beta) to the line of sight.
+    bin_start : jax.Array
+        [n_d + 1]: bin i holds lag_index[bin_start[i]:bin_start[i + 1]].
+    d_mpc_h : jax.Array
+        [n_d] the bins' centres in Mpc/h.
+    norm_counted, norm_paper : jax.Array
+        [n_d] the factor multiplying sum_{r in bin} cos(beta) C(r) in each normalisation
+        (module docstring).
+    width_mpc_h : float
+        The bins' width in Mpc/h (static).
     """
 
     lag_index: jax.Array
@@ -60,7 +73,20 @@ def lattice_lags(box: Box):
 def make_separation_bins(
     box: Box, d_mpc_h: ArrayLike, width_mpc_h: float | None = None
 ) -> SeparationBins:
-    """Tabulate the bins; ``width_mpc_h`` defaults to l_p (the paper's Kronecker delta)."""
+    """Tabulate the separation bins [d - w/2, d + w/2) of a periodic box's lattice lags.
+
+    Parameters
+    ----------
+    box : Box
+    d_mpc_h : array_like
+        The bins' centres in Mpc/h, [n_d]; each bin must lie inside n_side l_p / 2.
+    width_mpc_h : float or None
+        The bins' width w in Mpc/h (None: l_p, the paper's Kronecker delta).
+
+    Returns
+    -------
+    SeparationBins
+    """
     width = float(box.l_p_mpc_h if width_mpc_h is None else width_mpc_h)
     d = np.asarray(d_mpc_h, dtype=float)
     if d.ndim != 1 or d.size == 0 or not np.all(np.diff(d) > 0) or d[0] - width / 2 <= 0:
@@ -128,6 +154,22 @@ def dipole_estimator(
     """The paper's dipole estimator xi_hat(d) [n_d] for gridded Delta and kappa [n, n, n].
 
     Jittable and vmappable over leading realisation axes with ``jax.vmap``.
+
+    Parameters
+    ----------
+    delta : array_like
+        The number-count contrast per cell, [n, n, n].
+    kappa : array_like
+        The convergence per cell, [n, n, n].
+    bins : SeparationBins
+        From :func:`make_separation_bins` for the same box.
+    normalisation : {"counted", "paper"}
+        The lattice's own count of shell lags, or the paper's a_N (module docstring).
+
+    Returns
+    -------
+    jax.Array
+        xi_hat(d), [n_d] (dimensionless).
     """
     return bin_pair_sums(lag_sums(delta, kappa), bins, normalisation)
 
@@ -170,9 +212,23 @@ def grid_catalogue(
 
     positions_mpc_h [n_gal, 3] in [0, n_side l_p) (last axis along the line of sight),
     kappa_hat [n_gal] the per-galaxy convergence estimates. Delta = N / Nbar - 1 with
-    Nbar the mean count per cell; kappa by the same rules as simulate.galaxy_noise:
-    'sum' (sum kappa_hat / Nbar, empty cells 0) or 'mean' (cell mean divided by the
-    occupied fraction, empty cells 0).
+    Nbar the mean count per cell; kappa by the same rules as simulate.galaxy_noise.
+
+    Parameters
+    ----------
+    positions_mpc_h : array_like
+        [n_gal, 3] in [0, n_side l_p) Mpc/h, the last axis along the line of sight.
+    kappa_hat : array_like
+        [n_gal] the per-galaxy convergence estimates.
+    box : Box
+    gridding : {"sum", "mean"}
+        kappa per cell as sum kappa_hat / Nbar (empty cells 0) or the cell mean divided by
+        the occupied fraction (empty cells 0).
+
+    Returns
+    -------
+    delta, kappa : numpy.ndarray
+        [n, n, n] each.
     """
     pos = np.asarray(positions_mpc_h, dtype=float)
     kap = np.asarray(kappa_hat, dtype=float)

@@ -41,7 +41,15 @@ KAPPA_GRIDDING = ("sum", "mean")
 
 @pytree_dataclass
 class Box:
-    """Geometry of a periodic box: n_side cells of l_p_mpc_h on a side (both static)."""
+    """Geometry of a periodic box: n_side cells of l_p_mpc_h on a side (both static).
+
+    Parameters
+    ----------
+    n_side : int
+        Cells per side, even and >= 4; the last axis is the line of sight.
+    l_p_mpc_h : float
+        The cell's side in Mpc/h.
+    """
 
     n_side: int = static_field()
     l_p_mpc_h: float = static_field()
