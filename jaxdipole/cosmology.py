@@ -108,6 +108,7 @@ class Cosmology:
 
     @property
     def Omega_m(self):
+        """Matter density today, Omega_c + Omega_b."""
         return self.Omega_c + self.Omega_b
 
     @property

@@ -258,12 +258,23 @@ class Survey:
 
     @property
     def n_bins(self) -> int:
+        """Number of redshift bins."""
         return len(self.z_edges) - 1
 
     def response_prior_at(self, area_deg2):
         """The fractional width of the response prior per bin for this survey's estimator
-        over ``area_deg2`` (:func:`response_prior_frac`; a traced area for the optimiser's
-        designs), or None where the response is taken as exact."""
+        over ``area_deg2`` (:func:`response_prior_frac`).
+
+        Parameters
+        ----------
+        area_deg2 : float or jax.Array
+            The area in deg^2 (traced for the optimiser's designs).
+
+        Returns
+        -------
+        jax.Array or None
+            [n_bins], or None where the response is taken as exact.
+        """
         if self.response_error_frac is None:
             return None
         return response_prior_frac(
@@ -291,7 +302,14 @@ class Survey:
         return None if prior is None else np.asarray(prior)
 
     def response_prior_record(self) -> dict | None:
-        """What the response prior is made of, for every output that uses it."""
+        """What the response prior is made of, for every output that uses it.
+
+        Returns
+        -------
+        dict or None
+            The error, its area, the floor, the survey's area, the prior per bin and the
+            law; None where the response is taken as exact.
+        """
         if self.response_error_frac is None:
             return None
         return {
@@ -308,11 +326,22 @@ class Survey:
 
     @property
     def z_mid(self) -> np.ndarray:
+        """The bins' centres in redshift, [n_bins]."""
         z = np.asarray(self.z_edges)
         return 0.5 * (z[1:] + z[:-1])
 
     def replace(self, **changes) -> Survey:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values (an unknown field is refused, by name).
+
+        Returns
+        -------
+        Survey
+        """
         known = [f.name for f in dataclasses.fields(self)]
         unknown = sorted(set(changes) - set(known))
         if unknown:
@@ -322,7 +351,17 @@ class Survey:
         return dataclasses.replace(self, **changes)
 
     def bins(self, start: int, stop: int) -> Survey:
-        """The survey of redshift bins start..stop-1 alone: every per-bin field sliced."""
+        """The survey of redshift bins start..stop-1 alone: every per-bin field sliced.
+
+        Parameters
+        ----------
+        start, stop : int
+            The bins kept, start..stop-1.
+
+        Returns
+        -------
+        Survey
+        """
         if not (0 <= start < stop <= self.n_bins):
             raise ConfigError(f"survey bins {start}:{stop}: must lie within 0:{self.n_bins}")
         per_bin = {

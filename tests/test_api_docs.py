@@ -70,6 +70,38 @@ def test_each_public_name_documents_its_parameters(name):
             assert "Returns" in found or "Yields" in found, f"{name}: no Returns section"
 
 
+def members():
+    """(Class.name, function, is_property) for each public method and property of the
+    public classes."""
+    out = []
+    for name in api("class"):
+        for key, value in vars(getattr(jd, name)).items():
+            if key.startswith("_"):
+                continue
+            fn = value.fget if isinstance(value, property) else getattr(value, "func", value)
+            if inspect.isfunction(fn):
+                out.append((f"{name}.{key}", fn, not inspect.isfunction(value)))
+    return out
+
+
+@pytest.mark.parametrize("member", members(), ids=lambda m: m[0])
+def test_each_public_method_and_property_is_documented(member):
+    """A property says what it is (units in its line); a method with parameters lists them,
+    and one that returns a value has Returns."""
+    name, fn, is_property = member
+    doc = inspect.getdoc(fn) or ""
+    assert doc.strip(), f"{name}: no docstring"
+    if is_property:
+        return
+    found = sections(doc)
+    want = [p for p in inspect.signature(fn).parameters if p != "self"]
+    if want:
+        assert "Parameters" in found, f"{name}: no Parameters section"
+        assert set(want) == documented(found["Parameters"]), (name, want)
+    if inspect.signature(fn).return_annotation not in (None, "None"):
+        assert "Returns" in found, f"{name}: no Returns section"
+
+
 def test_the_checker_sees_a_missing_parameter():
     def f(a, b):
         """Add.

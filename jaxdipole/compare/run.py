@@ -101,7 +101,18 @@ class CompareConfig:
 
     def identity(self, table: dict) -> dict:
         """What a resumed run must share with the one on disk: every setting (not the
-        list of pairings, which a rerun may extend) and the measured-noise table."""
+        list of pairings, which a rerun may extend) and the measured-noise table.
+
+        Parameters
+        ----------
+        table : dict
+            The measured-noise table the run uses (by its sha256).
+
+        Returns
+        -------
+        dict
+            JSON-ready settings, written as compare_config.json.
+        """
         text = json.dumps(table, sort_keys=True).encode()
         return {
             "estimator": self.estimator,

@@ -207,23 +207,29 @@ class Forecast:
 
     @functools.cached_property
     def environment(self) -> dict | None:
+        """The environment-bias terms (class docstring), computed on first use; None
+        where the survey gives no b_kappa / b."""
         centre = self.result if self.centre is None else self.centre
         return _environment(self.prepared, centre)
 
     @property
     def numbers(self) -> SurveyNumbers:
+        """The survey numbers the forecast used (``prepared.numbers``)."""
         return self.prepared.numbers
 
     @property
     def integ(self) -> ForecastIntegrals:
+        """The k-integrals the forecast used (``prepared.integ``)."""
         return self.prepared.integ
 
     @property
     def snr_bins(self) -> np.ndarray:
+        """S/N per redshift bin, [n_bins] (NumPy)."""
         return np.asarray(self.result.snr_bins)
 
     @property
     def snr_all(self) -> float:
+        """The bins' S/N combined in quadrature."""
         return float(self.result.snr_all)
 
     def __repr__(self) -> str:

@@ -191,11 +191,23 @@ class ForecastOptions:
                 )
 
     def as_dict(self) -> dict:
+        """Every option by field name (recorded in each output file).
+
+        Returns
+        -------
+        dict
+        """
         return dataclasses.asdict(self)
 
     def refuse_forecast_only(self, who: str) -> None:
-        """Refuse the options only the forecast implements (``who``: the stage, e.g. 'the
-        Fisher matrices'): the lensing term and bin-averaged sub-shells."""
+        """Refuse the options only the forecast implements: the lensing term and
+        bin-averaged sub-shells.
+
+        Parameters
+        ----------
+        who : str
+            The stage that refuses them, named in the error (e.g. "the Fisher matrices").
+        """
         if self.lensing:
             raise ConfigError(
                 f"forecast option 'lensing' (--lensing): {who} use the Doppler dipole only; "
@@ -377,14 +389,25 @@ class Prepared:
 
     @property
     def z_edges(self) -> jax.Array:
+        """The survey's redshift bin edges, [n_bins + 1]."""
         return jnp.asarray(self.survey.z_edges)
 
     @property
     def d_mpc_h(self) -> jax.Array:
+        """The separations in Mpc/h, [n_d]."""
         return self.integ.d_mpc_h
 
     def with_survey(self, survey: Survey) -> Prepared:
-        """The same cosmology, options and tables for another survey (integrals rebuilt)."""
+        """The same cosmology, options and tables for another survey (integrals rebuilt).
+
+        Parameters
+        ----------
+        survey : Survey
+
+        Returns
+        -------
+        Prepared
+        """
         return prepare(survey, self.cosmo, self.options, tables=self.tables)
 
 

@@ -180,6 +180,7 @@ class FisherSetup:
 
     @property
     def varies_cosmology(self) -> bool:
+        """Whether a cosmological parameter is free (the integrals then follow theta)."""
         return any(n in COSMO_PARAMS for n in self.names)
 
 

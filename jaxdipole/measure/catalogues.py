@@ -84,7 +84,17 @@ class SkyCatalogue:
         return int(self.z.shape[0])
 
     def take(self, mask) -> SkyCatalogue:
-        """The rows ``mask`` selects (a boolean array or indices)."""
+        """The rows ``mask`` selects.
+
+        Parameters
+        ----------
+        mask : numpy.ndarray
+            A boolean array over the rows, or row indices.
+
+        Returns
+        -------
+        SkyCatalogue
+        """
         return SkyCatalogue(
             ra_deg=self.ra_deg[mask],
             dec_deg=self.dec_deg[mask],
@@ -96,6 +106,7 @@ class SkyCatalogue:
 
     @property
     def total_weight(self) -> float:
+        """The sum of the weights."""
         return float(self.weight.sum())
 
 

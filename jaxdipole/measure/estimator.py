@@ -98,6 +98,7 @@ class MeasureConfig:
 
     @property
     def n_bins(self) -> int:
+        """Number of redshift bins."""
         return len(self.z_edges) - 1
 
 

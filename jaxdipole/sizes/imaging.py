@@ -226,6 +226,17 @@ class ImagingDescription:
         return self.read_noise_e * math.sqrt(self.exposures_per_visit)
 
     def replace(self, **changes) -> ImagingDescription:
+        """A copy with some fields changed (checked again).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values.
+
+        Returns
+        -------
+        ImagingDescription
+        """
         return dataclasses.replace(self, **changes)
 
 

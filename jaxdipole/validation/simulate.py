@@ -63,18 +63,22 @@ class Box:
 
     @property
     def size_mpc_h(self) -> float:
+        """The box's side in Mpc/h."""
         return self.n_side * self.l_p_mpc_h
 
     @property
     def volume_mpc3_h3(self) -> float:
+        """The box's volume in (Mpc/h)^3."""
         return self.size_mpc_h**3
 
     @property
     def n_cells(self) -> int:
+        """Cells in the box, n_side^3."""
         return self.n_side**3
 
     @property
     def shape(self) -> tuple[int, int, int]:
+        """The grid's shape, (n_side, n_side, n_side)."""
         return (self.n_side,) * 3
 
 
