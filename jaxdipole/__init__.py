@@ -77,6 +77,7 @@ _MODULES = {
         "load_power_emulator",
         "make_power_table",
     ),
+    "jaxdipole.resolve": ("ResolvedSurvey", "resolve_survey"),
     "jaxdipole.sizes.descriptions": ("IMAGING", "load_imaging"),
     "jaxdipole.sizes.imaging": ("ImagingDescription",),
     "jaxdipole.spectra": ("SPECTRA", "halofit_power", "spectra_table"),
@@ -161,6 +162,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
         load_power_emulator,
         make_power_table,
     )
+    from jaxdipole.resolve import ResolvedSurvey, resolve_survey
     from jaxdipole.sizes.descriptions import IMAGING, load_imaging
     from jaxdipole.sizes.imaging import ImagingDescription
     from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table

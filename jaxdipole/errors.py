@@ -13,7 +13,20 @@ class JaxdipoleError(Exception):
 
 class ConfigError(JaxdipoleError, ValueError):
     """An input that cannot be used: a survey, cosmology, option or file. The message names
-    the field and its value."""
+    the field and its value.
+
+    Parameters
+    ----------
+    message : str
+        The one-line error, naming each field it is about in quotes (``'sigma_kappa'``).
+    fields : tuple of str
+        Those fields' names: the command line shows each one's flag beside it
+        (jaxdipole/cli/flags.py), so the library never spells a flag.
+    """
+
+    def __init__(self, message: str = "", fields: tuple[str, ...] = ()):
+        super().__init__(message)
+        self.fields = tuple(fields)
 
 
 class FisherError(JaxdipoleError, ValueError):

@@ -244,7 +244,7 @@ def test_fisher_bad_prior(tmp_path, capsys):
 
 def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
     import jaxdipole.cli as cli
-    from jaxdipole.validation import command
+    from jaxdipole.cli import validate as command
 
     def interrupted(args):
         raise KeyboardInterrupt

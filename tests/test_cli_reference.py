@@ -3,7 +3,7 @@ option fails here until the page is made again."""
 
 from pathlib import Path
 
-from jaxdipole._cli_reference import cli_reference
+from jaxdipole.cli.reference import cli_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_the_cli_reference_page_is_current():
     page = (ROOT / "docs" / "cli.md").read_text()
     assert page == cli_reference(), (
-        "docs/cli.md is stale: python -m jaxdipole._cli_reference > docs/cli.md"
+        "docs/cli.md is stale: python -m jaxdipole.cli.reference > docs/cli.md"
     )
     for command in ("forecast", "compare", "fisher", "optimise", "sizes", "validate", "kappa"):
         assert f"## `jaxdipole {command}`" in page

@@ -326,7 +326,7 @@ def test_no_response_calibration_reaches_the_optimiser(monkeypatch, tmp_path):
     """`optimise --no-response-calibration` takes the response as exact in the sigma
     objectives (OptimiseConfig.response_calibration), as `fisher`'s flag does; by default
     the amplitudes are freed."""
-    import jaxdipole.design.command as cmd
+    import jaxdipole.cli.optimise as cmd
     from jaxdipole.cli import main
 
     class Reached(Exception):

@@ -6,8 +6,8 @@ import argparse
 
 import pytest
 
+from jaxdipole.cli import sizes as sizes_command
 from jaxdipole.data.make_imaging_noise import command, sizes_config
-from jaxdipole.sizes import command as sizes_command
 
 
 @pytest.mark.parametrize("name", ["lsst-y1", "des-y6"])

@@ -241,17 +241,12 @@ def test_a_learned_kappa_json_carries_its_error_and_the_verified_floor(small_run
     """`--sigma-kappa kappa.json` of the learned estimator: the survey's response error is the
     file's own (its catalogue's, so not rescaled) and its floor the one the planted checks
     verify in these bins (data/response_prior.json); the prior is the two in quadrature."""
-    import argparse
-
-    from jaxdipole._cli_common import load_survey
     from jaxdipole.data.make_response_prior import stored_table
+    from jaxdipole.resolve import resolve_survey
 
     _, _, out, _ = small_run
     s = json.loads((out / "kappa.json").read_text())
-    args = argparse.Namespace(
-        pairing=None, config=None, preset=None, estimator=None, sigma_kappa=str(out / "kappa.json")
-    )
-    survey, _ = load_survey(args)
+    survey = resolve_survey(sigma_kappa=str(out / "kappa.json")).survey
     # a bin without kappa information carries no calibration (sizes/sigma_kappa_file.py)
     frac = [
         abs(b["response_error"] / b["response"]) if b["informative"] else 0.0 for b in s["bins"]

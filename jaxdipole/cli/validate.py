@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import check_out_dir, comma_separated, progress_bars
+from jaxdipole.cli.common import check_out_dir, comma_separated, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import PRESETS
 from jaxdipole.validation.report import format_validation_table, write_validation_outputs

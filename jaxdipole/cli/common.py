@@ -20,9 +20,7 @@ from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import FOG_MODELS
 from jaxdipole.spectra import SPECTRA
-from jaxdipole.survey import ESTIMATOR_FIELDS, PRESETS, cut_separations
-
-NO_INFORMATION_SIGMA = 1e6  # a bin whose estimator does not respond to kappa: S/N ~ 0 there
+from jaxdipole.survey import PRESETS, cut_separations
 
 NOISE_HELP = (
     "kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
@@ -187,78 +185,21 @@ def check_out_dir(path) -> None:
         raise ConfigError(f"option '--out' = {str(path)!r}: exists and is not a folder")
 
 
-def kappa_estimator_of(what: str) -> str:
-    """The estimator name in read_sigma_kappa's description ('eta1' for an old file)."""
-    return what.split("'")[1] if what.startswith("estimator '") else "eta1"
-
-
 def load_survey(args):
-    """(survey, cosmology) from --preset / --config, with --sigma-kappa applied."""
-    from jaxdipole.cosmology import PLANCK18_PAPER
-    from jaxdipole.survey import load_config, load_preset
+    """(survey, cosmology) of the command's survey arguments (jaxdipole/resolve.py), its
+    notes printed."""
+    from jaxdipole.resolve import resolve_survey
 
-    if getattr(args, "pairing", None):
-        if getattr(args, "sigma_kappa", None):
-            raise ConfigError(
-                "option '--sigma-kappa': not with --pairing (a pairing's sigma_kappa comes from "
-                "its sample and imaging)"
-            )
-        return pairing_survey(args.pairing, args.estimator or "optimal"), PLANCK18_PAPER
-    if args.config:
-        survey, cosmo = load_config(args.config)
-    else:
-        survey, cosmo = load_preset(args.preset or PRESETS[0], PLANCK18_PAPER), PLANCK18_PAPER
-    if getattr(args, "estimator", None) and not getattr(args, "sigma_kappa", None):
-        raise ConfigError(
-            f"option '--estimator' = {args.estimator!r}: needs --sigma-kappa FILE or --pairing"
-        )
-    if getattr(args, "sigma_kappa", None):
-        from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa, validated_floor
-
-        sig, what, dead, frac = read_sigma_kappa(args.sigma_kappa, survey.z_edges, args.estimator)
-        for i in dead:
-            print(
-                f"jaxdipole: note: z bin {i}: the estimator's response is below 3 times its error, so "
-                f"it carries no kappa information (sigma_kappa set to {NO_INFORMATION_SIGMA:g})",
-                file=sys.stderr,
-            )
-        sig = [NO_INFORMATION_SIGMA if i in dead else float(s) for i, s in enumerate(sig)]
-        # the file's estimator is not the preset's: none of what the preset says of its own
-        own = {name: None for name in ESTIMATOR_FIELDS}
-        estimator = kappa_estimator_of(what)
-        own.update(
-            kappa_estimator=estimator,
-            # the file's own error is its catalogue's, so the survey's area; the method's
-            # verified floor is added where the checks cover the estimator and the bins
-            response_error_frac=None if frac is None else tuple(frac),
-            response_floor_frac=None
-            if frac is None
-            else validated_floor(estimator, survey.z_edges),
-        )
-        survey = survey.replace(
-            sigma_kappa=tuple(sig),
-            **own,
-            description=f"{survey.description} sigma_kappa from {args.sigma_kappa}: {what}",
-        )
-    return survey, cosmo
-
-
-def pairing_survey(name: str, estimator: str):
-    """The survey of a one-region pairing, with the shipped measured-noise table."""
-    from jaxdipole.compare.pairings import load_pairing, region_survey, shipped_noise_table
-    from jaxdipole.cosmology import PLANCK18_PAPER
-
-    pairing = load_pairing(name)
-    if len(pairing.regions) != 1:
-        raise ConfigError(
-            f"option '--pairing' = {name!r}: has {len(pairing.regions)} regions "
-            f"({', '.join(r.imaging for r in pairing.regions)}); forecast, fisher and optimise "
-            "take one survey, jaxdipole compare combines regions"
-        )
-    survey, _ = region_survey(
-        pairing, pairing.regions[0], estimator, PLANCK18_PAPER, shipped_noise_table()
+    res = resolve_survey(
+        preset=getattr(args, "preset", None),
+        config=getattr(args, "config", None),
+        pairing=getattr(args, "pairing", None),
+        sigma_kappa=getattr(args, "sigma_kappa", None),
+        estimator=getattr(args, "estimator", None),
     )
-    return survey
+    for note in res.notes:
+        print(f"jaxdipole: note: {note}", file=sys.stderr)
+    return res.survey, res.cosmo
 
 
 def forecast_options_of(args) -> ForecastOptions:

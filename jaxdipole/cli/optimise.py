@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import (
+from jaxdipole.cli.common import (
     add_forecast_options,
     add_survey_arguments,
     cut_separations,

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import sys
 
-from jaxdipole._cli_common import check_out_dir, comma_separated, progress_bars
+from jaxdipole.cli.common import check_out_dir, comma_separated, progress_bars
+from jaxdipole.cli.sizes import add_catalogue_arguments
 from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
-from jaxdipole.sizes.command import add_catalogue_arguments
 from jaxdipole.sizes.kappa import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
 
 

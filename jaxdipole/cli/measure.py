@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jaxdipole._cli_common import (
+from jaxdipole.cli.common import (
     check_out_dir,
     comma_separated,
     load_survey,

@@ -1,7 +1,9 @@
 """Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``,
 ``sizes``, ``kappa`` and ``measure``.
 
-Parser assembly and dispatch only; each command lives in its stage's ``command`` module.
+Parser assembly and dispatch only; each command is a module of this package
+(``forecast``, ``fisher``, ``optimise``, ``validate``, ``compare``, ``measure``, ``sizes``,
+``kappa``), the arguments they share in ``common``. The library never imports this package.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
 written) become one line on stderr and exit status 2; anything else is a bug and keeps
 its traceback.
@@ -17,15 +19,16 @@ import warnings
 
 from jaxdipole import _jaxconfig
 from jaxdipole._version import __version__
-from jaxdipole.compare import command as compare_command
-from jaxdipole.design import command as optimise_command
-from jaxdipole.dipole import command as forecast_command
+from jaxdipole.cli import compare as compare_command
+from jaxdipole.cli import fisher as fisher_command
+from jaxdipole.cli import forecast as forecast_command
+from jaxdipole.cli import kappa as kappa_command
+from jaxdipole.cli import measure as measure_command
+from jaxdipole.cli import optimise as optimise_command
+from jaxdipole.cli import sizes as sizes_command
+from jaxdipole.cli import validate as validate_command
+from jaxdipole.cli.flags import with_flags
 from jaxdipole.errors import ConfigError, JaxdipoleError
-from jaxdipole.fisher import command as fisher_command
-from jaxdipole.measure import command as measure_command
-from jaxdipole.sizes import command as sizes_command
-from jaxdipole.sizes import kappa_command
-from jaxdipole.validation import command as validate_command
 
 COMMANDS = {
     "forecast": forecast_command,
@@ -142,7 +145,10 @@ def main(argv: list[str] | None = None) -> int:
         print("jaxdipole: terminated; run the same command again to resume", file=sys.stderr)
         return 143
     except (JaxdipoleError, OSError) as exc:
-        print(f"jaxdipole: error: {exc}", file=sys.stderr)
+        message = str(exc)
+        if getattr(exc, "fields", ()):
+            message = with_flags(message, exc.fields, parser.commands[args.command])
+        print(f"jaxdipole: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         # finished chunks are on disk; validate and sizes pick up from them
@@ -150,7 +156,3 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

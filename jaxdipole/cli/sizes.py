@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from jaxdipole._cli_common import check_out_dir, progress_bars
+from jaxdipole.cli.common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
 from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, IMAGING
 from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxdipole._cli_common import add_forecast_options, check_out_dir, forecast_options_of
+from jaxdipole.cli.common import add_forecast_options, check_out_dir, forecast_options_of
 from jaxdipole.compare.pairings import PAIRINGS, shipped_noise_table
 from jaxdipole.compare.report import format_compare_table, plot_compare
 from jaxdipole.compare.run import CompareConfig, run_compare

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from jaxdipole._cli_common import add_forecast_options, add_survey_arguments, prepared_from_args
+from jaxdipole.cli.common import add_forecast_options, add_survey_arguments, prepared_from_args
 from jaxdipole.dipole.pipeline import run_prepared
 from jaxdipole.dipole.report import format_table, kappa_shot_note, summary_rows, write_outputs
 

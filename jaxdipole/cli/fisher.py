@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxdipole._cli_common import (
+from jaxdipole.cli.common import (
     add_forecast_options,
     add_survey_arguments,
     cut_separations,

@@ -2,7 +2,7 @@
 that it cannot drift from what the commands accept; tests/test_cli_reference.py checks
 that the page in the repository is the one this makes.
 
-    python -m jaxdipole._cli_reference > docs/cli.md
+    python -m jaxdipole.cli.reference > docs/cli.md
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def cli_reference() -> str:
         parts = [
             "# Command-line reference",
             "",
-            "Generated from the parsers by `python -m jaxdipole._cli_reference > docs/cli.md`;",
+            "Generated from the parsers by `python -m jaxdipole.cli.reference > docs/cli.md`;",
             "`jaxdipole COMMAND --help` prints the same.",
             "",
             "```text",
