@@ -51,6 +51,7 @@ REDUCE = {
     "range": lambda x: [min(x), max(x)],
     "max-deviation": lambda x: [max(abs(v - 1.0) for v in x)],
     "range-deviation": lambda x: [min(abs(v - 1.0) for v in x), max(abs(v - 1.0) for v in x)],
+    "max-abs": lambda x: [max(abs(v) for v in x)],
     # x a fraction of the whole, the page saying how much the rest adds to it (1/x - 1)
     "range-added": lambda x: [min(1.0 / v - 1.0 for v in x), max(1.0 / v - 1.0 for v in x)],
 }
