@@ -87,7 +87,8 @@ def run_lock(out, what: str = "run"):
             holder = "another process"
         raise RunStateError(
             f"{out}: in use by {holder}; wait for it to finish (or stop it) and run the "
-            f"same command again, or use another --out"
+            "same command again, or use another 'out' folder",
+            fields=("out",),
         ) from None
     remove = False
     try:
@@ -149,7 +150,8 @@ def write_manifest(
             theirs = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
             raise RunStateError(
-                f"{path}: unreadable run manifest ({exc}); use another --out"
+                f"{path}: unreadable run manifest ({exc}); use another 'out' folder",
+                fields=("out",),
             ) from None
         keys = sorted(
             k
@@ -162,13 +164,15 @@ def write_manifest(
             )
             raise RunStateError(
                 f"{path.parent} holds a {what} with different settings ({diff}); "
-                "use another --out or the same settings"
+                "use another 'out' folder or the same settings",
+                fields=("out",),
             )
     elif held is not None:
         raise RunStateError(
             f"{path.parent} holds results of a {what} ({held}) but no {path.name} saying "
-            "which settings made them; use another --out, or delete those results to start "
-            "again"
+            "which settings made them; use another 'out' folder, or delete those results to "
+            "start again",
+            fields=("out",),
         )
     write_text_atomic(path, json.dumps(identity, indent=1))
 

@@ -8,12 +8,7 @@ from __future__ import annotations
 
 
 class JaxdipoleError(Exception):
-    """Base of every error a user can cause (bad input, a damaged run folder, a missing extra)."""
-
-
-class ConfigError(JaxdipoleError, ValueError):
-    """An input that cannot be used: a survey, cosmology, option or file. The message names
-    the field and its value.
+    """Base of every error a user can cause (bad input, a damaged run folder, a missing extra).
 
     Parameters
     ----------
@@ -27,6 +22,11 @@ class ConfigError(JaxdipoleError, ValueError):
     def __init__(self, message: str = "", fields: tuple[str, ...] = ()):
         super().__init__(message)
         self.fields = tuple(fields)
+
+
+class ConfigError(JaxdipoleError, ValueError):
+    """An input that cannot be used: a survey, cosmology, option or file. The message names
+    the field and its value (the base's ``fields`` the ones it is about)."""
 
 
 class FisherError(JaxdipoleError, ValueError):

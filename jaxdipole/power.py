@@ -136,8 +136,9 @@ def check_emulator_range(cosmo: Cosmology, emu: PowerEmulator) -> None:
         if abs(float(getattr(cosmo, name)) - static) > 1e-9 * static:
             raise ConfigError(
                 f"cosmology field '{name}' = {getattr(cosmo, name)!r}: the camb-emu P(k) was "
-                f"fitted at {name} = {static}; use --power camb (a CAMB table of this cosmology) "
-                "or --power eh"
+                f"fitted at {name} = {static}; use 'power' 'camb' (a CAMB table of this "
+                "cosmology) or 'eh'",
+                fields=("power",),
             )
     lo = np.asarray(emu.centre) - np.asarray(emu.half_width)
     hi = np.asarray(emu.centre) + np.asarray(emu.half_width)
@@ -149,8 +150,9 @@ def check_emulator_range(cosmo: Cosmology, emu: PowerEmulator) -> None:
         if not a - 1e-12 <= value <= b + 1e-12:
             raise ConfigError(
                 f"cosmology field '{name}' = {value:g}: outside [{a:.4g}, {b:.4g}], the "
-                "box (+-10 sigma of Planck 2018) the camb-emu P(k) was fitted in; use --power "
-                "camb (a CAMB table of this cosmology) or --power eh"
+                "box (+-10 sigma of Planck 2018) the camb-emu P(k) was fitted in; use 'power' "
+                "'camb' (a CAMB table of this cosmology) or 'eh'",
+                fields=("power",),
             )
 
 

@@ -76,9 +76,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "d_min_mpc_h": (
         0.5,
         2000.0,
-        "smallest separation a probe uses [Mpc/h] (--d-min, --d-min-clustering)",
+        "smallest separation a probe uses [Mpc/h]",
     ),
-    "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h] (--fog-sigma-v)"),
+    "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h]"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
     # imaging descriptions (data/imaging/*.toml, sizes/descriptions.py)
@@ -109,21 +109,25 @@ def bound_text(x: float) -> str:
     return short if float(short) == x else repr(float(x))
 
 
-def check_number(field: str, value, source: str = "") -> float:
+def check_number(field: str, value, source: str = "", option: bool = False) -> float:
     """``value`` as a float within RANGES[field]; ConfigError naming field, value, range
-    and ``source`` (a file) otherwise."""
+    and ``source`` (a file) otherwise. ``option``: the value is an option a caller (the
+    command line) may have set, so the error carries the field (errors.ConfigError)."""
     lo, hi, why = RANGES[field]
     where = f"{source}: " if source else ""
+    fields = (field,) if option else ()
     if not _is_number(value):
         raise ConfigError(
             f"{where}field '{field}' = {value!r}: must be a number in "
-            f"[{bound_text(lo)}, {bound_text(hi)}] ({why})"
+            f"[{bound_text(lo)}, {bound_text(hi)}] ({why})",
+            fields=fields,
         )
     v = float(value)
     if not (math.isfinite(v) and lo <= v <= hi):
         raise ConfigError(
             f"{where}field '{field}' = {value!r}: must be in [{bound_text(lo)}, {bound_text(hi)}] "
-            f"({why})"
+            f"({why})",
+            fields=fields,
         )
     return v
 

@@ -52,9 +52,10 @@ def check_velocity_fit_range(spectra: str, cosmo: Cosmology, z_edges) -> None:
     for zz, s in zip(z, s8):
         if not lo <= s <= hi:
             raise ConfigError(
-                f"option '--spectra' = {spectra!r}: its velocity fits hold for sigma_8(z) in "
+                f"'spectra' = {spectra!r}: its velocity fits hold for sigma_8(z) in "
                 f"[{lo:g}, {hi:g}]; the survey's bins reach z = {zz:g}, where sigma_8(z) = "
-                f"{s:.3f} (use --spectra halofit or linear there)"
+                f"{s:.3f} (use 'halofit' or 'linear' there)",
+                fields=("spectra",),
             )
 
 

@@ -667,17 +667,17 @@ def read_toml(path) -> dict:
 
 
 def read_builtin_or_file(
-    name_or_path: str, builtins, folder: str, unknown: str
+    name_or_path: str, builtins, folder: str, unknown: str, fields=()
 ) -> tuple[dict, str]:
     """(parsed TOML, origin) of a built-in file ``data/FOLDER/NAME.toml`` when
     ``name_or_path`` is one of ``builtins``, else of the file at that path; a name that is
-    neither is refused with ``unknown`` (the caller's wording, naming the field)."""
+    neither is refused with ``unknown`` (the caller's wording, naming the field ``fields``)."""
     if name_or_path in builtins:
         text = resources.files("jaxdipole").joinpath(f"data/{folder}/{name_or_path}.toml")
         return tomllib.loads(text.read_text()), repr(name_or_path)
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
-        raise ConfigError(unknown)
+        raise ConfigError(unknown, fields=fields)
     return read_toml(path), str(path)
 
 
@@ -718,18 +718,23 @@ def load_config(path: str | Path) -> tuple[Survey, Cosmology]:
     return survey_from_dict(config, cosmo, source=str(path)), cosmo
 
 
-def cut_separations(survey, d_min, flag: str = "--d-min", keep_below: bool = False):
+def cut_separations(survey, d_min, field: str = "d_min_mpc_h", keep_below: bool = False) -> Survey:
     """The survey with separations below ``d_min`` dropped (None: unchanged); refused if
-    fewer than two would be left. ``keep_below``: only check, drop nothing (a caller that
+    fewer than two would be left. ``field``: the option's name in errors (a probe's own cut,
+    e.g. "d_min_clustering_mpc_h"). ``keep_below``: only check, drop nothing (a caller that
     masks instead, as the Fisher matrix does for its two probes)."""
     if d_min is None:
         return survey
-    d_min = check_number("d_min_mpc_h", d_min, f"option '{flag}'")
+    try:
+        d_min = check_number("d_min_mpc_h", d_min)
+    except ConfigError as exc:
+        raise ConfigError(f"'{field}': {exc}", fields=(field,)) from None
     kept = tuple(d for d in survey.separations_mpc_h if d >= d_min - 1e-9)
     if len(kept) < 2:
         raise ConfigError(
-            f"option '{flag}' = {d_min:g}: leaves {len(kept)} of the survey's separations "
+            f"'{field}' = {d_min:g}: leaves {len(kept)} of the survey's separations "
             f"({survey.separations_mpc_h[0]:g} to {survey.separations_mpc_h[-1]:g} Mpc/h); "
-            "need at least two"
+            "need at least two",
+            fields=(field,),
         )
     return survey if keep_below else survey.replace(separations_mpc_h=kept)

@@ -512,7 +512,7 @@ def test_numpy_integers_are_taken_as_the_integers_they_are():
     assert all(type(x) is int for x in (*v.bins, v.seed, v.n_realisations, v.chunk, v.n_side))
     json.dumps(v.as_dict())
     assert type(Box(n_side=np.int64(8), l_p_mpc_h=4.0).n_side) is int
-    with pytest.raises(ConfigError, match="validation seed"):
+    with pytest.raises(ConfigError, match="validation 'seed'"):
         ValidationConfig(seed=True)
 
 

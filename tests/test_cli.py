@@ -170,9 +170,9 @@ def test_validate_runs_resumes_and_reports(tmp_path, capsys):
     [
         (["--bins", "0,x"], "option '--bins' = '0,x'"),
         (["--bins", "7"], "bin 7 does not exist"),
-        (["--n-side", "15"], "n_side (--n-side) = 15"),
-        (["--d-max", "40"], "d_max_mpc_h (--d-max) = 40.0: must be below half the box"),
-        (["--realisations", "2"], "validation n_realisations (--realisations) = 2"),
+        (["--n-side", "15"], "'n_side' (--n-side) = 15"),
+        (["--d-max", "40"], "'d_max_mpc_h' (--d-max) = 40.0: must be below half the box"),
+        (["--realisations", "2"], "validation 'n_realisations' (--realisations) = 2"),
         (["--preset", "nope"], "option '--preset' = 'nope'"),
     ],
 )
@@ -239,7 +239,7 @@ def test_fisher_command_writes_readable_matrices(tmp_path, capsys):
 def test_fisher_bad_prior(tmp_path, capsys):
     assert main(["fisher", "--b-prior", "-1", "--out", str(tmp_path), "--no-figures"]) == 2
     err = capsys.readouterr().err
-    assert "option '--b-prior' = -1.0" in err and "Traceback" not in err
+    assert "'b_prior_frac' (--b-prior) = -1.0" in err and "Traceback" not in err
 
 
 def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
@@ -258,15 +258,15 @@ def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
 @pytest.mark.parametrize(
     "args,needle",
     [
-        (["fisher", "--b-prior", "1e-300", "--no-figures"], "option '--b-prior' = 1e-300"),
+        (["fisher", "--b-prior", "1e-300", "--no-figures"], "'b_prior_frac' (--b-prior) = 1e-300"),
         (
             ["validate", "--quick", "--seed", "99999999999999999999"],
-            "validation seed (--seed) = 99999999999999999999",
+            "validation 'seed' (--seed) = 99999999999999999999",
         ),
         (["sizes", "--seed", "-1", "--no-progress"], "sizes seed = -1"),
         (
             ["optimise", "--area-max", "1e9", "--no-figures"],
-            "optimise area_max_deg2 (--area-max) = 1000000000.0",
+            "optimise 'area_max_deg2' (--area-max) = 1000000000.0",
         ),
     ],
 )
@@ -315,7 +315,7 @@ def test_d_min_is_the_sub_block_of_the_full_forecast(tmp_path, capsys):
     np.testing.assert_allclose([b["total_snr"] for b in meta["bins"]], dense, rtol=1e-10)
     assert meta["d_min_mpc_h"] == 30.0
     assert main(["forecast", "--d-min", "305", "--out", str(tmp_path)]) == 2
-    assert "'--d-min' = 305: leaves 1" in capsys.readouterr().err
+    assert "'d_min_mpc_h' (--d-min) = 305: leaves 1" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@ and nothing below imports it; checked on every import statement, those inside fu
 included."""
 
 import ast
+import re
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxdipole"
@@ -54,3 +55,59 @@ def test_the_check_sees_an_import_of_the_cli(tmp_path):
     assert "jaxdipole.cli.common" in imports(probe, "jaxdipole.dipole.probe")
     probe.write_text("from ..cli import common\n")
     assert "jaxdipole.cli.common" in imports(probe, "jaxdipole.dipole.probe")
+
+
+FLAG = re.compile(r"(?<![\w-])--[a-z]")
+
+
+def flag_strings(path: Path) -> list[tuple[int, str]]:
+    """The string literals of ``path`` that spell a command-line flag, docstrings and other
+    bare string statements aside."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    bare = {
+        id(n.value)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant)
+    }
+    return [
+        (n.lineno, n.value)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Constant)
+        and isinstance(n.value, str)
+        and id(n) not in bare
+        and FLAG.search(n.value)
+    ]
+
+
+def test_no_library_module_spells_a_flag():
+    """The library names fields (errors.JaxdipoleError's ``fields``) and the CLI shows
+    their flags (cli/flags.py); the scripts of jaxdipole/data, command lines of their own,
+    are not library."""
+    found = {
+        f"{p.relative_to(PACKAGE)}:{line}": text[:80]
+        for p in library_modules()
+        if p.relative_to(PACKAGE).parts[0] != "data"
+        for line, text in flag_strings(p)
+    }
+    assert not found, found
+
+
+def test_every_field_an_error_names_has_a_flag():
+    """Each field the library's errors name (``fields=(...)`` literals) is an option of some
+    command, under its own name or cli/flags.FIELD_DESTS's: a misspelt field would lose its
+    flag silently."""
+    from jaxdipole.cli import _parser
+    from jaxdipole.cli.flags import FIELD_DESTS, flags_of
+
+    dests = set()
+    for sub in _parser().commands.values():
+        dests |= set(flags_of(sub))
+    named = set()
+    for p in library_modules():
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.keyword) and node.arg == "fields":
+                if isinstance(node.value, ast.Tuple):
+                    named |= {e.value for e in node.value.elts if isinstance(e, ast.Constant)}
+    assert named, "no error names a field"
+    orphans = sorted(f for f in named if FIELD_DESTS.get(f, f) not in dests)
+    assert not orphans, orphans

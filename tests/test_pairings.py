@@ -223,7 +223,7 @@ def test_imaging_from_a_file_and_bad_imaging_option(tmp_path, capsys):
     assert mine.origin == str(path)
     assert main(["sizes", "--imaging", "sdss", "--out", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
-    assert "'--imaging' = 'sdss'" in err and "Traceback" not in err
+    assert "'imaging' (--imaging) = 'sdss'" in err and "Traceback" not in err
     path.write_text(src.replace("[psf]", "[psf]\nfwhm = 0.7"))
     assert main(["sizes", "--imaging", str(path), "--out", str(tmp_path / "s")]) == 2
     assert "unknown key 'psf.fwhm'" in capsys.readouterr().err
@@ -296,8 +296,9 @@ def test_compare_own_hands_its_windows_to_the_regions_with_a_footprint():
     legacy = load_pairing("desi-bgs-x-legacy")
     assert region_options(config, legacy, legacy.regions[0]) == config.options
     assert config.identity({})["footprint_xi1_window"] == "aligned-pair"
-    with pytest.raises(ConfigError, match=r"'footprint_window' \(--footprint-window\) = 'x'"):
+    with pytest.raises(ConfigError, match=r"'footprint_window' = 'x'") as exc:
         CompareConfig(pairings=("desi-bgs-x-des",), footprint="own", footprint_window="x")
+    assert exc.value.fields == ("footprint_window",)
 
 
 @pytest.mark.slow

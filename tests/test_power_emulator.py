@@ -116,5 +116,5 @@ def test_outside_the_box_is_refused_with_the_field_named(cosmo):
     with pytest.raises(ConfigError, match="N_eff"):
         check_emulator_range(dataclasses.replace(cosmo, N_eff=4.0), emu)
     # prepare refuses it too, before compiling anything (--power eh or camb stay open)
-    with pytest.raises(ConfigError, match="field 'h' = 0.8.*--power camb.*--power eh"):
+    with pytest.raises(ConfigError, match="field 'h' = 0.8.*'power' 'camb'.*'eh'"):
         jd.prepare(jd.load_preset("desi-bgs-lsst-y1"), dataclasses.replace(cosmo, h=0.8))

@@ -227,5 +227,5 @@ def test_velocity_fits_are_refused_outside_their_sigma8(cosmo, spectra):
     """Bins at z = 3-5 (sigma_8(z) ~ 0.2) are refused before any work, naming the option;
     Bel et al.'s exponent there has a negative slope and gave S/N ~ 2e4."""
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(z_edges=(3.0, 3.5, 4.0, 4.5, 5.0))
-    with pytest.raises(ConfigError, match=rf"'--spectra' = '{spectra}'.*z = 5, where sigma_8"):
+    with pytest.raises(ConfigError, match=rf"'spectra' = '{spectra}'.*z = 5, where sigma_8"):
         jd.prepare(survey, cosmo, jd.ForecastOptions(spectra=spectra))

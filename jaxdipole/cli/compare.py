@@ -64,7 +64,7 @@ def run(args) -> int:
     footprint, args.footprint = args.footprint, None
     # and its windows, which CompareConfig hands to the regions that have a footprint
     windows = {}
-    for field, _, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
+    for field, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
         windows[field] = getattr(args, field)
         setattr(args, field, allowed[0])
     options = forecast_options_of(args)

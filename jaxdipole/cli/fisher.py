@@ -52,7 +52,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     check_b_prior(args.b_prior)  # before the preparation, which is the slow part
     prep = prepared_from_args(args, cut=False)  # each probe masks its own cut
-    cut_separations(prep.survey, args.d_min_clustering, "--d-min-clustering", keep_below=True)
+    cut_separations(prep.survey, args.d_min_clustering, "d_min_clustering_mpc_h", keep_below=True)
     res = run_fisher(
         prep,
         b_prior_frac=args.b_prior,

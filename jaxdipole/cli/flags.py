@@ -20,6 +20,7 @@ FIELD_DESTS = {
     "learning_rate": "lr",
     "n_realisations": "realisations",
     "d_max_mpc_h": "d_max",
+    "cell_mpc_h": "cell",
 }
 
 

@@ -7,8 +7,9 @@ import sys
 import numpy as np
 
 from jaxdipole.cli.common import add_forecast_options, add_survey_arguments, prepared_from_args
+from jaxdipole.cli.forecast_table import format_table, kappa_shot_note
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.report import format_table, kappa_shot_note, summary_rows, write_outputs
+from jaxdipole.dipole.report import summary_rows, write_outputs
 
 
 def add_parser(sub) -> None:

@@ -135,7 +135,7 @@ def run(args) -> int:
                 f"option '--d-min-clustering' = {args.d_min_clustering:g}: only with "
                 "--probe both and --objective sigma_f or sigma_gamma (the clustering multipoles)"
             )
-        cut_separations(load_survey(args)[0], args.d_min_clustering, "--d-min-clustering", True)
+        cut_separations(load_survey(args)[0], args.d_min_clustering, "d_min_clustering_mpc_h", True)
     # the separations both probes need are kept; each Fisher probe masks its own cut
     prep = prepared_from_args(args, cut=not clustering)
     summary = run_optimise(prep, config, args.out, n_grid=args.grid, figures=not args.no_figures)

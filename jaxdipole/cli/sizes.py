@@ -138,7 +138,7 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"option '--workers' = {args.workers}: must be >= 1")
     config = config_from_args(args)
-    from jaxdipole.sizes.report import format_sizes_table
+    from jaxdipole.cli.sizes_table import format_sizes_table
     from jaxdipole.sizes.run import run_sizes
 
     factory, bars = progress_bars(not args.no_progress, "galaxy")

@@ -115,7 +115,7 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
         if polygons is not None:
             from jaxdipole.measure.window import check_footprint
 
-            check_footprint(polygons, f"{here}: field 'footprint'")
+            check_footprint(polygons, f"{here}: field 'footprint'", fields=())
         check_strings(reg, ("imaging",), here)
         if not (isinstance(reg["area_source"], str) and reg["area_source"].strip()):
             raise ConfigError(f"{here}: field 'area_deg2' has no source ('area_source')")
@@ -201,7 +201,9 @@ def measured_noise(table: dict, imaging: str, z_edges) -> tuple[np.ndarray, str]
     if imaging not in table:
         raise ConfigError(
             f"imaging {imaging!r} has no measured noise in the table (has {', '.join(table)}); "
-            "make it with `jaxdipole compare --run-sizes` or python -m jaxdipole.data.make_imaging_noise"
+            "measure it with the size stage ('run_sizes') or python -m "
+            "jaxdipole.data.make_imaging_noise",
+            fields=("run_sizes",),
         )
     row = table[imaging]
     edges, meas = np.asarray(row["z_edges"]), np.asarray(row["sigma_kappa_measured"])
@@ -219,8 +221,9 @@ def intrinsic_noise(sample: Sample, estimator: str, cosmo: Cosmology) -> np.ndar
     """sigma_intrinsic per bin of the likelihood ``estimator`` for ``sample`` (module doc)."""
     if estimator not in SAMPLE_ESTIMATORS:
         raise ConfigError(
-            f"option '--estimator' = {estimator!r}: compare knows the intrinsic noise of "
-            f"{', '.join(SAMPLE_ESTIMATORS)} for every sample"
+            f"'estimator' = {estimator!r}: the intrinsic noise of every sample is known for "
+            f"{', '.join(SAMPLE_ESTIMATORS)}",
+            fields=("estimator",),
         )
     if sample.kappa_model == "given":
         return np.asarray(sample.given[estimator])

@@ -75,23 +75,25 @@ class CompareConfig:
     footprint_xi1_window: str = "volume"
 
     def __post_init__(self):
-        for field, flag, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
+        for field, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
             value = getattr(self, field)
             if value not in allowed:
                 raise ConfigError(
-                    f"compare option '{field}' ({flag}) = {value!r}: must be one of "
-                    f"{', '.join(allowed)}"
+                    f"compare option '{field}' = {value!r}: must be one of {', '.join(allowed)}",
+                    fields=(field,),
                 )
             if value != allowed[0] and self.footprint is None:
                 raise ConfigError(
-                    f"compare option '{field}' ({flag}) = {value!r} without --footprint own: "
-                    "it is the window of the regions seen through their own footprint"
+                    f"compare option '{field}' = {value!r} without 'footprint' 'own': it is the "
+                    "window of the regions seen through their own footprint",
+                    fields=(field, "footprint"),
                 )
         if self.footprint not in (None, "own"):
             raise ConfigError(
-                f"compare option 'footprint' (--footprint) = {self.footprint!r}: compare takes "
-                "only 'own' (each pairing region's own footprint, where its file names one); "
-                "use `jaxdipole forecast --footprint` to see one survey through a footprint"
+                f"compare option 'footprint' = {self.footprint!r}: compare takes only 'own' "
+                "(each pairing region's own footprint, where its file names one); forecast "
+                "sees one survey through a footprint",
+                fields=("footprint",),
             )
         if self.footprint is not None and self.options.footprint is not None:
             raise ConfigError(
@@ -140,8 +142,9 @@ def region_options(config: CompareConfig, pairing: Pairing, region) -> ForecastO
             )
         except ConfigError as err:
             raise ConfigError(
-                f"compare --footprint own: pairing {pairing.name!r} region {region.imaging!r}: "
-                f"{err}"
+                f"compare 'footprint' 'own': pairing {pairing.name!r} region "
+                f"{region.imaging!r}: {err}",
+                fields=("footprint", *err.fields),
             ) from None
     return config.options
 

@@ -136,17 +136,21 @@ class OptimiseConfig:
         if self.probe not in ("dipole", "both"):
             raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
         if not (is_integer(self.f_bin) and self.f_bin >= 0):
-            raise ConfigError(f"optimise f_bin (--f-bin) = {self.f_bin!r}: must be an integer >= 0")
+            raise ConfigError(
+                f"optimise 'f_bin' = {self.f_bin!r}: must be an integer >= 0", fields=("f_bin",)
+            )
         object.__setattr__(self, "f_bin", int(self.f_bin))
         if not (math.isfinite(self.min_width) and 0 < self.min_width < 1):
             raise ConfigError(
-                f"optimise min_width (--min-width) = {self.min_width!r}: must be in (0, 1)"
+                f"optimise 'min_width' = {self.min_width!r}: must be in (0, 1)",
+                fields=("min_width",),
             )
-        check_b_prior(self.b_prior_frac, "optimise b_prior_frac (--b-prior)")
+        check_b_prior(self.b_prior_frac, "optimise")
         if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
             raise ConfigError(
-                f"optimise area_max_deg2 (--area-max) = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
-                "(the full sky)"
+                f"optimise 'area_max_deg2' = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
+                "(the full sky)",
+                fields=("area_max_deg2",),
             )
         lo, hi = self.lp_bounds_mpc_h
         if not 0 < lo < hi:
@@ -155,14 +159,18 @@ class OptimiseConfig:
             )
         if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
             raise ConfigError(
-                f"optimise m_max (--m-max) = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)"
+                f"optimise 'm_max' = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)",
+                fields=("m_max",),
             )
         if not (is_integer(self.steps) and self.steps >= 1):
-            raise ConfigError(f"optimise steps (--steps) = {self.steps!r}: must be an integer >= 1")
+            raise ConfigError(
+                f"optimise 'steps' = {self.steps!r}: must be an integer >= 1", fields=("steps",)
+            )
         object.__setattr__(self, "steps", int(self.steps))
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ConfigError(
-                f"optimise learning_rate (--lr) = {self.learning_rate!r}: must be finite and > 0"
+                f"optimise 'learning_rate' = {self.learning_rate!r}: must be finite and > 0",
+                fields=("learning_rate",),
             )
 
 
@@ -224,13 +232,16 @@ def make_problem(
     if prep.options.footprint is not None:
         raise ConfigError(
             f"optimise with footprint {prep.options.footprint!r}: the optimiser trades the "
-            "area against depth, and a footprint fixes the area and its window; drop --footprint"
+            "area against depth, and a footprint fixes the area and its window; drop "
+            "'footprint'",
+            fields=("footprint",),
         )
     if config.free_lp and prep.options.shell_width_mpc_h is not None:
         raise ConfigError(
-            "optimise free_lp (--free-lp) with contiguous separation shells: l_p then enters "
+            "optimise 'free_lp' with contiguous separation shells: l_p then enters "
             "neither the kappa noise ('galaxy') nor Xi_3 (the shells' width does), so the "
-            "objective does not depend on it; use --shells paper to optimise the paper's l_p"
+            "objective does not depend on it; use 'shells' 'paper' to optimise the paper's l_p",
+            fields=("free_lp", "shells"),
         )
     if config.objective != "snr" and config.probe == "both" and ci is None:
         raise ConfigError(

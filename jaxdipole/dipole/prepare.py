@@ -122,39 +122,43 @@ class ForecastOptions:
     footprint_xi1_window: str = "volume"
 
     def __post_init__(self):
-        for field, flag in (("lensing", "--lensing"), ("kappa_shot", "--kappa-shot")):
+        for field in ("lensing", "kappa_shot"):
             if not isinstance(getattr(self, field), bool):
                 raise ConfigError(
-                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be true or false"
+                    f"forecast option '{field}' = {getattr(self, field)!r}: must be true or false",
+                    fields=(field,),
                 )
         n = self.z_nodes
         if not is_integer(n) or not 1 <= n <= 64:
             raise ConfigError(
-                f"forecast option 'z_nodes' (--z-nodes) = {n!r}: must be an integer in [1, 64]"
+                f"forecast option 'z_nodes' = {n!r}: must be an integer in [1, 64]",
+                fields=("z_nodes",),
             )
         object.__setattr__(self, "z_nodes", int(n))
-        for field, flag, allowed in (
-            ("noise", "--noise", NOISE_MODELS),
-            ("power", "--power", POWER_SPECTRA),
-            ("shells", "--shells", SHELLS),
-            ("spectra", "--spectra", SPECTRA),
-            ("fog", "--fog", FOG_MODELS),
-            ("depth", "--depth", DEPTHS),
-            ("sky", "--sky", SKIES),
-            ("footprint_window", "--footprint-window", FOOTPRINT_WINDOWS),
-            ("footprint_xi1_window", "--footprint-xi1-window", FOOTPRINT_XI1_WINDOWS),
+        for field, allowed in (
+            ("noise", NOISE_MODELS),
+            ("power", POWER_SPECTRA),
+            ("shells", SHELLS),
+            ("spectra", SPECTRA),
+            ("fog", FOG_MODELS),
+            ("depth", DEPTHS),
+            ("sky", SKIES),
+            ("footprint_window", FOOTPRINT_WINDOWS),
+            ("footprint_xi1_window", FOOTPRINT_XI1_WINDOWS),
         ):
             if getattr(self, field) not in allowed:
                 raise ConfigError(
-                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r}: must be one "
-                    f"of {', '.join(allowed)}"
+                    f"forecast option '{field}' = {getattr(self, field)!r}: must be one "
+                    f"of {', '.join(allowed)}",
+                    fields=(field,),
                 )
-        for field, flag, allowed, term in FOOTPRINT_WINDOW_OPTIONS:
+        for field, allowed, term in FOOTPRINT_WINDOW_OPTIONS:
             if self.footprint is None and getattr(self, field) != allowed[0]:
                 raise ConfigError(
-                    f"forecast option '{field}' ({flag}) = {getattr(self, field)!r} without a "
+                    f"forecast option '{field}' = {getattr(self, field)!r} without a "
                     f"footprint: it is the footprint's window of {term}; name one with "
-                    "'footprint' (--footprint)"
+                    "'footprint'",
+                    fields=(field, "footprint"),
                 )
         if self.footprint is not None:
             from jaxdipole.measure.window import check_footprint
@@ -166,12 +170,11 @@ class ForecastOptions:
             ):
                 if bad:
                     raise ConfigError(
-                        f"forecast option 'footprint' (--footprint) = {self.footprint!r} with "
-                        f"{why}; use depth 'slab' and z_nodes 1"
+                        f"forecast option 'footprint' = {self.footprint!r} with "
+                        f"{why}; use 'depth' 'slab' and 'z_nodes' 1",
+                        fields=("footprint", "depth", "z_nodes"),
                     )
-        sv = check_number(
-            "fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option (--fog-sigma-v)"
-        )
+        sv = check_number("fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option", True)
         object.__setattr__(self, "fog_sigma_v_mpc_h", sv)
         w = self.shell_width_mpc_h
         if w is not None:
@@ -181,13 +184,16 @@ class ForecastOptions:
                 or not (math.isfinite(w) and w > 0)
             ):
                 raise ConfigError(
-                    f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be a finite number > 0 (Mpc/h)"
+                    f"forecast option 'shell_width_mpc_h' = {w!r}: must be a finite number > 0 "
+                    "(Mpc/h)",
+                    fields=("shell_width_mpc_h",),
                 )
             object.__setattr__(self, "shell_width_mpc_h", float(w))
             if self.shells == "paper":
                 raise ConfigError(
-                    f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: the paper's "
-                    "shells have width l_p; a width goes with shells 'contiguous'"
+                    f"forecast option 'shell_width_mpc_h' = {w!r}: the paper's shells have "
+                    "width l_p; a width goes with 'shells' 'contiguous'",
+                    fields=("shell_width_mpc_h", "shells"),
                 )
 
     def as_dict(self) -> dict:
@@ -210,13 +216,15 @@ class ForecastOptions:
         """
         if self.lensing:
             raise ConfigError(
-                f"forecast option 'lensing' (--lensing): {who} use the Doppler dipole only; "
-                "the forecast reports the lensing term's size"
+                f"forecast option 'lensing': {who} use the Doppler dipole only; "
+                "the forecast reports the lensing term's size",
+                fields=("lensing",),
             )
         if self.z_nodes != 1:
             raise ConfigError(
-                f"forecast option 'z_nodes' (--z-nodes) = {self.z_nodes}: {who} use the "
-                "bin-centre model only (one f_i and b_i per bin); use 1"
+                f"forecast option 'z_nodes' = {self.z_nodes}: {who} use the "
+                "bin-centre model only (one f_i and b_i per bin); use 1",
+                fields=("z_nodes",),
             )
 
 
@@ -262,8 +270,8 @@ FOOTPRINT_XI1_WINDOWS = ("volume", "aligned-pair")
 # a footprint's window choices, for the checks that refuse them without one (here and in
 # compare): (field, flag, choices with the default first, the term they are the window of)
 FOOTPRINT_WINDOW_OPTIONS = (
-    ("footprint_window", "--footprint-window", FOOTPRINT_WINDOWS, "Xi_2"),
-    ("footprint_xi1_window", "--footprint-xi1-window", FOOTPRINT_XI1_WINDOWS, "Xi_1"),
+    ("footprint_window", FOOTPRINT_WINDOWS, "Xi_2"),
+    ("footprint_xi1_window", FOOTPRINT_XI1_WINDOWS, "Xi_1"),
 )
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
@@ -444,22 +452,26 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
         if len(d) < 2:
             raise ConfigError(
                 f"survey field 'separations_mpc_h' = {d!r}: contiguous shells (the default) need "
-                "two or more separations to set their width; give --shell-width or --shells paper"
+                "two or more separations to set their width; give 'shell_width_mpc_h' or "
+                "'shells' 'paper'",
+                fields=("shell_width_mpc_h", "shells"),
             )
         steps = [b - a for a, b in zip(d[:-1], d[1:])]
         if max(steps) - min(steps) > 1e-9 * max(steps):
             raise ConfigError(
                 f"survey field 'separations_mpc_h': spacings {min(steps):g} to {max(steps):g} "
                 "Mpc/h are uneven, so contiguous shells (the default) have no single width; give "
-                "--shell-width W or --shells paper"
+                "'shell_width_mpc_h' or 'shells' 'paper'",
+                fields=("shell_width_mpc_h", "shells"),
             )
         w = float(steps[0])
     if not survey.l_p_mpc_h <= w <= 2.0 * d[0]:
         raise ConfigError(
-            f"forecast option 'shell_width_mpc_h' (--shell-width) = {w!r}: must be in "
+            f"forecast option 'shell_width_mpc_h' = {w!r}: must be in "
             f"[l_p, 2 d_min] = [{survey.l_p_mpc_h:g}, {2.0 * d[0]:g}] "
             "Mpc/h (no thinner than a grid cell; a shell about the smallest separation must "
-            "not reach d = 0)"
+            "not reach d = 0)",
+            fields=("shell_width_mpc_h",),
         )
     return dataclasses.replace(options, shell_width_mpc_h=w)
 
@@ -523,13 +535,15 @@ def _check_wide_angles(cosmo: Cosmology, survey: Survey, z_nodes: int) -> None:
         where = (
             "the first bin's centre"
             if z_nodes == 1
-            else f"the centre of the first bin's lowest sub-shell (--z-nodes {z_nodes}: z = {z:.4g})"
+            else f"the centre of the first bin's lowest sub-shell ('z_nodes' {z_nodes}: "
+            f"z = {z:.4g})"
         )
         raise ConfigError(
             f"survey field 'separations_mpc_h': the largest, {d:g} Mpc/h, exceeds "
             f"{MAX_D_OVER_R_FULL_SKY} r = {MAX_D_OVER_R_FULL_SKY * r:.0f} Mpc/h at {where}, "
             "where the full-sky kappa galaxy would reach the observer; use smaller "
-            "separations" + (", fewer --z-nodes" if z_nodes > 1 else "") + " or --sky flat"
+            "separations" + (", fewer 'z_nodes'" if z_nodes > 1 else "") + " or 'sky' 'flat'",
+            fields=("z_nodes", "sky"),
         )
 
 

@@ -79,7 +79,9 @@ def sub_shells(survey: Survey, cosmo, n_z: int) -> tuple[Survey, np.ndarray]:
         try:
             law = nbar_from_dndz(cosmo, edges, survey.dndz_z_edges, survey.dndz_per_deg2)
         except ConfigError as exc:
-            raise ConfigError(f"{exc} (sub-shells of --z-nodes {n_z}: use fewer)") from None
+            raise ConfigError(
+                f"{exc} (sub-shells of 'z_nodes' {n_z}: use fewer)", fields=("z_nodes",)
+            ) from None
         law_bin = nbar_from_dndz(cosmo, ze, survey.dndz_z_edges, survey.dndz_per_deg2)
         nbar = np.asarray(law) * np.repeat(np.asarray(survey.nbar_h3_mpc3) / law_bin, n_z)
     scale = nbar / np.asarray(rep(survey.nbar_h3_mpc3))

@@ -20,13 +20,14 @@ from jaxdipole.fisher.matrix import (
 )
 
 
-def check_b_prior(b_prior_frac: float, name: str = "option '--b-prior'") -> None:
+def check_b_prior(b_prior_frac: float, where: str = "") -> None:
     """The fractional prior on b must be a finite number in [PRIOR_FRAC_MIN, PRIOR_FRAC_MAX]
-    (``name``: how the message calls it; the optimiser's config names its field)."""
+    (``where``: whose option it is, e.g. "optimise")."""
     if not (np.isfinite(b_prior_frac) and PRIOR_FRAC_MIN <= b_prior_frac <= PRIOR_FRAC_MAX):
         raise ConfigError(
-            f"{name} = {b_prior_frac!r}: must be a finite fraction in "
-            f"[{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)"
+            f"{where + ' ' if where else ''}'b_prior_frac' = {b_prior_frac!r}: must be a finite "
+            f"fraction in [{PRIOR_FRAC_MIN!r}, {PRIOR_FRAC_MAX!r}] (of b)",
+            fields=("b_prior_frac",),
         )
 
 
@@ -123,7 +124,7 @@ def run_fisher(
             "why_not": None
             if resp_bins
             else (
-                "switched off (--no-response-calibration)"
+                "switched off ('response_calibration' false)"
                 if not response_calibration and survey.response_error_frac is not None
                 else "the survey gives no response error (taken as exact)"
             ),

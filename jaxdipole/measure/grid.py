@@ -60,7 +60,8 @@ def grid_geometry(points, r_max_mpc_h: float, cell_mpc_h: float):
         raise ConfigError(
             f"grid of {shape[0]} x {shape[1]} x {shape[2]} cells of {cell_mpc_h:g} Mpc/h for "
             f"a region {span.round(0).tolist()} Mpc/h plus {r_max_mpc_h:g} Mpc/h: above "
-            f"{MAX_CELLS:.3g} cells; use a larger --cell"
+            f"{MAX_CELLS:.3g} cells; use a larger 'cell_mpc_h'",
+            fields=("cell_mpc_h",),
         )
     return lo - 0.5 * cell_mpc_h, shape
 

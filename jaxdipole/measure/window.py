@@ -134,16 +134,21 @@ def pair_count_window(
     return np.interp(d, s, k)
 
 
-def check_footprint(footprint, what: str = "forecast option 'footprint' (--footprint)") -> None:
+def check_footprint(
+    footprint, what: str = "forecast option 'footprint'", fields=("footprint",)
+) -> None:
     """Refuse a footprint that is neither a name of FOOTPRINTS nor a readable file;
-    ``what`` names the field in the error."""
+    ``what`` names the field in the error, ``fields`` the options it is (none for a file's
+    field)."""
     if not isinstance(footprint, str) or not footprint:
         raise ConfigError(
-            f"{what} = {footprint!r}: must be one of {', '.join(FOOTPRINTS)} or a polygon file"
+            f"{what} = {footprint!r}: must be one of {', '.join(FOOTPRINTS)} or a polygon file",
+            fields=fields,
         )
     if footprint not in FOOTPRINTS and not Path(footprint).is_file():
         raise ConfigError(
-            f"{what} = {footprint!r}: neither one of {', '.join(FOOTPRINTS)} nor a file"
+            f"{what} = {footprint!r}: neither one of {', '.join(FOOTPRINTS)} nor a file",
+            fields=fields,
         )
 
 

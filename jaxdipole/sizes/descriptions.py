@@ -258,7 +258,8 @@ def load_imaging(name_or_path: str) -> ImagingFile:
         name_or_path,
         IMAGING,
         "imaging",
-        f"option '--imaging' = {name_or_path!r}: not a built-in description "
+        f"'imaging' = {name_or_path!r}: not a built-in description "
         f"({', '.join(IMAGING)}) nor a TOML file",
+        fields=("imaging",),
     )
     return imaging_from_dict(config, origin)

@@ -86,42 +86,53 @@ class KappaConfig:
     def __post_init__(self):
         if self.estimator not in KAPPA_ESTIMATORS:
             raise ConfigError(
-                f"kappa estimator (--estimator) = {self.estimator!r}: must be one of "
-                f"{', '.join(KAPPA_ESTIMATORS)}"
+                f"kappa 'estimator' = {self.estimator!r}: must be one of "
+                f"{', '.join(KAPPA_ESTIMATORS)}",
+                fields=("estimator",),
             )
         if self.columns not in MAPPINGS:
             raise ConfigError(
-                f"kappa columns (--columns) = {self.columns!r}: must be one of {', '.join(MAPPINGS)}"
+                f"kappa 'columns' = {self.columns!r}: must be one of {', '.join(MAPPINGS)}",
+                fields=("columns",),
             )
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.isfinite(z)) or not np.all(np.diff(z) > 0):
             raise ConfigError(
-                f"kappa z_edges (--z-edges) = {list(self.z_edges)}: must be two or more "
-                "increasing finite numbers"
+                f"kappa 'z_edges' = {list(self.z_edges)}: must be two or more "
+                "increasing finite numbers",
+                fields=("z_edges",),
             )
         if z[0] <= 0:
-            raise ConfigError(f"kappa z_edges (--z-edges) = {list(self.z_edges)}: must be > 0")
+            raise ConfigError(
+                f"kappa 'z_edges' = {list(self.z_edges)}: must be > 0", fields=("z_edges",)
+            )
         if not (
             isinstance(self.r_max, (int, float))
             and not isinstance(self.r_max, bool)
             and math.isfinite(self.r_max)
             and 10 < self.r_max < 30
         ):
-            raise ConfigError(f"kappa r_max (--r-max) = {self.r_max!r}: must be in (10, 30) mag")
+            raise ConfigError(
+                f"kappa 'r_max' = {self.r_max!r}: must be in (10, 30) mag", fields=("r_max",)
+            )
         try:
             _check_steps(self.steps)
         except ConfigError as exc:
-            raise ConfigError(f"kappa --steps: {exc}") from None
+            raise ConfigError(f"kappa 'steps': {exc}", fields=("steps",)) from None
         if not (is_integer(self.degree) and 1 <= self.degree < len(self.steps)):
             raise ConfigError(
-                f"kappa degree (--degree) = {self.degree!r}: must be an integer in "
-                f"[1, {len(self.steps) - 1}] (fewer than the steps)"
+                f"kappa 'degree' = {self.degree!r}: must be an integer in "
+                f"[1, {len(self.steps) - 1}] (fewer than the steps)",
+                fields=("degree",),
             )
         if not (is_integer(self.n_boot) and self.n_boot >= 2):
-            raise ConfigError(f"kappa n_boot (--n-boot) = {self.n_boot!r}: must be an integer >= 2")
+            raise ConfigError(
+                f"kappa 'n_boot' = {self.n_boot!r}: must be an integer >= 2", fields=("n_boot",)
+            )
         if not (is_integer(self.seed) and 0 <= self.seed < SEED_MAX):
             raise ConfigError(
-                f"kappa seed (--seed) = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
+                f"kappa 'seed' = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]",
+                fields=("seed",),
             )
         # NumPy integers are taken as the ints they are (the manifest is JSON)
         for name in ("degree", "n_boot", "seed"):

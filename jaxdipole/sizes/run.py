@@ -137,8 +137,9 @@ class SizesConfig:
         steps = (z - z[0]) / self.z_cell
         if not np.allclose(steps, np.round(steps), atol=1e-6):
             raise ConfigError(
-                f"sizes z_cell (--z-cell) = {self.z_cell!r}: the cells must tile the redshift bins "
-                f"{list(self.z_edges)} (each edge a whole number of cells from the first)"
+                f"sizes 'z_cell' = {self.z_cell!r}: the cells must tile the redshift bins "
+                f"{list(self.z_edges)} (each edge a whole number of cells from the first)",
+                fields=("z_cell",),
             )
 
     def description(self) -> ImagingDescription:
@@ -309,7 +310,8 @@ def _dask_results(scheduler: str, tasks, config: SizesConfig):
         from distributed import Client, as_completed
     except ImportError:
         raise MissingDependencyError(
-            "option '--scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'"
+            "'scheduler' needs dask.distributed: pip install 'jaxdipole[dask]'",
+            fields=("scheduler",),
         ) from None
     client = Client(scheduler)
     try:

@@ -145,7 +145,18 @@ def read_sigma_kappa(
     holds one), or sigma_kappa,total with eta = 1 for a file made before responses were
     measured. Returns (sigma, what was read, bins that carry no kappa information, the
     response's fractional error per bin or None)."""
-    where = f"option '--sigma-kappa': {path}"
+    try:
+        return _read_sigma_kappa(path, z_edges, estimator)
+    except ConfigError as exc:
+        if exc.fields:
+            raise
+        # every other refusal is of the file: the error names the option that gave it
+        raise ConfigError(str(exc), fields=("sigma_kappa",)) from None
+
+
+def _read_sigma_kappa(path, z_edges, estimator):
+    """:func:`read_sigma_kappa` without naming the option in its errors."""
+    where = f"'sigma_kappa' = {str(path)!r}"
     frac = None
     try:
         data = json.loads(Path(path).read_text())
@@ -155,8 +166,9 @@ def read_sigma_kappa(
             name = data["estimator"]
             if estimator is not None and estimator != name:
                 raise ConfigError(
-                    f"option '--estimator' = {estimator!r}: {path} is jaxdipole kappa's for "
-                    f"estimator {name!r} only"
+                    f"'estimator' = {estimator!r}: {path} is jaxdipole kappa's for "
+                    f"estimator {name!r} only",
+                    fields=("estimator", "sigma_kappa"),
                 )
             rows = data["bins"]
             _check_rows(rows, where)
@@ -169,7 +181,8 @@ def read_sigma_kappa(
             if estimator is not None:
                 raise ConfigError(
                     f"{where} has no per-estimator values (made before they existed); drop "
-                    f"--estimator {estimator}"
+                    f"'estimator' {estimator!r}",
+                    fields=("sigma_kappa", "estimator"),
                 )
             for i, b in enumerate(data["bins"]):
                 v = b["sigma_kappa_total"]
@@ -189,11 +202,13 @@ def read_sigma_kappa(
                 not_measured = data.get("not_measured")
                 if isinstance(not_measured, dict) and name in not_measured:
                     raise ConfigError(
-                        f"option '--estimator' = {name!r}: {path} did not measure it "
-                        f"({not_measured[name]}); it has {', '.join(map(str, estimators))}"
+                        f"'estimator' = {name!r}: {path} did not measure it "
+                        f"({not_measured[name]}); it has {', '.join(map(str, estimators))}",
+                        fields=("estimator", "sigma_kappa"),
                     )
                 raise ConfigError(
-                    f"option '--estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}"
+                    f"'estimator' = {name!r}: {path} has {', '.join(map(str, estimators))}",
+                    fields=("estimator", "sigma_kappa"),
                 )
             _check_estimators(data, where)
             rows = estimators[name]

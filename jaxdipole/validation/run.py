@@ -87,20 +87,10 @@ class ValidationConfig:
     shells: str = "contiguous"
 
     def __post_init__(self):
-        flags = {
-            "bins": "--bins",
-            "seed": "--seed",
-            "n_realisations": "--realisations",
-            "chunk": "--chunk",
-            "d_max_mpc_h": "--d-max",
-            "n_side": "--n-side",
-            "counts": "--counts",
-            "shells": "--shells",
-        }
-
         def bad(field, why):
-            flag = f" ({flags[field]})" if field in flags else ""
-            raise ConfigError(f"validation {field}{flag} = {getattr(self, field)!r}: {why}")
+            raise ConfigError(
+                f"validation '{field}' = {getattr(self, field)!r}: {why}", fields=(field,)
+            )
 
         if not self.bins or any((not is_integer(b)) or b < 0 for b in self.bins):
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")

@@ -157,13 +157,13 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
     cell = prepare(prep.survey, prep.cosmo, ForecastOptions(noise="cell"), tables=prep.tables)
     with pytest.raises(ConfigError, match="without bound"):
         make_problem(cell, OptimiseConfig(free_lp=True))
-    with pytest.raises(ConfigError, match="contiguous separation shells.*--shells paper"):
+    with pytest.raises(ConfigError, match="contiguous separation shells.*'shells' 'paper'"):
         make_problem(prep, OptimiseConfig(free_lp=True))
     with pytest.raises(ConfigError, match="objective 'chi2'"):
         OptimiseConfig(objective="chi2")
-    with pytest.raises(ConfigError, match=r"m_max \(--m-max\) = 22"):
+    with pytest.raises(ConfigError, match=r"'m_max' = 22"):
         OptimiseConfig(m_max=22.0)
-    with pytest.raises(ConfigError, match="f_bin \\(--f-bin\\) = -1"):
+    with pytest.raises(ConfigError, match="'f_bin' = -1"):
         OptimiseConfig(f_bin=-1)
 
 

@@ -75,5 +75,5 @@ def test_lensing_option_and_size(preset, cosmo):
     )
     r = base.lensing_ratio
     assert np.all(r < 0) and np.all(np.diff(np.abs(r)) > 0) and np.abs(r).max() < 0.05
-    with pytest.raises(jd.ConfigError, match="--lensing"):
+    with pytest.raises(jd.ConfigError, match="option .lensing.: the Fisher"):
         jd.run_fisher(jd.prepare(sv, cosmo, jd.ForecastOptions(lensing=True)))

@@ -171,21 +171,23 @@ def test_fisher_refuses_cosmology_with_a_tabulated_spectrum(prepared):
 
 
 def test_bad_options_name_the_field():
-    with pytest.raises(ConfigError, match="shell_width_mpc_h.*--shell-width"):
+    with pytest.raises(ConfigError, match="'shell_width_mpc_h' = -1"):
         ForecastOptions(shell_width_mpc_h=-1.0)
     with pytest.raises(ConfigError, match="'power' .* 'ccl'"):
         ForecastOptions(power="ccl")
     with pytest.raises(ConfigError, match="'noise'"):
         ForecastOptions(noise="pixel")
-    with pytest.raises(ConfigError, match="'spectra' .*--spectra.*'halo'"):
+    with pytest.raises(ConfigError, match="'spectra' = 'halo'"):
         ForecastOptions(spectra="halo")
-    with pytest.raises(ConfigError, match="'fog' .*--fog.*'cauchy'"):
+    with pytest.raises(ConfigError, match="'fog' = 'cauchy'"):
         ForecastOptions(fog="cauchy")
-    with pytest.raises(ConfigError, match="--fog-sigma-v.*fog_sigma_v_mpc_h.*-1"):
+    with pytest.raises(ConfigError, match="fog_sigma_v_mpc_h.*-1") as exc:
         ForecastOptions(fog_sigma_v_mpc_h=-1.0)
+    # the option is named by field; the command line adds its flag (cli/flags.py)
+    assert exc.value.fields == ("fog_sigma_v_mpc_h",)
     with pytest.raises(ConfigError, match="paper.s shells have width l_p"):
         ForecastOptions(shells="paper", shell_width_mpc_h=10.0)
-    with pytest.raises(ConfigError, match="'sky' .*--sky.*'round'"):
+    with pytest.raises(ConfigError, match="'sky' = 'round'"):
         ForecastOptions(sky="round")
 
 
@@ -199,13 +201,13 @@ def test_power_and_sky_refusals(preset, cosmo):
     with pytest.raises(ConfigError, match="'power' = 'eh'.*PowerEmulator"):
         prepare(preset, cosmo, ForecastOptions(power="eh"), tables=emu_tables)
     near = preset.replace(z_edges=(0.03, 0.2, 0.3, 0.4, 0.5))
-    with pytest.raises(ConfigError, match="separations_mpc_h.*--sky flat"):
+    with pytest.raises(ConfigError, match="separations_mpc_h.*'sky' 'flat'"):
         prepare(near, cosmo)
 
 
 def test_contiguous_shells_need_even_separations(preset, cosmo):
     sv = preset.replace(separations_mpc_h=(10.0, 20.0, 40.0))
-    with pytest.raises(ConfigError, match="uneven.*--shells paper"):
+    with pytest.raises(ConfigError, match="uneven.*'shells' 'paper'"):
         prepare(sv, cosmo)
     # the width prepare() records (resolve_shells, what it calls first; no integrals built)
     assert resolve_shells(ForecastOptions(shells="paper"), sv).shell_width_mpc_h is None

@@ -243,7 +243,7 @@ def test_a_survey_limited_by_kappa_shot_noise_is_told(preset, cosmo):
     """Xi_4 is left out by default; where it would be more than a tenth of the rest of the
     covariance's diagonal (no size noise: S/N 350 without it, 315 with it) the forecast
     says so and names --kappa-shot; the preset, where it is < 1%, gets no note."""
-    from jaxdipole.dipole.report import kappa_shot_note
+    from jaxdipole.cli.forecast_table import kappa_shot_note
 
     assert kappa_shot_note(jd.forecast(preset, cosmo)) is None
     exact = preset.replace(sigma_kappa=(0.0,) * 4, sigma_kappa_measured=None)

@@ -90,11 +90,11 @@ def test_fisher_and_optimiser_refuse_z_nodes(preset, cosmo):
     # the refusal reads the options only: the preset's default preparation (compiled by
     # other tests) with z_nodes = 4 in place of 1
     prep = dataclasses.replace(jd.prepare(preset, cosmo), options=jd.ForecastOptions(z_nodes=4))
-    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):
+    with pytest.raises(ConfigError, match="'z_nodes' = 4.*bin-centre"):
         jd.run_fisher(prep)
-    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*bin-centre"):
+    with pytest.raises(ConfigError, match="'z_nodes' = 4.*bin-centre"):
         make_problem(prep, OptimiseConfig())
-    with pytest.raises(ConfigError, match="z_nodes.*--z-nodes.*65"):
+    with pytest.raises(ConfigError, match="'z_nodes' = 65"):
         jd.ForecastOptions(z_nodes=65)
 
 
@@ -167,6 +167,6 @@ def test_the_full_sky_distance_check_names_the_sub_shell_it_fails_at(preset, cos
     s = preset.replace(separations_mpc_h=tuple(np.arange(20.0, 361.0, 20.0)))
     prepare(s, cosmo, ForecastOptions(z_nodes=1))
     with pytest.raises(
-        ConfigError, match=r"first bin's lowest sub-shell \(--z-nodes 4: z = 0\.1125\)"
+        ConfigError, match=r"first bin's lowest sub-shell \('z_nodes' 4: z = 0\.1125\)"
     ):
         prepare(s, cosmo, ForecastOptions(z_nodes=4))

@@ -86,13 +86,13 @@ def test_a_shell_inside_the_volume_is_the_unbounded_one():
 
 
 def test_footprint_window_option_is_checked():
-    with pytest.raises(ConfigError, match=r"'footprint_window' .* = 'aligned-pair' without a"):
+    with pytest.raises(ConfigError, match=r"'footprint_window' = 'aligned-pair' without a"):
         jd.ForecastOptions(footprint_window="aligned-pair")
-    with pytest.raises(ConfigError, match=r"'footprint_window' \(--footprint-window\) = 'exact'"):
+    with pytest.raises(ConfigError, match=r"'footprint_window' = 'exact'"):
         jd.ForecastOptions(footprint="des", footprint_window="exact")
     with pytest.raises(ConfigError, match=r"'footprint_xi1_window' .* without a footprint.*Xi_1"):
         jd.ForecastOptions(footprint_xi1_window="aligned-pair")
-    with pytest.raises(ConfigError, match=r"\(--footprint-xi1-window\) = 'none': must be one of"):
+    with pytest.raises(ConfigError, match=r"'footprint_xi1_window' = 'none': must be one of"):
         jd.ForecastOptions(footprint="des", footprint_xi1_window="none")
 
 

@@ -67,9 +67,9 @@ def test_window_equals_a_direct_count_on_a_small_volume():
 
 
 def test_footprint_refusals(tmp_path):
-    with pytest.raises(ConfigError, match=r"'footprint' \(--footprint\) = 'moon'.*des-decals"):
+    with pytest.raises(ConfigError, match=r"'footprint' = 'moon'.*des-decals"):
         jd.ForecastOptions(footprint="moon")
-    with pytest.raises(ConfigError, match="depth 'infinite'.*use depth 'slab'"):
+    with pytest.raises(ConfigError, match="depth 'infinite'.*use 'depth' 'slab'"):
         jd.ForecastOptions(footprint="des", depth="infinite")
     with pytest.raises(ConfigError, match="z_nodes 4"):
         jd.ForecastOptions(footprint="des", z_nodes=4)

@@ -127,7 +127,7 @@ def test_forecast_reads_the_effective_values_and_flags_bins_without_information(
     old = _file(tmp_path / "old", estimators=False)
     sig, what, _, _ = read_sigma_kappa(old, Z)
     assert np.allclose(sig, 0.5) and "eta = 1" in what
-    with pytest.raises(ConfigError, match="drop --estimator"):
+    with pytest.raises(ConfigError, match="drop 'estimator'"):
         read_sigma_kappa(old, Z, "paper")
     out = tmp_path / "f"
     assert main(["forecast", "--sigma-kappa", str(path), "--no-figures", "--out", str(out)]) == 0
@@ -140,7 +140,7 @@ def test_forecast_reads_the_effective_values_and_flags_bins_without_information(
         main(["forecast", "--sigma-kappa", str(path), "--estimator", "best", "--out", str(out)])
         == 2
     )
-    assert "option '--estimator' = 'best'" in capsys.readouterr().err
+    assert "'estimator' (--estimator) = 'best'" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -195,9 +195,9 @@ def test_bad_boxes_and_bins():
         Box(n_side=15, l_p_mpc_h=4.0)
     with pytest.raises(ValueError, match="exceeds half the box"):
         make_separation_bins(Box(n_side=16, l_p_mpc_h=4.0), [10.0, 40.0])
-    with pytest.raises(ValueError, match="validation n_realisations \\(--realisations\\) = 2"):
+    with pytest.raises(ValueError, match="validation 'n_realisations' = 2"):
         ValidationConfig(n_realisations=2, n_side=16, d_max_mpc_h=30.0)
-    with pytest.raises(ValueError, match="validation counts \\(--counts\\) = 'lognormal'"):
+    with pytest.raises(ValueError, match="validation 'counts' = 'lognormal'"):
         ValidationConfig(counts="lognormal", n_side=16, d_max_mpc_h=30.0)
 
 

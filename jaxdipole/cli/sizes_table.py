@@ -1,4 +1,4 @@
-"""``jaxdipole sizes``'s report: the printed per-bin table of a run's summary."""
+"""``jaxdipole sizes``'s printed per-bin table of a run's summary."""
 
 from __future__ import annotations
 
