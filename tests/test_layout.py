@@ -111,3 +111,12 @@ def test_every_field_an_error_names_has_a_flag():
     assert named, "no error names a field"
     orphans = sorted(f for f in named if FIELD_DESTS.get(f, f) not in dests)
     assert not orphans, orphans
+
+
+def test_the_import_contracts_hold():
+    """import-linter's contracts of pyproject.toml ([tool.importlinter]): the library never
+    imports the command line, and the foundation modules stand on no stage."""
+    from importlinter.cli import lint_imports
+
+    root = PACKAGE.parent
+    assert lint_imports(config_filename=str(root / "pyproject.toml")) == 0
