@@ -119,3 +119,26 @@ def test_the_checker_sees_a_missing_parameter():
     doc = inspect.getdoc(f)
     assert documented(sections(doc)["Parameters"]) == {"a"}
     assert set(sections(doc)) == {"Parameters", "Returns"}
+
+
+def test_the_type_checking_imports_are_the_public_names():
+    """jaxdipole/__init__.py's TYPE_CHECKING block (for type checkers and IDEs) imports
+    exactly the names of _MODULES, each from the module _MODULES says: the lazy table and
+    the eager imports cannot drift apart."""
+    import ast
+    from pathlib import Path
+
+    source = Path(jd.__file__).read_text()
+    tree = ast.parse(source)
+    block = next(
+        n
+        for n in tree.body
+        if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING"
+    )
+    eager = {
+        alias.name: node.module
+        for node in block.body
+        if isinstance(node, ast.ImportFrom)
+        for alias in node.names
+    }
+    assert eager == jd._EXPORTS
