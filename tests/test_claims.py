@@ -302,3 +302,22 @@ def test_the_slab_at_a_footprints_area_config_holds_that_area(footprint):
         (ROOT / "examples" / "configs" / f"slab-at-{footprint}-area.toml").read_text()
     )
     assert cfg == {"preset": "desi-bgs-lsst-y1", "area_deg2": footprint_mask_area_deg2(footprint)}
+
+
+def test_the_registry_coverage_file_is_current():
+    """docs/claims_coverage.json is what tests/claims_coverage.py counts: a page that gains an
+    unregistered number fails here (register it, or regenerate the file and say why not)."""
+    import claims_coverage
+
+    now = claims_coverage.counts(CLAIMS)
+    kept = json.loads((ROOT / "docs" / "claims_coverage.json").read_text())
+    worse = {
+        p: (kept["pages"].get(p, {}).get("unregistered"), v["unregistered"])
+        for p, v in now["pages"].items()
+        if v["unregistered"] > kept["pages"].get(p, {}).get("unregistered", 0)
+    }
+    assert not worse, f"pages with new unregistered numbers (kept, now): {worse}"
+    assert now == kept, (
+        "docs/claims_coverage.json is stale: python tests/claims_coverage.py > "
+        "docs/claims_coverage.json"
+    )
