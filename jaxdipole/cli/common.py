@@ -58,106 +58,148 @@ def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_forecast_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--noise", default="galaxy", choices=NOISE_MODELS, help=NOISE_HELP)
-    p.add_argument(
+# The forecast options every command that prepares a survey takes: (ForecastOptions' field,
+# flag, add_argument's keywords). The defaults are ForecastOptions' own, so the two cannot
+# drift; --d-min, a cut of the survey, is added after them.
+FORECAST_FLAGS = (
+    ("noise", "--noise", dict(choices=NOISE_MODELS, help=NOISE_HELP)),
+    (
+        "kappa_shot",
         "--kappa-shot",
-        action="store_true",
-        help="add the kappa-signal x shot-noise term the paper drops (Xi_4)",
-    )
-    p.add_argument(
+        dict(
+            action="store_true",
+            help="add the kappa-signal x shot-noise term the paper drops (Xi_4)",
+        ),
+    ),
+    (
+        "power",
         "--power",
-        default="camb-emu",
-        choices=("camb-emu", "eh", "camb"),
-        help="linear P(k): camb-emu (default; Eisenstein-Hu times a CAMB correction fitted over "
-        "the cosmology, within 0.5%% of CAMB), eh (Eisenstein-Hu) or camb (a CAMB table of the "
-        "cosmology; needs the camb extra)",
-    )
-    p.add_argument(
+        dict(
+            choices=("camb-emu", "eh", "camb"),
+            help="linear P(k): camb-emu (default; Eisenstein-Hu times a CAMB correction fitted over "
+            "the cosmology, within 0.5%% of CAMB), eh (Eisenstein-Hu) or camb (a CAMB table of the "
+            "cosmology; needs the camb extra)",
+        ),
+    ),
+    (
+        "sky",
         "--sky",
-        default="full",
-        choices=SKIES,
-        help="full (default): the wide-angle geometry of the estimator's line of sight at the "
-        "number-count galaxy (docs/physics.md section 1); flat: plane-parallel (the paper's)",
-    )
-    p.add_argument(
+        dict(
+            choices=SKIES,
+            help="full (default): the wide-angle geometry of the estimator's line of sight at the "
+            "number-count galaxy (docs/physics.md section 1); flat: plane-parallel (the paper's)",
+        ),
+    ),
+    (
+        "shells",
         "--shells",
-        default="contiguous",
-        choices=SHELLS,
-        help="separation shells: contiguous (default; they tile the separations, what an "
-        "estimator counts) or paper (j1 at the bin centre, shells of width l_p in Xi_3)",
-    )
-    p.add_argument(
+        dict(
+            choices=SHELLS,
+            help="separation shells: contiguous (default; they tile the separations, what an "
+            "estimator counts) or paper (j1 at the bin centre, shells of width l_p in Xi_3)",
+        ),
+    ),
+    (
+        "depth",
         "--depth",
-        default="slab",
-        choices=DEPTHS,
-        help="slab (default): the estimator loses the pairs that do not fit in a bin's "
-        "radial extent (docs/physics.md section 9); infinite: no such loss (the paper's)",
-    )
-    p.add_argument(
+        dict(
+            choices=DEPTHS,
+            help="slab (default): the estimator loses the pairs that do not fit in a bin's "
+            "radial extent (docs/physics.md section 9); infinite: no such loss (the paper's)",
+        ),
+    ),
+    (
+        "footprint",
         "--footprint",
-        default=None,
-        metavar="NAME|FILE",
-        help="the bins seen through a footprint: its pair-count window in the covariance, its "
-        "area as the survey's (docs/physics.md section 13); NAME one of des, decals, des-decals, "
-        "desi-lsst-proxy, or a file of RA Dec [polygon] rows in degrees (default: none, a "
-        "footprint much wider than the separations)",
-    )
-    p.add_argument(
+        dict(
+            metavar="NAME|FILE",
+            help="the bins seen through a footprint: its pair-count window in the covariance, its "
+            "area as the survey's (docs/physics.md section 13); NAME one of des, decals, des-decals, "
+            "desi-lsst-proxy, or a file of RA Dec [polygon] rows in degrees (default: none, a "
+            "footprint much wider than the separations)",
+        ),
+    ),
+    (
+        "footprint_window",
         "--footprint-window",
-        default="shells",
-        choices=FOOTPRINT_WINDOWS,
-        help="with --footprint, its window of Xi_2: shells (default: from each kappa "
-        "object's kept shell) or aligned-pair (the pair-count window, as the other terms: an "
-        "upper bound, faster) (docs/physics.md section 13)",
-    )
-    p.add_argument(
+        dict(
+            choices=FOOTPRINT_WINDOWS,
+            help="with --footprint, its window of Xi_2: shells (default: from each kappa "
+            "object's kept shell) or aligned-pair (the pair-count window, as the other terms: an "
+            "upper bound, faster) (docs/physics.md section 13)",
+        ),
+    ),
+    (
+        "footprint_xi1_window",
         "--footprint-xi1-window",
-        default="volume",
-        choices=FOOTPRINT_XI1_WINDOWS,
-        help="with --footprint, its window of Xi_1 (cosmic variance): volume (default: none "
-        "beyond the footprint's volume) or aligned-pair (the pair-count window's factor, as "
-        "the slab's) (docs/physics.md section 13)",
-    )
-    p.add_argument(
+        dict(
+            choices=FOOTPRINT_XI1_WINDOWS,
+            help="with --footprint, its window of Xi_1 (cosmic variance): volume (default: none "
+            "beyond the footprint's volume) or aligned-pair (the pair-count window's factor, as "
+            "the slab's) (docs/physics.md section 13)",
+        ),
+    ),
+    (
+        "shell_width_mpc_h",
         "--shell-width",
-        type=float,
-        default=None,
-        help="width of the contiguous shells [Mpc/h] (default: the separation spacing)",
-    )
-    p.add_argument(
+        dict(
+            type=float,
+            help="width of the contiguous shells [Mpc/h] (default: the separation spacing)",
+        ),
+    ),
+    (
+        "spectra",
         "--spectra",
-        default="linear",
-        choices=SPECTRA,
-        help="matter and velocity spectra: linear (default), halofit (P_dd only), bel2019 or "
-        "jennings2012 (halofit P_dd with fitted P_dt, P_tt; docs/physics.md section 6)",
-    )
-    p.add_argument(
+        dict(
+            choices=SPECTRA,
+            help="matter and velocity spectra: linear (default), halofit (P_dd only), bel2019 or "
+            "jennings2012 (halofit P_dd with fitted P_dt, P_tt; docs/physics.md section 6)",
+        ),
+    ),
+    (
+        "fog",
         "--fog",
-        default="gaussian",
-        choices=FOG_MODELS,
-        help="fingers-of-god damping of Delta: gaussian (default) or lorentzian",
-    )
-    p.add_argument(
+        dict(
+            choices=FOG_MODELS,
+            help="fingers-of-god damping of Delta: gaussian (default) or lorentzian",
+        ),
+    ),
+    (
+        "fog_sigma_v_mpc_h",
         "--fog-sigma-v",
-        type=float,
-        default=0.0,
-        metavar="MPC_H",
-        help="velocity dispersion of the fingers of god [Mpc/h] (default 0: none)",
-    )
-    p.add_argument(
+        dict(
+            type=float,
+            metavar="MPC_H",
+            help="velocity dispersion of the fingers of god [Mpc/h] (default 0: none)",
+        ),
+    ),
+    (
+        "z_nodes",
         "--z-nodes",
-        type=int,
-        default=1,
-        metavar="N",
-        help="forecast: average each redshift bin over N sub-shells with the estimator's pair "
-        "weights (default 1: the bin centre; docs/physics.md section 7)",
-    )
-    p.add_argument(
+        dict(
+            type=int,
+            metavar="N",
+            help="forecast: average each redshift bin over N sub-shells with the estimator's pair "
+            "weights (default 1: the bin centre; docs/physics.md section 7)",
+        ),
+    ),
+    (
+        "lensing",
         "--lensing",
-        action="store_true",
-        help="forecast: add the lensing dipole (Delta in front of the kappa galaxy) to the signal",
-    )
+        dict(
+            action="store_true",
+            help="forecast: add the lensing dipole (Delta in front of the kappa galaxy) to the signal",
+        ),
+    ),
+)
+
+
+def add_forecast_options(p: argparse.ArgumentParser) -> None:
+    defaults = ForecastOptions()
+    for field, flag, keywords in FORECAST_FLAGS:
+        if keywords.get("action") != "store_true":
+            keywords = {**keywords, "default": getattr(defaults, field)}
+        p.add_argument(flag, **keywords)
     p.add_argument(
         "--d-min",
         type=float,
@@ -203,22 +245,9 @@ def load_survey(args):
 
 
 def forecast_options_of(args) -> ForecastOptions:
+    """The ForecastOptions of a command's FORECAST_FLAGS."""
     return ForecastOptions(
-        noise=args.noise,
-        kappa_shot=args.kappa_shot,
-        power=args.power,
-        shells=args.shells,
-        shell_width_mpc_h=args.shell_width,
-        spectra=args.spectra,
-        fog=args.fog,
-        fog_sigma_v_mpc_h=args.fog_sigma_v,
-        z_nodes=args.z_nodes,
-        lensing=args.lensing,
-        depth=args.depth,
-        sky=args.sky,
-        footprint=args.footprint,
-        footprint_window=args.footprint_window,
-        footprint_xi1_window=args.footprint_xi1_window,
+        **{field: getattr(args, flag[2:].replace("-", "_")) for field, flag, _ in FORECAST_FLAGS}
     )
 
 
