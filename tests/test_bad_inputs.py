@@ -526,3 +526,18 @@ def _invert_fisher(f, names):
     from jaxdipole.fisher.matrix import invert_fisher
 
     return invert_fisher(f, names)
+
+
+def test_a_bug_inside_the_options_is_not_reported_as_an_unknown_option(monkeypatch):
+    """forecast(**options) names an unknown keyword; a TypeError raised while the options
+    are built (a bug, not the caller's) keeps its own traceback instead of an IndexError
+    from the unknown-option report (as a stale module mixed with a new one once showed)."""
+    import jaxdipole as jd
+    from jaxdipole.dipole.prepare import ForecastOptions
+
+    def broken(self):
+        raise TypeError("a bug in the options")
+
+    monkeypatch.setattr(ForecastOptions, "__post_init__", broken)
+    with pytest.raises(TypeError, match="a bug in the options"):
+        jd.forecast(jd.load_preset("desi-bgs-lsst-y1"), noise="cell")

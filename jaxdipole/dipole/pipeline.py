@@ -372,12 +372,11 @@ def forecast(
     """
     if options is not None:
         check_type("options", options, ForecastOptions, "or give its fields by keyword")
-    try:
-        options = dataclasses.replace(options or ForecastOptions(), **option_values)
-    except TypeError:
-        bad = sorted(set(option_values) - {f.name for f in dataclasses.fields(ForecastOptions)})
-        raise ConfigError(
-            f"forecast: unknown option {bad[0]!r} (options: "
-            f"{', '.join(f.name for f in dataclasses.fields(ForecastOptions))})"
-        ) from None
+    # an unknown keyword is the caller's mistake; any other TypeError is not, and keeps
+    # its traceback
+    known = [f.name for f in dataclasses.fields(ForecastOptions)]
+    bad = sorted(set(option_values) - set(known))
+    if bad:
+        raise ConfigError(f"forecast: unknown option {bad[0]!r} (options: {', '.join(known)})")
+    options = dataclasses.replace(options or ForecastOptions(), **option_values)
     return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))
