@@ -102,9 +102,10 @@ def found(claim, output: str) -> list[str]:
     for p in patterns:
         for m in re.findall(p, output, flags=re.MULTILINE):
             for group in [m] if isinstance(m, str) else m:
-                # a group may hold a row of numbers ("0.912, 0.951" or "1.1 2.3"); a
-                # thousands separator is not a separator ("5,900" is 5900)
-                parts = re.split(r",\s+|\s+", group.strip(", "))
+                # a group may hold a row of numbers ("0.912, 0.951", "1.1 2.3" or
+                # "1.056+-0.032 1.072+-0.039"); a thousands separator is not a separator
+                # ("5,900" is 5900)
+                parts = [t for t in re.split(r",\s+|\s+|\+-", group.strip(", ")) if t]
                 out.extend(re.sub(r"(?<=\d),(?=\d{3})", "", t) for t in parts)
     return out
 
