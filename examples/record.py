@@ -5,7 +5,7 @@
 The scripts under examples/ make numbers that README.md and docs/ quote, in runs of seconds
 to an hour. Each run that a page quotes is kept as a transcript,
 examples/output/NAME[__ARGS].txt: a header ending in a line `# ---` (the command, the script's sha256, the commit
-and whether the tree had changes, the wall time, the machine) and then the script's
+and whether the tree had changes, the wall time and whether the run resumed, the machine) and then the script's
 standard output as it printed it. tests/test_claims.py checks every quoted number against
 its transcript in the default run and refuses a transcript made by another version of the
 script; the claims whose script takes under a minute it reruns with -m slow.
@@ -92,6 +92,8 @@ def record(name: str, args: list[str]) -> Path:
     work.mkdir(parents=True, exist_ok=True)
     command = " ".join(["python", f"examples/{name}.py", *args])
     commit = _commit()  # the code the run starts with (a commit made during it is not)
+    # a resumable script reuses what a killed run left: its wall time is then not the cost
+    held = sum(1 for p in work.rglob("*") if p.is_file())
     t0 = time.time()
     run = subprocess.run(
         [sys.executable, str(script), *args], cwd=work, stdout=subprocess.PIPE, text=True
@@ -104,7 +106,8 @@ def record(name: str, args: list[str]) -> Path:
         "command": command,
         "script sha256": script_sha256(name),
         "commit": commit,
-        "wall": f"{wall:.0f} s",
+        "wall": f"{wall:.0f} s"
+        + (f" (resumed: {held} files of an earlier run in its work folder)" if held else ""),
         "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
         "recorded": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
