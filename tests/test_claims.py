@@ -144,6 +144,7 @@ def test_the_registry_is_well_formed():
             assert {"pattern", "value"} <= set(c), c["id"]
             assert set(per_pattern(c, "reduce", "none")) <= {"none", *REDUCE}, c["id"]
             per_pattern(c, "scale", 1.0)
+            assert c.get("relation", "at most") == "at most", c["id"]
             for p in [c["pattern"]] if isinstance(c["pattern"], str) else c["pattern"]:
                 assert re.compile(p).groups >= 1, (c["id"], p)
 
@@ -209,7 +210,10 @@ def check_reproduced(claim, output: str) -> None:
     got, want = reduced(claim, output), values(claim)
     assert len(got) == len(want), (claim["id"], got, want)
     for g, w in zip(got, want):
-        assert abs(g - float(w)) <= tolerance(claim, w), (claim["id"], g, w)
+        if claim.get("relation") == "at most":  # "within 10%": a bound, not a rounding
+            assert g <= float(w), (claim["id"], g, w)
+        else:
+            assert abs(g - float(w)) <= tolerance(claim, w), (claim["id"], g, w)
 
 
 @pytest.mark.parametrize(
@@ -290,6 +294,16 @@ def test_a_changed_number_fails_the_check():
     table = next(c for c in CLAIMS if c["id"] == "headline-table")
     with pytest.raises(AssertionError):
         check_reproduced(table, table["quote"].replace("9.04", "9.05"))
+    bound = {
+        "id": "a bound",
+        "kind": "number",
+        "pattern": r"^x = (\S+)$",
+        "value": "10",
+        "relation": "at most",
+    }
+    check_reproduced(bound, "x = 9.7\n")
+    with pytest.raises(AssertionError):
+        check_reproduced(bound, "x = 10.2\n")
     kept = next(c for c in CLAIMS if c["id"] == "response-prior-floor")
     wrong = {**kept, "value": ["0.0296", *kept["value"][1:]]}
     with pytest.raises(AssertionError):
