@@ -95,7 +95,7 @@ def tolerance(claim, value: str) -> float:
 
 def found(claim, output: str) -> list[str]:
     """The numbers the claim's patterns find in ``output``, pattern by pattern, match by
-    match, group by group (a group holding a row splits at its spaces)."""
+    match, group by group (a group holding a row splits at its spaces, commas and "+-")."""
     patterns = claim["pattern"]
     patterns = [patterns] if isinstance(patterns, str) else patterns
     out = []

@@ -244,10 +244,15 @@ def load_survey(args):
     return res.survey, res.cosmo
 
 
+def flag_dest(flag: str) -> str:
+    """argparse's dest of a long flag ("--shell-width" -> "shell_width")."""
+    return flag[2:].replace("-", "_")
+
+
 def forecast_options_of(args) -> ForecastOptions:
     """The ForecastOptions of a command's FORECAST_FLAGS."""
     return ForecastOptions(
-        **{field: getattr(args, flag[2:].replace("-", "_")) for field, flag, _ in FORECAST_FLAGS}
+        **{field: getattr(args, flag_dest(flag)) for field, flag, _ in FORECAST_FLAGS}
     )
 
 

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 
-# library field -> the parser's dest, where the two names differ
+from jaxdipole.cli.common import FORECAST_FLAGS, flag_dest
+
+# library field -> the parser's dest, where the two names differ: the forecast options'
+# from their own table, the others here
 FIELD_DESTS = {
-    "shell_width_mpc_h": "shell_width",
-    "fog_sigma_v_mpc_h": "fog_sigma_v",
+    **{field: flag_dest(flag) for field, flag, _ in FORECAST_FLAGS if flag_dest(flag) != field},
     "b_prior_frac": "b_prior",
     "d_min_mpc_h": "d_min",
     "d_min_dipole_mpc_h": "d_min",
