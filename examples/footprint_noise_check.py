@@ -3,7 +3,7 @@
 Unclustered number counts (uniform Poisson points of density nbar in a footprint x one
 redshift bin, randoms 1/alpha times denser) and kappa at the same galaxies with noise
 sigma: the estimator's kappa-noise variance given these positions is exact
-(jaxdipole/measure/noise.py), and its mean over Poisson positions is (1 + alpha) Xi_3 (the
+(jaxdipole/sky/noise.py), and its mean over Poisson positions is (1 + alpha) Xi_3 (the
 randoms' own shot noise adds alpha), with the footprint's pair-count window. Printed per
 separation, divided by (1 + alpha): the variance's mean over positions (its i = i' terms:
 the catalogue's mu^2-weighted pair counts) over the forecast's Xi_3 with ``--footprint``
@@ -22,9 +22,9 @@ import argparse
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.measure.footprint import pixel_index
-from jaxdipole.measure.noise import noise_covariance
-from jaxdipole.measure.window import N_DEC, footprint_mask, footprint_mask_area_deg2
+from jaxdipole.sky.footprint import pixel_index
+from jaxdipole.sky.noise import noise_covariance
+from jaxdipole.sky.window import N_DEC, footprint_mask, footprint_mask_area_deg2
 
 
 def uniform_points(rng, n_mean, pixels, r_lo, r_hi, area_deg2):
@@ -51,7 +51,7 @@ def run(footprint="des-decals", nbar=3e-3, sigma=0.3, alpha=1 / 3, z=(0.1, 0.2),
     xd, nd = uniform_points(rng, nbar * vol, pixels, r_lo, r_hi, area)
     xr, nr = uniform_points(rng, nbar * vol / alpha, pixels, r_lo, r_hi, area)
     a = len(xd) / len(xr)
-    from jaxdipole.measure.grid import grid_pair_sums
+    from jaxdipole.sky.grid import grid_pair_sums
 
     norm = a * grid_pair_sums(xr, nr, np.ones(len(xr)), xd, np.ones(len(xd)), d, width, 2, cell)
     x_dr, n_dr = np.concatenate([xd, xr]), np.concatenate([nd, nr])

@@ -1,4 +1,4 @@
-"""Convergence of Xi_2's kept-shell footprint window (jaxdipole/measure/shell_window.py).
+"""Convergence of Xi_2's kept-shell footprint window (jaxdipole/sky/shell_window.py).
 
     python examples/shell_window_convergence.py      # about 1 min on 2 cores
 
@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.measure import shell_window as sw
-from jaxdipole.measure.geometry import at_redshift, background_table
-from jaxdipole.measure.window import N_DEC, footprint_mask
 from jaxdipole.power import linear_power_z0, load_power_emulator
+from jaxdipole.sky import shell_window as sw
+from jaxdipole.sky.geometry import at_redshift, background_table
+from jaxdipole.sky.window import N_DEC, footprint_mask
 
 D_MPC_H = np.arange(20.0, 161.0, 20.0)
 WIDTH = 20.0

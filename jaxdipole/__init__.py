@@ -65,7 +65,6 @@ _MODULES = {
     ),
     "jaxdipole.fisher.run": ("run_fisher",),
     "jaxdipole.fog": ("FOG_MODELS",),
-    "jaxdipole.measure.catalogues": ("SkyCatalogue", "read_sky_catalogue"),
     "jaxdipole.measure.estimator": ("MeasureConfig", "measure_dipole"),
     "jaxdipole.measure.expectation": ("footprint_expectation",),
     "jaxdipole.measure.run": ("run_measure",),
@@ -80,6 +79,7 @@ _MODULES = {
     "jaxdipole.resolve": ("ResolvedSurvey", "resolve_survey"),
     "jaxdipole.sizes.descriptions": ("IMAGING", "load_imaging"),
     "jaxdipole.sizes.imaging": ("ImagingDescription",),
+    "jaxdipole.sky.catalogues": ("SkyCatalogue", "read_sky_catalogue"),
     "jaxdipole.spectra": ("SPECTRA", "halofit_power", "spectra_table"),
     "jaxdipole.survey": (
         "KAPPA_ESTIMATORS",
@@ -96,6 +96,15 @@ _MODULES = {
         "grid_catalogue",
         "make_separation_bins",
     ),
+    "jaxdipole.validation.lightcone_cosmic_variance": (
+        "LightconeCosmicVarianceConfig",
+        "lightcone_cosmic_variance",
+    ),
+    "jaxdipole.validation.lightcone_covariance": (
+        "LightconeCovarianceConfig",
+        "lightcone_covariance_check",
+    ),
+    "jaxdipole.validation.lightcone_signal": ("LightconeSignalConfig", "lightcone_signal_check"),
     "jaxdipole.validation.simulate": ("Box",),
 }
 _EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
@@ -150,7 +159,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from jaxdipole.fisher.matrix import FisherSetup, fisher_per_bin, invert_fisher, parameter_names
     from jaxdipole.fisher.run import run_fisher
     from jaxdipole.fog import FOG_MODELS
-    from jaxdipole.measure.catalogues import SkyCatalogue, read_sky_catalogue
     from jaxdipole.measure.estimator import MeasureConfig, measure_dipole
     from jaxdipole.measure.expectation import footprint_expectation
     from jaxdipole.measure.run import run_measure
@@ -165,6 +173,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from jaxdipole.resolve import ResolvedSurvey, resolve_survey
     from jaxdipole.sizes.descriptions import IMAGING, load_imaging
     from jaxdipole.sizes.imaging import ImagingDescription
+    from jaxdipole.sky.catalogues import SkyCatalogue, read_sky_catalogue
     from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table
     from jaxdipole.survey import (
         KAPPA_ESTIMATORS,
@@ -181,4 +190,13 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
         grid_catalogue,
         make_separation_bins,
     )
+    from jaxdipole.validation.lightcone_cosmic_variance import (
+        LightconeCosmicVarianceConfig,
+        lightcone_cosmic_variance,
+    )
+    from jaxdipole.validation.lightcone_covariance import (
+        LightconeCovarianceConfig,
+        lightcone_covariance_check,
+    )
+    from jaxdipole.validation.lightcone_signal import LightconeSignalConfig, lightcone_signal_check
     from jaxdipole.validation.simulate import Box

@@ -3,7 +3,7 @@
 Formats by suffix: .csv (NumPy, a header line of names), .fits/.fit (astropy, the first
 table HDU), .h5/.hdf5 (h5py, datasets at the top level), .parquet (pyarrow). The three
 binary readers are optional imports with a clear error. Shared by the size stage
-(galaxies/catalogue.py) and the measurement (measure/catalogues.py).
+(galaxies/catalogue.py) and the measurement (sky/catalogues.py).
 """
 
 from __future__ import annotations

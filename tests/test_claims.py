@@ -314,7 +314,7 @@ def test_a_changed_number_fails_the_check():
 def test_the_slab_at_a_footprints_area_config_holds_that_area(footprint):
     """The configs the 'slab at the footprint's area' claims run are the preset at exactly
     the footprint's measured area (and nothing else changed)."""
-    from jaxdipole.measure.window import footprint_mask_area_deg2
+    from jaxdipole.sky.window import footprint_mask_area_deg2
 
     cfg = tomllib.loads(
         (ROOT / "examples" / "configs" / f"slab-at-{footprint}-area.toml").read_text()

@@ -92,10 +92,29 @@ def test_no_library_module_spells_a_flag():
     assert not found, found
 
 
+# runs the command line does not offer: their errors name their own parameters
+LIBRARY_ONLY = (
+    "validation/lightcone_signal.py",
+    "validation/lightcone_covariance.py",
+    "validation/lightcone_cosmic_variance.py",
+)
+
+
+def named_fields(path: Path) -> set[str]:
+    """The ``fields=(...)`` literals of ``path``'s errors."""
+    named = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.keyword) and node.arg == "fields":
+            if isinstance(node.value, ast.Tuple):
+                named |= {e.value for e in node.value.elts if isinstance(e, ast.Constant)}
+    return named
+
+
 def test_every_field_an_error_names_has_a_flag():
     """Each field the library's errors name (``fields=(...)`` literals) is an option of some
     command, under its own name or cli/flags.FIELD_DESTS's: a misspelt field would lose its
-    flag silently."""
+    flag silently. In the runs of LIBRARY_ONLY, which no command offers, each is one of the
+    module's parameters or dataclass fields instead."""
     from jaxdipole.cli import _parser
     from jaxdipole.cli.flags import FIELD_DESTS, flags_of
 
@@ -104,18 +123,67 @@ def test_every_field_an_error_names_has_a_flag():
         dests |= set(flags_of(sub))
     named = set()
     for p in library_modules():
-        for node in ast.walk(ast.parse(p.read_text())):
-            if isinstance(node, ast.keyword) and node.arg == "fields":
-                if isinstance(node.value, ast.Tuple):
-                    named |= {e.value for e in node.value.elts if isinstance(e, ast.Constant)}
+        if str(p.relative_to(PACKAGE)) not in LIBRARY_ONLY:
+            named |= named_fields(p)
     assert named, "no error names a field"
     orphans = sorted(f for f in named if FIELD_DESTS.get(f, f) not in dests)
     assert not orphans, orphans
+    for rel in LIBRARY_ONLY:
+        tree = ast.parse((PACKAGE / rel).read_text())
+        own = {a.arg for n in ast.walk(tree) if isinstance(n, ast.arguments) for a in n.args}
+        own |= {n.target.id for n in ast.walk(tree) if isinstance(n, ast.AnnAssign)}
+        stray = sorted(named_fields(PACKAGE / rel) - own)
+        assert not stray, (rel, stray)
+
+
+def layers() -> list[list[str]]:
+    """The layers contract of pyproject.toml, top first: each a list of module names."""
+    import tomllib
+
+    config = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
+    (contract,) = [c for c in config["tool"]["importlinter"]["contracts"] if c["type"] == "layers"]
+    return [[m.strip() for m in layer.split("|")] for layer in contract["layers"]]
+
+
+def test_every_room_has_a_layer():
+    """Each subpackage and top-level module of jaxdipole stands in one layer, so a new one
+    cannot sit outside the contract."""
+    rooms = {
+        f"jaxdipole.{p.stem if p.is_file() else p.name}"
+        for p in PACKAGE.iterdir()
+        if (p.suffix == ".py" and p.stem != "__init__") or (p / "__init__.py").is_file()
+    }
+    placed = [m for layer in layers() for m in layer]
+    assert len(placed) == len(set(placed)), "a module in two layers"
+    assert rooms == set(placed), (sorted(rooms - set(placed)), sorted(set(placed) - rooms))
+
+
+def test_the_layers_hold_for_every_import_statement():
+    """The same rule as import-linter's, by this file's own reading of every import
+    (those inside functions included): a module imports only its own room and the rooms
+    of lower layers."""
+    rank = {m: i for i, layer in enumerate(layers()) for m in layer}
+
+    def room(name):
+        parts = name.split(".")
+        return ".".join(parts[:2]) if len(parts) > 1 else None
+
+    upward = []
+    for p in PACKAGE.rglob("*.py"):
+        here = ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+        mine = room(here)
+        if mine not in rank:
+            continue
+        for name in imports(p, here):
+            other = room(name) if name.startswith("jaxdipole.") else None
+            if other in rank and other != mine and rank[other] <= rank[mine]:
+                upward.append(f"{here} -> {name}")
+    assert not upward, sorted(set(upward))
 
 
 def test_the_import_contracts_hold():
-    """import-linter's contracts of pyproject.toml ([tool.importlinter]): the library never
-    imports the command line, and the foundation modules stand on no stage."""
+    """import-linter's contracts of pyproject.toml ([tool.importlinter]): the layers, top
+    (the command line) to bottom (units and errors)."""
     from importlinter.cli import lint_imports
 
     root = PACKAGE.parent

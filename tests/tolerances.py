@@ -86,7 +86,7 @@ GRID_VS_PAIRS = 1e-10
 # box seen from 1e9 Mpc/h: the lines of sight differ from the box axis by < 3e-7 rad.
 CATALOGUE_VS_BOX = 1e-6
 # comoving distance by the measurement's interpolated table against the direct integral,
-# Mpc/h: the interpolation error bound is 2e-5 Mpc/h (measure/geometry.py).
+# Mpc/h: the interpolation error bound is 2e-5 Mpc/h (sky/geometry.py).
 DISTANCE_TABLE_MPC_H = 1e-4
 
 

@@ -68,9 +68,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from jaxdipole.measure.catalogues import parse_mapping
     from jaxdipole.measure.estimator import MeasureConfig
     from jaxdipole.measure.run import run_measure
+    from jaxdipole.sky.catalogues import parse_mapping
 
     check_out_dir(args.out)
     survey, cosmo = load_survey(args)

@@ -53,7 +53,7 @@ SEPARATIONS = {"start": 10.0, "stop": 310.0, "step": 10.0}
 @dataclasses.dataclass(frozen=True)
 class Region:
     """One imaged patch of a pairing. ``footprint``: the overlap's polygons where the
-    repository has them (a name of measure/footprint.FOOTPRINTS or a polygon file), which
+    repository has them (a name of sky/footprint.FOOTPRINTS or a polygon file), which
     `compare --footprint own` sees the region through (docs/physics.md section 13)."""
 
     imaging: str
@@ -113,7 +113,7 @@ def pairing_from_dict(config: dict, origin: str) -> Pairing:
             )
         polygons = reg.get("footprint")
         if polygons is not None:
-            from jaxdipole.measure.window import check_footprint
+            from jaxdipole.sky.window import check_footprint
 
             check_footprint(polygons, f"{here}: field 'footprint'", fields=())
         check_strings(reg, ("imaging",), here)

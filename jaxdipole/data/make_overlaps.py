@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 
 from jaxdipole.constants import FULL_SKY_DEG2
-from jaxdipole.measure.footprint import inside, read_polygons
+from jaxdipole.sky.footprint import inside, read_polygons
 
 
 def overlaps(n_points: int = 4_000_000, seed: int = 0) -> dict:

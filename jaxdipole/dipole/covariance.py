@@ -30,7 +30,7 @@ With depth 'slab' (the default) every term is multiplied by the pair-count windo
 wbar(max(x, x')) / (wbar(x) wbar(x')), x = d / L (depth.py, docs/physics.md section 9):
 exact for Xi_3, the aligned-pair approximation for the others. With a footprint (option
 ``footprint``) the same factor is built from the footprint's measured pair-count window K(d)
-in place of wbar (measure/window.py, docs/physics.md section 13), except on Xi_1 by default
+in place of wbar (sky/window.py, docs/physics.md section 13), except on Xi_1 by default
 (footprint_xi1_window 'volume': its modes are coherent over the pairs an edge removes, so
 the lost pairs do not raise it; checked on the light cone's lattice, section 13) and with
 Xi_2's kept-shell correction added (footprint_window 'shells').

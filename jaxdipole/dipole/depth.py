@@ -82,7 +82,7 @@ def covariance_factor(x):
 def covariance_window(integ):
     """The window factor [n_bins, n_d, n_d] every covariance term is multiplied by, or None:
     the aligned-pair factor of the footprint's measured pair-count window where the
-    integrals carry one (``integ.pair_window``, option footprint: measure/window.py), else
+    integrals carry one (``integ.pair_window``, option footprint: sky/window.py), else
     the slab's for depth 'slab'; None for depth 'infinite'."""
     if integ.pair_window is not None:
         return aligned_pair_factor(integ.pair_window)

@@ -189,10 +189,10 @@ class ForecastIntegrals:
           pair-weighted <s^3>/<s^2>, for the pair-count window (static ``depth``, depth.py)
     sky_b, sky_f1, sky_f3 [n_bins, n_d]: the full-sky coefficients of i_nu[:, 0], i_nu[:, 1]
           and i_oct[:, 1] (wide_angle.py, with the window), None for static ``sky`` 'flat'
-    pair_window [n_bins, n_d]: the footprint's pair-count window K(d) (measure/window.py)
+    pair_window [n_bins, n_d]: the footprint's pair-count window K(d) (sky/window.py)
           that the covariance uses in place of the slab's, None without a footprint
     xi2_window_correction [n_bins, n_d, n_d]: the footprint's Xi_2 beyond the aligned-pair
-          factor, in units of the unbounded Xi_2's diagonal (measure/shell_window.py), None
+          factor, in units of the unbounded Xi_2's diagonal (sky/shell_window.py), None
           without a footprint or with footprint_window 'aligned-pair'
     xi1_window (static): 'aligned-pair' (the window's factor on Xi_1 as on the other terms:
           the slab's rule) or 'volume' (no factor on Xi_1: a footprint's default,

@@ -92,12 +92,12 @@ class ForecastOptions:
         galaxy (default; dipole/wide_angle.py), or plane-parallel (the paper's).
     footprint : str or None
         None (transverse extent much wider than the separations) or a footprint (a name of
-        measure/footprint.FOOTPRINTS or a polygon file) whose pair-count window replaces
+        sky/footprint.FOOTPRINTS or a polygon file) whose pair-count window replaces
         the slab's in the covariance and whose area replaces the survey's
-        (measure/window.py; depth "slab" and z_nodes 1 only).
+        (sky/window.py; depth "slab" and z_nodes 1 only).
     footprint_window : {"shells", "aligned-pair"}
         With a footprint, the window of Xi_2: from each kappa object's kept shell
-        (default; measure/shell_window.py) or the pair-count window's K(max) / (K K), as
+        (default; sky/shell_window.py) or the pair-count window's K(max) / (K K), as
         for the other terms (an upper bound on Xi_2, seconds faster).
     footprint_xi1_window : {"volume", "aligned-pair"}
         With a footprint, the window of Xi_1: none beyond the footprint's volume (default:
@@ -161,7 +161,7 @@ class ForecastOptions:
                     fields=(field, "footprint"),
                 )
         if self.footprint is not None:
-            from jaxdipole.measure.window import check_footprint
+            from jaxdipole.sky.window import check_footprint
 
             check_footprint(self.footprint)
             for bad, why in (
@@ -477,11 +477,11 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
 
 
 def _footprint_windows(options, cosmo, survey, numbers, integ, tables):
-    """The integrals with the footprint's pair-count window (measure/window.py), the
+    """The integrals with the footprint's pair-count window (sky/window.py), the
     choice of Xi_1's window (footprint_xi1_window) and, for
-    footprint_window 'shells', Xi_2's kept-shell correction (measure/shell_window.py) at
+    footprint_window 'shells', Xi_2's kept-shell correction (sky/shell_window.py) at
     the survey's b and f: geometry, held fixed by everything downstream."""
-    from jaxdipole.measure.window import footprint_windows
+    from jaxdipole.sky.window import footprint_windows
 
     d_eff = np.asarray(integ.d_eff_mpc_h)
     window = footprint_windows(options.footprint, cosmo, survey.z_edges, d_eff)
@@ -490,7 +490,7 @@ def _footprint_windows(options, cosmo, survey, numbers, integ, tables):
     )
     if options.footprint_window != "shells":
         return integ
-    from jaxdipole.measure.shell_window import footprint_xi2_corrections
+    from jaxdipole.sky.shell_window import footprint_xi2_corrections
 
     corr = footprint_xi2_corrections(
         options.footprint,
@@ -607,7 +607,7 @@ def prepare(
     if options.sky == "full":
         _check_wide_angles(cosmo, survey, options.z_nodes)
     if options.footprint is not None:
-        from jaxdipole.measure.window import footprint_mask_area_deg2
+        from jaxdipole.sky.window import footprint_mask_area_deg2
 
         area = footprint_mask_area_deg2(options.footprint)
         seen = f"through footprint {options.footprint} ({area:,.0f} deg^2)"

@@ -5,7 +5,7 @@ the forecast's bins), with alpha = sum_D w / sum_R w:
 
     xi_hat(d) = [ S_1(D, K kappa) - alpha S_1(R, K kappa) ] / [ alpha S_2(R, K) ],
 
-S_m the pair sums of :mod:`jaxdipole.measure.pairs` (number-count side first: its line of
+S_m the pair sums of :mod:`jaxdipole.sky.pairs` (number-count side first: its line of
 sight, the end-point one, is the paper's and the forecast's ``--sky full``). The numerator
 is the pair sum of Delta kappa mu with Delta = D / (alpha R) - 1 estimated by D - alpha R;
 the denominator counts the same pairs with the randoms in place of the galaxies and mu^2,
@@ -24,12 +24,12 @@ import numpy as np
 
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.catalogues import SkyCatalogue, check_redshifts
-from jaxdipole.measure.footprint import check_inside, occupied_pixels
-from jaxdipole.measure.geometry import distance_table, positions_mpc_h
-from jaxdipole.measure.grid import grid_pair_sums
-from jaxdipole.measure.noise import noise_covariance
-from jaxdipole.measure.pairs import pair_sums
+from jaxdipole.sky.catalogues import SkyCatalogue, check_redshifts
+from jaxdipole.sky.footprint import check_inside, occupied_pixels
+from jaxdipole.sky.geometry import distance_table, positions_mpc_h
+from jaxdipole.sky.grid import grid_pair_sums
+from jaxdipole.sky.noise import noise_covariance
+from jaxdipole.sky.pairs import pair_sums
 
 METHODS = ("grid", "pairs")
 LINES_OF_SIGHT = ("end-point",)
@@ -105,7 +105,7 @@ class MeasureConfig:
 def check_catalogues(numbers: SkyCatalogue, randoms: SkyCatalogue, kappa: SkyCatalogue, config):
     """Every refusal before any pair is counted (module docstrings of catalogues and
     footprint): z inside the bins, kappa values present, galaxies inside the randoms.
-    Returns the randoms' :func:`~jaxdipole.measure.footprint.occupied_pixels`."""
+    Returns the randoms' :func:`~jaxdipole.sky.footprint.occupied_pixels`."""
     if kappa.kappa_hat is None:
         raise ConfigError(f"{kappa.name}: no kappa_hat column")
     for cat in (numbers, randoms, kappa):

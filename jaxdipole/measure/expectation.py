@@ -23,15 +23,15 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.cosmology import Cosmology
-from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.estimator import MeasureConfig
-from jaxdipole.measure.geometry import (
+from jaxdipole.separations import bin_membership
+from jaxdipole.sky.catalogues import SkyCatalogue
+from jaxdipole.sky.geometry import (
     at_redshift,
     background_table,
     distance_table,
     positions_mpc_h,
 )
-from jaxdipole.separations import bin_membership
 
 CHUNK = 1 << 20  # pairs per compiled call (one shape: one compilation)
 # P(k) is evaluated once on these nodes and interpolated (log-log, linear): one array shape

@@ -25,10 +25,10 @@ from jaxdipole._io import (
 )
 from jaxdipole._version import __version__
 from jaxdipole.cosmology import Cosmology
-from jaxdipole.measure.catalogues import read_sky_catalogue
 from jaxdipole.measure.estimator import MeasureConfig, check_catalogues, measure_bin
-from jaxdipole.measure.footprint import footprint_area_deg2
-from jaxdipole.measure.geometry import distance_table
+from jaxdipole.sky.catalogues import read_sky_catalogue
+from jaxdipole.sky.footprint import footprint_area_deg2
+from jaxdipole.sky.geometry import distance_table
 
 BIN_KEYS = ("xi", "signal_sum", "norm_sum", "alpha", "n_objects")
 NOISE_KEYS = ("noise_cov", "kappa_hat_variance")

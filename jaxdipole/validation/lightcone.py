@@ -17,7 +17,7 @@ kappa_v is not smoothed. Number-count galaxies are Poisson draws of nbar(z) V_ce
 max(1 + Delta, 0) per cell (cells whose centre lies inside the footprint and the redshift
 range), placed uniformly within their cell and then cut exactly to the footprint and the
 range (the footprint's polygons on equal-area pixels of 0.079 deg^2,
-measure.footprint.footprint_pixels); randoms are drawn the same way with Delta = 0 and ``randoms_per_galaxy`` times the
+sky.footprint.footprint_pixels); randoms are drawn the same way with Delta = 0 and ``randoms_per_galaxy`` times the
 density; the kappa catalogue is the number-count galaxies themselves with kappa_hat =
 kappa_v + sigma_kappa(z) x N(0, 1). nbar(z) (from the survey's dN/dz: :func:`nbar_at`),
 sigma_kappa per redshift bin and b(z) (b0 / D(z) where the survey gives b0, else per bin)
@@ -43,10 +43,10 @@ import numpy as np
 
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.catalogues import SkyCatalogue
 from jaxdipole.measure.expectation import tabulated_power
-from jaxdipole.measure.footprint import in_pixel_footprint
-from jaxdipole.measure.geometry import (
+from jaxdipole.sky.catalogues import SkyCatalogue
+from jaxdipole.sky.footprint import FOOTPRINTS, in_pixel_footprint
+from jaxdipole.sky.geometry import (
     at_redshift,
     background_table,
     sky_coordinates,
@@ -57,9 +57,21 @@ from jaxdipole.survey import Survey
 MAX_CELLS = 320**3
 
 
+def check_lightcone_footprint(footprint) -> str:
+    """``footprint`` as a name of sky.footprint.FOOTPRINTS (the light cone draws on the
+    named footprints' pixels); ConfigError naming the field otherwise."""
+    if footprint not in FOOTPRINTS:
+        raise ConfigError(
+            f"footprint = {footprint!r}: must be one of {', '.join(FOOTPRINTS)} "
+            "(the light cone draws on the named footprints' pixels)",
+            fields=("footprint",),
+        )
+    return footprint
+
+
 @dataclasses.dataclass(frozen=True)
 class LightconeConfig:
-    """footprint: a name of measure.footprint.FOOTPRINTS; z range of the mock (within the
+    """footprint: a name of sky.footprint.FOOTPRINTS; z range of the mock (within the
     survey's bins); cell and smoothing in Mpc/h; randoms per galaxy; seed."""
 
     footprint: str = "des-decals"

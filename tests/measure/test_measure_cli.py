@@ -8,7 +8,7 @@ import pytest
 
 from jaxdipole.cli import main
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.catalogues import SkyCatalogue, read_sky_catalogue
+from jaxdipole.sky.catalogues import SkyCatalogue, read_sky_catalogue
 
 Z_EDGES = "0.1,0.15,0.2"
 COMMON = ["--z-edges", Z_EDGES, "--separations", "15,30", "--width", "15", "--no-progress"]

@@ -6,9 +6,9 @@ import pytest
 
 import jaxdipole as jd
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.measure.footprint import footprint_pixels, pixel_area_deg2
-from jaxdipole.measure.geometry import background_table
 from jaxdipole.power import linear_power_z0, load_power_emulator
+from jaxdipole.sky.footprint import footprint_pixels, pixel_area_deg2
+from jaxdipole.sky.geometry import background_table
 from jaxdipole.validation.lightcone import LightconeConfig, _fields, lightcone_mock, nbar_at
 
 SURVEY = jd.load_preset("desi-bgs-lsst-y1")
@@ -78,24 +78,20 @@ def test_lightcone_mocks_recover_the_footprint_expectation(tmp_path):
     sample variance makes the per-mock amplitude scatter by 0.25-0.3, and eight draws
     underestimate it (on the earlier, thin grid the first eight gave 0.85 +- 0.06, the next
     eight 1.13 +- 0.11)."""
-    import runpy
-    from pathlib import Path
-
-    script = Path(__file__).resolve().parents[2] / "examples" / "lightcone_check.py"
-    main = runpy.run_path(str(script))["main"]
-    summary = main(["--mocks", "16", "--out", str(tmp_path)])
+    summary = jd.lightcone_signal_check(16, out=tmp_path)
     assert summary["mocks"] == 16 and summary["points"] == 16
     amplitude, error = np.asarray(summary["amplitude"]), np.asarray(summary["amplitude_error"])
     assert np.all(np.abs(amplitude - 1) < 3 * error), (amplitude, error)
     assert summary["chi2"] < 40.0
     # resumes: a second call reads every mock and the expectation back
-    assert main(["--mocks", "16", "--out", str(tmp_path)])["chi2"] == summary["chi2"]
+    assert jd.lightcone_signal_check(16, out=tmp_path)["chi2"] == summary["chi2"]
 
 
 # slow: 64 light-cone lattices of DES x DECaLS (8 min on 2 cores) and five forecasts
 @pytest.mark.slow
-def test_lattice_cosmic_variance(tmp_path, monkeypatch):
-    """examples/lightcone_cosmic_variance.py on 64 realisations, each variance ratio tested
+def test_lattice_cosmic_variance(tmp_path):
+    """The lattice's cosmic-variance check (validation/lightcone_cosmic_variance.py) on 64
+    realisations, each variance ratio tested
     against the window a right model leaves with probability 1e-3 (tests/tolerances.py,
     variance_ratio_window: 0.52-1.69 for 64): on the periodic cube the forecast's unbounded
     Xi_1 is the estimator's variance (measured 0.82-1.17 at every d); through the
@@ -104,20 +100,16 @@ def test_lattice_cosmic_variance(tmp_path, monkeypatch):
     d = 160 (0.30) and in the lowest bin at d >= 120 (0.11-0.17); the bin's evolution
     raises the lowest bin's Xi_1 beyond the window of a uniform bin (mock / uniform
     1.67-2.14)."""
-    import runpy
-    from pathlib import Path
-
+    from jaxdipole.validation.lightcone_cosmic_variance import VARIANTS
     from tests.tolerances import variance_ratio_window
 
     n = 64
     lo, hi = variance_ratio_window(n)
-    examples = Path(__file__).resolve().parents[2] / "examples"
-    monkeypatch.syspath_prepend(str(examples))  # it imports the covariance check beside it
-    mod = runpy.run_path(str(examples / "lightcone_cosmic_variance.py"))
-    xi, volume = mod["run"](n, "des-decals", 8.0, 12.0, tmp_path)
-    assert xi.shape == (n, len(mod["VARIANTS"]), 2, 8)
-    var = dict(zip(mod["VARIANTS"], xi.var(axis=0, ddof=1)))
-    models = mod["forecast_xi1"]("des-decals", 12.0, volume)
+    res = jd.lightcone_cosmic_variance(n, out=tmp_path)
+    xi = res["xi"]
+    assert xi.shape == (n, len(VARIANTS), 2, 8)
+    var = dict(zip(VARIANTS, res["variance"]))
+    models = res["models"]
     periodic = var["periodic"] / models["unbounded at the cube's volume"]
     assert lo < periodic.mean() < hi, periodic
     volume_ratio = var["plane-parallel"] / models["footprint"]
@@ -127,5 +119,5 @@ def test_lattice_cosmic_variance(tmp_path, monkeypatch):
     assert aligned[1, -1] < lo and np.all(aligned[0, -3:] < lo), aligned
     assert (var["mock"][0] / var["uniform"][0]).mean() > hi
     # resumable: a second call reads the realisations back
-    again, _ = mod["run"](n, "des-decals", 8.0, 12.0, tmp_path)
+    again = jd.lightcone_cosmic_variance(n, out=tmp_path)["xi"]
     np.testing.assert_array_equal(again, xi)

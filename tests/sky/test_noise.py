@@ -1,4 +1,4 @@
-"""The exact kappa-noise covariance of a catalogue measurement (measure/noise.py)."""
+"""The exact kappa-noise covariance of a catalogue measurement (sky/noise.py)."""
 
 import importlib.util
 from pathlib import Path
@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxdipole.measure.noise import noise_covariance
+from jaxdipole.sky.noise import noise_covariance
 from jaxdipole.validation.estimator import bin_membership
 
 
@@ -71,16 +71,17 @@ def test_footprint_xi3_is_the_catalogue_noise_variance():
 # slow: four light-cone mocks of DES x DECaLS (35 s each) and six forecasts
 @pytest.mark.slow
 def test_footprint_noise_covariance_describes_the_mocks():
-    """examples/lightcone_covariance_check.py with 4 mocks: the mocks' exact kappa-noise
+    """The light-cone covariance check (validation/lightcone_covariance.py) with 4 mocks: the mocks' exact kappa-noise
     variance (Xi_2 + Xi_3 for their positions) against the forecast with the footprint.
     Where the footprint keeps most pairs (d = 20 Mpc/h) it agrees within 3 errors and 10%
     (64 mocks: 1.06 +- 0.03, 0.99 +- 0.02); over d = 20-160 the kept-shell window of Xi_2
     (the default) is within 25% of the mocks on average and closer to them than the
     aligned-pair window, which overstates Xi_2 (64 mocks: 0.82 and 0.82 at d = 160 against
     0.60 and 0.65; four mocks scatter by up to 20% at d = 160; docs/physics.md section 13)."""
-    mod = _example("lightcone_covariance_check")
-    runs = mod.run_mocks(4, "des-decals", 8.0, 12.0, 8.0)
-    ratios = mod.compare(runs, mod.forecast_terms("des-decals", 12.0, 8.0))
+    from jaxdipole.validation import lightcone_covariance as lc
+
+    runs = lc.run_mocks(4, lc.LightconeCovarianceConfig())
+    ratios = lc.compare(runs, lc.forecast_terms("des-decals", 12.0, 8.0))
     shells, err = ratios["footprint"]["noise"]
     aligned, _ = ratios["aligned-pair"]["noise"]
     assert np.all(np.abs(shells[:, 0] - 1) < 3 * err[:, 0] + 0.1)

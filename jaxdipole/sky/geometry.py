@@ -5,7 +5,7 @@ sin Dec) the unit vector from the observer (docs/physics.md section 1: n points 
 us) and r(z) the comoving distance of :func:`jaxdipole.cosmology.comoving_distance_mpc_h`.
 r(z) is evaluated once on a table of :data:`TABLE_NODES` redshifts and interpolated
 linearly: with r'' ~ 1.5e3 Mpc/h at z < 1 and steps dz <= 2.5e-4 the interpolation error,
-|r''| dz^2 / 8, is below 2e-5 Mpc/h (tests/measure/test_geometry.py holds it to 1e-4 Mpc/h
+|r''| dz^2 / 8, is below 2e-5 Mpc/h (tests/sky/test_pair_sums.py::test_distance_table holds it to 1e-4 Mpc/h
 against the direct integral), and one compiled call serves a catalogue of any length.
 """
 
@@ -19,7 +19,7 @@ from jaxdipole.cosmology import (
     conformal_hubble_h_mpc,
     growth,
 )
-from jaxdipole.measure.catalogues import SkyCatalogue
+from jaxdipole.sky.catalogues import SkyCatalogue
 
 TABLE_NODES = 4097
 

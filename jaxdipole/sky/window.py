@@ -15,7 +15,7 @@ aligned-pair approximation for the others (K(max(d, d')) / (K(d) K(d'))).
 Both sums are taken on one lattice, so that the lattice's count of lags per shell cancels:
 the volume is the set of cells of size c whose centres lie in V (uniform density, as the
 forecast's constant nbar per bin), S_2 is the FFT pair sum of
-:func:`jaxdipole.measure.grid.grid_pair_sums` over cell centres (exact on the lattice: the
+:func:`jaxdipole.sky.grid.grid_pair_sums` over cell centres (exact on the lattice: the
 objects sit at cell centres), S_2^inf the same sum with every lag kept. K is tabulated on
 lag shells one cell wide and interpolated (linearly, K(0) = 1) at each separation's
 pair-weighted <s^3> / <s^2> (dipole/depth.py's effective separation): K is smooth on the
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.footprint import (
+from jaxdipole.sky.footprint import (
     FOOTPRINTS,
     footprint_pixels,
     inside,
@@ -41,8 +41,8 @@ from jaxdipole.measure.footprint import (
     pixel_centres,
     pixel_index,
 )
-from jaxdipole.measure.geometry import sky_coordinates, unit_vectors
-from jaxdipole.measure.grid import _lag_block, grid_pair_sums
+from jaxdipole.sky.geometry import sky_coordinates, unit_vectors
+from jaxdipole.sky.grid import _lag_block, grid_pair_sums
 
 CELLS_PER_SIDE = 160
 N_DEC = 512  # the footprint on equal-area pixels of 0.079 deg^2
@@ -67,7 +67,7 @@ def _bounding_box(pixels: np.ndarray, n_dec: int, r_lo: float, r_hi: float):
 def volume_cells(pixels: np.ndarray, n_dec: int, r_lo: float, r_hi: float, cell_mpc_h: float):
     """Centres [m, 3] (Mpc/h, observer at the origin) of the cells of ``cell_mpc_h`` whose
     centres lie in the volume (``pixels``: bool [2 n_dec^2], the footprint on the equal-area
-    pixels of :mod:`jaxdipole.measure.footprint`)."""
+    pixels of :mod:`jaxdipole.sky.footprint`)."""
     lo, hi = _bounding_box(pixels, n_dec, r_lo, r_hi)
     axes = [np.arange(a, b + cell_mpc_h, cell_mpc_h) for a, b in zip(lo, hi)]
     out = []

@@ -1,4 +1,4 @@
-"""The footprint's pair-count window (measure/window.py): its slab limit, a direct count,
+"""The footprint's pair-count window (sky/window.py): its slab limit, a direct count,
 and the forecast option that carries it into the covariance."""
 
 import numpy as np
@@ -7,8 +7,8 @@ import pytest
 import jaxdipole as jd
 from jaxdipole.dipole.depth import aligned_pair_factor, pair_window
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.footprint import pixel_index
-from jaxdipole.measure.window import footprint_mask_area_deg2, volume_cells, window_profile
+from jaxdipole.sky.footprint import pixel_index
+from jaxdipole.sky.window import footprint_mask_area_deg2, volume_cells, window_profile
 
 # The full sky's shell against the slab: the lattice mask resolves the depth to a cell
 # (20 Mpc/h here, 8% of L): measured 0.2-0.6% off (0.6-1.3% at 25 Mpc/h)

@@ -1,4 +1,4 @@
-"""The footprint's Xi_2 window from the kept shells (jaxdipole/measure/shell_window.py)."""
+"""The footprint's Xi_2 window from the kept shells (jaxdipole/sky/shell_window.py)."""
 
 import numpy as np
 import pytest
@@ -8,8 +8,8 @@ from scipy.special import eval_legendre, spherical_jn
 
 import jaxdipole as jd
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure import shell_window as sw
 from jaxdipole.power import linear_power_z0
+from jaxdipole.sky import shell_window as sw
 
 # the harmonic sum against the same integrand summed directly over the grid's pairs: equal
 # but for the harmonics above LMAX, which a spectrum cut at k R ~ 1 (R = 15 Mpc/h, shells

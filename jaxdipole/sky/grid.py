@@ -13,8 +13,8 @@ validation/estimator.py, with the line of sight per object instead of one axis).
 object's own n enters exactly (Yamamoto et al. 2006, PASJ 58, 93; Bianchi et al. 2015,
 MNRAS 453, L11, for the end-point form); only the separation is gridded: nearest grid
 point on cells of ``cell_mpc_h``, so the sums equal the pair count's
-(:mod:`jaxdipole.measure.pairs`) to rounding when every object sits at a cell centre
-(tests/measure/test_estimator.py) and otherwise differ by the cell's smearing of |r|
+(:mod:`jaxdipole.sky.pairs`) to rounding when every object sits at a cell centre
+(tests/sky/test_pair_sums.py) and otherwise differ by the cell's smearing of |r|
 across bin edges (small for cells well below the bin width). The grid spans the objects
 plus the largest separation on every side, so no lag wraps round the periodic FFT.
 """
@@ -100,7 +100,7 @@ def _lag_block(shape, cell_mpc_h, d, width_mpc_h):
 def grid_pair_sums(
     x_mpc_h, los, weight, y_mpc_h, value, d_mpc_h, width_mpc_h, order: int, cell_mpc_h: float
 ):
-    """S_order(b) [n_d] of :func:`jaxdipole.measure.pairs.pair_sums`, on the grid."""
+    """S_order(b) [n_d] of :func:`jaxdipole.sky.pairs.pair_sums`, on the grid."""
     from scipy import fft
 
     d = np.asarray(d_mpc_h, dtype=float)

@@ -20,7 +20,7 @@ import numpy as np
 
 from jaxdipole.constants import FULL_SKY_DEG2
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.catalogues import SkyCatalogue
+from jaxdipole.sky.catalogues import SkyCatalogue
 
 MIN_PER_PIXEL = 20
 N_DEC_MAX = 2048

@@ -10,7 +10,7 @@ each kappa_j, independent between objects, therefore has the covariance
 
 the kappa-noise part of the error bars (Xi_2 + Xi_3 of the forecast, for this catalogue's
 positions), with no simulation. F_b is a convolution, computed by FFT on the grid of
-:mod:`jaxdipole.measure.grid`: F_b = sum_a IFFT[FFT(E_a) FFT(K_ab)], E_a = sum_i w_i n_{i,a}
+:mod:`jaxdipole.sky.grid`: F_b = sum_a IFFT[FFT(E_a) FFT(K_ab)], E_a = sum_i w_i n_{i,a}
 gridded (nearest grid point) and K_ab(r) = u_a 1[|r| in shell b] on the lags, read at each
 kappa object's cell. Exact to rounding for objects at cell centres; otherwise the cell's
 smearing of |r| across shell edges, as for the pair sums.
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdipole.measure.grid import _assign, _cell_index, _lag_block, grid_geometry
+from jaxdipole.sky.grid import _assign, _cell_index, _lag_block, grid_geometry
 
 
 def _shell_fields(x_mpc_h, los, weight, y_mpc_h, d, width_mpc_h, cell_mpc_h):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.measure.catalogues import SkyCatalogue
-from jaxdipole.measure.footprint import (
+from jaxdipole.sky.catalogues import SkyCatalogue
+from jaxdipole.sky.footprint import (
     check_inside,
     dilated,
     footprint_area_deg2,

@@ -14,7 +14,7 @@ on the unbounded Xi_2 is
 
     F_bb' = <e_bb'(y)> / (<k_b(y)> <k_b'(y)>),   e = X(y) / X_inf,  k = S(y) / S_inf,
 
-averages over y uniform in V. The aligned-pair factor K(max) / (K K) of measure/window.py
+averages over y uniform in V. The aligned-pair factor K(max) / (K K) of sky/window.py
 takes e_bb' = k_max(b, b'), which holds where xi_g is short-ranged against the shell (each
 kept pair adds its own variance) and overstates the variance where xi_g is coherent across
 the shell: a shell cut to a fraction k keeps a fraction ~k^2 of a coherent sum's square.
@@ -48,8 +48,8 @@ import functools
 import numpy as np
 from scipy.special import eval_legendre, roots_legendre, sph_harm_y, spherical_jn
 
-from jaxdipole.measure.footprint import pixel_index
-from jaxdipole.measure.geometry import sky_coordinates, unit_vectors
+from jaxdipole.sky.footprint import pixel_index
+from jaxdipole.sky.geometry import sky_coordinates, unit_vectors
 
 LMAX = 40
 N_Y = 512
@@ -244,7 +244,7 @@ def _corrections(footprint, mask_digest, r_edges, d, d_eff, width, b, f, p_bytes
     # are also kept on disk beside JAX's cache (a few kB per footprint), keyed by the
     # package's digest too, since they cost ~10 s per bin
     from jaxdipole._io import save_npy_atomic
-    from jaxdipole.measure.window import N_DEC, footprint_mask
+    from jaxdipole.sky.window import N_DEC, footprint_mask
 
     key = repr((mask_digest, r_edges, d, d_eff, width, b, f, LMAX, N_Y, N_RADIAL)).encode()
     path = _disk_path(key + p_bytes)
@@ -305,8 +305,8 @@ def footprint_xi2_corrections(
     distinct input and kept on disk beside JAX's cache (about 10 s per bin of 30
     separations when made)."""
     from jaxdipole.cosmology import comoving_distance_mpc_h
-    from jaxdipole.measure.window import footprint_digest
     from jaxdipole.power import linear_power_z0
+    from jaxdipole.sky.window import footprint_digest
 
     r = np.asarray(comoving_distance_mpc_h(cosmo, np.asarray(z_edges, dtype=float)))
     p_k = np.asarray(linear_power_z0(cosmo, K_GRID, power_table, extrapolate=True), dtype=float)
