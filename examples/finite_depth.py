@@ -25,15 +25,17 @@ import jax
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.dipole.depth import covariance_factor, effective_separation
+from jaxdipole.dipole import covariance_factor, effective_separation
 from jaxdipole.survey import nbar_from_dndz
-from jaxdipole.validation.estimator import make_separation_bins
-from jaxdipole.validation.lattice import lattice_covariance, lattice_spectra
-from jaxdipole.validation.run import case_params
-from jaxdipole.validation.simulate import Box, make_lattice_power
-from jaxdipole.validation.slab import (
+from jaxdipole.validation import (
+    Box,
+    case_params,
     constant_profile,
+    lattice_covariance,
+    lattice_spectra,
     lightcone_profile,
+    make_lattice_power,
+    make_separation_bins,
     plane_redshifts,
     run_slabs,
 )

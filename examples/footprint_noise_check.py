@@ -22,9 +22,13 @@ import argparse
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.sky.footprint import pixel_index
-from jaxdipole.sky.noise import noise_covariance
-from jaxdipole.sky.window import N_DEC, footprint_mask, footprint_mask_area_deg2
+from jaxdipole.sky import (
+    N_DEC,
+    footprint_mask,
+    footprint_mask_area_deg2,
+    noise_covariance,
+    pixel_index,
+)
 
 
 def uniform_points(rng, n_mean, pixels, r_lo, r_hi, area_deg2):
@@ -51,7 +55,7 @@ def run(footprint="des-decals", nbar=3e-3, sigma=0.3, alpha=1 / 3, z=(0.1, 0.2),
     xd, nd = uniform_points(rng, nbar * vol, pixels, r_lo, r_hi, area)
     xr, nr = uniform_points(rng, nbar * vol / alpha, pixels, r_lo, r_hi, area)
     a = len(xd) / len(xr)
-    from jaxdipole.sky.grid import grid_pair_sums
+    from jaxdipole.sky import grid_pair_sums
 
     norm = a * grid_pair_sums(xr, nr, np.ones(len(xr)), xd, np.ones(len(xd)), d, width, 2, cell)
     x_dr, n_dr = np.concatenate([xd, xr]), np.concatenate([nd, nr])

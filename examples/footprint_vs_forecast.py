@@ -18,10 +18,9 @@ import numpy as np
 
 import jaxdipole as jd
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.measure.estimator import MeasureConfig
-from jaxdipole.measure.expectation import b0_bias, footprint_expectation
+from jaxdipole.measure import MeasureConfig, b0_bias, footprint_expectation
 from jaxdipole.power import linear_power_z0, load_power_emulator
-from jaxdipole.sky.catalogues import SkyCatalogue
+from jaxdipole.sky import SkyCatalogue
 from jaxdipole.survey import ESTIMATOR_FIELDS
 
 # what the estimator says per bin of the preset (one bin is kept); the estimator stays

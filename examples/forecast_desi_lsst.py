@@ -17,8 +17,7 @@ import sys
 import numpy as np
 
 import jaxdipole as jd
-from jaxdipole.dipole.plots import write_forecast_figures
-from jaxdipole.dipole.report import PAPER_SNR
+from jaxdipole.dipole import PAPER_SNR, write_forecast_figures
 
 
 def main(outdir="example_out"):

@@ -27,7 +27,7 @@ def main(argv=None):
         config = jd.LightconeCosmicVarianceConfig(
             footprint=args.footprint, cell_mpc_h=args.cell, smoothing_mpc_h=args.smoothing
         )
-        res = jd.lightcone_cosmic_variance(
+        res = jd.lightcone_cosmic_variance_check(
             args.realisations, config, args.out, progress=lambda line: print(line, flush=True)
         )
     except jd.JaxdipoleError as err:

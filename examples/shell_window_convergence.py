@@ -15,9 +15,8 @@ import numpy as np
 
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.power import linear_power_z0, load_power_emulator
+from jaxdipole.sky import N_DEC, at_redshift, background_table, footprint_mask
 from jaxdipole.sky import shell_window as sw
-from jaxdipole.sky.geometry import at_redshift, background_table
-from jaxdipole.sky.window import N_DEC, footprint_mask
 
 D_MPC_H = np.arange(20.0, 161.0, 20.0)
 WIDTH = 20.0

@@ -15,7 +15,7 @@ import numpy as np
 import jaxdipole as jd
 from jaxdipole.cosmology import comoving_distance_mpc_h
 from jaxdipole.dipole import wide_angle as wa
-from jaxdipole.dipole.signal import xi_dipole
+from jaxdipole.dipole import xi_dipole
 
 D_SHOW = (10.0, 50.0, 100.0, 200.0, 300.0)
 

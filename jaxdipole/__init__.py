@@ -16,10 +16,10 @@ nothing else; each name below is imported from its module on first use (PEP 562)
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
 from jaxdipole import _jaxconfig
+from jaxdipole._lazy import lazy_face
 from jaxdipole._version import __version__
 
 _jaxconfig.configure()
@@ -98,7 +98,7 @@ _MODULES = {
     ),
     "jaxdipole.validation.lightcone_cosmic_variance": (
         "LightconeCosmicVarianceConfig",
-        "lightcone_cosmic_variance",
+        "lightcone_cosmic_variance_check",
     ),
     "jaxdipole.validation.lightcone_covariance": (
         "LightconeCovarianceConfig",
@@ -107,21 +107,8 @@ _MODULES = {
     "jaxdipole.validation.lightcone_signal": ("LightconeSignalConfig", "lightcone_signal_check"),
     "jaxdipole.validation.simulate": ("Box",),
 }
-_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
-__all__ = ["__version__", *sorted(_EXPORTS)]
-
-
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'jaxdipole' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # the next lookup skips __getattr__
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+_names, __getattr__, __dir__ = lazy_face(__name__, _MODULES)
+__all__ = ["__version__", *_names]
 
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
@@ -192,7 +179,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     )
     from jaxdipole.validation.lightcone_cosmic_variance import (
         LightconeCosmicVarianceConfig,
-        lightcone_cosmic_variance,
+        lightcone_cosmic_variance_check,
     )
     from jaxdipole.validation.lightcone_covariance import (
         LightconeCovarianceConfig,

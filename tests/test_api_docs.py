@@ -141,4 +141,4 @@ def test_the_type_checking_imports_are_the_public_names():
         if isinstance(node, ast.ImportFrom)
         for alias in node.names
     }
-    assert eager == jd._EXPORTS
+    assert eager == {name: module for module, names in jd._MODULES.items() for name in names}

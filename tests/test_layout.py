@@ -188,3 +188,32 @@ def test_the_import_contracts_hold():
 
     root = PACKAGE.parent
     assert lint_imports(config_filename=str(root / "pyproject.toml")) == 0
+
+
+def test_every_subpackage_has_a_public_face():
+    """Each subpackage's __init__ names its public face (``__all__``, from its ``_MODULES``
+    table, imported lazily): every name resolves, is defined where the table says (for
+    functions and classes), and none hides a submodule of the same name."""
+    import importlib
+
+    faces = [p.parent for p in PACKAGE.glob("*/__init__.py") if p.parent.name not in ("data",)]
+    assert len(faces) >= 9
+    for folder in faces:
+        name = f"jaxdipole.{folder.name}"
+        pkg = importlib.import_module(name)
+        table = getattr(pkg, "_MODULES", None)
+        if folder.name == "cli":
+            assert table is None  # the command line's face is main()
+            continue
+        assert table, name
+        submodules = {p.stem for p in folder.glob("*.py")} | {
+            p.parent.name for p in folder.glob("*/__init__.py")
+        }
+        assert set(pkg.__all__) == {n for names in table.values() for n in names}, name
+        for module, names in table.items():
+            for attr in names:
+                assert attr not in submodules, f"{name}.{attr} hides a submodule"
+                value = getattr(pkg, attr)
+                owner = getattr(value, "__module__", None)
+                if callable(value) and owner and owner.startswith("jaxdipole"):
+                    assert owner == f"{name}{module}", (attr, owner, module)

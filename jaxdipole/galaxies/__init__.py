@@ -1,2 +1,38 @@
 """The galaxy model in JAX (luminosity function, colours, K-corrections, sizes, bias), the
 built-in BGS-like mock drawn from it, and catalogue reading and cuts."""
+
+from jaxdipole._lazy import lazy_face
+
+# public name -> its module (relative to this package); each imported on first use
+_MODULES = {
+    ".catalogue": (
+        "BGS_BRIGHT",
+        "COLUMNS",
+        "Catalogue",
+        "MAPPINGS",
+        "bad_rows",
+        "bgs_bright",
+        "clean",
+        "cuts_applied",
+        "dropped_summary",
+        "read_catalogue",
+    ),
+    ".independent": (
+        "VARIANTS",
+        "independent_mock",
+        "true_scores",
+    ),
+    ".mock": (
+        "FDR_DNDZ_PER_DEG2",
+        "FDR_Z_EDGES",
+        "bgs_mock",
+        "bgs_mock_past_limit",
+        "load_mock_params",
+    ),
+    ".selection": (
+        "BinStatistics",
+        "GalaxyModel",
+        "rest_colour",
+    ),
+}
+__all__, __getattr__, __dir__ = lazy_face(__name__, _MODULES)

@@ -72,7 +72,7 @@ VARIANTS = ("mock", "uniform", "plane-parallel", "fixed-alpha", "periodic")
 
 @dataclasses.dataclass(frozen=True)
 class LightconeCosmicVarianceConfig:
-    """The realisations of :func:`lightcone_cosmic_variance`.
+    """The realisations of :func:`lightcone_cosmic_variance_check`.
 
     Parameters
     ----------
@@ -226,7 +226,7 @@ def forecast_xi1(footprint: str, smoothing: float, cube_volume: float) -> dict:
 
 
 @holds_run_folder("light-cone cosmic-variance check")
-def lightcone_cosmic_variance(
+def lightcone_cosmic_variance_check(
     n_realisations: int = 16,
     config: LightconeCosmicVarianceConfig | None = None,
     out=None,

@@ -105,7 +105,7 @@ def test_lattice_cosmic_variance(tmp_path):
 
     n = 64
     lo, hi = variance_ratio_window(n)
-    res = jd.lightcone_cosmic_variance(n, out=tmp_path)
+    res = jd.lightcone_cosmic_variance_check(n, out=tmp_path)
     xi = res["xi"]
     assert xi.shape == (n, len(VARIANTS), 2, 8)
     var = dict(zip(VARIANTS, res["variance"]))
@@ -119,5 +119,5 @@ def test_lattice_cosmic_variance(tmp_path):
     assert aligned[1, -1] < lo and np.all(aligned[0, -3:] < lo), aligned
     assert (var["mock"][0] / var["uniform"][0]).mean() > hi
     # resumable: a second call reads the realisations back
-    again = jd.lightcone_cosmic_variance(n, out=tmp_path)["xi"]
+    again = jd.lightcone_cosmic_variance_check(n, out=tmp_path)["xi"]
     np.testing.assert_array_equal(again, xi)

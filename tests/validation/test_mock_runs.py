@@ -59,7 +59,7 @@ def test_bad_light_cone_options_name_their_field(make, field):
 
 def test_bad_counts_are_refused_before_anything_is_drawn(tmp_path):
     with pytest.raises(ConfigError, match="n_realisations = 1"):
-        jd.lightcone_cosmic_variance(1, out=tmp_path / "a")
+        jd.lightcone_cosmic_variance_check(1, out=tmp_path / "a")
     with pytest.raises(ConfigError, match="n_mocks = 0"):
         jd.lightcone_signal_check(0, out=tmp_path / "b")
     with pytest.raises(ConfigError, match="n_mocks = 2.5"):
