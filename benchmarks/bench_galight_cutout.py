@@ -11,8 +11,8 @@ fitted R. Needs `pip install -e '.[galight]'`.
 
 import time
 
-from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
-from jaxdipole.sizes.measure import measure_galight
+from jaxdipole.sizes.imaging.stamps import make_imaging, simulate_stamp
+from jaxdipole.sizes.measurers.methods import measure_galight
 
 
 def main():

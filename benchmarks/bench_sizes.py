@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
-from jaxdipole.sizes.measure import (
+from jaxdipole.sizes.imaging.stamps import make_imaging, simulate_stamp
+from jaxdipole.sizes.measurers.methods import (
     GALIGHT_MODES,
     hsm_calibration,
     measure_galight,

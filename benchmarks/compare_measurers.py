@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxdipole.sizes.estimators.scatter import measured_scatter
 from jaxdipole.sizes.run import load_results
-from jaxdipole.sizes.scatter import measured_scatter
 
 
 def main(argv=None):

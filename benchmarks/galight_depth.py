@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
-from jaxdipole.sizes.measure import hsm_calibration, measure_galight, measure_hsm
+from jaxdipole.sizes.imaging.stamps import make_imaging, simulate_stamp
+from jaxdipole.sizes.measurers.methods import hsm_calibration, measure_galight, measure_hsm
 from jaxdipole.sizes.run import galight_mode_of, load_results
 
 

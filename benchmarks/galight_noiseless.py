@@ -16,8 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.sizes.imaging import make_imaging, noiseless_stamp, simulate_stamp
-from jaxdipole.sizes.measure import GALIGHT_MODES, hsm_calibration, measure_galight, measure_hsm
+from jaxdipole.sizes.imaging.stamps import make_imaging, noiseless_stamp, simulate_stamp
+from jaxdipole.sizes.measurers.methods import (
+    GALIGHT_MODES,
+    hsm_calibration,
+    measure_galight,
+    measure_hsm,
+)
 from jaxdipole.sizes.run import galight_mode_of, load_results
 
 

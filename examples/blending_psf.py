@@ -5,7 +5,7 @@ Surveys (docs/sizes.md, "Blending and PSF-model errors").
 
 1. Blending: for ``--n`` BGS Bright galaxies of the package mock (r < 19.5, their sizes and
    magnitudes), a GalSim scene with Poisson neighbours from deep counts
-   (sizes/blending.py NeighbourCounts) is fitted with the stage's jaxfit, as is, and with
+   (sizes/measurers/blending.py NeighbourCounts) is fitted with the stage's jaxfit, as is, and with
    sep's detected neighbours masked; beside it the galaxy alone. Printed per imaging: the
    fraction whose ln R the neighbours move by more than 0.01, the mean and rms shift, and
    the kappa response d ln R_meas / d kappa of the whole scene magnified (+-0.02). The
@@ -36,14 +36,19 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdipole.galaxies.catalogue import Catalogue  # noqa: E402
-from jaxdipole.galaxies.mock import bgs_mock, load_mock_params  # noqa: E402
-from jaxdipole.sizes import blending as bl  # noqa: E402
-from jaxdipole.sizes import psf_error as pe  # noqa: E402
-from jaxdipole.sizes.descriptions import load_imaging  # noqa: E402
-from jaxdipole.sizes.imaging import make_imaging  # noqa: E402
-from jaxdipole.sizes.measure import hsm_calibration  # noqa: E402
-from jaxdipole.survey import load_preset  # noqa: E402
+from jaxdipole.galaxies import (
+    Catalogue,
+    bgs_mock,
+    load_mock_params,
+)
+from jaxdipole.sizes import (
+    hsm_calibration,
+    load_imaging,
+    make_imaging,
+)
+from jaxdipole.sizes.measurers import blending as bl
+from jaxdipole.sizes.measurers import psf_error as pe
+from jaxdipole.survey import load_preset
 
 IMAGING = ("lsst-y1", "decals-dr10")
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
@@ -99,7 +104,7 @@ def size_weight(est, calib, cat: Catalogue, eps: float = 0.01) -> np.ndarray:
 
 
 def run_psf(cat: Catalogue, area_deg2: float):
-    from jaxdipole.sizes.calibration import known_model_estimator
+    from jaxdipole.sizes import known_model_estimator
 
     preset = load_preset("desi-bgs-lsst-y1")
     sigma_eff = np.asarray(preset.sigma_kappa, dtype=float)

@@ -20,8 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.data.make_kappa_noise import LEARNED_AREA_DEG2, LEARNED_SEED, learned_kappa_noise
-from jaxdipole.galaxies.mock import bgs_mock
-from jaxdipole.sizes.environment import RED_OVER_BLUE, bias_weights, environment_bias, projected
+from jaxdipole.galaxies import bgs_mock
+from jaxdipole.sizes import (
+    RED_OVER_BLUE,
+    bias_weights,
+    environment_bias,
+    projected,
+)
 
 Z_EDGES = [0.1, 0.2, 0.3, 0.4, 0.5]
 

@@ -25,13 +25,21 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-import jaxdipole as jd  # noqa: E402
-from jaxdipole.data.make_kappa_noise import total_sigma_kappa  # noqa: E402
-from jaxdipole.galaxies.independent import VARIANTS, independent_mock, true_scores  # noqa: E402
-from jaxdipole.galaxies.mock import bgs_mock  # noqa: E402
-from jaxdipole.sizes.kappa import KappaConfig, run_kappa  # noqa: E402
-from jaxdipole.sizes.optimal import information_per_bin  # noqa: E402
-from jaxdipole.sizes.response import _bin_means, selected_mask  # noqa: E402
+import jaxdipole as jd
+from jaxdipole.data.make_kappa_noise import total_sigma_kappa
+from jaxdipole.galaxies import (
+    VARIANTS,
+    bgs_mock,
+    independent_mock,
+    true_scores,
+)
+from jaxdipole.sizes import (
+    KappaConfig,
+    bin_means,
+    information_per_bin,
+    run_kappa,
+    selected_mask,
+)
 
 
 def _snr(preset, sigma, cosmo):
@@ -65,14 +73,14 @@ def main(area=300.0, seed=3, workdir=None):
         learned = total_sigma_kappa(scatter, response, measured)
         base = cat.take(selected_mask(cat, z_edges))
         if variant is None:
+            from jaxdipole.galaxies import load_mock_params
             from jaxdipole.galaxies import selection as sel
-            from jaxdipole.galaxies.mock import load_mock_params
 
             f = np.asarray(
                 information_per_bin(sel.model_arrays(load_mock_params()), cosmo, z_edges, 19.5)[0]
             )
         else:
-            f, _, _ = _bin_means(true_scores(variant, base) ** 2, base.z, z_edges)
+            f, _, _ = bin_means(true_scores(variant, base) ** 2, base.z, z_edges)
         bound = total_sigma_kappa(1.0 / np.sqrt(np.asarray(f)), 1.0, measured)
         rows.append(
             (name, learned, _snr(preset, learned, cosmo), bound, _snr(preset, bound, cosmo))

@@ -6,7 +6,7 @@ independent mock (docs/sizes.md, "The response from the data").
 
 For each population a deep draw (r < 19.8) is the truth; the survey sees its r < 19.5
 selection only. Per estimator and bin: the response from the data alone (one-sided
-de-magnification, sizes/calibration.py), the true response (two-sided injection of
+de-magnification, sizes/estimators/calibration.py), the true response (two-sided injection of
 kappa = +-0.02 into the deep draw with the same calibration), the pull between them (in the
 error of their difference from one paired bootstrap, sizes/calibration.paired_response), the
 scatter of kappa_hat and sigma_kappa,effective = scatter / |data response|; and the bound:
@@ -20,18 +20,17 @@ import time
 
 import numpy as np
 
-from jaxdipole.galaxies.independent import VARIANTS, independent_mock, true_scores
-from jaxdipole.galaxies.mock import bgs_mock_past_limit
-from jaxdipole.sizes.calibration import (
+from jaxdipole.galaxies import VARIANTS, bgs_mock_past_limit, independent_mock, true_scores
+from jaxdipole.sizes import (
+    ESTIMATORS,
     ScoreEstimator,
     data_response,
     injection_response_fixed,
     known_model_estimator,
+    learned_estimator,
     paired_response,
+    selected_mask,
 )
-from jaxdipole.sizes.estimators import ESTIMATORS
-from jaxdipole.sizes.learned import learned_estimator
-from jaxdipole.sizes.response import selected_mask
 
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
 

@@ -25,10 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.cli import main as cli
-from jaxdipole.galaxies.catalogue import COLUMNS
-from jaxdipole.galaxies.independent import independent_mock, true_scores
-from jaxdipole.sizes.calibration import injection_response_fixed
-from jaxdipole.sizes.response import _bin_means, magnify, selected_mask
+from jaxdipole.galaxies import COLUMNS, independent_mock, true_scores
+from jaxdipole.sizes import bin_means, injection_response_fixed, magnify, selected_mask
 
 KAPPA = 0.02
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
@@ -79,9 +77,8 @@ def injected_truth(path, out, deep, estimator, n_boot=100):
     the unlensed deep draw (the same galaxies magnified both ways, so their intrinsic
     scatter cancels; sizes/calibration.injection_response_fixed), with the calibration the
     run made on the catalogue it was given (its fitted population read back)."""
-    from jaxdipole.galaxies.catalogue import bad_rows, read_catalogue
-    from jaxdipole.sizes.kappa import KappaConfig, estimator_of
-    from jaxdipole.sizes.learned import load_population
+    from jaxdipole.galaxies import bad_rows, read_catalogue
+    from jaxdipole.sizes import KappaConfig, estimator_of, load_population
 
     seen = read_catalogue(path)
     seen = seen.take(~bad_rows(seen)[0])
@@ -110,7 +107,7 @@ def main(variant="blanton-shen", area=300.0, seed=3, estimator="learned", workdi
     seconds = time.time() - t
     d, s = read_output(out)
     base = deep.take(selected_mask(deep, Z_EDGES))
-    info, _, _ = _bin_means(true_scores(variant, base) ** 2, base.z, Z_EDGES)
+    info, _, _ = bin_means(true_scores(variant, base) ** 2, base.z, Z_EDGES)
     truth = injected_truth(path, out, deep, estimator)
     rows = []
     print(f"\n{variant}, {area:g} deg^2, {len(deep)} rows, jaxdipole kappa in {seconds:.0f} s")

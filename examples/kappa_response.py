@@ -18,11 +18,16 @@ import argparse
 import numpy as np
 
 import jaxdipole as jd
+from jaxdipole.galaxies import bgs_mock_past_limit, load_mock_params
 from jaxdipole.galaxies import selection as sel
-from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params
-from jaxdipole.sizes.optimal import information_per_bin, injection_check
-from jaxdipole.sizes.response import injection_response, model_response, selected_mask
-from jaxdipole.sizes.scatter import intrinsic_scatter
+from jaxdipole.sizes import (
+    information_per_bin,
+    injection_check,
+    injection_response,
+    intrinsic_scatter,
+    model_response,
+    selected_mask,
+)
 
 
 def main(n_boot=40, seed=1):

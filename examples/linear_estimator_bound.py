@@ -22,11 +22,14 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-import jaxdipole as jd  # noqa: E402
-from jaxdipole.galaxies import selection as sel  # noqa: E402
-from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params  # noqa: E402
-from jaxdipole.sizes.optimal import galaxy_scores  # noqa: E402
-from jaxdipole.sizes.response import magnify, selected_mask  # noqa: E402
+import jaxdipole as jd
+from jaxdipole.galaxies import bgs_mock_past_limit, load_mock_params
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.sizes import (
+    galaxy_scores,
+    magnify,
+    selected_mask,
+)
 
 Z = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
 KAPPA = 0.02

@@ -16,10 +16,10 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-import jaxdipole as jd  # noqa: E402
-from jaxdipole.galaxies import selection as sel  # noqa: E402
-from jaxdipole.galaxies.mock import load_mock_params  # noqa: E402
-from jaxdipole.sizes.optimal import information_per_bin  # noqa: E402
+import jaxdipole as jd
+from jaxdipole.galaxies import load_mock_params
+from jaxdipole.galaxies import selection as sel
+from jaxdipole.sizes import information_per_bin
 
 
 def main():

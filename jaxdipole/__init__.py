@@ -77,8 +77,8 @@ _MODULES = {
         "make_power_table",
     ),
     "jaxdipole.resolve": ("ResolvedSurvey", "resolve_survey"),
-    "jaxdipole.sizes.descriptions": ("IMAGING", "load_imaging"),
-    "jaxdipole.sizes.imaging": ("ImagingDescription",),
+    "jaxdipole.sizes.imaging.descriptions": ("IMAGING", "load_imaging"),
+    "jaxdipole.sizes.imaging.stamps": ("ImagingDescription",),
     "jaxdipole.sky.catalogues": ("SkyCatalogue", "read_sky_catalogue"),
     "jaxdipole.spectra": ("SPECTRA", "halofit_power", "spectra_table"),
     "jaxdipole.survey": (
@@ -158,8 +158,8 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
         make_power_table,
     )
     from jaxdipole.resolve import ResolvedSurvey, resolve_survey
-    from jaxdipole.sizes.descriptions import IMAGING, load_imaging
-    from jaxdipole.sizes.imaging import ImagingDescription
+    from jaxdipole.sizes.imaging.descriptions import IMAGING, load_imaging
+    from jaxdipole.sizes.imaging.stamps import ImagingDescription
     from jaxdipole.sky.catalogues import SkyCatalogue, read_sky_catalogue
     from jaxdipole.spectra import SPECTRA, halofit_power, spectra_table
     from jaxdipole.survey import (

@@ -81,7 +81,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h]"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
-    # imaging descriptions (data/imaging/*.toml, sizes/descriptions.py)
+    # imaging descriptions (data/imaging/*.toml, sizes/imaging/descriptions.py)
     "pixel_scale_arcsec": (0.01, 2.0, "imaging pixel side [arcsec]"),
     "zero_point_mag": (15.0, 35.0, "AB magnitude giving 1 e-/s"),
     "sky_mag_arcsec2": (15.0, 25.0, "sky brightness [AB mag/arcsec^2]"),

@@ -98,7 +98,7 @@ def resolve_survey(
         )
     if not sigma_kappa:
         return ResolvedSurvey(survey, cosmo)
-    from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa, validated_floor
+    from jaxdipole.sizes.estimators.sigma_kappa_file import read_sigma_kappa, validated_floor
 
     sig, what, dead, frac = read_sigma_kappa(sigma_kappa, survey.z_edges, estimator)
     notes = tuple(

@@ -25,8 +25,8 @@ from jaxdipole.ranges import MAX_SEPARATIONS, check_number, check_numbers
 
 PRESETS = ("desi-bgs-lsst-y1", "ye2025", "desi-bgs-lsst-y1-bound")
 # What a survey's sigma_kappa is: 'eta1', the estimator's scatter with its response to kappa
-# assumed to be 1 (the paper's assumption); or an estimator of sizes/estimators.py and
-# sizes/optimal.py, whose sigma_kappa,effective = total scatter / abs(response) it holds.
+# assumed to be 1 (the paper's assumption); or an estimator of sizes/estimators/calibrated.py and
+# sizes/estimators/optimal.py, whose sigma_kappa,effective = total scatter / abs(response) it holds.
 KAPPA_ESTIMATORS = (
     "eta1",
     "paper",

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from test_bad_inputs import SETTINGS, _outside, _run, _toml
 
 from jaxdipole.compare.samples import SAMPLES
-from jaxdipole.sizes.descriptions import IMAGING, OPTICS, PHOTOMETRY, PSF_MODELS
+from jaxdipole.sizes.imaging.descriptions import IMAGING, OPTICS, PHOTOMETRY, PSF_MODELS
 
 
 def _dump(doc: dict) -> str:

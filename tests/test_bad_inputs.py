@@ -489,7 +489,7 @@ def test_numpy_integers_are_taken_as_the_integers_they_are():
     from jaxdipole.design.optimise import OptimiseConfig
     from jaxdipole.dipole.prepare import ForecastOptions
     from jaxdipole.errors import ConfigError
-    from jaxdipole.sizes.kappa import KappaConfig
+    from jaxdipole.sizes.kappa_run import KappaConfig
 
     k = KappaConfig(catalogue="mock", n_boot=np.int64(5), seed=np.int32(3), degree=np.int64(1))
     assert (k.n_boot, k.seed, k.degree) == (5, 3, 1) and type(k.seed) is int

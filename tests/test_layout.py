@@ -136,48 +136,66 @@ def test_every_field_an_error_names_has_a_flag():
         assert not stray, (rel, stray)
 
 
-def layers() -> list[list[str]]:
-    """The layers contract of pyproject.toml, top first: each a list of module names."""
+def layer_contracts() -> list[tuple[str, list[list[str]]]]:
+    """Each layers contract of pyproject.toml: (its container, its layers top first, each a
+    list of full module names)."""
     import tomllib
 
     config = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
-    (contract,) = [c for c in config["tool"]["importlinter"]["contracts"] if c["type"] == "layers"]
-    return [[m.strip() for m in layer.split("|")] for layer in contract["layers"]]
+    out = []
+    for c in config["tool"]["importlinter"]["contracts"]:
+        if c["type"] != "layers":
+            continue
+        container = c.get("containers", [""])[0]
+        prefix = f"{container}." if container else ""
+        out.append(
+            (
+                container or "jaxdipole",
+                [[prefix + m.strip() for m in layer.split("|")] for layer in c["layers"]],
+            )
+        )
+    return out
 
 
 def test_every_room_has_a_layer():
-    """Each subpackage and top-level module of jaxdipole stands in one layer, so a new one
-    cannot sit outside the contract."""
-    rooms = {
-        f"jaxdipole.{p.stem if p.is_file() else p.name}"
-        for p in PACKAGE.iterdir()
-        if (p.suffix == ".py" and p.stem != "__init__") or (p / "__init__.py").is_file()
-    }
-    placed = [m for layer in layers() for m in layer]
-    assert len(placed) == len(set(placed)), "a module in two layers"
-    assert rooms == set(placed), (sorted(rooms - set(placed)), sorted(set(placed) - rooms))
+    """Each subpackage and module of jaxdipole (and of each contract's container) stands
+    in one layer, so a new one cannot sit outside the contract."""
+    contracts = layer_contracts()
+    assert [c for c, _ in contracts] == ["jaxdipole", "jaxdipole.sizes"]
+    for container, layers in contracts:
+        folder = PACKAGE.parent.joinpath(*container.split("."))
+        rooms = {
+            f"{container}.{p.stem if p.is_file() else p.name}"
+            for p in folder.iterdir()
+            if (p.suffix == ".py" and p.stem != "__init__") or (p / "__init__.py").is_file()
+        }
+        placed = [m for layer in layers for m in layer]
+        assert len(placed) == len(set(placed)), "a module in two layers"
+        assert rooms == set(placed), (sorted(rooms - set(placed)), sorted(set(placed) - rooms))
 
 
 def test_the_layers_hold_for_every_import_statement():
     """The same rule as import-linter's, by this file's own reading of every import
     (those inside functions included): a module imports only its own room and the rooms
     of lower layers."""
-    rank = {m: i for i, layer in enumerate(layers()) for m in layer}
-
-    def room(name):
-        parts = name.split(".")
-        return ".".join(parts[:2]) if len(parts) > 1 else None
-
     upward = []
-    for p in PACKAGE.rglob("*.py"):
-        here = ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
-        mine = room(here)
-        if mine not in rank:
-            continue
-        for name in imports(p, here):
-            other = room(name) if name.startswith("jaxdipole.") else None
-            if other in rank and other != mine and rank[other] <= rank[mine]:
-                upward.append(f"{here} -> {name}")
+    for container, layers in layer_contracts():
+        depth = container.count(".") + 2
+        rank = {m: i for i, layer in enumerate(layers) for m in layer}
+
+        def room(name, depth=depth):
+            parts = name.split(".")
+            return ".".join(parts[:depth]) if len(parts) >= depth else None
+
+        for p in PACKAGE.rglob("*.py"):
+            here = ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+            mine = room(here)
+            if mine not in rank:
+                continue
+            for name in imports(p, here):
+                other = room(name)
+                if other in rank and other != mine and rank[other] <= rank[mine]:
+                    upward.append(f"{here} -> {name}")
     assert not upward, sorted(set(upward))
 
 
@@ -217,3 +235,30 @@ def test_every_subpackage_has_a_public_face():
                 owner = getattr(value, "__module__", None)
                 if callable(value) and owner and owner.startswith("jaxdipole"):
                     assert owner == f"{name}{module}", (attr, owner, module)
+
+
+def test_examples_drive_the_public_faces():
+    """The example scripts import names from ``jaxdipole`` and the rooms' faces
+    (``jaxdipole.ROOM``) only, never a private module or name; a module of a room (``from
+    jaxdipole.sizes.measurers import blending``) and the data scripts' tables
+    (jaxdipole/data) are public too."""
+    import importlib.util
+
+    deep = []
+    for path in sorted((PACKAGE.parent / "examples").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom) or not (node.module or "").startswith(
+                "jaxdipole"
+            ):
+                continue
+            parts = node.module.split(".")
+            for alias in node.names:
+                private = alias.name.startswith("_") or any(p.startswith("_") for p in parts)
+                is_module = (
+                    len(parts) > 1
+                    and importlib.util.find_spec(node.module).submodule_search_locations is not None
+                    and importlib.util.find_spec(f"{node.module}.{alias.name}") is not None
+                )
+                if private or (len(parts) > 2 and parts[1] != "data" and not is_module):
+                    deep.append(f"{path.name}: from {node.module} import {alias.name}")
+    assert not deep, deep

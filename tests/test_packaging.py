@@ -102,7 +102,7 @@ def test_chunk_files_record_the_version_and_tables_stay_plain(tmp_path):
     from jaxdipole._io import read_chunk, write_atomic
     from jaxdipole.design.optimise import History
     from jaxdipole.design.report import write_optimise_outputs
-    from jaxdipole.sizes.kappa import _write_csv
+    from jaxdipole.sizes.kappa_run import _write_csv
 
     write_atomic(tmp_path / "c.npz", {"index": np.arange(3)})
     got = read_chunk(tmp_path / "c.npz", ("index", "jaxdipole_version"), "test")

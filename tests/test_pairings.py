@@ -19,7 +19,7 @@ from jaxdipole.compare.pairings import (
 )
 from jaxdipole.compare.samples import SAMPLES, load_sample
 from jaxdipole.errors import ConfigError
-from jaxdipole.sizes.descriptions import IMAGING, imaging_from_dict, load_imaging
+from jaxdipole.sizes.imaging.descriptions import IMAGING, imaging_from_dict, load_imaging
 from tests.tolerances import DEPTH_VS_PUBLISHED_MAG
 
 galsim = pytest.importorskip("galsim")
@@ -31,7 +31,7 @@ def _toml(path):
 
 @pytest.mark.parametrize("name", IMAGING)
 def test_description_reproduces_its_published_depth(name):
-    from jaxdipole.sizes.descriptions import check_published_depth
+    from jaxdipole.sizes.imaging.descriptions import check_published_depth
 
     f = load_imaging(name)
     assert f.imaging.name == name
@@ -40,8 +40,8 @@ def test_description_reproduces_its_published_depth(name):
 
 
 def test_depth_formula_limits():
-    from jaxdipole.sizes.imaging import ImagingDescription
-    from jaxdipole.sizes.photometry import limiting_magnitude, n_eff_pixels
+    from jaxdipole.sizes.imaging.photometry import limiting_magnitude, n_eff_pixels
+    from jaxdipole.sizes.imaging.stamps import ImagingDescription
 
     # a Gaussian PSF: n_eff = 4 pi sigma^2 / p^2 = 2.266 (FWHM/p)^2 (SMTN-002); integrated
     # over a pixel it is the Gaussian of variance sigma^2 + p^2/12 (to the profile's
@@ -146,8 +146,8 @@ def test_size_stage_measures_worse_in_worse_seeing_live():
     """The stage itself (stamps and the calibrated-moments measurer, no JAX fit to compile):
     the same 40 galaxies with the same noise seeds measure worse in BASS (1.5" seeing,
     0.454" pixels, 3 passes) than in LSST Y1. Measured: 0.003 against 0.018."""
-    from jaxdipole.sizes.imaging import make_imaging, simulate_stamp
-    from jaxdipole.sizes.measure import hsm_calibration, measure_hsm
+    from jaxdipole.sizes.imaging.stamps import make_imaging, simulate_stamp
+    from jaxdipole.sizes.measurers.methods import hsm_calibration, measure_hsm
 
     rng = np.random.default_rng(3)
     r_half = np.exp(rng.normal(np.log(1.2), 0.45, 40))  # the mock's median R, its scatter

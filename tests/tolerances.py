@@ -43,7 +43,7 @@ HALOFIT_VS_CAMB = 1e-4
 # visits or exposure time (0.38 mag) and a zero point for ADU instead of e- (>= 0.2 mag at
 # gain >= 1.5 where sky-limited, 0.4 where source-limited).
 DEPTH_VS_PUBLISHED_MAG = 0.25
-# The one-sided data response (sizes/calibration.py) of the power-law population against its
+# The one-sided data response (sizes/estimators/calibration.py) of the power-law population against its
 # analytic 1 - 2 alpha, and each one-sided difference against the analytic curve: the
 # required 1e-3; measured 1e-4 to 8e-4 (Sobol sampling with 2^19 galaxies, quadratic in k).
 ANALYTIC_RESPONSE = 1e-3

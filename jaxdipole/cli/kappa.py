@@ -1,5 +1,5 @@
 """``jaxdipole kappa``: per-galaxy kappa_hat of a catalogue, its estimator calibrated and its
-response measured from the catalogue itself (sizes/kappa.py)."""
+response measured from the catalogue itself (sizes/kappa_run.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import sys
 
 from jaxdipole.cli.common import check_out_dir, comma_separated, progress_bars
 from jaxdipole.cli.sizes import add_catalogue_arguments
-from jaxdipole.sizes.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
-from jaxdipole.sizes.kappa import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
+from jaxdipole.sizes.estimators.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
+from jaxdipole.sizes.kappa_run import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
 
 
 def _floats(option: str, text: str) -> tuple[float, ...]:

@@ -97,7 +97,7 @@ def run(args) -> int:
     extra = {} if args.area_max is None else {"area_max_deg2": args.area_max}
     if args.pairing:
         from jaxdipole.compare.pairings import load_pairing
-        from jaxdipole.sizes.descriptions import load_imaging
+        from jaxdipole.sizes.imaging.descriptions import load_imaging
 
         pairing = load_pairing(args.pairing)
         sample = pairing.sample

@@ -7,9 +7,9 @@ from typing import TYPE_CHECKING
 
 from jaxdipole.cli.common import check_out_dir, progress_bars
 from jaxdipole.errors import ConfigError
-from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, IMAGING
-from jaxdipole.sizes.measure import GALIGHT_MODES, MEASURERS
-from jaxdipole.sizes.summary import RESPONSE_METHODS
+from jaxdipole.sizes.estimators.summary import RESPONSE_METHODS
+from jaxdipole.sizes.imaging.descriptions import DEFAULT_IMAGING, IMAGING
+from jaxdipole.sizes.measurers.methods import GALIGHT_MODES, MEASURERS
 
 if TYPE_CHECKING:
     from jaxdipole.sizes.run import SizesConfig

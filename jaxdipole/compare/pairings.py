@@ -8,7 +8,7 @@ the sample's bins, b(z), dN/dz, the region's area, and per bin
 
     sigma_kappa = sqrt(sigma_intrinsic^2 + sigma_measured^2),
 
-sigma_intrinsic the chosen likelihood estimator's (sizes/optimal.py: 1/sqrt(<F>) of the
+sigma_intrinsic the chosen likelihood estimator's (sizes/estimators/optimal.py: 1/sqrt(<F>) of the
 galaxy model at the sample's r_max, or the sample's given values), sigma_measured the
 imaging description's pixel noise from the shipped table (data/imaging_sigma_kappa.json,
 made by ``jaxdipole sizes --imaging NAME``). Both estimators have unit response, so
@@ -29,7 +29,7 @@ from jaxdipole.compare.samples import SAMPLE_ESTIMATORS, SAMPLES, Sample, load_s
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number, check_strings
-from jaxdipole.sizes.descriptions import IMAGING, load_imaging
+from jaxdipole.sizes.imaging.descriptions import IMAGING, load_imaging
 from jaxdipole.survey import Survey, read_builtin_or_file, survey_from_dict
 
 PAIRINGS = (
@@ -229,7 +229,7 @@ def intrinsic_noise(sample: Sample, estimator: str, cosmo: Cosmology) -> np.ndar
         return np.asarray(sample.given[estimator])
     from jaxdipole.galaxies import selection as sel
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import effective_sigma_kappa
+    from jaxdipole.sizes.estimators.optimal import effective_sigma_kappa
 
     p = sel.model_arrays(load_mock_params())
     zero = np.zeros(sample.n_bins)

@@ -3,7 +3,7 @@ dN/dz, the footprint and how the kappa estimators' intrinsic noise is known, eve
 with its source.
 
 ``[kappa]``: ``model = "galaxy-model"`` with ``r_max``: the likelihood estimators' noise
-of the built-in galaxy model at r < r_max (sizes/optimal.py; the model is fitted to
+of the built-in galaxy model at r < r_max (sizes/estimators/optimal.py; the model is fitted to
 0.1 < z < 0.5); or ``model = "given"`` with one list per estimator (``optimal``,
 ``optimal-sigma-v``) per bin, for samples the model does not describe (the file says why).
 """

@@ -19,7 +19,7 @@ import json
 from importlib import resources
 from pathlib import Path
 
-from jaxdipole.sizes.descriptions import IMAGING
+from jaxdipole.sizes.imaging.descriptions import IMAGING
 
 TABLE = "data/imaging_sigma_kappa.json"
 

@@ -2,8 +2,8 @@
 
     python -m jaxdipole.data.make_kappa_noise [--bound] [--area 2000] [--seed 11] [--workdir DIR]
 
-Default: the ``learned`` estimator (sizes/learned.py), as a survey would run it:
-``jaxdipole kappa`` (sizes/kappa.py) on the built-in mock (data/bgs_mock.toml, r < 19.5)
+Default: the ``learned`` estimator (sizes/estimators/learned.py), as a survey would run it:
+``jaxdipole kappa`` (sizes/kappa_run.py) on the built-in mock (data/bgs_mock.toml, r < 19.5)
 drawn over ``--area`` deg^2, its population and its response learned from that catalogue
 alone. Per bin, sigma_kappa,effective = sqrt(scatter^2 + measured^2) / abs(response), with
 the paper's LSST Y1 measurement noise (its Table 2). The run's own bootstrap error of the
@@ -28,7 +28,7 @@ import numpy as np
 from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.mock import load_mock_params
-from jaxdipole.sizes.optimal import effective_sigma_kappa
+from jaxdipole.sizes.estimators.optimal import effective_sigma_kappa
 
 Z_EDGES = (0.1, 0.2, 0.3, 0.4, 0.5)
 MEASURED = (0.027, 0.032, 0.032, 0.029)  # Ye et al. 2025, Table 2, sigma_kappa,measured
@@ -65,7 +65,7 @@ def learned_mock_run(seed: int, area_deg2: float, out, n_boot: int | None = None
     a survey would run it: its population fitted and its response measured from that
     catalogue alone. ``n_boot``: the response's bootstraps (None: the command's default)."""
     from jaxdipole.galaxies.mock import bgs_mock
-    from jaxdipole.sizes.kappa import KappaConfig, run_kappa
+    from jaxdipole.sizes.kappa_run import KappaConfig, run_kappa
 
     cat = bgs_mock(seed=seed, area_deg2=area_deg2)
     extra = {} if n_boot is None else {"n_boot": n_boot}
@@ -82,7 +82,7 @@ def learned_mock_run(seed: int, area_deg2: float, out, n_boot: int | None = None
 def learned_kappa_noise(area_deg2=LEARNED_AREA_DEG2, seed=LEARNED_SEED, workdir=None):
     """(sigma_kappa_effective, response_error_frac at the preset's area, kappa.json's
     content) of the learned estimator on the built-in mock over ``area_deg2``; kappa.json's
-    ``environment`` holds b_kappa / b and its slope (sizes/environment.py)."""
+    ``environment`` holds b_kappa / b and its slope (sizes/estimators/environment.py)."""
     out = workdir or tempfile.mkdtemp(prefix="make_kappa_noise_")
     summary = learned_mock_run(seed, area_deg2, out)
     bins = summary["bins"]

@@ -75,9 +75,9 @@ def deep_draw(family: str, seed: int, area_deg2: float):
 def planted_check(family: str, seed: int, area_deg2: float) -> dict:
     """The learned calibration fitted to the observed sample of a deep draw, its data
     response against paired two-sided injection into the same galaxies."""
-    from jaxdipole.sizes.calibration import paired_response
-    from jaxdipole.sizes.learned import fit_population, learned_estimator
-    from jaxdipole.sizes.response import selected_mask
+    from jaxdipole.sizes.estimators.calibration import paired_response
+    from jaxdipole.sizes.estimators.learned import fit_population, learned_estimator
+    from jaxdipole.sizes.estimators.response import selected_mask
 
     deep = deep_draw(family, seed, area_deg2)
     z = np.asarray(Z_EDGES)

@@ -19,7 +19,7 @@ r < 19.5, so that the fiducial design reproduces the preset forecast exactly:
 nbar = nbar_preset n(m)/n(19.5), b = b_preset <b/b*>(m)/<b/b*>(19.5),
 sigma_kappa = sigma_kappa,preset g(m)/g(19.5), where g follows what the survey's
 sigma_kappa is (``Survey.kappa_estimator``): for 'optimal' and 'optimal-sigma-v' the
-likelihood estimator's effective noise sqrt(1/<F>(m) + measured^2) (sizes/optimal.py), so
+likelihood estimator's effective noise sqrt(1/<F>(m) + measured^2) (sizes/estimators/optimal.py), so
 that the design accounts for the estimator's response and the flux limit; for 'eta1' (the
 paper's assumption) the intrinsic size scatter sigma_int(m) of the paper's cells; for
 'learned' (the likelihood estimator with its population fitted to the catalogue) the same
@@ -300,7 +300,7 @@ def make_problem(
 def kappa_noise(prob: Problem, z_edges, m_lim, stats: BinStatistics):
     """g(m_lim) per bin (module docstring): the galaxy model's kappa noise for the survey's
     kappa_estimator, in the bins ``z_edges``; ``stats``: bin_statistics at (z_edges, m_lim)."""
-    from jaxdipole.sizes.optimal import effective_sigma_kappa
+    from jaxdipole.sizes.estimators.optimal import effective_sigma_kappa
 
     est = prob.survey.kappa_estimator
     if est == "eta1":

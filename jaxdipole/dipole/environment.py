@@ -7,7 +7,7 @@ galaxies of properties x biased by b(x), n(x, r) = nbar p(x) [1 + b(x) delta_m(r
 
     <kappa_hat>(r) = kappa(r) + b_kappa delta_m(r),   b_kappa = <kappa_hat b(x)> = b Cov(kappa_hat, b(x)/b)
 
-(sizes/environment.py measures b_kappa / b on a catalogue). Two consequences, per bin:
+(sizes/estimators/environment.py measures b_kappa / b on a catalogue). Two consequences, per bin:
 
 1. extra kappa power b_kappa^2 P_m(k) beside the white noise N_kappa of the forecast
    (its ratio at k = 0.1 h/Mpc is reported). In the dipole's covariance it nearly

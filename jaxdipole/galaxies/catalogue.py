@@ -7,7 +7,7 @@ A catalogue needs five columns, named here
 and a column mapping tells which of the file's columns they are; an optional sixth,
 ``sigma_v_km_s`` (the stellar velocity dispersion a spectrum measures for early-type
 galaxies, NaN where not measured), feeds the fundamental-plane and likelihood kappa
-estimators (sizes/invariant.py, sizes/optimal.py). ``COSMODC2`` is the
+estimators (sizes/estimators/calibrated.py, sizes/estimators/optimal.py). ``COSMODC2`` is the
 mapping for cosmoDC2 through GCRCatalogs' schema (``redshift``, the unlensed
 ``mag_true_<band>_lsst``, and ``size_true``, the unlensed half-light radius of the major
 axis in arcsec), so a user with cosmoDC2 runs the stage on it unchanged.

@@ -290,7 +290,7 @@ def bin_statistics(
     sigma_kappa,intrinsic follows the paper's cells: at each (M, z) the red/blue mixture
     of two log-normals has mean sum_i f_i R_i e^(s_i^2/2) and second moment
     sum_i f_i R_i^2 e^(2 s_i^2); its (std/mean)^2 is averaged with the counts as weights
-    and square-rooted (sizes/scatter.py does the same over a catalogue's (m_r, z) cells).
+    and square-rooted (sizes/estimators/scatter.py does the same over a catalogue's (m_r, z) cells).
     Returns a :class:`BinStatistics`.
     """
     z_edges = jnp.asarray(z_edges, dtype=jnp.float64)

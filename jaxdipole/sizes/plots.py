@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from jaxdipole.sizes.scatter import fine_curve
+from jaxdipole.sizes.estimators.scatter import fine_curve
 
 
 def _bin_labels(z_edges):

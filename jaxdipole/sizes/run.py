@@ -1,7 +1,7 @@
 """`jaxdipole sizes`: the size-noise stage end to end, resumable and parallel.
 
 1. Read the catalogue, drop bad rows (counted), apply the BGS Bright cut and the redshift
-   range; sigma_kappa,intrinsic per bin from all selected galaxies (sizes/scatter.py).
+   range; sigma_kappa,intrinsic per bin from all selected galaxies (sizes/estimators/scatter.py).
 2. Draw n galaxies at random (seeded) from the selection; galaxy i of the draw gets the
    noise seed seed_i = SeedSequence([seed, catalogue row]).generate_state(1)[0], so its
    stamp and its measurement depend on nothing else.
@@ -41,15 +41,22 @@ from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
 from jaxdipole.galaxies.catalogue import clean, cuts_applied, dropped_summary, read_catalogue
 from jaxdipole.ranges import is_integer
-from jaxdipole.sizes.descriptions import DEFAULT_IMAGING, check_published_depth, load_imaging
-from jaxdipole.sizes.imaging import (
+from jaxdipole.sizes.estimators.response import selected_mask
+from jaxdipole.sizes.estimators.scatter import intrinsic_scatter, measured_scatter
+from jaxdipole.sizes.estimators.summary import RESPONSE_METHODS, estimator_summary
+from jaxdipole.sizes.imaging.descriptions import (
+    DEFAULT_IMAGING,
+    check_published_depth,
+    load_imaging,
+)
+from jaxdipole.sizes.imaging.stamps import (
     ImagingDescription,
     check_stamps_hold_psf,
     make_imaging,
     require_galsim,
     simulate_stamp,
 )
-from jaxdipole.sizes.measure import (
+from jaxdipole.sizes.measurers.methods import (
     GALIGHT_MODES,
     MEASURERS,
     hsm_calibration,
@@ -57,9 +64,6 @@ from jaxdipole.sizes.measure import (
     measure_hsm,
     measure_jaxfit,
 )
-from jaxdipole.sizes.response import selected_mask
-from jaxdipole.sizes.scatter import intrinsic_scatter, measured_scatter
-from jaxdipole.sizes.summary import RESPONSE_METHODS, estimator_summary
 
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
 
@@ -78,12 +82,12 @@ class SizesConfig:
     mag_cell: float = 0.1
     z_cell: float = 0.01
     galight_cutout: float = (
-        0.5  # fraction of the stamp side galight fits (measure.py); 1 = all of it
+        0.5  # fraction of the stamp side galight fits (measurers/methods.py); 1 = all of it
     )
     galight_mode: str = (
         "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
     )
-    # how the estimators' response to kappa is obtained (sizes/summary.py): auto, data,
+    # how the estimators' response to kappa is obtained (sizes/estimators/summary.py): auto, data,
     # model, injection or none; post-processing only, so not part of the run's identity
     response: str = "auto"
     # the imaging description the stamps are simulated with: a built-in name or a TOML file

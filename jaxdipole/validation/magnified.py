@@ -15,7 +15,7 @@ Per case (one redshift bin of the survey):
   mean number kept per cell (``galaxy_noise``'s 'sum' gridding).
 
 The mean dipole of (Delta_obs, kappa_hat) is then eta xi_dip, eta the estimator's response
-on the pool, which the injection of sizes/response.py measures on the same pool. Estimators:
+on the pool, which the injection of sizes/estimators/response.py measures on the same pool. Estimators:
 'paper' (cells in m_r, z; exact per galaxy) and 'optimal' (the score of the galaxy model:
 kappa_hat = (s + kappa ds/dkappa) / <F>, linear in kappa about each pool galaxy, exact to
 O(kappa^2) ~ 1e-6 of the signal, which keeps 10^6 scores per box out of the loop).
@@ -51,7 +51,7 @@ class Pool:
     cat: Catalogue
     z_edges: tuple[float, float]
     n_selected: int
-    calibration: object  # the paper estimator's (sizes/estimators.py)
+    calibration: object  # the paper estimator's (sizes/estimators/calibrated.py)
     score: np.ndarray  # the likelihood score at kappa = 0
     dscore: np.ndarray  # its derivative along the lensing direction
     information: float  # <F> of the selected pool galaxies (Var(s))
@@ -60,9 +60,9 @@ class Pool:
 def make_pool(z_lo: float, z_hi: float, cosmo: Cosmology, seed: int) -> Pool:
     from jaxdipole.galaxies import selection as sel
     from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params
-    from jaxdipole.sizes.estimators import PAPER
-    from jaxdipole.sizes.optimal import galaxy_scores
-    from jaxdipole.sizes.response import magnify
+    from jaxdipole.sizes.estimators.calibrated import PAPER
+    from jaxdipole.sizes.estimators.optimal import galaxy_scores
+    from jaxdipole.sizes.estimators.response import magnify
 
     deep = bgs_mock_past_limit(seed=seed, r_max=POOL_R_MAX, cosmo=cosmo)
     keep = (deep.z >= z_lo) & (deep.z < z_hi) & bgs_bright(deep, r_max=math.inf)
@@ -93,7 +93,7 @@ def make_pool(z_lo: float, z_hi: float, cosmo: Cosmology, seed: int) -> Pool:
 
 def galaxy_kappa_hat(pool: Pool, idx: np.ndarray, kappa: np.ndarray, estimator: str):
     """(kept, kappa_hat) of pool galaxies ``idx`` seen through convergences ``kappa``."""
-    from jaxdipole.sizes.estimators import PAPER
+    from jaxdipole.sizes.estimators.calibrated import PAPER
 
     m_obs = pool.cat.mag_r[idx] - 2.5 * np.log10(1.0 + 2.0 * kappa)
     kept = m_obs < R_MAX
@@ -216,8 +216,8 @@ def run_magnified(config: MagnifiedConfig, out, cosmo=None, progress_factory=Non
     from jaxdipole._io import write_atomic, write_manifest, write_text_atomic
     from jaxdipole.cosmology import PLANCK18_PAPER
     from jaxdipole.dipole.prepare import prepare
-    from jaxdipole.sizes.estimators import PAPER
-    from jaxdipole.sizes.response import injection_response
+    from jaxdipole.sizes.estimators.calibrated import PAPER
+    from jaxdipole.sizes.estimators.response import injection_response
     from jaxdipole.validation.run import (
         _chunk_path,
         case_key,

@@ -306,7 +306,7 @@ def test_coarse_kappa_noise_ratios_match_the_default_quadrature():
     from jaxdipole.design.optimise import SIGMA_QUADRATURE
     from jaxdipole.galaxies import selection
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import effective_sigma_kappa
+    from jaxdipole.sizes.estimators.optimal import effective_sigma_kappa
 
     p = selection.model_arrays(load_mock_params())
     z, meas = np.array([0.1, 0.2, 0.3, 0.4, 0.5]), np.array([0.027, 0.032, 0.032, 0.029])

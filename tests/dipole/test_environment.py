@@ -1,4 +1,4 @@
-"""The environment term of kappa_hat (dipole/environment.py, sizes/environment.py).
+"""The environment term of kappa_hat (dipole/environment.py, sizes/estimators/environment.py).
 
 Independent checks: Gaussian boxes with kappa = b_kappa delta (no Doppler term), whose
 dipole estimator cancels pair by pair without shot noise and whose variance with shot
@@ -14,7 +14,7 @@ import jaxdipole as jd
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.power import linear_power
-from jaxdipole.sizes.environment import bias_weights, environment_bias
+from jaxdipole.sizes.estimators.environment import bias_weights, environment_bias
 from jaxdipole.validation.estimator import dipole_estimator, make_separation_bins
 from jaxdipole.validation.lattice import lattice_covariance
 from jaxdipole.validation.simulate import Box, make_lattice_power, realisation_key
@@ -130,7 +130,7 @@ def test_forecast_reports_the_environment_term(cosmo):
 def test_size_residual_is_the_size_at_fixed_luminosity_and_colour():
     """u_R removes a straight line in (M, colour) within each z slice: for ln R = a(z) +
     b M + c colour + e, u_R = e less its own fit (zero mean, uncorrelated with M)."""
-    from jaxdipole.sizes.environment import size_residual
+    from jaxdipole.sizes.estimators.environment import size_residual
 
     rng = np.random.default_rng(2)
     n = 5000

@@ -13,7 +13,7 @@ from jaxdipole.galaxies.independent import (
     ln_density,
     true_scores,
 )
-from jaxdipole.sizes.response import selected_mask
+from jaxdipole.sizes.estimators.response import selected_mask
 
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])
 

@@ -1,4 +1,4 @@
-"""Blended scenes (sizes/blending.py) and PSF-size leakage (sizes/psf_error.py): the counts
+"""Blended scenes (sizes/measurers/blending.py) and PSF-size leakage (sizes/measurers/psf_error.py): the counts
 against their published anchors, the fit on a lone galaxy and on placed neighbours, sep's
 mask, the leakage against the Gaussian analytic limit and the power against quadrature."""
 
@@ -15,10 +15,10 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 
 from jaxdipole.errors import ConfigError  # noqa: E402
-from jaxdipole.sizes import blending as bl  # noqa: E402
-from jaxdipole.sizes import psf_error as pe  # noqa: E402
-from jaxdipole.sizes.imaging import ImagingDescription, make_imaging  # noqa: E402
-from jaxdipole.sizes.measure import hsm_calibration  # noqa: E402
+from jaxdipole.sizes.imaging.stamps import ImagingDescription, make_imaging  # noqa: E402
+from jaxdipole.sizes.measurers import blending as bl  # noqa: E402
+from jaxdipole.sizes.measurers import psf_error as pe  # noqa: E402
+from jaxdipole.sizes.measurers.methods import hsm_calibration  # noqa: E402
 
 # a noiseless fit stops within ~1e-3 sigma of its minimum (sersicfit.DECREMENT_TOL); over
 # a +-0.02 kappa (or +-0.01 dT/T) difference that is ~1e-4 of the response, and the

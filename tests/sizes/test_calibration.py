@@ -1,4 +1,4 @@
-"""The response calibrated from the observed catalogue (sizes/calibration.py): against the
+"""The response calibrated from the observed catalogue (sizes/estimators/calibration.py): against the
 analytic response of a power-law population, and against two-sided injection into the
 deep truth on both mock families."""
 
@@ -8,14 +8,14 @@ from scipy.stats import norm, qmc
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.sizes.calibration import (
+from jaxdipole.sizes.estimators.calibrated import ESTIMATORS
+from jaxdipole.sizes.estimators.calibration import (
     data_response,
     extrapolate_to_zero,
     one_sided_differences,
     paired_response,
 )
-from jaxdipole.sizes.estimators import ESTIMATORS
-from jaxdipole.sizes.response import selected_mask
+from jaxdipole.sizes.estimators.response import selected_mask
 from tests.tolerances import ANALYTIC_RESPONSE, RESPONSE_VS_INJECTION_SIGMA
 
 Z_EDGES = np.array([0.1, 0.2, 0.3, 0.4, 0.5])

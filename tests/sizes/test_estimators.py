@@ -1,5 +1,5 @@
 """What the size stage hands the forecast: per kappa estimator, the response, its error and
-sigma_kappa_effective = total / abs(response) (sizes/summary.py), read by
+sigma_kappa_effective = total / abs(response) (sizes/estimators/summary.py), read by
 ``jaxdipole forecast --sigma-kappa FILE [--estimator NAME]``."""
 
 import copy
@@ -13,8 +13,8 @@ from jaxdipole.cli import main
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.galaxies.mock import bgs_mock
-from jaxdipole.sizes.sigma_kappa_file import read_sigma_kappa
-from jaxdipole.sizes.summary import estimator_summary
+from jaxdipole.sizes.estimators.sigma_kappa_file import read_sigma_kappa
+from jaxdipole.sizes.estimators.summary import estimator_summary
 
 Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 
@@ -155,9 +155,9 @@ def test_data_response_summary_fits_the_learned_estimator():
     pulls 0.28 and 1.50 in the two lowest bins at 60 deg^2),
     and equal to the paired design's data response (the plumbing, 1e-8)."""
     from jaxdipole.data.make_response_prior import deep_draw
-    from jaxdipole.sizes.calibration import paired_response
-    from jaxdipole.sizes.learned import learned_estimator
-    from jaxdipole.sizes.response import selected_mask
+    from jaxdipole.sizes.estimators.calibration import paired_response
+    from jaxdipole.sizes.estimators.learned import learned_estimator
+    from jaxdipole.sizes.estimators.response import selected_mask
     from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
     deep = deep_draw("bgs-mock", 5, 60.0)
@@ -185,7 +185,7 @@ def test_magnitudes_and_colours_alone_carry_less_information():
     import jaxdipole as jd
     from jaxdipole.galaxies import selection as sel
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
+    from jaxdipole.sizes.estimators.optimal import galaxy_scores, information_per_bin
 
     p = sel.model_arrays(load_mock_params())
     z = np.array([0.1, 0.2, 0.3, 0.4, 0.5])

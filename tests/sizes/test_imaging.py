@@ -7,7 +7,7 @@ import pytest
 
 galsim = pytest.importorskip("galsim")
 
-from jaxdipole.sizes.imaging import (  # noqa: E402
+from jaxdipole.sizes.imaging.stamps import (  # noqa: E402
     ImagingDescription,
     galaxy_flux_adu,
     make_imaging,
@@ -15,7 +15,7 @@ from jaxdipole.sizes.imaging import (  # noqa: E402
     simulate_stamp,
     stamp_size_px,
 )
-from jaxdipole.sizes.measure import hsm_calibration, measure_galight, measure_hsm  # noqa: E402
+from jaxdipole.sizes.measurers.methods import hsm_calibration, measure_galight, measure_hsm  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The estimators of sizes/estimators.py: exact limits, the score identity for their
+"""The estimators of sizes/estimators/calibrated.py: exact limits, the score identity for their
 response, the Cramer-Rao bound, and the mock's velocity dispersions."""
 
 import copy
@@ -10,8 +10,8 @@ import jaxdipole as jd
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.galaxies.mock import bgs_mock, bgs_mock_past_limit, load_mock_params
-from jaxdipole.sizes.estimators import ESTIMATORS, early_type, paper_estimator
-from jaxdipole.sizes.response import injection_response, selected_mask
+from jaxdipole.sizes.estimators.calibrated import ESTIMATORS, early_type, paper_estimator
+from jaxdipole.sizes.estimators.response import injection_response, selected_mask
 
 Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 
@@ -90,7 +90,7 @@ def test_injection_response_is_the_score_covariance_and_obeys_cramer_rao():
     combined); and no estimator beats the likelihood one's 1/sqrt(<F>) (Cramer-Rao), by more
     than the injection's error: the photometric score and information for the estimators of
     (R, m_r, colour), the ones with sigma_v for the fundamental plane."""
-    from jaxdipole.sizes.optimal import galaxy_scores, information_per_bin
+    from jaxdipole.sizes.estimators.optimal import galaxy_scores, information_per_bin
 
     cosmo, z = jd.PLANCK18_PAPER, np.asarray(Z)
     p = sel.model_arrays(load_mock_params())

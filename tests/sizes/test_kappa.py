@@ -1,4 +1,4 @@
-"""``jaxdipole kappa`` (sizes/kappa.py): per-galaxy kappa_hat of a catalogue, its estimator
+"""``jaxdipole kappa`` (sizes/kappa_run.py): per-galaxy kappa_hat of a catalogue, its estimator
 calibrated and its response measured from the catalogue alone.
 
 Default run: the learned estimator (the headline's) end to end on a few thousand galaxies
@@ -22,11 +22,11 @@ import pytest
 from jaxdipole.cli import main
 from jaxdipole.errors import RunStateError
 from jaxdipole.galaxies.catalogue import read_catalogue
-from jaxdipole.sizes import learned
-from jaxdipole.sizes.calibration import DEFAULT_STEPS, paired_response
-from jaxdipole.sizes.kappa import KappaConfig, run_kappa
-from jaxdipole.sizes.learned import learned_estimator, load_population
-from jaxdipole.sizes.response import magnify, selected_mask
+from jaxdipole.sizes.estimators import learned
+from jaxdipole.sizes.estimators.calibration import DEFAULT_STEPS, paired_response
+from jaxdipole.sizes.estimators.learned import learned_estimator, load_population
+from jaxdipole.sizes.estimators.response import magnify, selected_mask
+from jaxdipole.sizes.kappa_run import KappaConfig, run_kappa
 from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
 _path = Path(__file__).resolve().parents[2] / "examples" / "kappa_measurement.py"
@@ -247,7 +247,7 @@ def test_a_learned_kappa_json_carries_its_error_and_the_verified_floor(small_run
     _, _, out, _ = small_run
     s = json.loads((out / "kappa.json").read_text())
     survey = resolve_survey(sigma_kappa=str(out / "kappa.json")).survey
-    # a bin without kappa information carries no calibration (sizes/sigma_kappa_file.py)
+    # a bin without kappa information carries no calibration (sizes/estimators/sigma_kappa_file.py)
     frac = [
         abs(b["response_error"] / b["response"]) if b["informative"] else 0.0 for b in s["bins"]
     ]

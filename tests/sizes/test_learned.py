@@ -1,4 +1,4 @@
-"""The learned likelihood estimator's refusals (sizes/learned.py). Its fit and score are
+"""The learned likelihood estimator's refusals (sizes/estimators/learned.py). Its fit and score are
 checked on a `jaxdipole kappa` run's own population in tests/sizes/test_kappa.py (default
 run): the score's zero mean on the fitted sample and its finite differences."""
 
@@ -7,7 +7,7 @@ import pytest
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.sizes import learned
+from jaxdipole.sizes.estimators import learned
 
 
 @pytest.fixture(scope="module")

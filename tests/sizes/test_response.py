@@ -1,4 +1,4 @@
-"""The paper estimator's response to magnification (jaxdipole/sizes/response.py): exact
+"""The paper estimator's response to magnification (jaxdipole/sizes/estimators/response.py): exact
 limits of the galaxy-model derivative and of the injection, and the two against each other."""
 
 import copy
@@ -11,7 +11,7 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
 from jaxdipole.galaxies.mock import bgs_mock_past_limit, load_mock_params
-from jaxdipole.sizes.response import injection_response, magnify, model_response
+from jaxdipole.sizes.estimators.response import injection_response, magnify, model_response
 
 Z = (0.1, 0.2, 0.3, 0.4, 0.5)
 
@@ -111,7 +111,7 @@ def test_injection_on_the_mock_agrees_with_the_model_derivative():
 def test_optimal_information_is_converged_and_its_score_has_zero_mean():
     """<F> per bin, and the mean score, which must vanish (the score's normalisation term
     cancels the flux limit's): doubling the colour quadrature moves <F> by < 0.3%."""
-    from jaxdipole.sizes.optimal import information_per_bin
+    from jaxdipole.sizes.estimators.optimal import information_per_bin
 
     p = sel.model_arrays(load_mock_params())
     for with_sv, with_r, lo, hi in (
@@ -145,7 +145,7 @@ def test_optimal_estimator_has_unit_response_and_the_information_scatter_by_inje
     and without the early types' sigma_v, and of (m_r, colour) alone: response (<s>(+k) - <s>(-k)) / (2 k <F>) within 3
     bootstrap sigma of 1, and Var(s) on the unlensed sample within 3 bootstrap sigma plus 1%
     (the mock's tabulated draws) of <F>."""
-    from jaxdipole.sizes.optimal import information_per_bin, injection_check
+    from jaxdipole.sizes.estimators.optimal import information_per_bin, injection_check
 
     cat = bgs_mock_past_limit(seed=1)
     p = sel.model_arrays(load_mock_params())
@@ -170,7 +170,7 @@ def test_optimal_sigma_gradient_in_the_magnitude_limit_matches_finite_difference
     is ~ (h / 0.01)^2 = 4e-6."""
     import jax
 
-    from jaxdipole.sizes.optimal import information_per_bin
+    from jaxdipole.sizes.estimators.optimal import information_per_bin
 
     p = sel.model_arrays(load_mock_params())
     q = dict(n_per_bin=3, n_m=200, n_u=6, n_v=6)

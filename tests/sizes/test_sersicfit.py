@@ -11,15 +11,21 @@ pytest.importorskip("galsim")
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from jaxdipole.sizes.imaging import (  # noqa: E402
+from jaxdipole.sizes.imaging.stamps import (  # noqa: E402
     galaxy_flux_adu,
     make_imaging,
     noiseless_stamp,
     simulate_stamp,
     stamp_size_px,
 )
-from jaxdipole.sizes.measure import hsm_calibration, measure_jaxfit  # noqa: E402
-from jaxdipole.sizes.sersicfit import fit_sersic, fit_side_px, fit_stamp, fit_tables, model_image  # noqa: E402
+from jaxdipole.sizes.measurers.methods import hsm_calibration, measure_jaxfit  # noqa: E402
+from jaxdipole.sizes.measurers.sersicfit import (  # noqa: E402
+    fit_sersic,
+    fit_side_px,
+    fit_stamp,
+    fit_tables,
+    model_image,
+)
 
 # GalSim draws these stamps with its own k-space accuracy (kvalue_accuracy 1e-5 of the flux):
 # the model must match to a few times that, relative to the peak pixel
@@ -129,7 +135,7 @@ def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(im
     On a grid of twice the side the profile's wings wrap onto the cutout and the noiseless
     fit comes out 2% small; fit_pad_px's grid (10 R past the side) recovers R within
     NOISELESS_R. Typical galaxies keep the twice-the-side grid."""
-    from jaxdipole.sizes.sersicfit import fit_pad_px
+    from jaxdipole.sizes.measurers.sersicfit import fit_pad_px
 
     r, p = 16.0, imaging.config.pixel_scale_arcsec
     clean = noiseless_stamp(r, 15.8, imaging)
@@ -149,8 +155,8 @@ def test_galaxies_larger_than_the_capped_stamp_get_a_grid_they_do_not_wrap_on(im
 def test_de_vaucouleurs_option_gets_its_wide_grid():
     """--sersic-n 4: the n = 4 wings wrap from far out; with fit_pad_px's 50 R margin the
     noiseless fit recovers R within 1e-4 (on a twice-the-side grid it is 0.1-0.2% small)."""
-    from jaxdipole.sizes.imaging import ImagingDescription
-    from jaxdipole.sizes.sersicfit import fit_pad_px
+    from jaxdipole.sizes.imaging.stamps import ImagingDescription
+    from jaxdipole.sizes.measurers.sersicfit import fit_pad_px
 
     imaging4 = make_imaging(ImagingDescription(sersic_n=4.0))
     p = imaging4.config.pixel_scale_arcsec

@@ -13,7 +13,7 @@ from jaxdipole.galaxies.catalogue import (
     clean,
     read_catalogue,
 )
-from jaxdipole.sizes.scatter import fine_curve, intrinsic_scatter, measured_scatter
+from jaxdipole.sizes.estimators.scatter import fine_curve, intrinsic_scatter, measured_scatter
 from jaxdipole.survey import ConfigError
 
 

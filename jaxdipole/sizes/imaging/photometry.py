@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from jaxdipole.sizes.imaging import ImagingDescription, make_psf
+from jaxdipole.sizes.imaging.stamps import ImagingDescription, make_psf
 
 PHOTOMETRY = ("psf", "aperture", "galaxy")
 

@@ -7,7 +7,7 @@ r-band counts of :class:`NeighbourCounts`, uniformly over a disk that covers the
 its wings. Each is a round exponential of median half-light radius
 R_med(m) = R_19.5 10^(slope (m - 19.5)) with a lognormal scatter. The central galaxy is
 the stage's round Sersic (the description's n) at the stamp's centre, drawn with the same
-PSF, pixels and stamp rule as every stamp of the stage (sizes/imaging.py).
+PSF, pixels and stamp rule as every stamp of the stage (sizes/imaging/stamps.py).
 
 The images are noiseless: the quantity asked for is what a neighbour does to the size,
 not the noise (which the stage's stamps measure separately). The fit's weights are the
@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from jaxdipole.errors import ConfigError, MissingDependencyError
-from jaxdipole.sizes.imaging import (
+from jaxdipole.sizes.imaging.stamps import (
     Imaging,
     coadd_rms,
     galaxy_flux_adu,
@@ -46,7 +46,7 @@ from jaxdipole.sizes.imaging import (
     require_galsim,
     stamp_size_px,
 )
-from jaxdipole.sizes.measure import HsmCalibration, measure_jaxfit
+from jaxdipole.sizes.measurers.methods import HsmCalibration, measure_jaxfit
 
 DETECT_SIGMA = 1.5
 DETECT_MIN_AREA = 5
@@ -240,7 +240,7 @@ def render_scene(
 
 
 def scene_rms(model: np.ndarray, imaging: Imaging, pedestal_adu_arcsec2: float = 0.0) -> np.ndarray:
-    """The coadd's noise rms of a scene (sizes/imaging.py), the neighbours' mean light
+    """The coadd's noise rms of a scene (sizes/imaging/stamps.py), the neighbours' mean light
     counted as sky."""
     return coadd_rms(model, imaging, pedestal_adu_arcsec2 * imaging.config.pixel_scale_arcsec**2)
 
@@ -318,7 +318,7 @@ def background_pedestal(imaging: Imaging, counts: NeighbourCounts) -> float:
     """The neighbours' light in the sky estimate (ADU per visit per arcsec^2): the mean
     light of those fainter than the coadd's 5 sigma point-source depth, which a survey's
     background fit, made with the detected sources masked, absorbs."""
-    from jaxdipole.sizes.photometry import limiting_magnitude
+    from jaxdipole.sizes.imaging.photometry import limiting_magnitude
 
     m_det = limiting_magnitude(imaging.config, n_sigma=5.0, photometry="psf")
     return counts.mean_surface_brightness_adu_arcsec2(imaging.config, m_from=m_det)

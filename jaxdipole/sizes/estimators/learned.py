@@ -26,7 +26,7 @@ The score at kappa = 0 (a magnification shifts ln R by ln(1 + kappa) and M0 by
     s = -d ln p/d ln R + (5 / ln 10) d ln p/d M0 - d ln N/d kappa,
 
 is by autodiff, the selection term included. Its response is 1 only where the mixture
-is the population; sizes/calibration.py measures it from the same catalogue, so a model
+is the population; sizes/estimators/calibration.py measures it from the same catalogue, so a model
 error costs variance, not bias.
 """
 
@@ -47,7 +47,7 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
 from jaxdipole.ranges import is_integer
-from jaxdipole.sizes.calibration import ScoreEstimator
+from jaxdipole.sizes.estimators.calibration import ScoreEstimator
 
 DIM = 4  # (z, ln R_kpc, M0, g - r)
 FEATURE_NAMES = ("z", "ln R_kpc (r_half_arcsec)", "m_r - DM(z) (mag_r)", "g - r (mag_g)")

@@ -286,7 +286,7 @@ def injection_check(
     (<s>(+kappa) - <s>(-kappa)) / (2 kappa) (to be divided by <F>) and Var(s) of the unlensed
     selection, each with its error from ``n_boot`` bootstrap resamplings of ``cat``.
     Returns (response, response_error, variance, variance_error), each [n_bins]."""
-    from jaxdipole.sizes.response import magnify, selected_mask
+    from jaxdipole.sizes.estimators.response import magnify, selected_mask
 
     z_edges = np.asarray(z_edges, dtype=float)
     s, keep = {}, {}

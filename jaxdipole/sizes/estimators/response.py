@@ -44,14 +44,14 @@ from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue, bgs_bright
 from jaxdipole.galaxies.selection import GalaxyModel
 from jaxdipole.ranges import is_integer
-from jaxdipole.sizes.estimators import PAPER, scatter_per_bin
+from jaxdipole.sizes.estimators.calibrated import PAPER, scatter_per_bin
 
 
 @dataclasses.dataclass(frozen=True)
 class Response:
     """eta per redshift bin [n_bins], its 1-sigma error (NaN for the model), how many
     galaxies it was measured on (injection: selected galaxies; model: counts per deg^2),
-    how (method 'injection' or 'model') and for which estimator (sizes/estimators.py)."""
+    how (method 'injection' or 'model') and for which estimator (sizes/estimators/calibrated.py)."""
 
     z_edges: tuple[float, ...]
     eta: np.ndarray
@@ -88,7 +88,27 @@ def selected_mask(cat: Catalogue, z_edges, r_max: float = BGS_BRIGHT["r_max"]) -
     return bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
 
 
-def _bin_means(values, z, z_edges):
+def bin_means(values, z, z_edges):
+    """Per redshift bin, the mean of the finite ``values``.
+
+    Parameters
+    ----------
+    values : array [n]
+        One number per galaxy (NaN for a galaxy without one).
+    z : array [n]
+        The galaxies' redshifts.
+    z_edges : array [n_bins + 1]
+        Bin edges; galaxies outside them are left out.
+
+    Returns
+    -------
+    mean : array [n_bins]
+        NaN in a bin with no finite value.
+    count : array of int [n_bins]
+        Finite values per bin.
+    n_non_finite : int
+        Values that were not finite, over all galaxies.
+    """
     ib = np.digitize(z, z_edges) - 1
     nb = len(z_edges) - 1
     ok = np.isfinite(values) & (ib >= 0) & (ib < nb)
@@ -105,7 +125,7 @@ def _eta(cat, z_edges, kappa, r_max, estimator, edges):
     for k in (kappa, -kappa):
         lensed = magnify(cat, k)
         lensed = lensed.take(selected_mask(lensed, z_edges, r_max))
-        m, _, d = _bin_means(estimator.kappa_hat(lensed, calib), lensed.z, z_edges)
+        m, _, d = bin_means(estimator.kappa_hat(lensed, calib), lensed.z, z_edges)
         means.append(m)
         dropped += d
     scatter, n = scatter_per_bin(estimator, base, calib, z_edges)
@@ -121,7 +141,7 @@ def injection_response(
     n_boot: int = 100,
     seed: int = 0,
 ) -> Response:
-    """eta of ``estimator`` (sizes/estimators.py; default the paper's) per bin by injecting
+    """eta of ``estimator`` (sizes/estimators/calibrated.py; default the paper's) per bin by injecting
     kappa = +-``kappa`` into ``cat`` (module docstring), and its scatter on the unlensed
     selection, each with a bootstrap error (the calibration redone on every resampling).
     ``cat`` must reach past the flux limit, by more than the magnification's shift

@@ -18,7 +18,7 @@ Each estimator has ``calibrate(base, z_edges)`` (the unlensed selected sample) a
 ``kappa_hat(cat, calibration)``; ``scatter`` is the rms of kappa_hat on the calibration
 sample with the degrees of freedom the calibration used restored (n/(n - p) per cell), so
 that it estimates the population's scatter, not the in-sample one. The response of each to
-kappa is measured by injection (``sizes/response.py``); the galaxy-model derivative exists
+kappa is measured by injection (``sizes/estimators/response.py``); the galaxy-model derivative exists
 for ``paper``.
 """
 

@@ -4,7 +4,7 @@ kappa from a catalogue").
 Everything is learned from the catalogue itself: the estimator's calibration (for the
 ``learned`` estimator, its population model) on the observed, selected sample, and the
 response by one-sided de-magnification of the same sample with that calibration held
-fixed (sizes/calibration.py). Each selected galaxy's kappa_hat is divided by its bin's
+fixed (sizes/estimators/calibration.py). Each selected galaxy's kappa_hat is divided by its bin's
 response, so its mean over a region is that region's convergence to first order (less the
 survey's mean, which every calibration absorbs; a dipole does not see it).
 
@@ -44,7 +44,7 @@ from jaxdipole.galaxies.catalogue import (
     read_catalogue,
 )
 from jaxdipole.ranges import is_integer
-from jaxdipole.sizes.calibration import (
+from jaxdipole.sizes.estimators.calibration import (
     DEFAULT_DEGREE,
     DEFAULT_STEPS,
     _check_steps,
@@ -52,20 +52,20 @@ from jaxdipole.sizes.calibration import (
     known_model_estimator,
     response_from_kappa_hats,
 )
-from jaxdipole.sizes.response import magnify, selected_mask
-from jaxdipole.sizes.sigma_kappa_file import INFORMATIVE_SIGMA, is_informative
+from jaxdipole.sizes.estimators.response import magnify, selected_mask
+from jaxdipole.sizes.estimators.sigma_kappa_file import INFORMATIVE_SIGMA, is_informative
 
 ESTIMATOR_NOTES = {
     "learned": "likelihood estimator, population a truncated Gaussian mixture fitted to this "
-    "catalogue's selected sample (sizes/learned.py)",
+    "catalogue's selected sample (sizes/estimators/learned.py)",
     "paper": "R / <R>(m_r, z cell) - 1 (Ye et al. 2025, eq. 3.1; cells 0.1 mag x 0.01)",
-    "invariant": "size at fixed surface brightness and colour (sizes/estimators.py)",
+    "invariant": "size at fixed surface brightness and colour (sizes/estimators/calibrated.py)",
     "optimal": "likelihood estimator with the built-in mock's galaxy model: the bound on the "
-    "package's mock, biased on any other population (sizes/optimal.py)",
+    "package's mock, biased on any other population (sizes/estimators/optimal.py)",
 }
 KAPPA_ESTIMATORS = tuple(ESTIMATOR_NOTES)
 # galaxies per evaluation: every block is padded to this length, so a compiled score is
-# traced once whatever the catalogue's length (sizes/learned.py uses the same chunk)
+# traced once whatever the catalogue's length (sizes/estimators/learned.py uses the same chunk)
 CHUNK = 65536
 
 
@@ -163,14 +163,14 @@ def load(config: KappaConfig) -> Catalogue:
 
 def estimator_of(config: KappaConfig):
     """The estimator object of ``config.estimator`` (the calibration protocol of
-    sizes/calibration.py)."""
+    sizes/estimators/calibration.py)."""
     if config.estimator == "learned":
-        from jaxdipole.sizes.learned import learned_estimator
+        from jaxdipole.sizes.estimators.learned import learned_estimator
 
         return learned_estimator(m_lim=config.r_max, seed=config.seed)
     if config.estimator == "optimal":
         return known_model_estimator(m_lim=config.r_max)
-    from jaxdipole.sizes.estimators import ESTIMATORS
+    from jaxdipole.sizes.estimators.calibrated import ESTIMATORS
 
     return ESTIMATORS[config.estimator]
 
@@ -181,7 +181,7 @@ def _calibration(config, est, base, work: Path, note):
     z_edges = np.asarray(config.z_edges)
     if config.estimator != "learned":
         return est.calibrate(base, z_edges), None
-    from jaxdipole.sizes.learned import fit_population, load_population, save_population
+    from jaxdipole.sizes.estimators.learned import fit_population, load_population, save_population
 
     path = work / "population.npz"
     if path.exists():
@@ -342,8 +342,8 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
 
 
 def _environment(base: Catalogue, kappa_hat, z_edges) -> dict:
-    """The estimator's environment bias b_kappa / b per bin (sizes/environment.py)."""
-    from jaxdipole.sizes.environment import (
+    """The estimator's environment bias b_kappa / b per bin (sizes/estimators/environment.py)."""
+    from jaxdipole.sizes.estimators.environment import (
         BIAS_MODEL,
         RED_OVER_BLUE,
         SIZE_SLOPE,

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole.sizes.imaging import Imaging, require_galsim
+from jaxdipole.sizes.imaging.stamps import Imaging, require_galsim
 
 FIT_SIDES_PX = (41, 51, 61, 81, 101, 121, 151, 201)
 MAX_ITER = 40

@@ -23,7 +23,7 @@ model in ``select``.
 
 Estimators follow one protocol: ``calibrate(base, z_edges) -> calib`` on the observed
 selected sample and ``kappa_hat(cat, calib) -> [n]`` (NaN where undefined), as in
-``sizes/estimators.py``; score estimators are wrapped by :class:`ScoreEstimator`.
+``sizes/estimators/calibrated.py``; score estimators are wrapped by :class:`ScoreEstimator`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
 from jaxdipole.ranges import is_integer
-from jaxdipole.sizes.response import Response, _bin_means, magnify, selected_mask
+from jaxdipole.sizes.estimators.response import Response, bin_means, magnify, selected_mask
 
 # one-sided steps and a straight line in k through them: the line's O(k^2) residual is
 # below 1e-3 for the power-law population (tests/sizes/test_calibration.py), and four steps
@@ -80,8 +80,8 @@ def _lensed_kappa_hats(base: Catalogue, estimator, calib, steps, select):
 def _differences(t0, lensed, z, z_edges, steps, idx):
     """D(k) per step and bin [n_steps, n_bins], <T>(0) and the counts per bin, over the
     galaxies ``idx`` (a bootstrap resampling, or all of them)."""
-    m0, n, _ = _bin_means(t0[idx], z[idx], z_edges)
-    d = [(m0 - _bin_means(t[idx], z[idx], z_edges)[0]) / k for k, t in zip(steps, lensed)]
+    m0, n, _ = bin_means(t0[idx], z[idx], z_edges)
+    d = [(m0 - bin_means(t[idx], z[idx], z_edges)[0]) / k for k, t in zip(steps, lensed)]
     return np.array(d), m0, n
 
 
@@ -177,8 +177,8 @@ def data_response(
 
 def bin_scatter(values, z, z_edges) -> np.ndarray:
     """rms of ``values`` about their mean in each redshift bin (NaN values left out)."""
-    mean, _, _ = _bin_means(values, z, z_edges)
-    sq, _, _ = _bin_means(values**2, z, z_edges)
+    mean, _, _ = bin_means(values, z, z_edges)
+    sq, _, _ = bin_means(values**2, z, z_edges)
     return np.sqrt(np.maximum(sq - mean**2, 0.0))
 
 
@@ -215,10 +215,10 @@ def injection_response_fixed(
 
     def measure(idx):
         zz = deep.z[idx]
-        plus, _, _ = _bin_means(t[kappa][idx], zz, z_edges)
-        minus, _, _ = _bin_means(t[-kappa][idx], zz, z_edges)
-        mean0, n, _ = _bin_means(t[0.0][idx], zz, z_edges)
-        sq, _, _ = _bin_means(t[0.0][idx] ** 2, zz, z_edges)
+        plus, _, _ = bin_means(t[kappa][idx], zz, z_edges)
+        minus, _, _ = bin_means(t[-kappa][idx], zz, z_edges)
+        mean0, n, _ = bin_means(t[0.0][idx], zz, z_edges)
+        sq, _, _ = bin_means(t[0.0][idx] ** 2, zz, z_edges)
         return (plus - minus) / (2 * kappa), np.sqrt(sq - mean0**2), n
 
     eta, scatter, n = measure(np.arange(len(deep)))
@@ -292,7 +292,7 @@ def paired_response(
     def measure(idx):
         d, _, _ = _differences(t0, lensed, deep.z, z_edges, steps, idx)
         zz = deep.z[idx]
-        truth = (_bin_means(plus[idx], zz, z_edges)[0] - _bin_means(minus[idx], zz, z_edges)[0]) / (
+        truth = (bin_means(plus[idx], zz, z_edges)[0] - bin_means(minus[idx], zz, z_edges)[0]) / (
             2 * kappa
         )
         return extrapolate_to_zero(steps, d, degree), truth
@@ -346,9 +346,9 @@ class ScoreEstimator:
         s = np.asarray(self.score(model, base))
         n_sl = max(1, int(round((z_edges[-1] - z_edges[0]) / self.z_slice)))
         z_slices = np.linspace(z_edges[0], z_edges[-1], n_sl + 1)
-        mean, _, _ = _bin_means(s, base.z, z_slices)
+        mean, _, _ = bin_means(s, base.z, z_slices)
         centred = s - _lookup(mean, base.z, z_slices)
-        var, _, _ = _bin_means(centred**2, base.z, z_edges)
+        var, _, _ = bin_means(centred**2, base.z, z_edges)
         return ScoreCalibration(model, z_slices, np.nan_to_num(mean), var, z_edges)
 
     def kappa_hat(self, cat: Catalogue, calib: ScoreCalibration) -> np.ndarray:
@@ -363,12 +363,12 @@ def _lookup(per_cell, z, edges):
 
 
 def known_model_estimator(p=None, cosmo=None, m_lim: float = BGS_BRIGHT["r_max"]):
-    """The ``optimal`` estimator (sizes/optimal.py) with the built-in mock's own galaxy
+    """The ``optimal`` estimator (sizes/estimators/optimal.py) with the built-in mock's own galaxy
     model as its population: the bound on the package mock, and only there."""
     from jaxdipole.cosmology import PLANCK18_PAPER
     from jaxdipole.galaxies import selection as sel
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import galaxy_scores
+    from jaxdipole.sizes.estimators.optimal import galaxy_scores
 
     p = sel.model_arrays(load_mock_params()) if p is None else p
     cosmo = PLANCK18_PAPER if cosmo is None else cosmo

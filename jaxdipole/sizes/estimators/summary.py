@@ -2,7 +2,7 @@
 response to magnification, its error, sigma_kappa_total and sigma_kappa_effective
 (= total / abs(response)), and the default estimator (docs/physics.md section 5).
 ``jaxdipole sizes`` writes it into sigma_kappa.json; ``--sigma-kappa FILE`` reads it back
-(sizes/sigma_kappa_file.py)."""
+(sizes/estimators/sigma_kappa_file.py)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT
-from jaxdipole.sizes.calibration import DEFAULT_STEPS as DATA_STEPS
-from jaxdipole.sizes.estimators import ESTIMATORS
-from jaxdipole.sizes.response import injection_response, model_response
-from jaxdipole.sizes.sigma_kappa_file import is_informative
+from jaxdipole.sizes.estimators.calibrated import ESTIMATORS
+from jaxdipole.sizes.estimators.calibration import DEFAULT_STEPS as DATA_STEPS
+from jaxdipole.sizes.estimators.response import injection_response, model_response
+from jaxdipole.sizes.estimators.sigma_kappa_file import is_informative
 
 RESPONSE_METHODS = ("auto", "data", "model", "injection", "none")
 QUADRATURE_ERROR = (
@@ -41,7 +41,7 @@ def estimator_summary(
     (= total / abs(response)), with how the response was obtained; and the default estimator.
 
     ``method``: 'data' (every estimator's response from the observed catalogue
-    ``deep_catalogue`` alone, sizes/calibration.py: :func:`data_summary`), 'model' (the
+    ``deep_catalogue`` alone, sizes/estimators/calibration.py: :func:`data_summary`), 'model' (the
     galaxy model; the built-in mock only), 'injection' (needs ``deep_catalogue`` reaching
     past the flux limit), 'none', or 'auto' (model for the mock, data for a catalogue). With a
     deep enough ``deep_catalogue`` the ``invariant`` and (where it carries sigma_v)
@@ -54,7 +54,7 @@ def estimator_summary(
     """
     from jaxdipole.cosmology import PLANCK18_PAPER
     from jaxdipole.galaxies.mock import load_mock_params
-    from jaxdipole.sizes.optimal import information_per_bin
+    from jaxdipole.sizes.estimators.optimal import information_per_bin
 
     if method not in RESPONSE_METHODS:
         raise ConfigError(
@@ -156,14 +156,14 @@ def data_summary(
 ) -> dict:
     """:func:`estimator_summary`'s table with every response measured from ``catalogue``
     itself (one-sided de-magnification of its selection, the calibration held fixed:
-    sizes/calibration.py), for paper, invariant, fundamental-plane (where the catalogue
+    sizes/estimators/calibration.py), for paper, invariant, fundamental-plane (where the catalogue
     has sigma_v) and learned (its population fitted to the same selection). The paper
     estimator's scatter is the stage's (``sigma_paper_total``); the others' is that of
     their kappa_hat on the selection, with ``sigma_measured`` in quadrature. An estimator
     that cannot be calibrated on the catalogue is listed in ``not_measured`` with why."""
-    from jaxdipole.sizes.calibration import data_response
-    from jaxdipole.sizes.learned import learned_estimator
-    from jaxdipole.sizes.response import selected_mask
+    from jaxdipole.sizes.estimators.calibration import data_response
+    from jaxdipole.sizes.estimators.learned import learned_estimator
+    from jaxdipole.sizes.estimators.response import selected_mask
 
     z_edges = np.asarray(z_edges, dtype=float)
     measured = np.nan_to_num(np.asarray(sigma_measured, dtype=float))

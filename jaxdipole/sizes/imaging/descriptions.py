@@ -1,5 +1,5 @@
 """Imaging-survey descriptions: TOML files (built in: data/imaging/NAME.toml) read into an
-:class:`~jaxdipole.sizes.imaging.ImagingDescription` and the published depth it must
+:class:`~jaxdipole.sizes.imaging.stamps.ImagingDescription` and the published depth it must
 reproduce, with every number's source.
 
 A file holds the band's pixel scale, zero point (AB mag for 1 e-/s), sky brightness
@@ -19,8 +19,13 @@ import dataclasses
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number, check_strings, is_integer
-from jaxdipole.sizes.imaging import OPTICS, PSF_MODELS, ImagingDescription, check_psf_sampling
-from jaxdipole.sizes.photometry import PHOTOMETRY
+from jaxdipole.sizes.imaging.photometry import PHOTOMETRY
+from jaxdipole.sizes.imaging.stamps import (
+    OPTICS,
+    PSF_MODELS,
+    ImagingDescription,
+    check_psf_sampling,
+)
 
 IMAGING = (
     "lsst-y1",
@@ -217,7 +222,7 @@ def check_published_depth(f: ImagingFile) -> float:
     """The depth the description's numbers give (sizes/photometry.limiting_magnitude, with
     the published depth's own S/N, visits and photometry), refused when it is more than
     DEPTH_CONSISTENCY_MAG from the published one; needs GalSim (the PSF's pixels)."""
-    from jaxdipole.sizes.photometry import limiting_magnitude
+    from jaxdipole.sizes.imaging.photometry import limiting_magnitude
 
     d = f.depth
     m = limiting_magnitude(

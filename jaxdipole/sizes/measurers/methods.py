@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from jaxdipole.errors import ConfigError, MissingDependencyError
-from jaxdipole.sizes.imaging import Imaging, noiseless_stamp, require_galsim
+from jaxdipole.sizes.imaging.stamps import Imaging, noiseless_stamp, require_galsim
 
 MEASURERS = ("hsm", "jaxfit", "galight")
 GALIGHT_MODES = ("polished", "paper")
@@ -111,7 +111,7 @@ def measure_jaxfit(
     its detection finds nothing. ``tables`` maps (fitted side, padded grid) to its
     :class:`sersicfit.FitTables`; missing ones are built and added (one per pair, shared
     by every galaxy that needs it)."""
-    from jaxdipole.sizes.sersicfit import fit_pad_px, fit_side_px, fit_stamp, fit_tables
+    from jaxdipole.sizes.measurers.sersicfit import fit_pad_px, fit_side_px, fit_stamp, fit_tables
 
     start = measure_hsm(image, imaging, calib)
     if not start.ok:

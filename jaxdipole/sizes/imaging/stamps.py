@@ -1,7 +1,7 @@
 """Galaxy stamps with GalSim for one imaging description (runs outside JAX).
 
 The description (:class:`ImagingDescription`; built-in ones in data/imaging/*.toml, read by
-sizes/descriptions.py) fixes the band, pixels, PSF, zero point, sky, exposures and read
+sizes/imaging/descriptions.py) fixes the band, pixels, PSF, zero point, sky, exposures and read
 noise; the defaults below are the paper's Section 3.3 LSST Y1 set-up (``lsst-y1-paper``),
 which is what the numbers in this docstring describe.
 
@@ -82,7 +82,7 @@ class ImagingDescription:
     """One imaging survey's observing set-up in one band (a coadd of ``n_visits`` visits of
     ``t_exp_s`` seconds, each of ``exposures_per_visit`` reads). The defaults are the
     paper's LSST Y1 set-up (Section 3.3, GalSim's examples/lsst.yaml), the built-in
-    description ``lsst-y1-paper``; the others are TOML files (sizes/descriptions.py).
+    description ``lsst-y1-paper``; the others are TOML files (sizes/imaging/descriptions.py).
 
     ``sersic_n`` and the stamp sizes are the simulated galaxies', not the survey's.
 

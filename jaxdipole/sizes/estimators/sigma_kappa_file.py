@@ -14,7 +14,7 @@ import numpy as np
 from jaxdipole.errors import ConfigError
 
 # A bin's response carries kappa information when it is measured away from zero at this
-# many standard errors: the rule of the files' writers (sizes/summary.py, sizes/kappa.py)
+# many standard errors: the rule of the files' writers (sizes/estimators/summary.py, sizes/kappa_run.py)
 # and of this reader's check of their 'informative' flags.
 INFORMATIVE_SIGMA = 3.0
 

@@ -43,7 +43,7 @@ from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
-from jaxdipole.sizes.response import _bin_means
+from jaxdipole.sizes.estimators.response import bin_means
 
 SLICES_PER_BIN = 5  # z slices per bin for the mean and for the slope
 RED_OVER_BLUE = 1.24  # Law-Smith & Eisenstein 2017 (module docstring)
@@ -158,13 +158,13 @@ def environment_bias(kappa_hat, weights, z, z_edges):
     out = []
     for lo, hi in zip(z_edges[:-1], z_edges[1:]):
         edges = np.linspace(lo, hi, SLICES_PER_BIN + 1)
-        t_mean, n, _ = _bin_means(kappa_hat, z, edges)
-        w_mean, _, _ = _bin_means(weights, z, edges)
+        t_mean, n, _ = bin_means(kappa_hat, z, edges)
+        w_mean, _, _ = bin_means(weights, z, edges)
         i = np.clip(np.digitize(z, edges) - 1, 0, SLICES_PER_BIN - 1)
         inside = (z >= lo) & (z < hi)
         prod = (kappa_hat - t_mean[i]) * (weights / w_mean[i] - 1.0)
-        cov, _, _ = _bin_means(prod[inside], z[inside], edges)
-        sq, _, _ = _bin_means(prod[inside] ** 2, z[inside], edges)
+        cov, _, _ = bin_means(prod[inside], z[inside], edges)
+        sq, _, _ = bin_means(prod[inside] ** 2, z[inside], edges)
         if np.any(n < 2):  # a bin without kappa_hat (not informative) or too sparse
             out.append((np.nan, np.nan, np.nan, np.nan))
             continue
@@ -179,7 +179,7 @@ def environment_bias(kappa_hat, weights, z, z_edges):
 
 class BiasWeightEstimator:
     """b(x)/<b(x)>_slice - 1 as an estimator (the calibration protocol of
-    sizes/calibration.py), so that its response to magnification is measured from the
+    sizes/estimators/calibration.py), so that its response to magnification is measured from the
     data like any kappa_hat's: brighter galaxies are more biased, and a magnified sample
     looks brighter."""
 
@@ -190,7 +190,7 @@ class BiasWeightEstimator:
 
     def calibrate(self, base: Catalogue, z_edges):
         edges = _slices(z_edges)
-        mean, _, _ = _bin_means(bias_weights(base, self.red_over_blue), base.z, edges)
+        mean, _, _ = bin_means(bias_weights(base, self.red_over_blue), base.z, edges)
         return edges, mean
 
     def kappa_hat(self, cat: Catalogue, calib):
@@ -213,10 +213,10 @@ def projected(
     kappa_hat' = (kappa_hat - c u) / (1 - c eta_u), u = b(x)/<b>_slice - 1 and
     c = Cov(kappa_hat, u) / Var(u), so that Cov(kappa_hat', u) = 0 (b_kappa' = 0) and its
     response is 1 again (eta_u, u's response to magnification, from the data:
-    sizes/calibration.py). ``kappa_hat`` is a calibrated estimator's (response 1) on the
+    sizes/estimators/calibration.py). ``kappa_hat`` is a calibrated estimator's (response 1) on the
     selected sample ``base``. Returns per bin c, eta_u, the scatter before and after and
     the effective noise after (scatter / |1 - c eta_u|)."""
-    from jaxdipole.sizes.calibration import data_response
+    from jaxdipole.sizes.estimators.calibration import data_response
 
     est = BiasWeightEstimator(red_over_blue)
     calib = est.calibrate(base, z_edges)
@@ -226,9 +226,9 @@ def projected(
     ok = np.isfinite(kappa_hat)
     z = base.z[ok]
     t, uu = (_centred(x[ok], z, z_edges) for x in (kappa_hat, u))
-    cov, _, _ = _bin_means(t * uu, z, z_edges)
-    var_u, _, _ = _bin_means(uu**2, z, z_edges)
-    var_t, _, _ = _bin_means(t**2, z, z_edges)
+    cov, _, _ = bin_means(t * uu, z, z_edges)
+    var_u, _, _ = bin_means(uu**2, z, z_edges)
+    var_t, _, _ = bin_means(t**2, z, z_edges)
     c = cov / var_u
     after = np.sqrt(np.maximum(var_t - c**2 * var_u, 0.0))
     return {
@@ -242,7 +242,7 @@ def projected(
 
 def _centred(values, z, z_edges):
     """``values`` less their mean in each redshift bin."""
-    from jaxdipole.sizes.calibration import _lookup
+    from jaxdipole.sizes.estimators.calibration import _lookup
 
-    mean, _, _ = _bin_means(values, z, z_edges)
+    mean, _, _ = bin_means(values, z, z_edges)
     return values - _lookup(mean, z, z_edges)

@@ -5,7 +5,7 @@ T_true makes every galaxy it deconvolves look larger, by
 
     delta ln R_meas = alpha(R) t,     alpha = d ln R_meas / d t,
 
-measured here with the stage's own fit (sizes/sersicfit.py): a noiseless stamp drawn with
+measured here with the stage's own fit (sizes/measurers/sersicfit.py): a noiseless stamp drawn with
 the PSF dilated to T (1 + t) and fitted with the nominal one, +-t, differenced. For a
 Gaussian galaxy and a Gaussian PSF the fit is exact and alpha = T_psf / (2 T_gal) (the
 observed width is T_gal + T_psf; tests/sizes/test_blending.py checks the fit against it).
@@ -30,8 +30,8 @@ import math
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.sizes.imaging import Imaging, coadd_rms, noiseless_stamp
-from jaxdipole.sizes.measure import HsmCalibration, measure_jaxfit
+from jaxdipole.sizes.imaging.stamps import Imaging, coadd_rms, noiseless_stamp
+from jaxdipole.sizes.measurers.methods import HsmCalibration, measure_jaxfit
 
 DEFAULT_T_STEP = 0.01
 
