@@ -52,7 +52,6 @@ import numpy as np
 from jaxdipole._io import holds_run_folder
 from jaxdipole.cosmology import PLANCK18_PAPER, shell_volume_mpc3_h3
 from jaxdipole.dipole.pipeline import forecast
-from jaxdipole.errors import ConfigError
 from jaxdipole.power import linear_power_z0, load_power_emulator, make_power_table
 from jaxdipole.sky.footprint import footprint_pixels, in_pixel_footprint, pixel_centres
 from jaxdipole.sky.geometry import at_redshift, sky_coordinates, unit_vectors
@@ -253,12 +252,7 @@ def lightcone_cosmic_variance_check(
         'xi' [n, n_variants, n_bins, n_d], 'variance' [n_variants, n_bins, n_d], 'models'
         (:func:`forecast_xi1`), 'cube_volume_mpc3_h3' and 'text' (the report).
     """
-    n = check_count("n_realisations", n_realisations)
-    if n < 2:
-        raise ConfigError(
-            f"n_realisations = {n}: at least 2 (the check compares variances)",
-            fields=("n_realisations",),
-        )
+    n = check_count("n_realisations", n_realisations, 2, "the check compares variances")
     c = LightconeCosmicVarianceConfig() if config is None else config
     runs = per_seed(
         n,

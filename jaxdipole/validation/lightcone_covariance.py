@@ -317,10 +317,7 @@ def lightcone_covariance_check(
         'runs' (:func:`run_mocks`), 'terms' (:func:`forecast_terms`), 'ratios'
         (:func:`compare`), 'snr' (:func:`snr_with`) and 'text' (the report).
     """
-    if check_count("n_mocks", n_mocks) < 2:
-        raise ConfigError(
-            f"n_mocks = {n_mocks}: at least 2 (the check compares variances)", fields=("n_mocks",)
-        )
+    check_count("n_mocks", n_mocks, 2, "the check compares variances")
     config = LightconeCovarianceConfig() if config is None else config
     runs = run_mocks(n_mocks, config, out, progress)
     terms = forecast_terms(

@@ -20,10 +20,14 @@ from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import is_integer
 
 
-def check_count(field: str, n) -> int:
-    """``n`` as a positive int; ConfigError naming ``field`` otherwise."""
-    if not is_integer(n) or n < 1:
-        raise ConfigError(f"{field} = {n!r}: must be a positive integer", fields=(field,))
+def check_count(field: str, n, minimum: int = 1, why: str = "") -> int:
+    """``n`` as an int >= ``minimum``; ConfigError naming ``field`` (and ``why`` the
+    minimum) otherwise."""
+    if not is_integer(n) or n < minimum:
+        reason = f" ({why})" if why else ""
+        raise ConfigError(
+            f"{field} = {n!r}: must be an integer >= {minimum}{reason}", fields=(field,)
+        )
     return int(n)
 
 
