@@ -20,7 +20,7 @@ import numpy as np
 import jaxdipole as jd
 from jaxdipole.survey import cut_separations
 
-# (label, ForecastOptions fields). sigma_v = 3 Mpc/h: a one-dimensional galaxy velocity
+# (label, Nonlinear fields: the spectra and the fingers of god). sigma_v = 3 Mpc/h: a one-dimensional galaxy velocity
 # dispersion of ~250 km/s at z ~ 0.15, u = v (1 + z) / (100 E(z)) Mpc/h; an assumption
 # made to show the size of the damping, not a measured BGS number.
 SETUPS = (
@@ -35,7 +35,7 @@ def run(d_mins, setups=SETUPS, preset="desi-bgs-lsst-y1"):
     survey = jd.load_preset(preset)
     rows = []
     for label, fields in setups:
-        prep_all = jd.prepare(survey, options=jd.ForecastOptions(**fields))
+        prep_all = jd.prepare(survey, options=jd.ForecastOptions(nonlinear=jd.Nonlinear(**fields)))
         for d_min in d_mins:
             cut = cut_separations(survey, d_min)
             snr = jd.run_prepared(prep_all.with_survey(cut)).snr_bins

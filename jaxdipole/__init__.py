@@ -49,7 +49,8 @@ _MODULES = {
         "forecast_from_integrals",
         "run_prepared",
     ),
-    "jaxdipole.dipole.prepare": ("ForecastOptions", "Prepared", "Tables", "prepare"),
+    "jaxdipole.dipole.options": ("Footprint", "ForecastOptions", "Nonlinear"),
+    "jaxdipole.dipole.prepare": ("Prepared", "Tables", "prepare"),
     "jaxdipole.errors": (
         "ConfigError",
         "FisherError",
@@ -127,6 +128,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     )
     from jaxdipole.design.optimise import OptimiseConfig
     from jaxdipole.design.run import run_optimise
+    from jaxdipole.dipole.options import Footprint, ForecastOptions, Nonlinear
     from jaxdipole.dipole.pipeline import (
         Forecast,
         ForecastResult,
@@ -135,7 +137,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
         forecast_from_integrals,
         run_prepared,
     )
-    from jaxdipole.dipole.prepare import ForecastOptions, Prepared, Tables, prepare
+    from jaxdipole.dipole.prepare import Prepared, Tables, prepare
     from jaxdipole.errors import (
         ConfigError,
         FisherError,

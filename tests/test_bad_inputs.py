@@ -487,7 +487,7 @@ def test_numpy_integers_are_taken_as_the_integers_they_are():
     import numpy as np
 
     from jaxdipole.design.optimise import OptimiseConfig
-    from jaxdipole.dipole.prepare import ForecastOptions
+    from jaxdipole.dipole.options import ForecastOptions
     from jaxdipole.errors import ConfigError
     from jaxdipole.sizes.kappa_run import KappaConfig
 
@@ -533,7 +533,7 @@ def test_a_bug_inside_the_options_is_not_reported_as_an_unknown_option(monkeypat
     are built (a bug, not the caller's) keeps its own traceback instead of an IndexError
     from the unknown-option report (as a stale module mixed with a new one once showed)."""
     import jaxdipole as jd
-    from jaxdipole.dipole.prepare import ForecastOptions
+    from jaxdipole.dipole.options import ForecastOptions
 
     def broken(self):
         raise TypeError("a bug in the options")

@@ -19,16 +19,26 @@ def test_the_cli_reference_page_is_current():
 
 
 def test_every_forecast_option_has_its_flag():
-    """The command line's forecast options are ForecastOptions' fields, one flag each, with
-    its defaults (cli/common.FORECAST_FLAGS): a new option cannot be left off the CLI."""
+    """The command line's forecast options are ForecastOptions' flat keys (the groups'
+    fields included), one flag each, with its defaults, choices and help from the fields
+    themselves (dipole/options.py through cli/common.FORECAST_FLAGS): a new option cannot be
+    left off the CLI, and a flag's value reaches its field."""
     import argparse
-    import dataclasses
 
     import jaxdipole as jd
     from jaxdipole.cli.common import FORECAST_FLAGS, add_forecast_options, forecast_options_of
 
-    fields = [f.name for f in dataclasses.fields(jd.ForecastOptions)]
-    assert sorted(f for f, _, _ in FORECAST_FLAGS) == sorted(fields)
+    keys = list(jd.ForecastOptions().as_dict())
+    assert [k for k, _, _ in FORECAST_FLAGS] == keys
+    assert all(kw["help"] for _, _, kw in FORECAST_FLAGS)
     p = argparse.ArgumentParser()
     add_forecast_options(p)
     assert forecast_options_of(p.parse_args([])) == jd.ForecastOptions()
+    args = p.parse_args(
+        ["--footprint", "des", "--footprint-xi1-window", "aligned-pair", "--fog-sigma-v", "2"]
+        + ["--spectra", "bel2019", "--shell-width", "10", "--z-nodes", "1", "--kappa-shot"]
+    )
+    got = forecast_options_of(args)
+    assert got.footprint == jd.Footprint("des", xi1_window="aligned-pair")
+    assert got.nonlinear == jd.Nonlinear("bel2019", fog_sigma_v_mpc_h=2.0)
+    assert (got.shell_width_mpc_h, got.kappa_shot) == (10.0, True)

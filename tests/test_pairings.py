@@ -9,6 +9,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+import jaxdipole as jd
 from jaxdipole.cli import main
 from jaxdipole.compare.pairings import (
     PAIRINGS,
@@ -282,22 +283,16 @@ def test_compare_own_hands_its_windows_to_the_regions_with_a_footprint():
 
     config = CompareConfig(
         pairings=("desi-bgs-x-des",),
-        footprint="own",
-        footprint_window="aligned-pair",
-        footprint_xi1_window="aligned-pair",
+        footprint=jd.Footprint("own", xi2_window="aligned-pair", xi1_window="aligned-pair"),
     )
     des = load_pairing("desi-bgs-x-des")
     opts = region_options(config, des, des.regions[0])
-    assert (opts.footprint, opts.footprint_window, opts.footprint_xi1_window) == (
-        "des-decals",
-        "aligned-pair",
-        "aligned-pair",
-    )
+    assert opts.footprint == jd.Footprint("des-decals", "aligned-pair", "aligned-pair")
     legacy = load_pairing("desi-bgs-x-legacy")
     assert region_options(config, legacy, legacy.regions[0]) == config.options
     assert config.identity({})["footprint_xi1_window"] == "aligned-pair"
     with pytest.raises(ConfigError, match=r"'footprint_window' = 'x'") as exc:
-        CompareConfig(pairings=("desi-bgs-x-des",), footprint="own", footprint_window="x")
+        CompareConfig(pairings=("desi-bgs-x-des",), footprint=jd.Footprint("own", "x"))
     assert exc.value.fields == ("footprint_window",)
 
 

@@ -11,8 +11,9 @@ import pytest
 import tolerances as tol
 
 import jaxdipole as jd
+from jaxdipole.dipole.options import ForecastOptions
 from jaxdipole.dipole.pipeline import forecast_from_integrals, run_prepared
-from jaxdipole.dipole.prepare import ForecastOptions, integrals, prepare
+from jaxdipole.dipole.prepare import integrals, prepare
 from jaxdipole.errors import ConfigError
 from jaxdipole.fog import MU_NODES, mu_weights
 from jaxdipole.power import linear_power
@@ -34,7 +35,9 @@ def preps(short, cosmo):
 
     def get(spectra):
         if spectra not in cache:
-            cache[spectra] = prepare(short, cosmo, ForecastOptions(spectra=spectra))
+            cache[spectra] = prepare(
+                short, cosmo, ForecastOptions(nonlinear=jd.Nonlinear(spectra=spectra))
+            )
         return cache[spectra]
 
     return get
@@ -228,4 +231,4 @@ def test_velocity_fits_are_refused_outside_their_sigma8(cosmo, spectra):
     Bel et al.'s exponent there has a negative slope and gave S/N ~ 2e4."""
     survey = jd.load_preset("desi-bgs-lsst-y1", cosmo).replace(z_edges=(3.0, 3.5, 4.0, 4.5, 5.0))
     with pytest.raises(ConfigError, match=rf"'spectra' = '{spectra}'.*z = 5, where sigma_8"):
-        jd.prepare(survey, cosmo, jd.ForecastOptions(spectra=spectra))
+        jd.prepare(survey, cosmo, jd.ForecastOptions(nonlinear=jd.Nonlinear(spectra=spectra)))

@@ -6,26 +6,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from jaxdipole.dipole.covariance import NOISE_MODELS
-from jaxdipole.dipole.depth import DEPTHS
-from jaxdipole.dipole.prepare import (
-    FOOTPRINT_WINDOWS,
-    FOOTPRINT_XI1_WINDOWS,
-    SHELLS,
-    ForecastOptions,
-    Prepared,
-    prepare,
-)
-from jaxdipole.dipole.wide_angle import SKIES
+from jaxdipole._options import option_fields
+from jaxdipole.dipole.options import ForecastOptions
+from jaxdipole.dipole.prepare import Prepared, prepare
 from jaxdipole.errors import ConfigError
-from jaxdipole.fog import FOG_MODELS
-from jaxdipole.spectra import SPECTRA
 from jaxdipole.survey import PRESETS, cut_separations
-
-NOISE_HELP = (
-    "kappa noise power: galaxy (default, sigma^2/nbar, what Poisson-galaxy simulations show: "
-    "jaxdipole validate) or cell (the paper's, sigma^2 l_p^3)"
-)
 
 
 def add_survey_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,147 +43,38 @@ def add_survey_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-# The forecast options every command that prepares a survey takes: (ForecastOptions' field,
-# flag, add_argument's keywords). The defaults are ForecastOptions' own, so the two cannot
-# drift; --d-min, a cut of the survey, is added after them.
-FORECAST_FLAGS = (
-    ("noise", "--noise", dict(choices=NOISE_MODELS, help=NOISE_HELP)),
-    (
-        "kappa_shot",
-        "--kappa-shot",
-        dict(
-            action="store_true",
-            help="add the kappa-signal x shot-noise term the paper drops (Xi_4)",
-        ),
-    ),
-    (
-        "power",
-        "--power",
-        dict(
-            choices=("camb-emu", "eh", "camb"),
-            help="linear P(k): camb-emu (default; Eisenstein-Hu times a CAMB correction fitted over "
-            "the cosmology, within 0.5%% of CAMB), eh (Eisenstein-Hu) or camb (a CAMB table of the "
-            "cosmology; needs the camb extra)",
-        ),
-    ),
-    (
-        "sky",
-        "--sky",
-        dict(
-            choices=SKIES,
-            help="full (default): the wide-angle geometry of the estimator's line of sight at the "
-            "number-count galaxy (docs/physics.md section 1); flat: plane-parallel (the paper's)",
-        ),
-    ),
-    (
-        "shells",
-        "--shells",
-        dict(
-            choices=SHELLS,
-            help="separation shells: contiguous (default; they tile the separations, what an "
-            "estimator counts) or paper (j1 at the bin centre, shells of width l_p in Xi_3)",
-        ),
-    ),
-    (
-        "depth",
-        "--depth",
-        dict(
-            choices=DEPTHS,
-            help="slab (default): the estimator loses the pairs that do not fit in a bin's "
-            "radial extent (docs/physics.md section 9); infinite: no such loss (the paper's)",
-        ),
-    ),
-    (
-        "footprint",
-        "--footprint",
-        dict(
-            metavar="NAME|FILE",
-            help="the bins seen through a footprint: its pair-count window in the covariance, its "
-            "area as the survey's (docs/physics.md section 13); NAME one of des, decals, des-decals, "
-            "desi-lsst-proxy, or a file of RA Dec [polygon] rows in degrees (default: none, a "
-            "footprint much wider than the separations)",
-        ),
-    ),
-    (
-        "footprint_window",
-        "--footprint-window",
-        dict(
-            choices=FOOTPRINT_WINDOWS,
-            help="with --footprint, its window of Xi_2: shells (default: from each kappa "
-            "object's kept shell) or aligned-pair (the pair-count window, as the other terms: an "
-            "upper bound, faster) (docs/physics.md section 13)",
-        ),
-    ),
-    (
-        "footprint_xi1_window",
-        "--footprint-xi1-window",
-        dict(
-            choices=FOOTPRINT_XI1_WINDOWS,
-            help="with --footprint, its window of Xi_1 (cosmic variance): volume (default: none "
-            "beyond the footprint's volume) or aligned-pair (the pair-count window's factor, as "
-            "the slab's) (docs/physics.md section 13)",
-        ),
-    ),
-    (
-        "shell_width_mpc_h",
-        "--shell-width",
-        dict(
-            type=float,
-            help="width of the contiguous shells [Mpc/h] (default: the separation spacing)",
-        ),
-    ),
-    (
-        "spectra",
-        "--spectra",
-        dict(
-            choices=SPECTRA,
-            help="matter and velocity spectra: linear (default), halofit (P_dd only), bel2019 or "
-            "jennings2012 (halofit P_dd with fitted P_dt, P_tt; docs/physics.md section 6)",
-        ),
-    ),
-    (
-        "fog",
-        "--fog",
-        dict(
-            choices=FOG_MODELS,
-            help="fingers-of-god damping of Delta: gaussian (default) or lorentzian",
-        ),
-    ),
-    (
-        "fog_sigma_v_mpc_h",
-        "--fog-sigma-v",
-        dict(
-            type=float,
-            metavar="MPC_H",
-            help="velocity dispersion of the fingers of god [Mpc/h] (default 0: none)",
-        ),
-    ),
-    (
-        "z_nodes",
-        "--z-nodes",
-        dict(
-            type=int,
-            metavar="N",
-            help="forecast: average each redshift bin over N sub-shells with the estimator's pair "
-            "weights (default 1: the bin centre; docs/physics.md section 7)",
-        ),
-    ),
-    (
-        "lensing",
-        "--lensing",
-        dict(
-            action="store_true",
-            help="forecast: add the lensing dipole (Delta in front of the kappa galaxy) to the signal",
-        ),
-    ),
+# The forecast options every command that prepares a survey takes, built from
+# ForecastOptions' own fields (their kinds, defaults and help: dipole/options.py), so the
+# flags cannot drift from the options; --d-min, a cut of the survey, is added after them.
+# A flag is its key with dashes, but for these (the units stay in the field's name):
+FLAG_OF_KEY = {"shell_width_mpc_h": "--shell-width", "fog_sigma_v_mpc_h": "--fog-sigma-v"}
+# what the command line offers narrower than the library: a P(k) table is a library input
+CLI_CHOICES = {"power": ("camb-emu", "eh", "camb")}
+
+
+def _argument(key: str, field) -> dict:
+    """add_argument's keywords for the option of flat key ``key``."""
+    m = field.metadata
+    kw = {"help": m["help"].replace("%", "%%")}
+    if m["kind"] == "switch":
+        return {**kw, "action": "store_true"}
+    kw["default"] = field.default
+    if m["kind"] == "choice":
+        kw["choices"] = CLI_CHOICES.get(key, m["choices"])
+    else:
+        kw["metavar"] = m["metavar"]
+        kw["type"] = {"integer": int, "number": float, "text": str}[m["kind"]]
+    return kw
+
+
+FORECAST_FLAGS = tuple(
+    (key, FLAG_OF_KEY.get(key, "--" + key.replace("_", "-")), _argument(key, field))
+    for key, field in option_fields(ForecastOptions)
 )
 
 
 def add_forecast_options(p: argparse.ArgumentParser) -> None:
-    defaults = ForecastOptions()
-    for field, flag, keywords in FORECAST_FLAGS:
-        if keywords.get("action") != "store_true":
-            keywords = {**keywords, "default": getattr(defaults, field)}
+    for _, flag, keywords in FORECAST_FLAGS:
         p.add_argument(flag, **keywords)
     p.add_argument(
         "--d-min",
@@ -251,8 +127,8 @@ def flag_dest(flag: str) -> str:
 
 def forecast_options_of(args) -> ForecastOptions:
     """The ForecastOptions of a command's FORECAST_FLAGS."""
-    return ForecastOptions(
-        **{field: getattr(args, flag_dest(flag)) for field, flag, _ in FORECAST_FLAGS}
+    return ForecastOptions.from_flat(
+        {key: getattr(args, flag_dest(flag)) for key, flag, _ in FORECAST_FLAGS}
     )
 
 

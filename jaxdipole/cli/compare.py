@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jaxdipole.cli.common import add_forecast_options, check_out_dir, forecast_options_of
+from jaxdipole._options import group_from_flat, option_fields
+from jaxdipole.cli.common import FORECAST_FLAGS, add_forecast_options, check_out_dir, flag_dest
 from jaxdipole.compare.pairings import PAIRINGS, shipped_noise_table
 from jaxdipole.compare.report import format_compare_table, plot_compare
 from jaxdipole.compare.run import CompareConfig, run_compare
 from jaxdipole.compare.samples import SAMPLE_ESTIMATORS
-from jaxdipole.dipole.prepare import FOOTPRINT_WINDOW_OPTIONS
+from jaxdipole.dipole.options import OWN, Footprint, ForecastOptions
 from jaxdipole.errors import ConfigError
 
 
@@ -60,16 +61,14 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     check_out_dir(args.out)
-    # compare's --footprint: 'own' (each region's own footprint), not one for every pairing
-    footprint, args.footprint = args.footprint, None
-    # and its windows, which CompareConfig hands to the regions that have a footprint
-    windows = {}
-    for field, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
-        windows[field] = getattr(args, field)
-        setattr(args, field, allowed[0])
-    options = forecast_options_of(args)
+    # compare's --footprint: 'own' (each region's own footprint), not one for every pairing,
+    # with its windows, which CompareConfig hands to the regions that have a footprint
+    values = {key: getattr(args, flag_dest(flag)) for key, flag, _ in FORECAST_FLAGS}
+    own = {k: values.pop(k) for k, _ in option_fields(Footprint)}
+    footprint = own["footprint"]
+    options = ForecastOptions.from_flat(values)
     options.refuse_forecast_only("compare (it runs the Fisher matrices)")
-    if footprint is not None and footprint != "own":
+    if footprint is not None and footprint != OWN:
         raise ConfigError(
             f"compare --footprint {footprint}: one footprint for every pairing is not "
             "theirs; `compare --footprint own` sees each pairing region through its own "
@@ -93,8 +92,7 @@ def run(args) -> int:
         d_min_mpc_h=args.d_min,
         b_prior_frac=args.b_prior,
         options=options,
-        footprint=footprint,
-        **windows,
+        footprint=group_from_flat(Footprint, own, own, "compare option", OWN),
     )
 
     def progress(res):

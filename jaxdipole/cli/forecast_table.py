@@ -17,18 +17,19 @@ def format_table(rows, combined, options, kappa_estimator: str = "eta1") -> str:
         if options.shell_width_mpc_h is None
         else f"contiguous {options.shell_width_mpc_h:g} Mpc/h"
     )
+    o = options.as_dict()  # by flat key: the grouped options read as the flat ones did
     fog = (
-        f", fingers of god {options.fog} sigma_v = {options.fog_sigma_v_mpc_h:g} Mpc/h"
-        if options.fog_sigma_v_mpc_h > 0
+        f", fingers of god {o['fog']} sigma_v = {o['fog_sigma_v_mpc_h']:g} Mpc/h"
+        if o["fog_sigma_v_mpc_h"] > 0
         else ""
     )
     lines = [
         f"Doppler magnification dipole forecast, kappa noise model '{options.noise}', P(k) {options.power}, "
-        f"spectra {options.spectra}{fog}, separation shells {shells}, depth {options.depth}, "
+        f"spectra {o['spectra']}{fog}, separation shells {shells}, depth {options.depth}, "
         f"sky {options.sky}"
         + (
-            f", footprint {options.footprint} (its area and pair-count window; Xi_2's window "
-            f"{options.footprint_window}, Xi_1's {options.footprint_xi1_window})"
+            f", footprint {o['footprint']} (its area and pair-count window; Xi_2's window "
+            f"{o['footprint_window']}, Xi_1's {o['footprint_xi1_window']})"
             if options.footprint is not None
             else ""
         )

@@ -26,12 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole._io import holds_run_folder, write_manifest, write_text_atomic
+from jaxdipole._options import group_flat
 from jaxdipole._version import __version__
 from jaxdipole.compare.pairings import Pairing, load_pairing, region_survey
 from jaxdipole.compare.report import format_compare_table
 from jaxdipole.cosmology import PLANCK18_PAPER
+from jaxdipole.dipole.options import OWN, Footprint, ForecastOptions
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import FOOTPRINT_WINDOW_OPTIONS, ForecastOptions, prepare
+from jaxdipole.dipole.prepare import prepare
 from jaxdipole.errors import ConfigError
 from jaxdipole.fisher.matrix import add_priors, invert_fisher
 from jaxdipole.fisher.run import check_b_prior, run_fisher
@@ -56,11 +58,10 @@ class CompareConfig:
         Fisher matrices.
     options : ForecastOptions
         The same forecast options for every pairing (without a footprint of its own).
-    footprint : {None, "own"}
-        "own": each region that names its overlap's polygons is forecast through them.
-    footprint_window, footprint_xi1_window : str
-        The windows of Xi_2 and Xi_1 of those regions (ForecastOptions' fields of the same
-        names); with footprint "own" only.
+    footprint : Footprint or "own" or None
+        ``Footprint("own", xi2_window, xi1_window)`` (or "own", the default windows): each
+        region that names its overlap's polygons is forecast through them, with those
+        windows of Xi_2 and Xi_1 (dipole/options.Footprint).
     """
 
     pairings: tuple[str, ...]
@@ -68,38 +69,39 @@ class CompareConfig:
     d_min_mpc_h: float | None = None
     b_prior_frac: float = 0.1
     options: ForecastOptions = ForecastOptions()
-    footprint: str | None = None
-    # the footprint's windows of Xi_2 and Xi_1 (ForecastOptions' fields of the same names)
-    # for the regions seen through their own footprint
-    footprint_window: str = "shells"
-    footprint_xi1_window: str = "volume"
+    footprint: Footprint | None = None
 
     def __post_init__(self):
-        for field, allowed, _ in FOOTPRINT_WINDOW_OPTIONS:
-            value = getattr(self, field)
-            if value not in allowed:
-                raise ConfigError(
-                    f"compare option '{field}' = {value!r}: must be one of {', '.join(allowed)}",
-                    fields=(field,),
-                )
-            if value != allowed[0] and self.footprint is None:
-                raise ConfigError(
-                    f"compare option '{field}' = {value!r} without 'footprint' 'own': it is the "
-                    "window of the regions seen through their own footprint",
-                    fields=(field, "footprint"),
-                )
-        if self.footprint not in (None, "own"):
+        if isinstance(self.footprint, str):
+            object.__setattr__(self, "footprint", Footprint(self.footprint))
+        fp = self.footprint
+        if fp is not None and not isinstance(fp, Footprint):
             raise ConfigError(
-                f"compare option 'footprint' = {self.footprint!r}: compare takes only 'own' "
+                f"compare option 'footprint' = {fp!r}: must be 'own' or a Footprint('own', ...)",
+                fields=("footprint",),
+            )
+        if fp is not None and fp.name != OWN:
+            raise ConfigError(
+                f"compare option 'footprint' = {fp.name!r}: compare takes only 'own' "
                 "(each pairing region's own footprint, where its file names one); forecast "
                 "sees one survey through a footprint",
                 fields=("footprint",),
             )
-        if self.footprint is not None and self.options.footprint is not None:
+        if fp is not None and self.options.footprint is not None:
             raise ConfigError(
-                f"compare: forecast option 'footprint' = {self.options.footprint!r}: one "
+                f"compare: forecast option 'footprint' = {self.options.footprint.name!r}: one "
                 "footprint for every pairing is not theirs; use footprint='own'"
             )
+
+    def footprint_record(self) -> dict:
+        """The footprint by its flat keys, as the output files record it.
+
+        Returns
+        -------
+        dict
+            ``footprint`` ("own" or None), ``footprint_window``, ``footprint_xi1_window``.
+        """
+        return group_flat(Footprint, self.footprint)
 
     def identity(self, table: dict) -> dict:
         """What a resumed run must share with the one on disk: every setting (not the
@@ -120,9 +122,7 @@ class CompareConfig:
             "estimator": self.estimator,
             "d_min_mpc_h": self.d_min_mpc_h,
             "b_prior_frac": self.b_prior_frac,
-            "footprint": self.footprint,
-            "footprint_window": self.footprint_window,
-            "footprint_xi1_window": self.footprint_xi1_window,
+            **self.footprint_record(),
             "forecast_options": self.options.as_dict(),
             "noise_table_sha256": hashlib.sha256(text).hexdigest(),
         }
@@ -132,13 +132,11 @@ def region_options(config: CompareConfig, pairing: Pairing, region) -> ForecastO
     """The forecast options of one region: the run's, with the region's footprint under
     ``footprint="own"`` (refused, as for `forecast --footprint`, with depth 'infinite' or
     more than one z node)."""
-    if config.footprint == "own" and region.footprint is not None:
+    if config.footprint is not None and region.footprint is not None:
         try:
             return dataclasses.replace(
                 config.options,
-                footprint=region.footprint,
-                footprint_window=config.footprint_window,
-                footprint_xi1_window=config.footprint_xi1_window,
+                footprint=dataclasses.replace(config.footprint, name=region.footprint),
             )
         except ConfigError as err:
             raise ConfigError(
@@ -174,7 +172,7 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
                     "priors": st["priors"],
                 }
         record.update(
-            footprint=options.footprint,
+            footprint=None if options.footprint is None else options.footprint.name,
             area_deg2=float(prep.survey.area_deg2),  # the footprint's where one is used
             snr_bins=snr_bins.tolist(),
             snr_total=float(np.sqrt(np.sum(snr_bins**2))),
@@ -205,7 +203,7 @@ def compare_pairing(pairing: Pairing, config: CompareConfig, table: dict, cosmo=
         "regions": regions,
         "estimator": config.estimator,
         "forecast_options": config.options.as_dict(),
-        "footprint": config.footprint,
+        "footprint": config.footprint_record()["footprint"],
         "d_min_mpc_h": config.d_min_mpc_h,
         "b_prior_frac": config.b_prior_frac,
         "probe": "dipole (b prior on each b_i, once over the regions)",

@@ -231,7 +231,7 @@ def make_problem(
     prep.options.refuse_forecast_only("the optimiser and its objectives")
     if prep.options.footprint is not None:
         raise ConfigError(
-            f"optimise with footprint {prep.options.footprint!r}: the optimiser trades the "
+            f"optimise with footprint {prep.options.footprint.name!r}: the optimiser trades the "
             "area against depth, and a footprint fixes the area and its window; drop "
             "'footprint'",
             fields=("footprint",),

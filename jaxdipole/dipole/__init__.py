@@ -29,13 +29,17 @@ _MODULES = {
         "run_prepared",
     ),
     ".plots": ("write_forecast_figures",),
-    ".prepare": (
+    ".options": (
         "FOOTPRINT_WINDOWS",
-        "FOOTPRINT_WINDOW_OPTIONS",
         "FOOTPRINT_XI1_WINDOWS",
-        "ForecastOptions",
-        "Prepared",
+        "POWER_SPECTRA",
         "SHELLS",
+        "Footprint",
+        "ForecastOptions",
+        "Nonlinear",
+    ),
+    ".prepare": (
+        "Prepared",
         "Tables",
         "as_tables",
     ),

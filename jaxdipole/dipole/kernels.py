@@ -193,10 +193,10 @@ class ForecastIntegrals:
           that the covariance uses in place of the slab's, None without a footprint
     xi2_window_correction [n_bins, n_d, n_d]: the footprint's Xi_2 beyond the aligned-pair
           factor, in units of the unbounded Xi_2's diagonal (sky/shell_window.py), None
-          without a footprint or with footprint_window 'aligned-pair'
+          without a footprint or with its xi2_window 'aligned-pair'
     xi1_window (static): 'aligned-pair' (the window's factor on Xi_1 as on the other terms:
           the slab's rule) or 'volume' (no factor on Xi_1: a footprint's default,
-          ForecastOptions.footprint_xi1_window)
+          dipole/options.Footprint.xi1_window)
     """
 
     d_mpc_h: jax.Array

@@ -26,8 +26,8 @@ from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, growth_rate
 from jaxdipole.dipole.covariance import CovarianceTerms, covariance_terms
 from jaxdipole.dipole.kernels import ForecastIntegrals
+from jaxdipole.dipole.options import ForecastOptions
 from jaxdipole.dipole.prepare import (
-    ForecastOptions,
     Prepared,
     Tables,
     as_tables,
@@ -43,7 +43,7 @@ from jaxdipole.dipole.snr import (
     snr_total,
     template_amplitude,
 )
-from jaxdipole.errors import ConfigError, check_type
+from jaxdipole.errors import check_type
 from jaxdipole.power import PowerTable
 from jaxdipole.survey import Survey, SurveyNumbers
 
@@ -238,7 +238,8 @@ class Forecast:
         return (
             f"Forecast({self.prepared.survey.name!r}, noise={opts.noise!r}, power={opts.power!r}, "
             f"shells={opts.shells!r}, shell_width_mpc_h={opts.shell_width_mpc_h}, "
-            f"spectra={opts.spectra!r}, fog={opts.fog!r}, fog_sigma_v_mpc_h={opts.fog_sigma_v_mpc_h}, "
+            f"spectra={opts.nonlinear.spectra!r}, fog={opts.nonlinear.fog!r}, "
+            f"fog_sigma_v_mpc_h={opts.nonlinear.fog_sigma_v_mpc_h}, "
             f"kappa_shot={opts.kappa_shot}: "
             f"S/N per bin [{per_bin}], combined {self.snr_all:.2f})"
         )
@@ -346,8 +347,10 @@ def forecast(
 ) -> Forecast:
     """The forecast for a :class:`Survey`: ``jd.forecast(jd.load_preset("desi-bgs-lsst-y1"))``.
 
-    Options come as a :class:`ForecastOptions` or as its fields by keyword (``noise="cell"``,
-    ``shells="paper"``, ``spectra="bel2019"``, ...); ``power_table`` supplies a P(k) table
+    Options come as a :class:`ForecastOptions` or by keyword, under their flat keys
+    (``noise="cell"``, ``shells="paper"``, ``spectra="bel2019"``, ``footprint="des"``,
+    ``footprint_window="aligned-pair"``: ForecastOptions.as_dict's) or as a group
+    (``footprint=jd.Footprint(...)``, ``nonlinear=jd.Nonlinear(...)``); ``power_table`` supplies a P(k) table
     of your own (recorded as power 'table').
 
     Parameters
@@ -362,7 +365,7 @@ def forecast(
     power_table : PowerTable or None
         A linear P(k) table of your own in place of ``options.power``.
     **option_values
-        Fields of :class:`ForecastOptions`, replacing those of ``options``.
+        Options by flat key or group, replacing those of ``options``.
 
     Returns
     -------
@@ -372,11 +375,13 @@ def forecast(
     """
     if options is not None:
         check_type("options", options, ForecastOptions, "or give its fields by keyword")
-    # an unknown keyword is the caller's mistake; any other TypeError is not, and keeps
-    # its traceback
-    known = [f.name for f in dataclasses.fields(ForecastOptions)]
-    bad = sorted(set(option_values) - set(known))
-    if bad:
-        raise ConfigError(f"forecast: unknown option {bad[0]!r} (options: {', '.join(known)})")
-    options = dataclasses.replace(options or ForecastOptions(), **option_values)
+    options = options or ForecastOptions()
+    # a group given whole replaces its fields; a key (a name for footprint) is merged
+    groups = {k: option_values.pop(k) for k in ("nonlinear",) if k in option_values}
+    if not isinstance(option_values.get("footprint"), (str, type(None))):
+        groups["footprint"] = option_values.pop("footprint")
+    if groups:
+        options = dataclasses.replace(options, **groups)
+    if option_values:
+        options = ForecastOptions.from_flat(option_values, base=options)
     return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))

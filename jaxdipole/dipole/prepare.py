@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import jax
 import jax.numpy as jnp
@@ -22,8 +21,6 @@ from jaxdipole._memo import Memo
 from jaxdipole._pytree import pytree_dataclass, static_field
 from jaxdipole._stored import stored_jit
 from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
-from jaxdipole.dipole.covariance import NOISE_MODELS
-from jaxdipole.dipole.depth import DEPTHS
 from jaxdipole.dipole.environment import EnvironmentIntegrals, environment_integrals
 from jaxdipole.dipole.kernels import (
     ForecastIntegrals,
@@ -31,201 +28,17 @@ from jaxdipole.dipole.kernels import (
     integrate_kernels,
     make_kernels,
 )
+from jaxdipole.dipole.options import ForecastOptions
 from jaxdipole.dipole.quadrature import KGrid, Separations, make_kgrid, make_separations
-from jaxdipole.dipole.wide_angle import SKIES
 from jaxdipole.errors import ConfigError, check_type
-from jaxdipole.fog import FOG_MODELS
 from jaxdipole.power import (
     PowerEmulator,
     PowerTable,
     check_emulator_range,
     load_power_emulator,
 )
-from jaxdipole.ranges import check_number, is_integer
-from jaxdipole.spectra import SPECTRA, check_velocity_fit_range
+from jaxdipole.spectra import check_velocity_fit_range
 from jaxdipole.survey import Survey, SurveyNumbers, survey_numbers
-
-# "camb-emu": Eisenstein-Hu corrected to CAMB, following the cosmology (power.py);
-# "table": a P(k) table the caller supplies
-POWER_SPECTRA = ("camb-emu", "eh", "camb", "table")
-SHELLS = ("contiguous", "paper")
-
-
-@dataclasses.dataclass(frozen=True)
-class ForecastOptions:
-    """The modelling choices of a forecast, recorded in every output file.
-
-    Parameters
-    ----------
-    noise : {"galaxy", "cell"}
-        The kappa noise power: sigma^2 / nbar (default) or the paper's sigma^2 l_p^3
-        (docs/physics.md section 2).
-    kappa_shot : bool
-        Add Xi_4, the kappa shot noise, to the covariance.
-    power : {"camb-emu", "eh", "camb", "table"}
-        The linear P(k): Eisenstein-Hu times a CAMB correction fitted over the cosmology
-        (default; power.py), Eisenstein-Hu, a CAMB table of the cosmology (the ``camb``
-        extra), or a table the caller passes to :func:`prepare`.
-    shell_width_mpc_h : float or None
-        The contiguous separation shells' width in Mpc/h (None: the separation spacing;
-        :func:`prepare` sets the width used).
-    shells : {"contiguous", "paper"}
-        Separation shells that tile the separations, j1 and Xi_3 averaged over them
-        (default), or j1 at the bin centre and shells of width l_p in Xi_3 (the paper's).
-    spectra : str
-        P_dd, P_dt, P_tt: "linear" or a nonlinear fit (spectra.py, ``SPECTRA``).
-    fog : {"gaussian", "lorentzian"}
-        The fingers-of-god damping of Delta (fog.py).
-    fog_sigma_v_mpc_h : float
-        Its one-dimensional velocity dispersion in Mpc/h (0: none).
-    z_nodes : int
-        Sub-shells per redshift bin over which the forecast is pair-weighted (1: the bin
-        centre; dipole/zbins.py; the forecast only).
-    lensing : bool
-        Add the lensing dipole (Delta in front of the kappa galaxy, dipole/lensing.py) to
-        the signal (the forecast only).
-    depth : {"slab", "infinite"}
-        The pair-count window of each bin's radial extent (default; dipole/depth.py), or
-        none (the paper's, and a periodic box's).
-    sky : {"full", "flat"}
-        The wide-angle geometry of the estimator's line of sight at the number-count
-        galaxy (default; dipole/wide_angle.py), or plane-parallel (the paper's).
-    footprint : str or None
-        None (transverse extent much wider than the separations) or a footprint (a name of
-        sky/footprint.FOOTPRINTS or a polygon file) whose pair-count window replaces
-        the slab's in the covariance and whose area replaces the survey's
-        (sky/window.py; depth "slab" and z_nodes 1 only).
-    footprint_window : {"shells", "aligned-pair"}
-        With a footprint, the window of Xi_2: from each kappa object's kept shell
-        (default; sky/shell_window.py) or the pair-count window's K(max) / (K K), as
-        for the other terms (an upper bound on Xi_2, seconds faster).
-    footprint_xi1_window : {"volume", "aligned-pair"}
-        With a footprint, the window of Xi_1: none beyond the footprint's volume (default:
-        the modes that carry Xi_1 are coherent over the pairs an edge removes,
-        docs/physics.md section 13) or the pair-count window's factor (the slab's rule).
-    """
-
-    noise: str = "galaxy"
-    kappa_shot: bool = False
-    power: str = "camb-emu"
-    shell_width_mpc_h: float | None = None
-    shells: str = "contiguous"
-    spectra: str = "linear"
-    fog: str = "gaussian"
-    fog_sigma_v_mpc_h: float = 0.0
-    z_nodes: int = 1
-    lensing: bool = False
-    depth: str = "slab"
-    sky: str = "full"
-    footprint: str | None = None
-    footprint_window: str = "shells"
-    footprint_xi1_window: str = "volume"
-
-    def __post_init__(self):
-        for field in ("lensing", "kappa_shot"):
-            if not isinstance(getattr(self, field), bool):
-                raise ConfigError(
-                    f"forecast option '{field}' = {getattr(self, field)!r}: must be true or false",
-                    fields=(field,),
-                )
-        n = self.z_nodes
-        if not is_integer(n) or not 1 <= n <= 64:
-            raise ConfigError(
-                f"forecast option 'z_nodes' = {n!r}: must be an integer in [1, 64]",
-                fields=("z_nodes",),
-            )
-        object.__setattr__(self, "z_nodes", int(n))
-        for field, allowed in (
-            ("noise", NOISE_MODELS),
-            ("power", POWER_SPECTRA),
-            ("shells", SHELLS),
-            ("spectra", SPECTRA),
-            ("fog", FOG_MODELS),
-            ("depth", DEPTHS),
-            ("sky", SKIES),
-            ("footprint_window", FOOTPRINT_WINDOWS),
-            ("footprint_xi1_window", FOOTPRINT_XI1_WINDOWS),
-        ):
-            if getattr(self, field) not in allowed:
-                raise ConfigError(
-                    f"forecast option '{field}' = {getattr(self, field)!r}: must be one "
-                    f"of {', '.join(allowed)}",
-                    fields=(field,),
-                )
-        for field, allowed, term in FOOTPRINT_WINDOW_OPTIONS:
-            if self.footprint is None and getattr(self, field) != allowed[0]:
-                raise ConfigError(
-                    f"forecast option '{field}' = {getattr(self, field)!r} without a "
-                    f"footprint: it is the footprint's window of {term}; name one with "
-                    "'footprint'",
-                    fields=(field, "footprint"),
-                )
-        if self.footprint is not None:
-            from jaxdipole.sky.window import check_footprint
-
-            check_footprint(self.footprint)
-            for bad, why in (
-                (self.depth != "slab", f"depth {self.depth!r}: the window holds the bins' depth"),
-                (self.z_nodes != 1, f"z_nodes {self.z_nodes}: the window is the whole bin's"),
-            ):
-                if bad:
-                    raise ConfigError(
-                        f"forecast option 'footprint' = {self.footprint!r} with "
-                        f"{why}; use 'depth' 'slab' and 'z_nodes' 1",
-                        fields=("footprint", "depth", "z_nodes"),
-                    )
-        sv = check_number("fog_sigma_v_mpc_h", self.fog_sigma_v_mpc_h, "forecast option", True)
-        object.__setattr__(self, "fog_sigma_v_mpc_h", sv)
-        w = self.shell_width_mpc_h
-        if w is not None:
-            if (
-                isinstance(w, bool)
-                or not isinstance(w, (int, float))
-                or not (math.isfinite(w) and w > 0)
-            ):
-                raise ConfigError(
-                    f"forecast option 'shell_width_mpc_h' = {w!r}: must be a finite number > 0 "
-                    "(Mpc/h)",
-                    fields=("shell_width_mpc_h",),
-                )
-            object.__setattr__(self, "shell_width_mpc_h", float(w))
-            if self.shells == "paper":
-                raise ConfigError(
-                    f"forecast option 'shell_width_mpc_h' = {w!r}: the paper's shells have "
-                    "width l_p; a width goes with 'shells' 'contiguous'",
-                    fields=("shell_width_mpc_h", "shells"),
-                )
-
-    def as_dict(self) -> dict:
-        """Every option by field name (recorded in each output file).
-
-        Returns
-        -------
-        dict
-        """
-        return dataclasses.asdict(self)
-
-    def refuse_forecast_only(self, who: str) -> None:
-        """Refuse the options only the forecast implements: the lensing term and
-        bin-averaged sub-shells.
-
-        Parameters
-        ----------
-        who : str
-            The stage that refuses them, named in the error (e.g. "the Fisher matrices").
-        """
-        if self.lensing:
-            raise ConfigError(
-                f"forecast option 'lensing': {who} use the Doppler dipole only; "
-                "the forecast reports the lensing term's size",
-                fields=("lensing",),
-            )
-        if self.z_nodes != 1:
-            raise ConfigError(
-                f"forecast option 'z_nodes' = {self.z_nodes}: {who} use the "
-                "bin-centre model only (one f_i and b_i per bin); use 1",
-                fields=("z_nodes",),
-            )
 
 
 @pytree_dataclass
@@ -265,14 +78,6 @@ class Tables:
 
 
 # the options the Tables carry as static fields, under the same names
-FOOTPRINT_WINDOWS = ("shells", "aligned-pair")
-FOOTPRINT_XI1_WINDOWS = ("volume", "aligned-pair")
-# a footprint's window choices, for the checks that refuse them without one (here and in
-# compare): (field, flag, choices with the default first, the term they are the window of)
-FOOTPRINT_WINDOW_OPTIONS = (
-    ("footprint_window", FOOTPRINT_WINDOWS, "Xi_2"),
-    ("footprint_xi1_window", FOOTPRINT_XI1_WINDOWS, "Xi_1"),
-)
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
@@ -436,8 +241,8 @@ def make_tables(
     return Tables(
         kgrid=default_kgrid() if kgrid is None else kgrid,
         power_table=power_table,
-        fog_sigma_v_mpc_h=options.fog_sigma_v_mpc_h,
-        **{name: getattr(options, name) for name in _STATIC_CHOICES},
+        fog_sigma_v_mpc_h=options.nonlinear.fog_sigma_v_mpc_h,
+        **{name: options.as_dict()[name] for name in _STATIC_CHOICES},
     )
 
 
@@ -478,22 +283,21 @@ def resolve_shells(options: ForecastOptions, survey: Survey) -> ForecastOptions:
 
 def _footprint_windows(options, cosmo, survey, numbers, integ, tables):
     """The integrals with the footprint's pair-count window (sky/window.py), the
-    choice of Xi_1's window (footprint_xi1_window) and, for
-    footprint_window 'shells', Xi_2's kept-shell correction (sky/shell_window.py) at
+    choice of Xi_1's window (Footprint.xi1_window) and, for
+    xi2_window 'shells', Xi_2's kept-shell correction (sky/shell_window.py) at
     the survey's b and f: geometry, held fixed by everything downstream."""
     from jaxdipole.sky.window import footprint_windows
 
     d_eff = np.asarray(integ.d_eff_mpc_h)
-    window = footprint_windows(options.footprint, cosmo, survey.z_edges, d_eff)
-    integ = dataclasses.replace(
-        integ, pair_window=jnp.asarray(window), xi1_window=options.footprint_xi1_window
-    )
-    if options.footprint_window != "shells":
+    fp = options.footprint
+    window = footprint_windows(fp.name, cosmo, survey.z_edges, d_eff)
+    integ = dataclasses.replace(integ, pair_window=jnp.asarray(window), xi1_window=fp.xi1_window)
+    if fp.xi2_window != "shells":
         return integ
     from jaxdipole.sky.shell_window import footprint_xi2_corrections
 
     corr = footprint_xi2_corrections(
-        options.footprint,
+        fp.name,
         cosmo,
         survey.z_edges,
         np.asarray(integ.d_mpc_h),
@@ -593,8 +397,8 @@ def prepare(
     if tables is None:
         tables = make_tables(cosmo, options, kgrid, power_table)
     elif (
-        any(getattr(tables, name) != getattr(options, name) for name in _STATIC_CHOICES)
-        or float(tables.fog_sigma_v_mpc_h) != options.fog_sigma_v_mpc_h
+        any(getattr(tables, name) != options.as_dict()[name] for name in _STATIC_CHOICES)
+        or float(tables.fog_sigma_v_mpc_h) != options.nonlinear.fog_sigma_v_mpc_h
     ):
         raise ConfigError(
             f"prepare: tables (shell width {tables.shell_width_mpc_h}, spectra {tables.spectra}, "
@@ -603,14 +407,14 @@ def prepare(
             f"match the options {options}"
         )
     _check_power(cosmo, options, tables)
-    check_velocity_fit_range(options.spectra, cosmo, survey.z_edges)
+    check_velocity_fit_range(options.nonlinear.spectra, cosmo, survey.z_edges)
     if options.sky == "full":
         _check_wide_angles(cosmo, survey, options.z_nodes)
     if options.footprint is not None:
         from jaxdipole.sky.window import footprint_mask_area_deg2
 
-        area = footprint_mask_area_deg2(options.footprint)
-        seen = f"through footprint {options.footprint} ({area:,.0f} deg^2)"
+        area = footprint_mask_area_deg2(options.footprint.name)
+        seen = f"through footprint {options.footprint.name} ({area:,.0f} deg^2)"
         text = survey.description
         if seen not in text:  # a survey prepared again (Prepared.with_survey) keeps one
             text = f"{text}; {seen}" if text else seen

@@ -40,7 +40,8 @@ from jaxdipole._io import (
 from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.dipole.options import ForecastOptions
+from jaxdipole.dipole.prepare import prepare
 from jaxdipole.errors import ConfigError, RunStateError
 from jaxdipole.ranges import is_integer
 from jaxdipole.survey import load_preset

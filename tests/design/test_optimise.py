@@ -13,8 +13,9 @@ from jaxdipole.design.optimise import (
     objective_at_design,
     optimise,
 )
+from jaxdipole.dipole.options import ForecastOptions
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import ForecastOptions, prepare
+from jaxdipole.dipole.prepare import prepare
 from jaxdipole.errors import ConfigError
 from jaxdipole.survey import load_preset
 

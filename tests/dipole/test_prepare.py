@@ -15,8 +15,9 @@ import tolerances as tol
 
 from jaxdipole.design.optimise import OptimiseConfig, make_problem, objective_at_design
 from jaxdipole.dipole.covariance import covariance_terms
+from jaxdipole.dipole.options import ForecastOptions, Nonlinear
 from jaxdipole.dipole.pipeline import run_prepared
-from jaxdipole.dipole.prepare import ForecastOptions, prepare, resolve_shells
+from jaxdipole.dipole.prepare import prepare, resolve_shells
 from jaxdipole.dipole.signal import xi_dipole
 from jaxdipole.errors import ConfigError, FisherError
 from jaxdipole.fisher.matrix import (
@@ -32,7 +33,7 @@ OPTIONS = {
     "default": ForecastOptions(),
     "shell": ForecastOptions(shells="paper"),
     "camb": ForecastOptions(power="camb"),
-    "bel": ForecastOptions(spectra="bel2019", fog_sigma_v_mpc_h=3.0),
+    "bel": ForecastOptions(nonlinear=Nonlinear(spectra="bel2019", fog_sigma_v_mpc_h=3.0)),
 }
 
 
@@ -178,11 +179,11 @@ def test_bad_options_name_the_field():
     with pytest.raises(ConfigError, match="'noise'"):
         ForecastOptions(noise="pixel")
     with pytest.raises(ConfigError, match="'spectra' = 'halo'"):
-        ForecastOptions(spectra="halo")
+        Nonlinear(spectra="halo")
     with pytest.raises(ConfigError, match="'fog' = 'cauchy'"):
-        ForecastOptions(fog="cauchy")
+        Nonlinear(fog="cauchy")
     with pytest.raises(ConfigError, match="fog_sigma_v_mpc_h.*-1") as exc:
-        ForecastOptions(fog_sigma_v_mpc_h=-1.0)
+        ForecastOptions.from_flat({"fog_sigma_v_mpc_h": -1.0})
     # the option is named by field; the command line adds its flag (cli/flags.py)
     assert exc.value.fields == ("fog_sigma_v_mpc_h",)
     with pytest.raises(ConfigError, match="paper.s shells have width l_p"):

@@ -70,7 +70,7 @@ def _smooth(kern):
 
 def _check(options):
     survey, cosmo = jd.load_preset("desi-bgs-lsst-y1"), jd.PLANCK18_PAPER
-    tables = P.make_tables(cosmo, P.resolve_shells(jd.ForecastOptions(**options), survey))
+    tables = P.make_tables(cosmo, P.resolve_shells(jd.ForecastOptions.from_flat(options), survey))
     z = np.asarray(survey.z_edges, dtype=float)
     seps = P.separations(tables, survey.separations_mpc_h)
     kern = jax.jit(P.kernels)(cosmo, z, seps, tables)

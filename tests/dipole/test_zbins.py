@@ -162,7 +162,8 @@ def test_the_full_sky_distance_check_names_the_sub_shell_it_fails_at(preset, cos
     sub-shell's: separations that pass at the bin's centre (0.9 r = 394 Mpc/h at z = 0.15)
     but not at the sub-shell's (298 Mpc/h at z = 0.1125, four nodes) are refused naming
     --z-nodes and the sub-shell's redshift, before any integral."""
-    from jaxdipole.dipole.prepare import ForecastOptions, prepare
+    from jaxdipole.dipole.options import ForecastOptions
+    from jaxdipole.dipole.prepare import prepare
 
     s = preset.replace(separations_mpc_h=tuple(np.arange(20.0, 361.0, 20.0)))
     prepare(s, cosmo, ForecastOptions(z_nodes=1))

@@ -86,14 +86,21 @@ def test_a_shell_inside_the_volume_is_the_unbounded_one():
 
 
 def test_footprint_window_option_is_checked():
-    with pytest.raises(ConfigError, match=r"'footprint_window' = 'aligned-pair' without a"):
-        jd.ForecastOptions(footprint_window="aligned-pair")
+    """A footprint's windows by flat key (the command line's and the output files') are
+    refused without a footprint, and a bad window by its key whichever way it is given."""
+    with pytest.raises(ConfigError, match=r"'footprint_window' = 'aligned-pair' without a") as e:
+        jd.ForecastOptions.from_flat({"footprint_window": "aligned-pair"})
+    assert e.value.fields == ("footprint_window", "footprint")
     with pytest.raises(ConfigError, match=r"'footprint_window' = 'exact'"):
-        jd.ForecastOptions(footprint="des", footprint_window="exact")
-    with pytest.raises(ConfigError, match=r"'footprint_xi1_window' .* without a footprint.*Xi_1"):
-        jd.ForecastOptions(footprint_xi1_window="aligned-pair")
+        jd.ForecastOptions.from_flat({"footprint": "des", "footprint_window": "exact"})
+    with pytest.raises(ConfigError, match=r"'footprint_window' = 'exact'"):
+        jd.Footprint("des", xi2_window="exact")
+    with pytest.raises(ConfigError, match=r"'footprint_xi1_window' .* without a 'footprint'"):
+        jd.forecast(jd.load_preset("desi-bgs-lsst-y1"), footprint_xi1_window="aligned-pair")
     with pytest.raises(ConfigError, match=r"'footprint_xi1_window' = 'none': must be one of"):
-        jd.ForecastOptions(footprint="des", footprint_xi1_window="none")
+        jd.ForecastOptions(footprint=jd.Footprint("des", xi1_window="none"))
+    with pytest.raises(ConfigError, match=r"'footprint' = 'own': each pairing region"):
+        jd.ForecastOptions(footprint="own")
 
 
 # slow: three forecasts of four bins through DES x DECaLS, the kept-shell windows of four
