@@ -8,7 +8,8 @@ here) on a test that needs 0.7 GB. A fresh process per file holds only that file
 which this runner prints for each file (wall time and peak resident memory, from wait4),
 so the next heavy file is seen before it kills anything.
 
-Usage: python .ci/slow_by_file.py [--jobs N]   (run from the repository root)
+Usage: python .ci/slow_by_file.py [--jobs N] [FILE ...]   (from the repository root; the
+files default to every file with a slow test)
 """
 
 from __future__ import annotations
@@ -79,8 +80,9 @@ def run(files: list[str], jobs: int, log_dir: Path) -> list[tuple[str, int, floa
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("files", nargs="*", help="test files (default: every file with a slow test)")
     args = p.parse_args()
-    files = slow_files()
+    files = args.files or slow_files()
     shared = [f for f in files if f not in ALONE]
     alone = [f for f in files if f in ALONE]
     with tempfile.TemporaryDirectory() as tmp:

@@ -55,10 +55,17 @@ def integer(default: int, low: int, high: int, help: str, metavar: str = "N", ke
     return _field(default, "integer", help, key, low=low, high=high, metavar=metavar)
 
 
-def number(default, help: str, metavar: str, key: str | None = None, positive: bool = False):
-    """A float field: within RANGES[key] or, with ``positive``, any finite number > 0 or
-    None (the default)."""
-    return _field(default, "number", help, key, metavar=metavar, positive=positive)
+def number(
+    default,
+    help: str,
+    metavar: str,
+    key: str | None = None,
+    positive: bool = False,
+    unit: str = "Mpc/h",
+):
+    """A float field: within RANGES[key] or, with ``positive``, any finite number > 0 (in
+    ``unit``) or None; ``default`` dataclasses.MISSING for a field the caller must give."""
+    return _field(default, "number", help, key, metavar=metavar, positive=positive, unit=unit)
 
 
 def text(default, help: str, metavar: str, key: str | None = None):
@@ -104,7 +111,7 @@ def check_fields(obj, what: str) -> None:
                 or not isinstance(value, (int, float))
                 or not (math.isfinite(value) and value > 0)
             ):
-                _refuse(what, key, value, "must be a finite number > 0 (Mpc/h)")
+                _refuse(what, key, value, f"must be a finite number > 0 ({f.metadata['unit']})")
             object.__setattr__(obj, f.name, float(value))
         elif kind == "number":
             object.__setattr__(obj, f.name, check_number(key, value, what, True))

@@ -23,6 +23,8 @@ FIELD_DESTS = {
     "n_realisations": "realisations",
     "d_max_mpc_h": "d_max",
     "cell_mpc_h": "cell",
+    "width_mpc_h": "width",
+    "d_mpc_h": "separations",
 }
 
 

@@ -22,6 +22,7 @@ import dataclasses
 
 import numpy as np
 
+from jaxdipole._options import check_fields, choice, number, switch
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.sky.catalogues import SkyCatalogue, check_redshifts
@@ -33,6 +34,7 @@ from jaxdipole.sky.pairs import pair_sums
 
 METHODS = ("grid", "pairs")
 LINES_OF_SIGHT = ("end-point",)
+WHAT = "measure option"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,37 +65,47 @@ class MeasureConfig:
 
     z_edges: tuple[float, ...]
     d_mpc_h: tuple[float, ...]
-    width_mpc_h: float
-    method: str = "grid"
-    cell_mpc_h: float = 4.0
-    line_of_sight: str = "end-point"
-    noise_errors: bool = False
+    width_mpc_h: float = number(
+        dataclasses.MISSING, "separation-bin width [Mpc/h]", "MPC_H", positive=True
+    )
+    method: str = choice(
+        "grid",
+        METHODS,
+        "grid: FFT pair sums on cells of the grid's cell (default); pairs: exact k-d tree "
+        "pair count (small catalogues)",
+    )
+    cell_mpc_h: float = number(4.0, "grid cell [Mpc/h] (default 4)", "MPC_H", positive=True)
+    line_of_sight: str = choice(
+        "end-point", LINES_OF_SIGHT, "the line of sight at the number-count galaxy"
+    )
+    noise_errors: bool = switch(
+        "also the exact kappa-noise covariance of xi per bin (xi_noise_err; the noise "
+        "variance per object from kappa_hat's scatter; docs/physics.md section 13)"
+    )
 
     def __post_init__(self):
+        check_fields(self, WHAT)
         z = np.asarray(self.z_edges, dtype=float)
         d = np.asarray(self.d_mpc_h, dtype=float)
         object.__setattr__(self, "z_edges", tuple(float(v) for v in z))
         object.__setattr__(self, "d_mpc_h", tuple(float(v) for v in d))
         if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] <= 0:
-            raise ConfigError(f"z_edges {z.tolist()}: must be increasing, > 0, at least two")
-        if not (np.isfinite(self.width_mpc_h) and self.width_mpc_h > 0):
-            raise ConfigError(f"width_mpc_h = {self.width_mpc_h}: must be a positive number")
+            raise ConfigError(
+                f"{WHAT} 'z_edges' = {z.tolist()}: must be increasing, > 0, at least two",
+                fields=("z_edges",),
+            )
         if d.ndim != 1 or len(d) == 0 or not np.all(np.diff(d) >= self.width_mpc_h * (1 - 1e-9)):
             raise ConfigError(
-                f"d_mpc_h {d.tolist()}: must be increasing and at least width_mpc_h = "
-                f"{self.width_mpc_h:g} apart (bins [d - w/2, d + w/2) must not overlap)"
+                f"{WHAT} 'd_mpc_h' = {d.tolist()}: must be increasing and at least "
+                f"'width_mpc_h' = {self.width_mpc_h:g} apart (bins [d - w/2, d + w/2) must not "
+                "overlap)",
+                fields=("d_mpc_h", "width_mpc_h"),
             )
         if d[0] - 0.5 * self.width_mpc_h <= 0:
-            raise ConfigError(f"d_mpc_h[0] = {d[0]:g}: the bin must start above 0 (d - w/2 > 0)")
-        if self.method not in METHODS:
-            raise ConfigError(f"method {self.method!r}: must be one of {', '.join(METHODS)}")
-        if not (np.isfinite(self.cell_mpc_h) and self.cell_mpc_h > 0):
-            raise ConfigError(f"cell_mpc_h = {self.cell_mpc_h}: must be a positive number")
-        if not isinstance(self.noise_errors, bool):
-            raise ConfigError(f"noise_errors = {self.noise_errors!r}: must be true or false")
-        if self.line_of_sight not in LINES_OF_SIGHT:
             raise ConfigError(
-                f"line_of_sight {self.line_of_sight!r}: must be one of {', '.join(LINES_OF_SIGHT)}"
+                f"{WHAT} 'd_mpc_h' = {d.tolist()}: the first bin must start above 0 "
+                f"(d - w/2 > 0 with 'width_mpc_h' = {self.width_mpc_h:g})",
+                fields=("d_mpc_h", "width_mpc_h"),
             )
 
     @property

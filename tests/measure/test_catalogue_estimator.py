@@ -66,5 +66,5 @@ def test_noise_errors_are_the_estimator_s_linear_map():
     np.testing.assert_allclose(res["noise_cov"], var * lin @ lin.T, rtol=1e-9)
     assert float(res["kappa_hat_variance"]) == pytest.approx(var)
     np.testing.assert_allclose(res["xi"], lin @ kappa.kappa_hat, rtol=1e-9)
-    with pytest.raises(ConfigError, match="noise_errors = 'yes'"):
+    with pytest.raises(ConfigError, match="'noise_errors' = 'yes': must be true or false"):
         MeasureConfig(z_edges=(0.1, 0.2), d_mpc_h=(20.0,), width_mpc_h=20.0, noise_errors="yes")

@@ -36,7 +36,9 @@ def test_kept_shell_sums_equal_the_direct_double_integral():
     """X(y) = int int dOmega dOmega' g_b g_c xi(d_b s - d_c s') (kappa at y, a patch
     boundary cutting the shells): the harmonic sum equals the grid's direct pair sum with
     xi = sum_L xi_L(r) L_L(r_hat . n_y), to 1e-5."""
-    lmax = 24
+    # 16 (the windows take LMAX = 40): the identity holds at any lmax (one grid on both sides),
+    # and the direct sum's cost grows as lmax^4 (8 s at 24, 4 s here)
+    lmax = 16
     d = np.array([30.0, 45.0, 60.0])
     y = np.array([[0.0, 0.0, 500.0]])
     # V: half-space above a tilted plane through a point 20 Mpc/h from y

@@ -16,6 +16,7 @@ the field.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 from jaxdipole.errors import ConfigError
 from jaxdipole.ranges import check_number, check_strings, is_integer
@@ -218,14 +219,21 @@ def imaging_from_dict(config: dict, origin: str) -> ImagingFile:
 DEPTH_CONSISTENCY_MAG = 0.5
 
 
+@functools.lru_cache(maxsize=32)
+def _limiting_magnitude(*args) -> float:
+    # a pure function of a frozen description (GalSim draws its PSF, ~0.4 s): a process
+    # that checks one description many times (a notebook, a test suite) draws it once
+    from jaxdipole.sizes.imaging.photometry import limiting_magnitude
+
+    return limiting_magnitude(*args)
+
+
 def check_published_depth(f: ImagingFile) -> float:
     """The depth the description's numbers give (sizes/photometry.limiting_magnitude, with
     the published depth's own S/N, visits and photometry), refused when it is more than
     DEPTH_CONSISTENCY_MAG from the published one; needs GalSim (the PSF's pixels)."""
-    from jaxdipole.sizes.imaging.photometry import limiting_magnitude
-
     d = f.depth
-    m = limiting_magnitude(
+    m = _limiting_magnitude(
         f.imaging,
         d.n_sigma,
         d.n_visits,

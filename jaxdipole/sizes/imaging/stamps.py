@@ -37,6 +37,7 @@ galaxy; each galaxy's noise comes from its own seed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -311,13 +312,21 @@ def galaxy_flux_adu(mag, config: ImagingDescription):
 MIN_STAMP_PSF_FLUX = 0.99
 
 
-def check_stamps_hold_psf(config: ImagingDescription, where: str) -> float:
-    """The fraction of a point source's flux in the smallest stamp (``min_stamp_px`` of
-    ``pixel_scale_arcsec``), refused below MIN_STAMP_PSF_FLUX, naming the fields."""
+@functools.lru_cache(maxsize=32)
+def _smallest_stamp_psf_fraction(config: ImagingDescription) -> float:
+    # a pure function of a frozen description (a GalSim PSF drawn, ~0.3 s): checked once
+    # per description in a process that runs the stage many times
     psf = make_psf(config)
     n = config.min_stamp_px
     img = psf.drawImage(nx=n, ny=n, scale=config.pixel_scale_arcsec, dtype=np.float64)
-    frac = float(img.array.sum() / psf.flux)
+    return float(img.array.sum() / psf.flux)
+
+
+def check_stamps_hold_psf(config: ImagingDescription, where: str) -> float:
+    """The fraction of a point source's flux in the smallest stamp (``min_stamp_px`` of
+    ``pixel_scale_arcsec``), refused below MIN_STAMP_PSF_FLUX, naming the fields."""
+    n = config.min_stamp_px
+    frac = _smallest_stamp_psf_fraction(config)
     if not frac >= MIN_STAMP_PSF_FLUX:
         raise ConfigError(
             f"{where}: the smallest stamp ({n} px of pixel_scale_arcsec = "
