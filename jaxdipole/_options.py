@@ -45,9 +45,9 @@ def choice(default: str, choices, help: str, key: str | None = None):
     return _field(default, "choice", help, key, choices=choices)
 
 
-def switch(help: str, key: str | None = None):
-    """A true/false field, false by default."""
-    return _field(False, "switch", help, key)
+def switch(help: str, key: str | None = None, default: bool = False):
+    """A true/false field, false unless ``default``."""
+    return _field(default, "switch", help, key)
 
 
 def integer(default: int, low: int, high: int, help: str, metavar: str = "N", key=None):

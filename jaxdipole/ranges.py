@@ -72,6 +72,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "area_deg2": (1e-4, FULL_SKY_DEG2, "survey overlap [deg^2], at most the full sky"),
     "separations_mpc_h": (0.5, 2000.0, "dipole separations [Mpc/h]; at least l_p"),
     "bias_b0": (0.1, 20.0, "b(z) = b0 / D(z)"),
+    # the optimiser's bounds
+    "area_max_deg2": (1e-4, FULL_SKY_DEG2, "largest area the optimiser may choose [deg^2]"),
+    "min_width": (1e-3, 1.0, "narrowest redshift bin the optimiser may make (in z)"),
     # forecast options
     "d_min_mpc_h": (
         0.5,

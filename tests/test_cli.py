@@ -266,7 +266,7 @@ def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
         (["sizes", "--seed", "-1", "--no-progress"], "sizes seed = -1"),
         (
             ["optimise", "--area-max", "1e9", "--no-figures"],
-            "optimise 'area_max_deg2' (--area-max) = 1000000000.0",
+            "optimise option: field 'area_max_deg2' (--area-max) = 1000000000.0",
         ),
     ],
 )

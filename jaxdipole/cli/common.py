@@ -4,9 +4,10 @@ options, and turning them into one :class:`~jaxdipole.dipole.prepare.Prepared`."
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
-from jaxdipole._options import option_fields
+from jaxdipole._options import key_of, option_fields
 from jaxdipole.dipole.options import ForecastOptions
 from jaxdipole.dipole.prepare import Prepared, prepare
 from jaxdipole.errors import ConfigError
@@ -71,6 +72,14 @@ FORECAST_FLAGS = tuple(
     (key, FLAG_OF_KEY.get(key, "--" + key.replace("_", "-")), _argument(key, field))
     for key, field in option_fields(ForecastOptions)
 )
+
+
+def add_field_flags(p: argparse.ArgumentParser, cls, flags: dict) -> None:
+    """A flag for each field of options class ``cls`` named in ``flags`` (field -> flag),
+    its default, choices or type and help taken from the field (jaxdipole/_options.py)."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for name, flag in flags.items():
+        p.add_argument(flag, **_argument(key_of(fields[name]), fields[name]))
 
 
 def add_forecast_options(p: argparse.ArgumentParser) -> None:

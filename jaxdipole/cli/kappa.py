@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import sys
 
-from jaxdipole.cli.common import check_out_dir, comma_separated, progress_bars
+from jaxdipole.cli.common import add_field_flags, check_out_dir, comma_separated, progress_bars
 from jaxdipole.cli.sizes import add_catalogue_arguments
-from jaxdipole.sizes.estimators.calibration import DEFAULT_DEGREE, DEFAULT_STEPS
-from jaxdipole.sizes.kappa_run import KAPPA_ESTIMATORS, KappaConfig, format_kappa_table, run_kappa
+from jaxdipole.sizes.estimators.calibration import DEFAULT_STEPS
+from jaxdipole.sizes.kappa_run import KappaConfig, format_kappa_table, run_kappa
 
 
 def _floats(option: str, text: str) -> tuple[float, ...]:
@@ -21,20 +21,13 @@ def add_parser(sub) -> None:
         help="per-galaxy kappa_hat of a catalogue, calibrated on the catalogue itself",
     )
     add_catalogue_arguments(k, default=None)
-    k.add_argument(
-        "--estimator",
-        default="learned",
-        help=f"kappa estimator: one of {', '.join(KAPPA_ESTIMATORS)} (default learned: the "
-        "likelihood estimator with its population fitted to the catalogue)",
-    )
+    add_field_flags(k, KappaConfig, {"estimator": "--estimator"})
     k.add_argument(
         "--z-edges",
         default="0.1,0.2,0.3,0.4,0.5",
         help="redshift bin edges (default 0.1,0.2,0.3,0.4,0.5)",
     )
-    k.add_argument(
-        "--r-max", type=float, default=19.5, help="the catalogue's r-band flux limit (default 19.5)"
-    )
+    add_field_flags(k, KappaConfig, {"r_max": "--r-max"})
     k.add_argument(
         "--steps",
         default=",".join(f"{s:g}" for s in DEFAULT_STEPS),
@@ -42,16 +35,7 @@ def add_parser(sub) -> None:
         + ",".join(f"{s:g}" for s in DEFAULT_STEPS)
         + ")",
     )
-    k.add_argument(
-        "--degree",
-        type=int,
-        default=DEFAULT_DEGREE,
-        help=f"degree of the polynomial in the step extrapolated to 0 (default {DEFAULT_DEGREE})",
-    )
-    k.add_argument(
-        "--n-boot", type=int, default=40, help="bootstrap resamplings of the response (default 40)"
-    )
-    k.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_field_flags(k, KappaConfig, {"degree": "--degree", "n_boot": "--n-boot", "seed": "--seed"})
     k.add_argument("--out", default="kappa_out", help="output folder; rerunning resumes")
     k.add_argument("--no-progress", action="store_true", help="no progress bar")
 

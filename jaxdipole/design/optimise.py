@@ -43,7 +43,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdipole.constants import FULL_SKY_DEG2, GAMMA_FIDUCIAL
+from jaxdipole._options import check_fields, choice, integer, number, switch
+from jaxdipole.constants import GAMMA_FIDUCIAL
 from jaxdipole.cosmology import Cosmology, growth, shell_volume_mpc3_h3
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.dipole.pipeline import forecast_from_integrals
@@ -54,10 +55,13 @@ from jaxdipole.fisher.multipoles import ClusteringIntegrals, integrate_clusterin
 from jaxdipole.fisher.run import check_b_prior
 from jaxdipole.galaxies import selection
 from jaxdipole.galaxies.selection import BinStatistics, GalaxyModel
-from jaxdipole.ranges import is_integer
 from jaxdipole.survey import Survey, SurveyNumbers, dndz_counts_per_deg2
 
 OBJECTIVES = ("snr", "sigma_f", "sigma_gamma")
+PROBES = ("dipole", "both")
+WHAT = "optimise option"
+
+
 # the kappa estimators whose noise the galaxy model gives as a function of m_lim
 FOLLOWED_ESTIMATORS = ("eta1", "optimal", "optimal-sigma-v", "learned")
 # a coarse information quadrature: only ratios to the fiducial enter; its flux-limit step
@@ -111,66 +115,42 @@ class OptimiseConfig:
         (survey.response_prior_frac), as `jaxdipole fisher` does at the survey's area.
     """
 
-    objective: str = "snr"
-    probe: str = "dipole"
+    objective: str = choice("snr", OBJECTIVES, "what to optimise")
+    probe: str = choice("dipole", PROBES, "the sigma objectives' probe")
     b_prior_frac: float = 0.1
-    free_lp: bool = False
-    f_bin: int = 0
-    free_edges: bool = False
-    min_width: float = 0.02
-    area_max_deg2: float = 18000.0
+    free_lp: bool = switch("also optimise the cell size l_p")
+    f_bin: int = integer(0, 0, 1000, "the redshift bin of the sigma_f objective")
+    free_edges: bool = switch("also move the inner redshift bin edges")
+    min_width: float = number(0.02, "the narrowest redshift bin with free edges", "DZ")
+    area_max_deg2: float = number(18000.0, "the largest area [deg^2]", "DEG2")
     m_max: float = 21.0
     lp_bounds_mpc_h: tuple[float, float] = (2.0, 10.0)
     m_fiducial: float = 19.5
-    steps: int = 150
-    learning_rate: float = 0.1
+    steps: int = integer(150, 1, 1_000_000, "optax steps")
+    learning_rate: float = number(
+        0.1, "optax's Adam learning rate", "LR", positive=True, unit="per step"
+    )
     d_min_dipole_mpc_h: float | None = None
     d_min_clustering_mpc_h: float | None = None
-    response_calibration: bool = True
+    response_calibration: bool = switch(
+        "free the kappa response's amplitude per bin where the survey gives its calibration error",
+        default=True,
+    )
 
     def __post_init__(self):
-        if self.objective not in OBJECTIVES:
-            raise ConfigError(
-                f"optimise objective {self.objective!r}: must be one of {', '.join(OBJECTIVES)}"
-            )
-        if self.probe not in ("dipole", "both"):
-            raise ConfigError(f"optimise probe {self.probe!r}: must be 'dipole' or 'both'")
-        if not (is_integer(self.f_bin) and self.f_bin >= 0):
-            raise ConfigError(
-                f"optimise 'f_bin' = {self.f_bin!r}: must be an integer >= 0", fields=("f_bin",)
-            )
-        object.__setattr__(self, "f_bin", int(self.f_bin))
-        if not (math.isfinite(self.min_width) and 0 < self.min_width < 1):
-            raise ConfigError(
-                f"optimise 'min_width' = {self.min_width!r}: must be in (0, 1)",
-                fields=("min_width",),
-            )
+        check_fields(self, WHAT)
         check_b_prior(self.b_prior_frac, "optimise")
-        if not (math.isfinite(self.area_max_deg2) and 0 < self.area_max_deg2 <= FULL_SKY_DEG2):
-            raise ConfigError(
-                f"optimise 'area_max_deg2' = {self.area_max_deg2!r}: must be in (0, {FULL_SKY_DEG2:.2f}] "
-                "(the full sky)",
-                fields=("area_max_deg2",),
-            )
         lo, hi = self.lp_bounds_mpc_h
         if not 0 < lo < hi:
             raise ConfigError(
-                f"optimise lp_bounds_mpc_h = {list(self.lp_bounds_mpc_h)}: need 0 < low < high"
+                f"{WHAT} 'lp_bounds_mpc_h' = {list(self.lp_bounds_mpc_h)}: need 0 < low < high"
             )
+        # the one rule that ties two fields: the faint limit beyond the fiducial one
         if not 17.0 <= self.m_fiducial < self.m_max <= 21.0:
             raise ConfigError(
-                f"optimise 'm_max' = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the galaxy model's grid)",
+                f"{WHAT} 'm_max' = {self.m_max!r}: must be in ({self.m_fiducial}, 21] (the "
+                "galaxy model's grid)",
                 fields=("m_max",),
-            )
-        if not (is_integer(self.steps) and self.steps >= 1):
-            raise ConfigError(
-                f"optimise 'steps' = {self.steps!r}: must be an integer >= 1", fields=("steps",)
-            )
-        object.__setattr__(self, "steps", int(self.steps))
-        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
-            raise ConfigError(
-                f"optimise 'learning_rate' = {self.learning_rate!r}: must be finite and > 0",
-                fields=("learning_rate",),
             )
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,7 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._options import check_fields, choice, integer, number
 from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError
@@ -43,7 +43,6 @@ from jaxdipole.galaxies.catalogue import (
     dropped_summary,
     read_catalogue,
 )
-from jaxdipole.ranges import is_integer
 from jaxdipole.sizes.estimators.calibration import (
     DEFAULT_DEGREE,
     DEFAULT_STEPS,
@@ -67,6 +66,7 @@ KAPPA_ESTIMATORS = tuple(ESTIMATOR_NOTES)
 # galaxies per evaluation: every block is padded to this length, so a compiled score is
 # traced once whatever the catalogue's length (sizes/estimators/learned.py uses the same chunk)
 CHUNK = 65536
+WHAT = "kappa option"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,69 +74,53 @@ class KappaConfig:
     """The settings of a ``jaxdipole kappa`` run; checked at construction."""
 
     catalogue: str
-    columns: str = "identity"
-    estimator: str = "learned"
+    columns: str = choice("identity", MAPPINGS, "the catalogue's column names")
+    estimator: str = choice(
+        "learned",
+        KAPPA_ESTIMATORS,
+        "kappa estimator (default learned: the likelihood estimator with its population "
+        "fitted to the catalogue)",
+    )
     z_edges: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
-    r_max: float = BGS_BRIGHT["r_max"]
+    r_max: float = number(
+        BGS_BRIGHT["r_max"],
+        f"the catalogue's r-band flux limit (default {BGS_BRIGHT['r_max']:g})",
+        "MAG",
+    )
     steps: tuple[float, ...] = DEFAULT_STEPS
-    degree: int = DEFAULT_DEGREE
-    n_boot: int = 40
-    seed: int = 0
+    degree: int = integer(
+        DEFAULT_DEGREE,
+        1,
+        16,
+        f"degree of the polynomial in the step extrapolated to 0 (default {DEFAULT_DEGREE})",
+    )
+    n_boot: int = integer(40, 2, 100_000, "bootstrap resamplings of the response (default 40)")
+    seed: int = integer(0, 0, SEED_MAX - 1, "random seed (default 0)")
 
     def __post_init__(self):
-        if self.estimator not in KAPPA_ESTIMATORS:
-            raise ConfigError(
-                f"kappa 'estimator' = {self.estimator!r}: must be one of "
-                f"{', '.join(KAPPA_ESTIMATORS)}",
-                fields=("estimator",),
-            )
-        if self.columns not in MAPPINGS:
-            raise ConfigError(
-                f"kappa 'columns' = {self.columns!r}: must be one of {', '.join(MAPPINGS)}",
-                fields=("columns",),
-            )
+        check_fields(self, WHAT)
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.isfinite(z)) or not np.all(np.diff(z) > 0):
             raise ConfigError(
-                f"kappa 'z_edges' = {list(self.z_edges)}: must be two or more "
+                f"{WHAT} 'z_edges' = {list(self.z_edges)}: must be two or more "
                 "increasing finite numbers",
                 fields=("z_edges",),
             )
         if z[0] <= 0:
             raise ConfigError(
-                f"kappa 'z_edges' = {list(self.z_edges)}: must be > 0", fields=("z_edges",)
-            )
-        if not (
-            isinstance(self.r_max, (int, float))
-            and not isinstance(self.r_max, bool)
-            and math.isfinite(self.r_max)
-            and 10 < self.r_max < 30
-        ):
-            raise ConfigError(
-                f"kappa 'r_max' = {self.r_max!r}: must be in (10, 30) mag", fields=("r_max",)
+                f"{WHAT} 'z_edges' = {list(self.z_edges)}: must be > 0", fields=("z_edges",)
             )
         try:
             _check_steps(self.steps)
         except ConfigError as exc:
-            raise ConfigError(f"kappa 'steps': {exc}", fields=("steps",)) from None
-        if not (is_integer(self.degree) and 1 <= self.degree < len(self.steps)):
+            raise ConfigError(f"{WHAT} 'steps': {exc}", fields=("steps",)) from None
+        # the one rule that ties two fields: the polynomial is fitted through the steps
+        if not self.degree < len(self.steps):
             raise ConfigError(
-                f"kappa 'degree' = {self.degree!r}: must be an integer in "
-                f"[1, {len(self.steps) - 1}] (fewer than the steps)",
-                fields=("degree",),
+                f"{WHAT} 'degree' = {self.degree!r}: must be an integer in "
+                f"[1, {len(self.steps) - 1}] (fewer than the 'steps')",
+                fields=("degree", "steps"),
             )
-        if not (is_integer(self.n_boot) and self.n_boot >= 2):
-            raise ConfigError(
-                f"kappa 'n_boot' = {self.n_boot!r}: must be an integer >= 2", fields=("n_boot",)
-            )
-        if not (is_integer(self.seed) and 0 <= self.seed < SEED_MAX):
-            raise ConfigError(
-                f"kappa 'seed' = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]",
-                fields=("seed",),
-            )
-        # NumPy integers are taken as the ints they are (the manifest is JSON)
-        for name in ("degree", "n_boot", "seed"):
-            object.__setattr__(self, name, int(getattr(self, name)))
 
     def identity(self, data: Catalogue | None = None) -> dict:
         """What a resumed run must share with the run on disk; the catalogue by its file's

@@ -160,8 +160,13 @@ def test_refuses_the_cell_model_lp_artefact_and_bad_fields(small):
         make_problem(cell, OptimiseConfig(free_lp=True))
     with pytest.raises(ConfigError, match="contiguous separation shells.*'shells' 'paper'"):
         make_problem(prep, OptimiseConfig(free_lp=True))
-    with pytest.raises(ConfigError, match="objective 'chi2'"):
+    with pytest.raises(ConfigError, match="'objective' = 'chi2': must be one of") as exc:
         OptimiseConfig(objective="chi2")
+    assert exc.value.fields == ("objective",)
+    with pytest.raises(ConfigError, match="'free_lp' = 1: must be true or false"):
+        OptimiseConfig(free_lp=1)
+    with pytest.raises(ConfigError, match="'learning_rate' = 0: must be a finite number > 0"):
+        OptimiseConfig(learning_rate=0)
     with pytest.raises(ConfigError, match=r"'m_max' = 22"):
         OptimiseConfig(m_max=22.0)
     with pytest.raises(ConfigError, match="'f_bin' = -1"):
