@@ -84,6 +84,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h]"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
+    # the size stage's cells and galight's cutout (sizes/run.py)
+    "mag_cell": (1e-3, 5.0, "magnitude cell of the intrinsic size scatter [mag]"),
+    "galight_cutout": (1e-3, 1.0, "fraction of the stamp side galight fits"),
     # imaging descriptions (data/imaging/*.toml, sizes/imaging/descriptions.py)
     "pixel_scale_arcsec": (0.01, 2.0, "imaging pixel side [arcsec]"),
     "zero_point_mag": (15.0, 35.0, "AB magnitude giving 1 e-/s"),

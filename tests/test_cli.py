@@ -263,7 +263,7 @@ def test_interrupt_is_reported_without_traceback(monkeypatch, capsys):
             ["validate", "--quick", "--seed", "99999999999999999999"],
             "validation 'seed' (--seed) = 99999999999999999999",
         ),
-        (["sizes", "--seed", "-1", "--no-progress"], "sizes seed = -1"),
+        (["sizes", "--seed", "-1", "--no-progress"], "sizes option 'seed' (--seed) = -1"),
         (
             ["optimise", "--area-max", "1e9", "--no-figures"],
             "optimise option: field 'area_max_deg2' (--area-max) = 1000000000.0",

@@ -36,11 +36,17 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._options import check_fields, choice, integer, number, switch
 from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.errors import ConfigError, MissingDependencyError
-from jaxdipole.galaxies.catalogue import clean, cuts_applied, dropped_summary, read_catalogue
-from jaxdipole.ranges import is_integer
+from jaxdipole.galaxies.catalogue import (
+    MAPPINGS,
+    clean,
+    cuts_applied,
+    dropped_summary,
+    read_catalogue,
+)
 from jaxdipole.sizes.estimators.response import selected_mask
 from jaxdipole.sizes.estimators.scatter import intrinsic_scatter, measured_scatter
 from jaxdipole.sizes.estimators.summary import RESPONSE_METHODS, estimator_summary
@@ -68,80 +74,55 @@ from jaxdipole.sizes.measurers.methods import (
 RESULT_FIELDS = ("row", "z", "mag_r", "r_true_arcsec", "r_meas_arcsec", "ok", "seed")
 
 
+WHAT = "sizes option"
+
+
 @dataclasses.dataclass(frozen=True)
 class SizesConfig:
     catalogue: str = "mock"  # a file, or "mock" for the built-in BGS-like mock (mock.py)
-    columns: str = "identity"
-    n_galaxies: int = 10_000
-    measurer: str = "jaxfit"
+    columns: str = choice("identity", MAPPINGS, "the catalogue's column names")
+    n_galaxies: int = integer(10_000, 1, 100_000_000, "galaxies to image")
+    measurer: str = choice("jaxfit", MEASURERS, "the size measurer")
     z_edges: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
-    seed: int = 0
-    chunk: int = 50
+    seed: int = integer(0, 0, SEED_MAX - 1, "random seed")
+    chunk: int = integer(50, 1, 1_000_000, "galaxies per chunk of work")
     sersic_n: float = 1.5
-    keep_stamps: bool = True
-    mag_cell: float = 0.1
-    z_cell: float = 0.01
-    galight_cutout: float = (
-        0.5  # fraction of the stamp side galight fits (measurers/methods.py); 1 = all of it
+    keep_stamps: bool = switch("keep the stamps on disk", default=True)
+    mag_cell: float = number(0.1, "the intrinsic scatter's magnitude cell [mag]", "MAG")
+    z_cell: float = number(
+        0.01, "the intrinsic scatter's redshift cell", "DZ", positive=True, unit="in z"
     )
-    galight_mode: str = (
-        "polished"  # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
-    )
+    # fraction of the stamp side galight fits (measurers/methods.py); 1 = all of it
+    galight_cutout: float = number(0.5, "fraction of the stamp side galight fits", "FRAC")
+    # measure_galight's mode: 'polished' or 'paper' (galight as it comes)
+    galight_mode: str = choice("polished", GALIGHT_MODES, "galight's mode")
     # how the estimators' response to kappa is obtained (sizes/estimators/summary.py): auto, data,
     # model, injection or none; post-processing only, so not part of the run's identity
-    response: str = "auto"
+    response: str = choice("auto", RESPONSE_METHODS, "how the response to kappa is obtained")
     # the imaging description the stamps are simulated with: a built-in name or a TOML file
     imaging: str = DEFAULT_IMAGING
 
     def __post_init__(self):
-        if self.measurer not in MEASURERS:
-            raise ConfigError(
-                f"sizes measurer {self.measurer!r}: must be one of {', '.join(MEASURERS)}"
-            )
-        if not (is_integer(self.n_galaxies) and self.n_galaxies >= 1):
-            raise ConfigError(f"sizes n_galaxies = {self.n_galaxies!r}: must be an integer >= 1")
-        if not (is_integer(self.chunk) and self.chunk >= 1):
-            raise ConfigError(f"sizes chunk = {self.chunk!r}: must be an integer >= 1")
-        if not 0 < self.galight_cutout <= 1:
-            raise ConfigError(f"sizes galight_cutout = {self.galight_cutout!r}: must be in (0, 1]")
-        if self.galight_mode not in GALIGHT_MODES:
-            raise ConfigError(
-                f"sizes galight_mode {self.galight_mode!r}: must be one of {', '.join(GALIGHT_MODES)}"
-            )
-        # the response's second mock draw uses seed + 1
-        if not is_integer(self.seed) or not 0 <= self.seed < SEED_MAX:
-            raise ConfigError(
-                f"sizes seed = {self.seed!r}: must be an integer in [0, {SEED_MAX - 1}]"
-            )
-        # NumPy integers as the ints they are: the manifest and summary are JSON
-        for field in ("n_galaxies", "chunk", "seed"):
-            object.__setattr__(self, field, int(getattr(self, field)))
-        if self.response not in RESPONSE_METHODS:
-            raise ConfigError(
-                f"sizes response {self.response!r}: must be one of {', '.join(RESPONSE_METHODS)}"
-            )
+        check_fields(self, WHAT)
         z = np.asarray(self.z_edges, dtype=float)
         if z.ndim != 1 or len(z) < 2 or not np.all(np.diff(z) > 0) or z[0] < 0:
             raise ConfigError(
-                f"sizes z_edges = {list(self.z_edges)}: must be increasing, >= 0, at least two"
+                f"{WHAT} 'z_edges' = {list(self.z_edges)}: must be increasing, >= 0, at least two",
+                fields=("z_edges",),
             )
-        for name, hi in (("mag_cell", 5.0), ("z_cell", float(np.min(np.diff(z))))):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, (int, float))
-                or not 0 < v <= hi * (1 + 1e-9)
-            ):
-                raise ConfigError(
-                    f"sizes {name} (--{name.replace('_', '-')}) = {v!r}: must be a number in "
-                    f"(0, {hi:g}]"
-                    + (" (the narrowest redshift bin)" if name == "z_cell" else " mag")
-                )
+        # the rule that ties the cell to the bins: no wider than the narrowest
+        narrowest = float(np.min(np.diff(z)))
+        if not self.z_cell <= narrowest * (1 + 1e-9):
+            raise ConfigError(
+                f"{WHAT} 'z_cell' = {self.z_cell!r}: must be a number in (0, {narrowest:g}] (the "
+                "narrowest redshift bin)",
+                fields=("z_cell",),
+            )
         self.description()  # a bad --imaging is refused before any work
         steps = (z - z[0]) / self.z_cell
         if not np.allclose(steps, np.round(steps), atol=1e-6):
             raise ConfigError(
-                f"sizes 'z_cell' = {self.z_cell!r}: the cells must tile the redshift bins "
+                f"{WHAT} 'z_cell' = {self.z_cell!r}: the cells must tile the redshift bins "
                 f"{list(self.z_edges)} (each edge a whole number of cells from the first)",
                 fields=("z_cell",),
             )

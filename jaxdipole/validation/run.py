@@ -37,10 +37,11 @@ from jaxdipole._io import (
     write_manifest,
     write_text_atomic,
 )
+from jaxdipole._options import check_fields, choice, integer
 from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
 from jaxdipole.cosmology import PLANCK18_PAPER
-from jaxdipole.dipole.options import ForecastOptions
+from jaxdipole.dipole.options import SHELLS, ForecastOptions
 from jaxdipole.dipole.prepare import prepare
 from jaxdipole.errors import ConfigError, RunStateError
 from jaxdipole.ranges import is_integer
@@ -80,12 +81,13 @@ class ValidationConfig:
     d_min_mpc_h: float = 10.0
     d_max_mpc_h: float = 250.0
     d_step_mpc_h: float = 10.0
-    n_realisations: int = 200
-    chunk: int = 10
-    seed: int = 0
-    counts: str = "unclustered"
+    # at least 3: the realisations estimate a covariance
+    n_realisations: int = integer(200, 3, 10_000_000, "realisations")
+    chunk: int = integer(10, 1, 1_000_000, "realisations per chunk")
+    seed: int = integer(0, 0, SEED_MAX, "random seed")
+    counts: str = choice("unclustered", COUNTS, "the number counts simulated")
     # separation bins: 'contiguous' (width d_step, the forecast's default) or 'paper' (width l_p)
-    shells: str = "contiguous"
+    shells: str = choice("contiguous", SHELLS, "the separation bins")
 
     def __post_init__(self):
         def bad(field, why):
@@ -97,17 +99,7 @@ class ValidationConfig:
             bad("bins", "must be a non-empty list of redshift-bin indices >= 0")
         if len(set(self.bins)) != len(self.bins):
             bad("bins", "repeats a bin")
-        if not is_integer(self.seed) or not (0 <= self.seed <= SEED_MAX):
-            bad("seed", f"must be an integer in [0, {SEED_MAX}]")
-        for field in ("n_realisations", "chunk"):
-            if not (is_integer(getattr(self, field)) and getattr(self, field) >= 1):
-                bad(field, "must be an integer >= 1")
-        if self.n_realisations < 3:
-            bad("n_realisations", "must be >= 3 to estimate a covariance")
-        if self.counts not in COUNTS:
-            bad("counts", f"must be one of {', '.join(COUNTS)}")
-        if self.shells not in ("contiguous", "paper"):
-            bad("shells", "must be contiguous or paper")
+        check_fields(self, "validation")
         if not self.d_step_mpc_h > 0:
             bad("d_step_mpc_h", "must be > 0")
         if not self.d_max_mpc_h >= self.d_min_mpc_h:
@@ -115,7 +107,7 @@ class ValidationConfig:
         if not (is_integer(self.n_side) and self.n_side >= 4 and self.n_side % 2 == 0):
             bad("n_side", "must be an even integer >= 4")
         # NumPy integers as the ints they are: the manifest and outputs are JSON
-        for field in ("seed", "n_realisations", "chunk", "n_side"):
+        for field in ("n_side",):
             object.__setattr__(self, field, int(getattr(self, field)))
         object.__setattr__(self, "bins", tuple(int(b) for b in self.bins))
         half = 0.5 * self.n_side * self.l_p_mpc_h

@@ -224,9 +224,9 @@ def test_missing_galsim_is_a_clear_error(monkeypatch, tmp_path, capsys):
 def test_galight_settings_are_checked_and_belong_to_the_run_identity(catalogue):
     """A bad galight mode or cutout names itself; both are part of what a resumed galight
     run must share (a 'paper' run cannot be resumed as 'polished'), and neither is for HSM."""
-    with pytest.raises(ValueError, match="galight_mode 'fast'"):
+    with pytest.raises(ValueError, match="'galight_mode' = 'fast'"):
         _config(catalogue, galight_mode="fast")
-    with pytest.raises(ValueError, match="galight_cutout = 1.5"):
+    with pytest.raises(ValueError, match="'galight_cutout' = 1.5"):
         _config(catalogue, galight_cutout=1.5)
     polished, paper = (
         _config(catalogue, measurer="galight"),
