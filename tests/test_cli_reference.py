@@ -42,3 +42,39 @@ def test_every_forecast_option_has_its_flag():
     assert got.footprint == jd.Footprint("des", xi1_window="aligned-pair")
     assert got.nonlinear == jd.Nonlinear("bel2019", fog_sigma_v_mpc_h=2.0)
     assert (got.shell_width_mpc_h, got.kappa_shot) == (10.0, True)
+
+
+def test_every_command_default_is_its_configuration_default():
+    """Where a command's flag sets a field of the configuration it builds (under the field's
+    name or cli/flags.FIELD_DESTS's), the flag's default is the field's: the two cannot drift
+    (a None default means the command derives the value, e.g. --width from l_p)."""
+    import dataclasses
+
+    from jaxdipole.cli import _parser
+    from jaxdipole.cli.flags import FIELD_DESTS
+    from jaxdipole.design.optimise import OptimiseConfig
+    from jaxdipole.measure.estimator import MeasureConfig
+    from jaxdipole.sizes.kappa_run import KappaConfig
+    from jaxdipole.sizes.run import SizesConfig
+    from jaxdipole.validation.run import ValidationConfig
+
+    commands = _parser().commands
+    checked = 0
+    for command, cls in (
+        ("sizes", SizesConfig),
+        ("kappa", KappaConfig),
+        ("optimise", OptimiseConfig),
+        ("validate", ValidationConfig),
+        ("measure", MeasureConfig),
+    ):
+        defaults = {a.dest: a.default for a in commands[command]._actions}
+        for f in dataclasses.fields(cls):
+            dest = FIELD_DESTS.get(f.name, f.name)
+            if f.default is dataclasses.MISSING or defaults.get(dest) is None:
+                continue
+            given = defaults[dest]
+            if isinstance(given, str) and isinstance(f.default, tuple):  # comma-separated
+                given = tuple(float(v) for v in given.split(","))
+            assert given == f.default, (command, f.name, given, f.default)
+            checked += 1
+    assert checked >= 25, checked
