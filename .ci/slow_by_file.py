@@ -25,6 +25,18 @@ from pathlib import Path
 # files whose peak memory leaves no room for a second heavy file beside them (measured
 # with this runner: tests/validation/test_lightcone.py holds about 12.5 GB)
 ALONE = ("tests/validation/test_lightcone.py",)
+# the longest files first, so that the two processes finish together rather than one file
+# running alone at the end (seconds measured with this runner, beside other work,
+# 2026-12-25; the others take under 200 s)
+LONG_FIRST = (
+    "tests/test_claims.py",  # about 600 s
+    "tests/design/test_optimise.py",  # 425-592 s
+    "tests/sizes/test_estimators.py",  # 587 s
+    "tests/dipole/test_coffe.py",  # 390-539 s
+    "tests/sizes/test_kappa.py",  # 338 s
+    "tests/sizes/test_response.py",  # 243 s
+    "tests/dipole/test_depth.py",  # 222 s
+)
 
 
 def slow_files() -> list[str]:
@@ -83,7 +95,8 @@ def main() -> int:
     p.add_argument("files", nargs="*", help="test files (default: every file with a slow test)")
     args = p.parse_args()
     files = args.files or slow_files()
-    shared = [f for f in files if f not in ALONE]
+    shared = [f for f in LONG_FIRST if f in files]
+    shared += [f for f in files if f not in ALONE and f not in shared]
     alone = [f for f in files if f in ALONE]
     with tempfile.TemporaryDirectory() as tmp:
         results = run(shared, args.jobs, Path(tmp))
