@@ -1,5 +1,5 @@
-"""The slow suite one test file per process, two processes at a time, then the files that
-need the machine's memory to themselves one by one.
+"""The slow suite one test file per process, two processes at a time (the longest first),
+then any file that needs the machine's memory to itself (ALONE) one by one.
 
 Why not ``pytest -n 2``: an xdist worker lives for the whole suite and carries every
 compiled JAX program and every freed-but-kept page of the files it ran before, so its
@@ -22,20 +22,24 @@ import tempfile
 import time
 from pathlib import Path
 
-# files whose peak memory leaves no room for a second heavy file beside them (measured
-# with this runner: tests/validation/test_lightcone.py holds about 12.5 GB)
-ALONE = ("tests/validation/test_lightcone.py",)
-# the longest files first, so that the two processes finish together rather than one file
-# running alone at the end (seconds measured with this runner, beside other work,
-# 2026-12-25; the others take under 200 s)
+# files whose peak memory leaves no room for a second heavy file beside them: none now. In a
+# process of its own tests/validation/test_lightcone.py peaks at 6.8 GB and
+# tests/sky/test_noise.py at 7.0 GB (this runner, 2026-12-25), both well inside 23 GB beside
+# each other; the 12.5 GB once seen was an xdist worker's, with earlier files' memory in it
+ALONE: tuple[str, ...] = ()
+# the longest files first, so that the two processes finish together rather than one long
+# file running alone at the end (seconds with this runner on a fresh clone, 2026-12-25, part
+# of the time beside other work; every other file took under 190 s)
 LONG_FIRST = (
-    "tests/test_claims.py",  # about 600 s
-    "tests/design/test_optimise.py",  # 425-592 s
-    "tests/sizes/test_estimators.py",  # 587 s
-    "tests/dipole/test_coffe.py",  # 390-539 s
-    "tests/sizes/test_kappa.py",  # 338 s
-    "tests/sizes/test_response.py",  # 243 s
-    "tests/dipole/test_depth.py",  # 222 s
+    "tests/validation/test_lightcone.py",  # 992 s
+    "tests/sizes/test_calibration.py",  # 731 s
+    "tests/test_claims.py",  # 709 s
+    "tests/design/test_optimise.py",  # 592 s
+    "tests/dipole/test_coffe.py",  # 539 s
+    "tests/test_survey.py",  # 309 s
+    "tests/sizes/test_kappa.py",  # 254 s
+    "tests/sky/test_noise.py",  # 240 s
+    "tests/sizes/test_estimators.py",  # 209 s
 )
 
 
