@@ -73,10 +73,14 @@ def text(default, help: str, metavar: str, key: str | None = None):
     return _field(default, "text", help, key, metavar=metavar)
 
 
-def group(cls, key: str | None = None, default=None):
+def group(cls, default=None):
     """A field holding an options class ``cls`` (or None, the default): its fields are
     recorded flat under their own keys."""
-    return dataclasses.field(default=default, metadata={"kind": "group", "cls": cls, "key": key})
+    return dataclasses.field(default=default, metadata={"kind": "group", "cls": cls})
+
+
+def _is_group(f: dataclasses.Field) -> bool:
+    return f.metadata.get("kind") == "group"
 
 
 def key_of(f: dataclasses.Field) -> str:
@@ -127,7 +131,7 @@ def option_fields(cls) -> list[tuple[str, dataclasses.Field]]:
     """(flat key, field) of every declared field of ``cls``, groups expanded in place."""
     out = []
     for f in dataclasses.fields(cls):
-        if f.metadata.get("kind") == "group":
+        if _is_group(f):
             out += option_fields(f.metadata["cls"])
         elif "kind" in f.metadata:
             out.append((key_of(f), f))
@@ -149,7 +153,7 @@ def flat(obj) -> dict:
     out = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        if f.metadata.get("kind") == "group":
+        if _is_group(f):
             out.update(group_flat(f.metadata["cls"], value))
         else:
             out[key_of(f)] = value
@@ -178,17 +182,35 @@ def group_from_flat(cls, merged: dict, values: dict, what: str, head_value: str 
 
 def from_flat(cls, values: dict, what: str, base=None):
     """``cls`` built from flat keys (``values`` over ``base``'s, or over the defaults);
-    each group through :func:`group_from_flat`."""
+    each group through :func:`group_from_flat`. A group may also come whole, under its
+    field's name (``nonlinear=Nonlinear(...)``, ``footprint=Footprint(...)``), with any
+    of its flat keys in ``values`` applied over it."""
     known = [k for k, _ in option_fields(cls)]
+    groups = {f.name: f.metadata["cls"] for f in dataclasses.fields(cls) if _is_group(f)}
+    # a group's field name that is no flat key, or, under its head's key (footprint), a
+    # value that is no head's value (a name or None): the group itself
+    whole = {
+        k: v
+        for k, v in values.items()
+        if k in groups and (k not in known or not isinstance(v, (str, type(None))))
+    }
+    values = {k: v for k, v in values.items() if k not in whole}
     bad = sorted(set(values) - set(known))
     if bad:
-        raise ConfigError(f"{what}: unknown option {bad[0]!r} (options: {', '.join(known)})")
+        names = ", ".join([*known, *(g for g in groups if g not in known)])
+        raise ConfigError(f"{what}: unknown option {bad[0]!r} (options: {names})")
     merged = {**(flat(base) if base is not None else {}), **values}
     kwargs = {}
     for f in dataclasses.fields(cls):
-        if f.metadata.get("kind") == "group":
+        if _is_group(f):
             sub = f.metadata["cls"]
-            if f.default is None:
+            if f.name in whole:
+                own = {k: values[k] for k, _ in option_fields(sub) if k in values}
+                given = whole[f.name]
+                # the class refuses a value that is no such group, naming the field
+                use = own and isinstance(given, sub)
+                kwargs[f.name] = from_flat(sub, own, what, given) if use else given
+            elif f.default is None:
                 kwargs[f.name] = group_from_flat(sub, merged, values, what)
             else:
                 given = {k: merged[k] for k, _ in option_fields(sub) if k in merged}

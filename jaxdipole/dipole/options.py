@@ -231,7 +231,9 @@ class ForecastOptions:
                 fields=("shell_width_mpc_h", "shells"),
             )
         fp = self.footprint
-        if fp is not None and fp.name == OWN:
+        if fp is None:
+            return
+        if fp.name == OWN:
             raise ConfigError(
                 f"{WHAT} 'footprint' = {OWN!r}: each pairing region's own footprint is "
                 "compare's; a forecast sees one survey through one footprint (a name or a file)",
@@ -241,7 +243,7 @@ class ForecastOptions:
             (self.depth != "slab", f"depth {self.depth!r}: the window holds the bins' depth"),
             (self.z_nodes != 1, f"z_nodes {self.z_nodes}: the window is the whole bin's"),
         ):
-            if fp is not None and bad:
+            if bad:
                 raise ConfigError(
                     f"{WHAT} 'footprint' = {fp.name!r} with {why}; use 'depth' 'slab' and "
                     "'z_nodes' 1",
@@ -265,7 +267,8 @@ class ForecastOptions:
         Parameters
         ----------
         values : dict
-            Options by key (``footprint``, ``footprint_window``, ``spectra``, ...).
+            Options by key (``footprint``, ``footprint_window``, ``spectra``, ...), or a
+            group whole under its field's name (``nonlinear``, ``footprint``).
         base : ForecastOptions or None
             The options the values replace (None: the defaults).
 

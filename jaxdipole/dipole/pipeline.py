@@ -376,12 +376,6 @@ def forecast(
     if options is not None:
         check_type("options", options, ForecastOptions, "or give its fields by keyword")
     options = options or ForecastOptions()
-    # a group given whole replaces its fields; a key (a name for footprint) is merged
-    groups = {k: option_values.pop(k) for k in ("nonlinear",) if k in option_values}
-    if not isinstance(option_values.get("footprint"), (str, type(None))):
-        groups["footprint"] = option_values.pop("footprint")
-    if groups:
-        options = dataclasses.replace(options, **groups)
     if option_values:
         options = ForecastOptions.from_flat(option_values, base=options)
     return run_prepared(prepare(survey, cosmo, options, kgrid=kgrid, power_table=power_table))

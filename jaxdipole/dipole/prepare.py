@@ -81,6 +81,12 @@ class Tables:
 _STATIC_CHOICES = ("shell_width_mpc_h", "spectra", "fog", "depth", "sky")
 
 
+def _static_choices(options: ForecastOptions) -> dict:
+    """The options the Tables carry as static fields, by name."""
+    flat = options.as_dict()
+    return {name: flat[name] for name in _STATIC_CHOICES}
+
+
 def as_tables(tables: Tables | KGrid | None) -> Tables | None:
     """``tables`` as :class:`Tables`: a bare k-grid becomes Tables(kgrid); None stays None."""
     return tables if tables is None or isinstance(tables, Tables) else Tables(kgrid=tables)
@@ -242,7 +248,7 @@ def make_tables(
         kgrid=default_kgrid() if kgrid is None else kgrid,
         power_table=power_table,
         fog_sigma_v_mpc_h=options.nonlinear.fog_sigma_v_mpc_h,
-        **{name: options.as_dict()[name] for name in _STATIC_CHOICES},
+        **_static_choices(options),
     )
 
 
@@ -397,7 +403,7 @@ def prepare(
     if tables is None:
         tables = make_tables(cosmo, options, kgrid, power_table)
     elif (
-        any(getattr(tables, name) != options.as_dict()[name] for name in _STATIC_CHOICES)
+        any(getattr(tables, name) != v for name, v in _static_choices(options).items())
         or float(tables.fog_sigma_v_mpc_h) != options.nonlinear.fog_sigma_v_mpc_h
     ):
         raise ConfigError(

@@ -107,8 +107,7 @@ class ValidationConfig:
         if not (is_integer(self.n_side) and self.n_side >= 4 and self.n_side % 2 == 0):
             bad("n_side", "must be an even integer >= 4")
         # NumPy integers as the ints they are: the manifest and outputs are JSON
-        for field in ("n_side",):
-            object.__setattr__(self, field, int(getattr(self, field)))
+        object.__setattr__(self, "n_side", int(self.n_side))
         object.__setattr__(self, "bins", tuple(int(b) for b in self.bins))
         half = 0.5 * self.n_side * self.l_p_mpc_h
         if not self.d_max_mpc_h < half:

@@ -37,6 +37,15 @@ def test_grouped_options_record_the_flat_keys_and_come_back_from_them():
     assert jd.ForecastOptions.from_flat(flat) == opts
     assert jd.ForecastOptions.from_flat({"footprint": None}, base=opts).footprint is None
     assert jd.ForecastOptions.from_flat({"power": "eh"}, base=opts).footprint == opts.footprint
+    # a group whole under its field's name, with flat keys of it applied over it
+    got = jd.ForecastOptions.from_flat({"nonlinear": jd.Nonlinear("bel2019"), "fog": "lorentzian"})
+    assert got.nonlinear == jd.Nonlinear("bel2019", "lorentzian")
+    got = jd.ForecastOptions.from_flat(
+        {"footprint": jd.Footprint("des"), "footprint_window": "aligned-pair"}
+    )
+    assert got.footprint == jd.Footprint("des", "aligned-pair")
+    with pytest.raises(jd.ConfigError, match="'footprint' = 3: must be a Footprint or None"):
+        jd.ForecastOptions.from_flat({"footprint": 3})
     with pytest.raises(jd.ConfigError, match="unknown option 'xi2_window'"):
         jd.ForecastOptions.from_flat({"xi2_window": "shells"})
 
