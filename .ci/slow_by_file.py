@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -23,24 +24,66 @@ import time
 from pathlib import Path
 
 # files whose peak memory leaves no room for a second heavy file beside them: none now. In a
-# process of its own tests/validation/test_lightcone.py peaks at 6.8 GB and
-# tests/sky/test_noise.py at 7.0 GB (this runner, 2026-12-25), both well inside 23 GB beside
-# each other; the 12.5 GB once seen was an xdist worker's, with earlier files' memory in it
+# process of its own the largest peak is 4.4 GB (tests/design/test_optimise.py; this
+# runner, 2026-12-25, after the light-cone sampler's chunks took test_lightcone.py from 6.8
+# GB to 2.5 and test_noise.py from 7.0 to 1.8); the 12.5 GB once seen was an xdist
+# worker's, with earlier files' memory in it
 ALONE: tuple[str, ...] = ()
-# the longest files first, so that the two processes finish together rather than one long
-# file running alone at the end (seconds with this runner on a fresh clone, 2026-12-25, part
-# of the time beside other work; every other file took under 190 s)
-LONG_FIRST = (
-    "tests/validation/test_lightcone.py",  # 992 s
-    "tests/sizes/test_calibration.py",  # 731 s
-    "tests/test_claims.py",  # 709 s
-    "tests/design/test_optimise.py",  # 592 s
-    "tests/dipole/test_coffe.py",  # 539 s
-    "tests/test_survey.py",  # 309 s
-    "tests/sizes/test_kappa.py",  # 254 s
-    "tests/sky/test_noise.py",  # 240 s
-    "tests/sizes/test_estimators.py",  # 209 s
-)
+# each file's CPU seconds in this runner (a fresh clone of e5788e5, 2026-12-25, beside other
+# work, so their walls were longer): the files start longest first, so that the two
+# processes finish together rather than one long file running alone at the end; a file not
+# listed counts as SECONDS_UNKNOWN
+SECONDS = {
+    "tests/test_claims.py": 939,
+    "tests/validation/test_lightcone.py": 891,
+    "tests/sizes/test_calibration.py": 679,
+    "tests/test_survey.py": 397,
+    "tests/dipole/test_coffe.py": 377,
+    "tests/sizes/test_kappa.py": 255,
+    "tests/design/test_optimise.py": 245,
+    "tests/test_spectra.py": 231,
+    "tests/sizes/test_velocity.py": 223,
+    "tests/test_tutorials.py": 185,
+    "tests/sizes/test_estimators.py": 176,
+    "tests/sizes/test_response.py": 165,
+    "tests/sky/test_noise.py": 145,
+    "tests/measure/test_jackknife.py": 97,
+    "tests/dipole/test_depth.py": 92,
+    "tests/test_faults.py": 84,
+    "tests/fisher/test_fisher.py": 80,
+    "tests/test_cli.py": 73,
+    "tests/test_power_emulator.py": 72,
+    "tests/test_packaging.py": 69,
+    "tests/sizes/test_invariant_estimators.py": 54,
+    "tests/test_compile_cache.py": 53,
+    "tests/dipole/test_prepare.py": 52,
+    "tests/dipole/test_environment.py": 49,
+    "tests/dipole/test_smooth_quadrature.py": 48,
+    "tests/validation/test_magnified.py": 48,
+    "tests/dipole/test_zbins.py": 47,
+    "tests/test_pairings.py": 42,
+    "tests/test_stored.py": 42,
+    "tests/galaxies/test_selection.py": 38,
+    "tests/dipole/test_wide_angle.py": 36,
+    "tests/dipole/test_signal_covariance.py": 33,
+    "tests/sizes/test_sizes_run.py": 31,
+    "tests/test_option_combinations.py": 31,
+    "tests/validation/test_simulate.py": 31,
+    "tests/sizes/test_sizes.py": 29,
+    "tests/sky/test_window.py": 27,
+    "tests/measure/test_footprint_expectation.py": 27,
+    "tests/dipole/test_gradients.py": 27,
+    "tests/sizes/test_sersicfit.py": 26,
+    "tests/dipole/test_lensing.py": 24,
+    "tests/test_bad_inputs.py": 23,
+    "tests/sizes/test_imaging.py": 19,
+    "tests/galaxies/test_independent.py": 18,
+    "tests/fisher/test_sweep.py": 16,
+    "tests/sky/test_shell_window.py": 14,
+    "tests/test_cosmology.py": 10,
+    "tests/dipole/test_velocity_response.py": 5,
+}
+SECONDS_UNKNOWN = 60
 
 
 def slow_files() -> list[str]:
@@ -62,13 +105,15 @@ def slow_files() -> list[str]:
 
 def start(path: str, log_dir: Path):
     log = open(log_dir / (path.replace("/", "__") + ".log"), "w")
-    cmd = [sys.executable, "-m", "pytest", "-q", "-m", "slow", "-n", "0", "-rs", path]
+    # the three slowest tests of each file are printed, to show where the suite's time goes
+    cmd = [sys.executable, "-m", "pytest", "-q", "-m", "slow", "-n", "0", "-rs"]
+    cmd += ["--durations=3", "--durations-min=30", path]
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
     return proc, log, time.monotonic()
 
 
-def run(files: list[str], jobs: int, log_dir: Path) -> list[tuple[str, int, float, int]]:
-    """(file, exit status, wall s, peak kB) of each file, ``jobs`` at a time."""
+def run(files: list[str], jobs: int, log_dir: Path) -> list[tuple[str, int, float, int, float]]:
+    """(file, exit status, wall s, peak kB, CPU s) of each file, ``jobs`` at a time."""
     pending = list(files)
     running: dict[int, tuple[str, object, float]] = {}
     done = []
@@ -85,10 +130,17 @@ def run(files: list[str], jobs: int, log_dir: Path) -> list[tuple[str, int, floa
         code = os.waitstatus_to_exitcode(status)
         wall = time.monotonic() - t0
         # ru_maxrss is in kB on Linux
-        done.append((path, code, wall, usage.ru_maxrss))
+        cpu = usage.ru_utime + usage.ru_stime
+        done.append((path, code, wall, usage.ru_maxrss, cpu))
         text = Path(log.name).read_text()
-        tail = text if code != 0 else "\n".join(text.strip().splitlines()[-1:])
-        print(f"[{code}] {path}: {wall:.0f} s, peak {usage.ru_maxrss / 1e6:.2f} GB\n{tail}")
+        lines = text.strip().splitlines()
+        # on success: the slowest tests (pytest's durations lines) and the summary line
+        slowest = [ln for ln in lines if re.match(r"\s*[0-9.]+s (call|setup|teardown) ", ln)]
+        tail = text if code != 0 else "\n".join([*slowest, *lines[-1:]])
+        print(
+            f"[{code}] {path}: {wall:.0f} s, CPU {cpu:.0f} s, "
+            f"peak {usage.ru_maxrss / 1e6:.2f} GB\n{tail}"
+        )
         sys.stdout.flush()
     return done
 
@@ -99,15 +151,20 @@ def main() -> int:
     p.add_argument("files", nargs="*", help="test files (default: every file with a slow test)")
     args = p.parse_args()
     files = args.files or slow_files()
-    shared = [f for f in LONG_FIRST if f in files]
-    shared += [f for f in files if f not in ALONE and f not in shared]
+    shared = sorted(
+        (f for f in files if f not in ALONE), key=lambda f: -SECONDS.get(f, SECONDS_UNKNOWN)
+    )
     alone = [f for f in files if f in ALONE]
     with tempfile.TemporaryDirectory() as tmp:
         results = run(shared, args.jobs, Path(tmp))
         results += run(alone, 1, Path(tmp))
-    print("\nslow suite by file (wall s, peak GB, exit status), slowest first:")
-    for path, code, wall, kb in sorted(results, key=lambda r: -r[2]):
-        print(f"  {wall:7.0f}  {kb / 1e6:6.2f}  {code}  {path}")
+    print("\nslow suite by file (wall s, CPU s, peak GB, exit status), slowest first:")
+    for path, code, wall, kb, cpu in sorted(results, key=lambda r: -r[2]):
+        print(f"  {wall:7.0f}  {cpu:7.0f}  {kb / 1e6:6.2f}  {code}  {path}")
+    print(
+        f"sum of wall times {sum(r[2] for r in results):.0f} s, "
+        f"of CPU times {sum(r[4] for r in results):.0f} s"
+    )
     failed = [r[0] for r in results if r[1] not in (0, 5)]
     print(
         f"{len(results)} files, {len(failed)} failed" + (f": {', '.join(failed)}" if failed else "")

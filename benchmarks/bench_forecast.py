@@ -22,7 +22,6 @@ import argparse
 import functools
 import json
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -31,22 +30,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from scipy import integrate, interpolate, special
+from timing import median_time
 
 import jaxdipole as jd
 from jaxdipole.dipole.kernels import integrate_kernels, make_kernels
 from jaxdipole.dipole.pipeline import forecast, forecast_from_cosmology, forecast_from_integrals
 from jaxdipole.dipole.quadrature import make_kgrid, make_separations, on_grid
 from jaxdipole.survey import load_preset
-
-
-def median_time(fn, repeats):
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
 
 
 def numpy_forecast(numbers, kern):

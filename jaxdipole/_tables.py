@@ -25,16 +25,17 @@ def is_blank(path: Path, chunk: int = 65536) -> bool:
     return True
 
 
-def read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
-    """The float columns ``names`` of the table at ``path`` (format by suffix, module
-    docstring); a missing column, an unknown format or an unreadable file is a one-line
+def read_columns(path: Path, names: list[str], dtype=float) -> dict[str, np.ndarray]:
+    """The columns ``names`` of the table at ``path`` (format by suffix, module docstring)
+    as ``dtype`` (None: the file's own, so that a 64-bit integer id survives); a missing
+    column, an unknown format or an unreadable file is a one-line
     :class:`~jaxdipole.errors.ConfigError` naming the file."""
     suffix = path.suffix.lower()
     if suffix == ".csv":
         if is_blank(path):
             raise ConfigError(f"catalogue {path}: empty file (no header line, no rows)")
         try:
-            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+            data = np.genfromtxt(path, delimiter=",", names=True, dtype=dtype, encoding="utf-8")
         except UnicodeDecodeError as exc:
             raise ConfigError(
                 f"catalogue {path}: not UTF-8 text (byte {exc.start}: {exc.reason})"
@@ -55,7 +56,7 @@ def read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
             if table is None:
                 raise ConfigError(f"catalogue {path}: no table HDU")
             available = list(table.columns.names)
-            cols = {n: np.asarray(table[n], dtype=float) for n in names if n in available}
+            cols = {n: np.asarray(table[n], dtype=dtype) for n in names if n in available}
         get = cols.__getitem__
     elif suffix in (".h5", ".hdf5"):
         try:
@@ -66,7 +67,7 @@ def read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
             ) from None
         with h5py.File(path, "r") as f:
             available = list(f.keys())
-            cols = {n: np.asarray(f[n], dtype=float) for n in names if n in available}
+            cols = {n: np.asarray(f[n], dtype=dtype) for n in names if n in available}
         get = cols.__getitem__
     elif suffix == ".parquet":
         try:
@@ -77,7 +78,7 @@ def read_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
             ) from None
         table = pq.read_table(path)
         available = list(table.column_names)
-        get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=float)  # noqa: E731
+        get = lambda n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), dtype=dtype)  # noqa: E731
     else:
         raise ConfigError(
             f"catalogue {path}: unknown format {suffix!r} (use .csv, .fits, .h5/.hdf5 or .parquet)"

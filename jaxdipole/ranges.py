@@ -53,6 +53,12 @@ RANGES: dict[str, tuple[float, float, str]] = {
         "the kappa estimator's environment bias over the tracer's, Cov(kappa_hat, b(x)/b)",
     ),
     "db_kappa_over_b_dz": (-5.0, 5.0, "d(b_kappa / b) / dz within each bin"),
+    "redshift_response": (
+        -20.0,
+        20.0,
+        "eta_z / eta: the kappa estimator's response to the observed redshift over its "
+        "response to a magnification",
+    ),
     "response_error_frac": (
         0.0,
         0.9,
@@ -82,6 +88,8 @@ RANGES: dict[str, tuple[float, float, str]] = {
         "smallest separation a probe uses [Mpc/h]",
     ),
     "fog_sigma_v_mpc_h": (0.0, 50.0, "fingers-of-god velocity dispersion [Mpc/h]"),
+    # the fit's template
+    "smoothing_mpc_h": (0.0, 100.0, "Gaussian smoothing of the number counts [Mpc/h]"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
     # the size stage's cells and galight's cutout (sizes/run.py)

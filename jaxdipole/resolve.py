@@ -98,7 +98,11 @@ def resolve_survey(
         )
     if not sigma_kappa:
         return ResolvedSurvey(survey, cosmo)
-    from jaxdipole.sizes.estimators.sigma_kappa_file import read_sigma_kappa, validated_floor
+    from jaxdipole.sizes.estimators.sigma_kappa_file import (
+        read_redshift_response,
+        read_sigma_kappa,
+        validated_floor,
+    )
 
     sig, what, dead, frac = read_sigma_kappa(sigma_kappa, survey.z_edges, estimator)
     notes = tuple(
@@ -113,6 +117,7 @@ def resolve_survey(
         kappa_estimator=name,
         response_error_frac=None if frac is None else tuple(frac),
         response_floor_frac=None if frac is None else validated_floor(name, survey.z_edges),
+        redshift_response=read_redshift_response(sigma_kappa),
     )
     survey = survey.replace(
         sigma_kappa=tuple(sig),

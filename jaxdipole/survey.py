@@ -50,6 +50,7 @@ PER_BIN_FIELDS = (
     "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
+    "redshift_response",
 )
 
 
@@ -63,6 +64,7 @@ ESTIMATOR_FIELDS = (
     "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
+    "redshift_response",
 )
 
 
@@ -141,6 +143,12 @@ class Survey:
         The estimator's environment bias in units of the tracer's and its slope in z, per
         bin (both or neither): the forecast reports the kappa power and the spurious dipole
         they cause (dipole/environment.py).
+    redshift_response : tuple of float or None
+        epsilon_z = eta_z / eta per bin: the kappa estimator's response to the observed
+        redshift at fixed intrinsic properties over its response to a magnification
+        (sizes/estimators/velocity.py), so that its response to the Doppler convergence is
+        eta_v = eta (1 + epsilon_z (1 + z) / (1/(r calH) - 1)). Used by the forecast with
+        the option doppler_response 'velocity' (None: not measured).
     bias_b0 : float or None
         b(z) = b0 / D(z), where b came from that law (config key ``bias_b0``): the
         redshift-integrated bins (dipole/zbins.py) follow it within each bin.
@@ -166,6 +174,7 @@ class Survey:
     response_floor_frac: tuple[float, ...] | None = None
     b_kappa_over_b: tuple[float, ...] | None = None
     db_kappa_over_b_dz: tuple[float, ...] | None = None
+    redshift_response: tuple[float, ...] | None = None
     # the laws b and nbar came from, where they did (config keys bias_b0 and [dndz]): the
     # redshift-integrated bins (dipole/zbins.py) follow them within each bin
     bias_b0: float | None = None
@@ -191,6 +200,7 @@ class Survey:
             "response_floor_frac",
             "b_kappa_over_b",
             "db_kappa_over_b_dz",
+            "redshift_response",
         ):
             value = getattr(self, name)
             if value is None:
@@ -392,6 +402,10 @@ class SurveyNumbers:
         Sky area in deg^2, scalar.
     l_p_mpc_h : jax.Array
         The paper's cell size in Mpc/h, scalar.
+    doppler_z_term : jax.Array
+        epsilon_z (1 + z) per bin, [n_bins]: what the estimator's response to the observed
+        redshift takes from the Doppler prefactor (dipole/signal.doppler_prefactor); 0
+        where the response to a velocity is taken as the response to a magnification.
     """
 
     b: jax.Array
@@ -401,10 +415,13 @@ class SurveyNumbers:
     nbar_kappa_h3_mpc3: jax.Array
     area_deg2: jax.Array
     l_p_mpc_h: jax.Array
+    doppler_z_term: jax.Array
 
 
-def survey_numbers(survey: Survey, cosmo: Cosmology) -> SurveyNumbers:
-    """The survey's numbers as arrays, with f(z) at each bin centre from ``cosmo``."""
+def survey_numbers(survey: Survey, cosmo: Cosmology, velocity: bool = False) -> SurveyNumbers:
+    """The survey's numbers as arrays, with f(z) at each bin centre from ``cosmo``;
+    ``velocity``: take the survey's ``redshift_response`` into the Doppler prefactor (the
+    forecast option doppler_response 'velocity'; the field must then be given)."""
     _, f = growth(cosmo, np.asarray(survey.z_mid, dtype=float))
     nbar = as_array(survey.nbar_h3_mpc3, float)
     nbar_k = (
@@ -418,7 +435,21 @@ def survey_numbers(survey: Survey, cosmo: Cosmology) -> SurveyNumbers:
         nbar_kappa_h3_mpc3=nbar_k,
         area_deg2=as_array(survey.area_deg2, float),
         l_p_mpc_h=as_array(survey.l_p_mpc_h, float),
+        doppler_z_term=as_array(_doppler_z_term(survey, velocity), float),
     )
+
+
+def _doppler_z_term(survey: Survey, velocity: bool) -> np.ndarray:
+    if not velocity:
+        return np.zeros(survey.n_bins)
+    if survey.redshift_response is None:
+        raise ConfigError(
+            f"survey {survey.name!r}: forecast option 'doppler_response' = 'velocity' needs the "
+            "survey field 'redshift_response' (epsilon_z = eta_z / eta per bin, as "
+            "the kappa.json of jaxdipole kappa records it)",
+            fields=("doppler_response",),
+        )
+    return np.asarray(survey.redshift_response) * (1.0 + np.asarray(survey.z_mid, dtype=float))
 
 
 # ---------------------------------------------------------------- config files
@@ -445,6 +476,7 @@ _SURVEY_KEYS = {
     "response_floor_frac",
     "b_kappa_over_b",
     "db_kappa_over_b_dz",
+    "redshift_response",
 }
 _COSMO_KEYS = {"Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K"}
 
@@ -613,6 +645,7 @@ def _survey_from_dict(config: dict, cosmo: Cosmology, source: str) -> Survey:
         response_floor_frac=config.get("response_floor_frac"),
         b_kappa_over_b=config.get("b_kappa_over_b"),
         db_kappa_over_b_dz=config.get("db_kappa_over_b_dz"),
+        redshift_response=config.get("redshift_response"),
         area_deg2=config["area_deg2"],
         l_p_mpc_h=config["l_p_mpc_h"],
         separations_mpc_h=_separations(config["separations_mpc_h"]),

@@ -33,6 +33,7 @@ def test_forecast_writes_everything(tmp_path, capsys):
         "lensing": False,
         "depth": "slab",
         "sky": "full",
+        "doppler_response": "magnification",
         "footprint": None,
         "footprint_window": "shells",
         "footprint_xi1_window": "volume",

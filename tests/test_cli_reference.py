@@ -74,7 +74,7 @@ def test_every_command_default_is_its_configuration_default():
                 continue
             given = defaults[dest]
             if isinstance(given, str) and isinstance(f.default, tuple):  # comma-separated
-                given = tuple(float(v) for v in given.split(","))
+                given = tuple(float(v) for v in given.split(",")) if given else ()
             assert given == f.default, (command, f.name, given, f.default)
             checked += 1
     assert checked >= 25, checked

@@ -107,9 +107,11 @@ def test_chunk_files_record_the_version_and_tables_stay_plain(tmp_path):
     write_atomic(tmp_path / "c.npz", {"index": np.arange(3)})
     got = read_chunk(tmp_path / "c.npz", ("index", "jaxdipole_version"), "test")
     assert str(got["jaxdipole_version"]) == jd.__version__
-    _write_csv(tmp_path / "kappa.csv", np.zeros(2), np.ones(2, int), np.zeros(2, int))
+    _write_csv(
+        tmp_path / "kappa.csv", np.zeros(2), np.ones(2, int), np.zeros(2, int), np.zeros(2), {}
+    )
     table = np.genfromtxt(tmp_path / "kappa.csv", delimiter=",", names=True)
-    assert table.dtype.names == ("kappa_hat", "selected", "bin") and table.shape == (2,)
+    assert table.dtype.names == ("kappa_hat", "selected", "bin", "z") and table.shape == (2,)
     hist = History(
         step=np.arange(2),
         objective=np.zeros(2),

@@ -42,7 +42,7 @@ def test_preset_numbers(preset, cosmo):
 @pytest.mark.slow
 def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_path):
     """desi-bgs-lsst-y1 holds what data/make_kappa_noise.py makes: the learned estimator's
-    sigma_kappa_effective, response error and environment bias, to 2e-3 (the stored 4
+    sigma_kappa_effective, response error, environment bias and redshift response, to 2e-3 (the stored 4
     decimals, and a fit of 600 Adam steps whose last digits follow the machine's
     floating-point reductions; the bias's slope to 2e-2); it
     does not beat the known-model bound by more than the response's 2 sigma in any bin;
@@ -56,6 +56,9 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
     env = summary["environment"]
     np.testing.assert_allclose(preset.b_kappa_over_b, env["b_kappa_over_b"], atol=2e-3)
     np.testing.assert_allclose(preset.db_kappa_over_b_dz, env["db_kappa_over_b_dz"], atol=2e-2)
+    # printed to 3 decimals; the same fit's last digits as above, scaled by 1/eta_z's ~1
+    eps = [b["redshift_response"] for b in summary["bins"]]
+    np.testing.assert_allclose(preset.redshift_response, eps, atol=3e-3)
     bound = preset_sigma_kappa()
     known = load_preset("desi-bgs-lsst-y1-bound")
     assert known.kappa_estimator == "optimal"
@@ -71,6 +74,7 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
             response_floor_frac=preset.response_floor_frac,
             b_kappa_over_b=preset.b_kappa_over_b,
             db_kappa_over_b_dz=preset.db_kappa_over_b_dz,
+            redshift_response=preset.redshift_response,
         )
         == preset
     )
@@ -85,6 +89,7 @@ def test_preset_sigma_kappa_is_the_learned_estimators_and_ye2025_the_papers(tmp_
         response_floor_frac=None,
         b_kappa_over_b=None,
         db_kappa_over_b_dz=None,
+        redshift_response=None,
     ) == paper.replace(name=preset.name, description=preset.description)
 
 

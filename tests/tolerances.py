@@ -82,6 +82,10 @@ COFFE_END_TO_END = 5e-3
 # object at a cell centre: the same pairs and the same mu, FFT rounding only (sums of
 # ~1e5 terms of either sign, relative to the largest |sum|).
 GRID_VS_PAIRS = 1e-10
+# The cell-list pair count (sky/pairs.py) against the k-d tree oracle (tests/oracles): the
+# same pairs, the same bin edges, sums of a few 1e5 terms in another order (relative to
+# the largest |sum|; measured 1.3e-14).
+PAIRS_VS_ORACLE = 1e-12
 # The catalogue estimator's pair sums against the periodic-box estimator on a zero-padded
 # box seen from 1e9 Mpc/h: the lines of sight differ from the box axis by < 3e-7 rad.
 CATALOGUE_VS_BOX = 1e-6

@@ -1,9 +1,9 @@
 """Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``,
-``sizes``, ``kappa`` and ``measure``.
+``sizes``, ``kappa``, ``measure``, ``fit`` and ``nulls``.
 
 Parser assembly and dispatch only; each command is a module of this package
-(``forecast``, ``fisher``, ``optimise``, ``validate``, ``compare``, ``measure``, ``sizes``,
-``kappa``), the arguments they share in ``common``. The library never imports this package.
+(``forecast``, ``fisher``, ``optimise``, ``validate``, ``compare``, ``measure``, ``fit``,
+``nulls``, ``sizes``, ``kappa``), the arguments they share in ``common``. The library never imports this package.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
 written) become one line on stderr and exit status 2; anything else is a bug and keeps
 its traceback.
@@ -21,9 +21,11 @@ from jaxdipole import _jaxconfig
 from jaxdipole._version import __version__
 from jaxdipole.cli import compare as compare_command
 from jaxdipole.cli import fisher as fisher_command
+from jaxdipole.cli import fit as fit_command
 from jaxdipole.cli import forecast as forecast_command
 from jaxdipole.cli import kappa as kappa_command
 from jaxdipole.cli import measure as measure_command
+from jaxdipole.cli import nulls as nulls_command
 from jaxdipole.cli import optimise as optimise_command
 from jaxdipole.cli import sizes as sizes_command
 from jaxdipole.cli import validate as validate_command
@@ -39,6 +41,8 @@ COMMANDS = {
     "validate": validate_command,
     "kappa": kappa_command,
     "measure": measure_command,
+    "fit": fit_command,
+    "nulls": nulls_command,
 }
 
 

@@ -23,6 +23,7 @@ FIELD_DESTS = {
     "n_realisations": "realisations",
     "d_max_mpc_h": "d_max",
     "cell_mpc_h": "cell",
+    "exact_below_mpc_h": "exact_below",
     "width_mpc_h": "width",
     "d_mpc_h": "separations",
 }

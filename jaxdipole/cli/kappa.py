@@ -8,6 +8,7 @@ import sys
 from jaxdipole.cli.common import add_field_flags, check_out_dir, comma_separated, progress_bars
 from jaxdipole.cli.sizes import add_catalogue_arguments
 from jaxdipole.sizes.estimators.calibration import DEFAULT_STEPS
+from jaxdipole.sizes.estimators.velocity import DEFAULT_Z_STEPS
 from jaxdipole.sizes.kappa_run import KappaConfig, format_kappa_table, run_kappa
 
 
@@ -35,7 +36,20 @@ def add_parser(sub) -> None:
         + ",".join(f"{s:g}" for s in DEFAULT_STEPS)
         + ")",
     )
+    k.add_argument(
+        "--z-steps",
+        default=",".join(f"{s:g}" for s in DEFAULT_Z_STEPS),
+        help="redshift steps of the response to the observed redshift (default "
+        + ",".join(f"{s:g}" for s in DEFAULT_Z_STEPS)
+        + "; docs/sizes.md, 'The response to a peculiar velocity')",
+    )
     add_field_flags(k, KappaConfig, {"degree": "--degree", "n_boot": "--n-boot", "seed": "--seed"})
+    k.add_argument(
+        "--carry",
+        default="",
+        help="catalogue columns kappa.csv carries as they are, comma-separated (e.g. "
+        "TARGETID,RA,DEC); ra_deg and dec_deg are carried whenever the catalogue has them",
+    )
     k.add_argument("--out", default="kappa_out", help="output folder; rerunning resumes")
     k.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -49,9 +63,11 @@ def run(args) -> int:
         z_edges=_floats("--z-edges", args.z_edges),
         r_max=args.r_max,
         steps=_floats("--steps", args.steps),
+        z_steps=_floats("--z-steps", args.z_steps),
         degree=args.degree,
         n_boot=args.n_boot,
         seed=args.seed,
+        carry=tuple(c.strip() for c in args.carry.split(",")) if args.carry.strip() else (),
     )
     factory, bars = progress_bars(not args.no_progress, "galaxy")
 

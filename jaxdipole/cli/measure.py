@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from jaxdipole.cli.common import (
     check_out_dir,
     comma_separated,
@@ -51,10 +53,18 @@ def add_parser(sub) -> None:
     )
     m.add_argument(
         "--method",
-        default="grid",
-        choices=("grid", "pairs"),
-        help="grid: FFT pair sums on cells of --cell (default); pairs: exact k-d tree pair "
-        "count (small catalogues)",
+        default="hybrid",
+        choices=("hybrid", "grid", "pairs"),
+        help="hybrid: exact pairs for the separation bins below --exact-below, FFT on the "
+        "grid of --cell above (default); grid: FFT for every bin; pairs: exact pair count for "
+        "every bin (small catalogues)",
+    )
+    m.add_argument(
+        "--exact-below",
+        type=float,
+        default=25.0,
+        help="hybrid: separation bins with d + width/2 at most this [Mpc/h] by exact pairs "
+        "(default 25)",
     )
     m.add_argument("--cell", type=float, default=4.0, help="grid cell [Mpc/h] (default 4)")
     m.add_argument(
@@ -62,6 +72,22 @@ def add_parser(sub) -> None:
         action="store_true",
         help="also the exact kappa-noise covariance of xi per bin (xi_noise_err; the noise "
         "variance per object from kappa_hat's scatter; docs/physics.md section 13)",
+    )
+    m.add_argument(
+        "--jackknife",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N equal-area jackknife regions from the randoms (0: none; 100 or more for a "
+        "covariance): xi with each region left out and the jackknife covariance per bin "
+        "(xi_jackknife_err); docs/analysis.md",
+    )
+    m.add_argument(
+        "--jackknife-cross",
+        default="mohammad-percival",
+        choices=("mohammad-percival", "delete-one"),
+        help="weight of the pairs with one end in the region left out: mohammad-percival "
+        "(n / (2 + sqrt(2) (n - 1)) for n regions; default) or delete-one (1)",
     )
     m.add_argument("--out", default="measure_out", help="output folder; rerunning resumes")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -89,8 +115,11 @@ def run(args) -> int:
         d_mpc_h=d,
         width_mpc_h=survey.l_p_mpc_h if args.width is None else args.width,
         method=args.method,
+        exact_below_mpc_h=args.exact_below,
         cell_mpc_h=args.cell,
         noise_errors=args.noise_errors,
+        jackknife=args.jackknife,
+        jackknife_cross=args.jackknife_cross,
     )
     mappings = {}
     for kind in KINDS:
@@ -113,6 +142,9 @@ def run(args) -> int:
     finally:
         for bar in bars:
             bar.close()
+    for kind, skipped in summary["rows_skipped"].items():
+        for why, n in skipped.items():
+            print(f"jaxdipole: note: {kind} catalogue: {n} rows skipped, {why}", file=sys.stderr)
     print(_table(summary))
     print(f"wrote {args.out}/measure.json, {args.out}/measure.csv")
     return 0

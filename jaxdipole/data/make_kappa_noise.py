@@ -6,7 +6,8 @@ Default: the ``learned`` estimator (sizes/estimators/learned.py), as a survey wo
 ``jaxdipole kappa`` (sizes/kappa_run.py) on the built-in mock (data/bgs_mock.toml, r < 19.5)
 drawn over ``--area`` deg^2, its population and its response learned from that catalogue
 alone. Per bin, sigma_kappa,effective = sqrt(scatter^2 + measured^2) / abs(response), with
-the paper's LSST Y1 measurement noise (its Table 2). The run's own bootstrap error of the
+the paper's LSST Y1 measurement noise (its Table 2); the same run gives the environment
+bias and the redshift response epsilon_z = eta_z / eta (sizes/estimators/velocity.py). The run's own bootstrap error of the
 response (its calibration held fixed) is printed, scaled to the preset's 5,900 deg^2, for
 comparison only: the preset's response prior is the whole calibration's spread over
 independent draws and the floor the planted checks verify (data/make_response_prior.py).
@@ -121,4 +122,14 @@ if __name__ == "__main__":
             + "]"
         )
         print("# slope errors " + ", ".join(f"{x:.4f}" for x in env["db_kappa_over_b_dz_error"]))
+        # epsilon_z = eta_z / eta, the estimator's response to the observed redshift over its
+        # response to a magnification (sizes/estimators/velocity.py), from the same run
+        eps = [b["redshift_response"] for b in s["bins"]]
+        print("redshift_response = [" + ", ".join(f"{x:.3f}" for x in eps) + "]")
+        print(
+            "# its errors "
+            + ", ".join(f"{b['redshift_response_error']:.3f}" for b in s["bins"])
+            + "; eta_z "
+            + ", ".join(f"{b['eta_z']:.3f}" for b in s["bins"])
+        )
     print("sigma_kappa_measured = [" + ", ".join(f"{m}" for m in MEASURED) + "]")

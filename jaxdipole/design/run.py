@@ -141,6 +141,10 @@ def run_optimise(
         if survey.kappa_estimator == "learned"
         else None,
         "forecast_options": prep.options.as_dict(),
+        # epsilon_z with doppler_response 'velocity': held at the survey's at every design
+        "redshift_response": None
+        if survey.redshift_response is None
+        else list(survey.redshift_response),
         "response_prior": survey.response_prior_record()
         if config.objective != "snr" and config.response_calibration
         else None,

@@ -87,7 +87,7 @@ def covariance_terms(
     """Xi_1..Xi_4 per bin (module docstring; paper Eqs. cov1-cov3)."""
     b, f = numbers.b, numbers.f
     vol = integ.vol_per_deg2_mpc3_h3 * numbers.area_deg2
-    amp2 = (doppler_prefactor(integ) * f * integ.calH_h_mpc) ** 2
+    amp2 = (doppler_prefactor(integ, numbers) * f * integ.calH_h_mpc) ** 2
     n_kappa = kappa_noise_power(numbers, noise)
     bcol = lambda x: x[:, None, None]  # noqa: E731
 

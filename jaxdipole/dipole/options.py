@@ -36,6 +36,9 @@ POWER_SPECTRA = ("camb-emu", "eh", "camb", "table")
 SHELLS = ("contiguous", "paper")
 FOOTPRINT_WINDOWS = ("shells", "aligned-pair")
 FOOTPRINT_XI1_WINDOWS = ("volume", "aligned-pair")
+# kappa_hat's response to kappa_v: its response to a magnification, or with the
+# estimator's response to the observed redshift (sizes/estimators/velocity.py)
+DOPPLER_RESPONSES = ("magnification", "velocity")
 # compare's footprint: each pairing region through the footprint its file names
 OWN = "own"
 WHAT = "forecast option"
@@ -162,6 +165,12 @@ class ForecastOptions:
     sky : {"full", "flat"}
         The wide-angle geometry of the estimator's line of sight at the number-count
         galaxy (default; dipole/wide_angle.py), or plane-parallel (the paper's).
+    doppler_response : {"magnification", "velocity"}
+        kappa_hat's response to the Doppler convergence: its response to a magnification
+        (default; the paper's assumption), or that times 1 + epsilon_z (1 + z) /
+        (1/(r calH) - 1) with the survey's measured ``redshift_response`` epsilon_z, the
+        estimator's response to the redshift a velocity also moves
+        (sizes/estimators/velocity.py).
     footprint : Footprint or str or None
         None (transverse extent much wider than the separations) or the footprint whose
         pair-count window replaces the slab's in the covariance and whose area replaces
@@ -217,6 +226,14 @@ class ForecastOptions:
         SKIES,
         "full (default): the wide-angle geometry of the estimator's line of sight at the "
         "number-count galaxy (docs/physics.md section 1); flat: plane-parallel (the paper's)",
+    )
+    doppler_response: str = choice(
+        "magnification",
+        DOPPLER_RESPONSES,
+        "kappa_hat's response to the Doppler convergence: magnification (default; its "
+        "response at fixed redshift, the paper's assumption) or velocity (with the survey's "
+        "redshift_response, the estimator's response to the redshift a velocity moves; "
+        "docs/sizes.md)",
     )
     footprint: Footprint | None = group(Footprint)
 

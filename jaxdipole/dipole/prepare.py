@@ -425,7 +425,7 @@ def prepare(
         if seen not in text:  # a survey prepared again (Prepared.with_survey) keeps one
             text = f"{text}; {seen}" if text else seen
         survey = survey.replace(area_deg2=area, description=text)
-    numbers = survey_numbers(survey, cosmo)
+    numbers = survey_numbers(survey, cosmo, velocity=options.doppler_response == "velocity")
     integ, env = prepared_integrals(
         cosmo,
         survey.z_edges,

@@ -77,6 +77,16 @@ def _environment_row(fc: Forecast, i: int) -> dict:
     }
 
 
+def velocity_response_ratio(prep) -> np.ndarray:
+    """eta_v / eta per bin at the bin centre: the Doppler prefactor over 1 - 1/(calH r)
+    (1 unless the options' doppler_response is 'velocity')."""
+    from jaxdipole.dipole.signal import doppler_prefactor
+
+    integ = prep.integ
+    bare = 1.0 - 1.0 / (np.asarray(integ.calH_h_mpc) * np.asarray(integ.r_mpc_h))
+    return np.asarray(doppler_prefactor(integ, prep.numbers)) / bare
+
+
 def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
     """forecast.json (inputs, options, table, S/N), forecast.csv (table), forecast.npz (arrays)."""
     prep, result = fc.prepared, fc.result
@@ -91,6 +101,12 @@ def write_outputs(outdir, fc: Forecast, rows) -> list[Path]:
         "sigma_kappa": list(survey.sigma_kappa),
         # not in the S/N (the response taken as known); the prior `fisher` marginalises
         "response_prior": survey.response_prior_record(),
+        # epsilon_z = eta_z / eta, and eta_v / eta at each bin's centre: 1 unless the
+        # doppler_response is 'velocity' (sizes/estimators/velocity.py)
+        "redshift_response": None
+        if survey.redshift_response is None
+        else list(survey.redshift_response),
+        "doppler_response_over_magnification_response": velocity_response_ratio(prep).tolist(),
         "noise_model": prep.options.noise,
         "forecast_options": prep.options.as_dict(),
         "cosmology": {

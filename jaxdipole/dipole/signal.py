@@ -27,13 +27,20 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.dipole.depth import octupole_leakage
+from jaxdipole.dipole.doppler import doppler_coefficient
 from jaxdipole.dipole.kernels import ForecastIntegrals
 from jaxdipole.survey import SurveyNumbers
 
 
-def doppler_prefactor(integ: ForecastIntegrals):
-    """1 - 1/(calH r) per bin (dimensionless; negative at low z)."""
-    return 1.0 - 1.0 / (integ.calH_h_mpc * integ.r_mpc_h)
+def doppler_prefactor(integ: ForecastIntegrals, numbers: SurveyNumbers):
+    """1 - 1/(calH r) - epsilon_z (1 + z) per bin (dimensionless; negative at low z).
+
+    The first two terms are -kappa_v / V.n of the paper's Eq. (kappa_v); the last is the
+    kappa estimator's response to the observed redshift, which a galaxy's velocity also
+    moves: kappa_hat / eta = (1/(r calH) - 1 + epsilon_z (1 + z)) V.n
+    (sizes/estimators/velocity.py; docs/physics.md section 1). ``numbers.doppler_z_term``
+    holds epsilon_z (1 + z), zero unless the forecast's doppler_response is 'velocity'."""
+    return doppler_coefficient(integ.calH_h_mpc, integ.r_mpc_h, numbers.doppler_z_term)
 
 
 def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
@@ -44,7 +51,7 @@ def xi_dipole(numbers: SurveyNumbers, integ: ForecastIntegrals):
     I_f = (3/5) I_nu, the Kaiser factor b + 3f/5; with other spectra I_b carries P_dt and
     I_f P_tt, each damped once by the fingers of god (docs/physics.md section 6).
     """
-    amp = doppler_prefactor(integ) * numbers.f * integ.calH_h_mpc
+    amp = doppler_prefactor(integ, numbers) * numbers.f * integ.calH_h_mpc
     b, f = numbers.b[:, None], numbers.f[:, None]
     if integ.sky == "full":
         # wide_angle.py; the coefficients hold the window. i_oct[:, 0] is nonzero only with

@@ -53,6 +53,7 @@ from jaxdipole.cosmology import (
     efunc,
     growth,
 )
+from jaxdipole.dipole.doppler import doppler_coefficient
 
 SKIES = ("full", "flat")
 N_MU = 48  # Gauss-Legendre nodes on each half of [-u, u]: 1e-12 for d / r <= 0.7
@@ -74,13 +75,14 @@ def redshift_at_distance(cosmo: Cosmology, r_mpc_h, z_guess, steps: int = 8):
     return jax.lax.fori_loop(0, steps, step, z0)
 
 
-def kappa_factor(cosmo: Cosmology, z, r_mpc_h=None):
-    """Q = A f calH D at z, A = 1 - 1/(calH r): the kappa galaxy's factor (calH in h/Mpc, so
-    Q in h/Mpc). ``r_mpc_h`` defaults to r(z)."""
+def kappa_factor(cosmo: Cosmology, z, r_mpc_h=None, epsilon_z=0.0):
+    """Q = A f calH D at z, A = 1 - 1/(calH r) - epsilon_z (1 + z) (dipole/doppler.py; the
+    last term the estimator's redshift response, 0 for its response to a magnification):
+    the kappa galaxy's factor (calH in h/Mpc, so Q in h/Mpc). ``r_mpc_h`` defaults to r(z)."""
     calh = conformal_hubble_h_mpc(cosmo, z)
     r = comoving_distance_mpc_h(cosmo, z) if r_mpc_h is None else r_mpc_h
     d, f = growth(cosmo, z)
-    return (1.0 - 1.0 / (calh * r)) * f * calh * d
+    return doppler_coefficient(calh, r, epsilon_z * (1.0 + z)) * f * calh * d
 
 
 def pair_terms(mu1, mu2, cos_theta):
@@ -89,18 +91,21 @@ def pair_terms(mu1, mu2, cos_theta):
     return mu2, common, common - mu1**2 * mu2
 
 
-def pair_correlation(cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j, z2=None):
+def pair_correlation(
+    cosmo: Cosmology, b1, z1, r1, r2, cos_theta, d, j1, j3, z_j, z2=None, epsilon_z=0.0
+):
     """xi(x1, x2) of the module docstring (dimensionless) for a number-count galaxy at
     comoving distance r1 (redshift z1, bias b1) and a kappa galaxy at r2, cos_theta apart,
     d = |x2 - x1|; j1, j3 are 2 pi^2 J_l at d with P at redshift z_j (Mpc/h)^2. f at both
     ends from the cosmology; the kappa galaxy's redshift ``z2`` from r2 by Newton's method
-    unless given (a catalogue knows it). The independent full-sky form the tests check
-    against COFFE."""
+    unless given (a catalogue knows it); ``epsilon_z`` the kappa estimator's redshift
+    response at the kappa galaxy (:func:`kappa_factor`). The independent full-sky form the
+    tests check against COFFE."""
     mu1 = (r2 * cos_theta - r1) / d
     mu2 = (r2 - r1 * cos_theta) / d
     if z2 is None:
         z2 = redshift_at_distance(cosmo, r2, z1)
-    q2 = kappa_factor(cosmo, z2, r2)
+    q2 = kappa_factor(cosmo, z2, r2, epsilon_z)
     d1, f1 = growth(cosmo, z1)
     dj = growth(cosmo, z_j)[0]
     tb, tf1, tf3 = pair_terms(mu1, mu2, cos_theta)

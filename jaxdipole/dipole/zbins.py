@@ -147,7 +147,7 @@ def edge_weights(prep: Prepared, sub: Prepared, n_z: int):
         r_edges, np.asarray(sub.integ.d_eff_mpc_h), nk
     )
     integ = sub.integ
-    amp = doppler_prefactor(integ) * sub.numbers.f * integ.calH_h_mpc
+    amp = doppler_prefactor(integ, sub.numbers) * sub.numbers.f * integ.calH_h_mpc
     z_mid = 0.5 * (edges[1:] + edges[:-1])
     kappa = np.asarray(amp * growth(cosmo, jnp.asarray(z_mid))[0]).reshape(n_bins, n_z)
     rho = kappa[:, None, :] / kappa[:, :, None]  # [b, j, j'] = K_j' / K_j

@@ -267,7 +267,7 @@ def model(
     elif setup.probe == "clustering":
         blocks = c_mp
     else:
-        amp = doppler_prefactor(integ) * f * integ.calH_h_mpc
+        amp = doppler_prefactor(integ, nums) * f * integ.calH_h_mpc
         cx = resp[:, None, None] * cross_covariance(b, f, nbar, vol, amp, ci).reshape(
             n_bins, 3 * n_d, n_d
         )  # rows xi_l(d), cols xi_dip(d')

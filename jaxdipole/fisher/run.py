@@ -107,6 +107,10 @@ def run_fisher(
         "survey": survey.name,
         "kappa_estimator": survey.kappa_estimator,
         "sigma_kappa": list(survey.sigma_kappa),
+        # epsilon_z, used with the option doppler_response 'velocity'
+        "redshift_response": None
+        if survey.redshift_response is None
+        else list(survey.redshift_response),
         "noise": noise,
         "forecast_options": prep.options.as_dict(),
         "b_prior_frac": b_prior_frac,

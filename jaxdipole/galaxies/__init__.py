@@ -1,5 +1,6 @@
 """The galaxy model in JAX (luminosity function, colours, K-corrections, sizes, bias), the
-built-in BGS-like mock drawn from it, and catalogue reading and cuts."""
+built-in BGS-like mock drawn from it, the independent mock, how their galaxies are
+observed (at rest or moving), and catalogue reading and cuts."""
 
 from jaxdipole._lazy import lazy_face
 
@@ -20,14 +21,22 @@ _MODULES = {
     ".independent": (
         "VARIANTS",
         "independent_mock",
+        "independent_mock_intrinsic",
         "true_scores",
     ),
     ".mock": (
         "FDR_DNDZ_PER_DEG2",
         "FDR_Z_EDGES",
         "bgs_mock",
+        "bgs_mock_intrinsic",
         "bgs_mock_past_limit",
         "load_mock_params",
+    ),
+    ".observation": (
+        "Intrinsic",
+        "observe",
+        "placed_at",
+        "rest_frame",
     ),
     ".selection": (
         "BinStatistics",

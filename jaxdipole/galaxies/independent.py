@@ -38,7 +38,8 @@ from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import BGS_BRIGHT, Catalogue
-from jaxdipole.galaxies.mock import draw_r_minus_z, draw_redshifts_and_magnitudes, load_mock_params
+from jaxdipole.galaxies.mock import draw_redshifts_and_magnitudes, load_mock_params
+from jaxdipole.galaxies.observation import Intrinsic, observe
 
 _ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 
@@ -142,15 +143,15 @@ def ln_density(p, v, size, cosmo: Cosmology, z, m_abs, colour, ln_r_kpc):
     return sel.log_schechter(p.luminosity_function, m_abs, z) + jax.nn.logsumexp(terms, axis=0)
 
 
-def independent_mock(
+def independent_mock_intrinsic(
     variant: str = VARIANTS[0],
     seed: int = 0,
     r_max: float = 19.8,
     cosmo: Cosmology = PLANCK18_PAPER,
     area_deg2: float | None = None,
-) -> Catalogue:
-    """Draw the population to r < ``r_max`` (default past the BGS limit, so that an
-    injected magnification can let galaxies in); every draw from one seeded generator."""
+) -> Intrinsic:
+    """The population's galaxies with r < ``r_max`` at rest, as rest-frame properties at
+    their redshift; every draw from one seeded generator."""
     p, v, size, merged = _params(variant, r_max)
     area = float(merged["sample"]["area_deg2"] if area_deg2 is None else area_deg2)
     if not area > 0:
@@ -172,20 +173,34 @@ def independent_mock(
     nu = v["t_dof"]
     ln_r = np.where(early, ln_e, ln_l) + sig * np.sqrt((nu - 2) / nu) * rng.standard_t(nu, n)
     k_r = np.asarray(sel.k_correction(p.k_correction["r"], z, colour))
-    k_g = np.asarray(sel.k_correction(p.k_correction["g"], z, colour))
     mag_r = m_abs + np.asarray(sel.distance_modulus(cosmo, z)) + k_r
     keep = mag_r < r_max
-    z, mag_r, colour, k_r, k_g, ln_r = (a[keep] for a in (z, mag_r, colour, k_r, k_g, ln_r))
-    d_a_kpc = np.asarray(comoving_distance_mpc_h(cosmo, z)) / (1 + z) / cosmo.h * 1e3
-    g_r = colour + k_g - k_r
-    return Catalogue(
+    z, m_abs, colour, ln_r = (a[keep] for a in (z, m_abs, colour, ln_r))
+    return Intrinsic(
         z=z,
-        mag_g=mag_r + g_r,
-        mag_r=mag_r,
-        mag_z=mag_r - draw_r_minus_z(merged, z, g_r, rng),
-        r_half_arcsec=np.exp(ln_r) / d_a_kpc * _ARCSEC_PER_RAD,
+        m_abs=m_abs,
+        colour=colour,
+        r_kpc=np.exp(ln_r),
+        rz_noise=rng.standard_normal(len(z)),
+        sigma_v_km_s=np.full(len(z), np.nan),
         source=f"independent mock {variant} (seed {seed}, {area:g} deg^2, r < {r_max:g})",
     )
+
+
+def independent_mock(
+    variant: str = VARIANTS[0],
+    seed: int = 0,
+    r_max: float = 19.8,
+    cosmo: Cosmology = PLANCK18_PAPER,
+    area_deg2: float | None = None,
+    v_over_c=None,
+) -> Catalogue:
+    """Draw the population to r < ``r_max`` (default past the BGS limit, so that an
+    injected magnification can let galaxies in) and observe it (``galaxies/observation.py``):
+    at rest, or with line-of-sight velocities ``v_over_c`` (v_par / c)."""
+    p, _, _, merged = _params(variant, r_max)
+    intr = independent_mock_intrinsic(variant, seed, r_max, cosmo, area_deg2)
+    return observe(p, merged["r_z"], intr, cosmo, v_over_c)
 
 
 # ------------------------------------------------------------------ the exact score

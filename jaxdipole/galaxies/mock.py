@@ -21,17 +21,17 @@ file records the published values and why): :func:`counts_vs_fdr` is the compari
 
 from __future__ import annotations
 
-import math
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology, comoving_distance_mpc_h
+from jaxdipole.cosmology import PLANCK18_PAPER, Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies import selection as sel
 from jaxdipole.galaxies.catalogue import Catalogue
+from jaxdipole.galaxies.observation import Intrinsic, observe
 from jaxdipole.survey import preset_dndz
 
 # DESI FDR Table 2.5 (z = 0-0.5 in 0.1 slices), from the preset's [dndz] table
@@ -141,20 +141,11 @@ def draw_redshifts_and_magnitudes(params, cosmo: Cosmology, area: float, rng):
     return z, absmag
 
 
-def draw_r_minus_z(params, z, g_r, rng):
-    """Observed r - z from observed g - r through the [r_z] table, with its scatter."""
-    t = params["r_z"]
-    return (
-        np.interp(z, t["z"], t["intercept"])
-        + np.interp(z, t["z"], t["slope"]) * g_r
-        + np.interp(z, t["z"], t["scatter"]) * rng.standard_normal(len(z))
-    )
-
-
-def bgs_mock(
+def bgs_mock_intrinsic(
     seed: int = 0, cosmo: Cosmology = PLANCK18_PAPER, params=None, area_deg2: float | None = None
-) -> Catalogue:
-    """Draw the mock (module docstring); every draw comes from one seeded generator."""
+) -> Intrinsic:
+    """The galaxies of the mock (module docstring) as rest-frame properties at their
+    redshift, those with r < r_max at rest kept; every draw from one seeded generator."""
     params = load_mock_params() if params is None else params
     s = params["sample"]
     area = float(s["area_deg2"] if area_deg2 is None else area_deg2)
@@ -170,7 +161,6 @@ def bgs_mock(
     mean_b, rms_b = (np.asarray(a) for a in sel.blue_cloud(col, absmag, z))
     colour = np.where(blue, mean_b, mean_r) + np.where(blue, rms_b, rms_r) * rng.standard_normal(n)
     k_r = np.asarray(sel.k_correction(p.k_correction["r"], z, colour))
-    k_g = np.asarray(sel.k_correction(p.k_correction["g"], z, colour))
     mag_r = absmag + np.asarray(sel.distance_modulus(cosmo, z)) + k_r
     # sizes are drawn for every candidate so that the stream of draws does not depend on the cut
     m_rest = np.asarray(sel.rest_frame_m0r(p, cosmo, absmag, colour))
@@ -180,28 +170,39 @@ def bgs_mock(
         med = np.asarray(sel.median_size_kpc(size, m_rest[mask], z[mask]))
         r_kpc[mask] = med * 10 ** (float(size["scatter_dex"]) * size_noise[mask])
     keep = mag_r < s["r_max"]
-    z, mag_r, colour, k_r, k_g, r_kpc, blue, m_rest = (
-        a[keep] for a in (z, mag_r, colour, k_r, k_g, r_kpc, blue, m_rest)
+    z, absmag, colour, r_kpc, blue, m_rest = (
+        a[keep] for a in (z, absmag, colour, r_kpc, blue, m_rest)
     )
-    chi = np.asarray(comoving_distance_mpc_h(cosmo, z))
-    d_a_kpc = chi / (1 + z) / cosmo.h * 1e3
-    r_arcsec = r_kpc / d_a_kpc * (180 / math.pi * 3600)
-    g_r = colour + k_g - k_r
-    r_z = draw_r_minus_z(params, z, g_r, rng)
+    rz_noise = rng.standard_normal(len(z))
     # drawn last, so that every earlier draw (and so the catalogue without it) is unchanged
     vd = p.velocity_dispersion
     log_sv = np.asarray(
         sel.log10_sigma_v_mean(vd, r_kpc, sel.surface_brightness_rest(m_rest, r_kpc))
     ) + float(vd["scatter_dex"] / vd["a"]) * rng.standard_normal(len(z))
-    return Catalogue(
+    return Intrinsic(
         z=z,
-        mag_g=mag_r + g_r,
-        mag_r=mag_r,
-        mag_z=mag_r - r_z,
-        r_half_arcsec=r_arcsec,
+        m_abs=absmag,
+        colour=colour,
+        r_kpc=r_kpc,
+        rz_noise=rz_noise,
         sigma_v_km_s=np.where(blue, np.nan, 10**log_sv),
         source=f"built-in BGS-like mock (seed {seed}, {area:g} deg^2)",
     )
+
+
+def bgs_mock(
+    seed: int = 0,
+    cosmo: Cosmology = PLANCK18_PAPER,
+    params=None,
+    area_deg2: float | None = None,
+    v_over_c=None,
+) -> Catalogue:
+    """Draw the mock (module docstring) and observe it (``galaxies/observation.py``): at rest,
+    or with line-of-sight velocities ``v_over_c`` (v_par / c, one number or one per galaxy
+    of the mock at rest, whose r < r_max cut is the one applied)."""
+    params = load_mock_params() if params is None else params
+    intr = bgs_mock_intrinsic(seed, cosmo, params, area_deg2)
+    return observe(sel.model_arrays(params), params["r_z"], intr, cosmo, v_over_c)
 
 
 def bgs_mock_past_limit(

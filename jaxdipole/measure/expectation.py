@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.cosmology import Cosmology
+from jaxdipole.errors import ConfigError
 from jaxdipole.measure.estimator import MeasureConfig
 from jaxdipole.separations import bin_membership
 from jaxdipole.sky.catalogues import SkyCatalogue
@@ -82,6 +83,7 @@ def footprint_expectation(
     n_kappa: int = 20000,
     seed: int = 0,
     kappa_positions: SkyCatalogue | None = None,
+    redshift_response=None,
 ):
     """<xi_hat(d)> [n_bins, n_d] for the footprint and n(z) of ``randoms`` (module
     docstring).
@@ -107,6 +109,9 @@ def footprint_expectation(
     kappa_positions : SkyCatalogue or None
         The kappa sample (None: the randoms, for a kappa sample that is the number-count
         sample).
+    redshift_response : sequence of float or None
+        epsilon_z per bin, the kappa estimator's redshift response over its response
+        (dipole/doppler.py); None: 0, kappa_hat = kappa_v.
 
     Returns
     -------
@@ -127,9 +132,21 @@ def footprint_expectation(
     kcat = randoms if kappa_positions is None else kappa_positions
     rng = np.random.default_rng(seed)
 
+    eps_bins = (
+        np.zeros(config.n_bins)
+        if redshift_response is None
+        else np.asarray(redshift_response, dtype=float)
+    )
+    if eps_bins.shape != (config.n_bins,):
+        raise ConfigError(
+            f"'redshift_response' = {eps_bins.tolist()}: one value per redshift bin "
+            f"({config.n_bins})",
+            fields=("redshift_response",),
+        )
+
     @jax.jit
-    def xi_mu(b1, z1, z2, r1, r2, cos_t, d, j1, j3):
-        return pair_correlation(cosmo, b1, z1, r1, r2, cos_t, d, j1, j3, 0.0, z2=z2)
+    def xi_mu(b1, z1, z2, r1, r2, cos_t, d, j1, j3, eps):
+        return pair_correlation(cosmo, b1, z1, r1, r2, cos_t, d, j1, j3, 0.0, z2=z2, epsilon_z=eps)
 
     out = np.zeros((config.n_bins, len(d_bins)))
     for i in range(config.n_bins):
@@ -163,6 +180,7 @@ def footprint_expectation(
                 pad(dist[sl], 10.0),
                 pad(j1s(dist[sl]), 0.0),
                 pad(j3s(dist[sl]), 0.0),
+                eps_bins[i],
             )
             num += np.bincount(
                 bins[sl], weights=np.asarray(xi)[:m] * mu1[sl], minlength=len(d_bins)

@@ -25,13 +25,20 @@ from jaxdipole._io import (
 )
 from jaxdipole._version import __version__
 from jaxdipole.cosmology import Cosmology
-from jaxdipole.measure.estimator import MeasureConfig, check_catalogues, measure_bin
+from jaxdipole.measure.estimator import (
+    MeasureConfig,
+    check_catalogues,
+    jackknife_regions,
+    measure_bin,
+)
 from jaxdipole.sky.catalogues import read_sky_catalogue
 from jaxdipole.sky.footprint import footprint_area_deg2
 from jaxdipole.sky.geometry import distance_table
+from jaxdipole.sky.regions import jackknife_covariance
 
 BIN_KEYS = ("xi", "signal_sum", "norm_sum", "alpha", "n_objects")
 NOISE_KEYS = ("noise_cov", "kappa_hat_variance")
+JACKKNIFE_KEYS = ("xi_jackknife",)
 COSMOLOGY_FIELDS = ("Omega_c", "Omega_b", "h", "sigma8", "n_s", "N_eff", "T_cmb_K")
 
 
@@ -87,14 +94,21 @@ def run_measure(
         results=("bins/*.npz", "measure.json", "measure.csv"),
     )
     table = distance_table(cosmo, config.z_edges[-1])
+    regions = jackknife_regions(cats["randoms"], config)
+    keys = (
+        BIN_KEYS
+        + (NOISE_KEYS if config.noise_errors else ())
+        + (JACKKNIFE_KEYS if config.jackknife else ())
+    )
     results = []
     for i in range(config.n_bins):
         path = out / "bins" / f"bin_{i:02d}.npz"
         if path.exists():
-            keys = BIN_KEYS + (NOISE_KEYS if config.noise_errors else ())
             results.append(read_chunk(path, keys, "measurement"))
         else:
-            res = measure_bin(cats["numbers"], cats["randoms"], cats["kappa"], table, config, i)
+            res = measure_bin(
+                cats["numbers"], cats["randoms"], cats["kappa"], table, config, i, regions
+            )
             path.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(path, res)
             results.append(res)
@@ -103,9 +117,14 @@ def run_measure(
     summary = {
         "jaxdipole_version": __version__,
         **identity,
+        # as given they may be relative to where measure ran: the fit reads them from anywhere
+        "catalogue_paths_resolved": {k: str(Path(p).resolve()) for k, p in paths.items()},
         "footprint_area_deg2": footprint_area_deg2(cats["randoms"], occupied),
+        # rows of a kappa.csv from jaxdipole kappa left out (sky/catalogues.py), by reason
+        "rows_skipped": {k: dict(c.skipped) for k, c in cats.items() if c.skipped},
         "estimator": "xi = [S1(D, K kappa) - alpha S1(R, K kappa)] / [alpha S2(R, K)], "
         "end-point line of sight at the number-count galaxy (docs/physics.md section 12)",
+        **({"jackknife_regions": regions.as_dict()} if regions is not None else {}),
         "bins": [
             {
                 "z_lo": config.z_edges[i],
@@ -126,6 +145,7 @@ def run_measure(
                     if config.noise_errors
                     else {}
                 ),
+                **(_jackknife_entry(r["xi_jackknife"]) if config.jackknife else {}),
             }
             for i, r in enumerate(results)
         ],
@@ -135,18 +155,35 @@ def run_measure(
     return summary
 
 
+def _jackknife_entry(samples) -> dict:
+    """measure.json's jackknife keys of one bin: the delete-one samples (the fit builds the
+    covariance between bins from them), the bin's covariance and its diagonal's root."""
+    cov = jackknife_covariance(samples)
+    return {
+        "xi_jackknife_err": [float(v) for v in np.sqrt(np.diag(cov))],
+        "jackknife_cov": cov.tolist(),
+        "xi_jackknife": np.asarray(samples).tolist(),
+    }
+
+
 def _csv(config: MeasureConfig, results) -> str:
     """One row per (z bin, d); the options are in measure.json beside it (a comment line
     would break np.genfromtxt(names=True))."""
-    noise = config.noise_errors
-    lines = ["z_lo,z_hi,d_mpc_h,xi,signal_sum,norm_sum" + (",xi_noise_err" if noise else "")]
+    extra = (["xi_noise_err"] if config.noise_errors else []) + (
+        ["xi_jackknife_err"] if config.jackknife else []
+    )
+    lines = [",".join(["z_lo", "z_hi", "d_mpc_h", "xi", "signal_sum", "norm_sum"] + extra)]
     for i, r in enumerate(results):
-        err = np.sqrt(np.diag(r["noise_cov"])) if noise else None
+        errs = []
+        if config.noise_errors:
+            errs.append(np.sqrt(np.diag(r["noise_cov"])))
+        if config.jackknife:
+            errs.append(np.sqrt(np.diag(jackknife_covariance(r["xi_jackknife"]))))
         for j, d in enumerate(config.d_mpc_h):
             lines.append(
                 f"{config.z_edges[i]:.6g},{config.z_edges[i + 1]:.6g},{d:.6g},"
                 f"{r['xi'][j]:.10g},{r['signal_sum'][j]:.10g},{r['norm_sum'][j]:.10g}"
-                + (f",{err[j]:.10g}" if noise else "")
+                + "".join(f",{e[j]:.10g}" for e in errs)
             )
     return "\n".join(lines) + "\n"
 

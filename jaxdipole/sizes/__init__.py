@@ -1,7 +1,8 @@
 """The size-noise stage, by job: ``imaging/`` (the imaging descriptions, their photometry,
 GalSim stamps), ``measurers/`` (HSM, jaxfit, galight; blending and PSF-model errors),
 ``estimators/`` (scatter, the kappa estimators, their response and its calibration from
-the data, their environment bias, the summary a forecast reads), and the two runners:
+the data, their response to a peculiar velocity, their environment bias, the summary a
+forecast reads), and the two runners:
 ``run.py`` (the resumable size stage that writes sigma_kappa per bin) and ``kappa_run.py``
 (``jaxdipole kappa``: kappa_hat per galaxy of a catalogue); ``plots.py``."""
 
@@ -55,6 +56,11 @@ _MODULES = {
         "validated_floor",
     ),
     ".estimators.summary": ("RESPONSE_METHODS",),
+    ".estimators.velocity": (
+        "DEFAULT_Z_STEPS",
+        "velocity_check",
+        "velocity_response",
+    ),
     ".imaging.descriptions": (
         "DEFAULT_IMAGING",
         "IMAGING",

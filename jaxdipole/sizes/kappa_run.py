@@ -16,6 +16,7 @@ a folder holding a run with other settings is refused (``DIR/kappa_run.json``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from jaxdipole._io import (
 from jaxdipole._options import check_fields, choice, integer, number
 from jaxdipole._version import __version__
 from jaxdipole.constants import SEED_MAX
+from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.errors import ConfigError
 from jaxdipole.galaxies.catalogue import (
     BGS_BRIGHT,
@@ -43,16 +45,23 @@ from jaxdipole.galaxies.catalogue import (
     dropped_summary,
     read_catalogue,
 )
+from jaxdipole.galaxies.observation import placed_at
 from jaxdipole.sizes.estimators.calibration import (
     DEFAULT_DEGREE,
     DEFAULT_STEPS,
     _check_steps,
     bin_scatter,
     known_model_estimator,
-    response_from_kappa_hats,
 )
 from jaxdipole.sizes.estimators.response import magnify, selected_mask
 from jaxdipole.sizes.estimators.sigma_kappa_file import INFORMATIVE_SIGMA, is_informative
+from jaxdipole.sizes.estimators.velocity import (
+    DEFAULT_Z_STEPS,
+    K_CORRECTIONS,
+    _check_z_steps,
+    at_original_redshift,
+    responses_from_kappa_hats,
+)
 
 ESTIMATOR_NOTES = {
     "learned": "likelihood estimator, population a truncated Gaussian mixture fitted to this "
@@ -63,6 +72,10 @@ ESTIMATOR_NOTES = {
     "package's mock, biased on any other population (sizes/estimators/optimal.py)",
 }
 KAPPA_ESTIMATORS = tuple(ESTIMATOR_NOTES)
+# kappa.csv's own columns; the catalogue's ra_deg and dec_deg follow them when it has them
+# (so that the file is the kappa catalogue jaxdipole measure reads), then KappaConfig.carry
+OWN_COLUMNS = ("kappa_hat", "selected", "bin", "z")
+POSITIONS = ("ra_deg", "dec_deg")
 # galaxies per evaluation: every block is padded to this length, so a compiled score is
 # traced once whatever the catalogue's length (sizes/estimators/learned.py uses the same chunk)
 CHUNK = 65536
@@ -88,6 +101,7 @@ class KappaConfig:
         "MAG",
     )
     steps: tuple[float, ...] = DEFAULT_STEPS
+    z_steps: tuple[float, ...] = DEFAULT_Z_STEPS
     degree: int = integer(
         DEFAULT_DEGREE,
         1,
@@ -96,6 +110,7 @@ class KappaConfig:
     )
     n_boot: int = integer(40, 2, 100_000, "bootstrap resamplings of the response (default 40)")
     seed: int = integer(0, 0, SEED_MAX - 1, "random seed (default 0)")
+    carry: tuple[str, ...] = ()
 
     def __post_init__(self):
         check_fields(self, WHAT)
@@ -110,17 +125,40 @@ class KappaConfig:
             raise ConfigError(
                 f"{WHAT} 'z_edges' = {list(self.z_edges)}: must be > 0", fields=("z_edges",)
             )
-        try:
-            _check_steps(self.steps)
-        except ConfigError as exc:
-            raise ConfigError(f"{WHAT} 'steps': {exc}", fields=("steps",)) from None
-        # the one rule that ties two fields: the polynomial is fitted through the steps
-        if not self.degree < len(self.steps):
+        if not (
+            isinstance(self.carry, tuple)
+            and all(isinstance(c, str) and c.strip() == c and c for c in self.carry)
+            and len(set(self.carry)) == len(self.carry)
+        ):
             raise ConfigError(
-                f"{WHAT} 'degree' = {self.degree!r}: must be an integer in "
-                f"[1, {len(self.steps) - 1}] (fewer than the 'steps')",
-                fields=("degree", "steps"),
+                f"{WHAT} 'carry' = {self.carry!r}: distinct column names of the catalogue",
+                fields=("carry",),
             )
+        if self.carry and self.catalogue == "mock":
+            raise ConfigError(
+                f"{WHAT} 'carry' = {list(self.carry)}: columns are carried from a catalogue "
+                "file; 'mock' is the built-in mock",
+                fields=("carry",),
+            )
+        clash = sorted(set(self.carry) & set(OWN_COLUMNS))
+        if clash:
+            raise ConfigError(
+                f"{WHAT} 'carry' = {list(self.carry)}: {clash} is a column kappa.csv writes itself",
+                fields=("carry",),
+            )
+        for name, check in (("steps", _check_steps), ("z_steps", _check_z_steps)):
+            try:
+                check(getattr(self, name))
+            except ConfigError as exc:
+                raise ConfigError(f"{WHAT} '{name}': {exc}", fields=(name,)) from None
+        # the one rule that ties fields: the polynomial is fitted through each set of steps
+        for name in ("steps", "z_steps"):
+            if not self.degree < len(getattr(self, name)):
+                raise ConfigError(
+                    f"{WHAT} 'degree' = {self.degree!r}: must be an integer in "
+                    f"[1, {len(getattr(self, name)) - 1}] (fewer than the '{name}')",
+                    fields=("degree", name),
+                )
 
     def identity(self, data: Catalogue | None = None) -> dict:
         """What a resumed run must share with the run on disk; the catalogue by its file's
@@ -128,6 +166,8 @@ class KappaConfig:
         (:meth:`Catalogue.digest`: ``catalogue`` then only names it)."""
         d = dataclasses.asdict(self)
         d["z_edges"], d["steps"] = list(self.z_edges), list(self.steps)
+        d["z_steps"], d["k_corrections"] = list(self.z_steps), K_CORRECTIONS
+        d["carry"] = list(self.carry)
         if data is not None:
             d["catalogue_data_sha256"] = data.digest()
         elif self.catalogue != "mock":
@@ -177,37 +217,56 @@ def _calibration(config, est, base, work: Path, note):
     return est.calibrate(base, z_edges, model=model), model.identity()
 
 
-def _block(est, calib, base: Catalogue, rows: np.ndarray, k: float, select) -> np.ndarray:
-    """Raw kappa_hat of the galaxies ``rows`` of ``base`` de-magnified by ``k`` (NaN where
-    they leave the selection), evaluated as one block padded to CHUNK."""
-    lensed = base.take(rows) if k == 0 else magnify(base.take(rows), -k)
+def _block(est, calib, base: Catalogue, rows: np.ndarray, k: float, dz: float, select):
+    """Raw kappa_hat of the galaxies ``rows`` of ``base`` de-magnified by ``k`` or moved to
+    z + ``dz`` at rest (sizes/estimators/velocity.py), NaN where they leave the selection,
+    evaluated as one block padded to CHUNK."""
+    lensed = base.take(rows)
+    if k:
+        lensed = magnify(lensed, -k)
     keep = select(lensed)
+    if dz:
+        at_rest = lensed
+        lensed = placed_at(_k_model(), at_rest, dz, PLANCK18_PAPER)
+        keep = select(at_original_redshift(lensed, at_rest))
     padded = lensed.take(np.concatenate([np.arange(len(rows)), np.zeros(CHUNK - len(rows), int)]))
     t = np.asarray(est.kappa_hat(padded, calib), dtype=float)[: len(rows)]
     return np.where(keep, t, np.nan)
 
 
+@functools.lru_cache(maxsize=1)
+def _k_model():
+    """The galaxy model whose K-corrections move galaxies in redshift (K_CORRECTIONS)."""
+    from jaxdipole.galaxies.mock import load_mock_params
+    from jaxdipole.galaxies.selection import model_arrays
+
+    return model_arrays(load_mock_params())
+
+
 def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarray]:
-    """Raw kappa_hat per step (0 first, then each de-magnification), every block read from
-    ``work`` when a previous run wrote it, else computed and written."""
+    """Raw kappa_hat per step (0 first, then each de-magnification, then each redshift
+    step), every block read from ``work`` when a previous run wrote it, else computed and
+    written."""
     z_edges = np.asarray(config.z_edges)
 
     def select(c):
         return selected_mask(c, z_edges, config.r_max)
 
     starts = range(0, len(base), CHUNK)
-    todo = [(i, j) for i in range(len(config.steps) + 1) for j in starts]
+    # (k, dz) per evaluation: at rest, each de-magnification, each redshift step
+    shifts = [(0.0, 0.0)] + [(float(k), 0.0) for k in config.steps]
+    shifts += [(0.0, float(dz)) for dz in config.z_steps]
+    todo = [(i, j) for i in range(len(shifts)) for j in starts]
     path = lambda i, j: work / f"step{i}_rows{j:09d}.npz"  # noqa: E731
     done = sum(min(CHUNK, len(base) - j) for i, j in todo if path(i, j).exists())
-    update = progress((len(config.steps) + 1) * len(base), done)
-    out = [np.empty(len(base)) for _ in range(len(config.steps) + 1)]
+    update = progress(len(shifts) * len(base), done)
+    out = [np.empty(len(base)) for _ in shifts]
     for i, j in todo:
         rows = np.arange(j, min(j + CHUNK, len(base)))
         if path(i, j).exists():
             out[i][rows] = read_chunk(path(i, j), ("kappa_hat",), "kappa_hat")["kappa_hat"]
             continue
-        k = 0.0 if i == 0 else float(config.steps[i - 1])
-        out[i][rows] = _block(est, calib, base, rows, k, select)
+        out[i][rows] = _block(est, calib, base, rows, *shifts[i], select)
         write_atomic(path(i, j), {"kappa_hat": out[i][rows]})
         if update:
             update(len(rows))
@@ -228,6 +287,8 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     cat = load(config) if catalogue is None else catalogue
     if len(cat) == 0:
         raise ConfigError(f"catalogue {config.catalogue}: no rows")
+    # read (and refused) before any work: a refusal leaves nothing behind
+    carried = _carried(config, catalogue, len(cat))
     identity = config.identity(data=catalogue)
     write_manifest(
         out / "kappa_run.json",
@@ -254,9 +315,22 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     calib, model_identity = _calibration(config, est, base, work, note)
     t = _kappa_hats(config, est, calib, base, work, progress)
     note("bootstrapping the response")
-    eta, eta_err, n = response_from_kappa_hats(
-        t[0], t[1:], base.z, z_edges, config.steps, config.degree, config.n_boot, config.seed
+    n_mag = len(config.steps) + 1
+    central, boot, n = responses_from_kappa_hats(
+        t[0],
+        t[1:n_mag],
+        t[n_mag:],
+        base.z,
+        z_edges,
+        config.steps,
+        config.z_steps,
+        config.degree,
+        config.n_boot,
+        config.seed,
     )
+    (eta, eta_z), (eta_err, eta_z_err) = central, np.std(boot, axis=0, ddof=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eps, eps_err = eta_z / eta, np.std(boot[:, 1] / boot[:, 0], axis=0, ddof=1)
     scatter = bin_scatter(t[0], base.z, z_edges)
     informative = is_informative(eta, eta_err)  # False where undefined
 
@@ -267,7 +341,7 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     selected[base_rows] = 1
     bins = np.full(len(cat), -1, dtype=int)
     bins[base_rows] = b
-    _write_csv(out / "kappa.csv", kappa_hat, selected, bins)
+    _write_csv(out / "kappa.csv", kappa_hat, selected, bins, cat.z, carried)
 
     summary = {
         "catalogue": {
@@ -297,6 +371,17 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
             "degree": config.degree,
             "n_boot": config.n_boot,
         },
+        "redshift_response_method": {
+            "description": "the selected sample moved from z to z + dz at rest by each "
+            "redshift step (rest-frame properties held, K-corrections "
+            f"{K_CORRECTIONS}), the selection re-applied, the calibration held fixed; "
+            "eta_z = d<kappa_hat>/dz by the same polynomial at 0, and redshift_response = "
+            "eta_z / response from the same bootstrap resamplings; kappa_hat's response to "
+            "the Doppler convergence is response x (1 + redshift_response (1 + z) / "
+            "(1/(r calH) - 1)) (docs/sizes.md, 'The response to a peculiar velocity')",
+            "z_steps": list(config.z_steps),
+            "k_corrections": K_CORRECTIONS,
+        },
         "seed": config.seed,
         "z_edges": z_edges.tolist(),
         "bins": [
@@ -306,6 +391,10 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
                 "n_selected": int(n[i]),
                 "response": _finite_or_none(eta[i]),
                 "response_error": _finite_or_none(eta_err[i]),
+                "eta_z": _finite_or_none(eta_z[i]),
+                "eta_z_error": _finite_or_none(eta_z_err[i]),
+                "redshift_response": _finite_or_none(eps[i]) if informative[i] else None,
+                "redshift_response_error": _finite_or_none(eps_err[i]) if informative[i] else None,
                 "scatter": _finite_or_none(scatter[i]),
                 "sigma_kappa_effective": float(scatter[i] / abs(eta[i]))
                 if informative[i]
@@ -317,7 +406,11 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
         "kappa_csv": "one row per input row, in input order: kappa_hat (the estimator's, "
         "divided by its bin's response; NaN where not selected or the bin is not "
         f"informative, |response| <= {INFORMATIVE_SIGMA:g} x its error), selected (0/1), "
-        "bin (0-based; -1 where not selected)",
+        "bin (0-based; -1 where not selected), z (the catalogue's), then the catalogue's "
+        "columns carried as they are: "
+        + (", ".join(carried) if carried else "none")
+        + " (jaxdipole measure reads the file as a kappa catalogue, and as a number-count "
+        "one, its selected rows only: docs/sizes.md)",
     }
     summary["environment"] = _environment(base, kappa_hat[base_rows], z_edges)
     summary = {"jaxdipole_version": __version__, **summary}
@@ -354,17 +447,54 @@ def _finite_or_none(x):
     return float(x) if np.isfinite(x) else None
 
 
-def _write_csv(path: Path, kappa_hat, selected, bins) -> None:
+def _carried(config: KappaConfig, catalogue, n_rows: int) -> dict:
+    """The catalogue file's columns kappa.csv carries: ra_deg and dec_deg where it has
+    both, then ``config.carry``, each as the file holds it (an integer id stays exact)."""
+    if config.catalogue == "mock" or catalogue is not None:
+        if config.carry:  # the mock is refused at construction
+            raise ConfigError(
+                f"{WHAT} 'carry' = {list(config.carry)}: columns are carried from a catalogue "
+                f"file; {config.catalogue!r} is a catalogue given in memory",
+                fields=("carry",),
+            )
+        return {}
+    from jaxdipole._tables import read_columns
+
+    path = Path(config.catalogue)
+    try:
+        out = read_columns(path, list(POSITIONS), dtype=float)
+    except ConfigError:
+        out = {}
+    names = [c for c in config.carry if c not in out]
+    try:
+        out.update(read_columns(path, names, dtype=None) if names else {})
+    except ConfigError as exc:
+        raise ConfigError(f"{WHAT} 'carry': {exc}", fields=("carry",)) from None
+    for name, v in out.items():
+        if v.dtype.kind not in "biuf" or len(v) != n_rows:
+            raise ConfigError(
+                f"{WHAT} 'carry': column {name!r} of {path} holds "
+                + (f"{v.dtype} values" if len(v) == n_rows else f"{len(v)} rows, not {n_rows}")
+                + "; only numeric columns of the catalogue's own rows are carried",
+                fields=("carry",),
+            )
+    return out
+
+
+def _write_csv(path: Path, kappa_hat, selected, bins, z, carried: dict) -> None:
+    cols = [kappa_hat, selected, bins, z] + list(carried.values())
+    # a float's 17 significant digits are its exact value; integers (ids) are written whole
+    fmt = ["%.8g", "%d", "%d", "%.17g"] + [
+        "%d" if v.dtype.kind in "biu" else "%.17g" for v in carried.values()
+    ]
     with _replacing(path) as tmp, open(tmp, "w") as fh:
         # a plain header: genfromtxt(names=True) would take a comment line for the names;
         # the version is in kappa.json, which describes this file
-        fh.write("kappa_hat,selected,bin\n")
-        np.savetxt(
-            fh,
-            np.column_stack([kappa_hat, selected, bins]),
-            fmt=("%.8g", "%d", "%d"),
-            delimiter=",",
-        )
+        fh.write(",".join(OWN_COLUMNS + tuple(carried)) + "\n")
+        table = np.empty((len(z), len(cols)), dtype=object)
+        for j, c in enumerate(cols):
+            table[:, j] = c
+        np.savetxt(fh, table, fmt=fmt, delimiter=",")
 
 
 def format_kappa_table(summary: dict, out) -> str:
@@ -377,7 +507,7 @@ def format_kappa_table(summary: dict, out) -> str:
     for w, b in c["bad_rows"].items():
         lines.append(f"  dropped {b['count']} row(s): {w} (first, 0-based: {b['first_rows']})")
     lines += [
-        "  z bin      galaxies  response        scatter  sigma_kappa_eff",
+        "  z bin      galaxies  response        scatter  sigma_kappa_eff  redshift_response",
     ]
     for b in summary["bins"]:
         f = lambda key, fmt: "-" if b[key] is None else format(b[key], fmt)  # noqa: E731
@@ -385,6 +515,12 @@ def format_kappa_table(summary: dict, out) -> str:
             f"  {b['z_min']:.2f}-{b['z_max']:.2f}  {b['n_selected']:9d}  "
             f"{f('response', '+.3f')} +- {f('response_error', '.3f')}  {f('scatter', '.3f')}"
             f"    {f('sigma_kappa_effective', '.3f')}"
+            + (
+                "            -"
+                if b["redshift_response"] is None
+                else f"            {b['redshift_response']:+.2f} +- "
+                f"{f('redshift_response_error', '.2f')}"
+            )
         )
     lines.append(f"wrote {Path(out) / 'kappa.csv'} and {Path(out) / 'kappa.json'}")
     return "\n".join(lines)

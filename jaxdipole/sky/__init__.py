@@ -36,7 +36,15 @@ _MODULES = {
     ),
     ".grid": ("grid_pair_sums",),
     ".noise": ("noise_covariance",),
-    ".pairs": ("pair_sums",),
+    ".pairs": ("pair_sums", "pair_sums_by_region"),
+    ".randoms": ("uniform_box",),
+    ".regions": (
+        "Regions",
+        "equal_area_regions",
+        "hartlap_factor",
+        "jackknife_covariance",
+        "region_index",
+    ),
     ".shell_window": ("footprint_xi2_corrections",),
     ".window": (
         "N_DEC",

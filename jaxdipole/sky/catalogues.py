@@ -6,7 +6,11 @@ Three catalogues, each a table with these columns (a column mapping renames them
     randoms  : ra_deg, dec_deg, z, weight            (its footprint and n(z), no clustering)
     kappa    : ra_deg, dec_deg, z, kappa_hat, weight (the size sample: kappa per galaxy)
 
-``weight`` may be absent (every weight 1). Read from CSV, FITS, HDF5 or Parquet
+``weight`` may be absent (every weight 1). A table with a ``selected`` column is the
+kappa.csv of ``jaxdipole kappa`` (sizes/kappa_run.py): only its selected rows are read, and
+for a kappa catalogue only those with a kappa_hat (a bin whose response is not informative
+has none); the rows left out are counted by reason (``SkyCatalogue.skipped``). Read from
+CSV, FITS, HDF5 or Parquet
 (:func:`jaxdipole._tables.read_columns`). Every check raises a one-line
 :class:`~jaxdipole.errors.ConfigError` naming the catalogue, the column and how many rows
 fail, before any pair is counted: a NaN or infinite value, a weight <= 0, RA outside
@@ -50,6 +54,8 @@ class SkyCatalogue:
     name : str
         What the catalogue is (e.g. "numbers catalogue FILE"): its error messages start
         with it.
+    skipped : tuple of (str, int)
+        Rows of the file left out, by reason (a kappa.csv's unselected rows).
     """
 
     ra_deg: np.ndarray
@@ -58,6 +64,7 @@ class SkyCatalogue:
     weight: np.ndarray
     kappa_hat: np.ndarray | None = None
     name: str = "catalogue"
+    skipped: tuple = ()
 
     def __post_init__(self):
         cols = {c: getattr(self, c) for c in ("ra_deg", "dec_deg", "z", "weight", "kappa_hat")}
@@ -102,6 +109,7 @@ class SkyCatalogue:
             weight=self.weight[mask],
             kappa_hat=None if self.kappa_hat is None else self.kappa_hat[mask],
             name=self.name,
+            skipped=self.skipped,
         )
 
     @property
@@ -165,7 +173,33 @@ def read_sky_catalogue(path, kind: str, mapping: dict[str, str] | None = None) -
             raise
         weight = np.ones_like(cols[names[0]])
     values = {c: cols[mapping.get(c, c)] for c in COLUMNS[kind]}
-    return SkyCatalogue(**values, weight=weight, name=f"{kind} catalogue {path}")
+    keep, skipped = kappa_run_rows(path, kind, values)
+    if keep is not None:
+        values = {c: v[keep] for c, v in values.items()}
+        weight = weight[keep]
+    return SkyCatalogue(**values, weight=weight, name=f"{kind} catalogue {path}", skipped=skipped)
+
+
+SELECTED = "selected"  # the column of jaxdipole kappa's kappa.csv that marks its sample
+
+
+def kappa_run_rows(path: Path, kind: str, values: dict):
+    """(the rows to read, the rows left out by reason) of a kappa.csv from jaxdipole kappa
+    (a ``selected`` column); (None, ()) for any other table. ``values`` holds the
+    catalogue's columns by our names (a kappa catalogue's ``kappa_hat`` is used)."""
+    try:
+        selected = read_columns(path, [SELECTED])[SELECTED]
+    except ConfigError:
+        return None, ()
+    keep = selected == 1
+    skipped = [("not selected by jaxdipole kappa", int(np.count_nonzero(~keep)))]
+    if kind == "kappa":
+        none = keep & ~np.isfinite(values["kappa_hat"])
+        skipped.append(("no kappa_hat (a bin whose response is not informative)", int(none.sum())))
+        keep &= ~none
+    if not keep.any():
+        raise ConfigError(f"{kind} catalogue {path}: no row of this kappa.csv is selected")
+    return keep, tuple((why, n) for why, n in skipped if n)
 
 
 def _read(path: Path, names, kind: str) -> dict[str, np.ndarray]:

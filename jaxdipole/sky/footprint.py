@@ -24,6 +24,8 @@ from jaxdipole.sky.catalogues import SkyCatalogue
 
 MIN_PER_PIXEL = 20
 N_DEC_MAX = 2048
+# the resolution of the named footprints' pixels (footprint_pixels): 0.079 deg^2
+FOOTPRINT_N_DEC = 512
 # footprint polygons shipped in data/footprints/ (their sources in each file's first line),
 # intersected, and an optional upper Dec limit
 FOOTPRINTS = {
@@ -168,7 +170,7 @@ def in_named_footprint(name: str, ra_deg, dec_deg) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def footprint_pixels(name: str, n_dec: int = 512) -> np.ndarray:
+def footprint_pixels(name: str, n_dec: int = FOOTPRINT_N_DEC) -> np.ndarray:
     """Whether each equal-area pixel's centre lies in the footprint ``name``: the polygon
     footprint on pixels (n_dec = 512: 0.079 deg^2), for drawing mocks fast (a polygon test
     per object costs seconds per million objects)."""
@@ -177,6 +179,6 @@ def footprint_pixels(name: str, n_dec: int = 512) -> np.ndarray:
     return hit
 
 
-def in_pixel_footprint(name: str, ra_deg, dec_deg, n_dec: int = 512) -> np.ndarray:
+def in_pixel_footprint(name: str, ra_deg, dec_deg, n_dec: int = FOOTPRINT_N_DEC) -> np.ndarray:
     """Whether each (RA, Dec) falls in a pixel of :func:`footprint_pixels`."""
     return footprint_pixels(name, n_dec)[pixel_index(ra_deg, dec_deg, n_dec)]

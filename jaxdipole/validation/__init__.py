@@ -16,6 +16,7 @@ _MODULES = {
         "lattice_covariance",
         "lattice_spectra",
     ),
+    ".lightcone": ("LightconeConfig", "lightcone_mock"),
     ".lightcone_cosmic_variance": (
         "LightconeCosmicVarianceConfig",
         "lightcone_cosmic_variance_check",

@@ -14,9 +14,9 @@ the paper's Delta and kappa_v exactly (the Kaiser term with the local line of si
 plane-parallel step), A = 1 - 1/(calH r). Delta is smoothed by a Gaussian W(k) =
 exp(-k^2 R^2 / 2) (``smoothing_mpc_h``) so that it stays above -1 in almost every cell;
 kappa_v is not smoothed. Number-count galaxies are Poisson draws of nbar(z) V_cell
-max(1 + Delta, 0) per cell (cells whose centre lies inside the footprint and the redshift
-range), placed uniformly within their cell and then cut exactly to the footprint and the
-range (the footprint's polygons on equal-area pixels of 0.079 deg^2,
+max(1 + Delta, 0) per cell, placed uniformly within their cell and then cut exactly to the
+footprint and the range (every cell's draws are made, so that a mock does not depend on
+which cells the draw skips as unable to reach the cone) (the footprint's polygons on equal-area pixels of 0.079 deg^2,
 sky.footprint.footprint_pixels); randoms are drawn the same way with Delta = 0 and ``randoms_per_galaxy`` times the
 density; the kappa catalogue is the number-count galaxies themselves with kappa_hat =
 kappa_v + sigma_kappa(z) x N(0, 1). nbar(z) (from the survey's dN/dz: :func:`nbar_at`),
@@ -40,12 +40,19 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from jaxdipole.cosmology import Cosmology
 from jaxdipole.errors import ConfigError
 from jaxdipole.measure.expectation import tabulated_power
 from jaxdipole.sky.catalogues import SkyCatalogue
-from jaxdipole.sky.footprint import FOOTPRINTS, in_pixel_footprint
+from jaxdipole.sky.footprint import (
+    FOOTPRINT_N_DEC,
+    FOOTPRINTS,
+    footprint_pixels,
+    in_pixel_footprint,
+    pixel_centres,
+)
 from jaxdipole.sky.geometry import (
     at_redshift,
     background_table,
@@ -177,18 +184,63 @@ def _bin_values(survey: Survey, z, values):
     return np.asarray(values, dtype=float)[idx]
 
 
-def _sample(rng, rate, origin, shape, cell, footprint, r_lo, r_hi, table):
+def _reachable_cells(origin, shape, cell, footprint, r_lo, r_hi) -> np.ndarray:
+    """Whether each cell (flat index) can hold a point of the cone: its centre c (at distance
+    r_c) within half the cell's diagonal h of the range [r_lo, r_hi), and within angle
+    asin(h / r_c) + rho of a footprint pixel's centre, rho the largest centre-to-corner angle of the footprint's
+    pixels (a point's pixel centre lies within rho of it). Conservative, with a margin for
+    rounding: a cell outside it holds no object the cuts keep (the draw's speed only)."""
+    n_dec = FOOTPRINT_N_DEC  # in_pixel_footprint's
+    h = 0.5 * np.sqrt(3.0) * cell
+    axes = [origin[a] + cell * (np.arange(shape[a]) + 0.5) for a in range(3)]
+    c = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    rc = np.sqrt(np.sum(c * c, axis=1))
+    pad = 1e-6 * cell
+    out = (rc + h + pad >= r_lo) & (rc - h - pad < r_hi)
+    pix = np.flatnonzero(footprint_pixels(footprint, n_dec))
+    band, col = np.divmod(pix, 2 * n_dec)
+    centre = unit_vectors(*(v[pix] for v in pixel_centres(n_dec)))
+    rho = 0.0
+    for db, dc in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        dec = np.degrees(np.arcsin(np.clip((band + db) / n_dec * 2.0 - 1.0, -1.0, 1.0)))
+        corner = unit_vectors((col + dc) / (2 * n_dec) * 360.0, dec)
+        rho = max(rho, float(np.max(np.arccos(np.clip(np.sum(corner * centre, 1), -1, 1)))))
+    near = np.flatnonzero(out)
+    alpha = np.arcsin(np.clip(h / np.maximum(rc[near], 1e-30), 0.0, 1.0))
+    theta = np.minimum(alpha + 1.01 * rho + 1e-6, np.pi)
+    dist, _ = cKDTree(centre).query(
+        c[near] / np.maximum(rc[near], 1e-30)[:, None],
+        distance_upper_bound=float(2.0 * np.sin(0.5 * theta.max())) + 1e-12,
+    )
+    # chord distance 2 sin(angle / 2) of the nearest footprint pixel centre
+    angle = 2.0 * np.arcsin(np.clip(0.5 * np.where(np.isfinite(dist), dist, 2.0), 0.0, 1.0))
+    out[near] = (angle <= theta) | (rc[near] <= h)
+    return out
+
+
+def _sample(rng, rate, origin, shape, cell, footprint, r_lo, r_hi, table, reachable):
     """Poisson counts of ``rate`` per cell, uniform positions, exact cuts: (x, ra, dec, z,
-    cell index) of the kept objects."""
+    cell index) of the kept objects. Every object's position is drawn, in chunks, so that
+    the random stream is the same whichever cells are ``reachable``
+    (:func:`_reachable_cells`); only those cells' objects are placed and cut."""
     counts = rng.poisson(rate.ravel())
     cells = np.repeat(np.arange(counts.size), counts)
-    idx = np.column_stack(np.unravel_index(cells, shape))
-    x = origin + cell * (idx + rng.uniform(size=idx.shape))
-    r, ra, dec = sky_coordinates(x)
-    keep = (r >= r_lo) & (r < r_hi)
-    keep[keep] = in_pixel_footprint(footprint, ra[keep], dec[keep])
-    z = np.interp(r[keep], table[1], table[0])
-    return x[keep], ra[keep], dec[keep], z, cells[keep]
+    chunk = 1 << 22
+    parts = []
+    for start in range(0, max(cells.size, 1), chunk):
+        c = cells[start : start + chunk]
+        u = rng.uniform(size=(c.size, 3))
+        near = reachable[c]
+        c, u = c[near], u[near]
+        idx = np.column_stack(np.unravel_index(c, shape))
+        x = origin + cell * (idx + u)
+        r, ra, dec = sky_coordinates(x)
+        keep = (r >= r_lo) & (r < r_hi)
+        keep[keep] = in_pixel_footprint(footprint, ra[keep], dec[keep])
+        parts.append((x[keep], ra[keep], dec[keep], r[keep], c[keep]))
+    x, ra, dec, r, c = (np.concatenate([p[i] for p in parts]) for i in range(5))
+    z = np.interp(r, table[1], table[0])
+    return x.reshape(-1, 3), ra, dec, z, c
 
 
 def lightcone_fields(
@@ -256,12 +308,13 @@ def lightcone_mock(survey: Survey, cosmo: Cosmology, config: LightconeConfig, po
     cell = config.cell_mpc_h
     rng = np.random.default_rng([config.seed, 1])
     rate_d = nbar * cell**3 * np.maximum(1.0 + big_delta, 0.0)
+    reachable = _reachable_cells(origin, shape, cell, config.footprint, r_lo, r_hi)
     xd, ra_d, dec_d, z_d, c_d = _sample(
-        rng, rate_d, origin, shape, cell, config.footprint, r_lo, r_hi, table
+        rng, rate_d, origin, shape, cell, config.footprint, r_lo, r_hi, table, reachable
     )
     rate_r = config.randoms_per_galaxy * nbar * cell**3
     _, ra_r, dec_r, z_r, c_r = _sample(
-        rng, rate_r, origin, shape, cell, config.footprint, r_lo, r_hi, table
+        rng, rate_r, origin, shape, cell, config.footprint, r_lo, r_hi, table, reachable
     )
     sigma = _bin_values(survey, z_d, survey.sigma_kappa)
     kappa_hat = kappa_v.ravel()[c_d] + sigma * rng.standard_normal(len(z_d))

@@ -53,7 +53,12 @@ from jaxdipole._io import holds_run_folder
 from jaxdipole.cosmology import PLANCK18_PAPER, shell_volume_mpc3_h3
 from jaxdipole.dipole.pipeline import forecast
 from jaxdipole.power import linear_power_z0, load_power_emulator, make_power_table
-from jaxdipole.sky.footprint import footprint_pixels, in_pixel_footprint, pixel_centres
+from jaxdipole.sky.footprint import (
+    FOOTPRINT_N_DEC,
+    footprint_pixels,
+    in_pixel_footprint,
+    pixel_centres,
+)
 from jaxdipole.sky.geometry import at_redshift, sky_coordinates, unit_vectors
 from jaxdipole.sky.grid import grid_pair_sums
 from jaxdipole.validation.lightcone import check_lightcone_footprint, lightcone_fields
@@ -110,7 +115,7 @@ class LightconeCosmicVarianceConfig:
 
 def footprint_axis(footprint: str) -> np.ndarray:
     """The unit vector of the footprint's mean direction (over its equal-area pixels)."""
-    n = unit_vectors(*(c[footprint_pixels(footprint)] for c in pixel_centres(512)))
+    n = unit_vectors(*(c[footprint_pixels(footprint)] for c in pixel_centres(FOOTPRINT_N_DEC)))
     m = n.mean(axis=0)
     return m / np.linalg.norm(m)
 
@@ -137,28 +142,32 @@ def realisation(seed: int, footprint: str, cell: float, smoothing: float) -> dic
         n_pp = np.broadcast_to(axis, xb.shape)
         ones = np.ones(len(c))
 
-        def xi(los, counts, mean_counts, kappa_weight, kappa):
-            """The estimator (measure/estimator.py) on cells with expected counts."""
+        def xi(los, counts, mean_counts, kappa_weight, kappa, s2=None):
+            """(the estimator (measure/estimator.py) on cells with expected counts, its
+            random-pair sum S_2, which a version with the same weights and lines of sight
+            passes back in instead of summing it again)."""
             alpha = counts.sum() / mean_counts.sum() if mean_counts is not None else 1.0
             base = ones if mean_counts is None else mean_counts
             s1 = grid_pair_sums(
                 xb, los, counts - alpha * base, xb, kappa_weight * kappa, D_MPC_H, WIDTH, 1, cell
             )
-            norm = alpha * grid_pair_sums(xb, los, base, xb, kappa_weight, D_MPC_H, WIDTH, 2, cell)
-            return s1 / norm
+            if s2 is None:
+                s2 = grid_pair_sums(xb, los, base, xb, kappa_weight, D_MPC_H, WIDTH, 2, cell)
+            return s1 / (alpha * s2), s2
 
         w = flat["nbar"][c]
         w_d = w * (1.0 + flat["Delta"][c])
-        out[0, i] = xi(n_loc, w_d, w, w_d, flat["kappa_v"][c])
+        out[0, i] = xi(n_loc, w_d, w, w_d, flat["kappa_v"][c])[0]
         z_mid = 0.5 * (lo + hi)
         d_m, f_m, calh = (float(at_redshift(bg, k, z_mid)) for k in ("D", "f", "calH"))
         r_m, b_m = float(at_redshift(bg, "r", z_mid)), survey.bias_b0 / d_m
         amp_v = -(1.0 - 1.0 / (calh * r_m)) * f_m * calh * d_m
         big_u = d_m * (b_m * flat["delta_w"][c] - f_m * flat["nnt"][c])
-        out[1, i] = xi(n_loc, 1.0 + big_u, ones, ones, amp_v * flat["nu"][c])
+        out[1, i] = xi(n_loc, 1.0 + big_u, ones, ones, amp_v * flat["nu"][c])[0]
         big_p = d_m * (b_m * flat["delta_w"][c] - f_m * flat["aat"][c])
-        out[2, i] = xi(n_pp, 1.0 + big_p, ones, ones, amp_v * flat["au"][c])
-        out[3, i] = xi(n_pp, 1.0 + big_p, None, ones, amp_v * flat["au"][c])
+        out[2, i], s2_pp = xi(n_pp, 1.0 + big_p, ones, ones, amp_v * flat["au"][c])
+        # fixed alpha: the same random pairs (unit weights, one line of sight) as above
+        out[3, i] = xi(n_pp, 1.0 + big_p, None, ones, amp_v * flat["au"][c], s2_pp)[0]
         whole = d_m * (b_m * f["delta_w"] - f_m * f["aat"])
         out[4, i] = periodic_xi(whole, amp_v * f["au"], axis, cell)
     return {"xi": out, "cube_volume": np.float64(cell**3 * np.prod(f["shape"]))}

@@ -184,7 +184,7 @@ def test_continuum_cross_covariance_matches_lattice(setup, cosmo):
     s_dd, _, g = lattice_spectra(box, lp, pr, 0.0, 1.0 / (float(pr.nbar_h3_mpc3) * 64))
     var0, cross = lattice_monopole_cross(box, bins, s_dd, g)
     vol = jnp.full(4, box.volume_mpc3_h3)
-    amp = doppler_prefactor(integ_d) * nums.f * integ_d.calH_h_mpc
+    amp = doppler_prefactor(integ_d, nums) * nums.f * integ_d.calH_h_mpc
     cx = np.asarray(cross_covariance(nums.b, nums.f, nums.nbar_h3_mpc3, vol, amp, ci))[0, 0]
     cm = np.asarray(
         multipole_covariance(nums.b, nums.f, nums.nbar_h3_mpc3, vol, jnp.asarray(d), 4.0, ci)

@@ -26,6 +26,7 @@ from jaxdipole.sizes.estimators import learned
 from jaxdipole.sizes.estimators.calibration import DEFAULT_STEPS, paired_response
 from jaxdipole.sizes.estimators.learned import learned_estimator, load_population
 from jaxdipole.sizes.estimators.response import magnify, selected_mask
+from jaxdipole.sizes.estimators.velocity import DEFAULT_Z_STEPS
 from jaxdipole.sizes.kappa_run import KappaConfig, run_kappa
 from tests.tolerances import RESPONSE_VS_INJECTION_SIGMA
 
@@ -209,7 +210,7 @@ def test_a_refused_rerun_and_a_killed_run_resumed(small_run, tmp_path):
     (b / "kappa_run.json").write_text((out / "kappa_run.json").read_text())
     (b / "work" / "population.npz").write_bytes((out / "work" / "population.npz").read_bytes())
     blocks = sorted((out / "work").glob("step*.npz"))
-    assert len(blocks) == len(DEFAULT_STEPS) + 1
+    assert len(blocks) == len(DEFAULT_STEPS) + len(DEFAULT_Z_STEPS) + 1
     for p in blocks[::2]:
         (b / "work" / p.name).write_bytes(p.read_bytes())
     (b / "work" / ".partial_step1_rows000000000.npz").write_bytes(b"half-written")
@@ -257,6 +258,12 @@ def test_a_learned_kappa_json_carries_its_error_and_the_verified_floor(small_run
     np.testing.assert_allclose(
         survey.response_prior, np.hypot(frac, survey.response_floor_frac), rtol=1e-12
     )
+    # the redshift response (sizes/estimators/velocity.py): eta_z / response from the same
+    # bootstrap, 0 where a bin carries no kappa information, carried into the survey
+    eps = [b["eta_z"] / b["response"] if b["informative"] else 0.0 for b in s["bins"]]
+    np.testing.assert_allclose(survey.redshift_response, eps, rtol=1e-12)
+    assert s["redshift_response_method"]["k_corrections"] == "smith2017"
+    assert all(b["redshift_response_error"] > 0 for b in s["bins"] if b["informative"])
 
 
 def test_the_flux_limit_given_is_the_selection_applied_and_recorded(small_run, tmp_path):

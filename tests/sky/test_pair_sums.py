@@ -3,13 +3,14 @@ against the box estimator, and the distance table."""
 
 import numpy as np
 import pytest
-from tolerances import CATALOGUE_VS_BOX, DISTANCE_TABLE_MPC_H, GRID_VS_PAIRS
+from oracles import kdtree_pairs
+from tolerances import CATALOGUE_VS_BOX, DISTANCE_TABLE_MPC_H, GRID_VS_PAIRS, PAIRS_VS_ORACLE
 
 from jaxdipole.cosmology import PLANCK18_PAPER, comoving_distance_mpc_h
 from jaxdipole.sky.catalogues import SkyCatalogue
 from jaxdipole.sky.geometry import distance_table, positions_mpc_h
 from jaxdipole.sky.grid import grid_pair_sums
-from jaxdipole.sky.pairs import pair_sums
+from jaxdipole.sky.pairs import pair_sums, pair_sums_by_region
 from jaxdipole.validation.estimator import lag_sums, make_separation_bins
 from jaxdipole.validation.simulate import Box
 
@@ -36,6 +37,56 @@ def test_grid_equals_pair_count_at_cell_centres(order):
     pairs = pair_sums(x, los, w, y, v, d, width, order)
     assert np.max(np.abs(grid - pairs)) <= GRID_VS_PAIRS * np.max(np.abs(pairs))
     assert np.all(np.abs(pairs) > 0)
+
+
+@pytest.mark.parametrize("lattice", [False, True])
+def test_cell_list_pairs_equal_the_kdtree_oracle(lattice):
+    """The cell list (sky/pairs.py) against the k-d tree count it replaced
+    (tests/oracles/kdtree_pairs.py), both orders and the jackknife's labelled parts, on
+    bins of unequal gaps (cell pairs between the shells are skipped) and, on a lattice of
+    spacing 1, with many separations exactly on the bins' edges (5, 7, 9, ...) (bin_membership's
+    tolerance decides them; the cell list must decide them alike)."""
+    rng = np.random.default_rng(7)
+    if lattice:
+        x = _lattice(rng, 2500, 1.0, (80, 80, 80), np.array([400.0, -40.0, 10.0]))
+        y = _lattice(rng, 2000, 1.0, (80, 80, 80), np.array([400.0, -40.0, 10.0]))
+    else:
+        x = rng.uniform(0, 90, (2500, 3)) + [400.0, -40.0, 10.0]
+        y = rng.uniform(0, 90, (2000, 3)) + [400.0, -40.0, 10.0]
+    los = x / np.linalg.norm(x, axis=1, keepdims=True)
+    w, v = rng.uniform(-1, 2, len(x)), rng.normal(size=len(y))
+    d, width = np.array([6.0, 10.0, 20.0, 34.0, 36.0]), 2.0
+    for order in (1, 2):
+        got = pair_sums(x, los, w, y, v, d, width, order)
+        want = kdtree_pairs.pair_sums(x, los, w, y, v, d, width, order)
+        assert np.all(want != 0)
+        assert np.max(np.abs(got - want)) <= PAIRS_VS_ORACLE * np.max(np.abs(want))
+    rx, ry = rng.integers(0, 7, len(x)), rng.integers(0, 7, len(y))
+    ov = ((1, v), (2, np.ones(len(y))))
+    got = pair_sums_by_region(x, los, w, rx, y, ry, 7, d, width, ov)
+    want = kdtree_pairs.pair_sums_by_region(x, los, w, rx, y, ry, 7, d, width, ov)
+    for parts_got, parts_want in zip(got, want):
+        for a, b in zip(parts_got, parts_want):
+            assert np.max(np.abs(a - b)) <= PAIRS_VS_ORACLE * np.max(np.abs(b))
+
+
+def test_pair_sums_are_the_same_on_any_number_of_threads():
+    """The cell list splits its cells into a fixed number of chunks, each summed alone:
+    one thread gives the same sums bit for bit as all of them."""
+    import numba
+
+    rng = np.random.default_rng(8)
+    x = rng.uniform(0, 80, (3000, 3)) + [300.0, 0, 0]
+    los = x / np.linalg.norm(x, axis=1, keepdims=True)
+    args = (x, los, rng.normal(size=3000), x, rng.normal(size=3000), [10.0, 20.0], 4.0, 1)
+    many = pair_sums(*args)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = pair_sums(*args)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(one, many)
 
 
 def test_grid_off_lattice_within_cell_smearing():

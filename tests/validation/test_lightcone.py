@@ -9,7 +9,15 @@ from jaxdipole.cosmology import PLANCK18_PAPER
 from jaxdipole.power import linear_power_z0, load_power_emulator
 from jaxdipole.sky.footprint import footprint_pixels, pixel_area_deg2
 from jaxdipole.sky.geometry import background_table
-from jaxdipole.validation.lightcone import LightconeConfig, _fields, lightcone_mock, nbar_at
+from jaxdipole.validation.lightcone import (
+    LightconeConfig,
+    _fields,
+    _grid_for_cone,
+    _reachable_cells,
+    _sample,
+    lightcone_mock,
+    nbar_at,
+)
 
 SURVEY = jd.load_preset("desi-bgs-lsst-y1")
 
@@ -42,6 +50,30 @@ def test_fields_with_one_line_of_sight_are_the_local_fields_projected():
     one = _fields(cfg, PLANCK18_PAPER, origin, shape, power, axis=n[cell])
     assert np.isclose(one[4][cell], nnt[cell], rtol=1e-12, atol=1e-14 * scale)
     assert np.isclose(one[5][cell], nu[cell], rtol=1e-12)
+
+
+@pytest.mark.parametrize("footprint", ["des-decals", "desi-lsst-proxy"])
+def test_the_draw_skips_only_cells_that_cannot_reach_the_cone(footprint):
+    """The sampler places objects only in the cells _reachable_cells keeps (a speed-up: the
+    light cone's cube is mostly outside the footprint) and must keep exactly the objects a
+    draw over every cell keeps: the same positions, cells and order from the same stream, on
+    a dense draw (30 objects per cell, millions in all) of a 0.1 < z < 0.12 cone in 14 Mpc/h
+    cells, a cube in which the mask drops most cells."""
+    cell = 14.0
+    cfg = LightconeConfig(footprint=footprint, z_min=0.1, z_max=0.12, cell_mpc_h=cell)
+    bg = background_table(PLANCK18_PAPER, 0.2)
+    table = (bg["z"], bg["r"])
+    r_lo, r_hi = (float(np.interp(z, *table)) for z in (0.1, 0.12))
+    origin, shape = _grid_for_cone(cfg, r_lo, r_hi, margin=2 * cell)
+    reach = _reachable_cells(origin, shape, cell, footprint, r_lo, r_hi)
+    assert 0.02 < reach.mean() < 0.6, reach.mean()
+    rate = np.full(shape, 30.0)
+    args = (origin, shape, cell, footprint, r_lo, r_hi, table)
+    fast = _sample(np.random.default_rng(3), rate, *args, reach)
+    every = _sample(np.random.default_rng(3), rate, *args, np.ones_like(reach))
+    assert len(fast[3]) > 10_000
+    for a, b in zip(fast, every):
+        assert np.array_equal(a, b)
 
 
 @pytest.mark.slow

@@ -2,6 +2,7 @@
 estimators (paper cells, lensing-invariant, fundamental plane), the likelihood estimator
 (its score and information from the galaxy model, or with its population fitted to the
 catalogue), their response to magnification and its calibration from the data, their
+response to a peculiar velocity (the observed redshift's part measured from the data), their
 environment bias, and the per-estimator summary a forecast reads (sigma_kappa.json)."""
 
 from jaxdipole._lazy import lazy_face
@@ -58,8 +59,20 @@ _MODULES = {
     ".sigma_kappa_file": (
         "INFORMATIVE_SIGMA",
         "is_informative",
+        "read_redshift_response",
         "read_sigma_kappa",
         "validated_floor",
+    ),
+    ".velocity": (
+        "DEFAULT_Z_STEPS",
+        "K_CORRECTIONS",
+        "VelocityCheck",
+        "VelocityResponse",
+        "doppler_kappa_per_velocity",
+        "redshift_lever",
+        "responses_from_kappa_hats",
+        "velocity_check",
+        "velocity_response",
     ),
     ".summary": (
         "RESPONSE_METHODS",

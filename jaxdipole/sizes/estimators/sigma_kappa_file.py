@@ -238,6 +238,27 @@ def _read_sigma_kappa(path, z_edges, estimator):
     return sig, what, dead, frac
 
 
+def read_redshift_response(path) -> tuple[float, ...] | None:
+    """epsilon_z = eta_z / eta per bin from a kappa.json of ``jaxdipole kappa``
+    (sizes/estimators/velocity.py), 0 in a bin that carries no kappa information; None for
+    a file without it (a sigma_kappa.json, or a kappa.json made before it was measured).
+    Read after :func:`read_sigma_kappa` has checked the file and its bins."""
+    data = json.loads(Path(path).read_text())
+    if "kappa_csv" not in data or "redshift_response_method" not in data:
+        return None
+    out = []
+    for i, row in enumerate(data["bins"]):
+        v = row.get("redshift_response")
+        if v is not None and not _is_number(v):
+            raise ConfigError(
+                f"'sigma_kappa' = {str(path)!r}: bin {i}: 'redshift_response' = {v!r} must be "
+                "a number or null",
+                fields=("sigma_kappa",),
+            )
+        out.append(0.0 if v is None else float(v))
+    return tuple(out)
+
+
 def validated_floor(estimator: str, z_edges) -> tuple[float, ...] | None:
     """The response floor the planted-kappa checks verify for ``estimator`` in the bins
     ``z_edges`` (data/response_prior.json, made by data/make_response_prior.py), or None
