@@ -1,9 +1,9 @@
 """Command line: ``jaxdipole forecast``, ``compare``, ``fisher``, ``optimise``, ``validate``,
-``sizes``, ``kappa``, ``measure``, ``fit`` and ``nulls``.
+``sizes``, ``kappa``, ``measure``, ``fit``, ``nulls`` and ``convert``.
 
 Parser assembly and dispatch only; each command is a module of this package
 (``forecast``, ``fisher``, ``optimise``, ``validate``, ``compare``, ``measure``, ``fit``,
-``nulls``, ``sizes``, ``kappa``), the arguments they share in ``common``. The library never imports this package.
+``nulls``, ``sizes``, ``kappa``, ``convert``), the arguments they share in ``common``. The library never imports this package.
 Errors a user can cause (:mod:`jaxdipole.errors`, and files that cannot be read or
 written) become one line on stderr and exit status 2; anything else is a bug and keeps
 its traceback.
@@ -20,6 +20,7 @@ import warnings
 from jaxdipole import _jaxconfig
 from jaxdipole._version import __version__
 from jaxdipole.cli import compare as compare_command
+from jaxdipole.cli import convert as convert_command
 from jaxdipole.cli import fisher as fisher_command
 from jaxdipole.cli import fit as fit_command
 from jaxdipole.cli import forecast as forecast_command
@@ -43,6 +44,7 @@ COMMANDS = {
     "measure": measure_command,
     "fit": fit_command,
     "nulls": nulls_command,
+    "convert": convert_command,
 }
 
 

@@ -1,0 +1,157 @@
+"""A survey's own files converted to the package's catalogues, each with a record of how.
+
+Two conversions (docs/formats.md):
+
+- ``desi-lss``: DESI LSS clustering catalogues (data or randoms, the caps as several files)
+  to a number-count or random catalogue of ``jaxdipole measure`` (ra_deg, dec_deg, z,
+  weight, targetid; formats/desi.py).
+- ``desi-legacy``: DESI's clustering catalogue (TARGETID, RA, DEC, Z) joined by TARGETID
+  with Legacy Surveys Tractor or sweep photometry (formats/legacy.py) to the galaxy
+  catalogue of ``jaxdipole kappa`` (z, mag_g, mag_r, mag_z, r_half_arcsec, and ra_deg,
+  dec_deg, targetid, which ``kappa --carry targetid`` keeps beside kappa_hat).
+
+The table is written as FITS (.fits) or CSV (.csv), by a temporary name renamed at the
+end, and beside it ``<name>.json``: the conversion, its options, every input file's path,
+rows and SHA-256, and every row dropped, by reason. A table is never half written, and the
+conversion is cheap beside what reads it, so a killed conversion is simply run again.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from jaxdipole._io import _replacing, file_sha256, write_text_atomic
+from jaxdipole._version import __version__
+from jaxdipole.errors import ConfigError
+from jaxdipole.formats.desi import WEIGHTINGS, read_lss
+from jaxdipole.formats.legacy import LegacyCuts, read_photometry
+
+CONVERSIONS = ("desi-lss", "desi-legacy")
+SUFFIXES = (".fits", ".csv")
+
+
+def write_table(path, columns: dict[str, np.ndarray]) -> None:
+    """``columns`` (equal lengths) as a FITS or CSV table by ``path``'s suffix, atomically;
+    integer columns stay integers (a 64-bit TARGETID is exact in either format)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise ConfigError(
+            f"'out' = {str(path)!r}: a .fits or .csv file (the table's format)", fields=("out",)
+        )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    with _replacing(path) as tmp:
+        if suffix == ".fits":
+            from astropy.table import Table
+
+            # astropy picks the format by the name; the temporary's suffix is the path's
+            Table({n: np.asarray(columns[n]) for n in names}).write(tmp, format="fits")
+        else:
+            fmt = ["%d" if np.asarray(columns[n]).dtype.kind in "iu" else "%.17g" for n in names]
+            data = np.column_stack([np.asarray(columns[n], dtype=object) for n in names])
+            np.savetxt(tmp, data, fmt=fmt, delimiter=",", header=",".join(names), comments="")
+
+
+def join_on_targetid(left, right, what: tuple[str, str]) -> tuple[np.ndarray, np.ndarray]:
+    """(indices into ``left``, indices into ``right``) of the TARGETIDs both hold, in
+    ``left``'s order; a TARGETID twice in either is refused (the join would be ambiguous)."""
+    for ids, name in ((left, what[0]), (right, what[1])):
+        u, counts = np.unique(ids, return_counts=True)
+        if np.any(counts > 1):
+            raise ConfigError(
+                f"{name}: TARGETID {int(u[counts > 1][0])} is in {int(counts.max())} rows "
+                f"({int(np.count_nonzero(counts > 1))} repeated TARGETIDs); each object once",
+                fields=(name.split()[0],),
+            )
+    order = np.argsort(right, kind="stable")
+    pos = np.searchsorted(right, left, sorter=order)
+    pos = np.minimum(pos, len(right) - 1)
+    hit = order[pos]
+    found = right[hit] == left
+    return np.flatnonzero(found), hit[found]
+
+
+def _inputs(record: list[dict]) -> list[dict]:
+    return [{**r, "sha256": file_sha256(r["path"])} for r in record]
+
+
+def _write(out, columns: dict, info: dict) -> dict:
+    out = Path(out)
+    write_table(out, columns)
+    info = {"jaxdipole_version": __version__, "table": str(out), "rows": int(len(columns["z"])),
+            "columns": list(columns), **info}  # fmt: skip
+    write_text_atomic(out.with_name(out.name + ".json"), json.dumps(info, indent=1))
+    return info
+
+
+def convert_desi_lss(files, out, weighting: str = "fkp") -> dict:
+    """DESI LSS clustering catalogues ``files`` to a measurement catalogue at ``out``
+    (module docstring); returns the record written beside it."""
+    if weighting not in WEIGHTINGS:
+        raise ConfigError(
+            f"'weighting' = {weighting!r}: one of {', '.join(WEIGHTINGS)}", fields=("weighting",)
+        )
+    columns, record = read_lss(files, weighting)
+    return _write(
+        out,
+        columns,
+        {
+            "conversion": "desi-lss",
+            "options": {"weighting": weighting},
+            "weight": {"fkp": "WEIGHT * WEIGHT_FKP", "completeness": "WEIGHT", "none": "1"}[
+                weighting
+            ],
+            "inputs": _inputs(record),
+            "dropped": {},
+        },
+    )
+
+
+def convert_desi_legacy(
+    clustering, photometry, out, cuts: LegacyCuts = LegacyCuts(), radius: str = "circularised"
+) -> dict:
+    """DESI clustering catalogues ``clustering`` joined with the Legacy Surveys photometry
+    ``photometry`` to a galaxy catalogue of the size stage at ``out`` (module docstring)."""
+    spec, spec_record = read_lss(clustering, "none")
+    phot, dropped, phot_record = read_photometry(photometry, cuts, radius)
+    i, j = join_on_targetid(
+        spec["targetid"], phot["targetid"], ("clustering catalogues", "photometry files")
+    )
+    if len(i) == 0:
+        raise ConfigError(
+            f"no TARGETID of the {len(spec['z'])} clustering rows is among the "
+            f"{len(phot['targetid'])} photometric galaxies kept: the wrong files, or a "
+            "clustering catalogue not made from this photometry's release",
+            fields=("clustering", "photometry"),
+        )
+    columns = {
+        "targetid": spec["targetid"][i],
+        "ra_deg": spec["ra_deg"][i],
+        "dec_deg": spec["dec_deg"][i],
+        "z": spec["z"][i],
+        **{k: v[j] for k, v in phot.items() if k not in ("targetid", "ra_deg", "dec_deg")},
+    }
+    return _write(
+        out,
+        columns,
+        {
+            "conversion": "desi-legacy",
+            "options": {"radius": radius, "cuts": cuts.as_dict()},
+            "magnitudes": "22.5 - 2.5 log10(FLUX / MW_TRANSMISSION), AB, extinction-corrected",
+            "r_half_arcsec": {
+                "circularised": "SHAPE_R sqrt((1 - e) / (1 + e)), e = hypot(SHAPE_E1, SHAPE_E2)",
+                "major": "SHAPE_R",
+            }[radius],
+            "inputs": {"clustering": _inputs(spec_record), "photometry": _inputs(phot_record)},
+            "dropped": {
+                **{f"photometry: {k}": v for k, v in dropped.items()},
+                "clustering: TARGETID not among the kept photometric galaxies": int(
+                    len(spec["z"]) - len(i)
+                ),
+            },
+        },
+    )
