@@ -127,15 +127,17 @@ def read_mark(path, column: str, kappa_mapping: dict | None, n_rows: int) -> np.
     (a kappa.csv's selected rows with a kappa_hat: sky/catalogues.kappa_run_rows, as
     read_sky_catalogue takes them)."""
     from jaxdipole._tables import read_columns
-    from jaxdipole.sky.catalogues import kappa_run_rows
+    from jaxdipole.sky.catalogues import SELECTED, kappa_run_rows
 
     kappa_name = (kappa_mapping or {}).get("kappa_hat", "kappa_hat")
     try:
-        cols = read_columns(Path(path), [column, kappa_name])
+        cols = read_columns(Path(path), [column, kappa_name], optional=(SELECTED,))
     except ConfigError as exc:
         raise ConfigError(f"{WHAT} 'marks': {exc}", fields=("marks",)) from None
     values = np.asarray(cols[column], dtype=float)
-    keep, _ = kappa_run_rows(Path(path), "kappa", {"kappa_hat": cols[kappa_name]})
+    keep, _ = kappa_run_rows(
+        Path(path), "kappa", {"kappa_hat": cols[kappa_name]}, selected=cols.get(SELECTED)
+    )
     if keep is not None:
         values = values[keep]
     if len(values) != n_rows or not np.all(np.isfinite(values)):

@@ -31,7 +31,7 @@ from jaxdipole.measure.estimator import (
     jackknife_regions,
     measure_bin,
 )
-from jaxdipole.sky.catalogues import read_sky_catalogue
+from jaxdipole.sky.catalogues import check_redshifts, read_sky_catalogue
 from jaxdipole.sky.footprint import footprint_area_deg2
 from jaxdipole.sky.geometry import distance_table
 from jaxdipole.sky.regions import jackknife_covariance
@@ -82,9 +82,11 @@ def run_measure(
         ``noise_errors``).
     """
     out = Path(out)
-    cats = {
-        k: read_sky_catalogue(paths[k], k, mappings.get(k)) for k in ("numbers", "randoms", "kappa")
-    }
+    cats = {}
+    for k in ("numbers", "randoms", "kappa"):
+        cats[k] = read_sky_catalogue(paths[k], k, mappings.get(k))
+        # a file's redshifts outside the bins are refused before the next file is read
+        check_redshifts(cats[k], config.z_edges)
     occupied = check_catalogues(cats["numbers"], cats["randoms"], cats["kappa"], config)
     identity = _identity(paths, mappings, cosmo, config)
     write_manifest(

@@ -164,16 +164,14 @@ def read_sky_catalogue(path, kind: str, mapping: dict[str, str] | None = None) -
     if not path.exists():
         raise ConfigError(f"{kind} catalogue {path}: no such file")
     names = [mapping.get(c, c) for c in COLUMNS[kind]]
-    cols = _read(path, names, kind)
     weight_name = mapping.get(WEIGHT, WEIGHT)
-    try:
-        weight = _read(path, [weight_name], kind)[weight_name]
-    except ConfigError:
-        if WEIGHT in mapping:  # asked for by name: its absence is an error
-            raise
-        weight = np.ones_like(cols[names[0]])
+    # one read of the file: a weight asked for by name is required, else optional
+    required = names + ([weight_name] if WEIGHT in mapping else [])
+    optional = tuple(n for n in (weight_name, SELECTED) if n not in required)
+    cols = _read(path, required, kind, optional)
+    weight = cols[weight_name] if weight_name in cols else np.ones_like(cols[names[0]])
     values = {c: cols[mapping.get(c, c)] for c in COLUMNS[kind]}
-    keep, skipped = kappa_run_rows(path, kind, values)
+    keep, skipped = kappa_run_rows(path, kind, values, selected=cols.get(SELECTED))
     if keep is not None:
         values = {c: v[keep] for c, v in values.items()}
         weight = weight[keep]
@@ -183,13 +181,18 @@ def read_sky_catalogue(path, kind: str, mapping: dict[str, str] | None = None) -
 SELECTED = "selected"  # the column of jaxdipole kappa's kappa.csv that marks its sample
 
 
-def kappa_run_rows(path: Path, kind: str, values: dict):
+_UNREAD = object()
+
+
+def kappa_run_rows(path: Path, kind: str, values: dict, selected=_UNREAD):
     """(the rows to read, the rows left out by reason) of a kappa.csv from jaxdipole kappa
     (a ``selected`` column); (None, ()) for any other table. ``values`` holds the
-    catalogue's columns by our names (a kappa catalogue's ``kappa_hat`` is used)."""
-    try:
-        selected = read_columns(path, [SELECTED])[SELECTED]
-    except ConfigError:
+    catalogue's columns by our names (a kappa catalogue's ``kappa_hat`` is used);
+    ``selected``, the file's column where the caller has read it (None: the file has none;
+    not given: it is read here)."""
+    if selected is _UNREAD:
+        selected = read_columns(path, [], optional=(SELECTED,)).get(SELECTED)
+    if selected is None:
         return None, ()
     keep = selected == 1
     skipped = [("not selected by jaxdipole kappa", int(np.count_nonzero(~keep)))]
@@ -202,9 +205,9 @@ def kappa_run_rows(path: Path, kind: str, values: dict):
     return keep, tuple((why, n) for why, n in skipped if n)
 
 
-def _read(path: Path, names, kind: str) -> dict[str, np.ndarray]:
+def _read(path: Path, names, kind: str, optional=()) -> dict[str, np.ndarray]:
     try:
-        return read_columns(path, names)
+        return read_columns(path, names, optional=optional)
     except ConfigError as exc:
         raise ConfigError(f"{kind} {exc}") from None
 
