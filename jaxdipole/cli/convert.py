@@ -34,6 +34,11 @@ def add_parser(sub) -> None:
         "completeness = WEIGHT, none = 1",
     )  # fmt: skip
     m.add_argument(
+        "--fkp-p0", type=float, default=None, metavar="P0",
+        help="desi-lss: compute WEIGHT_FKP = 1 / (1 + NX P0) from NX, P0 in (Mpc/h)^3 (default: "
+        "the files' WEIGHT_FKP column); the same P0 for the data and their randoms",
+    )  # fmt: skip
+    m.add_argument(
         "--clustering", nargs="+", default=None, metavar="FITS",
         help="desi-legacy: the DESI clustering catalogues (TARGETID, RA, DEC, Z)",
     )  # fmt: skip
@@ -88,8 +93,19 @@ def run(args) -> int:
                 f"{args.conversion!r}",
                 fields=(name,),
             )
+    # an option of the other conversion, set, would be ignored: refused instead
+    others = {
+        "desi-lss": {"radius": "circularised", "maskbits": "1,12,13", "fracmasked_max": 0.4,
+                     "fracflux_max": 5.0},
+        "desi-legacy": {"weighting": "fkp", "fkp_p0": None},
+    }[args.conversion]  # fmt: skip
+    for name, default in others.items():
+        if getattr(args, name) != default:
+            raise ConfigError(
+                f"'{name}' is not read with 'conversion' = {args.conversion!r}", fields=(name,)
+            )
     if args.conversion == "desi-lss":
-        info = convert_desi_lss(args.files, args.out, args.weighting)
+        info = convert_desi_lss(args.files, args.out, args.weighting, args.fkp_p0)
     else:
         cuts = LegacyCuts(
             maskbits=_bits(args.maskbits),

@@ -14,7 +14,8 @@ def add_parser(sub) -> None:
         "number counts' redshifts shuffled among themselves, and columns of the kappa "
         "catalogue in place of kappa_hat (their regression coefficient on kappa_hat and the "
         "leak it bounds), each with chi^2 against zero on the exact kappa-noise covariance and "
-        "its p-value. Writes nulls.json into the measurement folder (docs/analysis.md).",
+        "its p-value; and splits of the kappa objects by a column, the two halves' amplitudes "
+        "compared. Writes nulls.json into the measurement folder (docs/analysis.md).",
     )
     m.add_argument(
         "--measurement", required=True, help="folder of a finished jaxdipole measure run"
@@ -32,6 +33,16 @@ def add_parser(sub) -> None:
         help="a column of the kappa catalogue's file to measure in place of kappa_hat (repeatable)",
     )
     m.add_argument(
+        "--split",
+        action="append",
+        default=[],
+        metavar="COLUMN",
+        dest="splits",
+        help="a column of the kappa catalogue's file that splits its objects in two (weighted "
+        "median per bin, or its two values), each half fitted for A_D with the options of the "
+        "measurement's fit.json (repeatable)",
+    )
+    m.add_argument(
         "--out", default=None, help="folder for nulls.json (default: the measurement folder)"
     )
 
@@ -39,7 +50,9 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from jaxdipole.measure.nulls import NullConfig, run_nulls
 
-    config = NullConfig(shuffles=args.shuffles, seed=args.seed, marks=tuple(args.marks))
+    config = NullConfig(
+        shuffles=args.shuffles, seed=args.seed, marks=tuple(args.marks), splits=tuple(args.splits)
+    )
     result = run_nulls(
         args.measurement,
         config,
@@ -69,5 +82,12 @@ def _table(result: dict) -> str:
         lines.append(
             f"  mark {name}: chi^2 {r['chi2']:.1f} / {r['dof']}, p = {r['p_value']:.3f}; "
             f"beta per bin {beta}"
+        )
+    for name, r in result.get("splits", {}).items():
+        lo, hi = r["halves"]["low"], r["halves"]["high"]
+        lines.append(
+            f"  split {name}: A_D {lo['A_D']:.3f} +- {lo['A_D_error']:.3f} (low) against "
+            f"{hi['A_D']:.3f} +- {hi['A_D_error']:.3f} (high), z = {r['z']:+.2f}, "
+            f"p = {r['p_value']:.3f}"
         )
     return "\n".join(lines)

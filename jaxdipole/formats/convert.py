@@ -88,23 +88,23 @@ def _write(out, columns: dict, info: dict) -> dict:
     return info
 
 
-def convert_desi_lss(files, out, weighting: str = "fkp") -> dict:
+def convert_desi_lss(files, out, weighting: str = "fkp", fkp_p0: float | None = None) -> dict:
     """DESI LSS clustering catalogues ``files`` to a measurement catalogue at ``out``
-    (module docstring); returns the record written beside it."""
+    (module docstring; ``fkp_p0``: WEIGHT_FKP from NX, formats/desi.py); returns the record
+    written beside it."""
     if weighting not in WEIGHTINGS:
         raise ConfigError(
             f"'weighting' = {weighting!r}: one of {', '.join(WEIGHTINGS)}", fields=("weighting",)
         )
-    columns, record = read_lss(files, weighting)
+    columns, record = read_lss(files, weighting, fkp_p0)
+    fkp = "WEIGHT_FKP" if fkp_p0 is None else f"1 / (1 + NX {fkp_p0:g})"
     return _write(
         out,
         columns,
         {
             "conversion": "desi-lss",
-            "options": {"weighting": weighting},
-            "weight": {"fkp": "WEIGHT * WEIGHT_FKP", "completeness": "WEIGHT", "none": "1"}[
-                weighting
-            ],
+            "options": {"weighting": weighting, "fkp_p0": fkp_p0},
+            "weight": {"fkp": f"WEIGHT * {fkp}", "completeness": "WEIGHT", "none": "1"}[weighting],
             "inputs": _inputs(record),
             "dropped": {},
         },

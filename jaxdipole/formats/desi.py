@@ -13,6 +13,10 @@ carries in the pair sums is one of three, recorded in every output (``WEIGHTINGS
     "completeness" WEIGHT                (no FKP optimisation)
     "none"         1
 
+With ``fkp_p0`` given, WEIGHT_FKP is computed as 1 / (1 + NX fkp_p0) from each file's NX
+rather than read (the same P0 for the data and their randoms, whichever of them carries
+the column).
+
 TARGETID encodes the Legacy Surveys object a target came from (desitarget's
 ``targetid_mask``, py/desitarget/data/targetmask.yaml): OBJID in bits 0-21, BRICKID in
 bits 22-41, RELEASE in bits 42-57 (:func:`encode_targetid`), which is how a clustering
@@ -55,7 +59,7 @@ def decode_targetid(targetid) -> dict[str, np.ndarray]:
     return {name: (t >> shift) & ((1 << bits) - 1) for name, shift, bits in TARGETID_FIELDS}
 
 
-def lss_weight(columns: dict, weighting: str, path) -> np.ndarray:
+def lss_weight(columns: dict, weighting: str, path, fkp_p0: float | None = None) -> np.ndarray:
     """The weight an LSS catalogue's rows carry under ``weighting`` (module docstring)."""
     if weighting not in WEIGHTINGS:
         raise ConfigError(
@@ -67,19 +71,38 @@ def lss_weight(columns: dict, weighting: str, path) -> np.ndarray:
     w = np.asarray(columns["WEIGHT"], dtype=float)
     if weighting == "completeness":
         return w
+    if fkp_p0 is not None:
+        if "NX" not in columns:
+            raise ConfigError(
+                f"LSS catalogue {str(path)!r}: no NX column to compute WEIGHT_FKP with "
+                f"'fkp_p0' = {fkp_p0:g}",
+                fields=("fkp_p0",),
+            )
+        return w / (1.0 + np.asarray(columns["NX"], dtype=float) * fkp_p0)
     if "WEIGHT_FKP" not in columns:
         raise ConfigError(
-            f"LSS catalogue {str(path)!r}: no WEIGHT_FKP column for 'weighting' = 'fkp' (use "
-            "'completeness' for WEIGHT alone)",
-            fields=("weighting",),
+            f"LSS catalogue {str(path)!r}: no WEIGHT_FKP column for 'weighting' = 'fkp' (give "
+            "'fkp_p0' to compute it from NX, or 'completeness' for WEIGHT alone)",
+            fields=("weighting", "fkp_p0"),
         )
     return w * np.asarray(columns["WEIGHT_FKP"], dtype=float)
 
 
-def read_lss(paths, weighting: str = "fkp") -> tuple[dict[str, np.ndarray], list[dict]]:
+def read_lss(
+    paths, weighting: str = "fkp", fkp_p0: float | None = None
+) -> tuple[dict[str, np.ndarray], list[dict]]:
     """The rows of DESI LSS clustering catalogues ``paths`` (data or randoms, the caps as
     several files) as the measurement's columns ``ra_deg, dec_deg, z, weight`` and
     ``targetid``, concatenated in the order given; and per file its path and row count."""
+    if fkp_p0 is not None and not (
+        isinstance(fkp_p0, (int, float)) and np.isfinite(fkp_p0) and fkp_p0 > 0
+    ):
+        raise ConfigError(f"'fkp_p0' = {fkp_p0!r}: a positive P0 in (Mpc/h)^3", fields=("fkp_p0",))
+    if fkp_p0 is not None and weighting != "fkp":
+        raise ConfigError(
+            f"'fkp_p0' = {fkp_p0:g} is used only with 'weighting' = 'fkp' (now {weighting!r})",
+            fields=("fkp_p0", "weighting"),
+        )
     paths = [paths] if isinstance(paths, (str, bytes)) or not np.iterable(paths) else list(paths)
     if not paths:
         raise ConfigError("LSS catalogues: no file given", fields=("files",))
@@ -92,7 +115,7 @@ def read_lss(paths, weighting: str = "fkp") -> tuple[dict[str, np.ndarray], list
                 "ra_deg": np.asarray(c["RA"], dtype=float),
                 "dec_deg": np.asarray(c["DEC"], dtype=float),
                 "z": np.asarray(c["Z"], dtype=float),
-                "weight": lss_weight(c, weighting, path),
+                "weight": lss_weight(c, weighting, path, fkp_p0),
                 "targetid": np.asarray(c["TARGETID"]).astype(np.int64),
             }
         )

@@ -18,8 +18,8 @@ _MODULES = {
         "tabulated_power",
     ),
     ".fit": ("FitConfig", "fit_amplitudes", "gls_amplitude"),
-    ".fit_run": ("run_fit",),
-    ".nulls": ("NullConfig", "mark_null", "run_nulls", "shuffle_nulls"),
+    ".fit_run": ("fit_template", "run_fit"),
+    ".nulls": ("NullConfig", "mark_null", "run_nulls", "shuffle_nulls", "split_null"),
     ".run": ("run_measure",),
 }
 __all__, __getattr__, __dir__ = lazy_face(__name__, _MODULES)

@@ -112,13 +112,19 @@ def _power(cosmo: Cosmology, name: str):
     return lambda k: np.asarray(linear_power_z0(cosmo, np.asarray(k), emu))
 
 
-def _template(summary: dict, config: FitConfig, cosmo: Cosmology) -> np.ndarray:
+def fit_template(
+    summary: dict, config: FitConfig, cosmo: Cosmology, kappa=None, randoms=None
+) -> np.ndarray:
+    """The fit's template [n_bins, n_d] for the measurement of ``summary`` (module
+    docstring); ``kappa``: other kappa positions than the measurement's (a null test's half),
+    ``randoms``: the measurement's randoms where the caller has read them."""
     from jaxdipole.measure.expectation import b0_bias, footprint_expectation
 
-    cats = {kind: measured_catalogue(summary, kind) for kind in ("randoms", "kappa")}
+    randoms = measured_catalogue(summary, "randoms") if randoms is None else randoms
+    kappa = measured_catalogue(summary, "kappa") if kappa is None else kappa
     mconfig = MeasureConfig(**summary["config"])
     return footprint_expectation(
-        cats["randoms"],
+        randoms,
         cosmo,
         mconfig,
         b0_bias(config.bias_b0, cosmo),
@@ -127,7 +133,7 @@ def _template(summary: dict, config: FitConfig, cosmo: Cosmology) -> np.ndarray:
         n_numbers=config.n_numbers,
         n_kappa=config.n_kappa,
         seed=config.seed,
-        kappa_positions=cats["kappa"],
+        kappa_positions=kappa,
         redshift_response=config.epsilon(mconfig.n_bins),
     )
 
@@ -157,7 +163,7 @@ def run_fit(measurement, config: FitConfig, out=None, note=None, summary=None) -
         template = read_chunk(path, ("template",), "fit template")["template"]
     else:
         note("computing the template over the measurement's own pairs")
-        template = _template(summary, config, cosmo)
+        template = fit_template(summary, config, cosmo)
         path.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(path, {"template": template})
     xi = np.asarray([b["xi"] for b in summary["bins"]], dtype=float)

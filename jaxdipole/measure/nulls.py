@@ -15,10 +15,22 @@ that must be zero if the dipole is the Doppler signal, each with its p-value.
   beta = cov(kappa_hat, mark) / var(mark) per bin (over the bin's kappa objects, unweighted), the regression coefficient of kappa_hat
   on the mark, which with xi_mark bounds what the mark leaks into the dipole: beta xi_mark.
 
+- **Splits.** The kappa objects of each redshift bin divided in two by a column of the
+  kappa catalogue (depth, PSF size, a cap or region flag): at the column's weighted median
+  in the bin, or by value where the column takes exactly two values there. Each half is
+  measured against all the number counts and fitted for A_D on its own template (the
+  measurement's fit.json gives the fit's options; measure/fit_run.fit_template with that
+  half's positions), all bins together, with its exact noise covariance. If the signal does
+  not depend on the column the two amplitudes agree: z = (A_low - A_high) /
+  sqrt(sigma_low^2 + sigma_high^2) and its two-sided p-value. The halves are different
+  kappa objects, so their noise is independent; the cosmic variance, common to both where
+  the halves interleave on the sky, largely cancels in the difference, but not for a split
+  into two sky regions (caps), whose p-value is then too small.
+
 The noise covariance leaves out the cosmic variance (docs/analysis.md), which for a null
 whose signal is zero is the variance of the number counts' chance correlation with the
 kappa noise and the mark's large-scale structure: the p-values are those of a
-noise-dominated measurement. Not yet: splits by a column, the octupole.
+noise-dominated measurement. Not yet: the octupole.
 """
 
 from __future__ import annotations
@@ -54,13 +66,23 @@ class NullConfig:
     marks: tuple = text(
         (), "columns of the kappa catalogue measured in place of kappa_hat", "COLUMN"
     )
+    splits: tuple = text(
+        (),
+        "columns of the kappa catalogue that split its objects in two, each half fitted "
+        "(needs the measurement's fit.json)",
+        "COLUMN",
+    )
 
     def __post_init__(self):
         object.__setattr__(self, "marks", tuple(self.marks))
+        object.__setattr__(self, "splits", tuple(self.splits))
         check_fields(self, WHAT)
-        for m in self.marks:
-            if not isinstance(m, str) or not m.strip():
-                raise ConfigError(f"{WHAT} 'marks': {m!r} is not a column name", fields=("marks",))
+        for field in ("marks", "splits"):
+            for m in getattr(self, field):
+                if not isinstance(m, str) or not m.strip():
+                    raise ConfigError(
+                        f"{WHAT} '{field}': {m!r} is not a column name", fields=(field,)
+                    )
 
 
 def _chi2(bins: list[dict]) -> tuple[float, int, float]:
@@ -122,10 +144,86 @@ def mark_null(numbers, randoms, kappa, mark, cosmo, mconfig: MeasureConfig) -> d
     }
 
 
-def read_mark(path, column: str, kappa_mapping: dict | None, n_rows: int) -> np.ndarray:
+def split_halves(values, kappa, z_edges) -> tuple[np.ndarray, list[str]]:
+    """(True for the "high" half [n_kappa], the rule per bin) of a split by ``values``
+    (module docstring): by value where the bin's column takes exactly two values, else at
+    its weighted median, the objects at or above it high."""
+    values = np.asarray(values, dtype=float)
+    high, rules = np.zeros(len(values), dtype=bool), []
+    for i, (lo, hi) in enumerate(zip(z_edges[:-1], z_edges[1:])):
+        rows = np.flatnonzero((kappa.z >= lo) & (kappa.z < hi))
+        v, w = values[rows], kappa.weight[rows]
+        distinct = np.unique(v)
+        if len(distinct) == 2:
+            cut, rules_i = distinct[1], f"== {distinct[1]:g} (two values)"
+        else:
+            order = np.argsort(v, kind="stable")
+            cum = np.cumsum(w[order])
+            cut = v[order][np.searchsorted(cum, 0.5 * cum[-1])]
+            rules_i = f">= {cut:.6g} (weighted median)"
+        high[rows] = v >= cut
+        n_high = int(high[rows].sum())
+        if n_high in (0, len(rows)):
+            raise ConfigError(
+                f"{WHAT} 'splits': the column is {distinct[0]:g} for every kappa object of bin "
+                f"{i} [{lo:g}, {hi:g}): nothing to split",
+                fields=("splits",),
+            )
+        rules.append(rules_i)
+    return high, rules
+
+
+def _subset(cat, rows):
+    return dataclasses.replace(
+        cat,
+        ra_deg=cat.ra_deg[rows],
+        dec_deg=cat.dec_deg[rows],
+        z=cat.z[rows],
+        weight=cat.weight[rows],
+        kappa_hat=cat.kappa_hat[rows],
+    )
+
+
+def split_null(numbers, randoms, kappa, values, cosmo, mconfig, template, keep) -> dict:
+    """A split's test (module docstring): ``values`` [n_kappa] the column, ``template``
+    a callable giving the template [n_bins, n_d] of a kappa half, ``keep`` [n_d] the
+    separations fitted."""
+    from scipy.linalg import block_diag
+    from scipy.stats import norm
+
+    from jaxdipole.measure.fit import gls_amplitude
+
+    high, rules = split_halves(values, kappa, mconfig.z_edges)
+    halves = {}
+    for name, rows in (("low", ~high), ("high", high)):
+        half = _subset(kappa, rows)
+        bins = measure_dipole(numbers, randoms, half, cosmo, mconfig)
+        xi = np.concatenate([np.asarray(b["xi"])[keep] for b in bins])
+        cov = block_diag(*[np.asarray(b["noise_cov"])[np.ix_(keep, keep)] for b in bins])
+        t = np.asarray(template(half))[:, keep].ravel()
+        fitted = gls_amplitude(xi, t, np.linalg.inv(cov))
+        edges = mconfig.z_edges
+        n = [int(np.count_nonzero((half.z >= a) & (half.z < b))) for a, b in zip(edges, edges[1:])]
+        halves[name] = {**fitted, "n_kappa": n, "xi": xi.tolist(), "template": t.tolist()}
+    diff = halves["low"]["A_D"] - halves["high"]["A_D"]
+    err = float(np.hypot(halves["low"]["A_D_error"], halves["high"]["A_D_error"]))
+    z = diff / err
+    return {
+        "rule": rules,
+        "halves": halves,
+        "difference": diff,
+        "difference_error": err,
+        "z": z,
+        "p_value": float(2.0 * norm.sf(abs(z))),
+    }
+
+
+def read_mark(
+    path, column: str, kappa_mapping: dict | None, n_rows: int, field: str = "marks"
+) -> np.ndarray:
     """The column ``column`` of the kappa catalogue's file, on the rows the measurement read
     (a kappa.csv's selected rows with a kappa_hat: sky/catalogues.kappa_run_rows, as
-    read_sky_catalogue takes them)."""
+    read_sky_catalogue takes them); ``field`` the option a refusal names."""
     from jaxdipole._tables import read_columns
     from jaxdipole.sky.catalogues import SELECTED, kappa_run_rows
 
@@ -133,7 +231,7 @@ def read_mark(path, column: str, kappa_mapping: dict | None, n_rows: int) -> np.
     try:
         cols = read_columns(Path(path), [column, kappa_name], optional=(SELECTED,))
     except ConfigError as exc:
-        raise ConfigError(f"{WHAT} 'marks': {exc}", fields=("marks",)) from None
+        raise ConfigError(f"{WHAT} '{field}': {exc}", fields=(field,)) from None
     values = np.asarray(cols[column], dtype=float)
     keep, _ = kappa_run_rows(
         Path(path), "kappa", {"kappa_hat": cols[kappa_name]}, selected=cols.get(SELECTED)
@@ -142,10 +240,10 @@ def read_mark(path, column: str, kappa_mapping: dict | None, n_rows: int) -> np.
         values = values[keep]
     if len(values) != n_rows or not np.all(np.isfinite(values)):
         raise ConfigError(
-            f"{WHAT} 'marks': column {column!r} of {str(path)!r} has {len(values)} rows "
+            f"{WHAT} '{field}': column {column!r} of {str(path)!r} has {len(values)} rows "
             f"({int(np.count_nonzero(~np.isfinite(values)))} not finite) where the measurement "
             f"read {n_rows}",
-            fields=("marks",),
+            fields=(field,),
         )
     return values
 
@@ -174,10 +272,13 @@ def run_nulls(measurement, config: NullConfig, out=None, note=None) -> dict:
         MeasureConfig(**summary["config"]), noise_errors=True, jackknife=0
     )
     cats = {k: measured_catalogue(summary, k) for k in ("numbers", "randoms", "kappa")}
-    # the kappa file's SHA-256 checked once more for the marks, not once per mark
-    kappa_path = measured_catalogue_path(summary, "kappa") if config.marks else None
+    # the kappa file's SHA-256 checked once more for the columns, not once per column
+    columns = config.marks or config.splits
+    kappa_path = measured_catalogue_path(summary, "kappa") if columns else None
     mapping, n_kappa = summary["columns"].get("kappa"), len(cats["kappa"].z)
     marks = {m: read_mark(kappa_path, m, mapping, n_kappa) for m in config.marks}
+    splits = {m: read_mark(kappa_path, m, mapping, n_kappa, "splits") for m in config.splits}
+    fit = _fit_of(measurement, summary) if splits else None
     result = {
         "jaxdipole_version": __version__,
         "measurement": str(measurement),
@@ -185,6 +286,7 @@ def run_nulls(measurement, config: NullConfig, out=None, note=None) -> dict:
             "shuffles": config.shuffles,
             "seed": config.seed,
             "marks": list(config.marks),
+            "splits": list(config.splits),
         },
         "measure_config": dataclasses.asdict(mconfig),
         "covariance": "exact kappa-noise covariance per bin (sky/noise.py); no cosmic variance",
@@ -210,5 +312,43 @@ def run_nulls(measurement, config: NullConfig, out=None, note=None) -> dict:
         result["marks"][m] = mark_null(
             cats["numbers"], cats["randoms"], cats["kappa"], values, cosmo, mconfig
         )
+    result["splits"] = {}
+    if splits:
+        from jaxdipole.measure.fit_run import fit_template
+
+        fconfig, keep = fit
+        result["split_fit_options"] = fconfig.as_dict()
+        for m, values in splits.items():
+            note(f"split by {m!r}: the template of each half")
+            result["splits"][m] = split_null(
+                cats["numbers"],
+                cats["randoms"],
+                cats["kappa"],
+                values,
+                cosmo,
+                mconfig,
+                lambda half: fit_template(summary, fconfig, cosmo, half, cats["randoms"]),
+                keep,
+            )
     write_text_atomic(out / "nulls.json", json.dumps(result, indent=1))
     return result
+
+
+def _fit_of(measurement: Path, summary: dict):
+    """(the FitConfig of the measurement's fit.json, the separations it fitted): a split's
+    halves are fitted as the measurement was."""
+    import json
+
+    from jaxdipole.measure.fit import FitConfig
+
+    path = measurement / "fit.json"
+    if not path.is_file():
+        raise ConfigError(
+            f"{WHAT} 'splits': {str(measurement)!r} has no fit.json; the halves are fitted with "
+            "the measurement's own fit options (run jaxdipole fit on it first)",
+            fields=("splits",),
+        )
+    options = json.loads(path.read_text())["fit_options"]
+    fconfig = FitConfig(**options)
+    d = np.asarray(summary["config"]["d_mpc_h"], dtype=float)
+    return fconfig, d >= (fconfig.d_min_mpc_h or 0.0)

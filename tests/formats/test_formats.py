@@ -127,6 +127,24 @@ def test_desi_legacy_conversion_is_what_was_planted(tmp_path, capsys):
     assert "dropped" in capsys.readouterr().out
 
 
+def test_fkp_weights_from_nx_are_one_over_one_plus_nx_p0(tmp_path):
+    """--fkp-p0 P0: WEIGHT x 1 / (1 + NX P0) from each file's NX, whatever its WEIGHT_FKP
+    column (the fixture's was made with P0 = 7000, so 7000 reproduces it)."""
+    *_, spec = _survey(tmp_path)
+    from astropy.io import fits
+
+    with fits.open(spec[0]) as h:
+        d = h["LSS"].data
+        w, nx, fkp = (np.asarray(d[k], dtype=float) for k in ("WEIGHT", "NX", "WEIGHT_FKP"))
+    for p0, want in ((7000.0, w * fkp), (2500.0, w / (1 + nx * 2500.0))):
+        out = tmp_path / f"n{p0:g}.fits"
+        argv = ["convert", "--from", "desi-lss", "--files", str(spec[0]), "--out", str(out)]
+        assert main([*argv, "--fkp-p0", str(p0)]) == 0
+        np.testing.assert_allclose(read_sky_catalogue(out, "numbers").weight, want, rtol=1e-14)
+    record = json.loads((tmp_path / "n2500.fits.json").read_text())
+    assert record["options"]["fkp_p0"] == 2500.0 and "NX 2500" in record["weight"]
+
+
 @pytest.mark.parametrize("suffix", [".fits", ".csv"])
 def test_desi_lss_conversion_is_the_caps_with_their_weights(tmp_path, suffix):
     """The caps concatenated in the order given, weight WEIGHT x WEIGHT_FKP, a TARGETID
@@ -160,6 +178,10 @@ def test_conversion_refusals_name_what_is_wrong(tmp_path, capsys):
          "no WEIGHT_FKP column for 'weighting' (--weighting) = 'fkp'"),
         (["--from", "desi-lss", "--files", str(spec[0]), "--out", "r.txt"], "a .fits or .csv file"),
         (["--from", "desi-legacy", "--files", str(spec[0]), "--out", "g.fits"], "'files' (--files) is not read"),
+        (["--from", "desi-lss", "--files", str(spec[0]), "--radius", "major", "--out", "r.fits"],
+         "'radius' (--radius) is not read"),
+        (["--from", "desi-lss", "--files", str(spec[0]), "--fkp-p0", "-1", "--out", "r.fits"],
+         "'fkp_p0' (--fkp-p0) = -1.0: a positive P0"),
         (["--from", "desi-legacy", "--clustering", str(spec[0]), "--photometry", str(spec[0]), "--out", "g.fits"],
          "column(s) ['RELEASE'"),
         (["--from", "desi-legacy", "--clustering", str(spec[0]), str(spec[0]), "--photometry", *map(str, phot),

@@ -83,7 +83,7 @@ def test_nulls_command_writes_nulls_json_and_names_a_bad_mark(tmp_path):
     m = tmp_path / "m"
     argv = ["measure", *sum([[f"--{k}", str(p)] for k, p in paths.items()], [])]
     argv += ["--z-edges", "0.1,0.2", "--separations", "20,40,60", "--width", "20"]
-    code, printed, err = _run([*argv, "--out", str(m), "--no-progress"])
+    code, printed, err = _run([*argv, "--noise-errors", "--out", str(m), "--no-progress"])
     assert code == 0, err
     code, printed, err = _run(
         ["nulls", "--measurement", str(m), "--shuffles", "2", "--mark", "psf"]
@@ -99,3 +99,91 @@ def test_nulls_command_writes_nulls_json_and_names_a_bad_mark(tmp_path):
     assert code == 2 and "'shuffles' (--shuffles)" in err, err
     with pytest.raises(ConfigError, match="'marks'"):
         NullConfig(marks=("",))
+    # a split needs the measurement's fit (its options fit each half)
+    split = ["nulls", "--measurement", str(m), "--shuffles", "0", "--split", "psf"]
+    code, _, err = _run(split)
+    assert code == 2 and "'splits' (--split)" in err and "no fit.json" in err, err
+    fit = ["fit", "--measurement", str(m), "--covariance", "noise", "--n-numbers", "300"]
+    fit += ["--n-kappa", "1000", "--doppler-response", "magnification"]
+    code, _, err = _run(fit)
+    assert code == 0, err
+    code, printed, err = _run(split)
+    assert code == 0, err
+    res = json.loads((m / "nulls.json").read_text())["splits"]["psf"]
+    assert set(res) >= {"rule", "halves", "z", "p_value"} and 0 <= res["p_value"] <= 1
+    assert "split psf: A_D" in printed and "median" in res["rule"][0]
+
+
+def test_split_halves_take_two_values_by_value_and_others_at_the_weighted_median():
+    """A 0/1 column splits by value; a continuous one at the weighted median (each half
+    about half the weight); a column constant in a bin is refused, naming the option."""
+    from jaxdipole.measure.nulls import split_halves
+
+    rng = np.random.default_rng(34)
+    kappa = _patch(rng, 2000, kappa=rng.normal(size=2000))
+    kappa = dataclasses.replace(kappa, weight=rng.uniform(0.5, 2.0, 2000))
+    flag = (rng.random(2000) < 0.3).astype(float)
+    high, rules = split_halves(flag, kappa, (0.1, 0.2))
+    np.testing.assert_array_equal(high, flag == 1)
+    assert "two values" in rules[0]
+    depth = rng.normal(size=2000)
+    high, rules = split_halves(depth, kappa, (0.1, 0.2))
+    share = kappa.weight[high].sum() / kappa.weight.sum()
+    assert abs(share - 0.5) < 2.0 / 2000 * 2.0 and "median" in rules[0]
+    assert depth[high].min() >= depth[~high].max()
+    with pytest.raises(ConfigError, match="'splits'"):
+        split_halves(np.ones(2000), kappa, (0.1, 0.2))
+
+
+def _planted_dipole(numbers, kappa, radius_mpc_h=60.0):
+    """Per kappa object, sum over the number counts within ``radius`` of (r_n - r_k) / d:
+    a kappa field that leans towards the number counts behind it, a dipole along the line
+    of sight (sky/geometry positions)."""
+    from scipy.spatial import cKDTree
+
+    from jaxdipole.sky.geometry import distance_table, positions_mpc_h
+
+    table = distance_table(PLANCK18_PAPER, 0.25)
+    xn, _ = positions_mpc_h(numbers, table)
+    xk, _ = positions_mpc_h(kappa, table)
+    rn, rk = np.linalg.norm(xn, axis=1), np.linalg.norm(xk, axis=1)
+    out = np.zeros(len(xk))
+    for k, near in enumerate(cKDTree(xn).query_ball_point(xk, radius_mpc_h)):
+        near = np.asarray(near, dtype=int)
+        d = np.linalg.norm(xn[near] - xk[k], axis=1)
+        ok = d > 1.0
+        out[k] = np.sum((rn[near][ok] - rk[k]) / d[ok])
+    return out
+
+
+def test_a_split_tells_a_signal_in_one_half_from_one_in_both():
+    """A dipole planted in every kappa object: the halves of a random split agree (|z| < 3);
+    planted only in the objects whose column is high: the low half's amplitude is zero
+    within its error and the split's p-value is below 1e-3. The template is the full
+    sample's measured xi (a split compares amplitudes; any template both halves share)."""
+    from jaxdipole.measure.nulls import split_null
+
+    rng = np.random.default_rng(35)
+    numbers, randoms = _patch(rng, 3000), _patch(rng, 12000)
+    kappa = _patch(rng, 3000, kappa=np.zeros(3000))
+    planted = _planted_dipole(numbers, kappa)
+    planted *= 1.0 / planted.std()
+    noise = rng.normal(scale=1.0, size=3000)
+    column = rng.random(3000)
+    keep = np.ones(3, dtype=bool)
+
+    def run(kappa_hat):
+        cat = dataclasses.replace(kappa, kappa_hat=kappa_hat)
+        t = np.array(
+            [b["xi"] for b in measure_dipole(numbers, randoms, cat, PLANCK18_PAPER, CONFIG)]
+        )
+        return split_null(numbers, randoms, cat, column, PLANCK18_PAPER, CONFIG, lambda h: t, keep)
+
+    both = run(noise + planted)
+    assert abs(both["z"]) < 3.0, both["z"]
+    assert both["halves"]["low"]["A_D"] / both["halves"]["low"]["A_D_error"] > 5
+    one = run(noise + planted * (column >= np.median(column)))
+    low = one["halves"]["low"]
+    assert abs(low["A_D"]) < 3.0 * low["A_D_error"], low
+    assert one["p_value"] < 1e-3 and one["z"] < 0, one["z"]
+    assert sum(one["halves"]["low"]["n_kappa"]) + sum(one["halves"]["high"]["n_kappa"]) == 3000
