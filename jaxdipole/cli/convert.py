@@ -8,18 +8,19 @@ from jaxdipole.errors import ConfigError
 def add_parser(sub) -> None:
     m = sub.add_parser(
         "convert",
-        help="DESI LSS catalogues and Legacy Surveys photometry to measure's and kappa's "
-        "catalogues",
+        help="DESI LSS catalogues, Legacy Surveys photometry and LSST Object tables to "
+        "measure's and kappa's catalogues",
         description="desi-lss: DESI LSS clustering catalogues (data or randoms; the caps as "
         "several files) to a number-count or random catalogue of jaxdipole measure. "
         "desi-legacy: DESI's clustering catalogue joined by TARGETID with Legacy Surveys "
         "Tractor or sweep files to the galaxy catalogue of jaxdipole kappa (extinction-"
-        "corrected AB magnitudes, the circularised half-light radius). Writes the table "
+        "corrected AB magnitudes, the circularised half-light radius). desi-lsst: the same from "
+        "LSST Object tables, each target matched to its nearest object on the sky. Writes the table "
         "(.fits or .csv) and, beside it, NAME.json: the options, the inputs' SHA-256 and the "
         "rows dropped by reason (docs/formats.md).",
     )
     m.add_argument(
-        "--from", dest="conversion", required=True, choices=("desi-lss", "desi-legacy"),
+        "--from", dest="conversion", required=True, choices=("desi-lss", "desi-legacy", "desi-lsst"),
         help="the conversion",
     )  # fmt: skip
     m.add_argument("--out", required=True, help="the table to write (.fits or .csv)")
@@ -40,7 +41,7 @@ def add_parser(sub) -> None:
     )  # fmt: skip
     m.add_argument(
         "--clustering", nargs="+", default=None, metavar="FITS",
-        help="desi-legacy: the DESI clustering catalogues (TARGETID, RA, DEC, Z)",
+        help="desi-legacy, desi-lsst: the DESI clustering catalogues (TARGETID, RA, DEC, Z)",
     )  # fmt: skip
     m.add_argument(
         "--photometry", nargs="+", default=None, metavar="FITS",
@@ -65,6 +66,48 @@ def add_parser(sub) -> None:
         help="desi-legacy: largest FRACFLUX in any band, the blending cut (default 5)",
     )  # fmt: skip
 
+    m.add_argument(
+        "--objects", nargs="+", default=None, metavar="FILE",
+        help="desi-lsst: LSST Object tables (FITS or Parquet; objectId, coord_ra, coord_dec, "
+        "{b}_cModelFlux, the size band's moments and PSF moments, refExtendedness, ebv)",
+    )  # fmt: skip
+    m.add_argument(
+        "--extinction", default=None, metavar="g=R,r=R,z=R|none",
+        help="desi-lsst (required): A_b / E(B-V) per band for the magnitudes' Galactic "
+        "extinction with the table's ebv, or none for magnitudes not corrected",
+    )  # fmt: skip
+    m.add_argument(
+        "--match-arcsec", type=float, default=1.0,
+        help="desi-lsst: largest separation of a DESI target and its LSST object (default 1)",
+    )  # fmt: skip
+    m.add_argument(
+        "--size-band", default="r", choices=("g", "r", "i", "z"),
+        help="desi-lsst: the band whose adaptive moments give the size (default r)",
+    )  # fmt: skip
+    m.add_argument(
+        "--pixel-arcsec", type=float, default=0.2,
+        help="desi-lsst: the moments' pixel in arcsec (default 0.2, LSSTCam's)",
+    )  # fmt: skip
+
+
+def _extinction(text):
+    if text is None:
+        raise ConfigError(
+            "'extinction' is needed with 'conversion' = 'desi-lsst': A_b / E(B-V) per band "
+            "(g=R,r=R,z=R) or none; the package ships no coefficients for LSST's filters",
+            fields=("extinction",),
+        )
+    if text.strip().lower() == "none":
+        return None
+    try:
+        pairs = [p.split("=") for p in text.split(",")]
+        return {k.strip(): float(v) for k, v in pairs}
+    except ValueError:
+        raise ConfigError(
+            f"'extinction' = {text!r}: g=R,r=R,z=R (A_b / E(B-V) per band) or none",
+            fields=("extinction",),
+        ) from None
+
 
 def _bits(text: str) -> tuple[int, ...]:
     if text.strip().lower() == "none":
@@ -79,13 +122,19 @@ def _bits(text: str) -> tuple[int, ...]:
 
 
 def run(args) -> int:
-    from jaxdipole.formats import LegacyCuts, convert_desi_legacy, convert_desi_lss
+    from jaxdipole.formats import (
+        LegacyCuts,
+        convert_desi_legacy,
+        convert_desi_lss,
+        convert_desi_lsst,
+    )
 
     used = {
         "desi-lss": ("files",),
         "desi-legacy": ("clustering", "photometry"),
+        "desi-lsst": ("clustering", "objects"),
     }[args.conversion]
-    for name in ("files", "clustering", "photometry"):
+    for name in ("files", "clustering", "photometry", "objects"):
         given = getattr(args, name) is not None
         if given != (name in used):
             raise ConfigError(
@@ -94,11 +143,15 @@ def run(args) -> int:
                 fields=(name,),
             )
     # an option of the other conversion, set, would be ignored: refused instead
+    legacy = {"radius": "circularised", "maskbits": "1,12,13", "fracmasked_max": 0.4,
+              "fracflux_max": 5.0}  # fmt: skip
+    lss = {"weighting": "fkp", "fkp_p0": None}
+    lsst = {"extinction": None, "match_arcsec": 1.0, "size_band": "r", "pixel_arcsec": 0.2}
     others = {
-        "desi-lss": {"radius": "circularised", "maskbits": "1,12,13", "fracmasked_max": 0.4,
-                     "fracflux_max": 5.0},
-        "desi-legacy": {"weighting": "fkp", "fkp_p0": None},
-    }[args.conversion]  # fmt: skip
+        "desi-lss": {**legacy, **lsst},
+        "desi-legacy": {**lss, **lsst},
+        "desi-lsst": {**lss, **legacy},
+    }[args.conversion]
     for name, default in others.items():
         if getattr(args, name) != default:
             raise ConfigError(
@@ -106,6 +159,16 @@ def run(args) -> int:
             )
     if args.conversion == "desi-lss":
         info = convert_desi_lss(args.files, args.out, args.weighting, args.fkp_p0)
+    elif args.conversion == "desi-lsst":
+        info = convert_desi_lsst(
+            args.clustering,
+            args.objects,
+            args.out,
+            _extinction(args.extinction),
+            args.match_arcsec,
+            args.size_band,
+            args.pixel_arcsec,
+        )
     else:
         cuts = LegacyCuts(
             maskbits=_bits(args.maskbits),

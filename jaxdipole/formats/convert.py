@@ -1,6 +1,6 @@
 """A survey's own files converted to the package's catalogues, each with a record of how.
 
-Two conversions (docs/formats.md):
+Three conversions (docs/formats.md):
 
 - ``desi-lss``: DESI LSS clustering catalogues (data or randoms, the caps as several files)
   to a number-count or random catalogue of ``jaxdipole measure`` (ra_deg, dec_deg, z,
@@ -9,6 +9,8 @@ Two conversions (docs/formats.md):
   with Legacy Surveys Tractor or sweep photometry (formats/legacy.py) to the galaxy
   catalogue of ``jaxdipole kappa`` (z, mag_g, mag_r, mag_z, r_half_arcsec, and ra_deg,
   dec_deg, targetid, which ``kappa --carry targetid`` keeps beside kappa_hat).
+- ``desi-lsst``: the same galaxy catalogue from LSST Object tables (formats/lsst.py), each
+  DESI target matched to its nearest object on the sky.
 
 The table is written as FITS (.fits) or CSV (.csv), by a temporary name renamed at the
 end, and beside it ``<name>.json``: the conversion, its options, every input file's path,
@@ -28,8 +30,9 @@ from jaxdipole._version import __version__
 from jaxdipole.errors import ConfigError
 from jaxdipole.formats.desi import WEIGHTINGS, read_lss
 from jaxdipole.formats.legacy import LegacyCuts, read_photometry
+from jaxdipole.formats.lsst import LSSTCAM_PIXEL_ARCSEC, match_on_sky, read_objects
 
-CONVERSIONS = ("desi-lss", "desi-legacy")
+CONVERSIONS = ("desi-lss", "desi-legacy", "desi-lsst")
 SUFFIXES = (".fits", ".csv")
 
 
@@ -152,6 +155,63 @@ def convert_desi_legacy(
                 "clustering: TARGETID not among the kept photometric galaxies": int(
                     len(spec["z"]) - len(i)
                 ),
+            },
+        },
+    )
+
+
+def convert_desi_lsst(
+    clustering,
+    objects,
+    out,
+    extinction: dict | None,
+    match_arcsec: float = 1.0,
+    size_band: str = "r",
+    pixel_arcsec: float = LSSTCAM_PIXEL_ARCSEC,
+) -> dict:
+    """DESI clustering catalogues ``clustering`` matched on the sky with the LSST Object
+    tables ``objects`` to a galaxy catalogue of the size stage at ``out`` (module docstring,
+    formats/lsst.py)."""
+    spec, spec_record = read_lss(clustering, "none")
+    objs, dropped, obj_record = read_objects(objects, extinction, size_band, pixel_arcsec)
+    i, j, ambiguous = match_on_sky(
+        spec["ra_deg"], spec["dec_deg"], objs["ra_deg"], objs["dec_deg"], match_arcsec
+    )
+    if len(i) == 0:
+        raise ConfigError(
+            f"no clustering target of {len(spec['z'])} has an LSST object kept within "
+            f"{match_arcsec:g} arcsec: the wrong files or another part of the sky",
+            fields=("clustering", "objects"),
+        )
+    columns = {
+        "targetid": spec["targetid"][i],
+        "ra_deg": spec["ra_deg"][i],
+        "dec_deg": spec["dec_deg"][i],
+        "z": spec["z"][i],
+        **{k: v[j] for k, v in objs.items() if k not in ("ra_deg", "dec_deg")},
+    }
+    return _write(
+        out,
+        columns,
+        {
+            "conversion": "desi-lsst",
+            "options": {
+                "extinction": extinction,
+                "match_arcsec": match_arcsec,
+                "size_band": size_band,
+                "pixel_arcsec": pixel_arcsec,
+            },
+            "magnitudes": "31.4 - 2.5 log10(cModelFlux / nJy)"
+            + (" - R_b ebv" if extinction else " (not corrected for extinction)"),
+            "r_half_arcsec": "pixel_arcsec sqrt(2 ln 2) det(I - I_PSF)^(1/4), the "
+            f"{size_band}-band adaptive moments",
+            "inputs": {"clustering": _inputs(spec_record), "objects": _inputs(obj_record)},
+            "dropped": {
+                **{f"objects: {k}": v for k, v in dropped.items()},
+                f"clustering: no kept LSST object within {match_arcsec:g} arcsec": int(
+                    len(spec["z"]) - len(i) - ambiguous
+                ),
+                "clustering: nearest object shared with another target": ambiguous,
             },
         },
     )

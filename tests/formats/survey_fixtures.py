@@ -96,3 +96,25 @@ def write_clustering(path: Path, targetid, z, ra, dec, seed: int, fkp: bool = Tr
         nx = rng.uniform(1e-3, 5e-3, n)
         c["NX"], c["WEIGHT_FKP"] = nx, 1.0 / (1.0 + nx * 7000.0)
     return _write(path, c, "LSS")
+
+
+def write_lsst_objects(path: Path, ra, dec, mag, r_half_arcsec, psf_sigma_pix, ebv, seed,
+                       extended=None) -> Path:  # fmt: skip
+    """An LSST Object table (sdm_schemas dp1.yaml's Object columns) of round Gaussian
+    galaxies of half-light radius ``r_half_arcsec`` seen through a round Gaussian PSF of
+    ``psf_sigma_pix`` (0.2" pixels): the moments are exact, sigma^2 = (R / sqrt(2 ln 2))^2
+    plus the PSF's; fluxes in nJy of the magnitudes ``mag`` (per band) dimmed by
+    3 x ebv mag in every band."""
+    rng = np.random.default_rng(seed)
+    n = len(ra)
+    sigma_pix = np.asarray(r_half_arcsec) / np.sqrt(2 * np.log(2)) / 0.2
+    c = {"objectId": rng.integers(1, 2**62, n, dtype=np.int64), "coord_ra": ra, "coord_dec": dec,
+         "refExtendedness": np.ones(n) if extended is None else extended, "ebv": ebv}  # fmt: skip
+    for b in "grz":
+        c[f"{b}_cModelFlux"] = 10 ** ((31.4 - (mag[b] + 3.0 * ebv)) / 2.5)
+    for b in "gri":
+        c[f"{b}_ixx"] = c[f"{b}_iyy"] = sigma_pix**2 + psf_sigma_pix**2
+        c[f"{b}_ixy"] = np.zeros(n)
+        c[f"{b}_ixxPSF"] = c[f"{b}_iyyPSF"] = np.full(n, psf_sigma_pix**2)
+        c[f"{b}_ixyPSF"] = np.zeros(n)
+    return _write(path, c, "OBJECT")

@@ -200,3 +200,99 @@ def test_join_keeps_the_left_order_and_only_common_ids():
     i, j = join_on_targetid(left, right, ("left", "right"))
     np.testing.assert_array_equal(i, [0, 1, 3])
     np.testing.assert_array_equal(right[j], left[i])
+
+
+def test_nanojansky_magnitudes_are_astropys():
+    """31.4 - 2.5 log10(f / nJy) against astropy's AB magnitude of f nJy: astropy's zero
+    point is 10^(-48.6 / 2.5) erg/s/cm^2/Hz (3630.8 Jy), 31.4 rounds 3631 Jy's; they agree to
+    1e-4 mag."""
+    from jaxdipole.formats import nanojansky_magnitude
+
+    f = np.geomspace(1e2, 1e7, 50)
+    want = (f * u.nJy).to(u.ABmag).value
+    np.testing.assert_allclose(nanojansky_magnitude(f), want, rtol=0, atol=1e-4)
+    assert np.isnan(nanojansky_magnitude([0.0, -3.0])).all()
+
+
+def test_moments_radius_of_a_galsim_gaussian_through_its_psf():
+    """GalSim draws a sheared Gaussian galaxy (circularised half-light radius R) convolved
+    with a Gaussian PSF, and the PSF alone, on 0.2" pixels; their second moments from the
+    images (for Gaussians the adaptive moments are the moments) give R back to 1e-3 (the
+    pixelisation), and a galaxy smaller than nothing is refused as unresolved."""
+    import galsim
+
+    from jaxdipole.formats import moments_radius
+
+    scale = 0.2
+
+    def moments(prof):
+        img = prof.drawImage(nx=160, ny=160, scale=scale).array
+        y, x = np.mgrid[: img.shape[0], : img.shape[1]]
+        w = img / img.sum()
+        mx, my = (w * x).sum(), (w * y).sum()
+        return (
+            (w * (x - mx) ** 2).sum(),
+            (w * (y - my) ** 2).sum(),
+            (w * (x - mx) * (y - my)).sum(),
+        )
+
+    psf = galsim.Gaussian(fwhm=0.8)
+    for r, g1, g2 in ((0.6, 0.0, 0.0), (1.2, 0.2, -0.1), (2.0, -0.3, 0.25)):
+        gal = galsim.Gaussian(half_light_radius=r).shear(g1=g1, g2=g2)
+        got = moments_radius(*moments(galsim.Convolve(gal, psf)), *moments(psf), scale)
+        assert got == pytest.approx(r, rel=1e-3), (r, got)
+    assert np.isnan(moments_radius(1.0, 1.0, 0.0, 1.2, 1.2, 0.0, scale))
+
+
+def test_sky_match_takes_the_nearest_within_the_radius_and_drops_shared_objects():
+    from jaxdipole.formats import match_on_sky
+
+    arc = 1 / 3600
+    ra1 = np.array([10.0, 20.0, 30.0, 30.0 + 0.4 * arc, 40.0])
+    dec1 = np.zeros(5)
+    ra2 = np.array([40.0 + 0.8 * arc, 10.0 + 0.3 * arc, 20.0 + 2.0 * arc, 30.0 + 0.2 * arc])
+    i, j, shared = match_on_sky(ra1, dec1, ra2, np.zeros(4), 1.0)
+    # 10 -> 0.3"; 20: nothing within 1"; the two at 30 share one object; 40 -> 0.8"
+    np.testing.assert_array_equal(i, [0, 4])
+    np.testing.assert_array_equal(j, [1, 0])
+    assert shared == 2
+
+
+def test_desi_lsst_conversion_is_what_was_planted(tmp_path, capsys):
+    """Targets matched to LSST objects 0.3" away, magnitudes corrected by the R_b given,
+    radii from the moments; point sources and unmatched targets dropped and counted; no
+    --extinction is refused (the package ships no R_b for LSST)."""
+    from survey_fixtures import write_lsst_objects
+
+    rng = np.random.default_rng(9)
+    n = 120
+    ra, dec = rng.uniform(150, 151, n), rng.uniform(0, 1, n)
+    z = rng.uniform(0.1, 0.4, n)
+    spec = write_clustering(
+        tmp_path / "BGS_BRIGHT_NGC_clustering.dat.fits", np.arange(n) + 5, z, ra, dec, 1
+    )
+    mag = {b: rng.uniform(16, 19.5, n) for b in "grz"}
+    r_half = rng.uniform(0.5, 3.0, n)
+    ebv = rng.uniform(0.01, 0.1, n)
+    extended = np.where(np.arange(n) % 10 == 0, 0.0, 1.0)  # every tenth a star
+    far = np.arange(n) % 7 == 3  # these objects 5" from their targets
+    offset = np.where(far, 5.0, 0.3) / 3600
+    objs = write_lsst_objects(tmp_path / "object.fits", ra + offset / np.cos(np.radians(dec)),
+                              dec, mag, r_half, 3.0, ebv, 2, extended)  # fmt: skip
+    out = tmp_path / "galaxies.fits"
+    argv = ["convert", "--from", "desi-lsst", "--clustering", str(spec), "--objects", str(objs)]
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "'extinction' (--extinction) is needed" in capsys.readouterr().err
+    assert main([*argv, "--extinction", "g=3,r=3,z=3", "--out", str(out)]) == 0
+    keep = (extended == 1) & ~far
+    cat = read_catalogue(out)
+    assert len(cat) == keep.sum()
+    np.testing.assert_allclose(cat.z, z[keep])
+    for b in "grz":
+        np.testing.assert_allclose(getattr(cat, f"mag_{b}"), mag[b][keep], atol=1e-9)
+    np.testing.assert_allclose(cat.r_half_arcsec, r_half[keep], rtol=1e-12)
+    dropped = json.loads(out.with_name("galaxies.fits.json").read_text())["dropped"]
+    assert dropped["objects: point-like (refExtendedness < 0.5)"] == int((extended == 0).sum())
+    assert dropped["clustering: no kept LSST object within 1 arcsec"] == n - keep.sum()
+    assert main([*argv, "--extinction", "none", "--radius", "major", "--out", str(out)]) == 2
+    assert "'radius' (--radius) is not read" in capsys.readouterr().err
