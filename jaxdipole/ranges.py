@@ -92,6 +92,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "smoothing_mpc_h": (0.0, 100.0, "Gaussian smoothing of the number counts [Mpc/h]"),
     "dndz.per_deg2": (0.0, 1e7, "dN/dz per deg^2"),
     "r_max": (10.0, 30.0, "r-band flux limit of a spectroscopic sample [AB mag]"),
+    # the size measurer's own response, d ln R_measured / d ln R_true (sizes/kappa_run.py)
+    "size_response": (0.05, 3.0, "the size measurer's response d ln R_measured / d ln R_true"),
+    "size_response_error": (0.0, 1.0, "the error of the size measurer's response"),
     # the size stage's cells and galight's cutout (sizes/run.py)
     "mag_cell": (1e-3, 5.0, "magnitude cell of the intrinsic size scatter [mag]"),
     "galight_cutout": (1e-3, 1.0, "fraction of the stamp side galight fits"),

@@ -44,6 +44,11 @@ def add_parser(sub) -> None:
         + "; docs/sizes.md, 'The response to a peculiar velocity')",
     )
     add_field_flags(k, KappaConfig, {"degree": "--degree", "n_boot": "--n-boot", "seed": "--seed"})
+    add_field_flags(
+        k,
+        KappaConfig,
+        {"size_response": "--size-response", "size_response_error": "--size-response-error"},
+    )
     k.add_argument(
         "--carry",
         default="",
@@ -68,6 +73,8 @@ def run(args) -> int:
         n_boot=args.n_boot,
         seed=args.seed,
         carry=tuple(c.strip() for c in args.carry.split(",")) if args.carry.strip() else (),
+        size_response=args.size_response,
+        size_response_error=args.size_response_error,
     )
     factory, bars = progress_bars(not args.no_progress, "galaxy")
 

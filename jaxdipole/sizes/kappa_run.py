@@ -111,6 +111,17 @@ class KappaConfig:
     n_boot: int = integer(40, 2, 100_000, "bootstrap resamplings of the response (default 40)")
     seed: int = integer(0, 0, SEED_MAX - 1, "random seed (default 0)")
     carry: tuple[str, ...] = ()
+    size_response: float = number(
+        1.0,
+        "the size measurer's response d ln R_measured / d ln R_true, which the "
+        "de-magnification applies to the measured sizes (default 1: measured sizes are true)",
+        "M",
+    )
+    size_response_error: float = number(
+        0.0,
+        "its error, propagated into the response's (default 0)",
+        "ERR",
+    )
 
     def __post_init__(self):
         check_fields(self, WHAT)
@@ -168,6 +179,11 @@ class KappaConfig:
         d["z_edges"], d["steps"] = list(self.z_edges), list(self.steps)
         d["z_steps"], d["k_corrections"] = list(self.z_steps), K_CORRECTIONS
         d["carry"] = list(self.carry)
+        # a measurer response at its default is left out, so that runs made before it
+        # existed still resume
+        for name, default in (("size_response", 1.0), ("size_response_error", 0.0)):
+            if d[name] == default:
+                del d[name]
         if data is not None:
             d["catalogue_data_sha256"] = data.digest()
         elif self.catalogue != "mock":
@@ -217,17 +233,21 @@ def _calibration(config, est, base, work: Path, note):
     return est.calibrate(base, z_edges, model=model), model.identity()
 
 
-def _block(est, calib, base: Catalogue, rows: np.ndarray, k: float, dz: float, select):
-    """Raw kappa_hat of the galaxies ``rows`` of ``base`` de-magnified by ``k`` or moved to
-    z + ``dz`` at rest (sizes/estimators/velocity.py), NaN where they leave the selection,
-    evaluated as one block padded to CHUNK."""
+def _block(est, calib, base: Catalogue, rows: np.ndarray, k: float, dz: float, m: float, select):
+    """Raw kappa_hat of the galaxies ``rows`` of ``base`` de-magnified by ``k`` (their
+    measured sizes by 1 - m k, ``m`` the size measurer's response) or moved to z + ``dz`` at
+    rest (sizes/estimators/velocity.py), NaN where they leave the selection, evaluated as
+    one block padded to CHUNK."""
     lensed = base.take(rows)
     if k:
-        lensed = magnify(lensed, -k)
+        lensed = magnify(lensed, -k, m)
     keep = select(lensed)
     if dz:
         at_rest = lensed
         lensed = placed_at(_k_model(), at_rest, dz, PLANCK18_PAPER)
+        if m != 1.0:  # the measured size follows the true one's change to the power m
+            ratio = lensed.r_half_arcsec / at_rest.r_half_arcsec
+            lensed = dataclasses.replace(lensed, r_half_arcsec=at_rest.r_half_arcsec * ratio**m)
         keep = select(at_original_redshift(lensed, at_rest))
     padded = lensed.take(np.concatenate([np.arange(len(rows)), np.zeros(CHUNK - len(rows), int)]))
     t = np.asarray(est.kappa_hat(padded, calib), dtype=float)[: len(rows)]
@@ -245,7 +265,8 @@ def _k_model():
 
 def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarray]:
     """Raw kappa_hat per step (0 first, then each de-magnification, then each redshift
-    step), every block read from ``work`` when a previous run wrote it, else computed and
+    step, then, with a size_response_error, each de-magnification of the fluxes alone),
+    every block read from ``work`` when a previous run wrote it, else computed and
     written."""
     z_edges = np.asarray(config.z_edges)
 
@@ -254,8 +275,12 @@ def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarr
 
     starts = range(0, len(base), CHUNK)
     # (k, dz) per evaluation: at rest, each de-magnification, each redshift step
-    shifts = [(0.0, 0.0)] + [(float(k), 0.0) for k in config.steps]
-    shifts += [(0.0, float(dz)) for dz in config.z_steps]
+    m = config.size_response
+    shifts = [(0.0, 0.0, m)] + [(float(k), 0.0, m) for k in config.steps]
+    shifts += [(0.0, float(dz), m) for dz in config.z_steps]
+    if config.size_response_error:
+        # the response is linear in m: its value at m = 0 gives d eta / d m
+        shifts += [(float(k), 0.0, 0.0) for k in config.steps]
     todo = [(i, j) for i in range(len(shifts)) for j in starts]
     path = lambda i, j: work / f"step{i}_rows{j:09d}.npz"  # noqa: E731
     done = sum(min(CHUNK, len(base) - j) for i, j in todo if path(i, j).exists())
@@ -315,20 +340,14 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     calib, model_identity = _calibration(config, est, base, work, note)
     t = _kappa_hats(config, est, calib, base, work, progress)
     note("bootstrapping the response")
-    n_mag = len(config.steps) + 1
-    central, boot, n = responses_from_kappa_hats(
-        t[0],
-        t[1:n_mag],
-        t[n_mag:],
-        base.z,
-        z_edges,
-        config.steps,
-        config.z_steps,
-        config.degree,
-        config.n_boot,
-        config.seed,
-    )
+    n_mag, n_z = len(config.steps) + 1, len(config.z_steps)
+    moved = t[n_mag : n_mag + n_z]
+    args = (base.z, z_edges, config.steps, config.z_steps, config.degree, config.n_boot)
+    central, boot, n = responses_from_kappa_hats(t[0], t[1:n_mag], moved, *args, config.seed)
     (eta, eta_z), (eta_err, eta_z_err) = central, np.std(boot, axis=0, ddof=1)
+    measurer = _measurer_part(config, t, moved, eta, args)
+    eta_err_boot = eta_err
+    eta_err = np.hypot(eta_err, measurer["error"])
     with np.errstate(divide="ignore", invalid="ignore"):
         eps, eps_err = eta_z / eta, np.std(boot[:, 1] / boot[:, 0], axis=0, ddof=1)
     scatter = bin_scatter(t[0], base.z, z_edges)
@@ -371,6 +390,14 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
             "degree": config.degree,
             "n_boot": config.n_boot,
         },
+        "size_measurer_response": {
+            "value": config.size_response,
+            "error": config.size_response_error,
+            "description": "d ln R_measured / d ln R_true of the catalogue's sizes: the "
+            "de-magnification moves the measured sizes by 1 - value x step; response_error "
+            "adds |response_size_part| x error to the bootstrap's in quadrature "
+            "(docs/sizes.md, 'The size measurer's response')",
+        },
         "redshift_response_method": {
             "description": "the selected sample moved from z to z + dz at rest by each "
             "redshift step (rest-frame properties held, K-corrections "
@@ -391,6 +418,16 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
                 "n_selected": int(n[i]),
                 "response": _finite_or_none(eta[i]),
                 "response_error": _finite_or_none(eta_err[i]),
+                "response_error_bootstrap": _finite_or_none(eta_err_boot[i]),
+                "response_error_size_measurer": _finite_or_none(measurer["error"][i]),
+                **(
+                    {
+                        "response_size_part": _finite_or_none(measurer["eta_size"][i]),
+                        "response_flux_part": _finite_or_none(measurer["eta_flux"][i]),
+                    }
+                    if measurer["eta_size"] is not None
+                    else {}
+                ),
                 "eta_z": _finite_or_none(eta_z[i]),
                 "eta_z_error": _finite_or_none(eta_z_err[i]),
                 "redshift_response": _finite_or_none(eps[i]) if informative[i] else None,
@@ -416,6 +453,25 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     summary = {"jaxdipole_version": __version__, **summary}
     write_text_atomic(out / "kappa.json", json.dumps(summary, indent=1))
     return summary
+
+
+def _measurer_part(config: KappaConfig, t, moved, eta, args) -> dict:
+    """The size measurer's share of the response (docs/sizes.md, "The size measurer's
+    response"): eta is linear in the measurer's response m, eta(m) = eta_F + m eta_S, so
+    eta_S = (eta(m) - eta(0)) / m from a de-magnification of the fluxes alone, and m's
+    error moves eta by eta_S sigma_m; zeros without a size_response_error."""
+    n_bins = len(eta)
+    if not config.size_response_error:
+        return {"eta_size": None, "error": np.zeros(n_bins)}
+    n_mag = len(config.steps) + 1
+    flux_only = t[n_mag + len(config.z_steps) :]
+    (eta_flux, _), _, _ = responses_from_kappa_hats(t[0], flux_only, moved, *args, config.seed)
+    eta_size = (eta - eta_flux) / config.size_response
+    return {
+        "eta_size": eta_size,
+        "eta_flux": eta_flux,
+        "error": np.abs(eta_size) * config.size_response_error,
+    }
 
 
 def _environment(base: Catalogue, kappa_hat, z_edges) -> dict:

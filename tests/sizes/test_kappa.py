@@ -364,3 +364,32 @@ def test_learned_estimator_on_a_population_it_has_never_seen(tmp_path):
         # the response's fractional error (the scatter's is ~1/sqrt(2N), far smaller)
         floor = 1.0 - 3.0 * rows[i]["response_error"] / abs(rows[i]["response"])
         assert floor < ratio < 1.25, (i, ratio, floor)
+
+
+def test_the_size_measurers_response_enters_the_response_and_its_error(small_run, tmp_path):
+    """--size-response m: the de-magnification moves the measured sizes by 1 - m k. The
+    response is linear in m (eta = eta_F + m eta_S, to first order in the step): the run at
+    m = 0.5 with an error splits eta into its flux and size parts, whose sum is the run at
+    m = 1 (within 1e-2 of eta: the polynomial's extrapolation is not exactly linear in the
+    data); the paper estimator R / <R> - 1 has eta_S = <R / <R>> = 1 (to 5%: the cells'
+    means over the galaxies that stay selected); its response_error adds |eta_S| sigma_m to
+    the bootstrap's in quadrature; and a run at the default leaves the measurer out of its
+    settings (older runs resume)."""
+    cat, _, _, _ = small_run
+    base = dict(catalogue="in memory", estimator="paper", n_boot=4)
+    one = run_kappa(KappaConfig(**base), tmp_path / "one", catalogue=cat)
+    half = run_kappa(
+        KappaConfig(**base, size_response=0.5, size_response_error=0.1),
+        tmp_path / "half",
+        catalogue=cat,
+    )
+    assert "size_response" not in json.loads((tmp_path / "one" / "kappa_run.json").read_text())
+    assert half["size_measurer_response"] == {**half["size_measurer_response"], "value": 0.5}
+    for b1, bh in zip(one["bins"][:2], half["bins"][:2]):
+        flux, size = bh["response_flux_part"], bh["response_size_part"]
+        assert bh["response"] == pytest.approx(flux + 0.5 * size, rel=1e-9)
+        assert b1["response"] == pytest.approx(flux + size, abs=1e-2 * abs(size))
+        assert size == pytest.approx(1.0, abs=0.05)
+        want = np.hypot(bh["response_error_bootstrap"], abs(size) * 0.1)
+        assert bh["response_error"] == pytest.approx(want, rel=1e-12)
+    assert one["bins"][0]["response_error_size_measurer"] == 0.0

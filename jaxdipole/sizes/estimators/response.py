@@ -65,18 +65,22 @@ class Response:
     scatter_error: np.ndarray | None = None
 
 
-def magnify(cat: Catalogue, kappa: float) -> Catalogue:
+def magnify(cat: Catalogue, kappa: float, size_response: float = 1.0) -> Catalogue:
     """The catalogue seen through a uniform convergence: R x (1 + kappa), every band's flux x
-    (1 + 2 kappa) (weak-lensing magnification to first order), z unchanged."""
+    (1 + 2 kappa) (weak-lensing magnification to first order), z unchanged. With a size
+    measurer whose measured size responds to the true one as d ln R_meas / d ln R_true =
+    ``size_response``, the measured R moves by 1 + size_response kappa (the fluxes as before)."""
     if not -0.5 < kappa < 0.5:
         raise ConfigError(f"kappa = {kappa!r}: must be in (-0.5, 0.5) (weak lensing)")
+    if not (isinstance(size_response, (int, float)) and math.isfinite(size_response)):
+        raise ConfigError(f"size_response = {size_response!r}: a finite number")
     dm = -2.5 * math.log10(1.0 + 2.0 * kappa)
     return Catalogue(
         z=cat.z,
         mag_g=cat.mag_g + dm,
         mag_r=cat.mag_r + dm,
         mag_z=cat.mag_z + dm,
-        r_half_arcsec=cat.r_half_arcsec * (1.0 + kappa),
+        r_half_arcsec=cat.r_half_arcsec * (1.0 + size_response * kappa),
         sigma_v_km_s=cat.sigma_v_km_s,  # a spectrum's line widths are not lensed
         source=f"{cat.source} magnified by kappa = {kappa:g}",
     )
