@@ -55,6 +55,16 @@ def add_parser(sub) -> None:
         help="catalogue columns kappa.csv carries as they are, comma-separated (e.g. "
         "TARGETID,RA,DEC); ra_deg and dec_deg are carried whenever the catalogue has them",
     )
+    k.add_argument(
+        "--cut",
+        action="append",
+        default=None,
+        metavar="CUT",
+        dest="cuts",
+        help="a cut of the survey's own beside r < r_max and the colour box, re-applied to "
+        "every de-magnified catalogue (repeatable): 'Q < HI', 'Q > LO' or 'LO < Q < HI', Q one "
+        "of mag_g, mag_r, mag_z, g-r, r-z, r_half_arcsec, mu_r (docs/sizes.md)",
+    )
     k.add_argument("--out", default="kappa_out", help="output folder; rerunning resumes")
     k.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -75,6 +85,7 @@ def run(args) -> int:
         carry=tuple(c.strip() for c in args.carry.split(",")) if args.carry.strip() else (),
         size_response=args.size_response,
         size_response_error=args.size_response_error,
+        cuts=tuple(args.cuts or ()),
     )
     factory, bars = progress_bars(not args.no_progress, "galaxy")
 

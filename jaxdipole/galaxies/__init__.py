@@ -18,6 +18,7 @@ _MODULES = {
         "dropped_summary",
         "read_catalogue",
     ),
+    ".cuts": ("QUANTITIES", "Cut", "cuts_mask", "parse_cut"),
     ".independent": (
         "VARIANTS",
         "independent_mock",

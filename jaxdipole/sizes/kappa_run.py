@@ -122,6 +122,7 @@ class KappaConfig:
         "its error, propagated into the response's (default 0)",
         "ERR",
     )
+    cuts: tuple[str, ...] = ()
 
     def __post_init__(self):
         check_fields(self, WHAT)
@@ -157,6 +158,11 @@ class KappaConfig:
                 f"{WHAT} 'carry' = {list(self.carry)}: {clash} is a column kappa.csv writes itself",
                 fields=("carry",),
             )
+        from jaxdipole.galaxies.cuts import parse_cut
+
+        if not isinstance(self.cuts, tuple):
+            raise ConfigError(f"{WHAT} 'cuts' = {self.cuts!r}: a tuple of cuts", fields=("cuts",))
+        object.__setattr__(self, "cuts", tuple(parse_cut(c).text() for c in self.cuts))
         for name, check in (("steps", _check_steps), ("z_steps", _check_z_steps)):
             try:
                 check(getattr(self, name))
@@ -181,7 +187,8 @@ class KappaConfig:
         d["carry"] = list(self.carry)
         # a measurer response at its default is left out, so that runs made before it
         # existed still resume
-        for name, default in (("size_response", 1.0), ("size_response_error", 0.0)):
+        d["cuts"] = list(self.cuts)
+        for name, default in (("size_response", 1.0), ("size_response_error", 0.0), ("cuts", [])):
             if d[name] == default:
                 del d[name]
         if data is not None:
@@ -271,7 +278,7 @@ def _kappa_hats(config, est, calib, base, work: Path, progress) -> list[np.ndarr
     z_edges = np.asarray(config.z_edges)
 
     def select(c):
-        return selected_mask(c, z_edges, config.r_max)
+        return selected_mask(c, z_edges, config.r_max, config.cuts)
 
     starts = range(0, len(base), CHUNK)
     # (k, dz) per evaluation: at rest, each de-magnification, each redshift step
@@ -326,12 +333,14 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
     bad, why = bad_rows(cat)
     good_rows = np.flatnonzero(~bad)
     good = cat.take(good_rows)
-    sel = selected_mask(good, z_edges, config.r_max)
+    sel = selected_mask(good, z_edges, config.r_max, config.cuts)
     if not sel.any():
         counts = {w: len(r) for w, r in why.items()}
         raise ConfigError(
             f"catalogue {config.catalogue}: no galaxy passes the selection "
-            f"(r < {config.r_max:g}, {z_edges[0]:g} <= z < {z_edges[-1]:g}): "
+            f"(r < {config.r_max:g}, {z_edges[0]:g} <= z < {z_edges[-1]:g}"
+            + "".join(f", {c}" for c in config.cuts)
+            + "): "
             f"{dropped_summary(len(cat), counts)}, {len(good)} left to select"
         )
     base_rows, base = good_rows[sel], good.take(sel)
@@ -374,7 +383,8 @@ def run_kappa(config: KappaConfig, out, progress=None, note=None, catalogue=None
             },
             "selected": int(len(base)),
             "selection": cuts_applied(good, config.r_max)
-            + [f"{z_edges[0]:g} <= z < {z_edges[-1]:g}"],
+            + [f"{z_edges[0]:g} <= z < {z_edges[-1]:g}"]
+            + list(config.cuts),
         },
         "estimator": config.estimator,
         "estimator_description": ESTIMATOR_NOTES[config.estimator],

@@ -393,3 +393,37 @@ def test_the_size_measurers_response_enters_the_response_and_its_error(small_run
         want = np.hypot(bh["response_error_bootstrap"], abs(size) * 0.1)
         assert bh["response_error"] == pytest.approx(want, rel=1e-12)
     assert one["bins"][0]["response_error_size_measurer"] == 0.0
+
+
+def test_a_surveys_own_cut_is_reapplied_to_every_demagnified_catalogue(tmp_path):
+    """--cut 'r_half_arcsec > 1.5' (a size cut, which a magnification moves galaxies across):
+    the run's response is paired_response's data response with the same cut re-applied
+    (the plumbing, to 1e-10), and that response agrees with two-sided injection into the
+    same galaxies with the cut re-applied, within RESPONSE_VS_INJECTION_SIGMA paired errors
+    in the three lowest bins (invariant estimator, 60 deg^2 past the limit); the cut moves
+    the injected response of the lowest bin by more than three of its errors, so a cut the
+    calibration forgot would be seen. Cuts it cannot re-apply are refused by name."""
+    from jaxdipole.errors import ConfigError
+    from jaxdipole.sizes.estimators.calibrated import ESTIMATORS
+
+    deep = deep_mock(60.0)
+    est = ESTIMATORS["invariant"]
+    cut = ("r_half_arcsec > 1.5",)
+    run = run_kappa(
+        KappaConfig(catalogue="deep", estimator="invariant", n_boot=4, cuts=cut),
+        tmp_path / "cut",
+        catalogue=deep,
+    )
+    assert run["catalogue"]["selection"][-1] == "r_half_arcsec > 1.5"
+    res = {}
+    for c in ((), cut):
+        calib = est.calibrate(deep.take(selected_mask(deep, Z_EDGES, 19.5, c)), Z_EDGES)
+        res[c] = paired_response(deep, Z_EDGES, est, calib, cuts=c, n_boot=50)
+    reported = np.array([b["response"] for b in run["bins"]])
+    np.testing.assert_allclose(reported, res[cut].data, rtol=1e-10)
+    assert np.all(np.abs(res[cut].pull[:3]) < RESPONSE_VS_INJECTION_SIGMA), res[cut].pull
+    moved = res[()].truth[0] - res[cut].truth[0]
+    assert abs(moved) > 3 * np.hypot(res[()].truth_error[0], res[cut].truth_error[0]), moved
+    for bad in ("maskbits < 1", "r_half_arcsec >", "2 < mag_r < 1"):
+        with pytest.raises(ConfigError, match="'cuts'"):
+            KappaConfig(catalogue="deep", cuts=(bad,))

@@ -266,10 +266,12 @@ def paired_response(
     r_max: float = BGS_BRIGHT["r_max"],
     n_boot: int = 200,
     seed: int = 1,
+    cuts=(),
 ) -> PairedResponse:
     """The data response of the observed sample (``deep`` cut at ``r_max``) against
     two-sided injection of +-``kappa`` into the same galaxies of ``deep`` (which reaches
-    past the limit), the calibration ``calib`` of the observed sample held fixed in both.
+    past the limit), the calibration ``calib`` of the observed sample held fixed in both;
+    ``cuts``: the survey's own cuts (galaxies/cuts.py), re-applied to every catalogue.
 
     Every galaxy's kappa_hat is computed once unlensed, de-magnified by each step and
     magnified by +-kappa (NaN outside the selection), so both responses are functions of
@@ -282,7 +284,7 @@ def paired_response(
     z_edges = np.asarray(z_edges, dtype=float)
 
     def select(c):
-        return selected_mask(c, z_edges, r_max)
+        return selected_mask(c, z_edges, r_max, cuts)
 
     def at(k):
         return _kappa_hat_lensed(deep, k, estimator, calib, select)

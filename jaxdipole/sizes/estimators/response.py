@@ -86,10 +86,18 @@ def magnify(cat: Catalogue, kappa: float, size_response: float = 1.0) -> Catalog
     )
 
 
-def selected_mask(cat: Catalogue, z_edges, r_max: float = BGS_BRIGHT["r_max"]) -> np.ndarray:
-    """The BGS Bright selection within the redshift range of ``z_edges``."""
+def selected_mask(
+    cat: Catalogue, z_edges, r_max: float = BGS_BRIGHT["r_max"], cuts=()
+) -> np.ndarray:
+    """The BGS Bright selection within the redshift range of ``z_edges``, and the survey's
+    own ``cuts`` (galaxies/cuts.py: Cut or text)."""
     z = np.asarray(z_edges)
-    return bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
+    keep = bgs_bright(cat, r_max=r_max) & (cat.z >= z[0]) & (cat.z < z[-1])
+    if cuts:
+        from jaxdipole.galaxies.cuts import cuts_mask
+
+        keep &= cuts_mask(cat, cuts)
+    return keep
 
 
 def bin_means(values, z, z_edges):
