@@ -78,6 +78,16 @@ def join_on_targetid(left, right, what: tuple[str, str]) -> tuple[np.ndarray, np
     return np.flatnonzero(found), hit[found]
 
 
+def _joined(spec: dict, i, imaging: dict, j) -> dict:
+    """The galaxy table of a join: the clustering catalogue's identity, position and
+    redshift (rows ``i``), then the imaging's other columns (rows ``j``)."""
+    own = ("targetid", "ra_deg", "dec_deg", "z")
+    return {
+        **{k: spec[k][i] for k in own},
+        **{k: v[j] for k, v in imaging.items() if k not in own},
+    }
+
+
 def _inputs(record: list[dict]) -> list[dict]:
     return [{**r, "sha256": file_sha256(r["path"])} for r in record]
 
@@ -131,13 +141,7 @@ def convert_desi_legacy(
             "clustering catalogue not made from this photometry's release",
             fields=("clustering", "photometry"),
         )
-    columns = {
-        "targetid": spec["targetid"][i],
-        "ra_deg": spec["ra_deg"][i],
-        "dec_deg": spec["dec_deg"][i],
-        "z": spec["z"][i],
-        **{k: v[j] for k, v in phot.items() if k not in ("targetid", "ra_deg", "dec_deg")},
-    }
+    columns = _joined(spec, i, phot, j)
     return _write(
         out,
         columns,
@@ -183,13 +187,7 @@ def convert_desi_lsst(
             f"{match_arcsec:g} arcsec: the wrong files or another part of the sky",
             fields=("clustering", "objects"),
         )
-    columns = {
-        "targetid": spec["targetid"][i],
-        "ra_deg": spec["ra_deg"][i],
-        "dec_deg": spec["dec_deg"][i],
-        "z": spec["z"][i],
-        **{k: v[j] for k, v in objs.items() if k not in ("ra_deg", "dec_deg")},
-    }
+    columns = _joined(spec, i, objs, j)
     return _write(
         out,
         columns,
