@@ -43,10 +43,10 @@ def _csv_header(path: Path) -> list[str] | None:
 
 
 def _csv_fast(path: Path, names: list[str]) -> dict[str, np.ndarray] | None:
-    """Float columns ``names`` (those in the header) by NumPy's compiled loadtxt: about 4x
-    np.genfromtxt's speed. None where the file needs genfromtxt (an
-    empty or unparsable field, which it reads as NaN; a malformed row, which it reports),
-    so that every file reads as before."""
+    """Float columns ``names`` (those in the header) by NumPy's compiled loadtxt, several
+    times np.genfromtxt's speed (benchmarks/bench_catalogue_read.py). None where the file
+    needs genfromtxt (an empty or unparsable field, which it reads as NaN; a malformed row,
+    which it reports), so that every file reads as before."""
     import warnings
 
     header = _csv_header(path)
