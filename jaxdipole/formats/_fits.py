@@ -48,11 +48,20 @@ def fits_columns(path, names, optional=(), what: str = "table") -> dict[str, np.
                 f"{what} {str(path)!r}: column(s) {missing} not found (in any case); it has {have}"
             )
         out = {}
-        for n in (*names, *optional):
+        for n in dict.fromkeys((*names, *optional)):
             if n.lower() in by_lower:
                 a = np.asarray(table[by_lower[n.lower()]])
                 out[n] = a.astype(a.dtype.newbyteorder("=")) if a.dtype.kind in "iuf" else a
         return out
+
+
+def file_list(paths, what: str, field: str) -> list:
+    """``paths`` (one path or several) as a list; none given is refused naming ``field``."""
+    single = isinstance(paths, (str, bytes, Path)) or not np.iterable(paths)
+    out = [paths] if single else list(paths)
+    if not out:
+        raise ConfigError(f"{what}: no file given", fields=(field,))
+    return out
 
 
 def stripped(strings) -> np.ndarray:

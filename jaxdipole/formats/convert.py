@@ -28,7 +28,7 @@ import numpy as np
 from jaxdipole._io import _replacing, file_sha256, write_text_atomic
 from jaxdipole._version import __version__
 from jaxdipole.errors import ConfigError
-from jaxdipole.formats.desi import WEIGHTINGS, read_lss
+from jaxdipole.formats.desi import read_lss
 from jaxdipole.formats.legacy import LegacyCuts, read_photometry
 from jaxdipole.formats.lsst import LSSTCAM_PIXEL_ARCSEC, match_on_sky, read_objects
 
@@ -105,10 +105,6 @@ def convert_desi_lss(files, out, weighting: str = "fkp", fkp_p0: float | None = 
     """DESI LSS clustering catalogues ``files`` to a measurement catalogue at ``out``
     (module docstring; ``fkp_p0``: WEIGHT_FKP from NX, formats/desi.py); returns the record
     written beside it."""
-    if weighting not in WEIGHTINGS:
-        raise ConfigError(
-            f"'weighting' = {weighting!r}: one of {', '.join(WEIGHTINGS)}", fields=("weighting",)
-        )
     columns, record = read_lss(files, weighting, fkp_p0)
     fkp = "WEIGHT_FKP" if fkp_p0 is None else f"1 / (1 + NX {fkp_p0:g})"
     return _write(

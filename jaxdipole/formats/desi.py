@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.formats._fits import fits_columns
+from jaxdipole.formats._fits import file_list, fits_columns
 
 WEIGHTINGS = ("fkp", "completeness", "none")
 # (field, lowest bit, number of bits) of TARGETID (module docstring)
@@ -61,10 +61,6 @@ def decode_targetid(targetid) -> dict[str, np.ndarray]:
 
 def lss_weight(columns: dict, weighting: str, path, fkp_p0: float | None = None) -> np.ndarray:
     """The weight an LSS catalogue's rows carry under ``weighting`` (module docstring)."""
-    if weighting not in WEIGHTINGS:
-        raise ConfigError(
-            f"'weighting' = {weighting!r}: one of {', '.join(WEIGHTINGS)}", fields=("weighting",)
-        )
     n = len(columns["Z"])
     if weighting == "none":
         return np.ones(n)
@@ -94,6 +90,10 @@ def read_lss(
     """The rows of DESI LSS clustering catalogues ``paths`` (data or randoms, the caps as
     several files) as the measurement's columns ``ra_deg, dec_deg, z, weight`` and
     ``targetid``, concatenated in the order given; and per file its path and row count."""
+    if weighting not in WEIGHTINGS:
+        raise ConfigError(
+            f"'weighting' = {weighting!r}: one of {', '.join(WEIGHTINGS)}", fields=("weighting",)
+        )
     if fkp_p0 is not None and not (
         isinstance(fkp_p0, (int, float)) and np.isfinite(fkp_p0) and fkp_p0 > 0
     ):
@@ -103,9 +103,7 @@ def read_lss(
             f"'fkp_p0' = {fkp_p0:g} is used only with 'weighting' = 'fkp' (now {weighting!r})",
             fields=("fkp_p0", "weighting"),
         )
-    paths = [paths] if isinstance(paths, (str, bytes)) or not np.iterable(paths) else list(paths)
-    if not paths:
-        raise ConfigError("LSS catalogues: no file given", fields=("files",))
+    paths = file_list(paths, "LSS catalogues", "files")
     parts, record = [], []
     for path in paths:
         need = ["TARGETID", "RA", "DEC", "Z"] + ([] if weighting == "none" else ["WEIGHT"])

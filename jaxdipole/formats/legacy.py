@@ -34,7 +34,7 @@ import dataclasses
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.formats._fits import fits_columns, stripped
+from jaxdipole.formats._fits import file_list, fits_columns, stripped
 from jaxdipole.formats.desi import encode_targetid
 
 BANDS = ("g", "r", "z")
@@ -113,9 +113,7 @@ def read_photometry(paths, cuts: LegacyCuts = LegacyCuts(), radius: str = "circu
     """The galaxies of Tractor or sweep files ``paths`` that pass ``cuts``: (columns
     ``targetid, ra_deg, dec_deg, mag_g, mag_r, mag_z, r_half_arcsec`` and the carried ones
     in lower case, the dropped rows counted per cut, the rows read per file)."""
-    paths = [paths] if isinstance(paths, str) or not np.iterable(paths) else list(paths)
-    if not paths:
-        raise ConfigError("photometry: no file given", fields=("photometry",))
+    paths = file_list(paths, "photometry", "photometry")
     half_light_radius(1.0, 0.0, 0.0, radius)  # the option is checked before any file is read
     parts, record = [], []
     dropped = {

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxdipole.errors import ConfigError
-from jaxdipole.formats._fits import fits_columns
+from jaxdipole.formats._fits import file_list, fits_columns
 
 BANDS = ("g", "r", "z")
 AB_NJY = 31.4
@@ -92,9 +92,7 @@ def read_objects(paths, extinction: dict | None, size_band: str = "r",
             f"'pixel_arcsec' = {pixel_arcsec!r}: a pixel scale in (0, 10) arcsec",
             fields=("pixel_arcsec",),
         )
-    paths = [paths] if isinstance(paths, str) or not np.iterable(paths) else list(paths)
-    if not paths:
-        raise ConfigError("LSST Object tables: no file given", fields=("objects",))
+    paths = file_list(paths, "LSST Object tables", "objects")
     b = size_band
     moments = [f"{b}_ixx", f"{b}_iyy", f"{b}_ixy", f"{b}_ixxPSF", f"{b}_iyyPSF", f"{b}_ixyPSF"]
     need = ["objectId", "coord_ra", "coord_dec", "refExtendedness", *moments]

@@ -138,6 +138,20 @@ def fit_template(
     )
 
 
+def fitted_separations(summary: dict, config: FitConfig) -> np.ndarray:
+    """Which of the measurement's separations the fit keeps (d >= d_min_mpc_h); fewer than
+    two is refused."""
+    d = np.asarray(summary["config"]["d_mpc_h"], dtype=float)
+    keep = d >= (config.d_min_mpc_h or 0.0)
+    if keep.sum() < 2:
+        raise ConfigError(
+            f"fit option 'd_min_mpc_h' = {config.d_min_mpc_h}: leaves {int(keep.sum())} of the "
+            f"measurement's separations {d.tolist()}; at least two are needed",
+            fields=("d_min_mpc_h",),
+        )
+    return keep
+
+
 def run_fit(measurement, config: FitConfig, out=None, note=None, summary=None) -> dict:
     """Fit A_D to the measurement in folder ``measurement`` (module docstring); writes
     ``fit.json`` into ``out`` (default: the measurement folder) and returns its content.
@@ -149,13 +163,7 @@ def run_fit(measurement, config: FitConfig, out=None, note=None, summary=None) -
         summary = read_measurement_summary(measurement)
     cosmo = Cosmology(**summary["cosmology"])
     d = np.asarray(summary["config"]["d_mpc_h"], dtype=float)
-    keep = d >= (config.d_min_mpc_h or 0.0)
-    if keep.sum() < 2:
-        raise ConfigError(
-            f"fit option 'd_min_mpc_h' = {config.d_min_mpc_h}: leaves {int(keep.sum())} of the "
-            f"measurement's separations {d.tolist()}; at least two are needed",
-            fields=("d_min_mpc_h",),
-        )
+    keep = fitted_separations(summary, config)
     cov = covariances(summary, config, keep)  # refused before the template's cost
     key = _template_key(summary, config)
     path = out / "fit_templates" / f"{key}.npz"

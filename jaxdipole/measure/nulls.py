@@ -348,7 +348,7 @@ def _fit_of(measurement: Path, summary: dict):
             "the measurement's own fit options (run jaxdipole fit on it first)",
             fields=("splits",),
         )
-    options = json.loads(path.read_text())["fit_options"]
-    fconfig = FitConfig(**options)
-    d = np.asarray(summary["config"]["d_mpc_h"], dtype=float)
-    return fconfig, d >= (fconfig.d_min_mpc_h or 0.0)
+    from jaxdipole.measure.fit_run import fitted_separations
+
+    fconfig = FitConfig(**json.loads(path.read_text())["fit_options"])
+    return fconfig, fitted_separations(summary, fconfig)
